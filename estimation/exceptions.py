@@ -1,0 +1,44 @@
+"""Typed errors and warnings raised by hingeaxis.
+
+Every error a user can cause is a subclass of :class:`HingeAxisError`, which is a
+:class:`ValueError`, so ``except ValueError`` keeps working. Warnings are subclasses of
+:class:`HingeAxisWarning` so they can be filtered one kind at a time.
+"""
+
+from __future__ import annotations
+
+
+class HingeAxisError(ValueError):
+    """Base class of every input error raised by hingeaxis."""
+
+
+class TrialError(HingeAxisError):
+    """A trial's arrays, sampling rate or time stamps are invalid."""
+
+
+class UnitError(TrialError):
+    """Data look like they are in the wrong unit (deg/s instead of rad/s, g instead of m/s^2)."""
+
+
+class TrialFormatError(HingeAxisError):
+    """A trial file cannot be read or written; the message names the file (and the line and column)."""
+
+
+class OptionsError(HingeAxisError):
+    """An options object received an unknown field or a value out of range."""
+
+
+class SolverError(RuntimeError):
+    """The numerical solver failed in a way that leaves no usable estimate."""
+
+
+class HingeAxisWarning(UserWarning):
+    """Base class of every warning issued by hingeaxis."""
+
+
+class ExcitationWarning(HingeAxisWarning):
+    """The motion does not excite the joint enough to identify the axis."""
+
+
+class ModelWarning(HingeAxisWarning):
+    """The data violate an assumption of the hinge model (rigid mounting, slow motion, hinge)."""

@@ -1,0 +1,244 @@
+"""Rotations, unit vectors and angles.
+
+Quaternions are scalar-first ``[w, x, y, z]`` and unit-norm. A rotation matrix ``R`` maps
+coordinates in a body frame to coordinates in the reference frame: ``v_ref = R @ v_body``.
+Arrays of vectors have shape (N, 3); arrays of matrices (N, 3, 3).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def normalize(v: np.ndarray) -> np.ndarray:
+    """Return ``v`` divided by its Euclidean norm along the last axis.
+
+    Parameters
+    ----------
+    v : ndarray, shape (..., 3)
+        Non-zero vectors.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Unit vectors.
+
+    Raises
+    ------
+    ValueError
+        If any vector has zero (or non-finite) norm.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
+        raise ValueError(f"cannot normalise a zero or non-finite vector; got {v!r}")
+    return v / norm
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Return the cross-product matrix ``[v]x`` with ``[v]x @ u = v x u``.
+
+    Parameters
+    ----------
+    v : ndarray, shape (3,) or (N, 3)
+
+    Returns
+    -------
+    ndarray, shape (3, 3) or (N, 3, 3)
+    """
+    v = np.asarray(v, dtype=np.float64)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def axis_angle_matrix(axis: np.ndarray, angle_rad: np.ndarray | float) -> np.ndarray:
+    """Rotation matrices about a fixed unit axis (Rodrigues' formula).
+
+    Parameters
+    ----------
+    axis : ndarray, shape (3,)
+        Rotation axis (normalised internally).
+    angle_rad : float or ndarray, shape (N,)
+        Rotation angle(s) in rad, right-handed about ``axis``.
+
+    Returns
+    -------
+    ndarray, shape (3, 3) or (N, 3, 3)
+    """
+    u = normalize(axis)
+    angle = np.asarray(angle_rad, dtype=np.float64)
+    k = skew(u)
+    c = np.cos(angle)[..., None, None]
+    s = np.sin(angle)[..., None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Convert scalar-first unit quaternions to rotation matrices.
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,) or (N, 4)
+        ``[w, x, y, z]``; normalised internally.
+
+    Returns
+    -------
+    ndarray, shape (3, 3) or (N, 3, 3)
+    """
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - w * z)
+    out[..., 0, 2] = 2 * (x * z + w * y)
+    out[..., 1, 0] = 2 * (x * y + w * z)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - w * x)
+    out[..., 2, 0] = 2 * (x * z - w * y)
+    out[..., 2, 1] = 2 * (y * z + w * x)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def matrix_to_quat(r: np.ndarray) -> np.ndarray:
+    """Convert rotation matrices to scalar-first unit quaternions with ``w >= 0``.
+
+    Parameters
+    ----------
+    r : ndarray, shape (3, 3) or (N, 3, 3)
+
+    Returns
+    -------
+    ndarray, shape (4,) or (N, 4)
+    """
+    r = np.asarray(r, dtype=np.float64)
+    flat = r.reshape(-1, 3, 3)
+    q = np.empty((flat.shape[0], 4))
+    for i, m in enumerate(flat):
+        tr = np.trace(m)
+        if tr > 0:
+            s = 2.0 * np.sqrt(tr + 1.0)
+            q[i] = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+        else:
+            k = int(np.argmax(np.diag(m)))
+            a, b = (k + 1) % 3, (k + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + m[k, k] - m[a, a] - m[b, b])
+            vec = np.empty(3)
+            vec[k] = 0.25 * s
+            vec[a] = (m[a, k] + m[k, a]) / s
+            vec[b] = (m[b, k] + m[k, b]) / s
+            q[i] = [(m[b, a] - m[a, b]) / s, *vec]
+    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q.reshape(r.shape[:-2] + (4,))
+
+
+def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p * q`` of scalar-first quaternions (broadcasting over leading axes)."""
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    pw, px, py, pz = np.moveaxis(p, -1, 0)
+    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """Draw a rotation matrix uniformly from SO(3).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of randomness (pass ``np.random.default_rng(seed)``).
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
+    q = rng.standard_normal(4)
+    return quat_to_matrix(q / np.linalg.norm(q))
+
+
+def random_unit_vector(rng: np.random.Generator) -> np.ndarray:
+    """Draw a unit vector uniformly from the sphere S^2 (shape (3,))."""
+    v = rng.standard_normal(3)
+    return v / np.linalg.norm(v)
+
+
+def axis_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle between two axes in degrees, ignoring their signs (result in [0, 90]).
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (3,)
+        Axis directions (normalised internally).
+    """
+    c = abs(float(np.dot(normalize(a), normalize(b))))
+    return float(np.degrees(np.arccos(min(1.0, c))))
+
+
+def vector_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle between two directions in degrees, sign-sensitive (result in [0, 180])."""
+    c = float(np.dot(normalize(a), normalize(b)))
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+def tangent_basis(j: np.ndarray) -> np.ndarray:
+    """Two orthonormal vectors spanning the plane perpendicular to a unit vector.
+
+    The basis is a smooth, deterministic function of ``j`` away from the pole ``j = -e_k``
+    of the reference axis ``e_k`` chosen as the coordinate axis least aligned with ``j``.
+
+    Parameters
+    ----------
+    j : ndarray, shape (3,)
+        Unit vector.
+
+    Returns
+    -------
+    ndarray, shape (3, 2)
+        Columns ``u, v`` with ``u'j = v'j = u'v = 0`` and ``|u| = |v| = 1``; ``(u, v, j)`` is right-handed.
+    """
+    j = normalize(j)
+    ref = np.zeros(3)
+    ref[int(np.argmin(np.abs(j)))] = 1.0
+    u = normalize(np.cross(j, ref))
+    v = np.cross(j, u)
+    return np.column_stack([u, v])
+
+
+def spherical_to_unit(theta_rad: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:
+    """The paper's spherical coordinates ``j = [cos t, sin t sin p, sin t cos p]`` (THEORY.md section 5).
+
+    Parameters
+    ----------
+    theta_rad, phi_rad : ndarray
+        Angles in rad, broadcast together.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    t = np.asarray(theta_rad, dtype=np.float64)
+    p = np.asarray(phi_rad, dtype=np.float64)
+    t, p = np.broadcast_arrays(t, p)
+    return np.stack([np.cos(t), np.sin(t) * np.sin(p), np.sin(t) * np.cos(p)], axis=-1)
+
+
+def unit_to_spherical(j: np.ndarray) -> tuple[float, float]:
+    """Inverse of :func:`spherical_to_unit`: ``(theta, phi)`` in rad, theta in [0, pi], phi in [0, 2 pi)."""
+    j = normalize(j)
+    theta = float(np.arccos(np.clip(j[0], -1.0, 1.0)))
+    phi = float(np.mod(np.arctan2(j[1], j[2]), 2.0 * np.pi))
+    return theta, phi

@@ -1,0 +1,184 @@
+"""Fisher information of the axes on the tangent space of the two unit spheres (THEORY.md section 6).
+
+Each axis ``j_i`` is perturbed as ``j_i + T_i d_i`` with ``T_i`` two orthonormal vectors perpendicular
+to it (:func:`estimation.geometry.tangent_basis`), so the information is a 4 x 4 matrix in
+``d = [d1, d2]`` (radians). A 6 x 6 Euclidean matrix would be rank deficient by construction.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from estimation.geometry import tangent_basis
+from estimation.moments import LIFTED_SIZE, Moments, lifted_vector, monomial_jacobian
+
+
+@dataclasses.dataclass(frozen=True)
+class TangentInformation:
+    """Fisher information of (j1, j2) on the tangent space and what follows from it.
+
+    Attributes
+    ----------
+    fisher : ndarray, shape (4, 4)
+        Information matrix in rad^-2, coordinates ``[d1, d2]`` along ``basis``.
+    basis : ndarray, shape (6, 4)
+        Block-diagonal tangent basis ``diag(T1, T2)``.
+    gyro_fisher, acc_fisher : ndarray, shape (4, 4)
+        The gyroscope and accelerometer contributions (rad^-2).
+    eigenvalues : ndarray, shape (4,)
+        Eigenvalues of ``fisher``, ascending, rad^-2.
+    eigenvectors : ndarray, shape (4, 4)
+        Matching unit eigenvectors (columns) in tangent coordinates.
+    """
+
+    fisher: np.ndarray
+    basis: np.ndarray
+    gyro_fisher: np.ndarray
+    acc_fisher: np.ndarray
+    eigenvalues: np.ndarray
+    eigenvectors: np.ndarray
+
+    def covariance(self) -> np.ndarray | None:
+        """Cramer-Rao bound of the tangent coordinates (4 x 4, rad^2), or None if ``fisher`` is singular."""
+        if self.eigenvalues[0] <= 0.0:
+            return None
+        return (self.eigenvectors / self.eigenvalues) @ self.eigenvectors.T
+
+    def axis_std_deg(self) -> tuple[float, float] | None:
+        """Cramer-Rao bound on the angle error of j1 and of j2, degrees (root of the 2 x 2 block traces)."""
+        cov = self.covariance()
+        if cov is None:
+            return None
+        return (
+            float(np.degrees(np.sqrt(np.trace(cov[:2, :2])))),
+            float(np.degrees(np.sqrt(np.trace(cov[2:, 2:])))),
+        )
+
+    def least_informed_direction(self) -> np.ndarray:
+        """Direction in R^6 (``[dj1, dj2]``) of the eigenvector with the smallest eigenvalue."""
+        return self.basis @ self.eigenvectors[:, 0]
+
+
+def _gyro_lifted_jacobian(j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
+    jac = np.zeros((LIFTED_SIZE, 6))
+    jac[1:7, :3] = monomial_jacobian(j1)
+    jac[7:13, 3:] = monomial_jacobian(j2)
+    return jac
+
+
+def _monomial_hessians() -> np.ndarray:
+    """Constant Hessians of the six scaled monomials q(j) (shape (6, 3, 3))."""
+    h = np.zeros((6, 3, 3))
+    for m, (a, b) in enumerate(((0, 0), (1, 1), (2, 2))):
+        h[m, a, b] = 2.0
+    for m, (a, b) in zip(range(3, 6), ((0, 1), (0, 2), (1, 2)), strict=True):
+        h[m, a, b] = h[m, b, a] = float(np.sqrt(2.0))
+    return h
+
+
+_MONOMIAL_HESSIANS = _monomial_hessians()
+
+
+def cost_derivatives(
+    moments: Moments, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Euclidean gradient (6,) and Hessian (6, 6) of the moment-form cost at ``[j1, j2]``.
+
+    ``offset_m_s2`` is the constant offset of the accelerometer residual (held fixed).
+    """
+    jac = _gyro_lifted_jacobian(j1, j2)
+    z = lifted_vector(j1, j2)
+    gz = moments.gyro_gradient_lifted(z)
+    y = np.concatenate([j1, j2])
+    grad = 2.0 * jac.T @ gz + 2.0 * moments.acc_gradient(y) - 2.0 * offset_m_s2 * moments.acc_sum
+    hess = 2.0 * jac.T @ moments.gyro @ jac + 2.0 * moments.acc
+    for block, offset in ((0, 1), (1, 7)):
+        sl = slice(3 * block, 3 * block + 3)
+        hess[sl, sl] += 2.0 * np.einsum("m,mab->ab", gz[offset : offset + 6], _MONOMIAL_HESSIANS)
+    return grad, 0.5 * (hess + hess.T)
+
+
+def riemannian_hessian(
+    moments: Moments, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hessian of the cost on the product of the two unit spheres at (j1, j2), tangent coordinates.
+
+    ``T'(H - diag((j1'g1) I, (j2'g2) I))T`` with the Euclidean gradient ``g`` and Hessian ``H``: the
+    Hessian of the Lagrangian with the multipliers of the norm constraints, projected on the tangent
+    space. Returns it (4 x 4, rad^-2) with the 6 x 4 tangent basis.
+    """
+    grad, hess = cost_derivatives(moments, j1, j2, offset_m_s2)
+    basis = np.zeros((6, 4))
+    basis[:3, :2] = tangent_basis(j1)
+    basis[3:, 2:] = tangent_basis(j2)
+    correction = np.zeros((6, 6))
+    correction[:3, :3] = float(j1 @ grad[:3]) * np.eye(3)
+    correction[3:, 3:] = float(j2 @ grad[3:]) * np.eye(3)
+    riem = basis.T @ (hess - correction) @ basis
+    return 0.5 * (riem + riem.T), basis
+
+
+def tangent_information(
+    moments: Moments,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    *,
+    offset_m_s2: float = 0.0,
+    offset_free: bool = False,
+) -> TangentInformation:
+    """Observed Fisher information of (j1, j2) on the tangent space, from the moment matrices.
+
+    The objective is ``-2 log L`` of the residual model (weights ``1 / variance``), so the observed
+    information is half its Riemannian Hessian (:func:`riemannian_hessian`). For generic motion this
+    equals the Gauss-Newton matrix ``J'WJ`` of THEORY.md section 6; unlike ``J'WJ`` it stays correct
+    where the true axis lies at the kink of the gyroscope constraint (one segment rotating alone about
+    the hinge, planar motion), where the squared residual's Jacobian vanishes and its information is
+    carried by the curvature.
+
+    Parameters
+    ----------
+    moments : Moments
+        Moments accumulated with weights ``1 / variance`` evaluated at (j1, j2).
+    j1, j2 : ndarray, shape (3,)
+        Unit axes at which the information is evaluated.
+    offset_m_s2 : float, default 0
+        Constant offset of the accelerometer residual at the solution, m/s^2.
+    offset_free : bool, default False
+        The offset is a free nuisance parameter (strictly inside its bounds): its information is
+        removed by the Schur complement ``A - s s'/W`` of the accelerometer part.
+
+    Returns
+    -------
+    TangentInformation
+    """
+    gyro, basis = riemannian_hessian(moments.without_acc(), j1, j2)
+    acc, _ = riemannian_hessian(moments.without_gyro(), j1, j2, offset_m_s2)
+    gyro, acc = 0.5 * gyro, 0.5 * acc
+    if offset_free and moments.acc_weight_sum > 0.0:
+        projected = basis.T @ moments.acc_sum
+        acc = acc - np.outer(projected, projected) / moments.acc_weight_sum
+    fisher = gyro + acc
+    evals, evecs = np.linalg.eigh(fisher)
+    return TangentInformation(
+        fisher=fisher, basis=basis, gyro_fisher=gyro, acc_fisher=acc, eigenvalues=evals, eigenvectors=evecs
+    )
+
+
+def geodesic_step(
+    j1: np.ndarray, j2: np.ndarray, basis: np.ndarray, direction: np.ndarray, angle_rad: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Move (j1, j2) by ``angle_rad`` along the unit tangent ``direction`` (4,) on both spheres.
+
+    Each axis turns along its great circle by ``angle_rad`` times the norm of its part of ``direction``.
+    """
+    out = []
+    for j, t, d in ((j1, basis[:3, :2], direction[:2]), (j2, basis[3:, 2:], direction[2:])):
+        norm = float(np.linalg.norm(d))
+        if norm == 0.0:
+            out.append(j)
+            continue
+        step = angle_rad * norm
+        out.append(np.cos(step) * j + np.sin(step) * (t @ d) / norm)
+    return out[0], out[1]

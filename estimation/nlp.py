@@ -1,0 +1,155 @@
+"""The CasADi NLP of the hinge axes, solved with IPOPT (THEORY.md section 3).
+
+Decision variables ``x = [j1, j2]`` in R^6 (Cartesian), equality constraints ``j1'j1 = j2'j2 = 1``,
+objective ``s (z(x)'G z(x) + x'A x)`` with the moment matrices ``G``, ``A`` of
+:mod:`estimation.moments` entering as NLP parameters: the solver is built once and serves every trial,
+and an IPOPT iteration costs the same for 10^3 or 10^6 samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from estimation.exceptions import OptionsError
+from estimation.moments import LIFTED_SIZE, SQRT2, Moments
+
+logger = logging.getLogger(__name__)
+
+#: Looser settings of the first polish of each start (its moments are centred far from the start).
+COARSE_IPOPT_OPTIONS: Mapping[str, Any] = {"tol": 1e-7, "acceptable_tol": 1e-5, "max_iter": 100}
+
+#: IPOPT settings used unless overridden: silent, tight tolerances, exact Hessian.
+DEFAULT_IPOPT_OPTIONS: Mapping[str, Any] = {
+    "print_level": 0,
+    "sb": "yes",
+    "tol": 1e-9,
+    "acceptable_tol": 1e-5,
+    "acceptable_iter": 2,
+    "max_iter": 200,
+    "hessian_approximation": "exact",
+}
+
+#: Parameter layout: G (13 x 13), A (6 x 6), z0 (13), b_g (13), c_g, y0 (6), b_a (6), c_a, s (6), W, scale.
+_SIZES = (LIFTED_SIZE * LIFTED_SIZE, 36, LIFTED_SIZE, LIFTED_SIZE, 1, 6, 6, 1, 6, 1, 1)
+N_PARAMETERS = sum(_SIZES)
+
+
+def _monomials(j: ca.SX) -> ca.SX:
+    return ca.vertcat(j[0] ** 2, j[1] ** 2, j[2] ** 2, SQRT2 * j[0] * j[1], SQRT2 * j[0] * j[2], SQRT2 * j[1] * j[2])
+
+
+@dataclasses.dataclass(frozen=True)
+class NLPSolution:
+    """One IPOPT solve.
+
+    Attributes
+    ----------
+    j1, j2 : ndarray, shape (3,)
+        Unit axes at the solution (renormalised).
+    offset_m_s2 : float
+        Constant offset of the accelerometer residual at the solution, m/s^2.
+    cost : float
+        Unscaled objective (dimensionless, chi-square-like).
+    success : bool
+    status : str
+        IPOPT's return status.
+    iterations : int
+    stats : dict
+        CasADi's solver statistics (timings, return status).
+    """
+
+    j1: np.ndarray
+    j2: np.ndarray
+    offset_m_s2: float
+    cost: float
+    success: bool
+    status: str
+    iterations: int
+    stats: dict
+
+
+class AxisNLP:
+    """The hinge-axis NLP, built once.
+
+    Parameters
+    ----------
+    ipopt_options : mapping, optional
+        IPOPT options merged over :data:`DEFAULT_IPOPT_OPTIONS` (names as in the IPOPT manual, without
+        the ``ipopt.`` prefix).
+    coarse : bool, default False
+        Merge :data:`COARSE_IPOPT_OPTIONS` too (before ``ipopt_options``), for first polishes.
+    """
+
+    def __init__(
+        self, ipopt_options: Mapping[str, Any] | None = None, *, coarse: bool = False
+    ) -> None:
+        w = ca.SX.sym("w", 7)
+        x, offset = w[:6], w[6]
+        p = ca.SX.sym("p", N_PARAMETERS)
+        bounds = np.concatenate([[0], np.cumsum(_SIZES)])
+        g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, scale = (
+            p[int(bounds[i]) : int(bounds[i + 1])] for i in range(len(_SIZES))
+        )
+        g_mat = ca.reshape(g_mat, LIFTED_SIZE, LIFTED_SIZE)
+        a_mat = ca.reshape(a_mat, 6, 6)
+        dz = ca.vertcat(1, _monomials(x[:3]), _monomials(x[3:])) - z0
+        dy = x - y0
+        gyro = c_g + 2.0 * ca.dot(b_g, dz) + ca.dot(dz, ca.mtimes(g_mat, dz))
+        acc = c_a + 2.0 * ca.dot(b_a, dy) + ca.dot(dy, ca.mtimes(a_mat, dy))
+        acc = acc - 2.0 * offset * ca.dot(s_a, x) + offset**2 * w_a
+        objective = scale * (gyro + acc)
+        constraints = ca.vertcat(ca.dot(x[:3], x[:3]) - 1.0, ca.dot(x[3:], x[3:]) - 1.0)
+        merged = dict(DEFAULT_IPOPT_OPTIONS)
+        if coarse:
+            merged.update(COARSE_IPOPT_OPTIONS)
+        merged.update(dict(ipopt_options or {}))
+        opts = {"ipopt": merged, "print_time": False, "error_on_fail": False}
+        try:
+            self._solver = ca.nlpsol(
+                "hinge_axis", "ipopt", {"x": w, "p": p, "f": objective, "g": constraints}, opts
+            )
+        except RuntimeError as exc:
+            raise OptionsError(f"IPOPT rejected the options {dict(ipopt_options or {})}: {exc}") from None
+        self.ipopt_options: Mapping[str, Any] = merged
+
+    def solve(
+        self, moments: Moments, j1: np.ndarray, j2: np.ndarray, *, max_offset_m_s2: float = 0.0
+    ) -> NLPSolution:
+        """Polish the start (j1, j2) to a local minimum of the objective.
+
+        Parameters
+        ----------
+        moments : Moments
+            The trial's moment matrices (weights fixed).
+        j1, j2 : ndarray, shape (3,)
+            Start values (unit vectors).
+        max_offset_m_s2 : float, default 0
+            Bound on the free constant offset of the accelerometer residual, m/s^2.
+        """
+        c0 = moments.best_offset(j1, j2, max_offset_m_s2)
+        scale = 1.0 / max(float(moments.n_samples), abs(moments.cost(j1, j2, c0)))
+        params = np.concatenate([moments.parameter_vector(), [scale]])
+        x0 = np.concatenate([j1, j2, [c0]])
+        lbx = np.concatenate([np.full(6, -np.inf), [-max_offset_m_s2]])
+        ubx = np.concatenate([np.full(6, np.inf), [max_offset_m_s2]])
+        try:
+            sol = self._solver(x0=x0, p=params, lbg=0.0, ubg=0.0, lbx=lbx, ubx=ubx)
+        except RuntimeError as exc:
+            logger.warning("IPOPT raised: %s", exc)
+            return NLPSolution(j1, j2, c0, moments.cost(j1, j2, c0), False, f"exception: {exc}", 0, {})
+        stats = dict(self._solver.stats())
+        x = np.asarray(sol["x"]).ravel()
+        j1_out = x[:3] / np.linalg.norm(x[:3])
+        j2_out = x[3:6] / np.linalg.norm(x[3:6])
+        offset = float(np.clip(x[6], -max_offset_m_s2, max_offset_m_s2))
+        status = str(stats.get("return_status", "unknown"))
+        success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        iterations = int(stats.get("iter_count", 0))
+        cost = moments.cost(j1_out, j2_out, offset)
+        return NLPSolution(j1_out, j2_out, offset, cost, success, status, iterations, stats)

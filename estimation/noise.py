@@ -1,0 +1,140 @@
+"""The sensor noise model and the residual variances it implies (THEORY.md sections 2 and 6).
+
+Every residual weight in hingeaxis is ``1 / variance`` with the variance propagated from this model,
+so the objective is a chi-square-like sum: about one unit per sample at the truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from estimation.exceptions import OptionsError
+from estimation.trial import GRAVITY_M_S2
+
+
+def _check_positive(owner: str, name: str, value: float, *, allow_zero: bool = False) -> None:
+    ok = np.isfinite(value) and (value >= 0.0 if allow_zero else value > 0.0)
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise OptionsError(f"{owner}.{name} must be finite and {bound}; got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class NoiseModel:
+    """White-noise model of both IMUs and the bound on unmodelled accelerations.
+
+    Defaults describe a typical consumer MEMS IMU sampled at 50-200 Hz.
+
+    Parameters
+    ----------
+    gyr_noise_rad_s : float, default 0.005
+        Standard deviation of the gyroscope white noise per sample and axis, rad/s (about 0.3 deg/s).
+    acc_noise_m_s2 : float, default 0.03
+        Standard deviation of the accelerometer white noise per sample and axis, m/s^2.
+    lever_arm_m : float, default 0.25
+        Typical distance of a sensor from the joint, m. It bounds the tangential and centripetal
+        acceleration ``|dw/dt x r + w x (w x r)| <= L (|dw/dt| + |w|^2)`` that breaks the
+        accelerometer constraint, and so down-weights accelerometer samples during fast motion.
+    acc_bias_m_s2 : float, default 0.1
+        Largest plausible accelerometer bias of one sensor, m/s^2. The accelerometer residual may carry a
+        constant offset up to ``2 * acc_bias_m_s2`` at no cost (a bounded nuisance parameter), so biases
+        neither tilt the axes nor fake a resolved sign pairing.
+    gyr_relative_error : float, default 0.0
+        Relative gyroscope error (scale factor, misalignment, non-rigid mounting), dimensionless; adds
+        ``(2 e |P w|^2)^2`` to the gyroscope residual variance of each sensor.
+
+    Notes
+    -----
+    The model leaves out gyroscope bias (removed separately from rest phases), accelerometer bias,
+    soft-tissue motion and timing errors.
+    """
+
+    gyr_noise_rad_s: float = 0.005
+    acc_noise_m_s2: float = 0.03
+    lever_arm_m: float = 0.25
+    acc_bias_m_s2: float = 0.1
+    gyr_relative_error: float = 0.0
+
+    @property
+    def max_acc_offset_m_s2(self) -> float:
+        """Bound on the constant offset of the accelerometer residual, ``2 * acc_bias_m_s2`` (m/s^2)."""
+        return 2.0 * self.acc_bias_m_s2
+
+    def __post_init__(self) -> None:
+        _check_positive("NoiseModel", "gyr_noise_rad_s", self.gyr_noise_rad_s)
+        _check_positive("NoiseModel", "acc_noise_m_s2", self.acc_noise_m_s2)
+        _check_positive("NoiseModel", "lever_arm_m", self.lever_arm_m, allow_zero=True)
+        _check_positive("NoiseModel", "acc_bias_m_s2", self.acc_bias_m_s2, allow_zero=True)
+        _check_positive("NoiseModel", "gyr_relative_error", self.gyr_relative_error, allow_zero=True)
+
+
+def gyro_residual_variance(
+    gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray, noise: NoiseModel
+) -> np.ndarray:
+    """Variance of the squared gyroscope residual at axes (j1, j2), rad^4/s^4, shape (N,).
+
+    ``r = |w1|^2 - (w1'j1)^2 - |w2|^2 + (w2'j2)^2`` has derivative ``2 P_i w_i`` with respect to
+    ``w_i`` (``P_i = I - j_i j_i'``), so to first order ``var r = 4 s^2 (|P1 w1|^2 + |P2 w2|^2)``;
+    the second-order term ``4 s^4`` per sensor keeps it positive where the rates vanish
+    (THEORY.md section 6, weighting).
+    """
+    s2 = noise.gyr_noise_rad_s**2
+    perp1 = np.einsum("ij,ij->i", gyr1, gyr1) - (gyr1 @ j1) ** 2
+    perp2 = np.einsum("ij,ij->i", gyr2, gyr2) - (gyr2 @ j2) ** 2
+    perp1 = np.maximum(perp1, 0.0)
+    perp2 = np.maximum(perp2, 0.0)
+    var = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2
+    if noise.gyr_relative_error > 0.0:
+        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (perp1**2 + perp2**2)
+    return var
+
+
+def gyro_prior_variance(gyr1: np.ndarray, gyr2: np.ndarray, noise: NoiseModel) -> np.ndarray:
+    """Axis-free start value of :func:`gyro_residual_variance` (shape (N,)).
+
+    Replaces ``|P_i w_i|^2`` by its average ``2/3 |w_i|^2`` over axes uniform on the sphere.
+    """
+    s2 = noise.gyr_noise_rad_s**2
+    perp1 = 2.0 / 3.0 * np.einsum("ij,ij->i", gyr1, gyr1)
+    perp2 = 2.0 / 3.0 * np.einsum("ij,ij->i", gyr2, gyr2)
+    var = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2
+    if noise.gyr_relative_error > 0.0:
+        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (perp1**2 + perp2**2)
+    return var
+
+
+def acc_residual_variance(
+    acc1: np.ndarray,
+    gyr1: np.ndarray,
+    dgyr1: np.ndarray,
+    acc2: np.ndarray,
+    gyr2: np.ndarray,
+    dgyr2: np.ndarray,
+    noise: NoiseModel,
+) -> np.ndarray:
+    """Variance of the accelerometer residual ``j1'a1 - j2'a2``, m^2/s^4, shape (N,).
+
+    White noise contributes ``2 s_a^2``; the unmodelled acceleration of each sensor contributes the
+    square of a bound on its magnitude: ``(|a_i| - g)^2`` (what the norm reveals) plus
+    ``L^2 (|dw_i/dt| + |w_i|^2)^2`` (tangential and centripetal terms at lever arm L). Samples where the
+    sensors accelerate are thereby down-weighted (Olsson et al. 2019; THEORY.md section 6).
+
+    Parameters
+    ----------
+    acc1, acc2 : ndarray, shape (N, 3)
+        Specific forces, m/s^2.
+    gyr1, gyr2 : ndarray, shape (N, 3)
+        Angular rates, rad/s.
+    dgyr1, dgyr2 : ndarray, shape (N, 3)
+        Angular accelerations, rad/s^2.
+    noise : NoiseModel
+    """
+    var = np.full(acc1.shape[0], 2.0 * noise.acc_noise_m_s2**2)
+    length2 = noise.lever_arm_m**2
+    for acc, gyr, dgyr in ((acc1, gyr1, dgyr1), (acc2, gyr2, dgyr2)):
+        dev = np.linalg.norm(acc, axis=1) - GRAVITY_M_S2
+        lever = np.linalg.norm(dgyr, axis=1) + np.einsum("ij,ij->i", gyr, gyr)
+        var += dev * dev + length2 * lever * lever
+    return var

@@ -1,0 +1,174 @@
+"""Options of the hinge-axis estimator: strict frozen dataclasses (a misspelt field raises)."""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from estimation.exceptions import OptionsError
+from estimation.noise import NoiseModel
+from estimation.preprocessing import RestDetectionOptions
+
+ROBUST_LOSSES = ("none", "huber", "cauchy")
+
+
+def _vector_or_none(owner: str, name: str, value: Any) -> tuple[float, float, float] | None:
+    if value is None:
+        return None
+    try:
+        array = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise OptionsError(f"{owner}.{name} must be None or 3 numbers; got {value!r}") from None
+    if array.shape != (3,) or not np.all(np.isfinite(array)):
+        raise OptionsError(f"{owner}.{name} must be None or 3 finite numbers; got {value!r}")
+    return tuple(float(v) for v in array)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class EstimationOptions:
+    """How :class:`estimation.HingeAxisProblem` weights, cleans and solves a trial.
+
+    Parameters
+    ----------
+    noise : NoiseModel
+        Sensor noise model; every residual weight is one over the variance it implies.
+    use_gyroscope : bool, default True
+        Include the gyroscope constraint.
+    use_accelerometer : bool, default True
+        Include the accelerometer constraint (needed to resolve the sign pairing).
+    remove_gyro_bias : bool, default True
+        Estimate each gyroscope's bias from the rest phases and subtract it.
+    gyr1_bias_rad_s, gyr2_bias_rad_s : sequence of 3 floats, optional
+        Known gyroscope biases in rad/s; when given they are subtracted instead of estimated.
+    rest_detection : RestDetectionOptions
+        Thresholds of the rest detector.
+    robust_loss : {"none", "huber", "cauchy"}, default "none"
+        Loss applied to the normalised residuals by iteratively reweighted least squares.
+    robust_scale : float, default 3.0
+        Scale of the robust loss in standard deviations of the normalised residual.
+    max_reweighting_iterations : int, default 4
+        Passes that re-evaluate the axis-dependent gyroscope variances (and robust weights) at the
+        current estimate and re-solve.
+    reweighting_tol_deg : float, default 1e-3
+        Stop reweighting when neither axis moves by more than this, degrees.
+    j1_hint : sequence of 3 floats, optional
+        Global sign convention: the returned j1 satisfies ``j1'j1_hint > 0``. Without a hint the
+        component of j1 with the largest magnitude is positive.
+    max_std_deg : float, default 10.0
+        Identifiability threshold: if the least-informed direction's Cramer-Rao standard deviation
+        exceeds this (degrees), the axes are reported ``"not_identifiable"``.
+    min_relative_rate_rad_s : float, default 0.1
+        The segments count as moving relative to each other (THEORY.md R1) only if the peak relative
+        rate left after fitting one constant rotation between the gyroscopes exceeds this, rad/s.
+    rank_rtol : float, default 1e-6
+        Relative eigenvalue tolerance of the numerical ranks (lifted system, information matrix).
+    sign_threshold : float, default 9.0
+        Least cost difference (in chi-square units, after scaling by the reduced chi-square when that
+        exceeds 1) between the two sign pairings for the pairing to count as resolved (9 = a
+        likelihood ratio of about 90:1).
+    grid_points : int, default 400
+        Points on the j1 hemisphere of the global grid search (j2 gets twice as many on the sphere); run
+        when the lifted system is rank deficient.
+    ipopt_options : mapping, optional
+        Extra IPOPT options (e.g. ``{"max_iter": 500}``), merged over the silent defaults of
+        :data:`estimation.nlp.DEFAULT_IPOPT_OPTIONS`.
+    """
+
+    noise: NoiseModel = dataclasses.field(default_factory=NoiseModel)
+    use_gyroscope: bool = True
+    use_accelerometer: bool = True
+    remove_gyro_bias: bool = True
+    gyr1_bias_rad_s: tuple[float, float, float] | None = None
+    gyr2_bias_rad_s: tuple[float, float, float] | None = None
+    rest_detection: RestDetectionOptions = dataclasses.field(default_factory=RestDetectionOptions)
+    robust_loss: str = "none"
+    robust_scale: float = 3.0
+    max_reweighting_iterations: int = 4
+    reweighting_tol_deg: float = 1e-3
+    j1_hint: tuple[float, float, float] | None = None
+    max_std_deg: float = 10.0
+    min_relative_rate_rad_s: float = 0.1
+    rank_rtol: float = 1e-6
+    sign_threshold: float = 9.0
+    grid_points: int = 400
+    ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        owner = "EstimationOptions"
+        if not isinstance(self.noise, NoiseModel):
+            raise OptionsError(f"{owner}.noise must be a NoiseModel; got {type(self.noise).__name__}")
+        if not isinstance(self.rest_detection, RestDetectionOptions):
+            raise OptionsError(
+                f"{owner}.rest_detection must be a RestDetectionOptions; got {type(self.rest_detection).__name__}"
+            )
+        for name in ("use_gyroscope", "use_accelerometer", "remove_gyro_bias"):
+            if not isinstance(getattr(self, name), bool):
+                raise OptionsError(f"{owner}.{name} must be True or False; got {getattr(self, name)!r}")
+        if not (self.use_gyroscope or self.use_accelerometer):
+            raise OptionsError(f"{owner}: use_gyroscope and use_accelerometer cannot both be False")
+        for name in ("gyr1_bias_rad_s", "gyr2_bias_rad_s", "j1_hint"):
+            object.__setattr__(self, name, _vector_or_none(owner, name, getattr(self, name)))
+        if self.j1_hint is not None and np.linalg.norm(self.j1_hint) == 0.0:
+            raise OptionsError(f"{owner}.j1_hint must be a non-zero vector; got {self.j1_hint}")
+        if self.robust_loss not in ROBUST_LOSSES:
+            raise OptionsError(f"{owner}.robust_loss must be one of {ROBUST_LOSSES}; got {self.robust_loss!r}")
+        positive = (
+            "robust_scale", "reweighting_tol_deg", "max_std_deg", "rank_rtol", "sign_threshold",
+            "min_relative_rate_rad_s",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise OptionsError(f"{owner}.{name} must be a finite number > 0; got {value!r}")
+        for name, low in (("max_reweighting_iterations", 0), ("grid_points", 20)):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
+                raise OptionsError(f"{owner}.{name} must be an integer >= {low}; got {value!r}")
+        if not isinstance(self.ipopt_options, Mapping):
+            raise OptionsError(f"{owner}.ipopt_options must be a mapping; got {self.ipopt_options!r}")
+        object.__setattr__(self, "ipopt_options", MappingProxyType(dict(self.ipopt_options)))
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> EstimationOptions:
+        """Build options from a mapping (e.g. parsed JSON); nested ``noise`` and ``rest_detection`` may be dicts.
+
+        Raises
+        ------
+        OptionsError
+            For an unknown key, naming the closest valid one.
+        """
+        values = dict(values)
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in values:
+            if key not in known:
+                close = difflib.get_close_matches(key, sorted(known), n=1)
+                hint = f"; did you mean {close[0]!r}?" if close else ""
+                raise OptionsError(f"EstimationOptions has no option {key!r}{hint} Valid: {sorted(known)}")
+        for key, kind in (("noise", NoiseModel), ("rest_detection", RestDetectionOptions)):
+            if isinstance(values.get(key), Mapping):
+                sub = dict(values[key])
+                sub_known = {f.name for f in dataclasses.fields(kind)}
+                unknown = sorted(set(sub) - sub_known)
+                if unknown:
+                    raise OptionsError(f"{kind.__name__} has no option(s) {unknown}; valid: {sorted(sub_known)}")
+                values[key] = kind(**sub)
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The options as plain JSON-serialisable values."""
+        out: dict[str, Any] = {}
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if dataclasses.is_dataclass(value):
+                value = dataclasses.asdict(value)
+            elif isinstance(value, Mapping):
+                value = dict(value)
+            elif isinstance(value, tuple):
+                value = list(value)
+            out[field.name] = value
+        return out

@@ -1,0 +1,383 @@
+"""The hinge-axis problem: built once, solved for any number of trials.
+
+Algorithm (THEORY.md sections 3 and 6):
+
+1. Remove gyroscope biases (from rest phases, or as given).
+2. Build per-sample features once and the moment matrices under noise-model weights: the gyroscope
+   variance starts axis-free; each accelerometer sample is down-weighted by the bound on its
+   unmodelled acceleration.
+3. Start values with no initial guess: the closed-form lifted gyroscope solution with the sign pairing
+   the accelerometer prefers, the accelerometer kernel, and, when the lifted system is rank deficient,
+   the best distinct points of a deterministic global grid over both spheres.
+4. Polish each start with IPOPT on the CasADi NLP and keep the lowest cost.
+5. Re-evaluate the axis-dependent gyroscope variances (and robust weights) at the estimate, rebuild the
+   moments, re-polish; repeat until the axes stop moving.
+6. Polish the other sign pairing ``(j1, -j2)``; keep whichever costs less.
+7. Decide the verdict from the tangent-space information and the sign-pairing cost gap
+   (:func:`estimation.verdict.decide`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from estimation.exceptions import HingeAxisError, SolverError
+from estimation.excitation import RelativeMotion, relative_motion
+from estimation.geometry import axis_angle_deg, vector_angle_deg
+from estimation.information import tangent_information
+from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
+from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
+from estimation.nlp import AxisNLP, NLPSolution
+from estimation.noise import acc_residual_variance, gyro_prior_variance, gyro_residual_variance
+from estimation.options import EstimationOptions
+from estimation.preprocessing import angular_acceleration, estimate_gyro_bias
+from estimation.result import AxisEstimate, SignCandidate
+from estimation.trial import Trial
+from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, decide, probe_flatness
+
+logger = logging.getLogger(__name__)
+
+#: Two solutions closer than this (degrees, on both axes) are the same start.
+DISTINCT_DEG = 15.0
+
+#: Most grid points polished in addition to the closed-form starts.
+MAX_GRID_STARTS = 3
+
+#: The lifted solution is trusted as a start only if its matrices are this close to rank one.
+MAX_LIFTED_RANK1_RATIO = 0.2
+
+
+def _pair_distance_deg(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """Distance between two axis pairs up to a common sign flip, degrees (sign pairing matters)."""
+    return min(
+        max(vector_angle_deg(a[0], s * b[0]), vector_angle_deg(a[1], s * b[1])) for s in (1.0, -1.0)
+    )
+
+
+def _sign_convention(j1: np.ndarray, hint: tuple[float, float, float] | None) -> float:
+    """+1 or -1 so that ``sign * j1`` follows the hint, else has its largest-magnitude component positive."""
+    if hint is not None:
+        return 1.0 if float(j1 @ np.asarray(hint)) >= 0.0 else -1.0
+    return 1.0 if j1[int(np.argmax(np.abs(j1)))] >= 0.0 else -1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class _TrialData:
+    """One trial prepared for the solver: features, accelerometer variances and the removed biases."""
+
+    features: Features
+    acc_variance: np.ndarray
+    bias1: np.ndarray | None
+    bias2: np.ndarray | None
+    bias_source: str
+    rest_s: float
+
+
+def _robust_weights(normalised: np.ndarray, loss: str, scale: float) -> np.ndarray:
+    u = np.abs(normalised) / scale
+    if loss == "huber":
+        return np.where(u <= 1.0, 1.0, 1.0 / np.maximum(u, 1.0))
+    if loss == "cauchy":
+        return 1.0 / (1.0 + u * u)
+    return np.ones_like(u)
+
+
+class HingeAxisProblem:
+    """Hinge-axis identification problem: the CasADi/IPOPT solver is built once and reused.
+
+    Parameters
+    ----------
+    options : EstimationOptions, optional
+        Weighting, preprocessing and solver settings.
+
+    Examples
+    --------
+    >>> from design import simulate_named
+    >>> from estimation import HingeAxisProblem
+    >>> problem = HingeAxisProblem()
+    >>> estimate = problem.solve(simulate_named("sequential_tilted", seed=1).trial)
+    >>> estimate.identifiability
+    'unique'
+    """
+
+    def __init__(self, options: EstimationOptions | None = None) -> None:
+        if options is None:
+            options = EstimationOptions()
+        if not isinstance(options, EstimationOptions):
+            raise HingeAxisError(f"options must be an EstimationOptions; got {type(options).__name__}")
+        self.options = options
+        self._coarse_nlp = AxisNLP(options.ipopt_options, coarse=True)
+        self._nlp = AxisNLP(options.ipopt_options)
+        self._max_offset = options.noise.max_acc_offset_m_s2 if options.use_accelerometer else 0.0
+        self._grid1 = fibonacci_sphere(options.grid_points, hemisphere=True)
+        self._grid2 = fibonacci_sphere(2 * options.grid_points)
+
+    # ------------------------------------------------------------------ preprocessing
+    def _biases(self, trial: Trial) -> tuple[np.ndarray | None, np.ndarray | None, str, float]:
+        opts = self.options
+        if opts.gyr1_bias_rad_s is not None or opts.gyr2_bias_rad_s is not None:
+            b1 = np.asarray(opts.gyr1_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
+            b2 = np.asarray(opts.gyr2_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
+            return b1, b2, "given", 0.0
+        if not opts.remove_gyro_bias:
+            return None, None, "none", 0.0
+        b1, b2, rest = estimate_gyro_bias(trial, opts.rest_detection)
+        rest_s = float(rest.sum() / trial.sampling_rate_hz)
+        if b1 is None:
+            return None, None, "none", rest_s
+        return b1, b2, "rest", rest_s
+
+    def _weights(
+        self, data: _TrialData, j: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per-sample weights ``1 / variance`` (times robust factors) at the axes ``j`` (None: axis-free)."""
+        opts = self.options
+        features = data.features
+        n = features.n_samples
+        if not opts.use_gyroscope:
+            gyro_var = np.full(n, np.inf)
+        elif j is None:
+            gyro_var = gyro_prior_variance(features.gyr1.T, features.gyr2.T, opts.noise)
+        else:
+            gyro_var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j[0], j[1], opts.noise)
+        gyro_w = 1.0 / gyro_var
+        acc_w = 1.0 / data.acc_variance if opts.use_accelerometer else np.zeros(n)
+        robust_gyro = np.ones(n)
+        robust_acc = np.ones(n)
+        if j is not None and opts.robust_loss != "none":
+            r_gyro, r_acc = features.residuals(j[0], j[1])
+            robust_gyro = _robust_weights(r_gyro * np.sqrt(gyro_w), opts.robust_loss, opts.robust_scale)
+            robust_acc = _robust_weights(r_acc * np.sqrt(acc_w), opts.robust_loss, opts.robust_scale)
+        return gyro_w * robust_gyro, acc_w * robust_acc, robust_gyro, robust_acc
+
+    def _exact_cost(
+        self, data: _TrialData, robust_gyro: np.ndarray, robust_acc: np.ndarray
+    ) -> Callable[[np.ndarray, np.ndarray], float]:
+        """The objective with the gyroscope variances evaluated at the axes themselves (O(N) per call)."""
+        opts = self.options
+        features = data.features
+        acc_w = robust_acc / data.acc_variance if opts.use_accelerometer else np.zeros(features.n_samples)
+        acc_w_sum = max(float(acc_w.sum()), np.finfo(float).tiny)
+        max_offset = self._max_offset
+
+        def cost(j1: np.ndarray, j2: np.ndarray) -> float:
+            r_gyro, r_acc = features.residuals(j1, j2)
+            offset = float(np.clip(np.dot(acc_w, r_acc) / acc_w_sum, -max_offset, max_offset))
+            r_acc = r_acc - offset
+            total = float(np.sum(acc_w * r_acc * r_acc))
+            if opts.use_gyroscope:
+                var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, opts.noise)
+                total += float(np.sum(robust_gyro * r_gyro * r_gyro / var))
+            return total
+
+        return cost
+
+    # ------------------------------------------------------------------ starts
+    def _starts(self, moments: Moments) -> tuple[list[tuple[np.ndarray, np.ndarray]], int, float]:
+        opts = self.options
+        starts: list[tuple[np.ndarray, np.ndarray]] = []
+        lifted_rank, rank1_ratio = 0, 1.0
+        if opts.use_gyroscope:
+            lifted = lifted_gyro_solution(moments, rank_rtol=opts.rank_rtol)
+            lifted_rank, rank1_ratio = lifted.rank, lifted.rank1_ratio
+            pairings = [(lifted.j1, lifted.j2), (lifted.j1, -lifted.j2)]
+            starts.append(min(pairings, key=lambda p: moments.profiled_cost(*p, self._max_offset)))
+        if opts.use_accelerometer:
+            kernel = acc_kernel_solution(moments)
+            if kernel is not None:
+                candidate = (kernel[0], kernel[1])
+                if all(_pair_distance_deg(candidate, s) > DISTINCT_DEG for s in starts):
+                    starts.append(candidate)
+        need_grid = lifted_rank < 10 or rank1_ratio > MAX_LIFTED_RANK1_RATIO or not opts.use_gyroscope
+        if need_grid:
+            costs = grid_costs(moments, self._grid1, self._grid2)
+            order = np.argsort(costs, axis=None)
+            added = 0
+            for flat in order[: 50 * MAX_GRID_STARTS]:
+                i, k = np.unravel_index(flat, costs.shape)
+                candidate = (self._grid1[i], self._grid2[k])
+                if all(_pair_distance_deg(candidate, s) > DISTINCT_DEG for s in starts):
+                    starts.append(candidate)
+                    added += 1
+                    if added == MAX_GRID_STARTS:
+                        break
+            logger.debug("lifted rank %d, rank-one ratio %.3g: %d grid starts added", lifted_rank, rank1_ratio, added)
+        return starts, lifted_rank, rank1_ratio
+
+    def _polish(
+        self, moments: Moments, start: tuple[np.ndarray, np.ndarray], log: list, *, coarse: bool = False
+    ) -> NLPSolution:
+        nlp = self._coarse_nlp if coarse else self._nlp
+        sol = nlp.solve(moments, start[0], start[1], max_offset_m_s2=self._max_offset)
+        log.append(sol)
+        return sol
+
+    # ------------------------------------------------------------------ main
+    def _prepare(self, trial: Trial) -> _TrialData:
+        opts = self.options
+        bias1, bias2, bias_source, rest_s = self._biases(trial)
+        gyr1 = trial.gyr1 if bias1 is None else trial.gyr1 - bias1
+        gyr2 = trial.gyr2 if bias2 is None else trial.gyr2 - bias2
+        rate = trial.sampling_rate_hz
+        acc_variance = acc_residual_variance(
+            trial.acc1, gyr1, angular_acceleration(gyr1, rate),
+            trial.acc2, gyr2, angular_acceleration(gyr2, rate), opts.noise,
+        )
+        features = Features.from_signals(gyr1, gyr2, trial.acc1, trial.acc2)
+        return _TrialData(features, acc_variance, bias1, bias2, bias_source, rest_s)
+
+    def solve(self, trial: Trial) -> AxisEstimate:
+        """Estimate the hinge axes of one trial.
+
+        Parameters
+        ----------
+        trial : Trial
+            Raw data of the two IMUs (SI units).
+
+        Returns
+        -------
+        AxisEstimate
+            The axes, the verdict with its evidence, fit quality and solver report. Solver failure is
+            reported in ``success``/``status``/``message``, not raised.
+
+        Raises
+        ------
+        HingeAxisError
+            If ``trial`` is not a :class:`Trial`.
+        SolverError
+            If no start produced a finite solution.
+        """
+        if not isinstance(trial, Trial):
+            raise HingeAxisError(f"solve() needs an estimation.Trial; got {type(trial).__name__}")
+        started = time.perf_counter()
+        opts = self.options
+        data = self._prepare(trial)
+        moments = accumulate_moments(data.features, *self._weights(data, None)[:2])
+        solves: list[NLPSolution] = []
+        starts, lifted_rank, _ = self._starts(moments)
+        polished = [self._polish(moments, s, solves, coarse=True) for s in starts]
+        finite = [p for p in polished if np.isfinite(p.cost)]
+        if not finite:
+            raise SolverError(f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}")
+        best = min(finite, key=lambda p: p.cost)
+        weights = self._weights(data, (best.j1, best.j2))
+        for iteration in range(opts.max_reweighting_iterations):
+            moments = accumulate_moments(data.features, weights[0], weights[1], (best.j1, best.j2))
+            new = self._polish(moments, (best.j1, best.j2), solves)
+            moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
+            best = new
+            weights = self._weights(data, (best.j1, best.j2))
+            logger.debug("reweighting pass %d moved the axes by %.3g deg", iteration + 1, moved)
+            if moved < opts.reweighting_tol_deg:
+                break
+        alternative = self._alternative(moments, best, solves)
+        if alternative.cost < best.cost:
+            best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
+        exact_cost = self._exact_cost(data, weights[2], weights[3])
+        motion = relative_motion(data.features.gyr1.T, data.features.gyr2.T, trial.sampling_rate_hz)
+        return self._result(
+            trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
+        )
+
+    def _alternative(self, moments: Moments, best: NLPSolution, solves: list[NLPSolution]) -> NLPSolution:
+        """The other sign pairing: (j1, -j2) polished, or left where it is if the polish runs back to best.
+
+        The gyroscope cost is blind to the pairing, so the flip has the same gyroscope cost; a polish that
+        slides back into the chosen solution means the flip has no basin of its own, and its cost at the
+        flip itself measures how clearly the accelerometer rejects it.
+        """
+        flip = (best.j1, -best.j2)
+        polished = self._polish(moments, flip, solves)
+        if _pair_distance_deg((polished.j1, polished.j2), flip) < DISTINCT_DEG:
+            return polished
+        offset = moments.best_offset(*flip, self._max_offset)
+        return dataclasses.replace(
+            polished, j1=flip[0], j2=flip[1], offset_m_s2=offset, cost=moments.cost(*flip, offset)
+        )
+
+    def _result(
+        self,
+        trial: Trial,
+        data: _TrialData,
+        moments: Moments,
+        best: NLPSolution,
+        alternative: NLPSolution,
+        solves: list[NLPSolution],
+        lifted_rank: int,
+        exact_cost: Callable[[np.ndarray, np.ndarray], float],
+        motion: RelativeMotion,
+        started: float,
+    ) -> AxisEstimate:
+        opts = self.options
+        sign = _sign_convention(best.j1, opts.j1_hint)
+        alt_sign = _sign_convention(alternative.j1, opts.j1_hint)
+        j1, j2 = sign * best.j1, sign * best.j2
+        alt1, alt2 = alt_sign * alternative.j1, alt_sign * alternative.j2
+        n = data.features.n_samples
+        reduced = best.cost / max(1, n - 4)
+        inflation = max(1.0, reduced)
+        offset_free = abs(best.offset_m_s2) < 0.999 * self._max_offset
+        info = tangent_information(moments, j1, j2, offset_m_s2=best.offset_m_s2, offset_free=offset_free)
+        rises, ratios = probe_flatness(exact_cost, j1, j2, info)
+        sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
+        verdict, evidence, reasons = decide(
+            info, probe_rises=rises, flatness_ratios=ratios, lifted_rank=lifted_rank, sign_cost_gap=sign_gap,
+            relative_rate_rad_s=motion.peak_relative_rate_rad_s,
+            min_relative_rate_rad_s=opts.min_relative_rate_rad_s,
+            reduced_chi_square=reduced, max_std_deg=opts.max_std_deg, sign_threshold=opts.sign_threshold,
+            rank_rtol=opts.rank_rtol,
+        )
+        stds = info.axis_std_deg() if verdict != NOT_IDENTIFIABLE else None
+        if stds is not None:
+            stds = (stds[0] * np.sqrt(inflation), stds[1] * np.sqrt(inflation))
+        p1, p2 = data.features.rate_components(j1, j2)
+        gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
+        _, r_acc = data.features.residuals(j1, j2)
+        acc_rms = float(np.sqrt(np.mean(r_acc**2)))
+        success = best.success and alternative.success
+        message = {
+            UNIQUE: "hinge axes identified uniquely",
+            UP_TO_SIGN: "hinge axes identified up to the sign pairing; the other pairing is in `alternative`",
+            NOT_IDENTIFIABLE: "the motion does not identify the hinge axes; see `reasons`",
+        }[verdict]
+        if not success:
+            message = f"IPOPT did not converge ({best.status}); the estimate may be inaccurate. " + message
+            logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
+        if verdict == NOT_IDENTIFIABLE:
+            logger.warning("hinge axes not identifiable: %s", reasons[0])
+        return AxisEstimate(
+            j1=j1, j2=j2, identifiability=verdict, evidence=evidence, reasons=reasons,
+            alternative=SignCandidate(alt1, alt2, alternative.cost) if verdict == UP_TO_SIGN else None,
+            success=success, status=best.status, message=message, cost=best.cost,
+            gyr_rms_rad_s=gyr_rms, acc_rms_m_s2=acc_rms,
+            j1_std_deg=None if stds is None else float(stds[0]),
+            j2_std_deg=None if stds is None else float(stds[1]),
+            fisher=info.fisher, iterations=sum(s.iterations for s in solves), n_solves=len(solves),
+            wall_time_s=time.perf_counter() - started, gyr1_bias_rad_s=data.bias1, gyr2_bias_rad_s=data.bias2,
+            bias_source=data.bias_source, rest_s=data.rest_s, acc_offset_m_s2=best.offset_m_s2,
+            n_samples=trial.n_samples, n_samples_used=n,
+            solver_stats=best.stats,
+        )
+
+
+def identify(trial: Trial, options: EstimationOptions | None = None) -> AxisEstimate:
+    """Estimate the hinge axes of one trial: ``HingeAxisProblem(options).solve(trial)``.
+
+    For many trials build one :class:`HingeAxisProblem` and call :meth:`~HingeAxisProblem.solve`
+    repeatedly: the solver is then built only once.
+
+    Parameters
+    ----------
+    trial : Trial
+    options : EstimationOptions, optional
+
+    Returns
+    -------
+    AxisEstimate
+    """
+    return HingeAxisProblem(options).solve(trial)

@@ -1,0 +1,199 @@
+"""The frozen result of a hinge-axis estimate."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from estimation.verdict import UP_TO_SIGN, Evidence
+
+
+@dataclasses.dataclass(frozen=True)
+class SignCandidate:
+    """The other sign pairing ``(j1, -j2)`` polished to its own local minimum.
+
+    Attributes
+    ----------
+    j1, j2 : ndarray, shape (3,)
+        Unit axes in the frames of IMU 1 and IMU 2.
+    cost : float
+        Its objective value (chi-square units).
+    """
+
+    j1: np.ndarray
+    j2: np.ndarray
+    cost: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-serialisable values."""
+        return {"j1": self.j1.tolist(), "j2": self.j2.tolist(), "cost": self.cost}
+
+
+def _vec(v: np.ndarray | None) -> list[float] | None:
+    return None if v is None else [float(x) for x in v]
+
+
+@dataclasses.dataclass(frozen=True)
+class AxisEstimate:
+    """Estimated hinge axes with the verdict, its evidence, fit quality and solver report.
+
+    Attributes
+    ----------
+    j1 : ndarray, shape (3,)
+        Unit axis in the frame of IMU 1.
+    j2 : ndarray, shape (3,)
+        Unit axis in the frame of IMU 2, pointing along the same physical direction as j1.
+    identifiability : {"unique", "up_to_sign", "not_identifiable"}
+        What the data determine (THEORY.md section 3).
+    evidence : Evidence
+        Numbers behind the verdict.
+    reasons : tuple of str
+        The verdict in plain words.
+    alternative : SignCandidate or None
+        The other sign pairing and its cost when the verdict is ``"up_to_sign"``.
+    success : bool
+        True when IPOPT converged on every polish of the final solution.
+    status : str
+        IPOPT's return status of the final polish.
+    message : str
+        One line for people.
+    cost : float
+        Objective at the solution (chi-square units: about one per sample when the noise model fits).
+    gyr_rms_rad_s : float
+        RMS of the gyroscope constraint ``|w1 x j1| - |w2 x j2|``, rad/s.
+    acc_rms_m_s2 : float
+        RMS of the accelerometer constraint ``j1'a1 - j2'a2``, m/s^2.
+    j1_std_deg, j2_std_deg : float or None
+        Cramer-Rao standard deviation of each axis' angle error, degrees; None when not identifiable.
+    fisher : ndarray, shape (4, 4)
+        Tangent-space information at the solution, rad^-2.
+    iterations : int
+        IPOPT iterations summed over all polishes.
+    n_solves : int
+        Number of IPOPT solves.
+    wall_time_s : float
+        Time spent in :meth:`HingeAxisProblem.solve`, s.
+    gyr1_bias_rad_s, gyr2_bias_rad_s : ndarray, shape (3,), or None
+        Gyroscope biases that were removed (None: none removed).
+    bias_source : str
+        ``"rest"`` (estimated from rest phases), ``"given"``, or ``"none"``.
+    rest_s : float
+        Duration of the detected rest phases, s.
+    acc_offset_m_s2 : float
+        Constant offset of the accelerometer residual absorbed as a bounded nuisance parameter
+        (accelerometer biases projected on the axis), m/s^2.
+    n_samples : int
+        Samples in the trial.
+    n_samples_used : int
+        Samples with non-zero weight in the final objective.
+    solver_stats : dict
+        CasADi's statistics of the final IPOPT solve.
+    """
+
+    j1: np.ndarray
+    j2: np.ndarray
+    identifiability: str
+    evidence: Evidence
+    reasons: tuple[str, ...]
+    alternative: SignCandidate | None
+    success: bool
+    status: str
+    message: str
+    cost: float
+    gyr_rms_rad_s: float
+    acc_rms_m_s2: float
+    j1_std_deg: float | None
+    j2_std_deg: float | None
+    fisher: np.ndarray
+    iterations: int
+    n_solves: int
+    wall_time_s: float
+    gyr1_bias_rad_s: np.ndarray | None
+    gyr2_bias_rad_s: np.ndarray | None
+    bias_source: str
+    rest_s: float
+    acc_offset_m_s2: float
+    n_samples: int
+    n_samples_used: int
+    solver_stats: dict = dataclasses.field(repr=False)
+
+    def summary(self) -> str:
+        """A short human-readable report."""
+        lines = [
+            "Hinge axis estimate",
+            f"  j1 (IMU 1 frame): [{self.j1[0]: .6f}, {self.j1[1]: .6f}, {self.j1[2]: .6f}]",
+            f"  j2 (IMU 2 frame): [{self.j2[0]: .6f}, {self.j2[1]: .6f}, {self.j2[2]: .6f}]",
+        ]
+        if self.j1_std_deg is not None and self.j2_std_deg is not None:
+            lines.append(f"  Cramer-Rao std: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg")
+        else:
+            lines.append("  Cramer-Rao std: not available (axes not identifiable)")
+        verdict_words = {
+            "unique": "unique",
+            "up_to_sign": "unique up to the sign pairing (j1, j2) vs (j1, -j2)",
+            "not_identifiable": "NOT identifiable from this motion",
+        }[self.identifiability]
+        lines.append(f"  Identifiability: {verdict_words}")
+        lines.extend(f"    - {reason}" for reason in self.reasons)
+        if self.identifiability == UP_TO_SIGN and self.alternative is not None:
+            a = self.alternative
+            lines.append(
+                f"  Other pairing: j1 [{a.j1[0]: .4f}, {a.j1[1]: .4f}, {a.j1[2]: .4f}], "
+                f"j2 [{a.j2[0]: .4f}, {a.j2[1]: .4f}, {a.j2[2]: .4f}] (cost {a.cost:.6g})"
+            )
+        lines.append(
+            f"  Residual RMS: gyroscope {self.gyr_rms_rad_s:.4g} rad/s, accelerometer {self.acc_rms_m_s2:.4g} m/s^2"
+        )
+        lines.append(
+            f"  Cost {self.cost:.6g} over {self.n_samples_used} of {self.n_samples} samples "
+            f"(reduced chi-square {self.evidence.reduced_chi_square:.3g})"
+        )
+        if self.gyr1_bias_rad_s is not None and self.gyr2_bias_rad_s is not None:
+            lines.append(
+                f"  Gyroscope bias removed ({self.bias_source}, {self.rest_s:.1f} s rest): "
+                f"{np.array2string(self.gyr1_bias_rad_s, precision=4)}, "
+                f"{np.array2string(self.gyr2_bias_rad_s, precision=4)} rad/s"
+            )
+        else:
+            lines.append("  Gyroscope bias: none removed")
+        lines.append(
+            f"  Solver: {self.status} ({'success' if self.success else 'FAILED'}), {self.n_solves} IPOPT solves, "
+            f"{self.iterations} iterations, {1e3 * self.wall_time_s:.1f} ms"
+        )
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as JSON-serialisable values (arrays become lists)."""
+        stats = {
+            k: v for k, v in self.solver_stats.items() if isinstance(v, (int, float, str, bool)) or v is None
+        }
+        return {
+            "j1": _vec(self.j1),
+            "j2": _vec(self.j2),
+            "identifiability": self.identifiability,
+            "evidence": self.evidence.to_dict(),
+            "reasons": list(self.reasons),
+            "alternative": None if self.alternative is None else self.alternative.to_dict(),
+            "success": self.success,
+            "status": self.status,
+            "message": self.message,
+            "cost": self.cost,
+            "gyr_rms_rad_s": self.gyr_rms_rad_s,
+            "acc_rms_m_s2": self.acc_rms_m_s2,
+            "j1_std_deg": self.j1_std_deg,
+            "j2_std_deg": self.j2_std_deg,
+            "fisher": self.fisher.tolist(),
+            "iterations": self.iterations,
+            "n_solves": self.n_solves,
+            "wall_time_s": self.wall_time_s,
+            "gyr1_bias_rad_s": _vec(self.gyr1_bias_rad_s),
+            "gyr2_bias_rad_s": _vec(self.gyr2_bias_rad_s),
+            "bias_source": self.bias_source,
+            "rest_s": self.rest_s,
+            "acc_offset_m_s2": self.acc_offset_m_s2,
+            "n_samples": self.n_samples,
+            "n_samples_used": self.n_samples_used,
+            "solver_stats": stats,
+        }

@@ -1,0 +1,237 @@
+"""The identifiability verdict from the problem's own information at the solution (THEORY.md R1-R4).
+
+One function decides; both :class:`estimation.AxisEstimate` and the analysis report call it, so the
+two can never disagree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from estimation.information import TangentInformation, geodesic_step
+
+UNIQUE = "unique"
+UP_TO_SIGN = "up_to_sign"
+NOT_IDENTIFIABLE = "not_identifiable"
+VERDICTS = (UNIQUE, UP_TO_SIGN, NOT_IDENTIFIABLE)
+
+#: Angle of the flatness probes along each eigen-direction of the information, degrees.
+PROBE_ANGLE_DEG = 30.0
+
+#: A direction is flat when the exact cost grows by less than this fraction of what the local
+#: curvature predicts at the probe angle ...
+FLAT_RATIO = 0.25
+
+#: ... or by less than this many chi-square units in absolute terms.
+FLAT_RISE = 25.0
+
+#: Above this ratio of probe rise to local prediction the local curvature is not representative.
+QUARTIC_RATIO = 10.0
+
+
+def probe_flatness(
+    exact_cost: Callable[[np.ndarray, np.ndarray], float],
+    j1: np.ndarray,
+    j2: np.ndarray,
+    info: TangentInformation,
+    *,
+    angle_deg: float = PROBE_ANGLE_DEG,
+) -> np.ndarray:
+    """Global check of the local curvature along each eigen-direction of the information.
+
+    Steps ``angle_deg`` both ways along each eigenvector (on the two spheres) and compares the mean
+    increase of the exact objective (variances re-evaluated at the probe; the mean of both sides cancels
+    any slope) with the increase the local information predicts, ``lambda * angle^2``. A genuinely curved direction gives a ratio near
+    one (or far above where the cost grows faster than quadratically, as at the gyroscope constraint's
+    kink); the valley of a non-identifiable motion, whose local curvature is only noise, gives a ratio
+    near zero.
+
+    Returns
+    -------
+    rises : ndarray, shape (4,)
+        Mean rise of the exact cost at the probes (chi-square units), one per eigenvalue (ascending).
+    ratios : ndarray, shape (4,)
+        ``rise / (lambda angle^2)``; ``inf`` where the eigenvalue is not positive.
+    """
+    base = exact_cost(j1, j2)
+    angle = np.radians(angle_deg)
+    rises = np.zeros(4)
+    ratios = np.full(4, np.inf)
+    for k in range(4):
+        direction = info.eigenvectors[:, k]
+        both = [exact_cost(*geodesic_step(j1, j2, info.basis, sign * direction, angle)) for sign in (1.0, -1.0)]
+        rises[k] = 0.5 * (both[0] + both[1]) - base
+        lam = float(info.eigenvalues[k])
+        if lam > 0.0:
+            ratios[k] = rises[k] / (lam * angle * angle)
+    return rises, ratios
+
+
+@dataclasses.dataclass(frozen=True)
+class Evidence:
+    """What the verdict rests on.
+
+    Attributes
+    ----------
+    fisher_eigenvalues : tuple of 4 floats
+        Eigenvalues of the tangent-space information, ascending, rad^-2.
+    information_rank : int
+        Eigenvalues above ``rank_rtol`` times the largest (4 = locally identifiable).
+    least_informed_std_deg : float or None
+        Cramer-Rao standard deviation along the least-informed direction, degrees (scaled by the reduced
+        chi-square when that exceeds 1); None when that direction carries no information.
+    least_informed_direction : tuple of 6 floats
+        That direction as ``[dj1, dj2]`` (unit norm).
+    condition_number : float or None
+        Largest over smallest eigenvalue; None when the smallest is not positive.
+    probe_rises : tuple of 4 floats
+        Rise of the exact cost at the flatness probes (:func:`probe_flatness`), chi-square units.
+    flatness_ratios : tuple of 4 floats
+        The rises over the local prediction; a direction is flat below ``FLAT_RATIO`` or when its rise
+        is below ``FLAT_RISE`` (times the reduced chi-square when that exceeds 1).
+    flat_directions : int
+        How many eigen-directions are flat.
+    lifted_rank : int
+        Rank of the lifted gyroscope system (10 = determines j1 j1', j2 j2' uniquely).
+    relative_rate_rad_s : float
+        Peak rate of rotation between the segments (:func:`estimation.excitation.relative_motion`), rad/s.
+    min_relative_rate_rad_s : float
+        Below this the segments count as one rigid body (R1).
+    sign_cost_gap : float or None
+        Cost of the other sign pairing minus the cost of the chosen one (chi-square units); None when the
+        accelerometer was not used.
+    reduced_chi_square : float
+        Cost per sample at the solution; about 1 when the noise model fits.
+    max_std_deg, sign_threshold : float
+        The thresholds applied.
+    """
+
+    fisher_eigenvalues: tuple[float, ...]
+    information_rank: int
+    least_informed_std_deg: float | None
+    least_informed_direction: tuple[float, ...]
+    condition_number: float | None
+    probe_rises: tuple[float, ...]
+    flatness_ratios: tuple[float, ...]
+    flat_directions: int
+    lifted_rank: int
+    relative_rate_rad_s: float
+    min_relative_rate_rad_s: float
+    sign_cost_gap: float | None
+    reduced_chi_square: float
+    max_std_deg: float
+    sign_threshold: float
+
+    def to_dict(self) -> dict:
+        """Plain JSON-serialisable values."""
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()}
+
+
+def decide(
+    info: TangentInformation,
+    *,
+    probe_rises: np.ndarray,
+    flatness_ratios: np.ndarray,
+    lifted_rank: int,
+    relative_rate_rad_s: float,
+    min_relative_rate_rad_s: float,
+    sign_cost_gap: float | None,
+    reduced_chi_square: float,
+    max_std_deg: float,
+    sign_threshold: float,
+    rank_rtol: float,
+) -> tuple[str, Evidence, tuple[str, ...]]:
+    """Decide ``"unique"``, ``"up_to_sign"`` or ``"not_identifiable"`` and say why.
+
+    Rules, in order:
+
+    0. not identifiable if the segments did not rotate relative to each other (R1);
+    1. not identifiable if the information matrix has rank below 4 (``rank_rtol``), a direction is
+       flat under the global probe (:func:`probe_flatness`), or the least-informed direction's
+       standard deviation exceeds ``max_std_deg`` (R1, R4 with a constant rate ratio: a flat valley of
+       the cost);
+    2. up to sign if the two sign pairings' costs differ by less than ``sign_threshold`` (chi-square
+       units, scaled by the reduced chi-square when that exceeds 1): the accelerometer cannot tell
+       (j1, j2) from (j1, -j2), as when the axis stays horizontal (R3, R4);
+    3. unique otherwise.
+
+    Returns
+    -------
+    verdict : str
+    evidence : Evidence
+    reasons : tuple of str
+        Plain-language reasons.
+    """
+    evals = info.eigenvalues
+    top = float(evals[-1])
+    rises = np.asarray(probe_rises, dtype=np.float64)
+    inflation = max(1.0, reduced_chi_square)
+    flat = (np.asarray(flatness_ratios, dtype=np.float64) < FLAT_RATIO) | (rises < FLAT_RISE * inflation)
+    angle = np.radians(PROBE_ANGLE_DEG)
+    # Where the cost rises far more than the local curvature predicts (the quartic floor of
+    # noise-free data at the gyroscope constraint's kink, where the curvature vanishes), the probe's
+    # secant curvature stands in for the local one.
+    secant = np.maximum(rises, 0.0) / angle**2
+    effective = np.where(np.asarray(flatness_ratios) > QUARTIC_RATIO, secant, evals)
+    effective = np.where(flat, 0.0, effective)
+    top = float(max(top, effective.max()))
+    rank = int(np.sum(effective > rank_rtol * max(top, np.finfo(float).tiny)))
+    smallest = float(effective.min())
+    std_deg = float(np.degrees(np.sqrt(inflation / smallest))) if smallest > 0.0 else None
+    condition = top / smallest if smallest > 0.0 else None
+    direction = info.least_informed_direction()
+    evidence = Evidence(
+        fisher_eigenvalues=tuple(float(v) for v in evals),
+        information_rank=rank,
+        least_informed_std_deg=std_deg,
+        least_informed_direction=tuple(float(v) for v in direction),
+        condition_number=condition,
+        probe_rises=tuple(float(v) for v in rises),
+        flatness_ratios=tuple(float(v) for v in flatness_ratios),
+        flat_directions=int(flat.sum()),
+        lifted_rank=int(lifted_rank),
+        relative_rate_rad_s=float(relative_rate_rad_s),
+        min_relative_rate_rad_s=float(min_relative_rate_rad_s),
+        sign_cost_gap=None if sign_cost_gap is None else float(sign_cost_gap),
+        reduced_chi_square=float(reduced_chi_square),
+        max_std_deg=float(max_std_deg),
+        sign_threshold=float(sign_threshold),
+    )
+    if relative_rate_rad_s < min_relative_rate_rad_s:
+        reasons = (
+            f"the segments did not move relative to each other: after fitting one constant rotation between "
+            f"the gyroscopes the peak relative rate is {relative_rate_rad_s:.3g} rad/s, below "
+            f"{min_relative_rate_rad_s:g} rad/s (THEORY R1): every axis fits a joint that does not bend",
+        )
+        return NOT_IDENTIFIABLE, evidence, reasons
+    if rank < 4:
+        reasons = (
+            f"the cost is flat along {4 - rank} combination(s) of the axes (information rank {rank} of 4; "
+            f"a {PROBE_ANGLE_DEG:g} deg step along them leaves the fit unchanged): many axis pairs explain "
+            "the data equally well",
+        )
+        return NOT_IDENTIFIABLE, evidence, reasons
+    if std_deg is None or std_deg > max_std_deg:
+        shown = "no information" if std_deg is None else f"a standard deviation of {std_deg:.3g} deg"
+        reasons = (
+            f"the motion barely informs one combination of the axes: the least-informed direction has "
+            f"{shown}, above the {max_std_deg:g} deg limit",
+        )
+        return NOT_IDENTIFIABLE, evidence, reasons
+    if sign_cost_gap is None or sign_cost_gap / inflation < sign_threshold:
+        gap = "not evaluated (no accelerometer)" if sign_cost_gap is None else f"{sign_cost_gap:.3g}"
+        reasons = (
+            f"the axes are locally well determined (least-informed direction {std_deg:.3g} deg), but the "
+            f"two sign pairings (j1, j2) and (j1, -j2) fit almost equally well (cost difference {gap}, "
+            f"below {sign_threshold:g}): the accelerometer does not separate them, as when the axis "
+            "stays horizontal",
+        )
+        return UP_TO_SIGN, evidence, reasons
+    reasons = (
+        f"one distinct minimum: the least-informed direction is known to {std_deg:.3g} deg and the other "
+        f"sign pairing costs {sign_cost_gap:.3g} more (threshold {sign_threshold:g})",
+    )
+    return UNIQUE, evidence, reasons
