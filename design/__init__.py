@@ -1,3 +1,53 @@
 """hingeaxis design: the simulator, motion primitives, calibration protocols and the CLI."""
 
-__all__: list[str] = []
+from design.motions import (
+    JOINT_AXIS_SEGMENT,
+    MOTIONS,
+    Motion,
+    MotionState,
+    fast,
+    fixed,
+    horizontal_plane_sequential,
+    list_motions,
+    make_motion,
+    random_3d,
+    sequential_tilted,
+    static_poses,
+    vertical_plane,
+)
+from design.simulator import (
+    CleanSignals,
+    GroundTruth,
+    Mounting,
+    SensorModel,
+    Simulation,
+    forward_model,
+    random_mounting,
+    simulate,
+    simulate_named,
+)
+
+__all__ = [
+    "JOINT_AXIS_SEGMENT",
+    "MOTIONS",
+    "CleanSignals",
+    "GroundTruth",
+    "Motion",
+    "MotionState",
+    "Mounting",
+    "SensorModel",
+    "Simulation",
+    "fast",
+    "fixed",
+    "forward_model",
+    "horizontal_plane_sequential",
+    "list_motions",
+    "make_motion",
+    "random_3d",
+    "random_mounting",
+    "sequential_tilted",
+    "simulate",
+    "simulate_named",
+    "static_poses",
+    "vertical_plane",
+]

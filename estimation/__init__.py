@@ -11,17 +11,56 @@ from estimation.exceptions import (
     TrialFormatError,
     UnitError,
 )
+from estimation.formats import (
+    CSV_COLUMNS,
+    read_csv,
+    read_npz,
+    read_trial,
+    read_truth,
+    truth_path,
+    write_csv,
+    write_npz,
+    write_trial,
+    write_truth,
+)
+from estimation.noise import NoiseModel
+from estimation.options import EstimationOptions
+from estimation.preprocessing import RestDetectionOptions
+from estimation.problem import HingeAxisProblem, identify
+from estimation.result import AxisEstimate, SignCandidate
 from estimation.trial import Trial
+from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, Evidence
 
 __all__ = [
+    "CSV_COLUMNS",
+    "NOT_IDENTIFIABLE",
+    "UNIQUE",
+    "UP_TO_SIGN",
+    "AxisEstimate",
+    "EstimationOptions",
+    "Evidence",
     "ExcitationWarning",
     "HingeAxisError",
+    "HingeAxisProblem",
     "HingeAxisWarning",
     "ModelWarning",
+    "NoiseModel",
     "OptionsError",
+    "RestDetectionOptions",
+    "SignCandidate",
     "SolverError",
     "Trial",
     "TrialError",
     "TrialFormatError",
     "UnitError",
+    "identify",
+    "read_csv",
+    "read_npz",
+    "read_trial",
+    "read_truth",
+    "truth_path",
+    "write_csv",
+    "write_npz",
+    "write_trial",
+    "write_truth",
 ]

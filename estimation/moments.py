@@ -171,8 +171,8 @@ class Features:
     Attributes
     ----------
     stacked : ndarray, shape (19, N)
-        The gyroscope features ``g_k`` (rows 0-12) above the rates of IMU 1 and IMU 2 (rows 13-18), so
-        one matrix product yields every gyroscope moment.
+        The gyroscope features ``g_k`` (rows 0-12) above the bias-corrected rates of IMU 1 and IMU 2
+        (rows 13-18, rad/s), which the axis-dependent variances need.
     acc : ndarray, shape (6, N)
         Columns ``d_k`` (m/s^2).
     """
@@ -201,9 +201,7 @@ class Features:
         return int(self.gyro.shape[1])
 
     @classmethod
-    def from_signals(
-        cls, gyr1: np.ndarray, gyr2: np.ndarray, acc1: np.ndarray, acc2: np.ndarray
-    ) -> Features:
+    def from_signals(cls, gyr1: np.ndarray, gyr2: np.ndarray, acc1: np.ndarray, acc2: np.ndarray) -> Features:
         """Build the features from (N, 3) rates (rad/s) and specific forces (m/s^2)."""
         n = gyr1.shape[0]
         stacked = np.empty((LIFTED_SIZE + 6, n))
@@ -234,6 +232,16 @@ class Features:
         p1 = j1 @ self.gyr1
         p2 = j2 @ self.gyr2
         return np.maximum(n1 - p1 * p1, 0.0), np.maximum(n2 - p2 * p2, 0.0)
+
+    def subset(self, max_samples: int) -> tuple[Features, int]:
+        """Every k-th sample, with the smallest k that leaves at most ``max_samples``; returns (subset, k)."""
+        step = max(1, -(-self.n_samples // max_samples))
+        if step == 1:
+            return self, 1
+        return Features(
+            stacked=np.ascontiguousarray(self.stacked[:, ::step]),
+            acc=np.ascontiguousarray(self.acc[:, ::step]),
+        ), step
 
     def residuals(self, j1: np.ndarray, j2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Squared gyroscope residual (rad^2/s^2) and accelerometer residual (m/s^2) per sample."""

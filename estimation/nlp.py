@@ -41,7 +41,9 @@ N_PARAMETERS = sum(_SIZES)
 
 
 def _monomials(j: ca.SX) -> ca.SX:
-    return ca.vertcat(j[0] ** 2, j[1] ** 2, j[2] ** 2, SQRT2 * j[0] * j[1], SQRT2 * j[0] * j[2], SQRT2 * j[1] * j[2])
+    return ca.vertcat(
+        j[0] ** 2, j[1] ** 2, j[2] ** 2, SQRT2 * j[0] * j[1], SQRT2 * j[0] * j[2], SQRT2 * j[1] * j[2]
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,9 +88,7 @@ class AxisNLP:
         Merge :data:`COARSE_IPOPT_OPTIONS` too (before ``ipopt_options``), for first polishes.
     """
 
-    def __init__(
-        self, ipopt_options: Mapping[str, Any] | None = None, *, coarse: bool = False
-    ) -> None:
+    def __init__(self, ipopt_options: Mapping[str, Any] | None = None, *, coarse: bool = False) -> None:
         w = ca.SX.sym("w", 7)
         x, offset = w[:6], w[6]
         p = ca.SX.sym("p", N_PARAMETERS)

@@ -134,7 +134,7 @@ def acc_residual_variance(
     var = np.full(acc1.shape[0], 2.0 * noise.acc_noise_m_s2**2)
     length2 = noise.lever_arm_m**2
     for acc, gyr, dgyr in ((acc1, gyr1, dgyr1), (acc2, gyr2, dgyr2)):
-        dev = np.linalg.norm(acc, axis=1) - GRAVITY_M_S2
-        lever = np.linalg.norm(dgyr, axis=1) + np.einsum("ij,ij->i", gyr, gyr)
+        dev = np.sqrt(np.einsum("ij,ij->i", acc, acc)) - GRAVITY_M_S2
+        lever = np.sqrt(np.einsum("ij,ij->i", dgyr, dgyr)) + np.einsum("ij,ij->i", gyr, gyr)
         var += dev * dev + length2 * lever * lever
     return var

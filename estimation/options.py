@@ -104,7 +104,8 @@ class EstimationOptions:
             raise OptionsError(f"{owner}.noise must be a NoiseModel; got {type(self.noise).__name__}")
         if not isinstance(self.rest_detection, RestDetectionOptions):
             raise OptionsError(
-                f"{owner}.rest_detection must be a RestDetectionOptions; got {type(self.rest_detection).__name__}"
+                f"{owner}.rest_detection must be a RestDetectionOptions; "
+                f"got {type(self.rest_detection).__name__}"
             )
         for name in ("use_gyroscope", "use_accelerometer", "remove_gyro_bias"):
             if not isinstance(getattr(self, name), bool):
@@ -116,9 +117,15 @@ class EstimationOptions:
         if self.j1_hint is not None and np.linalg.norm(self.j1_hint) == 0.0:
             raise OptionsError(f"{owner}.j1_hint must be a non-zero vector; got {self.j1_hint}")
         if self.robust_loss not in ROBUST_LOSSES:
-            raise OptionsError(f"{owner}.robust_loss must be one of {ROBUST_LOSSES}; got {self.robust_loss!r}")
+            raise OptionsError(
+                f"{owner}.robust_loss must be one of {ROBUST_LOSSES}; got {self.robust_loss!r}"
+            )
         positive = (
-            "robust_scale", "reweighting_tol_deg", "max_std_deg", "rank_rtol", "sign_threshold",
+            "robust_scale",
+            "reweighting_tol_deg",
+            "max_std_deg",
+            "rank_rtol",
+            "sign_threshold",
             "min_relative_rate_rad_s",
         )
         for name in positive:
@@ -135,7 +142,7 @@ class EstimationOptions:
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> EstimationOptions:
-        """Build options from a mapping (e.g. parsed JSON); nested ``noise`` and ``rest_detection`` may be dicts.
+        """Build options from a mapping (e.g. parsed JSON); ``noise`` and ``rest_detection`` may be dicts.
 
         Raises
         ------
@@ -155,7 +162,9 @@ class EstimationOptions:
                 sub_known = {f.name for f in dataclasses.fields(kind)}
                 unknown = sorted(set(sub) - sub_known)
                 if unknown:
-                    raise OptionsError(f"{kind.__name__} has no option(s) {unknown}; valid: {sorted(sub_known)}")
+                    raise OptionsError(
+                        f"{kind.__name__} has no option(s) {unknown}; valid: {sorted(sub_known)}"
+                    )
                 values[key] = kind(**sub)
         return cls(**values)
 

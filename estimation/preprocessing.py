@@ -6,7 +6,7 @@ import dataclasses
 import logging
 
 import numpy as np
-from scipy.ndimage import binary_erosion, uniform_filter1d
+from scipy.ndimage import binary_erosion
 
 from estimation.exceptions import OptionsError
 from estimation.trial import GRAVITY_M_S2, Trial
@@ -18,7 +18,7 @@ logger = logging.getLogger(__name__)
 class RestDetectionOptions:
     """Thresholds that decide when both sensors are at rest.
 
-    A sample is at rest when, over a centred window of ``window_s``, both gyroscopes' per-axis
+    A window of ``window_s`` is at rest when, over it, both gyroscopes' per-axis
     standard deviations (root-sum-square over axes) stay below ``max_gyr_std_rad_s``, both
     accelerometers' below ``max_acc_std_m_s2``, both mean rates below ``max_rate_rad_s`` (which
     admits a constant bias) and both mean specific-force norms within ``max_gravity_error_m_s2`` of g.
@@ -55,21 +55,23 @@ class RestDetectionOptions:
                 )
 
 
-def _moving_mean(x: np.ndarray, size: int) -> np.ndarray:
-    return uniform_filter1d(x, size=size, axis=0, mode="nearest")
-
-
-def _moving_std(x: np.ndarray, size: int) -> np.ndarray:
-    mean = _moving_mean(x, size)
-    mean_sq = _moving_mean(x * x, size)
-    return np.sqrt(np.maximum(mean_sq - mean * mean, 0.0).sum(axis=1))
+def _block_stats(x: np.ndarray, size: int, n_blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-block mean (n_blocks, 3) and root-sum-square of per-axis standard deviations (n_blocks,)."""
+    blocks = np.ascontiguousarray(x[: n_blocks * size].T).reshape(3, n_blocks, size)
+    mean = blocks.mean(axis=2)
+    mean_sq = np.einsum("abk,abk->ab", blocks, blocks) / size
+    spread = np.sqrt(np.maximum(mean_sq - mean * mean, 0.0).sum(axis=0))
+    return mean.T, spread
 
 
 def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np.ndarray:
     """Boolean mask (shape (N,)) of the samples where both sensors are at rest.
 
-    Each rest phase is eroded by one window at both ends so that the onset and end of motion do not
-    enter the bias estimate.
+    The trial is cut into consecutive windows of ``window_s``; a window is at rest when both sensors
+    meet every threshold of :class:`RestDetectionOptions` in it, and its samples count as rest only if
+    the windows before and after it are at rest too (one window of erosion at both ends of each rest
+    phase, so that the onset and end of motion do not enter the bias estimate). Samples after the last
+    whole window are not at rest.
 
     Parameters
     ----------
@@ -82,16 +84,20 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     """
     options = options or RestDetectionOptions()
     size = max(3, int(round(options.window_s * trial.sampling_rate_hz)))
-    rest = np.ones(trial.n_samples, dtype=bool)
+    n_blocks = trial.n_samples // size
+    rest_blocks = np.ones(n_blocks, dtype=bool)
     for acc, gyr in ((trial.acc1, trial.gyr1), (trial.acc2, trial.gyr2)):
-        rest &= _moving_std(gyr, size) < options.max_gyr_std_rad_s
-        rest &= _moving_std(acc, size) < options.max_acc_std_m_s2
-        rest &= np.linalg.norm(_moving_mean(gyr, size), axis=1) < options.max_rate_rad_s
-        gravity = np.linalg.norm(_moving_mean(acc, size), axis=1)
-        rest &= np.abs(gravity - GRAVITY_M_S2) < options.max_gravity_error_m_s2
-    # Erode by one window so the slow edges of each rest phase, where the motion starts or ends
-    # within the window, are left out.
-    return binary_erosion(rest, structure=np.ones(size, dtype=bool), border_value=1)
+        gyr_mean, gyr_spread = _block_stats(gyr, size, n_blocks)
+        acc_mean, acc_spread = _block_stats(acc, size, n_blocks)
+        rest_blocks &= gyr_spread < options.max_gyr_std_rad_s
+        rest_blocks &= acc_spread < options.max_acc_std_m_s2
+        rest_blocks &= np.sqrt(np.einsum("ij,ij->i", gyr_mean, gyr_mean)) < options.max_rate_rad_s
+        gravity = np.sqrt(np.einsum("ij,ij->i", acc_mean, acc_mean))
+        rest_blocks &= np.abs(gravity - GRAVITY_M_S2) < options.max_gravity_error_m_s2
+    eroded = binary_erosion(rest_blocks, structure=np.ones(3, dtype=bool), border_value=1)
+    rest = np.zeros(trial.n_samples, dtype=bool)
+    rest[: n_blocks * size] = np.repeat(eroded, size)
+    return rest
 
 
 def estimate_gyro_bias(
@@ -116,7 +122,9 @@ def estimate_gyro_bias(
     rest = detect_rest(trial, options)
     rest_s = rest.sum() / trial.sampling_rate_hz
     if rest_s < options.min_rest_s:
-        logger.info("%.2f s of rest found (< %.2f s): gyroscope bias not estimated", rest_s, options.min_rest_s)
+        logger.info(
+            "%.2f s of rest found (< %.2f s): gyroscope bias not estimated", rest_s, options.min_rest_s
+        )
         return None, None, rest
     bias1 = trial.gyr1[rest].mean(axis=0)
     bias2 = trial.gyr2[rest].mean(axis=0)

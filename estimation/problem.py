@@ -3,15 +3,16 @@
 Algorithm (THEORY.md sections 3 and 6):
 
 1. Remove gyroscope biases (from rest phases, or as given).
-2. Build per-sample features once and the moment matrices under noise-model weights: the gyroscope
-   variance starts axis-free; each accelerometer sample is down-weighted by the bound on its
-   unmodelled acceleration.
-3. Start values with no initial guess: the closed-form lifted gyroscope solution with the sign pairing
-   the accelerometer prefers, the accelerometer kernel, and, when the lifted system is rank deficient,
-   the best distinct points of a deterministic global grid over both spheres.
-4. Polish each start with IPOPT on the CasADi NLP and keep the lowest cost.
-5. Re-evaluate the axis-dependent gyroscope variances (and robust weights) at the estimate, rebuild the
-   moments, re-polish; repeat until the axes stop moving.
+2. Build per-sample features once. Each accelerometer sample is down-weighted by the bound on its
+   unmodelled acceleration; the gyroscope variance starts axis-free.
+3. Start values with no initial guess, from the moments of an evenly thinned subset of at most
+   :data:`START_SAMPLES` samples: the closed-form lifted gyroscope solution with the sign pairing the
+   accelerometer prefers, the accelerometer kernel, and, when the lifted system is rank deficient, the
+   best distinct points of a deterministic global grid over both spheres. Each is polished with IPOPT;
+   the lowest cost wins.
+4. On all samples: evaluate the axis-dependent gyroscope variances (and robust weights) at the
+   estimate, build the moments centred there, re-polish; repeat until the axes move by less than
+   ``reweighting_tol_deg`` or 2 % of their Cramer-Rao standard deviation.
 6. Polish the other sign pairing ``(j1, -j2)``; keep whichever costs less.
 7. Decide the verdict from the tangent-space information and the sign-pairing cost gap
    (:func:`estimation.verdict.decide`).
@@ -38,7 +39,7 @@ from estimation.options import EstimationOptions
 from estimation.preprocessing import angular_acceleration, estimate_gyro_bias
 from estimation.result import AxisEstimate, SignCandidate
 from estimation.trial import Trial
-from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, decide, probe_flatness
+from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, axis_std_deg, decide, probe_flatness
 
 logger = logging.getLogger(__name__)
 
@@ -51,12 +52,16 @@ MAX_GRID_STARTS = 3
 #: The lifted solution is trusted as a start only if its matrices are this close to rank one.
 MAX_LIFTED_RANK1_RATIO = 0.2
 
+#: Most samples used for the start values, the flatness probes and the relative-motion test.
+START_SAMPLES = 8192
+
+#: Reweighting stops once the axes move by less than this fraction of their standard deviation.
+REWEIGHTING_STD_FRACTION = 0.02
+
 
 def _pair_distance_deg(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
     """Distance between two axis pairs up to a common sign flip, degrees (sign pairing matters)."""
-    return min(
-        max(vector_angle_deg(a[0], s * b[0]), vector_angle_deg(a[1], s * b[1])) for s in (1.0, -1.0)
-    )
+    return min(max(vector_angle_deg(a[0], s * b[0]), vector_angle_deg(a[1], s * b[1])) for s in (1.0, -1.0))
 
 
 def _sign_convention(j1: np.ndarray, hint: tuple[float, float, float] | None) -> float:
@@ -76,6 +81,16 @@ class _TrialData:
     bias2: np.ndarray | None
     bias_source: str
     rest_s: float
+    step: int = 1
+
+    def thinned(self, max_samples: int) -> _TrialData:
+        """Every k-th sample (the smallest k leaving at most ``max_samples``); ``step`` records k."""
+        features, step = self.features.subset(max_samples)
+        if step == 1:
+            return self
+        return dataclasses.replace(
+            self, features=features, acc_variance=np.ascontiguousarray(self.acc_variance[::step]), step=step
+        )
 
 
 def _robust_weights(normalised: np.ndarray, loss: str, scale: float) -> np.ndarray:
@@ -158,9 +173,15 @@ class HingeAxisProblem:
     def _exact_cost(
         self, data: _TrialData, robust_gyro: np.ndarray, robust_acc: np.ndarray
     ) -> Callable[[np.ndarray, np.ndarray], float]:
-        """The objective with the gyroscope variances evaluated at the axes themselves (O(N) per call)."""
+        """The objective with the gyroscope variances evaluated at the axes themselves.
+
+        Evaluated on ``data`` (possibly thinned) and scaled by its ``step`` to the size of the trial.
+        """
         opts = self.options
         features = data.features
+        step = data.step
+        robust_gyro = robust_gyro[::step]
+        robust_acc = robust_acc[::step]
         acc_w = robust_acc / data.acc_variance if opts.use_accelerometer else np.zeros(features.n_samples)
         acc_w_sum = max(float(acc_w.sum()), np.finfo(float).tiny)
         max_offset = self._max_offset
@@ -173,7 +194,7 @@ class HingeAxisProblem:
             if opts.use_gyroscope:
                 var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, opts.noise)
                 total += float(np.sum(robust_gyro * r_gyro * r_gyro / var))
-            return total
+            return step * total
 
         return cost
 
@@ -206,7 +227,9 @@ class HingeAxisProblem:
                     added += 1
                     if added == MAX_GRID_STARTS:
                         break
-            logger.debug("lifted rank %d, rank-one ratio %.3g: %d grid starts added", lifted_rank, rank1_ratio, added)
+            logger.debug(
+                "lifted rank %d, rank-one ratio %.3g: %d grid starts added", lifted_rank, rank1_ratio, added
+            )
         return starts, lifted_rank, rank1_ratio
 
     def _polish(
@@ -225,8 +248,13 @@ class HingeAxisProblem:
         gyr2 = trial.gyr2 if bias2 is None else trial.gyr2 - bias2
         rate = trial.sampling_rate_hz
         acc_variance = acc_residual_variance(
-            trial.acc1, gyr1, angular_acceleration(gyr1, rate),
-            trial.acc2, gyr2, angular_acceleration(gyr2, rate), opts.noise,
+            trial.acc1,
+            gyr1,
+            angular_acceleration(gyr1, rate),
+            trial.acc2,
+            gyr2,
+            angular_acceleration(gyr2, rate),
+            opts.noise,
         )
         features = Features.from_signals(gyr1, gyr2, trial.acc1, trial.acc2)
         return _TrialData(features, acc_variance, bias1, bias2, bias_source, rest_s)
@@ -257,29 +285,39 @@ class HingeAxisProblem:
         started = time.perf_counter()
         opts = self.options
         data = self._prepare(trial)
-        moments = accumulate_moments(data.features, *self._weights(data, None)[:2])
+        thin = data.thinned(START_SAMPLES)
+        start_moments = accumulate_moments(thin.features, *self._weights(thin, None)[:2])
         solves: list[NLPSolution] = []
-        starts, lifted_rank, _ = self._starts(moments)
-        polished = [self._polish(moments, s, solves, coarse=True) for s in starts]
+        starts, lifted_rank, _ = self._starts(start_moments)
+        polished = [self._polish(start_moments, s, solves, coarse=True) for s in starts]
         finite = [p for p in polished if np.isfinite(p.cost)]
         if not finite:
-            raise SolverError(f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}")
+            raise SolverError(
+                f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
+            )
         best = min(finite, key=lambda p: p.cost)
         weights = self._weights(data, (best.j1, best.j2))
-        for iteration in range(opts.max_reweighting_iterations):
+        moments = start_moments
+        for iteration in range(max(1, opts.max_reweighting_iterations)):
             moments = accumulate_moments(data.features, weights[0], weights[1], (best.j1, best.j2))
             new = self._polish(moments, (best.j1, best.j2), solves)
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
             weights = self._weights(data, (best.j1, best.j2))
+            stds = tangent_information(moments, best.j1, best.j2).axis_std_deg()
+            tolerance = opts.reweighting_tol_deg
+            if stds is not None:
+                tolerance = max(tolerance, REWEIGHTING_STD_FRACTION * min(stds))
             logger.debug("reweighting pass %d moved the axes by %.3g deg", iteration + 1, moved)
-            if moved < opts.reweighting_tol_deg:
+            if moved < tolerance:
                 break
         alternative = self._alternative(moments, best, solves)
         if alternative.cost < best.cost:
             best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
-        exact_cost = self._exact_cost(data, weights[2], weights[3])
-        motion = relative_motion(data.features.gyr1.T, data.features.gyr2.T, trial.sampling_rate_hz)
+        exact_cost = self._exact_cost(thin, weights[2], weights[3])
+        motion = relative_motion(
+            thin.features.gyr1.T, thin.features.gyr2.T, trial.sampling_rate_hz / thin.step
+        )
         return self._result(
             trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
         )
@@ -320,21 +358,24 @@ class HingeAxisProblem:
         alt1, alt2 = alt_sign * alternative.j1, alt_sign * alternative.j2
         n = data.features.n_samples
         reduced = best.cost / max(1, n - 4)
-        inflation = max(1.0, reduced)
         offset_free = abs(best.offset_m_s2) < 0.999 * self._max_offset
         info = tangent_information(moments, j1, j2, offset_m_s2=best.offset_m_s2, offset_free=offset_free)
         rises, ratios = probe_flatness(exact_cost, j1, j2, info)
         sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
         verdict, evidence, reasons = decide(
-            info, probe_rises=rises, flatness_ratios=ratios, lifted_rank=lifted_rank, sign_cost_gap=sign_gap,
+            info,
+            probe_rises=rises,
+            flatness_ratios=ratios,
+            lifted_rank=lifted_rank,
+            sign_cost_gap=sign_gap,
             relative_rate_rad_s=motion.peak_relative_rate_rad_s,
             min_relative_rate_rad_s=opts.min_relative_rate_rad_s,
-            reduced_chi_square=reduced, max_std_deg=opts.max_std_deg, sign_threshold=opts.sign_threshold,
+            reduced_chi_square=reduced,
+            max_std_deg=opts.max_std_deg,
+            sign_threshold=opts.sign_threshold,
             rank_rtol=opts.rank_rtol,
         )
-        stds = info.axis_std_deg() if verdict != NOT_IDENTIFIABLE else None
-        if stds is not None:
-            stds = (stds[0] * np.sqrt(inflation), stds[1] * np.sqrt(inflation))
+        stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
         _, r_acc = data.features.residuals(j1, j2)
@@ -351,16 +392,31 @@ class HingeAxisProblem:
         if verdict == NOT_IDENTIFIABLE:
             logger.warning("hinge axes not identifiable: %s", reasons[0])
         return AxisEstimate(
-            j1=j1, j2=j2, identifiability=verdict, evidence=evidence, reasons=reasons,
+            j1=j1,
+            j2=j2,
+            identifiability=verdict,
+            evidence=evidence,
+            reasons=reasons,
             alternative=SignCandidate(alt1, alt2, alternative.cost) if verdict == UP_TO_SIGN else None,
-            success=success, status=best.status, message=message, cost=best.cost,
-            gyr_rms_rad_s=gyr_rms, acc_rms_m_s2=acc_rms,
+            success=success,
+            status=best.status,
+            message=message,
+            cost=best.cost,
+            gyr_rms_rad_s=gyr_rms,
+            acc_rms_m_s2=acc_rms,
             j1_std_deg=None if stds is None else float(stds[0]),
             j2_std_deg=None if stds is None else float(stds[1]),
-            fisher=info.fisher, iterations=sum(s.iterations for s in solves), n_solves=len(solves),
-            wall_time_s=time.perf_counter() - started, gyr1_bias_rad_s=data.bias1, gyr2_bias_rad_s=data.bias2,
-            bias_source=data.bias_source, rest_s=data.rest_s, acc_offset_m_s2=best.offset_m_s2,
-            n_samples=trial.n_samples, n_samples_used=n,
+            fisher=info.fisher,
+            iterations=sum(s.iterations for s in solves),
+            n_solves=len(solves),
+            wall_time_s=time.perf_counter() - started,
+            gyr1_bias_rad_s=data.bias1,
+            gyr2_bias_rad_s=data.bias2,
+            bias_source=data.bias_source,
+            rest_s=data.rest_s,
+            acc_offset_m_s2=best.offset_m_s2,
+            n_samples=trial.n_samples,
+            n_samples_used=n,
             solver_stats=best.stats,
         )
 

@@ -47,9 +47,7 @@ def gyro_residual(gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.nda
     """
     p1 = gyr1 @ j1
     p2 = gyr2 @ j2
-    return (
-        np.einsum("ij,ij->i", gyr1, gyr1) - p1 * p1 - np.einsum("ij,ij->i", gyr2, gyr2) + p2 * p2
-    )
+    return np.einsum("ij,ij->i", gyr1, gyr1) - p1 * p1 - np.einsum("ij,ij->i", gyr2, gyr2) + p2 * p2
 
 
 def acc_residual(acc1: np.ndarray, acc2: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
@@ -70,9 +68,7 @@ def acc_residual(acc1: np.ndarray, acc2: np.ndarray, j1: np.ndarray, j2: np.ndar
     return acc1 @ j1 - acc2 @ j2
 
 
-def gyro_residual_gradient(
-    gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray
-) -> np.ndarray:
+def gyro_residual_gradient(gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
     """Derivative of :func:`gyro_residual` with respect to ``[j1, j2]`` (shape (N, 6)).
 
     Uses the homogeneous form ``j1'(|w1|^2 I - w1 w1')j1 - j2'(|w2|^2 I - w2 w2')j2``, which agrees with

@@ -144,7 +144,8 @@ class AxisEstimate:
                 f"j2 [{a.j2[0]: .4f}, {a.j2[1]: .4f}, {a.j2[2]: .4f}] (cost {a.cost:.6g})"
             )
         lines.append(
-            f"  Residual RMS: gyroscope {self.gyr_rms_rad_s:.4g} rad/s, accelerometer {self.acc_rms_m_s2:.4g} m/s^2"
+            f"  Residual RMS: gyroscope {self.gyr_rms_rad_s:.4g} rad/s, "
+            f"accelerometer {self.acc_rms_m_s2:.4g} m/s^2"
         )
         lines.append(
             f"  Cost {self.cost:.6g} over {self.n_samples_used} of {self.n_samples} samples "
@@ -159,7 +160,8 @@ class AxisEstimate:
         else:
             lines.append("  Gyroscope bias: none removed")
         lines.append(
-            f"  Solver: {self.status} ({'success' if self.success else 'FAILED'}), {self.n_solves} IPOPT solves, "
+            f"  Solver: {self.status} ({'success' if self.success else 'FAILED'}), "
+            f"{self.n_solves} IPOPT solves, "
             f"{self.iterations} iterations, {1e3 * self.wall_time_s:.1f} ms"
         )
         return "\n".join(lines)

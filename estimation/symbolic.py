@@ -37,7 +37,9 @@ def acc_residual_function() -> ca.Function:
     return ca.Function("acc_residual", [a1, a2, j1, j2], [e], ["a1", "a2", "j1", "j2"], ["e"])
 
 
-def mapped(function: ca.Function, x1: np.ndarray, x2: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
+def mapped(
+    function: ca.Function, x1: np.ndarray, x2: np.ndarray, j1: np.ndarray, j2: np.ndarray
+) -> np.ndarray:
     """Evaluate a residual function over the rows of (N, 3) signals with ``Function.map``.
 
     Parameters

@@ -183,7 +183,15 @@ class Trial:
         """Pickle support (the read-only metadata view itself cannot be pickled)."""
         return (
             _rebuild_trial,
-            (self.acc1, self.gyr1, self.acc2, self.gyr2, self.sampling_rate_hz, self.time_s, dict(self.metadata)),
+            (
+                self.acc1,
+                self.gyr1,
+                self.acc2,
+                self.gyr2,
+                self.sampling_rate_hz,
+                self.time_s,
+                dict(self.metadata),
+            ),
         )
 
     @staticmethod
@@ -219,8 +227,7 @@ class Trial:
             bad = np.flatnonzero(steps <= 0.0)
             if bad.size:
                 raise TrialError(
-                    "time_s must increase strictly; it does not after row(s) "
-                    f"{_format_rows(bad)} (0-based)"
+                    f"time_s must increase strictly; it does not after row(s) {_format_rows(bad)} (0-based)"
                 )
             median_step = float(np.median(steps))
             if abs(median_step * rate - 1.0) > 0.1:
@@ -248,17 +255,27 @@ class Trial:
             raise TrialError(f"segment needs 0 <= start < stop <= {self.n_samples}; got {start}, {stop}")
         sl = slice(start, stop)
         return Trial(
-            acc1=self.acc1[sl], gyr1=self.gyr1[sl], acc2=self.acc2[sl], gyr2=self.gyr2[sl],
-            sampling_rate_hz=self.sampling_rate_hz, time_s=self.time_s[sl],
-            metadata=dict(self.metadata), check_units=False,
+            acc1=self.acc1[sl],
+            gyr1=self.gyr1[sl],
+            acc2=self.acc2[sl],
+            gyr2=self.gyr2[sl],
+            sampling_rate_hz=self.sampling_rate_hz,
+            time_s=self.time_s[sl],
+            metadata=dict(self.metadata),
+            check_units=False,
         )
 
     def swapped(self) -> Trial:
         """Return the trial with IMU 1 and IMU 2 exchanged (their axes swap too)."""
         return Trial(
-            acc1=self.acc2, gyr1=self.gyr2, acc2=self.acc1, gyr2=self.gyr1,
-            sampling_rate_hz=self.sampling_rate_hz, time_s=self.time_s,
-            metadata=dict(self.metadata), check_units=False,
+            acc1=self.acc2,
+            gyr1=self.gyr2,
+            acc2=self.acc1,
+            gyr2=self.gyr1,
+            sampling_rate_hz=self.sampling_rate_hz,
+            time_s=self.time_s,
+            metadata=dict(self.metadata),
+            check_units=False,
         )
 
     def replace(self, **changes: Any) -> Trial:
@@ -280,9 +297,14 @@ class Trial:
         )
 
 
-
 def _rebuild_trial(acc1, gyr1, acc2, gyr2, sampling_rate_hz, time_s, metadata) -> Trial:
     return Trial(
-        acc1=acc1, gyr1=gyr1, acc2=acc2, gyr2=gyr2, sampling_rate_hz=sampling_rate_hz,
-        time_s=time_s, metadata=metadata, check_units=False,
+        acc1=acc1,
+        gyr1=gyr1,
+        acc2=acc2,
+        gyr2=gyr2,
+        sampling_rate_hz=sampling_rate_hz,
+        time_s=time_s,
+        metadata=metadata,
+        check_units=False,
     )

@@ -39,15 +39,15 @@ def probe_flatness(
     info: TangentInformation,
     *,
     angle_deg: float = PROBE_ANGLE_DEG,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Global check of the local curvature along each eigen-direction of the information.
 
     Steps ``angle_deg`` both ways along each eigenvector (on the two spheres) and compares the mean
     increase of the exact objective (variances re-evaluated at the probe; the mean of both sides cancels
-    any slope) with the increase the local information predicts, ``lambda * angle^2``. A genuinely curved direction gives a ratio near
-    one (or far above where the cost grows faster than quadratically, as at the gyroscope constraint's
-    kink); the valley of a non-identifiable motion, whose local curvature is only noise, gives a ratio
-    near zero.
+    any slope) with the increase the local information predicts, ``lambda * angle^2``. A genuinely
+    curved direction gives a ratio near one (or far above where the cost grows faster than
+    quadratically, as at the gyroscope constraint's kink); the valley of a non-identifiable motion,
+    whose local curvature is only noise, gives a ratio near zero.
 
     Returns
     -------
@@ -62,7 +62,9 @@ def probe_flatness(
     ratios = np.full(4, np.inf)
     for k in range(4):
         direction = info.eigenvectors[:, k]
-        both = [exact_cost(*geodesic_step(j1, j2, info.basis, sign * direction, angle)) for sign in (1.0, -1.0)]
+        both = [
+            exact_cost(*geodesic_step(j1, j2, info.basis, sign * direction, angle)) for sign in (1.0, -1.0)
+        ]
         rises[k] = 0.5 * (both[0] + both[1]) - base
         lam = float(info.eigenvalues[k])
         if lam > 0.0:
@@ -78,6 +80,10 @@ class Evidence:
     ----------
     fisher_eigenvalues : tuple of 4 floats
         Eigenvalues of the tangent-space information, ascending, rad^-2.
+    effective_eigenvalues : tuple of 4 floats
+        The same after the global probes: zero along flat directions, the probe's secant curvature where
+        the cost rises far faster than the local curvature predicts (rad^-2). The Cramer-Rao bounds use
+        these.
     information_rank : int
         Eigenvalues above ``rank_rtol`` times the largest (4 = locally identifiable).
     least_informed_std_deg : float or None
@@ -110,6 +116,7 @@ class Evidence:
     """
 
     fisher_eigenvalues: tuple[float, ...]
+    effective_eigenvalues: tuple[float, ...]
     information_rank: int
     least_informed_std_deg: float | None
     least_informed_direction: tuple[float, ...]
@@ -185,6 +192,7 @@ def decide(
     direction = info.least_informed_direction()
     evidence = Evidence(
         fisher_eigenvalues=tuple(float(v) for v in evals),
+        effective_eigenvalues=tuple(float(v) for v in effective),
         information_rank=rank,
         least_informed_std_deg=std_deg,
         least_informed_direction=tuple(float(v) for v in direction),
@@ -235,3 +243,20 @@ def decide(
         f"sign pairing costs {sign_cost_gap:.3g} more (threshold {sign_threshold:g})",
     )
     return UNIQUE, evidence, reasons
+
+
+def axis_std_deg(info: TangentInformation, evidence: Evidence) -> tuple[float, float] | None:
+    """Cramer-Rao standard deviations of the angle errors of j1 and j2, degrees.
+
+    Built from the effective eigenvalues and scaled by the reduced chi-square when that exceeds 1;
+    None if any direction is flat.
+    """
+    effective = np.asarray(evidence.effective_eigenvalues)
+    if np.any(effective <= 0.0):
+        return None
+    vecs = info.eigenvectors
+    cov = (vecs / effective) @ vecs.T * max(1.0, evidence.reduced_chi_square)
+    return (
+        float(np.degrees(np.sqrt(np.trace(cov[:2, :2])))),
+        float(np.degrees(np.sqrt(np.trace(cov[2:, 2:])))),
+    )
