@@ -78,6 +78,10 @@ class Moments:
         ``sum_k (e_k - c)^2 / var(e_k) = y'A y - 2 c s'y + c^2 W``.
     acc_weight_sum : float
         ``W = sum_k 1 / var(e_k)``.
+    gyro_correction : ndarray, shape (13,)
+        Gradient in ``z`` of ``sum_k var(r_k; j) / var(r_k)``: the part of the expected cost that the
+        measurement noise adds and that depends on the axes. Subtracting it (corrected least squares)
+        removes the errors-in-variables bias of the squared gyroscope residual; see :meth:`corrected_cost`.
     n_samples : int
         Number of samples accumulated.
     """
@@ -92,6 +96,7 @@ class Moments:
     acc_offset: float
     acc_sum: np.ndarray
     acc_weight_sum: float
+    gyro_correction: np.ndarray
     n_samples: int
 
     def gyro_cost(self, j1: np.ndarray, j2: np.ndarray) -> float:
@@ -117,6 +122,17 @@ class Moments:
     def cost(self, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float = 0.0) -> float:
         """Weighted sum of squared residuals at (j1, j2) (dimensionless, chi-square-like)."""
         return self.gyro_cost(j1, j2) + self.acc_cost(j1, j2, offset_m_s2)
+
+    def corrected_cost(self, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float = 0.0) -> float:
+        """:meth:`cost` minus the axis-dependent noise contribution ``gyro_correction'(z - z0)``.
+
+        With noisy rates, ``E[r_k(j)^2] = r_k,true(j)^2 + var(r_k; j)`` and the variance depends on the
+        axes (``4 s^2 |P_i w_i|^2``), which biases a plain least-squares minimiser by O(s^2). The
+        variance is linear in ``z``, so subtracting it keeps the moment form; the minimiser of the
+        corrected cost is unbiased to that order. This is what the NLP minimises.
+        """
+        dz = lifted_vector(j1, j2) - self.gyro_center
+        return self.cost(j1, j2, offset_m_s2) - float(self.gyro_correction @ dz)
 
     def profiled_cost(self, j1: np.ndarray, j2: np.ndarray, max_offset_m_s2: float) -> float:
         """:meth:`cost` at the best admissible accelerometer offset."""
@@ -158,6 +174,7 @@ class Moments:
                 [self.acc_offset],
                 self.acc_sum,
                 [self.acc_weight_sum],
+                self.gyro_correction,
             ]
         )
 
@@ -253,6 +270,8 @@ def accumulate_moments(
     gyro_weight: np.ndarray,
     acc_weight: np.ndarray,
     center: tuple[np.ndarray, np.ndarray] | None = None,
+    gyr_noise_var: float = 0.0,
+    correction_weight: np.ndarray | None = None,
 ) -> Moments:
     """One O(N) pass building :class:`Moments` from :class:`Features` and per-sample weights.
 
@@ -264,6 +283,10 @@ def accumulate_moments(
         sample).
     center : (j1, j2), optional
         Expansion point; the cost is most accurate near it. Defaults to ``j1 = j2 = [1, 0, 0]``.
+    gyr_noise_var : float, default 0
+        Gyroscope white-noise variance ``s^2`` (rad^2/s^2) behind :attr:`Moments.gyro_correction`.
+    correction_weight : ndarray, shape (N,), optional
+        Per-sample weights of that correction; ``gyro_weight`` when omitted.
     """
     if center is None:
         center = (np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
@@ -287,8 +310,22 @@ def accumulate_moments(
         acc_offset=float(np.dot(acc_weight * e, e)),
         acc_sum=features.acc @ acc_weight,
         acc_weight_sum=float(acc_weight.sum()),
+        gyro_correction=_gyro_correction(
+            gyro_rows @ (gyro_weight if correction_weight is None else correction_weight), gyr_noise_var
+        ),
         n_samples=features.n_samples,
     )
+
+
+def _gyro_correction(weighted_feature_sum: np.ndarray, gyr_noise_var: float) -> np.ndarray:
+    """``4 s^2 d(|P1 w1|^2 + |P2 w2|^2)/dz`` summed with the weights (THEORY.md section 6, weighting).
+
+    ``|P1 w1|^2 = |w1|^2 - f(w1)'q(j1)`` and rows 1-6 of ``g_k`` hold ``-f(w1)``; rows 7-12 hold ``+f(w2)``.
+    """
+    out = np.zeros(LIFTED_SIZE)
+    out[1:7] = 4.0 * gyr_noise_var * weighted_feature_sum[1:7]
+    out[7:13] = -4.0 * gyr_noise_var * weighted_feature_sum[7:13]
+    return out
 
 
 def grid_costs(moments: Moments, j1_grid: np.ndarray, j2_grid: np.ndarray) -> np.ndarray:

@@ -1,7 +1,8 @@
 """The CasADi NLP of the hinge axes, solved with IPOPT (THEORY.md section 3).
 
 Decision variables ``x = [j1, j2]`` in R^6 (Cartesian), equality constraints ``j1'j1 = j2'j2 = 1``,
-objective ``s (z(x)'G z(x) + x'A x)`` with the moment matrices ``G``, ``A`` of
+objective ``s (z(x)'G z(x) + x'A x - kappa'z(x))`` (the corrected least-squares cost of
+:meth:`estimation.moments.Moments.corrected_cost`) with the moment matrices ``G``, ``A`` of
 :mod:`estimation.moments` entering as NLP parameters: the solver is built once and serves every trial,
 and an IPOPT iteration costs the same for 10^3 or 10^6 samples.
 """
@@ -35,8 +36,9 @@ DEFAULT_IPOPT_OPTIONS: Mapping[str, Any] = {
     "hessian_approximation": "exact",
 }
 
-#: Parameter layout: G (13 x 13), A (6 x 6), z0 (13), b_g (13), c_g, y0 (6), b_a (6), c_a, s (6), W, scale.
-_SIZES = (LIFTED_SIZE * LIFTED_SIZE, 36, LIFTED_SIZE, LIFTED_SIZE, 1, 6, 6, 1, 6, 1, 1)
+#: Parameter layout: G (13 x 13), A (6 x 6), z0 (13), b_g (13), c_g, y0 (6), b_a (6), c_a, s (6), W,
+#: the errors-in-variables correction (13), scale.
+_SIZES = (LIFTED_SIZE * LIFTED_SIZE, 36, LIFTED_SIZE, LIFTED_SIZE, 1, 6, 6, 1, 6, 1, LIFTED_SIZE, 1)
 N_PARAMETERS = sum(_SIZES)
 
 
@@ -57,7 +59,10 @@ class NLPSolution:
     offset_m_s2 : float
         Constant offset of the accelerometer residual at the solution, m/s^2.
     cost : float
-        Unscaled objective (dimensionless, chi-square-like).
+        Weighted sum of squared residuals at the solution (dimensionless, chi-square-like; without the
+        errors-in-variables correction, which is what IPOPT minimises).
+    corrected_cost : float
+        The objective IPOPT minimised, :meth:`estimation.moments.Moments.corrected_cost`.
     success : bool
     status : str
         IPOPT's return status.
@@ -70,6 +75,7 @@ class NLPSolution:
     j2: np.ndarray
     offset_m_s2: float
     cost: float
+    corrected_cost: float
     success: bool
     status: str
     iterations: int
@@ -93,14 +99,14 @@ class AxisNLP:
         x, offset = w[:6], w[6]
         p = ca.SX.sym("p", N_PARAMETERS)
         bounds = np.concatenate([[0], np.cumsum(_SIZES)])
-        g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, scale = (
+        g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, kappa, scale = (
             p[int(bounds[i]) : int(bounds[i + 1])] for i in range(len(_SIZES))
         )
         g_mat = ca.reshape(g_mat, LIFTED_SIZE, LIFTED_SIZE)
         a_mat = ca.reshape(a_mat, 6, 6)
         dz = ca.vertcat(1, _monomials(x[:3]), _monomials(x[3:])) - z0
         dy = x - y0
-        gyro = c_g + 2.0 * ca.dot(b_g, dz) + ca.dot(dz, ca.mtimes(g_mat, dz))
+        gyro = c_g + 2.0 * ca.dot(b_g, dz) + ca.dot(dz, ca.mtimes(g_mat, dz)) - ca.dot(kappa, dz)
         acc = c_a + 2.0 * ca.dot(b_a, dy) + ca.dot(dy, ca.mtimes(a_mat, dy))
         acc = acc - 2.0 * offset * ca.dot(s_a, x) + offset**2 * w_a
         objective = scale * (gyro + acc)
@@ -133,7 +139,7 @@ class AxisNLP:
             Bound on the free constant offset of the accelerometer residual, m/s^2.
         """
         c0 = moments.best_offset(j1, j2, max_offset_m_s2)
-        scale = 1.0 / max(float(moments.n_samples), abs(moments.cost(j1, j2, c0)))
+        scale = 1.0 / max(float(moments.n_samples), abs(moments.corrected_cost(j1, j2, c0)))
         params = np.concatenate([moments.parameter_vector(), [scale]])
         x0 = np.concatenate([j1, j2, [c0]])
         lbx = np.concatenate([np.full(6, -np.inf), [-max_offset_m_s2]])
@@ -142,7 +148,9 @@ class AxisNLP:
             sol = self._solver(x0=x0, p=params, lbg=0.0, ubg=0.0, lbx=lbx, ubx=ubx)
         except RuntimeError as exc:
             logger.warning("IPOPT raised: %s", exc)
-            return NLPSolution(j1, j2, c0, moments.cost(j1, j2, c0), False, f"exception: {exc}", 0, {})
+            cost = moments.cost(j1, j2, c0)
+            corrected = moments.corrected_cost(j1, j2, c0)
+            return NLPSolution(j1, j2, c0, cost, corrected, False, f"exception: {exc}", 0, {})
         stats = dict(self._solver.stats())
         x = np.asarray(sol["x"]).ravel()
         j1_out = x[:3] / np.linalg.norm(x[:3])
@@ -152,4 +160,5 @@ class AxisNLP:
         success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
         iterations = int(stats.get("iter_count", 0))
         cost = moments.cost(j1_out, j2_out, offset)
-        return NLPSolution(j1_out, j2_out, offset, cost, success, status, iterations, stats)
+        corrected = moments.corrected_cost(j1_out, j2_out, offset)
+        return NLPSolution(j1_out, j2_out, offset, cost, corrected, success, status, iterations, stats)

@@ -70,25 +70,31 @@ class NoiseModel:
         _check_positive("NoiseModel", "gyr_relative_error", self.gyr_relative_error, allow_zero=True)
 
 
+def gyro_variance_from_perpendicular(perp1: np.ndarray, perp2: np.ndarray, noise: NoiseModel) -> np.ndarray:
+    """Variance of the squared gyroscope residual from ``|P1 w1|^2`` and ``|P2 w2|^2`` (rad^4/s^4).
+
+    ``r = |w1|^2 - (w1'j1)^2 - |w2|^2 + (w2'j2)^2`` has derivative ``2 P_i w_i`` with respect to
+    ``w_i`` (``P_i = I - j_i j_i'``), so to first order ``var r = 4 s^2 (|P1 w1|^2 + |P2 w2|^2)``;
+    the quadratic noise term ``|P_i n_i|^2`` adds ``4 s^4`` per sensor, which keeps the variance positive
+    where the rates are parallel to the axes (THEORY.md section 6, weighting).
+    """
+    s2 = noise.gyr_noise_rad_s**2
+    var = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2
+    if noise.gyr_relative_error > 0.0:
+        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (perp1**2 + perp2**2)
+    return var
+
+
 def gyro_residual_variance(
     gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray, noise: NoiseModel
 ) -> np.ndarray:
     """Variance of the squared gyroscope residual at axes (j1, j2), rad^4/s^4, shape (N,).
 
-    ``r = |w1|^2 - (w1'j1)^2 - |w2|^2 + (w2'j2)^2`` has derivative ``2 P_i w_i`` with respect to
-    ``w_i`` (``P_i = I - j_i j_i'``), so to first order ``var r = 4 s^2 (|P1 w1|^2 + |P2 w2|^2)``;
-    the second-order term ``4 s^4`` per sensor keeps it positive where the rates vanish
-    (THEORY.md section 6, weighting).
+    See :func:`gyro_variance_from_perpendicular`; ``gyr1, gyr2`` are (N, 3) rates in rad/s.
     """
-    s2 = noise.gyr_noise_rad_s**2
-    perp1 = np.einsum("ij,ij->i", gyr1, gyr1) - (gyr1 @ j1) ** 2
-    perp2 = np.einsum("ij,ij->i", gyr2, gyr2) - (gyr2 @ j2) ** 2
-    perp1 = np.maximum(perp1, 0.0)
-    perp2 = np.maximum(perp2, 0.0)
-    var = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2
-    if noise.gyr_relative_error > 0.0:
-        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (perp1**2 + perp2**2)
-    return var
+    perp1 = np.maximum(np.einsum("ij,ij->i", gyr1, gyr1) - (gyr1 @ j1) ** 2, 0.0)
+    perp2 = np.maximum(np.einsum("ij,ij->i", gyr2, gyr2) - (gyr2 @ j2) ** 2, 0.0)
+    return gyro_variance_from_perpendicular(perp1, perp2, noise)
 
 
 def gyro_prior_variance(gyr1: np.ndarray, gyr2: np.ndarray, noise: NoiseModel) -> np.ndarray:
@@ -96,13 +102,9 @@ def gyro_prior_variance(gyr1: np.ndarray, gyr2: np.ndarray, noise: NoiseModel) -
 
     Replaces ``|P_i w_i|^2`` by its average ``2/3 |w_i|^2`` over axes uniform on the sphere.
     """
-    s2 = noise.gyr_noise_rad_s**2
     perp1 = 2.0 / 3.0 * np.einsum("ij,ij->i", gyr1, gyr1)
     perp2 = 2.0 / 3.0 * np.einsum("ij,ij->i", gyr2, gyr2)
-    var = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2
-    if noise.gyr_relative_error > 0.0:
-        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (perp1**2 + perp2**2)
-    return var
+    return gyro_variance_from_perpendicular(perp1, perp2, noise)
 
 
 def acc_residual_variance(

@@ -34,7 +34,12 @@ from estimation.information import tangent_information
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
 from estimation.nlp import AxisNLP, NLPSolution
-from estimation.noise import acc_residual_variance, gyro_prior_variance, gyro_residual_variance
+from estimation.noise import (
+    acc_residual_variance,
+    gyro_prior_variance,
+    gyro_residual_variance,
+    gyro_variance_from_perpendicular,
+)
 from estimation.options import EstimationOptions
 from estimation.preprocessing import angular_acceleration, estimate_gyro_bias
 from estimation.result import AxisEstimate, SignCandidate
@@ -54,6 +59,10 @@ MAX_LIFTED_RANK1_RATIO = 0.2
 
 #: Most samples used for the start values, the flatness probes and the relative-motion test.
 START_SAMPLES = 8192
+
+#: Samples enter the errors-in-variables correction only where ``|P1 w1|^2 + |P2 w2|^2`` exceeds this
+#: many gyroscope noise variances (the first-order noise term then dominates the residual variance).
+CORRECTION_GATE = 50.0
 
 #: Reweighting stops once the axes move by less than this fraction of their standard deviation.
 REWEIGHTING_STD_FRACTION = 0.02
@@ -149,17 +158,27 @@ class HingeAxisProblem:
 
     def _weights(
         self, data: _TrialData, j: tuple[np.ndarray, np.ndarray] | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Per-sample weights ``1 / variance`` (times robust factors) at the axes ``j`` (None: axis-free)."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per-sample weights at the axes ``j`` (None: axis-free).
+
+        Returns the gyroscope and accelerometer weights ``1 / variance`` times robust factors, the robust
+        factors themselves, and the weights of the errors-in-variables correction: the gyroscope weights
+        where the first-order noise term dominates the residual variance (``|P1 w1|^2 + |P2 w2|^2 >``
+        :data:`CORRECTION_GATE` ``s^2``), zero near the constraint's kink, where the linearised
+        correction does not hold.
+        """
         opts = self.options
         features = data.features
         n = features.n_samples
+        correction = np.zeros(n)
         if not opts.use_gyroscope:
             gyro_var = np.full(n, np.inf)
         elif j is None:
             gyro_var = gyro_prior_variance(features.gyr1.T, features.gyr2.T, opts.noise)
         else:
-            gyro_var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j[0], j[1], opts.noise)
+            perp1, perp2 = features.rate_components(j[0], j[1])
+            gyro_var = gyro_variance_from_perpendicular(perp1, perp2, opts.noise)
+            correction = (perp1 + perp2 > CORRECTION_GATE * opts.noise.gyr_noise_rad_s**2) / gyro_var
         gyro_w = 1.0 / gyro_var
         acc_w = 1.0 / data.acc_variance if opts.use_accelerometer else np.zeros(n)
         robust_gyro = np.ones(n)
@@ -168,7 +187,7 @@ class HingeAxisProblem:
             r_gyro, r_acc = features.residuals(j[0], j[1])
             robust_gyro = _robust_weights(r_gyro * np.sqrt(gyro_w), opts.robust_loss, opts.robust_scale)
             robust_acc = _robust_weights(r_acc * np.sqrt(acc_w), opts.robust_loss, opts.robust_scale)
-        return gyro_w * robust_gyro, acc_w * robust_acc, robust_gyro, robust_acc
+        return gyro_w * robust_gyro, acc_w * robust_acc, robust_gyro, robust_acc, correction * robust_gyro
 
     def _exact_cost(
         self, data: _TrialData, robust_gyro: np.ndarray, robust_acc: np.ndarray
@@ -238,6 +257,19 @@ class HingeAxisProblem:
         nlp = self._coarse_nlp if coarse else self._nlp
         sol = nlp.solve(moments, start[0], start[1], max_offset_m_s2=self._max_offset)
         log.append(sol)
+        offset = moments.best_offset(start[0], start[1], self._max_offset)
+        start_objective = moments.corrected_cost(start[0], start[1], offset)
+        if start_objective < sol.corrected_cost:
+            # A polish never makes the start worse (near a quartic minimum of noise-free data IPOPT may
+            # stop at an acceptable point farther from it than the start).
+            return dataclasses.replace(
+                sol,
+                j1=start[0],
+                j2=start[1],
+                offset_m_s2=offset,
+                cost=moments.cost(start[0], start[1], offset),
+                corrected_cost=start_objective,
+            )
         return sol
 
     # ------------------------------------------------------------------ main
@@ -299,7 +331,14 @@ class HingeAxisProblem:
         weights = self._weights(data, (best.j1, best.j2))
         moments = start_moments
         for iteration in range(max(1, opts.max_reweighting_iterations)):
-            moments = accumulate_moments(data.features, weights[0], weights[1], (best.j1, best.j2))
+            moments = accumulate_moments(
+                data.features,
+                weights[0],
+                weights[1],
+                (best.j1, best.j2),
+                gyr_noise_var=opts.noise.gyr_noise_rad_s**2,
+                correction_weight=weights[4],
+            )
             new = self._polish(moments, (best.j1, best.j2), solves)
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
@@ -335,7 +374,12 @@ class HingeAxisProblem:
             return polished
         offset = moments.best_offset(*flip, self._max_offset)
         return dataclasses.replace(
-            polished, j1=flip[0], j2=flip[1], offset_m_s2=offset, cost=moments.cost(*flip, offset)
+            polished,
+            j1=flip[0],
+            j2=flip[1],
+            offset_m_s2=offset,
+            cost=moments.cost(*flip, offset),
+            corrected_cost=moments.corrected_cost(*flip, offset),
         )
 
     def _result(

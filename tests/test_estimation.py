@@ -1,0 +1,390 @@
+"""Known-truth tests of the hinge-axis estimator (simulator ground truth, closed forms, invariances)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from design.motions import make_motion
+from design.simulator import Mounting, SensorModel, simulate, simulate_named
+from estimation import (
+    EstimationOptions,
+    HingeAxisError,
+    HingeAxisProblem,
+    NoiseModel,
+    OptionsError,
+    Trial,
+    identify,
+)
+from estimation.geometry import axis_angle_deg, random_rotation
+from estimation.moments import Features, accumulate_moments
+from estimation.noise import gyro_residual_variance
+from estimation.residuals import acc_residual, gyro_residual, gyro_residual_norm
+from estimation.symbolic import (
+    acc_residual_function,
+    gyro_residual_function,
+    gyro_residual_norm_function,
+    mapped,
+)
+
+IDENTIFIABLE = ["horizontal_plane_sequential", "sequential_tilted", "static_poses", "random_3d", "fast"]
+
+
+@pytest.fixture(scope="module")
+def problem() -> HingeAxisProblem:
+    return HingeAxisProblem()
+
+
+@pytest.fixture(scope="module")
+def noise_free_problem() -> HingeAxisProblem:
+    # The noise model describes the data: (nearly) noise-free sensors. The errors-in-variables
+    # correction is O(s^2), so a model noise of 1e-4 rad/s biases the axes by < 1e-8 rad. The
+    # simulated biases are zero; bias removal from near-rest samples would add ~1e-6 rad/s.
+    noise = NoiseModel(gyr_noise_rad_s=1e-4, acc_noise_m_s2=1e-3)
+    return HingeAxisProblem(EstimationOptions(noise=noise, remove_gyro_bias=False))
+
+
+def _zero_lever_simulation(name: str, seed: int, *, noise_free: bool, sensor: SensorModel | None = None):
+    """Simulation whose sensors sit on the joint centre: the slow-motion accelerometer constraint is exact."""
+    rng = np.random.default_rng(1000 + seed)
+    m1 = Mounting(rotation=random_rotation(rng), lever_arm_m=np.zeros(3))
+    m2 = Mounting(rotation=random_rotation(rng), lever_arm_m=np.zeros(3))
+    duration_s = 40.0 if name == "static_poses" else 20.0
+    motion = make_motion(name, seed=seed, duration_s=duration_s, rest_s=3.0)
+    return simulate(motion, mounting1=m1, mounting2=m2, sensor=sensor, seed=seed, noise_free=noise_free)
+
+
+def _angle_rad(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.radians(axis_angle_deg(a, b)))
+
+
+# --------------------------------------------------------------------------- residual models
+
+
+def test_numpy_residuals_match_casadi_functions():
+    rng = np.random.default_rng(3)
+    w1, w2, a1, a2 = (rng.standard_normal((50, 3)) for _ in range(4))
+    j1 = rng.standard_normal(3)
+    j2 = rng.standard_normal(3)
+    j1 /= np.linalg.norm(j1)
+    j2 /= np.linalg.norm(j2)
+    np.testing.assert_allclose(
+        mapped(gyro_residual_function(), w1, w2, j1, j2), gyro_residual(w1, w2, j1, j2), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        mapped(gyro_residual_norm_function(), w1, w2, j1, j2), gyro_residual_norm(w1, w2, j1, j2), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        mapped(acc_residual_function(), a1, a2, j1, j2), acc_residual(a1, a2, j1, j2), atol=1e-12
+    )
+
+
+def test_squared_gyro_residual_is_difference_of_squared_norms():
+    rng = np.random.default_rng(4)
+    w1, w2 = rng.standard_normal((30, 3)), rng.standard_normal((30, 3))
+    j1, j2 = np.array([0.0, 0.6, 0.8]), np.array([1.0, 0.0, 0.0])
+    expected = np.linalg.norm(np.cross(w1, j1), axis=1) ** 2 - np.linalg.norm(np.cross(w2, j2), axis=1) ** 2
+    np.testing.assert_allclose(gyro_residual(w1, w2, j1, j2), expected, atol=1e-12)
+
+
+def test_moment_form_equals_per_sample_weighted_sum():
+    sim = simulate_named("random_3d", seed=2, duration_s=10.0, rest_s=1.0)
+    trial = sim.trial
+    features = Features.from_signals(trial.gyr1, trial.gyr2, trial.acc1, trial.acc2)
+    rng = np.random.default_rng(5)
+    wg = rng.uniform(0.5, 2.0, trial.n_samples)
+    wa = rng.uniform(0.5, 2.0, trial.n_samples)
+    moments = accumulate_moments(features, wg, wa, (sim.truth.j1, sim.truth.j2))
+    for _ in range(5):
+        j1, j2 = (v / np.linalg.norm(v) for v in rng.standard_normal((2, 3)))
+        offset = 0.07
+        direct = np.sum(wg * gyro_residual(trial.gyr1, trial.gyr2, j1, j2) ** 2) + np.sum(
+            wa * (acc_residual(trial.acc1, trial.acc2, j1, j2) - offset) ** 2
+        )
+        assert moments.cost(j1, j2, offset) == pytest.approx(direct, rel=1e-9)
+
+
+def test_cost_derivatives_match_finite_differences():
+    from estimation.information import cost_derivatives
+
+    sim = simulate_named("random_3d", seed=3, duration_s=5.0, rest_s=1.0)
+    trial = sim.trial
+    features = Features.from_signals(trial.gyr1, trial.gyr2, trial.acc1, trial.acc2)
+    n = trial.n_samples
+    moments = accumulate_moments(features, np.ones(n), np.ones(n))
+    x = np.array([0.3, -0.5, 0.81, 0.1, 0.7, -0.7])
+    grad, hess = cost_derivatives(moments, x[:3], x[3:])
+    h = 1e-5
+    for k in range(6):
+        e = np.zeros(6)
+        e[k] = h
+        fp = moments.cost((x + e)[:3], (x + e)[3:])
+        fm = moments.cost((x - e)[:3], (x - e)[3:])
+        # Central differences of a quartic: truncation error ~ h^2 |f'''| (relative ~1e-9 here).
+        assert (fp - fm) / (2 * h) == pytest.approx(grad[k], rel=1e-6, abs=1e-6 * np.abs(grad).max())
+        gp, _ = cost_derivatives(moments, (x + e)[:3], (x + e)[3:])
+        gm, _ = cost_derivatives(moments, (x - e)[:3], (x - e)[3:])
+        np.testing.assert_allclose((gp - gm) / (2 * h), hess[:, k], rtol=1e-6, atol=1e-6 * np.abs(hess).max())
+
+
+def test_gyro_variance_matches_monte_carlo():
+    rng = np.random.default_rng(6)
+    w1 = np.tile([0.3, 1.2, -0.4], (1, 1))
+    w2 = np.tile([1.0, 0.2, 0.5], (1, 1))
+    j1, j2 = np.array([0.0, 0.0, 1.0]), np.array([0.6, 0.8, 0.0])
+    noise = NoiseModel(gyr_noise_rad_s=0.01)
+    draws = 200_000
+    n1 = w1 + 0.01 * rng.standard_normal((draws, 3))
+    n2 = w2 + 0.01 * rng.standard_normal((draws, 3))
+    empirical = np.var(gyro_residual(n1, n2, j1, j2))
+    predicted = gyro_residual_variance(w1, w2, j1, j2, noise)[0]
+    # Standard error of a sample variance: sqrt(2/draws) ~ 0.3 %; allow 2 %.
+    assert empirical == pytest.approx(predicted, rel=0.02)
+
+
+# --------------------------------------------------------------------------- recovery and verdicts
+
+
+@pytest.mark.parametrize("name", IDENTIFIABLE)
+def test_noise_free_recovery(noise_free_problem, name):
+    sim = _zero_lever_simulation(name, seed=2, noise_free=True)
+    est = noise_free_problem.solve(sim.trial)
+    assert est.identifiability == "unique"
+    assert _angle_rad(est.j1, sim.truth.j1) < 1e-6
+    assert _angle_rad(est.j2, sim.truth.j2) < 1e-6
+    # j1 and j2 point along the same physical direction as the truth (matched signs).
+    assert np.sign(est.j1 @ sim.truth.j1) == np.sign(est.j2 @ sim.truth.j2)
+
+
+def test_noise_free_vertical_plane_is_exact_up_to_sign(noise_free_problem):
+    sim = _zero_lever_simulation("vertical_plane", seed=2, noise_free=True)
+    est = noise_free_problem.solve(sim.trial)
+    assert est.identifiability == "up_to_sign"
+    candidates = [(est.j1, est.j2), (est.alternative.j1, est.alternative.j2)]
+    for j1, j2 in candidates:
+        assert _angle_rad(j1, sim.truth.j1) < 1e-6
+        assert _angle_rad(j2, sim.truth.j2) < 1e-6
+    pairings = {np.sign((j1 @ sim.truth.j1) * (j2 @ sim.truth.j2)) for j1, j2 in candidates}
+    assert pairings == {1.0, -1.0}
+
+
+@pytest.mark.parametrize(
+    ("name", "verdict"),
+    [
+        ("fixed", "not_identifiable"),
+        ("vertical_plane", "up_to_sign"),
+        ("horizontal_plane_sequential", "unique"),
+        ("sequential_tilted", "unique"),
+        ("static_poses", "unique"),
+        ("random_3d", "unique"),
+    ],
+)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_verdicts_on_paper_motions_with_realistic_sensors(problem, name, verdict, seed):
+    sim = simulate_named(name, seed=seed, sensor=SensorModel.typical_mems())
+    est = problem.solve(sim.trial)
+    assert est.identifiability == verdict, est.summary()
+    if verdict == "unique":
+        assert np.sign(est.j1 @ sim.truth.j1) == np.sign(est.j2 @ sim.truth.j2)
+        assert axis_angle_deg(est.j1, sim.truth.j1) < 1.0
+        assert axis_angle_deg(est.j2, sim.truth.j2) < 1.0
+        assert est.j1_std_deg is not None and est.j1_std_deg < 1.0
+    if verdict == "up_to_sign":
+        assert est.alternative is not None
+        best_err = min(axis_angle_deg(c.j2, sim.truth.j2) for c in (est, est.alternative))
+        assert best_err < 1.0
+    if verdict == "not_identifiable":
+        assert est.j1_std_deg is None and est.j2_std_deg is None
+        assert est.alternative is None
+
+
+def test_gyroscope_bias_is_estimated_from_rest(problem):
+    sensor = SensorModel(gyr1_bias_rad_s=(0.02, -0.01, 0.03), gyr2_bias_rad_s=(-0.02, 0.015, 0.0))
+    sim = simulate_named("sequential_tilted", seed=4, sensor=sensor)
+    est = problem.solve(sim.trial)
+    assert est.bias_source == "rest"
+    # 10 s of rest before and after: ~1500 rest samples with noise 0.005 rad/s -> std ~1.3e-4 rad/s.
+    np.testing.assert_allclose(est.gyr1_bias_rad_s, sensor.gyr1_bias_rad_s, atol=1e-3)
+    np.testing.assert_allclose(est.gyr2_bias_rad_s, sensor.gyr2_bias_rad_s, atol=1e-3)
+    assert est.identifiability == "unique"
+    assert axis_angle_deg(est.j1, sim.truth.j1) < 0.5
+
+
+def test_given_bias_is_used_and_reported():
+    sim = simulate_named("random_3d", seed=1, duration_s=10.0, rest_s=1.0)
+    options = EstimationOptions(gyr1_bias_rad_s=(0.0, 0.0, 0.0), gyr2_bias_rad_s=(0.0, 0.0, 0.0))
+    est = identify(sim.trial, options)
+    assert est.bias_source == "given"
+    np.testing.assert_array_equal(est.gyr1_bias_rad_s, np.zeros(3))
+
+
+# --------------------------------------------------------------------------- invariances
+
+
+def test_swapping_imus_swaps_axes(problem):
+    sim = simulate_named("sequential_tilted", seed=5)
+    est = problem.solve(sim.trial)
+    swapped = problem.solve(sim.trial.swapped())
+    assert axis_angle_deg(swapped.j1, est.j2) < 1e-6
+    assert axis_angle_deg(swapped.j2, est.j1) < 1e-6
+    assert swapped.identifiability == est.identifiability
+
+
+def test_rotating_a_sensor_frame_rotates_its_axis(problem):
+    sim = simulate_named("random_3d", seed=6, duration_s=20.0, rest_s=2.0)
+    trial = sim.trial
+    rotation = random_rotation(np.random.default_rng(7))
+    rotated = trial.replace(acc2=trial.acc2 @ rotation.T, gyr2=trial.gyr2 @ rotation.T)
+    est = problem.solve(trial)
+    est_rot = problem.solve(rotated)
+    assert axis_angle_deg(est_rot.j2, rotation @ est.j2) < 1e-6
+    assert axis_angle_deg(est_rot.j1, est.j1) < 1e-6
+
+
+def test_sign_flips_leave_gyro_cost_unchanged():
+    sim = simulate_named("random_3d", seed=8, duration_s=5.0, rest_s=1.0)
+    t = sim.trial
+    j1, j2 = sim.truth.j1, sim.truth.j2
+    base = gyro_residual(t.gyr1, t.gyr2, j1, j2)
+    for s1, s2 in ((-1, -1), (-1, 1), (1, -1)):
+        np.testing.assert_allclose(gyro_residual(t.gyr1, t.gyr2, s1 * j1, s2 * j2), base, atol=1e-12)
+
+
+def test_reused_problem_is_deterministic_and_matches_fresh_one(problem):
+    sim = simulate_named("horizontal_plane_sequential", seed=9)
+    first = problem.solve(sim.trial)
+    again = problem.solve(sim.trial)
+    fresh = HingeAxisProblem().solve(sim.trial)
+    np.testing.assert_array_equal(first.j1, again.j1)
+    np.testing.assert_array_equal(first.j2, again.j2)
+    np.testing.assert_allclose(first.j1, fresh.j1, atol=1e-12)
+
+
+def test_j1_hint_sets_the_global_sign():
+    sim = simulate_named("random_3d", seed=10, duration_s=10.0, rest_s=1.0)
+    hint = -sim.truth.j1
+    est = identify(sim.trial, EstimationOptions(j1_hint=tuple(hint)))
+    assert est.j1 @ hint > 0
+    assert np.sign(est.j2 @ sim.truth.j2) == np.sign(est.j1 @ sim.truth.j1)
+    default = identify(sim.trial)
+    assert default.j1[np.argmax(np.abs(default.j1))] > 0
+
+
+# --------------------------------------------------------------------------- result object
+
+
+def test_result_summary_and_json_round_trip(problem):
+    sim = simulate_named("sequential_tilted", seed=11, duration_s=20.0, rest_s=3.0)
+    est = problem.solve(sim.trial)
+    text = est.summary()
+    assert "unique" in text and "j1" in text and "rad/s" in text
+    data = json.loads(json.dumps(est.to_dict()))
+    np.testing.assert_allclose(data["j1"], est.j1)
+    assert data["identifiability"] == est.identifiability
+    assert data["evidence"]["information_rank"] == 4
+    assert data["n_samples"] == sim.trial.n_samples
+    assert est.gyr_rms_rad_s >= 0 and est.acc_rms_m_s2 >= 0
+    with pytest.raises(AttributeError):
+        est.j1 = np.zeros(3)  # frozen
+
+
+# --------------------------------------------------------------------------- errors and options
+
+
+def test_options_reject_unknown_and_bad_values():
+    with pytest.raises(TypeError):
+        EstimationOptions(robust_los="huber")  # misspelt field
+    with pytest.raises(OptionsError, match="did you mean 'robust_loss'"):
+        EstimationOptions.from_dict({"robust_los": "huber"})
+    with pytest.raises(OptionsError, match="robust_loss"):
+        EstimationOptions(robust_loss="l1")
+    with pytest.raises(OptionsError, match="gyr_noise_rad_s"):
+        NoiseModel(gyr_noise_rad_s=-1.0)
+    with pytest.raises(OptionsError, match="j1_hint"):
+        EstimationOptions(j1_hint=(1.0, 2.0))
+    with pytest.raises(OptionsError, match="cannot both be False"):
+        EstimationOptions(use_gyroscope=False, use_accelerometer=False)
+    with pytest.raises(OptionsError, match="NoiseModel has no option"):
+        EstimationOptions.from_dict({"noise": {"gyro_noise": 0.1}})
+    assert EstimationOptions.from_dict({"noise": {"gyr_noise_rad_s": 0.01}}).noise.gyr_noise_rad_s == 0.01
+
+
+def test_every_option_is_documented():
+    import dataclasses
+
+    for cls in (EstimationOptions, NoiseModel):
+        doc = cls.__doc__
+        for field in dataclasses.fields(cls):
+            assert field.name in doc, f"{cls.__name__}.{field.name} is not documented"
+
+
+def test_solve_rejects_non_trial(problem):
+    with pytest.raises(HingeAxisError, match="needs an estimation.Trial"):
+        problem.solve({"acc1": np.zeros((10, 3))})
+
+
+def test_solver_failure_is_reported_not_raised():
+    sim = simulate_named("random_3d", seed=12, duration_s=10.0, rest_s=1.0)
+    est = identify(sim.trial, EstimationOptions(ipopt_options={"max_iter": 1}))
+    assert est.success is False
+    assert "did not converge" in est.message
+    assert "Maximum" in est.status or "Iterations" in est.status
+
+
+def test_bad_ipopt_option_gives_clear_error():
+    sim = simulate_named("random_3d", seed=12, duration_s=5.0, rest_s=1.0)
+    with pytest.raises((OptionsError, HingeAxisError), match="IPOPT|ipopt"):
+        identify(sim.trial, EstimationOptions(ipopt_options={"no_such_option": 3}))
+
+
+def test_gyroscope_only_estimate_is_up_to_sign():
+    sim = simulate_named("random_3d", seed=13, duration_s=20.0, rest_s=2.0)
+    est = identify(sim.trial, EstimationOptions(use_accelerometer=False))
+    assert est.identifiability == "up_to_sign"
+    assert axis_angle_deg(est.j1, sim.truth.j1) < 1.0
+
+
+def test_robust_loss_resists_outliers():
+    sim = simulate_named("random_3d", seed=14, duration_s=20.0, rest_s=2.0)
+    trial = sim.trial
+    gyr2 = np.array(trial.gyr2)
+    rng = np.random.default_rng(15)
+    rows = rng.choice(trial.n_samples, size=trial.n_samples // 50, replace=False)
+    gyr2[rows] += rng.normal(0.0, 3.0, (rows.size, 3))
+    spoiled = trial.replace(gyr2=gyr2)
+    plain = identify(spoiled)
+    robust = identify(spoiled, EstimationOptions(robust_loss="cauchy"))
+    assert axis_angle_deg(robust.j1, sim.truth.j1) < axis_angle_deg(plain.j1, sim.truth.j1)
+    assert axis_angle_deg(robust.j1, sim.truth.j1) < 1.0
+
+
+def test_trial_with_nan_is_rejected_before_solving():
+    rest = np.tile([0.0, 0.0, 9.81], (100, 1))
+    gyr = np.zeros((100, 3))
+    gyr[17] = np.nan
+    with pytest.raises(HingeAxisError, match="row"):
+        Trial(acc1=rest, gyr1=gyr, acc2=rest, gyr2=np.zeros((100, 3)), sampling_rate_hz=100.0)
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+@pytest.mark.slow
+def test_monte_carlo_error_matches_cramer_rao_bound():
+    """On noise-only rich motion with the residual model exact, the RMS error tracks the CRLB."""
+    problem = HingeAxisProblem()
+    errors, bounds = [], []
+    for seed in range(40):
+        sim = _zero_lever_simulation("random_3d", seed=seed, noise_free=False, sensor=SensorModel())
+        est = problem.solve(sim.trial)
+        errors.append(
+            np.radians([axis_angle_deg(est.j1, sim.truth.j1), axis_angle_deg(est.j2, sim.truth.j2)])
+        )
+        bounds.append(np.radians([est.j1_std_deg, est.j2_std_deg]))
+    rms_error = np.sqrt(np.mean(np.square(errors)))
+    rms_bound = np.sqrt(np.mean(np.square(bounds)))
+    # 80 axis errors, each a 2-dof angle: the RMS of 160 squared normal deviates has a relative
+    # standard error of about 1/sqrt(2*160) ~ 6 %; a band of +-20 % is over 3 standard errors.
+    assert 0.8 < rms_error / rms_bound < 1.2
