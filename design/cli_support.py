@@ -29,6 +29,7 @@ __all__ = [
     "finite_float",
     "format_comparison",
     "format_vector",
+    "non_negative_int",
     "one_line",
     "parse_column_map",
     "positive_float",
@@ -46,6 +47,8 @@ _FLAG_WORDING: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"overwrite\s*=\s*True"), "--overwrite"),
     (re.compile(r"(?<![\w.])sampling_rate_hz(?![\w=])"), "--sampling-rate-hz"),
     (re.compile(r"(?<![\w.])column_map(?=\s*=)\s*="), "--column-map "),
+    (re.compile(r"(?<![\w.])duration_s\s*="), "--duration-s "),
+    (re.compile(r"(?<![\w.])rest_s\s*="), "--rest-s "),
 )
 
 
@@ -65,6 +68,17 @@ def finite_float(text: str) -> float:
     return value
 
 
+def non_negative_int(text: str) -> int:
+    """Argparse type: an integer >= 0 (a random seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}")
+    return value
+
+
 def positive_float(text: str) -> float:
     """Argparse type: a finite number > 0."""
     value = finite_float(text)
@@ -79,7 +93,7 @@ def parse_column_map(text: str) -> dict[str, str]:
     Parameters
     ----------
     text : str
-        Inline JSON when it starts with ``{`` (after leading blanks), otherwise a file name.
+        Inline JSON when it starts with ``{`` or ``[`` (after leading blanks), otherwise a file name.
 
     Returns
     -------
@@ -94,7 +108,7 @@ def parse_column_map(text: str) -> dict[str, str]:
     FileNotFoundError
         If ``text`` names a file that does not exist.
     """
-    if text.lstrip().startswith("{"):
+    if text.lstrip().startswith(("{", "[")):
         source, content = "--column-map", text
     else:
         path = Path(text)
