@@ -410,6 +410,7 @@ class HingeAxisProblem:
             info,
             probe_rises=rises,
             flatness_ratios=ratios,
+            n_samples=n,
             lifted_rank=lifted_rank,
             sign_cost_gap=sign_gap,
             relative_rate_rad_s=motion.peak_relative_rate_rad_s,

@@ -25,7 +25,11 @@ PROBE_ANGLE_DEG = 30.0
 #: curvature predicts at the probe angle ...
 FLAT_RATIO = 0.25
 
-#: ... or by less than this many chi-square units in absolute terms.
+#: ... while the rise stays below this many standard deviations of the chi-square fluctuation
+#: (``sqrt(2 N)``) between points of a flat valley ...
+FLAT_FLUCTUATIONS = 10.0
+
+#: ... or when the rise is below this many chi-square units in absolute terms.
 FLAT_RISE = 25.0
 
 #: Above this ratio of probe rise to local prediction the local curvature is not representative.
@@ -142,6 +146,7 @@ def decide(
     *,
     probe_rises: np.ndarray,
     flatness_ratios: np.ndarray,
+    n_samples: int,
     lifted_rank: int,
     relative_rate_rad_s: float,
     min_relative_rate_rad_s: float,
@@ -157,7 +162,9 @@ def decide(
 
     0. not identifiable if the segments did not rotate relative to each other (R1);
     1. not identifiable if the information matrix has rank below 4 (``rank_rtol``), a direction is
-       flat under the global probe (:func:`probe_flatness`), or the least-informed direction's
+       flat under the global probe (:func:`probe_flatness`: the exact cost rises by less than
+       ``FLAT_RISE``, or by less than ``FLAT_RATIO`` of the local prediction while staying within
+       ``FLAT_FLUCTUATIONS`` chi-square fluctuations ``sqrt(2 N)``), or the least-informed direction's
        standard deviation exceeds ``max_std_deg`` (R1, R4 with a constant rate ratio: a flat valley of
        the cost);
     2. up to sign if the two sign pairings' costs differ by less than ``sign_threshold`` (chi-square
@@ -176,7 +183,9 @@ def decide(
     top = float(evals[-1])
     rises = np.asarray(probe_rises, dtype=np.float64)
     inflation = max(1.0, reduced_chi_square)
-    flat = (np.asarray(flatness_ratios, dtype=np.float64) < FLAT_RATIO) | (rises < FLAT_RISE * inflation)
+    ratios = np.asarray(flatness_ratios, dtype=np.float64)
+    fluctuation = FLAT_FLUCTUATIONS * np.sqrt(2.0 * max(n_samples, 1)) * inflation
+    flat = (rises < FLAT_RISE * inflation) | ((ratios < FLAT_RATIO) & (rises < fluctuation))
     angle = np.radians(PROBE_ANGLE_DEG)
     # Where the cost rises far more than the local curvature predicts (the quartic floor of
     # noise-free data at the gyroscope constraint's kink, where the curvature vanishes), the probe's
