@@ -67,10 +67,10 @@ class EstimationOptions:
         rate left after fitting one constant rotation between the gyroscopes exceeds this, rad/s.
     rank_rtol : float, default 1e-6
         Relative eigenvalue tolerance of the numerical ranks (lifted system, information matrix).
-    sign_threshold : float, default 9.0
+    sign_threshold : float, default 25.0
         Least cost difference (in chi-square units, after scaling by the reduced chi-square when that
-        exceeds 1) between the two sign pairings for the pairing to count as resolved (9 = a
-        likelihood ratio of about 90:1).
+        exceeds 1) between the two sign pairings for the pairing to count as resolved (25 = a five-sigma
+        likelihood-ratio test: a wrong pairing reported as unique costs more than a cautious verdict).
     grid_points : int, default 400
         Points on the j1 hemisphere of the global grid search (j2 gets twice as many on the sphere); run
         when the lifted system is rank deficient.
@@ -94,7 +94,7 @@ class EstimationOptions:
     max_std_deg: float = 10.0
     min_relative_rate_rad_s: float = 0.1
     rank_rtol: float = 1e-6
-    sign_threshold: float = 9.0
+    sign_threshold: float = 25.0
     grid_points: int = 400
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 

@@ -30,7 +30,7 @@ import numpy as np
 from estimation.exceptions import HingeAxisError, SolverError
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.geometry import axis_angle_deg, vector_angle_deg
-from estimation.information import tangent_information
+from estimation.information import TangentInformation, tangent_information
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
 from estimation.nlp import AxisNLP, NLPSolution
@@ -100,6 +100,46 @@ class _TrialData:
         return dataclasses.replace(
             self, features=features, acc_variance=np.ascontiguousarray(self.acc_variance[::step]), step=step
         )
+
+
+@dataclasses.dataclass(frozen=True)
+class AxisEvaluation:
+    """The weighted objective of one trial at given axes (see :meth:`HingeAxisProblem.evaluate`).
+
+    Attributes
+    ----------
+    j1, j2 : ndarray, shape (3,)
+        The unit axes.
+    features : Features
+        Per-sample features of the bias-corrected trial.
+    gyro_weight, acc_weight : ndarray, shape (N,)
+        Per-sample weights ``1 / variance`` of the squared gyroscope residual (s^4/rad^4) and of the
+        accelerometer residual (s^4/m^2), variances evaluated at (j1, j2).
+    moments : Moments
+        Moment matrices centred at (j1, j2).
+    information : TangentInformation
+        Observed information on the tangent space (rad^-2).
+    acc_offset_m_s2 : float
+        Best admissible accelerometer offset at (j1, j2), m/s^2.
+    offset_free : bool
+        Whether that offset lies strictly inside its bounds (a free nuisance parameter).
+    gyr1_bias_rad_s, gyr2_bias_rad_s : ndarray or None
+        Gyroscope biases removed before weighting, rad/s.
+    sampling_rate_hz : float
+    """
+
+    j1: np.ndarray
+    j2: np.ndarray
+    features: Features
+    gyro_weight: np.ndarray
+    acc_weight: np.ndarray
+    moments: Moments
+    information: TangentInformation
+    acc_offset_m_s2: float
+    offset_free: bool
+    gyr1_bias_rad_s: np.ndarray | None
+    gyr2_bias_rad_s: np.ndarray | None
+    sampling_rate_hz: float
 
 
 def _robust_weights(normalised: np.ndarray, loss: str, scale: float) -> np.ndarray:
@@ -359,6 +399,62 @@ class HingeAxisProblem:
         )
         return self._result(
             trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
+        )
+
+    def evaluate(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> AxisEvaluation:
+        """The objective and its information at given axes, with this problem's preprocessing.
+
+        Removes the gyroscope biases as :meth:`solve` would, weights every sample with the variances
+        evaluated at (j1, j2), and returns the moments (centred at the axes), the per-sample weights and
+        the tangent-space information. The analysis layer builds Fisher reports and time-resolved
+        information on it.
+
+        Parameters
+        ----------
+        trial : Trial
+        j1, j2 : array_like, shape (3,)
+            Axes in the frames of IMU 1 and IMU 2 (normalised here).
+
+        Returns
+        -------
+        AxisEvaluation
+        """
+        if not isinstance(trial, Trial):
+            raise HingeAxisError(f"evaluate() needs an estimation.Trial; got {type(trial).__name__}")
+        axes = []
+        for name, value in (("j1", j1), ("j2", j2)):
+            v = np.asarray(value, dtype=np.float64).reshape(-1)
+            if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) == 0.0:
+                raise HingeAxisError(f"{name} must be a finite non-zero vector of 3 numbers; got {value!r}")
+            axes.append(v / np.linalg.norm(v))
+        j1, j2 = axes
+        opts = self.options
+        data = self._prepare(trial)
+        weights = self._weights(data, (j1, j2))
+        moments = accumulate_moments(
+            data.features,
+            weights[0],
+            weights[1],
+            (j1, j2),
+            gyr_noise_var=opts.noise.gyr_noise_rad_s**2,
+            correction_weight=weights[4],
+        )
+        offset = moments.best_offset(j1, j2, self._max_offset)
+        offset_free = abs(offset) < 0.999 * self._max_offset
+        info = tangent_information(moments, j1, j2, offset_m_s2=offset, offset_free=offset_free)
+        return AxisEvaluation(
+            j1=j1,
+            j2=j2,
+            features=data.features,
+            gyro_weight=weights[0],
+            acc_weight=weights[1],
+            moments=moments,
+            information=info,
+            acc_offset_m_s2=offset,
+            offset_free=offset_free,
+            gyr1_bias_rad_s=data.bias1,
+            gyr2_bias_rad_s=data.bias2,
+            sampling_rate_hz=trial.sampling_rate_hz,
         )
 
     def _alternative(self, moments: Moments, best: NLPSolution, solves: list[NLPSolution]) -> NLPSolution:

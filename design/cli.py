@@ -1,0 +1,510 @@
+"""The ``hingeaxis`` command line: simulate a trial, solve a trial file, run the demo.
+
+Examples::
+
+    hingeaxis demo
+    hingeaxis simulate --list
+    hingeaxis simulate sequential_tilted --out knee.csv
+    hingeaxis solve knee.csv --json knee.estimate.json
+
+Exit codes: 0 success; 1 solver failure (or a failed demo check); 2 usage or input error. Errors are
+one line on stderr, ``hingeaxis: error: ...``, never a traceback. The library logs through
+:mod:`logging`; warnings are shown on stderr, ``-v`` adds INFO messages and ``-vv`` DEBUG. This module
+is the only one that prints. See ``docs/cli.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.metadata
+import logging
+import sys
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+import numpy as np
+
+from design.cli_support import (
+    compare_with_truth,
+    ensure_writable,
+    finite_float,
+    format_comparison,
+    format_vector,
+    non_negative_int,
+    one_line,
+    parse_column_map,
+    positive_float,
+    write_json,
+)
+from design.motions import list_motions
+from design.simulator import SensorModel, simulate_named
+from estimation import (
+    UNIQUE,
+    AxisEstimate,
+    EstimationOptions,
+    HingeAxisError,
+    HingeAxisWarning,
+    NoiseModel,
+    SolverError,
+    identify,
+    read_trial,
+    read_truth,
+    truth_path,
+    write_trial,
+    write_truth,
+)
+from estimation.formats import SUPPORTED_SUFFIXES
+
+__all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "UsageError", "build_parser", "main"]
+
+PROG = "hingeaxis"
+
+#: Exit codes: success, solver failure (or failed demo check), usage or input error.
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+#: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
+#: The demo's calibration motion: sequential single-segment rotations about a tilted axis (THEORY R3).
+DEMO_MOTION = "sequential_tilted"
+
+#: The demo fails its self-check if either axis is off by more than this, degrees (it is ~0.02 deg).
+DEMO_MAX_ERROR_DEG = 1.0
+
+#: Top-level packages whose loggers the CLI shows on stderr.
+_LIBRARY_LOGGERS = ("estimation", "analysis", "design")
+
+_GYR_UNITS = ("rad/s", "deg/s")
+_ACC_UNITS = ("m/s^2", "g")
+_TIME_UNITS = ("s", "ms")
+_ROBUST_LOSSES = ("none", "huber", "cauchy")
+_DEFAULT_NOISE = NoiseModel()
+
+
+class UsageError(Exception):
+    """Bad command-line arguments (exit code 2); the message is shown as one line."""
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    """An argument parser that raises :class:`UsageError` instead of printing usage and exiting."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+# --------------------------------------------------------------------------------------------------
+# Output helpers (the only printing in hingeaxis)
+# --------------------------------------------------------------------------------------------------
+
+
+def _error(message: str) -> None:
+    print(f"{PROG}: error: {message}", file=sys.stderr)
+
+
+def _warn(message: str) -> None:
+    print(f"{PROG}: warning: {message}", file=sys.stderr)
+
+
+class _LogFormatter(logging.Formatter):
+    """``hingeaxis: warning: message``; below WARNING the logger name is shown too."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        level = record.levelname.lower()
+        where = "" if record.levelno >= logging.WARNING else f"{record.name}: "
+        text = f"{PROG}: {level}: {where}{record.getMessage()}"
+        if record.exc_info:
+            text += "\n" + self.formatException(record.exc_info)
+        return text
+
+
+@contextlib.contextmanager
+def _library_logging(verbosity: int) -> Iterator[None]:
+    """Show the library's log records on stderr while a command runs: WARNING, -v INFO, -vv DEBUG."""
+    level = logging.WARNING if verbosity <= 0 else logging.INFO if verbosity == 1 else logging.DEBUG
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_LogFormatter())
+    saved = []
+    for name in _LIBRARY_LOGGERS:
+        logger = logging.getLogger(name)
+        saved.append((logger, logger.level))
+        logger.setLevel(level)
+        logger.addHandler(handler)
+    try:
+        yield
+    finally:
+        for logger, previous in saved:
+            logger.removeHandler(handler)
+            logger.setLevel(previous)
+
+
+@contextlib.contextmanager
+def _library_warnings() -> Iterator[None]:
+    """Show each hingeaxis warning once per place as ``hingeaxis: warning: ... (Category)`` on stderr."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", HingeAxisWarning)
+        default_show = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
+            if issubclass(category, HingeAxisWarning):
+                _warn(f"{one_line(message)} ({category.__name__})")
+            else:
+                default_show(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
+
+
+# --------------------------------------------------------------------------------------------------
+# The parser
+# --------------------------------------------------------------------------------------------------
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("hingeaxis")
+    except importlib.metadata.PackageNotFoundError:
+        return "(version unknown: not installed)"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser of the ``hingeaxis`` command (its ``error`` raises :class:`UsageError`)."""
+    verbosity = _ArgumentParser(add_help=False)
+    verbosity.add_argument(
+        "-v", "--verbose", action="count", default=0, dest="verbose_sub",
+        help="show the library's log messages: -v INFO, -vv DEBUG",
+    )  # fmt: skip
+    parser = _ArgumentParser(
+        prog=PROG,
+        description=(
+            "Find the hinge-joint axis (j1 in the frame of IMU 1, j2 in the frame of IMU 2) from the data "
+            "of two 6D IMUs, and say honestly whether the motion identifies it."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hingeaxis demo\n"
+            "  hingeaxis simulate --list\n"
+            "  hingeaxis simulate sequential_tilted --out knee.csv\n"
+            "  hingeaxis solve knee.csv --json knee.estimate.json\n\n"
+            "exit codes: 0 success, 1 solver failure, 2 usage or input error"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument(
+        "-v", "--verbose", action="count", default=0,
+        help="show the library's log messages: -v INFO, -vv DEBUG",
+    )  # fmt: skip
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
+    _add_simulate_parser(commands, verbosity)
+    _add_solve_parser(commands, verbosity)
+    _add_demo_parser(commands, verbosity)
+    return parser
+
+
+def _add_simulate_parser(commands: argparse._SubParsersAction, verbosity: argparse.ArgumentParser) -> None:
+    p = commands.add_parser(
+        "simulate",
+        parents=[verbosity],
+        help="simulate a named motion and write a trial file with its ground-truth sidecar",
+        description=(
+            "Simulate two 6D IMUs on a hinge joint during a named motion and write the trial (.csv or "
+            ".npz, by the suffix of --out) plus the ground truth NAME.truth.json next to it (j1, j2 with "
+            "matched signs, and the simulation settings). The sensors are typical MEMS IMUs (white "
+            "noise and random constant biases) unless --noise-free."
+        ),
+    )
+    p.add_argument("motion", nargs="?", metavar="MOTION", help="a named motion (see --list)")
+    p.add_argument("--list", action="store_true", help="list the named motions with their descriptions")
+    p.add_argument("--out", type=Path, metavar="FILE", help="trial file to write: NAME.csv or NAME.npz")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of everything random (default 0)")
+    p.add_argument("--duration-s", type=finite_float, metavar="T", help="moving part, s (motion default)")
+    p.add_argument("--rest-s", type=finite_float, metavar="T", help="rest before and after, s (default 10)")
+    p.add_argument("--noise-free", action="store_true", help="ideal sensors: no noise, no bias")
+    p.add_argument("--overwrite", action="store_true", help="replace existing files")
+    p.set_defaults(run=_run_simulate)
+
+
+def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.ArgumentParser) -> None:
+    p = commands.add_parser(
+        "solve",
+        parents=[verbosity],
+        help="estimate the hinge axes of a trial file",
+        description=(
+            "Read a trial (.csv or .npz), estimate the hinge axes with the global CasADi/IPOPT solver and "
+            "print the estimate, the verdict (unique / up to the sign pairing / not identifiable) with its "
+            "reasons, the residuals and the timing. If NAME.truth.json lies next to FILE, the angle error "
+            "of each axis against it is printed too."
+        ),
+    )
+    p.add_argument("file", type=Path, metavar="FILE", help="the trial: NAME.csv or NAME.npz")
+
+    data = p.add_argument_group("reading the file")
+    data.add_argument("--gyr-unit", choices=_GYR_UNITS, default="rad/s", help="gyroscope unit (rad/s)")
+    data.add_argument("--acc-unit", choices=_ACC_UNITS, default="m/s^2", help="accelerometer unit (m/s^2)")
+    data.add_argument("--time-unit", choices=_TIME_UNITS, default="s", help="unit of the t column (s)")
+    data.add_argument(
+        "--sampling-rate-hz", type=positive_float, metavar="F",
+        help="CSV: sampling rate, Hz (required without a t column; else inferred)",
+    )  # fmt: skip
+    data.add_argument(
+        "--column-map", metavar="JSON_OR_FILE",
+        help='CSV: hingeaxis names to the file\'s, inline JSON (\'{"t": "Timestamp"}\') or a JSON file',
+    )  # fmt: skip
+    data.add_argument(
+        "--no-unit-check", action="store_true",
+        help="skip the checks that reject data looking like deg/s or g (for truly extreme data)",
+    )  # fmt: skip
+
+    est = p.add_argument_group("estimation")
+    est.add_argument(
+        "--j1-hint", type=finite_float, nargs=3, metavar=("X", "Y", "Z"),
+        help="global sign: report the j1 with j1 . hint > 0 (IMU-1 frame)",
+    )  # fmt: skip
+    est.add_argument(
+        "--no-bias-removal", action="store_true",
+        help="do not estimate and remove the gyroscope biases from the rest phases",
+    )  # fmt: skip
+    est.add_argument(
+        "--gyr-noise-rad-s", type=positive_float, metavar="F",
+        help=f"gyroscope noise std per sample and axis, rad/s ({_DEFAULT_NOISE.gyr_noise_rad_s:g})",
+    )  # fmt: skip
+    est.add_argument(
+        "--acc-noise-m-s2", type=positive_float, metavar="F",
+        help=f"accelerometer noise std per sample and axis, m/s^2 ({_DEFAULT_NOISE.acc_noise_m_s2:g})",
+    )  # fmt: skip
+    est.add_argument("--robust-loss", choices=_ROBUST_LOSSES, default="none", help="robust loss (none)")
+
+    out = p.add_argument_group("output")
+    out.add_argument("--json", type=Path, metavar="OUT", help="write the full estimate as JSON to OUT")
+    out.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    p.set_defaults(run=_run_solve)
+
+
+def _add_demo_parser(commands: argparse._SubParsersAction, verbosity: argparse.ArgumentParser) -> None:
+    p = commands.add_parser(
+        "demo",
+        parents=[verbosity],
+        help="simulate a good calibration motion, solve it and compare with the truth",
+        description=(
+            f"Simulate the calibration motion {DEMO_MOTION!r} (sequential single-segment rotations with "
+            "rest phases) measured by typical MEMS IMUs (noise and gyroscope bias), estimate the hinge axes "
+            "and print them next to the truth. Exits 1 unless the verdict is 'unique', the sign pairing is "
+            f"right and both axes are within {DEMO_MAX_ERROR_DEG:g} deg."
+        ),
+    )
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the simulation (default 0)")
+    p.set_defaults(run=_run_demo)
+
+
+# --------------------------------------------------------------------------------------------------
+# Commands
+# --------------------------------------------------------------------------------------------------
+
+
+def _sensor_words(sensor: SensorModel, noise_free: bool) -> str:
+    if noise_free:
+        return "ideal (noise-free, no bias)"
+    noise = f"{sensor.gyr_noise_rad_s:g} rad/s and {sensor.acc_noise_m_s2:g} m/s^2"
+    bias = f"{sensor.gyr_bias_std_rad_s:g} rad/s and {sensor.acc_bias_std_m_s2:g} m/s^2"
+    return f"typical MEMS: white noise {noise}, random constant biases of std {bias}"
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    if args.list:
+        if args.motion is not None or args.out is not None:
+            raise UsageError("simulate --list takes no MOTION and no --out")
+        motions = list_motions()
+        width = max(len(name) for name, _ in motions)
+        for name, description in motions:
+            print(f"{name:<{width}}  {description}")
+        return EXIT_OK
+    if args.motion is None:
+        raise UsageError("simulate needs a MOTION; list them with 'hingeaxis simulate --list'")
+    if args.out is None:
+        raise UsageError("simulate needs --out FILE (NAME.csv or NAME.npz)")
+    if args.out.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise UsageError(f"--out {args.out}: the suffix must be one of {', '.join(SUPPORTED_SUFFIXES)}")
+    sidecar = truth_path(args.out)
+    ensure_writable([args.out, sidecar], args.overwrite)
+    sensor = SensorModel.typical_mems()
+    simulation = simulate_named(
+        args.motion,
+        seed=args.seed,
+        duration_s=args.duration_s,
+        rest_s=args.rest_s,
+        noise_free=args.noise_free,
+        sensor=sensor,
+    )
+    trial, truth = simulation.trial, simulation.truth
+    written = write_trial(trial, args.out, overwrite=args.overwrite)
+    try:
+        truth_file = write_truth(truth.to_dict(), written, overwrite=args.overwrite)
+    except BaseException:
+        written.unlink(missing_ok=True)  # never leave a trial without its truth
+        raise
+    print(
+        f"wrote {written}: motion {args.motion!r}, seed {args.seed}, {trial.n_samples} samples at "
+        f"{trial.sampling_rate_hz:g} Hz ({truth.duration_s:g} s of motion, {truth.rest_s:g} s rest before "
+        f"and after)"
+    )
+    print(f"  sensors: {_sensor_words(truth.sensor, args.noise_free)}")
+    print(f"wrote {truth_file}: j1 {format_vector(truth.j1)}, j2 {format_vector(truth.j2)} (matched signs)")
+    return EXIT_OK
+
+
+def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
+    given = {"gyr_noise_rad_s": args.gyr_noise_rad_s, "acc_noise_m_s2": args.acc_noise_m_s2}
+    noise = {name: value for name, value in given.items() if value is not None}
+    return EstimationOptions(
+        noise=NoiseModel(**noise),
+        remove_gyro_bias=not args.no_bias_removal,
+        robust_loss=args.robust_loss,
+        j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
+    )
+
+
+def _solve_outputs(args: argparse.Namespace) -> list[Path]:
+    """Files ``solve`` will write; all are checked before the (slow) work starts."""
+    return [] if args.json is None else [args.json]
+
+
+def _print_truth_comparison(path: Path, estimate: AxisEstimate) -> None:
+    """If ``path`` has a truth sidecar, print the estimate against it; a broken sidecar is only a warning."""
+    sidecar = truth_path(path)
+    if not sidecar.is_file():
+        return
+    try:
+        truth = read_truth(sidecar)
+    except (HingeAxisError, OSError) as exc:
+        _warn(f"ignoring the truth sidecar: {one_line(exc)}")
+        return
+    comparison = compare_with_truth(estimate.j1, estimate.j2, truth["j1"], truth["j2"])
+    print()
+    title = f"Comparison with the truth in {sidecar} (its global sign matched to the estimate)"
+    print(format_comparison(title, estimate.j1, estimate.j2, comparison, estimate.identifiability))
+
+
+def _run_solve(args: argparse.Namespace) -> int:
+    ensure_writable(_solve_outputs(args), args.overwrite)
+    options = _estimation_options(args)
+    column_map = None if args.column_map is None else parse_column_map(args.column_map)
+    trial = read_trial(
+        args.file,
+        column_map=column_map,
+        gyr_unit=args.gyr_unit,
+        acc_unit=args.acc_unit,
+        time_unit=args.time_unit,
+        sampling_rate_hz=args.sampling_rate_hz,
+        check_units=not args.no_unit_check,
+    )
+    print(
+        f"Trial {args.file}: {trial.n_samples} samples at {trial.sampling_rate_hz:g} Hz "
+        f"({trial.duration_s:.2f} s)"
+    )
+    estimate = identify(trial, options)
+    print(estimate.summary())
+    _print_truth_comparison(args.file, estimate)
+    # Outputs of the estimate, one per option of the "output" group (each listed in _solve_outputs).
+    if args.json is not None:
+        print(f"wrote {write_json(estimate.to_dict(), args.json, args.overwrite)}")
+    if not estimate.success:
+        _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    sensor = SensorModel.typical_mems()
+    simulation = simulate_named(DEMO_MOTION, seed=args.seed, sensor=sensor)
+    trial, truth = simulation.trial, simulation.truth
+    description = dict(list_motions())[DEMO_MOTION]
+    print("hingeaxis demo: a simulated hinge-joint calibration")
+    print(f"  motion: {DEMO_MOTION}: {description}")
+    print(
+        f"  {truth.duration_s:g} s of motion with {truth.rest_s:g} s rest before and after, "
+        f"{trial.n_samples} samples at {trial.sampling_rate_hz:g} Hz, seed {args.seed}"
+    )
+    print(f"  sensors: {_sensor_words(truth.sensor, False)}")
+    print(
+        f"  true gyroscope biases: {np.array2string(truth.gyr1_bias_rad_s, precision=4)}, "
+        f"{np.array2string(truth.gyr2_bias_rad_s, precision=4)} rad/s"
+    )
+    print()
+    estimate = identify(trial)
+    print(estimate.summary())
+    print()
+    comparison = compare_with_truth(estimate.j1, estimate.j2, truth.j1, truth.j2)
+    title = "Estimate vs truth (the truth's global sign matched to the estimate)"
+    print(format_comparison(title, estimate.j1, estimate.j2, comparison, estimate.identifiability))
+    unique = estimate.identifiability == UNIQUE
+    print(f"  verdict: {estimate.identifiability} ({'as expected' if unique else 'expected unique'})")
+
+    worst_deg = max(comparison.j1_error_deg, comparison.j2_error_deg)
+    problems = []
+    if not unique:
+        problems.append(f"the verdict is {estimate.identifiability!r}, not 'unique'")
+    if not comparison.sign_pairing_matches:
+        problems.append("the sign pairing is wrong")
+    if worst_deg > DEMO_MAX_ERROR_DEG:
+        problems.append(f"an axis is {worst_deg:.3g} deg off (more than {DEMO_MAX_ERROR_DEG:g} deg)")
+    if not estimate.success:
+        problems.append(f"the solver did not converge ({estimate.status})")
+    print()
+    if problems:
+        _error("demo check failed: " + "; ".join(problems))
+        return EXIT_FAILURE
+    print(f"Demo check passed: verdict unique, sign pairing right, largest axis error {worst_deg:.3f} deg.")
+    print("Next: hingeaxis simulate --list; hingeaxis simulate MOTION --out t.csv; hingeaxis solve t.csv")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------------
+# Entry point
+# --------------------------------------------------------------------------------------------------
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``hingeaxis`` command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name; ``sys.argv[1:]`` when omitted.
+
+    Returns
+    -------
+    int
+        The exit code: 0 success, 1 solver failure (or a failed demo check), 2 usage or input error,
+        130 when interrupted. Errors are printed to stderr as one line ``hingeaxis: error: ...``.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        _error(one_line(exc))
+        return EXIT_USAGE
+    except SystemExit as exc:  # --help and --version print and exit 0
+        return exc.code if isinstance(exc.code, int) else EXIT_OK
+    if args.command is None:
+        _error(f"a command is required: simulate, solve or demo (see '{PROG} --help')")
+        return EXIT_USAGE
+    run: Callable[[argparse.Namespace], int] = args.run
+    with _library_logging(args.verbose + args.verbose_sub), _library_warnings():
+        try:
+            return run(args)
+        except SolverError as exc:
+            _error(f"solver failed: {one_line(exc)}")
+            return EXIT_FAILURE
+        except (UsageError, HingeAxisError, OSError) as exc:
+            _error(one_line(exc))
+            return EXIT_USAGE
+        except KeyboardInterrupt:
+            _error("interrupted")
+            return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
