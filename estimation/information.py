@@ -182,3 +182,38 @@ def geodesic_step(
         step = angle_rad * norm
         out.append(np.cos(step) * j + np.sin(step) * (t @ d) / norm)
     return out[0], out[1]
+
+
+def objective_derivatives(
+    moments: Moments, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tangent gradient and Riemannian Hessian of the objective the NLP minimises.
+
+    The objective is :meth:`estimation.moments.Moments.corrected_cost` (the weighted squared residuals
+    minus the errors-in-variables correction), at a fixed accelerometer offset. For the implicit
+    function theorem: if data change by ``dp`` and the tangent gradient by ``dg``, the solution moves by
+    ``-H^-1 dg`` in tangent coordinates.
+
+    Returns
+    -------
+    gradient : ndarray, shape (4,)
+        ``T'grad`` in the tangent coordinates of ``basis``.
+    hessian : ndarray, shape (4, 4)
+        Riemannian Hessian (tangent coordinates).
+    basis : ndarray, shape (6, 4)
+        ``diag(T1, T2)``.
+    """
+    grad, hess = cost_derivatives(moments, j1, j2, offset_m_s2)
+    jac = _gyro_lifted_jacobian(j1, j2)
+    grad = grad - jac.T @ moments.gyro_correction
+    for block, offset in ((0, 1), (1, 7)):
+        sl = slice(3 * block, 3 * block + 3)
+        hess[sl, sl] -= np.einsum("m,mab->ab", moments.gyro_correction[offset : offset + 6], _MONOMIAL_HESSIANS)
+    basis = np.zeros((6, 4))
+    basis[:3, :2] = tangent_basis(j1)
+    basis[3:, 2:] = tangent_basis(j2)
+    normal = np.zeros((6, 6))
+    normal[:3, :3] = float(j1 @ grad[:3]) * np.eye(3)
+    normal[3:, 3:] = float(j2 @ grad[3:]) * np.eye(3)
+    riem = basis.T @ (hess - normal) @ basis
+    return basis.T @ grad, 0.5 * (riem + riem.T), basis

@@ -1,0 +1,64 @@
+"""The package layout keeps its promises: import direction, no prints, public names exported."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+LAYERS = {"estimation": 0, "analysis": 1, "design": 2}
+
+
+def _python_files(package: str) -> list[pathlib.Path]:
+    return sorted((ROOT / package).glob("*.py"))
+
+
+def _imported_packages(path: pathlib.Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+@pytest.mark.parametrize("package", sorted(LAYERS))
+def test_imports_point_down_only(package):
+    """design -> analysis -> estimation, never back."""
+    for path in _python_files(package):
+        for name in _imported_packages(path) & set(LAYERS):
+            assert LAYERS[name] <= LAYERS[package], f"{path.relative_to(ROOT)} imports {name}"
+
+
+@pytest.mark.parametrize("package", sorted(LAYERS))
+def test_no_print_or_star_import_in_library_code(package):
+    for path in _python_files(package):
+        if path.name.startswith("cli"):
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+                assert node.func.id != "print", f"print() in {path.relative_to(ROOT)}:{node.lineno}"
+            if isinstance(node, ast.ImportFrom):
+                assert all(a.name != "*" for a in node.names), f"star import in {path.relative_to(ROOT)}"
+
+
+@pytest.mark.parametrize("package", sorted(LAYERS))
+def test_public_names_resolve_and_are_documented(package):
+    module = importlib.import_module(package)
+    for name in module.__all__:
+        obj = getattr(module, name)
+        if callable(obj):
+            assert obj.__doc__, f"{package}.{name} has no docstring"
+
+
+def test_estimation_public_api_names():
+    import estimation
+
+    for name in ("Trial", "identify", "HingeAxisProblem", "AxisEstimate", "EstimationOptions", "NoiseModel"):
+        assert name in estimation.__all__
