@@ -15,17 +15,38 @@ from analysis.identifiability import (
     identifiability,
     motion_content,
 )
+from analysis.landscape import (
+    FLAT,
+    MULTIPLE_MINIMA,
+    SIGN_PAIRING,
+    SINGLE_MINIMUM,
+    Landscape,
+    LandscapeMinimum,
+    axis_pair_distance_deg,
+    error_landscape,
+)
+from analysis.landscape_plot import LandscapeArtists, plot_landscape
 
 __all__ = [
+    "FLAT",
+    "MULTIPLE_MINIMA",
+    "SIGN_PAIRING",
+    "SINGLE_MINIMUM",
     "Finding",
     "FisherReport",
     "IdentifiabilityReport",
+    "Landscape",
+    "LandscapeArtists",
+    "LandscapeMinimum",
     "MotionContent",
     "a_criterion",
+    "axis_pair_distance_deg",
     "d_criterion",
     "e_criterion",
+    "error_landscape",
     "fisher_information",
     "identifiability",
     "motion_content",
+    "plot_landscape",
     "window_information",
 ]

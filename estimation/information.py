@@ -208,7 +208,9 @@ def objective_derivatives(
     grad = grad - jac.T @ moments.gyro_correction
     for block, offset in ((0, 1), (1, 7)):
         sl = slice(3 * block, 3 * block + 3)
-        hess[sl, sl] -= np.einsum("m,mab->ab", moments.gyro_correction[offset : offset + 6], _MONOMIAL_HESSIANS)
+        hess[sl, sl] -= np.einsum(
+            "m,mab->ab", moments.gyro_correction[offset : offset + 6], _MONOMIAL_HESSIANS
+        )
     basis = np.zeros((6, 4))
     basis[:3, :2] = tangent_basis(j1)
     basis[3:, 2:] = tangent_basis(j2)

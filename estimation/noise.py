@@ -140,3 +140,44 @@ def acc_residual_variance(
         lever = np.sqrt(np.einsum("ij,ij->i", dgyr, dgyr)) + np.einsum("ij,ij->i", gyr, gyr)
         var += dev * dev + length2 * lever * lever
     return var
+
+
+#: Median of the chi-square distribution with one degree of freedom.
+CHI2_1_MEDIAN = 0.454936
+
+
+def estimate_relative_error(
+    residual: np.ndarray,
+    perp1: np.ndarray,
+    perp2: np.ndarray,
+    noise: NoiseModel,
+    *,
+    noise_fraction: float = 1.0,
+) -> float:
+    """Relative gyroscope model error implied by the squared-residual spread, dimensionless.
+
+    If ``var r = v0 + (2 e)^2 (|P1 w1|^4 + |P2 w2|^4)`` with the white-noise part ``v0`` (scaled by
+    ``noise_fraction`` after a low-pass), the median of ``r^2 / median(chi2_1)`` estimates the variance;
+    ``e^2`` is the median over rotating samples of ``(r^2 / 0.455 - v0) / (4 q)`` with
+    ``q = |P1 w1|^4 + |P2 w2|^4``. Medians make it robust to outliers; data that fit the white-noise
+    model give about zero (negative values are clipped).
+
+    Parameters
+    ----------
+    residual : ndarray, shape (N,)
+        Squared gyroscope residual at the current axes, rad^2/s^2.
+    perp1, perp2 : ndarray, shape (N,)
+        ``|P1 w1|^2`` and ``|P2 w2|^2``, rad^2/s^2.
+    noise : NoiseModel
+        White-noise model (its own ``gyr_relative_error`` is ignored here).
+    noise_fraction : float, default 1
+        Fraction of the white-noise variance left after prefiltering.
+    """
+    s2 = noise.gyr_noise_rad_s**2 * noise_fraction
+    q = perp1**2 + perp2**2
+    rotating = q > (100.0 * noise.gyr_noise_rad_s**2) ** 2
+    if rotating.sum() < 10:
+        return 0.0
+    v0 = 4.0 * s2 * (perp1 + perp2)[rotating] + 8.0 * s2 * s2
+    ratio = (residual[rotating] ** 2 / CHI2_1_MEDIAN - v0) / (4.0 * q[rotating])
+    return float(np.sqrt(max(0.0, float(np.median(ratio)))))

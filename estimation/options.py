@@ -47,6 +47,17 @@ class EstimationOptions:
         Known gyroscope biases in rad/s; when given they are subtracted instead of estimated.
     rest_detection : RestDetectionOptions
         Thresholds of the rest detector.
+    lowpass_hz : float, "auto" or None, default "auto"
+        Zero-phase low-pass of the bias-corrected rates and the specific forces before solving
+        (4th-order Butterworth, forwards and backwards). ``"auto"`` picks the cutoff from the data
+        (:func:`estimation.preprocessing.auto_cutoff_hz`: four times the rate bandwidth, within 3-6 Hz),
+        a number sets it in Hz, None turns the filter off. It removes sensor noise and the 5-15 Hz
+        resonances of soft mounts without touching calibration motions. Isolated spikes are replaced by
+        the local median first (:func:`estimation.preprocessing.despike`), so the filter cannot smear them.
+    estimate_model_error : bool, default True
+        Estimate a relative gyroscope model error (scale factor, misalignment, non-rigid mounting) from
+        the residuals of a first fit and add it to the noise model's ``gyr_relative_error`` when it is
+        larger; on data that fit the white-noise model the estimate is about zero.
     robust_loss : {"none", "huber", "cauchy"}, default "none"
         Loss applied to the normalised residuals by iteratively reweighted least squares.
     robust_scale : float, default 3.0
@@ -71,6 +82,9 @@ class EstimationOptions:
         Least cost difference (in chi-square units, after scaling by the reduced chi-square when that
         exceeds 1) between the two sign pairings for the pairing to count as resolved (25 = a five-sigma
         likelihood-ratio test: a wrong pairing reported as unique costs more than a cautious verdict).
+    sign_z_threshold : float, default 5.0
+        Least size of that cost difference in units of its spread ``2 sqrt(N_eff)`` under the null of two
+        equally good pairings (see :func:`estimation.verdict.decide`).
     grid_points : int, default 400
         Points on the j1 hemisphere of the global grid search (j2 gets twice as many on the sphere); run
         when the lifted system is rank deficient.
@@ -86,6 +100,8 @@ class EstimationOptions:
     gyr1_bias_rad_s: tuple[float, float, float] | None = None
     gyr2_bias_rad_s: tuple[float, float, float] | None = None
     rest_detection: RestDetectionOptions = dataclasses.field(default_factory=RestDetectionOptions)
+    lowpass_hz: float | str | None = "auto"
+    estimate_model_error: bool = True
     robust_loss: str = "none"
     robust_scale: float = 3.0
     max_reweighting_iterations: int = 4
@@ -95,6 +111,7 @@ class EstimationOptions:
     min_relative_rate_rad_s: float = 0.1
     rank_rtol: float = 1e-6
     sign_threshold: float = 25.0
+    sign_z_threshold: float = 5.0
     grid_points: int = 400
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
@@ -107,7 +124,16 @@ class EstimationOptions:
                 f"{owner}.rest_detection must be a RestDetectionOptions; "
                 f"got {type(self.rest_detection).__name__}"
             )
-        for name in ("use_gyroscope", "use_accelerometer", "remove_gyro_bias"):
+        if not (self.lowpass_hz is None or self.lowpass_hz == "auto"):
+            if (
+                isinstance(self.lowpass_hz, bool)
+                or not isinstance(self.lowpass_hz, (int, float))
+                or not (np.isfinite(self.lowpass_hz) and self.lowpass_hz > 0)
+            ):
+                raise OptionsError(
+                    f"{owner}.lowpass_hz must be 'auto', None or a cutoff in Hz > 0; got {self.lowpass_hz!r}"
+                )
+        for name in ("use_gyroscope", "use_accelerometer", "remove_gyro_bias", "estimate_model_error"):
             if not isinstance(getattr(self, name), bool):
                 raise OptionsError(f"{owner}.{name} must be True or False; got {getattr(self, name)!r}")
         if not (self.use_gyroscope or self.use_accelerometer):
@@ -127,6 +153,7 @@ class EstimationOptions:
             "rank_rtol",
             "sign_threshold",
             "min_relative_rate_rad_s",
+            "sign_z_threshold",
         )
         for name in positive:
             value = getattr(self, name)

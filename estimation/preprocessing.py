@@ -135,3 +135,106 @@ def estimate_gyro_bias(
 def angular_acceleration(gyr: np.ndarray, sampling_rate_hz: float) -> np.ndarray:
     """Angular acceleration by second-order central differences of sampled rates, rad/s^2 (N, 3)."""
     return np.gradient(gyr, 1.0 / sampling_rate_hz, axis=0)
+
+
+#: Order of the Butterworth low-pass applied forwards and backwards (zero phase).
+LOWPASS_ORDER = 4
+
+#: Band of the automatic cutoff, Hz: calibration motions of people and machines live below ~2 Hz,
+#: resonances of soft mounts and skin at 5-15 Hz.
+AUTO_CUTOFF_BAND_HZ = (3.0, 6.0)
+
+#: The automatic cutoff is this many times the frequency below which 90 % of the rate power lies.
+AUTO_CUTOFF_FACTOR = 4.0
+
+
+def auto_cutoff_hz(gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float) -> float | None:
+    """Cutoff of the zero-phase low-pass chosen from the data, Hz; None if filtering would not help.
+
+    ``AUTO_CUTOFF_FACTOR`` times the frequency below which 90 % of the (mean-removed) angular-rate
+    power lies, clipped to ``AUTO_CUTOFF_BAND_HZ``: four times the motion's bandwidth keeps the motion
+    (a 4th-order zero-phase Butterworth attenuates it by less than 2e-5 in power) while removing
+    high-frequency noise and mount resonances. None when the cutoff would lie above 0.4 times the
+    sampling rate (nothing to remove).
+    """
+    from scipy.signal import welch
+
+    segment = int(min(gyr1.shape[0], max(16, 4 * sampling_rate_hz)))
+    power = np.zeros(segment // 2 + 1)
+    freqs = None
+    for gyr in (gyr1, gyr2):
+        freqs, p = welch(gyr - gyr.mean(axis=0), fs=sampling_rate_hz, nperseg=segment, axis=0)
+        power = power + p.sum(axis=1)
+    cumulative = np.cumsum(power) / max(power.sum(), np.finfo(float).tiny)
+    f90 = float(freqs[min(np.searchsorted(cumulative, 0.9), freqs.size - 1)])
+    cutoff = float(np.clip(AUTO_CUTOFF_FACTOR * f90, *AUTO_CUTOFF_BAND_HZ))
+    if cutoff >= 0.4 * sampling_rate_hz:
+        return None
+    return cutoff
+
+
+def lowpass(signal: np.ndarray, cutoff_hz: float, sampling_rate_hz: float) -> np.ndarray:
+    """Zero-phase Butterworth low-pass (order ``LOWPASS_ORDER``, forwards and backwards), shape kept.
+
+    Parameters
+    ----------
+    signal : ndarray, shape (N, 3)
+    cutoff_hz : float
+        -3 dB frequency of one pass, Hz (below the Nyquist frequency).
+    sampling_rate_hz : float
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(LOWPASS_ORDER, cutoff_hz, fs=sampling_rate_hz, output="sos")
+    return sosfiltfilt(sos, signal, axis=0)
+
+
+def lowpass_noise_fraction(cutoff_hz: float, sampling_rate_hz: float) -> float:
+    """Fraction of white-noise variance passing :func:`lowpass`: ``2 B / fs``, ``B`` the noise bandwidth."""
+    from scipy.signal import butter, sosfreqz
+
+    sos = butter(LOWPASS_ORDER, cutoff_hz, fs=sampling_rate_hz, output="sos")
+    freqs, response = sosfreqz(sos, worN=8192, fs=sampling_rate_hz)
+    gain = np.abs(response) ** 4
+    bandwidth = float(np.trapezoid(gain, freqs))
+    return min(1.0, 2.0 * bandwidth / sampling_rate_hz)
+
+
+#: Half-width of the despiking window, s, and the spike threshold in robust standard deviations.
+DESPIKE_HALF_WINDOW_S = 0.05
+DESPIKE_THRESHOLD = 8.0
+
+
+def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> tuple[np.ndarray, int]:
+    """Replace isolated spikes by the local median (a Hampel filter), before any low-pass.
+
+    A sample is a spike when it differs from the median of its ``+-DESPIKE_HALF_WINDOW_S`` neighbourhood
+    by more than ``DESPIKE_THRESHOLD`` times the larger of the local robust spread (1.4826 MAD) and the
+    sensor's white-noise standard deviation. A low-pass would otherwise smear each spike over its
+    neighbours, where no robust loss can find it again.
+
+    Parameters
+    ----------
+    signal : ndarray, shape (N, 3)
+    sampling_rate_hz : float
+    noise_std : float
+        White-noise standard deviation of the signal (its unit).
+
+    Returns
+    -------
+    cleaned : ndarray, shape (N, 3)
+    n_spikes : int
+        Number of replaced values.
+    """
+    from scipy.ndimage import median_filter
+
+    half = max(1, int(round(DESPIKE_HALF_WINDOW_S * sampling_rate_hz)))
+    size = (2 * half + 1, 1)
+    median = median_filter(signal, size=size, mode="nearest")
+    deviation = np.abs(signal - median)
+    spread = np.maximum(1.4826 * median_filter(deviation, size=size, mode="nearest"), noise_std)
+    spikes = deviation > DESPIKE_THRESHOLD * spread
+    if not spikes.any():
+        return signal, 0
+    cleaned = np.where(spikes, median, signal)
+    return cleaned, int(spikes.sum())

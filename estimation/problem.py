@@ -35,16 +35,32 @@ from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
 from estimation.nlp import AxisNLP, NLPSolution
 from estimation.noise import (
+    NoiseModel,
     acc_residual_variance,
+    estimate_relative_error,
     gyro_prior_variance,
     gyro_residual_variance,
     gyro_variance_from_perpendicular,
 )
 from estimation.options import EstimationOptions
-from estimation.preprocessing import angular_acceleration, estimate_gyro_bias
+from estimation.preprocessing import (
+    angular_acceleration,
+    auto_cutoff_hz,
+    despike,
+    estimate_gyro_bias,
+    lowpass,
+    lowpass_noise_fraction,
+)
 from estimation.result import AxisEstimate, SignCandidate
 from estimation.trial import Trial
-from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, axis_std_deg, decide, probe_flatness
+from estimation.verdict import (
+    NOT_IDENTIFIABLE,
+    UNIQUE,
+    UP_TO_SIGN,
+    axis_std_deg,
+    decide,
+    probe_flatness,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -90,7 +106,15 @@ class _TrialData:
     bias2: np.ndarray | None
     bias_source: str
     rest_s: float
+    noise: NoiseModel
+    lowpass_hz: float | None = None
+    noise_fraction: float = 1.0
     step: int = 1
+
+    @property
+    def n_effective(self) -> float:
+        """Samples of the full trial as independent samples: ``N * noise_fraction`` after a low-pass."""
+        return self.features.n_samples * self.step * self.noise_fraction
 
     def thinned(self, max_samples: int) -> _TrialData:
         """Every k-th sample (the smallest k leaving at most ``max_samples``); ``step`` records k."""
@@ -214,11 +238,11 @@ class HingeAxisProblem:
         if not opts.use_gyroscope:
             gyro_var = np.full(n, np.inf)
         elif j is None:
-            gyro_var = gyro_prior_variance(features.gyr1.T, features.gyr2.T, opts.noise)
+            gyro_var = gyro_prior_variance(features.gyr1.T, features.gyr2.T, data.noise)
         else:
             perp1, perp2 = features.rate_components(j[0], j[1])
-            gyro_var = gyro_variance_from_perpendicular(perp1, perp2, opts.noise)
-            correction = (perp1 + perp2 > CORRECTION_GATE * opts.noise.gyr_noise_rad_s**2) / gyro_var
+            gyro_var = gyro_variance_from_perpendicular(perp1, perp2, data.noise)
+            correction = (perp1 + perp2 > CORRECTION_GATE * data.noise.gyr_noise_rad_s**2) / gyro_var
         gyro_w = 1.0 / gyro_var
         acc_w = 1.0 / data.acc_variance if opts.use_accelerometer else np.zeros(n)
         robust_gyro = np.ones(n)
@@ -251,7 +275,7 @@ class HingeAxisProblem:
             r_acc = r_acc - offset
             total = float(np.sum(acc_w * r_acc * r_acc))
             if opts.use_gyroscope:
-                var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, opts.noise)
+                var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, data.noise)
                 total += float(np.sum(robust_gyro * r_gyro * r_gyro / var))
             return step * total
 
@@ -318,18 +342,37 @@ class HingeAxisProblem:
         bias1, bias2, bias_source, rest_s = self._biases(trial)
         gyr1 = trial.gyr1 if bias1 is None else trial.gyr1 - bias1
         gyr2 = trial.gyr2 if bias2 is None else trial.gyr2 - bias2
+        acc1, acc2 = trial.acc1, trial.acc2
         rate = trial.sampling_rate_hz
+        cutoff = opts.lowpass_hz
+        if cutoff == "auto":
+            cutoff = auto_cutoff_hz(gyr1, gyr2, rate)
+        elif cutoff is not None and cutoff >= 0.5 * rate:
+            raise HingeAxisError(
+                f"lowpass_hz={cutoff!r} must lie below the Nyquist frequency {0.5 * rate:g} Hz of this trial"
+            )
+        fraction = 1.0
+        if cutoff is not None and trial.n_samples > 60:
+            gyr1, gyr2 = (despike(s, rate, opts.noise.gyr_noise_rad_s)[0] for s in (gyr1, gyr2))
+            acc1, acc2 = (despike(s, rate, opts.noise.acc_noise_m_s2)[0] for s in (acc1, acc2))
+            gyr1, gyr2, acc1, acc2 = (lowpass(s, cutoff, rate) for s in (gyr1, gyr2, acc1, acc2))
+            fraction = lowpass_noise_fraction(cutoff, rate)
+            logger.debug("low-pass at %.3g Hz (noise fraction %.3g)", cutoff, fraction)
+        else:
+            cutoff = None
         acc_variance = acc_residual_variance(
-            trial.acc1,
+            acc1,
             gyr1,
             angular_acceleration(gyr1, rate),
-            trial.acc2,
+            acc2,
             gyr2,
             angular_acceleration(gyr2, rate),
             opts.noise,
         )
-        features = Features.from_signals(gyr1, gyr2, trial.acc1, trial.acc2)
-        return _TrialData(features, acc_variance, bias1, bias2, bias_source, rest_s)
+        features = Features.from_signals(gyr1, gyr2, acc1, acc2)
+        return _TrialData(
+            features, acc_variance, bias1, bias2, bias_source, rest_s, opts.noise, cutoff, fraction
+        )
 
     def solve(self, trial: Trial) -> AxisEstimate:
         """Estimate the hinge axes of one trial.
@@ -368,15 +411,40 @@ class HingeAxisProblem:
                 f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
             )
         best = min(finite, key=lambda p: p.cost)
+        best, moments, weights = self._reweight(data, best, solves)
+        if opts.estimate_model_error and opts.use_gyroscope:
+            # The model error is estimated at the converged (and, with a robust loss, outlier-resistant)
+            # solution; only if it is significant does a second round of reweighting run.
+            with_error = self._with_model_error(data, best.j1, best.j2)
+            if with_error is not data:
+                data = with_error
+                thin = data.thinned(START_SAMPLES)
+                best, moments, weights = self._reweight(data, best, solves)
+        alternative = self._alternative(moments, best, solves)
+        if alternative.cost < best.cost:
+            best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
+        exact_cost = self._exact_cost(thin, weights[2], weights[3])
+        motion = relative_motion(
+            thin.features.gyr1.T, thin.features.gyr2.T, trial.sampling_rate_hz / thin.step
+        )
+        return self._result(
+            trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
+        )
+
+    def _reweight(
+        self, data: _TrialData, best: NLPSolution, solves: list[NLPSolution]
+    ) -> tuple[NLPSolution, Moments, tuple]:
+        """Reweighting passes on all samples until the axes stop moving; returns the last state."""
+        opts = self.options
         weights = self._weights(data, (best.j1, best.j2))
-        moments = start_moments
+        moments = None
         for iteration in range(max(1, opts.max_reweighting_iterations)):
             moments = accumulate_moments(
                 data.features,
                 weights[0],
                 weights[1],
                 (best.j1, best.j2),
-                gyr_noise_var=opts.noise.gyr_noise_rad_s**2,
+                gyr_noise_var=data.noise.gyr_noise_rad_s**2 * data.noise_fraction,
                 correction_weight=weights[4],
             )
             new = self._polish(moments, (best.j1, best.j2), solves)
@@ -390,16 +458,7 @@ class HingeAxisProblem:
             logger.debug("reweighting pass %d moved the axes by %.3g deg", iteration + 1, moved)
             if moved < tolerance:
                 break
-        alternative = self._alternative(moments, best, solves)
-        if alternative.cost < best.cost:
-            best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
-        exact_cost = self._exact_cost(thin, weights[2], weights[3])
-        motion = relative_motion(
-            thin.features.gyr1.T, thin.features.gyr2.T, trial.sampling_rate_hz / thin.step
-        )
-        return self._result(
-            trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
-        )
+        return best, moments, weights
 
     def evaluate(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> AxisEvaluation:
         """The objective and its information at given axes, with this problem's preprocessing.
@@ -430,13 +489,15 @@ class HingeAxisProblem:
         j1, j2 = axes
         opts = self.options
         data = self._prepare(trial)
+        if opts.estimate_model_error and opts.use_gyroscope:
+            data = self._with_model_error(data, j1, j2)
         weights = self._weights(data, (j1, j2))
         moments = accumulate_moments(
             data.features,
             weights[0],
             weights[1],
             (j1, j2),
-            gyr_noise_var=opts.noise.gyr_noise_rad_s**2,
+            gyr_noise_var=data.noise.gyr_noise_rad_s**2 * data.noise_fraction,
             correction_weight=weights[4],
         )
         offset = moments.best_offset(j1, j2, self._max_offset)
@@ -456,6 +517,18 @@ class HingeAxisProblem:
             gyr2_bias_rad_s=data.bias2,
             sampling_rate_hz=trial.sampling_rate_hz,
         )
+
+    def _with_model_error(self, data: _TrialData, j1: np.ndarray, j2: np.ndarray) -> _TrialData:
+        """Add the relative gyroscope error the residuals at (j1, j2) imply to the data's noise model."""
+        perp1, perp2 = data.features.rate_components(j1, j2)
+        residual, _ = data.features.residuals(j1, j2)
+        error = estimate_relative_error(
+            residual, perp1, perp2, data.noise, noise_fraction=data.noise_fraction
+        )
+        if error <= data.noise.gyr_relative_error:
+            return data
+        logger.debug("relative gyroscope model error estimated at %.3g", error)
+        return dataclasses.replace(data, noise=dataclasses.replace(data.noise, gyr_relative_error=error))
 
     def _alternative(self, moments: Moments, best: NLPSolution, solves: list[NLPSolution]) -> NLPSolution:
         """The other sign pairing: (j1, -j2) polished, or left where it is if the polish runs back to best.
@@ -497,7 +570,7 @@ class HingeAxisProblem:
         j1, j2 = sign * best.j1, sign * best.j2
         alt1, alt2 = alt_sign * alternative.j1, alt_sign * alternative.j2
         n = data.features.n_samples
-        reduced = best.cost / max(1, n - 4)
+        reduced = best.cost / max(1.0, data.n_effective - 4.0)
         offset_free = abs(best.offset_m_s2) < 0.999 * self._max_offset
         info = tangent_information(moments, j1, j2, offset_m_s2=best.offset_m_s2, offset_free=offset_free)
         rises, ratios = probe_flatness(exact_cost, j1, j2, info)
@@ -506,9 +579,10 @@ class HingeAxisProblem:
             info,
             probe_rises=rises,
             flatness_ratios=ratios,
-            n_samples=n,
+            n_samples=int(round(data.n_effective)),
             lifted_rank=lifted_rank,
             sign_cost_gap=sign_gap,
+            sign_z_threshold=opts.sign_z_threshold,
             relative_rate_rad_s=motion.peak_relative_rate_rad_s,
             min_relative_rate_rad_s=opts.min_relative_rate_rad_s,
             reduced_chi_square=reduced,
@@ -556,6 +630,8 @@ class HingeAxisProblem:
             bias_source=data.bias_source,
             rest_s=data.rest_s,
             acc_offset_m_s2=best.offset_m_s2,
+            lowpass_hz=data.lowpass_hz,
+            gyr_model_error=data.noise.gyr_relative_error,
             n_samples=trial.n_samples,
             n_samples_used=n,
             solver_stats=best.stats,

@@ -84,6 +84,11 @@ class AxisEstimate:
     acc_offset_m_s2 : float
         Constant offset of the accelerometer residual absorbed as a bounded nuisance parameter
         (accelerometer biases projected on the axis), m/s^2.
+    lowpass_hz : float or None
+        Cutoff of the zero-phase low-pass applied before solving, Hz (None: unfiltered).
+    gyr_model_error : float
+        Relative gyroscope model error in the weights (the noise model's, or the larger estimate from
+        the residuals), dimensionless.
     n_samples : int
         Samples in the trial.
     n_samples_used : int
@@ -115,6 +120,8 @@ class AxisEstimate:
     bias_source: str
     rest_s: float
     acc_offset_m_s2: float
+    lowpass_hz: float | None
+    gyr_model_error: float
     n_samples: int
     n_samples_used: int
     solver_stats: dict = dataclasses.field(repr=False)
@@ -159,6 +166,8 @@ class AxisEstimate:
             )
         else:
             lines.append("  Gyroscope bias: none removed")
+        filtered = "off" if self.lowpass_hz is None else f"{self.lowpass_hz:.3g} Hz"
+        lines.append(f"  Low-pass: {filtered}; relative gyroscope model error {self.gyr_model_error:.3g}")
         lines.append(
             f"  Solver: {self.status} ({'success' if self.success else 'FAILED'}), "
             f"{self.n_solves} IPOPT solves, "
@@ -195,6 +204,8 @@ class AxisEstimate:
             "bias_source": self.bias_source,
             "rest_s": self.rest_s,
             "acc_offset_m_s2": self.acc_offset_m_s2,
+            "lowpass_hz": self.lowpass_hz,
+            "gyr_model_error": self.gyr_model_error,
             "n_samples": self.n_samples,
             "n_samples_used": self.n_samples_used,
             "solver_stats": stats,

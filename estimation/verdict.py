@@ -113,6 +113,11 @@ class Evidence:
     sign_cost_gap : float or None
         Cost of the other sign pairing minus the cost of the chosen one (chi-square units); None when the
         accelerometer was not used.
+    sign_z : float or None
+        That difference over its spread ``2 sqrt(N_eff)`` under the null of equally good pairings (times
+        the reduced chi-square when that exceeds 1).
+    sign_z_threshold : float
+        Least ``sign_z`` for a resolved pairing.
     reduced_chi_square : float
         Cost per sample at the solution; about 1 when the noise model fits.
     max_std_deg, sign_threshold : float
@@ -132,6 +137,8 @@ class Evidence:
     relative_rate_rad_s: float
     min_relative_rate_rad_s: float
     sign_cost_gap: float | None
+    sign_z: float | None
+    sign_z_threshold: float
     reduced_chi_square: float
     max_std_deg: float
     sign_threshold: float
@@ -154,6 +161,7 @@ def decide(
     reduced_chi_square: float,
     max_std_deg: float,
     sign_threshold: float,
+    sign_z_threshold: float,
     rank_rtol: float,
 ) -> tuple[str, Evidence, tuple[str, ...]]:
     """Decide ``"unique"``, ``"up_to_sign"`` or ``"not_identifiable"`` and say why.
@@ -167,9 +175,14 @@ def decide(
        ``FLAT_FLUCTUATIONS`` chi-square fluctuations ``sqrt(2 N)``), or the least-informed direction's
        standard deviation exceeds ``max_std_deg`` (R1, R4 with a constant rate ratio: a flat valley of
        the cost);
-    2. up to sign if the two sign pairings' costs differ by less than ``sign_threshold`` (chi-square
-       units, scaled by the reduced chi-square when that exceeds 1): the accelerometer cannot tell
-       (j1, j2) from (j1, -j2), as when the axis stays horizontal (R3, R4);
+    2. up to sign unless the other pairing costs at least ``sign_threshold`` more (chi-square units,
+       scaled by the reduced chi-square when that exceeds 1) and that difference is at least
+       ``sign_z_threshold`` times its spread under the null hypothesis that both pairings fit equally
+       (``sign_z``): otherwise the accelerometer cannot tell (j1, j2) from (j1, -j2), as when the axis
+       stays horizontal (R3, R4). Under that null, each sample's cost difference is
+       ``w (e_A^2 - e_B^2) = -4 w u v`` with the two sensors' independent axis projections ``u, v`` of
+       variance about ``1 / (2 w)`` each, so it has variance about 4 and the sum a spread of
+       ``2 sqrt(N_eff)`` (``N_eff`` the effectively independent samples after a low-pass);
     3. unique otherwise.
 
     Returns
@@ -199,6 +212,9 @@ def decide(
     std_deg = float(np.degrees(np.sqrt(inflation / smallest))) if smallest > 0.0 else None
     condition = top / smallest if smallest > 0.0 else None
     direction = info.least_informed_direction()
+    sign_z = None
+    if sign_cost_gap is not None:
+        sign_z = sign_cost_gap / (2.0 * np.sqrt(max(n_samples, 1)) * inflation)
     evidence = Evidence(
         fisher_eigenvalues=tuple(float(v) for v in evals),
         effective_eigenvalues=tuple(float(v) for v in effective),
@@ -213,6 +229,8 @@ def decide(
         relative_rate_rad_s=float(relative_rate_rad_s),
         min_relative_rate_rad_s=float(min_relative_rate_rad_s),
         sign_cost_gap=None if sign_cost_gap is None else float(sign_cost_gap),
+        sign_z=None if sign_z is None else float(sign_z),
+        sign_z_threshold=float(sign_z_threshold),
         reduced_chi_square=float(reduced_chi_square),
         max_std_deg=float(max_std_deg),
         sign_threshold=float(sign_threshold),
@@ -238,18 +256,29 @@ def decide(
             f"{shown}, above the {max_std_deg:g} deg limit",
         )
         return NOT_IDENTIFIABLE, evidence, reasons
-    if sign_cost_gap is None or sign_cost_gap / inflation < sign_threshold:
-        gap = "not evaluated (no accelerometer)" if sign_cost_gap is None else f"{sign_cost_gap:.3g}"
+    resolved = (
+        sign_cost_gap is not None
+        and sign_z is not None
+        and sign_cost_gap / inflation >= sign_threshold
+        and sign_z >= sign_z_threshold
+    )
+    if not resolved:
+        gap = (
+            "not evaluated (no accelerometer)"
+            if sign_cost_gap is None
+            else f"{sign_cost_gap:.3g}, {0.0 if sign_z is None else sign_z:.2g} standard deviations"
+        )
         reasons = (
             f"the axes are locally well determined (least-informed direction {std_deg:.3g} deg), but the "
-            f"two sign pairings (j1, j2) and (j1, -j2) fit almost equally well (cost difference {gap}, "
-            f"below {sign_threshold:g}): the accelerometer does not separate them, as when the axis "
-            "stays horizontal",
+            f"two sign pairings (j1, j2) and (j1, -j2) fit almost equally well (cost difference {gap}; "
+            f"needs {sign_threshold:g} and {sign_z_threshold:g} standard deviations): the accelerometer "
+            "does not separate them, as when the axis stays horizontal",
         )
         return UP_TO_SIGN, evidence, reasons
     reasons = (
         f"one distinct minimum: the least-informed direction is known to {std_deg:.3g} deg and the other "
-        f"sign pairing costs {sign_cost_gap:.3g} more (threshold {sign_threshold:g})",
+        f"sign pairing costs {sign_cost_gap:.3g} more ({sign_z:.3g} times its spread if both pairings "
+        "fitted equally)",
     )
     return UNIQUE, evidence, reasons
 

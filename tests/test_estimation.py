@@ -41,9 +41,11 @@ def problem() -> HingeAxisProblem:
 def noise_free_problem() -> HingeAxisProblem:
     # The noise model describes the data: (nearly) noise-free sensors. The errors-in-variables
     # correction is O(s^2), so a model noise of 1e-4 rad/s biases the axes by < 1e-8 rad. The
-    # simulated biases are zero; bias removal from near-rest samples would add ~1e-6 rad/s.
+    # simulated biases are zero; bias removal from near-rest samples would add ~1e-6 rad/s. The
+    # default low-pass trades a distortion of ~1e-5 rad on fast motion for noise and mount-resonance
+    # suppression; exact recovery needs the unfiltered model.
     noise = NoiseModel(gyr_noise_rad_s=1e-4, acc_noise_m_s2=1e-3)
-    return HingeAxisProblem(EstimationOptions(noise=noise, remove_gyro_bias=False))
+    return HingeAxisProblem(EstimationOptions(noise=noise, remove_gyro_bias=False, lowpass_hz=None))
 
 
 def _zero_lever_simulation(name: str, seed: int, *, noise_free: bool, sensor: SensorModel | None = None):
@@ -346,18 +348,33 @@ def test_gyroscope_only_estimate_is_up_to_sign():
     assert axis_angle_deg(est.j1, sim.truth.j1) < 1.0
 
 
-def test_robust_loss_resists_outliers():
-    sim = simulate_named("random_3d", seed=14, duration_s=20.0, rest_s=2.0)
+def _spiked_trial(seed: int):
+    sim = simulate_named("random_3d", seed=seed, duration_s=20.0, rest_s=2.0)
     trial = sim.trial
     gyr2 = np.array(trial.gyr2)
-    rng = np.random.default_rng(15)
+    rng = np.random.default_rng(seed + 1)
     rows = rng.choice(trial.n_samples, size=trial.n_samples // 50, replace=False)
     gyr2[rows] += rng.normal(0.0, 3.0, (rows.size, 3))
-    spoiled = trial.replace(gyr2=gyr2)
-    plain = identify(spoiled)
-    robust = identify(spoiled, EstimationOptions(robust_loss="cauchy"))
-    assert axis_angle_deg(robust.j1, sim.truth.j1) < axis_angle_deg(plain.j1, sim.truth.j1)
-    assert axis_angle_deg(robust.j1, sim.truth.j1) < 1.0
+    return sim, trial.replace(gyr2=gyr2)
+
+
+def test_robust_loss_resists_outliers():
+    sim, spoiled = _spiked_trial(14)
+    plain = identify(spoiled, EstimationOptions(lowpass_hz=None))
+    robust = identify(spoiled, EstimationOptions(lowpass_hz=None, robust_loss="cauchy"))
+    assert axis_angle_deg(robust.j1, sim.truth.j1) < 0.5 * axis_angle_deg(plain.j1, sim.truth.j1)
+    assert axis_angle_deg(robust.j1, sim.truth.j1) < 0.3
+
+
+def test_default_preprocessing_removes_spikes():
+    sim, spoiled = _spiked_trial(14)
+    clean = identify(sim.trial)
+    default = identify(spoiled)
+    assert default.lowpass_hz is not None
+    # 2 % of the samples carry 3 rad/s spikes; despiking before the low-pass leaves the estimate within
+    # its own uncertainty of the clean-data estimate.
+    assert axis_angle_deg(default.j1, clean.j1) < 3 * clean.j1_std_deg
+    assert axis_angle_deg(default.j1, sim.truth.j1) < 0.3
 
 
 def test_trial_with_nan_is_rejected_before_solving():

@@ -1,0 +1,482 @@
+"""The HTML page of the hinge-axis report, rendered from the content of ``report.json``.
+
+:func:`render_html` takes the dictionary that :meth:`analysis.report.Report.to_dict` returns (and
+``report.json`` holds) and the figures as PNG bytes. Every number in a table is looked up in that
+dictionary by a path such as ``fisher/crlb_deg/0``, and the cell carries the path as its ``data-key``
+attribute, so a reader (or a test) can trace each number to the JSON. The page is self-contained: the
+style sheet is inline, the figures are ``data:image/png;base64`` URIs, and nothing is fetched.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+__all__ = ["FIGURE_CAPTIONS", "VERDICT_WORDS", "lookup", "render_html"]
+
+#: The verdict in words.
+VERDICT_WORDS = {
+    "unique": "identifiable: one distinct solution",
+    "up_to_sign": "identifiable up to the sign pairing (j1, j2) vs (j1, -j2)",
+    "not_identifiable": "NOT identifiable from this motion",
+}
+
+#: Figure titles and captions (how to read each figure).
+FIGURE_CAPTIONS = {
+    "signals": (
+        "Signals of both IMUs",
+        "Angular rates (top, rad/s) and specific forces (bottom, m/s<sup>2</sup>) of IMU 1 (left) and "
+        "IMU 2 (right), each in its own sensor frame; x, y, z in red, green, blue. Grey spans are the rest "
+        "phases the estimator detected (both sensors still); the gyroscope biases are estimated there. Good "
+        "calibration data show clear rotations of each segment about the joint and several different poses.",
+    ),
+    "information": (
+        "Information over time",
+        "Share of the Fisher information each window contributes, trace(F<sub>w</sub> F<sup>-1</sup>)/4, "
+        "in per cent (the bars sum to 100 %); the red line is the cumulative share. Tall bars mark the "
+        "motion that determines the axes; windows near zero (rest, rigid-body motion) add nothing. A "
+        "report whose information comes from one short burst rests on little data.",
+    ),
+    "landscape": (
+        "Error landscape (the paper's reduced error map)",
+        "e<sub>min</sub>(theta2, phi2): the normalised error of both constraints minimised over j1, for "
+        "each direction j2 on a grid (dark = small). One distinct minimum means identifiable; two minima "
+        "a half turn apart in phi2 mean unique only up to the sign pairing; a flat map means not "
+        "identifiable. Red circles: distinct minima; red cross: global minimum; star: the estimate; dashed "
+        "lines: the truth (white) and its sign-flipped pairing (grey), when known.",
+    ),
+    "residuals": (
+        "Residuals over time",
+        "Gyroscope residual |w1 x j1| - |w2 x j2| (gyroscope biases removed, rad/s) and accelerometer "
+        "residual j1'a1 - j2'a2 (m/s<sup>2</sup>) at the estimate. Both should look like noise around "
+        "zero. The accelerometer residual grows during fast motion (lever-arm accelerations, which the "
+        "estimator down-weights); the dashed line is the constant offset (accelerometer biases projected "
+        "on the axis) the estimator absorbs. Structure that repeats with the motion hints at a model "
+        "error: a loose sensor, soft tissue, or a joint that is not a hinge.",
+    ),
+}
+
+_CSS = """
+body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 0; color: #1b1b1b;
+       background: #fafafa; line-height: 1.45; }
+main { max-width: 1080px; margin: 0 auto; padding: 1.2em 1.6em 3em; background: #fff; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { font-size: 1.25em; border-bottom: 1px solid #ddd; padding-bottom: 0.2em; margin-top: 1.8em; }
+h3 { font-size: 1.05em; margin-bottom: 0.3em; }
+.meta, .note, figcaption, .skipped { color: #555; font-size: 0.92em; }
+nav ol { columns: 2; font-size: 0.95em; }
+table { border-collapse: collapse; margin: 0.6em 0 1em; font-size: 0.92em; }
+th, td { border: 1px solid #d6d6d6; padding: 0.25em 0.6em; text-align: left; vertical-align: top; }
+thead th { background: #f0f0f0; }
+th[scope=row] { font-weight: normal; background: #fafafa; white-space: nowrap; }
+td.num { font-family: Menlo, Consolas, monospace; white-space: nowrap; }
+td.ok { color: #17692f; font-weight: bold; }
+td.bad { color: #b3261e; font-weight: bold; }
+.verdict { border-left: 6px solid; padding: 0.6em 1em; margin: 1em 0; }
+.v-unique { border-color: #2e8540; background: #eef7f0; }
+.v-up_to_sign { border-color: #c98a00; background: #fff7e6; }
+.v-not_identifiable { border-color: #b3261e; background: #fdeeee; }
+.verdict h2 { border: none; margin-top: 0.2em; }
+figure { margin: 1em 0 1.6em; }
+figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
+"""
+
+
+# --------------------------------------------------------------------------------------------------
+# Cells
+# --------------------------------------------------------------------------------------------------
+
+
+def lookup(content: Mapping[str, Any], key: str) -> Any:
+    """The value at a path such as ``"fisher/crlb_deg/0"`` (list indices as integers).
+
+    Raises
+    ------
+    KeyError
+        If the path does not exist.
+    """
+    value: Any = content
+    for part in key.split("/"):
+        if isinstance(value, list):
+            try:
+                value = value[int(part)]
+            except (ValueError, IndexError):
+                raise KeyError(key) from None
+        elif isinstance(value, Mapping) and part in value:
+            value = value[part]
+        else:
+            raise KeyError(key)
+    return value
+
+
+def _esc(text: Any) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _format(value: Any, fmt: str) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return format(value, fmt)
+    if isinstance(value, list):
+        return "[" + ", ".join(_format(v, fmt) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return json.dumps(value)
+    return str(value)
+
+
+class _Cells:
+    """Table cells whose values come from the content dictionary (each tagged with its path)."""
+
+    def __init__(self, content: Mapping[str, Any]) -> None:
+        self.content = content
+
+    def get(self, key: str, default: Any = None) -> Any:
+        try:
+            return lookup(self.content, key)
+        except KeyError:
+            return default
+
+    def num(self, key: str, fmt: str = ".4g") -> str:
+        """A number (or a list of numbers) in a monospace cell."""
+        return f'<td class="num" data-key="{_esc(key)}">{_esc(_format(lookup(self.content, key), fmt))}</td>'
+
+    def text(self, key: str) -> str:
+        """A string from the content."""
+        return f'<td data-key="{_esc(key)}">{_esc(_format(lookup(self.content, key), ""))}</td>'
+
+    def mark(self, key: str) -> str:
+        """``ok`` / ``!!`` for a boolean."""
+        ok = bool(lookup(self.content, key))
+        return f'<td class="{"ok" if ok else "bad"}" data-key="{_esc(key)}">{"ok" if ok else "!!"}</td>'
+
+
+def _row(label: str, cell: str, note: str = "") -> str:
+    return f'<tr><th scope="row">{label}</th>{cell}<td class="note">{note}</td></tr>'
+
+
+def _table(rows: Iterable[str], header: Iterable[str] = ("quantity", "value", "meaning")) -> str:
+    head = "".join(f"<th>{h}</th>" for h in header)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+
+
+def _figure(figures: Mapping[str, bytes], name: str, number: int) -> str:
+    if name not in figures:
+        return ""
+    title, caption = FIGURE_CAPTIONS[name]
+    data = base64.b64encode(figures[name]).decode("ascii")
+    return (
+        f'<figure id="fig-{name}"><img id="{name}" alt="{_esc(title)}" src="data:image/png;base64,{data}">'
+        f"<figcaption><b>Figure {number}. {title}.</b> {caption}</figcaption></figure>"
+    )
+
+
+def _skipped(c: _Cells, part: str) -> str:
+    return f'<p class="skipped">Skipped: {_esc(c.get(f"skipped/{part}", "not available"))}.</p>'
+
+
+# --------------------------------------------------------------------------------------------------
+# Sections
+# --------------------------------------------------------------------------------------------------
+
+
+def _verdict(c: _Cells) -> str:
+    verdict = c.get("estimate/identifiability")
+    reasons = "".join(f"<li>{_esc(r)}</li>" for r in c.get("estimate/reasons", []))
+    advice = c.get("identifiability/advice", [])
+    todo = (
+        "<ul>" + "".join(f"<li>{_esc(a)}</li>" for a in advice) + "</ul>"
+        if advice
+        else "<p>Nothing: the findings below raise no problem.</p>"
+    )
+    rows = [
+        _row("j1 (IMU 1 frame)", c.num("estimate/j1", ".6f"), "unit axis"),
+        _row("j2 (IMU 2 frame)", c.num("estimate/j2", ".6f"), "unit axis, same physical direction as j1"),
+        _row("std of j1", c.num("estimate/j1_std_deg"), "deg, Cramer-Rao (n/a when not identifiable)"),
+        _row("std of j2", c.num("estimate/j2_std_deg"), "deg"),
+    ]
+    return (
+        f'<section id="verdict" class="verdict v-{_esc(verdict)}">'
+        f'<h2>Verdict: <span data-key="estimate/identifiability" data-value="{_esc(verdict)}">'
+        f"{_esc(VERDICT_WORDS.get(verdict, verdict))}</span></h2>"
+        f'<p data-key="estimate/message">{_esc(c.get("estimate/message"))}</p>{_table(rows)}'
+        f"<h3>Why</h3><ul>{reasons}</ul><h3>What to do</h3>{todo}</section>"
+    )
+
+
+def _overview(c: _Cells, figures: Mapping[str, bytes]) -> str:
+    phases = c.get("trial/rest_phases_s", [])
+    rows = [
+        _row("samples", c.num("trial/n_samples")),
+        _row("sampling rate", c.num("trial/sampling_rate_hz"), "Hz"),
+        _row("duration", c.num("trial/duration_s"), "s"),
+        _row("rest detected", c.num("trial/rest_s"), f"s, in {len(phases)} phase(s) (grey in Figure 1)"),
+        _row("gyroscope bias source", c.text("estimate/bias_source"), "rest, given, or none"),
+        _row("gyroscope bias, IMU 1", c.num("estimate/gyr1_bias_rad_s"), "rad/s, removed"),
+        _row("gyroscope bias, IMU 2", c.num("estimate/gyr2_bias_rad_s"), "rad/s, removed"),
+        _row("peak rate, IMU 1", c.num("trial/peak_rate1_rad_s"), "rad/s (bias removed)"),
+        _row("peak rate, IMU 2", c.num("trial/peak_rate2_rad_s"), "rad/s (bias removed)"),
+    ]
+    for name in c.get("trial/metadata", {}):
+        rows.append(_row(f"metadata: {_esc(name)}", c.text(f"trial/metadata/{name}")))
+    k = "identifiability/content"
+    excitation = [
+        _row("only segment 1 moving", c.num(f"{k}/only_segment1_s"), "s (sequential motion, R3)"),
+        _row("only segment 2 moving", c.num(f"{k}/only_segment2_s"), "s (R3)"),
+        _row("both segments moving", c.num(f"{k}/both_moving_s"), "s"),
+        _row("planarity, segment 1", c.num(f"{k}/planar1"), "share of squared rate about one axis (R4)"),
+        _row("planarity, segment 2", c.num(f"{k}/planar2"), "1 = planar"),
+        _row("rate ratio |w1|/|w2| variation", c.num(f"{k}/rate_ratio_cv"), "coefficient of variation (R4)"),
+        _row("peak relative rate", c.num(f"{k}/relative_rate_rad_s"), "rad/s (R1: no relative motion)"),
+        _row("accelerometer rank (slow poses)", c.num(f"{k}/acc_rank"), "of 6; 5 means the poses alone suffice (R2)"),
+        _row("slow samples", c.num(f"{k}/acc_rows"), "samples in that rank test"),
+        _row("largest axis elevation", c.num(f"{k}/max_elevation_deg"),
+             "deg above horizontal; near 0 the sign pairing is unresolved"),
+    ]  # fmt: skip
+    return (
+        '<section id="data"><h2>1. Data</h2>'
+        f"{_table(rows)}<h3>Excitation (what the motion contained)</h3>{_table(excitation)}"
+        f"{_figure(figures, 'signals', 1)}</section>"
+    )
+
+
+def _estimate(c: _Cells) -> str:
+    e = "estimate"
+    rows = [
+        _row("j1 (IMU 1 frame)", c.num(f"{e}/j1", ".6f")),
+        _row("j2 (IMU 2 frame)", c.num(f"{e}/j2", ".6f")),
+        _row("Cramer-Rao std of j1", c.num(f"{e}/j1_std_deg"), "deg (scaled by the reduced chi-square)"),
+        _row("Cramer-Rao std of j2", c.num(f"{e}/j2_std_deg"), "deg"),
+        _row("cost", c.num(f"{e}/cost"), "chi-square units"),
+        _row("reduced chi-square", c.num(f"{e}/evidence/reduced_chi_square"), "about 1 when the noise model fits"),
+        _row("gyroscope residual RMS", c.num(f"{e}/gyr_rms_rad_s"), "rad/s"),
+        _row("accelerometer residual RMS", c.num(f"{e}/acc_rms_m_s2"), "m/s<sup>2</sup>"),
+        _row("accelerometer offset", c.num(f"{e}/acc_offset_m_s2"), "m/s<sup>2</sup>, nuisance parameter"),
+        _row("samples used", c.num(f"{e}/n_samples_used")),
+        _row("information rank", c.num(f"{e}/evidence/information_rank"), "of 4"),
+        _row("flat directions", c.num(f"{e}/evidence/flat_directions"), "along which the cost does not rise"),
+        _row("lifted gyroscope rank", c.num(f"{e}/evidence/lifted_rank"), "of 10"),
+        _row("sign-pairing cost gap", c.num(f"{e}/evidence/sign_cost_gap"),
+             "cost of (j1, -j2) minus the chosen one"),
+        _row("solver status", c.text(f"{e}/status")),
+        _row("converged", c.mark(f"{e}/success")),
+        _row("IPOPT solves / iterations", c.num(f"{e}/n_solves"), ""),
+        _row("", c.num(f"{e}/iterations"), "iterations"),
+        _row("solve time", c.num(f"{e}/wall_time_s"), "s"),
+    ]  # fmt: skip
+    alternative = ""
+    if c.get(f"{e}/alternative") is not None:
+        alt = [
+            _row("j1", c.num(f"{e}/alternative/j1", ".6f")),
+            _row("j2", c.num(f"{e}/alternative/j2", ".6f")),
+            _row("cost", c.num(f"{e}/alternative/cost")),
+        ]
+        alternative = f"<h3>The other sign pairing (fits about as well)</h3>{_table(alt)}"
+    return f'<section id="estimate"><h2>2. Estimate</h2>{_table(rows)}{alternative}</section>'
+
+
+def _truth(c: _Cells) -> str:
+    if c.get("truth") is None:
+        return ""
+    rows = [
+        _row("true j1 (IMU 1 frame)", c.num("truth/truth_j1", ".6f"), "global sign matched to the estimate"),
+        _row("true j2 (IMU 2 frame)", c.num("truth/truth_j2", ".6f")),
+        _row("error of j1", c.num("truth/j1_error_deg"), "deg, sign-agnostic"),
+        _row("error of j2", c.num("truth/j2_error_deg"), "deg"),
+        _row("sign pairing right", c.mark("truth/sign_pairing_matches"), ""),
+    ]
+    return f'<section id="truth"><h2>Comparison with the truth</h2>{_table(rows)}</section>'
+
+
+def _findings(c: _Cells) -> str:
+    rows = []
+    for k, finding in enumerate(c.get("identifiability/findings", [])):
+        key = f"identifiability/findings/{k}"
+        advice = _esc(finding["advice"]) if finding.get("advice") else ""
+        rows.append(
+            f"<tr>{c.mark(f'{key}/ok')}{c.text(f'{key}/code')}"
+            f'<td data-key="{key}/message">{_esc(finding["message"])}</td><td>{advice}</td></tr>'
+        )
+    return (
+        '<section id="findings"><h2>3. Identifiability: findings and advice</h2>'
+        "<p>The paper's conditions (THEORY.md R1-R4) checked on this motion; <b>!!</b> marks what "
+        f"needs attention.</p>{_table(rows, ('', 'check', 'finding', 'advice'))}</section>"
+    )
+
+
+def _fisher(c: _Cells, figures: Mapping[str, bytes]) -> str:
+    f = "fisher"
+    rows = [_row(f"eigenvalue {k + 1}", c.num(f"{f}/eigenvalues/{k}"), "rad<sup>-2</sup>" if k == 0 else "")
+            for k in range(len(c.get(f"{f}/eigenvalues", [])))]  # fmt: skip
+    rows += [
+        _row("condition number", c.num(f"{f}/condition_number"), "largest / smallest eigenvalue"),
+        _row("D-criterion", c.num(f"{f}/d_criterion"), "log det F (larger is better)"),
+        _row("A-criterion", c.num(f"{f}/a_criterion"), "trace F<sup>-1</sup>, rad<sup>2</sup> (smaller is better)"),
+        _row("E-criterion", c.num(f"{f}/e_criterion"), "smallest eigenvalue, rad<sup>-2</sup> (larger is better)"),
+        _row("Cramer-Rao bound, j1", c.num(f"{f}/crlb_deg/0") if c.get(f"{f}/crlb_deg") else c.num(f"{f}/crlb_deg"),
+             "deg, 1 sigma, white sensor noise only"),
+        _row("Cramer-Rao bound, j2", c.num(f"{f}/crlb_deg/1") if c.get(f"{f}/crlb_deg") else c.num(f"{f}/crlb_deg"),
+             "deg"),
+        _row("least-informed direction", c.num(f"{f}/least_informed_std_deg"), "deg, 1 sigma"),
+        _row("", c.text(f"{f}/least_informed_in_words"), ""),
+    ]  # fmt: skip
+    note = ""
+    if c.get("estimate/identifiability") == "not_identifiable":
+        note = (
+            '<p class="note"><b>Note:</b> the verdict is "not identifiable", so these local bounds do not '
+            "describe the uncertainty: the cost is flat along whole directions (see the findings).</p>"
+        )
+    shares = c.get(f"{f}/window_share", [])
+    ranked = sorted((k for k, s in enumerate(shares) if s is not None), key=lambda k: -shares[k])[:5]
+    top = [f"<tr>{c.num(f'{f}/window_start_s/{k}', '.1f')}{c.num(f'{f}/window_share/{k}', '.3f')}</tr>"
+           for k in ranked]  # fmt: skip
+    window = _esc(_format(c.get(f"{f}/window_s"), "g"))
+    return (
+        '<section id="fisher"><h2>4. Fisher information and Cramer-Rao bounds</h2>'
+        "<p>Information of the two axes on the tangent space of the unit spheres (4 x 4; two directions "
+        f"per axis), evaluated at the estimate.</p>{_table(rows)}{note}"
+        f"{_figure(figures, 'information', 2)}"
+        f"<h3>Most informative windows ({window} s each)</h3>"
+        f"{_table(top, ('window start (s)', 'share of the information'))}</section>"
+    )
+
+
+def _landscape(c: _Cells, figures: Mapping[str, bytes]) -> str:
+    if c.get("landscape") is None:
+        return f'<section id="landscape"><h2>5. Error landscape</h2>{_skipped(c, "landscape")}</section>'
+    g = "landscape"
+    rows = [
+        _row("reading of the map", c.text(f"{g}/verdict_hint"), "a hint from a coarse picture, not the verdict"),
+        _row("grid step", c.num(f"{g}/grid_deg"), "deg, all four angles"),
+        _row("samples used", c.num(f"{g}/n_samples"), ""),
+        _row("every n-th sample", c.num(f"{g}/decimate"), ""),
+        _row("flatness", c.num(f"{g}/flatness"), ""),
+        _row("flat below", c.num(f"{g}/flat_threshold"), ""),
+        _row("global minimum e", c.num(f"{g}/global_min/value"), "dimensionless, in [0, 1]"),
+        _row("at theta2", c.num(f"{g}/global_min/theta2_deg", ".0f"), "deg"),
+        _row("at phi2", c.num(f"{g}/global_min/phi2_deg", ".0f"), "deg"),
+        _row("e at the truth", c.num(f"{g}/e_true"), "n/a without a truth"),
+        _row("global minimum from the truth", c.num(f"{g}/truth_offset_deg"), "deg"),
+    ]  # fmt: skip
+    minima = [
+        f"<tr><td>{k + 1}</td>{c.num(f'{g}/minima/{k}/value')}{c.num(f'{g}/minima/{k}/prominence')}"
+        f"{c.num(f'{g}/minima/{k}/theta2_deg', '.0f')}{c.num(f'{g}/minima/{k}/phi2_deg', '.0f')}"
+        f"{c.num(f'{g}/minima/{k}/j1', '.3f')}{c.num(f'{g}/minima/{k}/j2', '.3f')}</tr>"
+        for k in range(len(c.get(f"{g}/minima", [])))
+    ]
+    header = ("#", "e", "prominence", "theta2 (deg)", "phi2 (deg)", "j1", "j2")
+    listing = _table(minima, header) if minima else "<p>No distinct minimum (the map is flat).</p>"
+    return (
+        f'<section id="landscape"><h2>5. Error landscape</h2>{_figure(figures, "landscape", 3)}'
+        f"{_table(rows)}<h3>Distinct minima</h3>{listing}</section>"
+    )
+
+
+def _residuals(c: _Cells, figures: Mapping[str, bytes]) -> str:
+    r = "residuals"
+    rows = [
+        _row("gyroscope RMS", c.num(f"{r}/gyro_rms_rad_s"), "rad/s"),
+        _row("gyroscope largest", c.num(f"{r}/gyro_max_abs_rad_s"), "rad/s"),
+        _row("accelerometer RMS", c.num(f"{r}/acc_rms_m_s2"), "m/s<sup>2</sup>"),
+        _row("accelerometer RMS about the offset", c.num(f"{r}/acc_rms_about_offset_m_s2"), "m/s<sup>2</sup>"),
+        _row("accelerometer largest", c.num(f"{r}/acc_max_abs_m_s2"), "m/s<sup>2</sup>"),
+        _row("accelerometer offset", c.num(f"{r}/acc_offset_m_s2"), "m/s<sup>2</sup>"),
+    ]  # fmt: skip
+    return f'<section id="residuals"><h2>6. Residuals</h2>{_figure(figures, "residuals", 4)}{_table(rows)}</section>'
+
+
+def _flatten(value: Any, key: str, out: list[tuple[str, Any]]) -> None:
+    if isinstance(value, Mapping):
+        for name, item in value.items():
+            _flatten(item, f"{key}/{name}", out)
+    elif isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
+        for k, item in enumerate(value):
+            _flatten(item, f"{key}/{k}", out)
+    else:
+        out.append((key, value))
+
+
+def _sensitivity(c: _Cells) -> str:
+    if c.get("sensitivity") is None:
+        return f'<section id="sensitivity"><h2>7. Sensitivity</h2>{_skipped(c, "sensitivity")}</section>'
+    entries: list[tuple[str, Any]] = []
+    _flatten(c.get("sensitivity"), "sensitivity", entries)
+    rows = []
+    for key, value in entries:
+        label = _esc(key.removeprefix("sensitivity/"))
+        if isinstance(value, list) and (len(value) > 6 or not all(isinstance(v, (int, float)) or v is None
+                                                                  for v in value)):  # fmt: skip
+            rows.append(_row(label, f"<td>{len(value)} values</td>", "in report.json"))
+        elif isinstance(value, str):
+            rows.append(_row(label, c.text(key)))
+        else:
+            rows.append(_row(label, c.num(key)))
+    return (
+        '<section id="sensitivity"><h2>7. Sensitivity</h2><p>How much the estimate moves when the data are '
+        f"resampled or perturbed (analysis.sensitivity).</p>{_table(rows)}</section>"
+    )
+
+
+_CONTENTS = (
+    ("verdict", "Verdict"),
+    ("data", "Data"),
+    ("estimate", "Estimate"),
+    ("findings", "Identifiability: findings and advice"),
+    ("fisher", "Fisher information and Cramer-Rao bounds"),
+    ("landscape", "Error landscape"),
+    ("residuals", "Residuals"),
+    ("sensitivity", "Sensitivity"),
+)
+
+
+def render_html(content: Mapping[str, Any], figures: Mapping[str, bytes]) -> str:
+    """Render the report page.
+
+    Parameters
+    ----------
+    content : mapping
+        The content of ``report.json`` (:meth:`analysis.report.Report.to_dict`).
+    figures : mapping of str to bytes
+        PNG images by figure id (see :data:`FIGURE_CAPTIONS`).
+
+    Returns
+    -------
+    str
+        A complete HTML5 document.
+    """
+    c = _Cells(content)
+    meta = content.get("report", {})
+    title = _esc(meta.get("title", "Hinge-axis report"))
+    version = _esc(meta.get("hingeaxis_version") or "unknown version")
+    contents = list(_CONTENTS)
+    if content.get("truth") is not None:
+        contents.insert(3, ("truth", "Comparison with the truth"))
+    toc = "".join(f'<li><a href="#{anchor}">{name}</a></li>' for anchor, name in contents)
+    body = "".join(
+        [
+            _verdict(c),
+            _overview(c, figures),
+            _estimate(c),
+            _truth(c),
+            _findings(c),
+            _fisher(c, figures),
+            _landscape(c, figures),
+            _residuals(c, figures),
+            _sensitivity(c),
+        ]
+    )
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{title}</title><style>{_CSS}</style></head><body><main>"
+        f"<h1>{title}</h1><p class=\"meta\">Created {_esc(meta.get('created_utc', ''))} by hingeaxis "
+        f"{version}. The same numbers are in report.json; each table cell names its entry there "
+        f"(data-key).</p><nav><ol>{toc}</ol></nav>{body}</main></body></html>\n"
+    )
