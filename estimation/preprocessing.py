@@ -152,19 +152,17 @@ def auto_cutoff_hz(gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float) 
     """Cutoff of the zero-phase low-pass chosen from the data, Hz; None if filtering would not help.
 
     ``AUTO_CUTOFF_FACTOR`` times the frequency below which 90 % of the (mean-removed) angular-rate
-    power lies, clipped to ``AUTO_CUTOFF_BAND_HZ``: four times the motion's bandwidth keeps the motion
-    (a 4th-order zero-phase Butterworth attenuates it by less than 2e-5 in power) while removing
-    high-frequency noise and mount resonances. None when the cutoff would lie above 0.4 times the
-    sampling rate (nothing to remove).
+    power lies (periodogram of the whole trial), clipped to ``AUTO_CUTOFF_BAND_HZ``: four times the
+    motion's bandwidth keeps the motion (a 4th-order zero-phase Butterworth attenuates it by less than
+    2e-5 in power) while removing high-frequency noise and mount resonances. None when the cutoff would
+    lie above 0.4 times the sampling rate (nothing to remove).
     """
-    from scipy.signal import welch
+    from scipy.fft import next_fast_len, rfft, rfftfreq
 
-    segment = int(min(gyr1.shape[0], max(16, 4 * sampling_rate_hz)))
-    power = np.zeros(segment // 2 + 1)
-    freqs = None
-    for gyr in (gyr1, gyr2):
-        freqs, p = welch(gyr - gyr.mean(axis=0), fs=sampling_rate_hz, nperseg=segment, axis=0)
-        power = power + p.sum(axis=1)
+    size = next_fast_len(gyr1.shape[0], real=True)
+    spectrum = rfft(np.hstack([gyr1 - gyr1.mean(axis=0), gyr2 - gyr2.mean(axis=0)]), n=size, axis=0)
+    power = (spectrum.real**2 + spectrum.imag**2).sum(axis=1)
+    freqs = rfftfreq(size, d=1.0 / sampling_rate_hz)
     cumulative = np.cumsum(power) / max(power.sum(), np.finfo(float).tiny)
     f90 = float(freqs[min(np.searchsorted(cumulative, 0.9), freqs.size - 1)])
     cutoff = float(np.clip(AUTO_CUTOFF_FACTOR * f90, *AUTO_CUTOFF_BAND_HZ))
@@ -178,7 +176,8 @@ def lowpass(signal: np.ndarray, cutoff_hz: float, sampling_rate_hz: float) -> np
 
     Parameters
     ----------
-    signal : ndarray, shape (N, 3)
+    signal : ndarray, shape (N, k)
+        Samples in rows (any number of columns).
     cutoff_hz : float
         -3 dB frequency of one pass, Hz (below the Nyquist frequency).
     sampling_rate_hz : float
@@ -200,18 +199,49 @@ def lowpass_noise_fraction(cutoff_hz: float, sampling_rate_hz: float) -> float:
     return min(1.0, 2.0 * bandwidth / sampling_rate_hz)
 
 
-#: Half-width of the despiking window, s, and the spike threshold in robust standard deviations.
-DESPIKE_HALF_WINDOW_S = 0.05
+#: Window of the local spread of the despiker, s, and its threshold in local mean absolute deviations.
+DESPIKE_WINDOW_S = 0.2
 DESPIKE_THRESHOLD = 8.0
 
 
-def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> tuple[np.ndarray, int]:
-    """Replace isolated spikes by the local median (a Hampel filter), before any low-pass.
+#: Most despiking passes (neighbouring spikes hide each other from a single pass).
+DESPIKE_PASSES = 3
 
-    A sample is a spike when it differs from the median of its ``+-DESPIKE_HALF_WINDOW_S`` neighbourhood
-    by more than ``DESPIKE_THRESHOLD`` times the larger of the local robust spread (1.4826 MAD) and the
-    sensor's white-noise standard deviation. A low-pass would otherwise smear each spike over its
-    neighbours, where no robust loss can find it again.
+
+def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> np.ndarray:
+    """Replace isolated spikes (:func:`despike_once`, repeated up to ``DESPIKE_PASSES`` times).
+
+    Parameters
+    ----------
+    signal : ndarray, shape (N, 3)
+    sampling_rate_hz : float
+    noise_std : float
+        White-noise standard deviation of the signal (its unit).
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+    """
+    total = 0
+    for _ in range(DESPIKE_PASSES):
+        signal, found = despike_once(signal, sampling_rate_hz, noise_std)
+        total += found
+        if not found:
+            break
+    if total:
+        logger.debug("despiking replaced %d values", total)
+    return signal
+
+
+def despike_once(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> tuple[np.ndarray, int]:
+    """Replace isolated spikes by the mean of their neighbours, before any low-pass.
+
+    A sample is a spike when its second difference ``x_k - (x_{k-1} + x_{k+1}) / 2`` exceeds
+    ``DESPIKE_THRESHOLD`` times the larger of a local robust mean absolute second difference (from the
+    medians of ``DESPIKE_WINDOW_S`` blocks and their neighbours, so it follows the motion's own
+    curvature and ignores the spikes) and the white noise's ``sqrt(1.5) * 0.8 * noise_std``, and is the
+    largest of its neighbours. A low-pass would otherwise smear each spike over its neighbours, where no
+    robust loss can find it again. O(N).
 
     Parameters
     ----------
@@ -226,15 +256,29 @@ def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> tu
     n_spikes : int
         Number of replaced values.
     """
-    from scipy.ndimage import median_filter
-
-    half = max(1, int(round(DESPIKE_HALF_WINDOW_S * sampling_rate_hz)))
-    size = (2 * half + 1, 1)
-    median = median_filter(signal, size=size, mode="nearest")
-    deviation = np.abs(signal - median)
-    spread = np.maximum(1.4826 * median_filter(deviation, size=size, mode="nearest"), noise_std)
-    spikes = deviation > DESPIKE_THRESHOLD * spread
+    if signal.shape[0] < 5:
+        return signal, 0
+    neighbours = 0.5 * (signal[:-2] + signal[2:])
+    second = np.abs(signal[1:-1] - neighbours)
+    size = max(3, int(round(DESPIKE_WINDOW_S * sampling_rate_hz)))
+    n = second.shape[0]
+    n_blocks = -(-n // size)
+    padded = np.concatenate([second, np.repeat(second[-1:], n_blocks * size - n, axis=0)])
+    block_median = np.median(padded.reshape(n_blocks, size, -1), axis=1)
+    # The larger of each block's median and its neighbours' follows the motion's changing curvature.
+    neighbourhood = np.maximum(
+        block_median, np.maximum(np.roll(block_median, 1, 0), np.roll(block_median, -1, 0))
+    )
+    local = np.repeat(neighbourhood, size, axis=0)[:n] / 0.6745 * np.sqrt(2.0 / np.pi)
+    floor = np.sqrt(1.5) * np.sqrt(2.0 / np.pi) * noise_std
+    spikes = second > DESPIKE_THRESHOLD * np.maximum(local, floor)
+    # A spike of height A leaves A/2 in its neighbours' second differences: keep only local maxima.
+    peak = np.ones_like(spikes)
+    peak[1:] &= second[1:] >= second[:-1]
+    peak[:-1] &= second[:-1] >= second[1:]
+    spikes &= peak
     if not spikes.any():
         return signal, 0
-    cleaned = np.where(spikes, median, signal)
+    cleaned = np.array(signal)
+    cleaned[1:-1] = np.where(spikes, neighbours, signal[1:-1])
     return cleaned, int(spikes.sum())

@@ -345,17 +345,19 @@ class HingeAxisProblem:
         acc1, acc2 = trial.acc1, trial.acc2
         rate = trial.sampling_rate_hz
         cutoff = opts.lowpass_hz
-        if cutoff == "auto":
-            cutoff = auto_cutoff_hz(gyr1, gyr2, rate)
-        elif cutoff is not None and cutoff >= 0.5 * rate:
+        if cutoff is not None and not isinstance(cutoff, str) and cutoff >= 0.5 * rate:
             raise HingeAxisError(
                 f"lowpass_hz={cutoff!r} must lie below the Nyquist frequency {0.5 * rate:g} Hz of this trial"
             )
         fraction = 1.0
         if cutoff is not None and trial.n_samples > 60:
-            gyr1, gyr2 = (despike(s, rate, opts.noise.gyr_noise_rad_s)[0] for s in (gyr1, gyr2))
-            acc1, acc2 = (despike(s, rate, opts.noise.acc_noise_m_s2)[0] for s in (acc1, acc2))
-            gyr1, gyr2, acc1, acc2 = (lowpass(s, cutoff, rate) for s in (gyr1, gyr2, acc1, acc2))
+            gyr1, gyr2 = (despike(s, rate, opts.noise.gyr_noise_rad_s) for s in (gyr1, gyr2))
+            acc1, acc2 = (despike(s, rate, opts.noise.acc_noise_m_s2) for s in (acc1, acc2))
+            if cutoff == "auto":
+                cutoff = auto_cutoff_hz(gyr1, gyr2, rate)
+        if cutoff is not None and trial.n_samples > 60:
+            stacked = lowpass(np.hstack([gyr1, gyr2, acc1, acc2]), cutoff, rate)
+            gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
             fraction = lowpass_noise_fraction(cutoff, rate)
             logger.debug("low-pass at %.3g Hz (noise fraction %.3g)", cutoff, fraction)
         else:
@@ -526,6 +528,11 @@ class HingeAxisProblem:
             residual, perp1, perp2, data.noise, noise_fraction=data.noise_fraction
         )
         if error <= data.noise.gyr_relative_error:
+            return data
+        # Only an error that changes the weights matters: its variance term (2 e)^2 |P w|^4 must reach
+        # 10 % of the white-noise term 4 s^2 |P w|^2 at the median rotating sample.
+        perp = np.median((perp1 + perp2)[perp1 + perp2 > 0]) if np.any(perp1 + perp2 > 0) else 0.0
+        if (2.0 * error) ** 2 * perp**2 < 0.1 * 4.0 * data.noise.gyr_noise_rad_s**2 * perp:
             return data
         logger.debug("relative gyroscope model error estimated at %.3g", error)
         return dataclasses.replace(data, noise=dataclasses.replace(data.noise, gyr_relative_error=error))
