@@ -270,9 +270,10 @@ def fisher_information(
     evals, evecs = info.eigenvalues, info.eigenvectors
     crlb = info.axis_std_deg()
     smallest = float(evals[0])
-    size = max(1, int(round(window_s * trial.sampling_rate_hz)))
-    starts = np.arange(0, trial.n_samples, size)
+    rate = evaluation.sampling_rate_hz
+    size = max(1, int(round(window_s * rate)))
     windows = window_information(evaluation, size)
+    starts = np.arange(windows.shape[0]) * size
     total = windows.sum(axis=0)
     total_evals, total_evecs = np.linalg.eigh(0.5 * (total + total.T))
     if total_evals[0] > 0:
@@ -296,7 +297,7 @@ def fisher_information(
         e_criterion=e_criterion(fisher),
         least_informed_direction=info.least_informed_direction(),
         least_informed_std_deg=float(np.degrees(1.0 / np.sqrt(smallest))) if smallest > 0 else None,
-        window_start_s=trial.time_s[starts] - trial.time_s[0],
+        window_start_s=starts / rate,
         window_share=share,
         window_s=float(window_s),
         noise=problem.options.noise,

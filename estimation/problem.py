@@ -80,6 +80,12 @@ START_SAMPLES = 8192
 #: many gyroscope noise variances (the first-order noise term then dominates the residual variance).
 CORRECTION_GATE = 50.0
 
+#: After a low-pass at ``f_c`` the signals are decimated to no less than this many times ``f_c``.
+DECIMATION_MARGIN = 4.0
+
+#: Decimation is skipped when it would leave fewer samples than this.
+MIN_DECIMATED_SAMPLES = 400
+
 #: Reweighting stops once the axes move by less than this fraction of their standard deviation.
 REWEIGHTING_STD_FRACTION = 0.02
 
@@ -109,12 +115,14 @@ class _TrialData:
     noise: NoiseModel
     lowpass_hz: float | None = None
     noise_fraction: float = 1.0
+    decimation: int = 1
+    sampling_rate_hz: float = 0.0
     step: int = 1
 
     @property
     def n_effective(self) -> float:
         """Samples of the full trial as independent samples: ``N * noise_fraction`` after a low-pass."""
-        return self.features.n_samples * self.step * self.noise_fraction
+        return self.features.n_samples * self.step * self.decimation * self.noise_fraction
 
     def thinned(self, max_samples: int) -> _TrialData:
         """Every k-th sample (the smallest k leaving at most ``max_samples``); ``step`` records k."""
@@ -150,6 +158,7 @@ class AxisEvaluation:
     gyr1_bias_rad_s, gyr2_bias_rad_s : ndarray or None
         Gyroscope biases removed before weighting, rad/s.
     sampling_rate_hz : float
+        Sampling rate of ``features``, Hz (the trial's, divided by the decimation after a low-pass).
     """
 
     j1: np.ndarray
@@ -242,9 +251,10 @@ class HingeAxisProblem:
         else:
             perp1, perp2 = features.rate_components(j[0], j[1])
             gyro_var = gyro_variance_from_perpendicular(perp1, perp2, data.noise)
-            correction = (perp1 + perp2 > CORRECTION_GATE * data.noise.gyr_noise_rad_s**2) / gyro_var
-        gyro_w = 1.0 / gyro_var
-        acc_w = 1.0 / data.acc_variance if opts.use_accelerometer else np.zeros(n)
+            gate = perp1 + perp2 > CORRECTION_GATE * data.noise.gyr_noise_rad_s**2
+            correction = gate * (data.decimation / gyro_var)
+        gyro_w = data.decimation / gyro_var
+        acc_w = data.decimation / data.acc_variance if opts.use_accelerometer else np.zeros(n)
         robust_gyro = np.ones(n)
         robust_acc = np.ones(n)
         if j is not None and opts.robust_loss != "none":
@@ -277,7 +287,7 @@ class HingeAxisProblem:
             if opts.use_gyroscope:
                 var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, data.noise)
                 total += float(np.sum(robust_gyro * r_gyro * r_gyro / var))
-            return step * total
+            return step * data.decimation * total
 
         return cost
 
@@ -355,11 +365,20 @@ class HingeAxisProblem:
             acc1, acc2 = (despike(s, rate, opts.noise.acc_noise_m_s2) for s in (acc1, acc2))
             if cutoff == "auto":
                 cutoff = auto_cutoff_hz(gyr1, gyr2, rate)
+        step = 1
         if cutoff is not None and trial.n_samples > 60:
             stacked = lowpass(np.hstack([gyr1, gyr2, acc1, acc2]), cutoff, rate)
-            gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
             fraction = lowpass_noise_fraction(cutoff, rate)
-            logger.debug("low-pass at %.3g Hz (noise fraction %.3g)", cutoff, fraction)
+            # The band-limited signals are kept at no less than DECIMATION_MARGIN times the cutoff: every
+            # sample then stands for `step` original ones (weights times step), which keeps the
+            # information and the chi-square scale while all later O(N) work shrinks by `step`.
+            step = max(1, int(rate // (DECIMATION_MARGIN * cutoff)))
+            if trial.n_samples // step < MIN_DECIMATED_SAMPLES:
+                step = 1
+            stacked = np.ascontiguousarray(stacked[::step])
+            gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
+            rate = rate / step
+            logger.debug("low-pass at %.3g Hz (noise fraction %.3g), decimated by %d", cutoff, fraction, step)
         else:
             cutoff = None
         acc_variance = acc_residual_variance(
@@ -373,7 +392,17 @@ class HingeAxisProblem:
         )
         features = Features.from_signals(gyr1, gyr2, acc1, acc2)
         return _TrialData(
-            features, acc_variance, bias1, bias2, bias_source, rest_s, opts.noise, cutoff, fraction
+            features,
+            acc_variance,
+            bias1,
+            bias2,
+            bias_source,
+            rest_s,
+            opts.noise,
+            cutoff,
+            fraction,
+            decimation=step,
+            sampling_rate_hz=rate,
         )
 
     def solve(self, trial: Trial) -> AxisEstimate:
@@ -427,7 +456,7 @@ class HingeAxisProblem:
             best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
         exact_cost = self._exact_cost(thin, weights[2], weights[3])
         motion = relative_motion(
-            thin.features.gyr1.T, thin.features.gyr2.T, trial.sampling_rate_hz / thin.step
+            thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
         )
         return self._result(
             trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
@@ -517,7 +546,7 @@ class HingeAxisProblem:
             offset_free=offset_free,
             gyr1_bias_rad_s=data.bias1,
             gyr2_bias_rad_s=data.bias2,
-            sampling_rate_hz=trial.sampling_rate_hz,
+            sampling_rate_hz=data.sampling_rate_hz,
         )
 
     def _with_model_error(self, data: _TrialData, j1: np.ndarray, j2: np.ndarray) -> _TrialData:
