@@ -405,3 +405,28 @@ def test_monte_carlo_error_matches_cramer_rao_bound():
     # 80 axis errors, each a 2-dof angle: the RMS of 160 squared normal deviates has a relative
     # standard error of about 1/sqrt(2*160) ~ 6 %; a band of +-20 % is over 3 standard errors.
     assert 0.8 < rms_error / rms_bound < 1.2
+
+
+@pytest.mark.slow
+def test_million_sample_trial_fits_in_a_few_hundred_megabytes():
+    import tracemalloc
+
+    sim = simulate_named("random_3d", seed=3, duration_s=180.0, rest_s=10.0)
+    t = sim.trial
+    n = 1_000_000
+    reps = -(-n // t.n_samples)
+    big = Trial(
+        **{name: np.tile(getattr(t, name), (reps, 1))[:n] for name in ("acc1", "gyr1", "acc2", "gyr2")},
+        sampling_rate_hz=t.sampling_rate_hz,
+    )
+    problem = HingeAxisProblem()
+    tracemalloc.start()
+    try:
+        est = problem.solve(big)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert est.identifiability == "unique"
+    assert axis_angle_deg(est.j1, sim.truth.j1) < 0.5
+    # The trial itself holds 96 MB; everything the solver allocates on top stays below 600 MB.
+    assert peak < 600e6
