@@ -26,9 +26,21 @@ from analysis.landscape import (
     error_landscape,
 )
 from analysis.landscape_plot import LandscapeArtists, plot_landscape
+from analysis.sensitivity import (
+    BootstrapResult,
+    SensitivityArgumentError,
+    SensitivityReport,
+    block_bootstrap,
+    sensitivity,
+)
 
 __all__ = [
     "FLAT",
+    "BootstrapResult",
+    "SensitivityArgumentError",
+    "SensitivityReport",
+    "block_bootstrap",
+    "sensitivity",
     "MULTIPLE_MINIMA",
     "SIGN_PAIRING",
     "SINGLE_MINIMUM",

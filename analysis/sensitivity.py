@@ -35,6 +35,7 @@ from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
 from estimation.exceptions import HingeAxisError, SolverError
 from estimation.geometry import axis_angle_deg
 from estimation.information import objective_derivatives
+from estimation.problem import AxisEvaluation
 
 logger = logging.getLogger(__name__)
 
@@ -72,11 +73,13 @@ class SensitivityArgumentError(HingeAxisError):
 class PerturbationSizes:
     """Finite perturbation sizes of the derivatives and of their check by re-solving.
 
-    The derivatives are central differences ``(g(+h) - g(-h)) / 2h`` of the tangent gradient; the same
-    difference at ``h / 2`` gives the linearity check. With ``verify=True`` the estimator is re-solved
-    at ``+h`` and ``-h``. The defaults are far below the sizes at which the axes' response bends (a
-    bias of 1e-3 rad/s moves the axes by hundredths of a degree, below one Cramer-Rao standard
-    deviation of typical recordings) and far above the solver's resolution.
+    The derivatives are central differences ``(g(+h) - g(-h)) / 2h`` of the tangent gradient, whose
+    dependence on the data is smooth, so the step only needs to stay clear of rounding. The same
+    steps set the nonlinearity check (one Newton step on each perturbed objective) and, with
+    ``verify=True``, the re-solves at ``+h`` and ``-h``. On generic (rich 3D) motion the defaults
+    move the axes by hundredths of a degree, well inside the linear range and far above the solver's
+    resolution; on sequential motion the response to gyroscope bias bends already at about 1e-4 rad/s
+    (see :attr:`Derivative.nonlinearity`).
 
     Parameters
     ----------
@@ -139,9 +142,10 @@ class Derivative:
         Angle change of j1 and of j2 per unit of the perturbation, degrees per ``unit``.
     tangent_rad_per_unit : ndarray, shape (4,)
         The move ``d = -H^-1 dg`` in tangent coordinates ``[d1, d2]`` (radians per ``unit``).
-    linearity_error : float
-        Relative difference of the derivative at steps ``h`` and ``h / 2`` (0 for a perfectly linear
-        response of the gradient).
+    nonlinearity : float
+        Even (quadratic) part of the response at ``+-step`` relative to its odd part, from one Newton
+        step on each perturbed objective (0 for a linear response; above about 0.1 the derivative
+        describes only perturbations smaller than ``step``).
     resolve_ratio_j1, resolve_ratio_j2 : float or None
         Angle change of re-solved axes (central difference of re-solves at ``+-h``) over the
         derivative's; None when not verified.
@@ -155,7 +159,7 @@ class Derivative:
     j1_deg_per_unit: float
     j2_deg_per_unit: float
     tangent_rad_per_unit: np.ndarray
-    linearity_error: float
+    nonlinearity: float
     resolve_ratio_j1: float | None = None
     resolve_ratio_j2: float | None = None
     resolve_error: float | None = None
@@ -169,7 +173,7 @@ class Derivative:
             "j1_deg_per_unit": self.j1_deg_per_unit,
             "j2_deg_per_unit": self.j2_deg_per_unit,
             "tangent_rad_per_unit": _floats(self.tangent_rad_per_unit),
-            "linearity_error": _opt(self.linearity_error),
+            "nonlinearity": _opt(self.nonlinearity),
             "resolve_ratio_j1": _opt(self.resolve_ratio_j1),
             "resolve_ratio_j2": _opt(self.resolve_ratio_j2),
             "resolve_error": _opt(self.resolve_error),
@@ -261,8 +265,10 @@ class NoiseSensitivity:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable values."""
-        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
-                for f in dataclasses.fields(self)}
+        return {
+            f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+            for f in dataclasses.fields(self)
+        }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -288,14 +294,21 @@ class BootstrapResult:
     seed : int
         Root seed; replicate ``i`` uses ``np.random.SeedSequence(seed).spawn(n_bootstrap)[i]``.
     j1_deviation_deg, j2_deviation_deg : ndarray, shape (n_bootstrap,)
-        Sign-agnostic angle of each replicate's axis from the full-data estimate, degrees (NaN for a
-        failed replicate).
+        Sign-agnostic angle of each replicate's axis from the full-data estimate of the same estimator,
+        degrees (NaN for a failed replicate).
     j1_rms_deg, j2_rms_deg : float
         Root mean square of those deviations, degrees: comparable to the Cramer-Rao standard deviation.
     j1_quantiles_deg, j2_quantiles_deg : tuple of 2 floats
         5 % and 95 % quantiles of the deviations, degrees.
     j1_crlb_deg, j2_crlb_deg : float or None
         The estimate's Cramer-Rao standard deviations (``estimate.j1_std_deg``), degrees.
+    reference_shift_deg : tuple of 2 floats
+        Angle of j1 and j2 between the given estimate and the full-data solve of the replicates'
+        estimator (no bias estimation, no low-pass), degrees: the deviations are measured from the
+        latter; a shift comparable to the spread means the two estimators differ materially.
+    reference_std_deg : tuple of 2 floats or None
+        Cramer-Rao standard deviations that the replicates' estimator reports on all data, degrees: the
+        like-for-like bound (the low-pass changes the reported bound; see ``docs/sensitivity.md``).
     n_jobs : int
         Processes used.
     wall_time_s : float
@@ -318,6 +331,8 @@ class BootstrapResult:
     j2_quantiles_deg: tuple[float, float]
     j1_crlb_deg: float | None
     j2_crlb_deg: float | None
+    reference_shift_deg: tuple[float, float]
+    reference_std_deg: tuple[float, float] | None
     n_jobs: int
     wall_time_s: float
 
@@ -331,6 +346,7 @@ class BootstrapResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable values (NaN deviations become None)."""
+
         def devs(values: np.ndarray) -> list:
             return [None if not np.isfinite(v) else float(v) for v in values]
 
@@ -352,6 +368,8 @@ class BootstrapResult:
             "j2_quantiles_deg": [_opt(v) for v in self.j2_quantiles_deg],
             "j1_crlb_deg": self.j1_crlb_deg,
             "j2_crlb_deg": self.j2_crlb_deg,
+            "reference_shift_deg": list(self.reference_shift_deg),
+            "reference_std_deg": None if self.reference_std_deg is None else list(self.reference_std_deg),
             "ratio_to_crlb": [_opt(r) for r in ratios],
             "n_jobs": self.n_jobs,
             "wall_time_s": self.wall_time_s,
@@ -378,9 +396,10 @@ class SensitivityReport:
         None when not requested (``n_bootstrap=None``).
     hessian_eigenvalues : ndarray, shape (4,)
         Ascending eigenvalues of the Riemannian Hessian used by the derivatives, rad^-2.
-    bias_handling : str
-        How the estimate's gyroscope biases were handled (they are removed from the trial once and
-        bias estimation is switched off for every evaluation and re-solve).
+    preprocessing : str
+        How the estimate's data-dependent preprocessing was held fixed: its gyroscope biases removed
+        from the trial once with bias estimation off, its low-pass cutoff and gyroscope model error
+        fixed (the low-pass off for the bootstrap).
     verified : bool
         Whether the derivatives were checked against re-solves.
     sizes : PerturbationSizes
@@ -395,7 +414,7 @@ class SensitivityReport:
     noise: NoiseSensitivity | None
     bootstrap: BootstrapResult | None
     hessian_eigenvalues: np.ndarray
-    bias_handling: str
+    preprocessing: str
     verified: bool
     sizes: PerturbationSizes
 
@@ -412,19 +431,21 @@ class SensitivityReport:
             "Sensitivity of the hinge axes (implicit function theorem at the estimate, fixed weights)",
             f"  j1 [{self.j1[0]: .4f}, {self.j1[1]: .4f}, {self.j1[2]: .4f}] (IMU 1), "
             f"j2 [{self.j2[0]: .4f}, {self.j2[1]: .4f}, {self.j2[2]: .4f}] (IMU 2)",
-            f"  gyroscope bias: {self.bias_handling}",
+            f"  preprocessing: {self.preprocessing}",
         ]
         if not self.derivatives:
             lines.append("  derivatives: none (the Hessian is not positive definite: axes not identified)")
         else:
-            header = f"  {'perturbation':<14} {'unit':<6} {'j1 deg/unit':>12} {'j2 deg/unit':>12} {'lin.err':>8}"
+            header = (
+                f"  {'perturbation':<14} {'unit':<6} {'j1 deg/unit':>12} {'j2 deg/unit':>12} {'nonlin.':>8}"
+            )
             if self.verified:
                 header += f" {'re-solve j1':>11} {'re-solve j2':>11}"
             lines.append(header)
             for row in self.derivatives:
                 text = (
                     f"  {row.name:<14} {row.unit:<6} {row.j1_deg_per_unit:>12.4g} "
-                    f"{row.j2_deg_per_unit:>12.4g} {row.linearity_error:>8.1e}"
+                    f"{row.j2_deg_per_unit:>12.4g} {row.nonlinearity:>8.2g}"
                 )
                 if self.verified:
                     text += f" {_fmt(row.resolve_ratio_j1):>11} {_fmt(row.resolve_ratio_j2):>11}"
@@ -463,6 +484,11 @@ class SensitivityReport:
                 f"  Block bootstrap ({b.method}, {b.block_s:g} s blocks, {b.n_bootstrap} replicates, "
                 f"{b.n_failed} failed, {b.n_jobs} process(es), {b.wall_time_s:.1f} s)"
             )
+            lines.append(
+                f"    replicates' estimator (no bias estimation, no low-pass) on all data: "
+                f"{b.reference_shift_deg[0]:.2g} / {b.reference_shift_deg[1]:.2g} deg from the estimate, "
+                f"Cramer-Rao {_pair(b.reference_std_deg)} deg"
+            )
             for name, rms, q, crlb, ratio in (
                 ("j1", b.j1_rms_deg, b.j1_quantiles_deg, b.j1_crlb_deg, r1),
                 ("j2", b.j2_rms_deg, b.j2_quantiles_deg, b.j2_crlb_deg, r2),
@@ -484,10 +510,14 @@ class SensitivityReport:
             "noise": None if self.noise is None else self.noise.to_dict(),
             "bootstrap": None if self.bootstrap is None else self.bootstrap.to_dict(),
             "hessian_eigenvalues": _floats(self.hessian_eigenvalues),
-            "bias_handling": self.bias_handling,
+            "preprocessing": self.preprocessing,
             "verified": self.verified,
             "sizes": dataclasses.asdict(self.sizes),
         }
+
+
+def _pair(values: tuple[float, float] | None) -> str:
+    return "n/a" if values is None else f"{values[0]:.3g} / {values[1]:.3g}"
 
 
 def _fmt(value: float | None) -> str:
@@ -534,11 +564,31 @@ def circular_block_indices(n_samples: int, block_samples: int, rng: np.random.Ge
     return idx.reshape(-1)[:n_samples]
 
 
-def _frozen_options(options: EstimationOptions) -> EstimationOptions:
-    return dataclasses.replace(options, remove_gyro_bias=False, gyr1_bias_rad_s=None, gyr2_bias_rad_s=None)
+def _frozen_options(
+    options: EstimationOptions, estimate: AxisEstimate, *, lowpass: bool
+) -> EstimationOptions:
+    """The estimator with the estimate's data-dependent preprocessing choices held fixed.
+
+    Gyroscope bias estimation is switched off (the trial is debiased once by :func:`_debiased`), the
+    relative gyroscope model error is fixed at the estimate's and the low-pass cutoff at the estimate's
+    (``lowpass=True``, for the derivatives: a data-chosen cutoff or model error could jump between two
+    perturbed trials) or switched off (``lowpass=False``, for the bootstrap: the filter would ring at
+    every block join).
+    """
+    changes: dict[str, Any] = {"remove_gyro_bias": False, "gyr1_bias_rad_s": None, "gyr2_bias_rad_s": None}
+    names = {field.name for field in dataclasses.fields(EstimationOptions)}
+    if "lowpass_hz" in names:
+        changes["lowpass_hz"] = getattr(estimate, "lowpass_hz", None) if lowpass else None
+    if "estimate_model_error" in names:
+        changes["estimate_model_error"] = False
+        error = getattr(estimate, "gyr_model_error", None)
+        if error is not None and error > options.noise.gyr_relative_error:
+            changes["noise"] = dataclasses.replace(options.noise, gyr_relative_error=float(error))
+    return dataclasses.replace(options, **changes)
 
 
 def _debiased(trial: Trial, estimate: AxisEstimate) -> tuple[Trial, str]:
+    """The trial with the estimate's gyroscope biases subtracted, and a sentence saying so."""
     b1, b2 = estimate.gyr1_bias_rad_s, estimate.gyr2_bias_rad_s
     if b1 is None and b2 is None:
         return trial, "none removed by the estimate; bias estimation off"
@@ -546,10 +596,18 @@ def _debiased(trial: Trial, estimate: AxisEstimate) -> tuple[Trial, str]:
     b1 = z if b1 is None else np.asarray(b1, dtype=float)
     b2 = z if b2 is None else np.asarray(b2, dtype=float)
     text = (
-        f"the estimate's biases ({estimate.bias_source}) removed once, bias estimation off: "
-        f"{np.array2string(b1, precision=3)}, {np.array2string(b2, precision=3)} rad/s"
+        f"the estimate's biases ({estimate.bias_source}: {np.array2string(b1, precision=3)}, "
+        f"{np.array2string(b2, precision=3)} rad/s) removed once, bias estimation off"
     )
     return trial.replace(gyr1=trial.gyr1 - b1, gyr2=trial.gyr2 - b2), text
+
+
+def _handling(estimate: AxisEstimate, bias_text: str) -> str:
+    lowpass = getattr(estimate, "lowpass_hz", None)
+    cutoff = "off" if lowpass is None else f"fixed at {lowpass:.3g} Hz"
+    error = getattr(estimate, "gyr_model_error", None)
+    model = "" if error is None else f"; gyroscope model error fixed at {error:.3g}"
+    return f"{bias_text}; low-pass {cutoff} for the derivatives, off for the bootstrap{model}"
 
 
 def _log_map(j0: np.ndarray, tangent: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -618,6 +676,24 @@ def _resolve_problem(problem: Any, options: Any) -> HingeAxisProblem:
 
 
 # ---------------------------------------------------------------------------------------------- derivatives
+def _profiled_derivatives(evaluation: AxisEvaluation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tangent gradient (4,), Hessian (4, 4) and basis (6, 4) of the objective with the offset profiled.
+
+    The accelerometer offset ``c`` is a nuisance parameter the solver optimises jointly with the axes.
+    The gradient is taken at the evaluation's own best offset; when that offset is free (inside its
+    bounds) the Hessian is the Schur complement ``H - H_jc H_cc^-1 H_cj`` with ``H_jc = -2 T's`` and
+    ``H_cc = 2 W`` (the moment sums of :class:`estimation.moments.Moments`).
+    """
+    moments = evaluation.moments
+    gradient, hessian, basis = objective_derivatives(
+        moments, evaluation.j1, evaluation.j2, evaluation.acc_offset_m_s2
+    )
+    if evaluation.offset_free and moments.acc_weight_sum > 0.0:
+        projected = basis.T @ moments.acc_sum
+        hessian = hessian - 2.0 * np.outer(projected, projected) / moments.acc_weight_sum
+    return gradient, 0.5 * (hessian + hessian.T), basis
+
+
 class _Linearisation:
     """The objective's tangent gradient as a function of perturbed data, at the estimate's axes."""
 
@@ -626,41 +702,35 @@ class _Linearisation:
         self.trial = trial
         evaluation = problem.evaluate(trial, j1, j2)
         self.j1, self.j2 = evaluation.j1, evaluation.j2
-        _, hessian, basis = objective_derivatives(
-            evaluation.moments, self.j1, self.j2, evaluation.acc_offset_m_s2
-        )
-        moments = evaluation.moments
-        if evaluation.offset_free and moments.acc_weight_sum > 0.0:
-            # The accelerometer offset c is a free nuisance parameter profiled out by the solver: the
-            # Hessian of the profiled objective is the Schur complement H - H_jc H_cc^-1 H_cj with
-            # H_jc = -2 T's and H_cc = 2 W.
-            projected = basis.T @ moments.acc_sum
-            hessian = hessian - 2.0 * np.outer(projected, projected) / moments.acc_weight_sum
-        self.hessian = 0.5 * (hessian + hessian.T)
-        self.basis = basis
+        self.gradient0, self.hessian, self.basis = _profiled_derivatives(evaluation)
         self.eigenvalues = np.linalg.eigvalsh(self.hessian)
+        if self.positive_definite:
+            # Where one Newton step from the estimate lands on the unperturbed data (close to zero).
+            self.newton0 = -np.linalg.solve(self.hessian, self.gradient0)
 
     @property
     def positive_definite(self) -> bool:
         return bool(self.eigenvalues[0] > 0.0)
 
-    def gradient(self, trial: Trial) -> np.ndarray:
-        """Tangent gradient (4,) at the estimate for a perturbed trial, at its own profiled offset."""
-        evaluation = self.problem.evaluate(trial, self.j1, self.j2)
-        gradient, _, _ = objective_derivatives(
-            evaluation.moments, self.j1, self.j2, evaluation.acc_offset_m_s2
-        )
-        return gradient
+    def state(self, trial: Trial) -> tuple[np.ndarray, np.ndarray]:
+        """Tangent gradient (4,) and profiled Hessian (4, 4) at the estimate for a perturbed trial."""
+        gradient, hessian, _ = _profiled_derivatives(self.problem.evaluate(trial, self.j1, self.j2))
+        return gradient, hessian
 
     def move(self, make: Callable[[float], Trial], step: float) -> tuple[np.ndarray, float]:
-        """Tangent move per unit perturbation (4,) and its linearity error (steps ``h`` and ``h/2``)."""
-        moves = []
-        for h in (step, 0.5 * step):
-            dg = (self.gradient(make(h)) - self.gradient(make(-h))) / (2.0 * h)
-            moves.append(-np.linalg.solve(self.hessian, dg))
-        scale = float(np.linalg.norm(moves[0]))
-        error = float(np.linalg.norm(moves[0] - moves[1]) / scale) if scale > 0.0 else 0.0
-        return moves[0], error
+        """Tangent move per unit perturbation (4,) and the response's nonlinearity at ``+-step``.
+
+        The move is ``-H^-1 (g(+h) - g(-h)) / 2h``. The nonlinearity compares one Newton step on each
+        perturbed objective (``d+-  = -H(+-h)^-1 g(+-h)``, its own Hessian, relative to the step on
+        the unperturbed data): ``|d+ + d-| / |d+ - d-|`` is 0 for a response linear in the perturbation
+        and grows with the part even in it, which the Hessian's dependence on the data carries.
+        """
+        plus, minus = self.state(make(step)), self.state(make(-step))
+        move = -np.linalg.solve(self.hessian, (plus[0] - minus[0]) / (2.0 * step))
+        newton = [-np.linalg.solve(h, g) - self.newton0 for g, h in (plus, minus)]
+        spread = float(np.linalg.norm(newton[0] - newton[1]))
+        nonlinearity = float(np.linalg.norm(newton[0] + newton[1]) / spread) if spread > 0.0 else 0.0
+        return move, nonlinearity
 
     def resolve_move(self, make: Callable[[float], Trial], step: float) -> np.ndarray:
         """Tangent move per unit perturbation from re-solves at ``+-step`` (central difference)."""
@@ -693,7 +763,7 @@ def _row(
     verify: bool,
 ) -> Derivative:
     """One table row; ``unit_scale`` converts per-SI-unit to per-``unit`` (1e-3 for ms)."""
-    move, linearity = lin.move(make, step)
+    move, nonlinearity = lin.move(make, step)
     ratio1 = ratio2 = error = None
     if verify:
         resolved = lin.resolve_move(make, step)
@@ -710,7 +780,7 @@ def _row(
         j1_deg_per_unit=float(np.degrees(np.linalg.norm(scaled[:2]))),
         j2_deg_per_unit=float(np.degrees(np.linalg.norm(scaled[2:]))),
         tangent_rad_per_unit=scaled,
-        linearity_error=linearity,
+        nonlinearity=nonlinearity,
         resolve_ratio_j1=ratio1,
         resolve_ratio_j2=ratio2,
         resolve_error=error,
@@ -751,7 +821,9 @@ def _noise_sensitivity(
         bounds = []
         for factor in (1.0 + fraction, 1.0 - fraction):
             scaled = dataclasses.replace(noise, **{field: sigma * factor})
-            crlb = fisher_information(trial, j1, j2, options=dataclasses.replace(options, noise=scaled)).crlb_deg
+            crlb = fisher_information(
+                trial, j1, j2, options=dataclasses.replace(options, noise=scaled)
+            ).crlb_deg
             if crlb is None:
                 return None
             bounds.append(np.asarray(crlb))
@@ -782,7 +854,9 @@ class _Replicator:
         rng = np.random.default_rng(seed)
         idx = circular_block_indices(self.trial.n_samples, self.block_samples, rng)
         t = self.trial
-        replicate = t.replace(acc1=t.acc1[idx], gyr1=t.gyr1[idx], acc2=t.acc2[idx], gyr2=t.gyr2[idx], time_s=None)
+        replicate = t.replace(
+            acc1=t.acc1[idx], gyr1=t.gyr1[idx], acc2=t.acc2[idx], gyr2=t.gyr2[idx], time_s=None
+        )
         try:
             estimate = self.problem.solve(replicate)
         except SolverError as exc:
@@ -824,8 +898,11 @@ def block_bootstrap(
 
     The estimate's gyroscope biases are removed from the trial first; each replicate is then a
     concatenation of randomly placed blocks of ``block_s`` seconds (wrapping around the end), solved
-    with bias removal switched off (resampling destroys the rest phases' placement), by one reused
-    :class:`estimation.HingeAxisProblem` per process.
+    with bias removal switched off (resampling destroys the rest phases' placement), with the low-pass
+    off (it would ring at every block join) and the gyroscope model error fixed at the estimate's, by
+    one reused :class:`estimation.HingeAxisProblem` per process. The deviations are measured from that
+    estimator's own full-data solve (:attr:`BootstrapResult.reference_shift_deg` says how far it lies
+    from ``estimate``).
 
     Parameters
     ----------
@@ -862,19 +939,18 @@ def block_bootstrap(
     n_bootstrap = _check_positive_int("n_bootstrap", n_bootstrap)
     block = _block_samples(trial, block_s)
     base = _resolve_problem(problem, options)
-    frozen_options = _frozen_options(base.options)
+    boot_options = _frozen_options(base.options, estimate, lowpass=False)
     debiased, _ = _debiased(trial, estimate)
-    local = base if frozen_options == base.options else None
+    local = base if boot_options == base.options else HingeAxisProblem(boot_options)
     return _bootstrap(
-        debiased, estimate, frozen_options, local, n_bootstrap, block, float(block_s), int(seed), n_jobs, progress
+        debiased, estimate, local, n_bootstrap, block, float(block_s), int(seed), n_jobs, progress
     )
 
 
 def _bootstrap(
     trial: Trial,
     estimate: AxisEstimate,
-    options: EstimationOptions,
-    problem: HingeAxisProblem | None,
+    problem: HingeAxisProblem,
     n_bootstrap: int,
     block: int,
     block_s: float,
@@ -883,6 +959,10 @@ def _bootstrap(
     progress: Callable[[int, int], Any] | None,
 ) -> BootstrapResult:
     started = time.perf_counter()
+    # The replicates' estimator differs from the estimate's (no bias estimation, no low-pass): their
+    # spread is measured around its own full-data estimate, and the shift between the two is reported.
+    reference = problem.solve(trial)
+    shift = (axis_angle_deg(reference.j1, estimate.j1), axis_angle_deg(reference.j2, estimate.j2))
     children = np.random.SeedSequence(seed).spawn(n_bootstrap)
     results: list[Any] = [None] * n_bootstrap
     workers = min(n_jobs, n_bootstrap)
@@ -908,7 +988,7 @@ def _bootstrap(
             )
 
     if workers == 1:
-        replicator = _Replicator(trial, problem or HingeAxisProblem(options), block)
+        replicator = _Replicator(trial, problem, block)
         for i, child in enumerate(children):
             results[i] = replicator.run(child)
             done_one(i + 1)
@@ -918,7 +998,7 @@ def _bootstrap(
             max_workers=workers,
             mp_context=context,
             initializer=_init_worker,
-            initargs=(trial, options.to_dict(), block),
+            initargs=(trial, problem.options.to_dict(), block),
         ) as pool:
             futures = {pool.submit(_run_in_worker, child): i for i, child in enumerate(children)}
             for done, future in enumerate(as_completed(futures), start=1):
@@ -933,8 +1013,8 @@ def _bootstrap(
         if result is None:
             continue
         j1, j2, success, verdict = result
-        dev1[i] = axis_angle_deg(j1, estimate.j1)
-        dev2[i] = axis_angle_deg(j2, estimate.j2)
+        dev1[i] = axis_angle_deg(j1, reference.j1)
+        dev2[i] = axis_angle_deg(j2, reference.j2)
         verdicts[verdict] = verdicts.get(verdict, 0) + 1
         not_converged += 0 if success else 1
     failed = int(np.sum(~np.isfinite(dev1)))
@@ -969,6 +1049,12 @@ def _bootstrap(
         j2_quantiles_deg=q2,
         j1_crlb_deg=estimate.j1_std_deg,
         j2_crlb_deg=estimate.j2_std_deg,
+        reference_shift_deg=(float(shift[0]), float(shift[1])),
+        reference_std_deg=(
+            None
+            if reference.j1_std_deg is None or reference.j2_std_deg is None
+            else (float(reference.j1_std_deg), float(reference.j2_std_deg))
+        ),
         n_jobs=workers,
         wall_time_s=time.perf_counter() - started,
     )
@@ -1035,11 +1121,19 @@ def sensitivity(
     estimate's biases from the trial once and evaluates (and re-solves) with bias estimation off: a
     gyroscope-bias derivative is the effect of a bias error left after removal.
 
+    The other data-dependent choices of the estimator are held fixed too, so that the derivatives are
+    those of one smooth objective: the low-pass cutoff (``lowpass_hz``) at the estimate's and the
+    relative gyroscope model error at the estimate's (``estimate_model_error`` off). The bootstrap
+    uses the same estimator with the low-pass off (it would ring at every block join).
+
     *Derivatives.* With weights fixed at the estimate's axes (but recomputed from the perturbed data),
     ``d = -H^-1 dg`` in tangent coordinates, ``H`` the Riemannian Hessian of the corrected objective;
     when the accelerometer offset is a free nuisance parameter, ``H`` is its Schur complement and
     ``dg`` is taken at each perturbed trial's own profiled offset. The angle change of j1 is ``|d[:2]|``,
-    of j2 ``|d[2:]|``.
+    of j2 ``|d[2:]|``. The derivative describes perturbations small enough for the response to stay
+    linear; :attr:`Derivative.nonlinearity` says whether the chosen step already leaves that range
+    (it does for gyroscope biases on sequential motion, where the information sits at the kink of the
+    gyroscope constraint).
 
     Examples
     --------
@@ -1064,9 +1158,9 @@ def sensitivity(
     elif not isinstance(sizes, PerturbationSizes):
         raise SensitivityArgumentError(f"sizes must be a PerturbationSizes; got {type(sizes).__name__}")
     base = _resolve_problem(problem, options)
-    frozen_options = _frozen_options(base.options)
+    frozen_options = _frozen_options(base.options, estimate, lowpass=True)
     frozen = base if frozen_options == base.options else HingeAxisProblem(frozen_options)
-    debiased, bias_handling = _debiased(trial, estimate)
+    debiased, bias_text = _debiased(trial, estimate)
 
     lin = _Linearisation(frozen, debiased, estimate.j1, estimate.j2)
     derivatives: list[Derivative] = []
@@ -1080,7 +1174,15 @@ def sensitivity(
             for imu in (1, 2):
                 signal = f"{kind}{imu}"
                 rows = [
-                    _row(lin, f"{signal}_bias_{_AXES[k]}", unit, _bias_maker(debiased, signal, k), step, 1.0, verify)
+                    _row(
+                        lin,
+                        f"{signal}_bias_{_AXES[k]}",
+                        unit,
+                        _bias_maker(debiased, signal, k),
+                        step,
+                        1.0,
+                        verify,
+                    )
                     for k in range(3)
                 ]
                 derivatives.extend(rows)
@@ -1097,9 +1199,10 @@ def sensitivity(
 
     bootstrap = None
     if n_bootstrap is not None:
+        boot_options = _frozen_options(base.options, estimate, lowpass=False)
+        boot_problem = frozen if boot_options == frozen_options else HingeAxisProblem(boot_options)
         bootstrap = _bootstrap(
-            debiased, estimate, frozen_options, frozen, n_bootstrap, block, float(block_s), int(seed), n_jobs,
-            progress,
+            debiased, estimate, boot_problem, n_bootstrap, block, float(block_s), int(seed), n_jobs, progress
         )
     return SensitivityReport(
         j1=np.array(estimate.j1, dtype=float),
@@ -1110,7 +1213,7 @@ def sensitivity(
         noise=noise,
         bootstrap=bootstrap,
         hessian_eigenvalues=lin.eigenvalues,
-        bias_handling=bias_handling,
+        preprocessing=_handling(estimate, bias_text),
         verified=verify,
         sizes=sizes,
     )

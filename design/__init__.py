@@ -15,6 +15,20 @@ from design.motions import (
     static_poses,
     vertical_plane,
 )
+from design.primitives import (
+    AxisTilt,
+    JointNames,
+    Limits,
+    Pose,
+    Primitive,
+    Rest,
+    SequentialRotation,
+    SimultaneousPlanar,
+    StaticPoses,
+    primitive_from_dict,
+)
+from design.protocol import Protocol, example_protocol, plot_protocol
+from design.shaping import ShapedSignal, reference_filter, shape_commands
 from design.simulator import (
     CleanSignals,
     GroundTruth,
@@ -30,6 +44,22 @@ from design.simulator import (
 __all__ = [
     "JOINT_AXIS_SEGMENT",
     "MOTIONS",
+    "AxisTilt",
+    "JointNames",
+    "Limits",
+    "Pose",
+    "Primitive",
+    "Protocol",
+    "Rest",
+    "SequentialRotation",
+    "ShapedSignal",
+    "SimultaneousPlanar",
+    "StaticPoses",
+    "example_protocol",
+    "plot_protocol",
+    "primitive_from_dict",
+    "reference_filter",
+    "shape_commands",
     "CleanSignals",
     "GroundTruth",
     "Motion",

@@ -1,4 +1,4 @@
-"""The ``hingeaxis`` command line: simulate a trial, solve a trial file, run the demo.
+"""The ``hingeaxis`` command line: simulate a trial, solve a trial file, write a report, run the demo.
 
 Examples::
 
@@ -6,6 +6,7 @@ Examples::
     hingeaxis simulate --list
     hingeaxis simulate sequential_tilted --out knee.csv
     hingeaxis solve knee.csv --json knee.estimate.json
+    hingeaxis report knee.csv --out knee_report
 
 Exit codes: 0 success; 1 solver failure (or a failed demo check); 2 usage or input error. Errors are
 one line on stderr, ``hingeaxis: error: ...``, never a traceback. The library logs through
@@ -27,25 +28,31 @@ from typing import NoReturn
 
 import numpy as np
 
+from analysis.report import HTML_NAME, JSON_NAME, write_report
 from design.cli_support import (
     compare_with_truth,
     ensure_writable,
     finite_float,
     format_comparison,
     format_vector,
+    landscape_grid_deg,
     non_negative_int,
     one_line,
     parse_column_map,
     positive_float,
+    positive_int,
     write_json,
 )
 from design.motions import list_motions
 from design.simulator import SensorModel, simulate_named
 from estimation import (
+    NOT_IDENTIFIABLE,
     UNIQUE,
+    UP_TO_SIGN,
     AxisEstimate,
     EstimationOptions,
     HingeAxisError,
+    HingeAxisProblem,
     HingeAxisWarning,
     NoiseModel,
     SolverError,
@@ -73,6 +80,9 @@ DEMO_MOTION = "sequential_tilted"
 
 #: The demo fails its self-check if either axis is off by more than this, degrees (it is ~0.02 deg).
 DEMO_MAX_ERROR_DEG = 1.0
+
+#: Bootstrap replicates of the report's sensitivity analysis (a few seconds on a minute of data).
+REPORT_BOOTSTRAP = 50
 
 #: Top-level packages whose loggers the CLI shows on stderr.
 _LIBRARY_LOGGERS = ("estimation", "analysis", "design")
@@ -187,7 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
             "  hingeaxis demo\n"
             "  hingeaxis simulate --list\n"
             "  hingeaxis simulate sequential_tilted --out knee.csv\n"
-            "  hingeaxis solve knee.csv --json knee.estimate.json\n\n"
+            "  hingeaxis solve knee.csv --json knee.estimate.json\n"
+            "  hingeaxis report knee.csv --out knee_report\n\n"
             "exit codes: 0 success, 1 solver failure, 2 usage or input error"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -200,6 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     _add_simulate_parser(commands, verbosity)
     _add_solve_parser(commands, verbosity)
+    _add_report_parser(commands, verbosity)
     _add_demo_parser(commands, verbosity)
     return parser
 
@@ -240,7 +252,20 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
         ),
     )
     p.add_argument("file", type=Path, metavar="FILE", help="the trial: NAME.csv or NAME.npz")
+    _add_data_arguments(p)
+    _add_estimation_arguments(p)
+    out = p.add_argument_group("output")
+    out.add_argument("--json", type=Path, metavar="OUT", help="write the full estimate as JSON to OUT")
+    out.add_argument(
+        "--report", type=Path, metavar="DIR",
+        help=f"also write the analysis report ({HTML_NAME}, {JSON_NAME}) into DIR (see 'hingeaxis report')",
+    )  # fmt: skip
+    out.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    _add_report_arguments(p.add_argument_group("report contents (with --report)"))
+    p.set_defaults(run=_run_solve)
 
+
+def _add_data_arguments(p: argparse.ArgumentParser) -> None:
     data = p.add_argument_group("reading the file")
     data.add_argument("--gyr-unit", choices=_GYR_UNITS, default="rad/s", help="gyroscope unit (rad/s)")
     data.add_argument("--acc-unit", choices=_ACC_UNITS, default="m/s^2", help="accelerometer unit (m/s^2)")
@@ -258,6 +283,8 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
         help="skip the checks that reject data looking like deg/s or g (for truly extreme data)",
     )  # fmt: skip
 
+
+def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     est = p.add_argument_group("estimation")
     est.add_argument(
         "--j1-hint", type=finite_float, nargs=3, metavar=("X", "Y", "Z"),
@@ -277,10 +304,49 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
     )  # fmt: skip
     est.add_argument("--robust-loss", choices=_ROBUST_LOSSES, default="none", help="robust loss (none)")
 
-    out = p.add_argument_group("output")
-    out.add_argument("--json", type=Path, metavar="OUT", help="write the full estimate as JSON to OUT")
-    out.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    p.set_defaults(run=_run_solve)
+
+def _add_report_arguments(group: argparse._ArgumentGroup) -> None:
+    group.add_argument("--no-landscape", action="store_true", help="leave out the error landscape")
+    group.add_argument(
+        "--grid-deg", type=landscape_grid_deg, default=10.0, metavar="DEG",
+        help="grid step of the error landscape, deg; must divide 180 (10)",
+    )  # fmt: skip
+    group.add_argument(
+        "--no-sensitivity", action="store_true", help="leave out the sensitivity analysis and its bootstrap"
+    )
+    group.add_argument(
+        "--bootstrap", type=positive_int, default=REPORT_BOOTSTRAP, metavar="N",
+        help=f"bootstrap replicates of the sensitivity analysis ({REPORT_BOOTSTRAP})",
+    )  # fmt: skip
+    group.add_argument(
+        "--jobs", type=positive_int, default=1, metavar="N", help="processes for the bootstrap (1)"
+    )
+    group.add_argument(
+        "--seed", type=non_negative_int, default=0, metavar="S", help="seed of the bootstrap (0)"
+    )
+
+
+def _add_report_parser(commands: argparse._SubParsersAction, verbosity: argparse.ArgumentParser) -> None:
+    p = commands.add_parser(
+        "report",
+        parents=[verbosity],
+        help="estimate the hinge axes of a trial file and write an HTML + JSON analysis report",
+        description=(
+            f"Read a trial, estimate the hinge axes and write DIR/{HTML_NAME} (self-contained: open it in "
+            f"any browser, offline) and DIR/{JSON_NAME} (the same numbers). The report holds the data with "
+            "the detected rest phases, the estimate and the verdict with reasons and advice, the Fisher "
+            "information and Cramer-Rao bounds, the information over time, the paper's error landscape, the "
+            "residuals over time and a sensitivity analysis with a bootstrap. If NAME.truth.json lies next "
+            "to FILE, the angle errors against it are shown too. See docs/report.md."
+        ),
+    )
+    p.add_argument("file", type=Path, metavar="FILE", help="the trial: NAME.csv or NAME.npz")
+    p.add_argument("--out", type=Path, metavar="DIR", required=True, help="directory of the report")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing report in DIR")
+    _add_data_arguments(p)
+    _add_estimation_arguments(p)
+    _add_report_arguments(p.add_argument_group("report contents"))
+    p.set_defaults(run=_run_report)
 
 
 def _add_demo_parser(commands: argparse._SubParsersAction, verbosity: argparse.ArgumentParser) -> None:
@@ -366,30 +432,45 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
     )
 
 
+def _report_outputs(directory: Path, flag: str) -> list[Path]:
+    """The files of a report in ``directory``; a usage error if ``directory`` is an existing file."""
+    if directory.exists() and not directory.is_dir():
+        raise UsageError(f"{flag} {directory} is a file; name a directory for the report")
+    return [directory / HTML_NAME, directory / JSON_NAME]
+
+
 def _solve_outputs(args: argparse.Namespace) -> list[Path]:
     """Files ``solve`` will write; all are checked before the (slow) work starts."""
-    return [] if args.json is None else [args.json]
+    outputs = [] if args.json is None else [args.json]
+    if args.report is not None:
+        outputs += _report_outputs(args.report, "--report")
+    return outputs
 
 
-def _print_truth_comparison(path: Path, estimate: AxisEstimate) -> None:
-    """If ``path`` has a truth sidecar, print the estimate against it; a broken sidecar is only a warning."""
+def _read_truth_sidecar(path: Path) -> dict | None:
+    """The truth sidecar of ``path`` if there is one; a broken sidecar is only a warning."""
     sidecar = truth_path(path)
     if not sidecar.is_file():
-        return
+        return None
     try:
-        truth = read_truth(sidecar)
+        return read_truth(sidecar)
     except (HingeAxisError, OSError) as exc:
         _warn(f"ignoring the truth sidecar: {one_line(exc)}")
+        return None
+
+
+def _print_truth_comparison(path: Path, estimate: AxisEstimate, truth: dict | None) -> None:
+    """Print the estimate against the truth read from the sidecar of ``path`` (nothing without one)."""
+    if truth is None:
         return
     comparison = compare_with_truth(estimate.j1, estimate.j2, truth["j1"], truth["j2"])
     print()
-    title = f"Comparison with the truth in {sidecar} (its global sign matched to the estimate)"
+    title = f"Comparison with the truth in {truth_path(path)} (its global sign matched to the estimate)"
     print(format_comparison(title, estimate.j1, estimate.j2, comparison, estimate.identifiability))
 
 
-def _run_solve(args: argparse.Namespace) -> int:
-    ensure_writable(_solve_outputs(args), args.overwrite)
-    options = _estimation_options(args)
+def _read_trial_file(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """Read ``args.file`` with the flags of the "reading the file" group and print one line about it."""
     column_map = None if args.column_map is None else parse_column_map(args.column_map)
     trial = read_trial(
         args.file,
@@ -404,12 +485,67 @@ def _run_solve(args: argparse.Namespace) -> int:
         f"Trial {args.file}: {trial.n_samples} samples at {trial.sampling_rate_hz:g} Hz "
         f"({trial.duration_s:.2f} s)"
     )
+    return trial
+
+
+def _write_report(args: argparse.Namespace, directory: Path, trial, estimate: AxisEstimate,  # type: ignore[no-untyped-def]
+                  options: EstimationOptions, truth: dict | None) -> None:  # fmt: skip
+    """Write the report of ``estimate`` into ``directory`` with the flags of the report group."""
+    paths = write_report(
+        trial,
+        directory,
+        estimate=estimate,
+        problem=HingeAxisProblem(options),
+        truth=truth,
+        landscape=not args.no_landscape,
+        sensitivity=not args.no_sensitivity,
+        n_bootstrap=args.bootstrap,
+        seed=args.seed,
+        n_jobs=args.jobs,
+        landscape_grid_deg=args.grid_deg,
+        title=f"Hinge-axis report: {args.file.name}",
+        overwrite=args.overwrite,
+    )
+    print(f"wrote {paths.html}")
+    print(f"wrote {paths.json}")
+
+
+def _run_solve(args: argparse.Namespace) -> int:
+    ensure_writable(_solve_outputs(args), args.overwrite)
+    options = _estimation_options(args)
+    trial = _read_trial_file(args)
     estimate = identify(trial, options)
     print(estimate.summary())
-    _print_truth_comparison(args.file, estimate)
+    truth = _read_truth_sidecar(args.file)
+    _print_truth_comparison(args.file, estimate, truth)
     # Outputs of the estimate, one per option of the "output" group (each listed in _solve_outputs).
     if args.json is not None:
         print(f"wrote {write_json(estimate.to_dict(), args.json, args.overwrite)}")
+    if args.report is not None:
+        _write_report(args, args.report, trial, estimate, options, truth)
+    if not estimate.success:
+        _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    ensure_writable(_report_outputs(args.out, "--out"), args.overwrite)
+    options = _estimation_options(args)
+    trial = _read_trial_file(args)
+    estimate = identify(trial, options)
+    words = {
+        UNIQUE: "unique",
+        UP_TO_SIGN: "unique up to the sign pairing (j1, j2) vs (j1, -j2)",
+        NOT_IDENTIFIABLE: "NOT identifiable from this motion",
+    }[estimate.identifiability]
+    print(f"Identifiability: {words}")
+    print(f"  j1 (IMU 1 frame): {format_vector(estimate.j1)}")
+    print(f"  j2 (IMU 2 frame): {format_vector(estimate.j2)}")
+    truth = _read_truth_sidecar(args.file)
+    _print_truth_comparison(args.file, estimate, truth)
+    print()
+    _write_report(args, args.out, trial, estimate, options, truth)
     if not estimate.success:
         _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
         return EXIT_FAILURE
@@ -489,7 +625,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version print and exit 0
         return exc.code if isinstance(exc.code, int) else EXIT_OK
     if args.command is None:
-        _error(f"a command is required: simulate, solve or demo (see '{PROG} --help')")
+        _error(f"a command is required: simulate, solve, report or demo (see '{PROG} --help')")
         return EXIT_USAGE
     run: Callable[[argparse.Namespace], int] = args.run
     with _library_logging(args.verbose + args.verbose_sub), _library_warnings():

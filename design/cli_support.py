@@ -29,10 +29,12 @@ __all__ = [
     "finite_float",
     "format_comparison",
     "format_vector",
+    "landscape_grid_deg",
     "non_negative_int",
     "one_line",
     "parse_column_map",
     "positive_float",
+    "positive_int",
     "to_strict_json",
     "write_json",
 ]
@@ -84,6 +86,28 @@ def positive_float(text: str) -> float:
     value = finite_float(text)
     if value <= 0.0:
         raise argparse.ArgumentTypeError(f"expected a number > 0; got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """Argparse type: an integer >= 1 (a count)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}")
+    return value
+
+
+def landscape_grid_deg(text: str) -> float:
+    """Argparse type: a landscape grid step in degrees, in (0, 90], that divides 180 evenly."""
+    value = positive_float(text)
+    steps = round(180.0 / value)
+    if value > 90.0 or abs(steps * value - 180.0) > 1e-9:
+        raise argparse.ArgumentTypeError(
+            f"expected a step in (0, 90] deg that divides 180 (e.g. 5, 10, 15); got {text!r}"
+        )
     return value
 
 

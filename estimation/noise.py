@@ -151,14 +151,11 @@ def estimate_relative_error(
     perp1: np.ndarray,
     perp2: np.ndarray,
     noise: NoiseModel,
-    *,
-    noise_fraction: float = 1.0,
 ) -> float:
     """Relative gyroscope model error implied by the squared-residual spread, dimensionless.
 
-    If ``var r = v0 + (2 e)^2 (|P1 w1|^4 + |P2 w2|^4)`` with the white-noise part ``v0`` (scaled by
-    ``noise_fraction`` after a low-pass), the median of ``r^2 / median(chi2_1)`` estimates the variance;
-    ``e^2`` is the median over rotating samples of ``(r^2 / 0.455 - v0) / (4 q)`` with
+    If ``var r = v0 + (2 e)^2 (|P1 w1|^4 + |P2 w2|^4)`` with the white-noise part ``v0``, the median
+    of ``r^2 / median(chi2_1)`` estimates the variance; ``e^2`` is the median over rotating samples of ``(r^2 / 0.455 - v0) / (4 q)`` with
     ``q = |P1 w1|^4 + |P2 w2|^4``. Medians make it robust to outliers; data that fit the white-noise
     model give about zero (negative values are clipped).
 
@@ -169,11 +166,9 @@ def estimate_relative_error(
     perp1, perp2 : ndarray, shape (N,)
         ``|P1 w1|^2`` and ``|P2 w2|^2``, rad^2/s^2.
     noise : NoiseModel
-        White-noise model (its own ``gyr_relative_error`` is ignored here).
-    noise_fraction : float, default 1
-        Fraction of the white-noise variance left after prefiltering.
+        White-noise model of the samples (after any low-pass; its ``gyr_relative_error`` is ignored).
     """
-    s2 = noise.gyr_noise_rad_s**2 * noise_fraction
+    s2 = noise.gyr_noise_rad_s**2
     q = perp1**2 + perp2**2
     rotating = q > (100.0 * noise.gyr_noise_rad_s**2) ** 2
     if rotating.sum() < 10:

@@ -21,7 +21,8 @@ class RestDetectionOptions:
     A window of ``window_s`` is at rest when, over it, both gyroscopes' per-axis
     standard deviations (root-sum-square over axes) stay below ``max_gyr_std_rad_s``, both
     accelerometers' below ``max_acc_std_m_s2``, both mean rates below ``max_rate_rad_s`` (which
-    admits a constant bias) and both mean specific-force norms within ``max_gravity_error_m_s2`` of g.
+    admits a constant bias), both mean specific-force norms within ``max_gravity_error_m_s2`` of g, and
+    both mean specific-force directions within ``max_tilt_change_deg`` of the neighbouring windows'.
 
     Parameters
     ----------
@@ -35,6 +36,9 @@ class RestDetectionOptions:
         Largest mean angular rate in the window, rad/s (a bias larger than this is not removed).
     max_gravity_error_m_s2 : float, default 0.5
         Largest deviation of the mean specific-force norm from g, m/s^2.
+    max_tilt_change_deg : float, default 0.25
+        Largest change of each window's mean specific-force direction against its neighbours', degrees:
+        a slow rotation (which a constant rate would pass for a bias) turns gravity in the sensor frame.
     min_rest_s : float, default 1.0
         Least total rest time needed to estimate a bias, s.
     """
@@ -44,6 +48,7 @@ class RestDetectionOptions:
     max_acc_std_m_s2: float = 0.2
     max_rate_rad_s: float = 0.2
     max_gravity_error_m_s2: float = 0.5
+    max_tilt_change_deg: float = 0.25
     min_rest_s: float = 1.0
 
     def __post_init__(self) -> None:
@@ -94,6 +99,12 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
         rest_blocks &= np.sqrt(np.einsum("ij,ij->i", gyr_mean, gyr_mean)) < options.max_rate_rad_s
         gravity = np.sqrt(np.einsum("ij,ij->i", acc_mean, acc_mean))
         rest_blocks &= np.abs(gravity - GRAVITY_M_S2) < options.max_gravity_error_m_s2
+        if n_blocks > 1:
+            direction = acc_mean / np.maximum(gravity, np.finfo(float).tiny)[:, None]
+            cosine = np.clip(np.einsum("ij,ij->i", direction[1:], direction[:-1]), -1.0, 1.0)
+            turned = np.degrees(np.arccos(cosine)) > options.max_tilt_change_deg
+            rest_blocks[1:] &= ~turned
+            rest_blocks[:-1] &= ~turned
     eroded = binary_erosion(rest_blocks, structure=np.ones(3, dtype=bool), border_value=1)
     rest = np.zeros(trial.n_samples, dtype=bool)
     rest[: n_blocks * size] = np.repeat(eroded, size)

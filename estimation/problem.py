@@ -120,9 +120,19 @@ class _TrialData:
     step: int = 1
 
     @property
+    def weight_scale(self) -> float:
+        """Factor on every weight ``1 / variance``: ``decimation * noise_fraction``.
+
+        After a low-pass the noise model is the filtered one (variance times ``noise_fraction``) and
+        neighbouring samples are correlated; each kept sample then carries ``decimation *
+        noise_fraction`` independent samples' worth of information (1 without a low-pass).
+        """
+        return self.decimation * self.noise_fraction
+
+    @property
     def n_effective(self) -> float:
         """Samples of the full trial as independent samples: ``N * noise_fraction`` after a low-pass."""
-        return self.features.n_samples * self.step * self.decimation * self.noise_fraction
+        return self.features.n_samples * self.step * self.weight_scale
 
     def thinned(self, max_samples: int) -> _TrialData:
         """Every k-th sample (the smallest k leaving at most ``max_samples``); ``step`` records k."""
@@ -252,9 +262,9 @@ class HingeAxisProblem:
             perp1, perp2 = features.rate_components(j[0], j[1])
             gyro_var = gyro_variance_from_perpendicular(perp1, perp2, data.noise)
             gate = perp1 + perp2 > CORRECTION_GATE * data.noise.gyr_noise_rad_s**2
-            correction = gate * (data.decimation / gyro_var)
-        gyro_w = data.decimation / gyro_var
-        acc_w = data.decimation / data.acc_variance if opts.use_accelerometer else np.zeros(n)
+            correction = gate * (data.weight_scale / gyro_var)
+        gyro_w = data.weight_scale / gyro_var
+        acc_w = data.weight_scale / data.acc_variance if opts.use_accelerometer else np.zeros(n)
         robust_gyro = np.ones(n)
         robust_acc = np.ones(n)
         if j is not None and opts.robust_loss != "none":
@@ -287,7 +297,7 @@ class HingeAxisProblem:
             if opts.use_gyroscope:
                 var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, data.noise)
                 total += float(np.sum(robust_gyro * r_gyro * r_gyro / var))
-            return step * data.decimation * total
+            return step * data.weight_scale * total
 
         return cost
 
@@ -381,6 +391,12 @@ class HingeAxisProblem:
             logger.debug("low-pass at %.3g Hz (noise fraction %.3g), decimated by %d", cutoff, fraction, step)
         else:
             cutoff = None
+        # After a low-pass the white noise left in each sample has `fraction` of its variance.
+        noise = dataclasses.replace(
+            opts.noise,
+            gyr_noise_rad_s=opts.noise.gyr_noise_rad_s * np.sqrt(fraction),
+            acc_noise_m_s2=opts.noise.acc_noise_m_s2 * np.sqrt(fraction),
+        )
         acc_variance = acc_residual_variance(
             acc1,
             gyr1,
@@ -388,7 +404,7 @@ class HingeAxisProblem:
             acc2,
             gyr2,
             angular_acceleration(gyr2, rate),
-            opts.noise,
+            noise,
         )
         features = Features.from_signals(gyr1, gyr2, acc1, acc2)
         return _TrialData(
@@ -398,7 +414,7 @@ class HingeAxisProblem:
             bias2,
             bias_source,
             rest_s,
-            opts.noise,
+            noise,
             cutoff,
             fraction,
             decimation=step,
@@ -475,7 +491,7 @@ class HingeAxisProblem:
                 weights[0],
                 weights[1],
                 (best.j1, best.j2),
-                gyr_noise_var=data.noise.gyr_noise_rad_s**2 * data.noise_fraction,
+                gyr_noise_var=data.noise.gyr_noise_rad_s**2,
                 correction_weight=weights[4],
             )
             new = self._polish(moments, (best.j1, best.j2), solves)
@@ -528,7 +544,7 @@ class HingeAxisProblem:
             weights[0],
             weights[1],
             (j1, j2),
-            gyr_noise_var=data.noise.gyr_noise_rad_s**2 * data.noise_fraction,
+            gyr_noise_var=data.noise.gyr_noise_rad_s**2,
             correction_weight=weights[4],
         )
         offset = moments.best_offset(j1, j2, self._max_offset)
@@ -553,9 +569,7 @@ class HingeAxisProblem:
         """Add the relative gyroscope error the residuals at (j1, j2) imply to the data's noise model."""
         perp1, perp2 = data.features.rate_components(j1, j2)
         residual, _ = data.features.residuals(j1, j2)
-        error = estimate_relative_error(
-            residual, perp1, perp2, data.noise, noise_fraction=data.noise_fraction
-        )
+        error = estimate_relative_error(residual, perp1, perp2, data.noise)
         if error <= data.noise.gyr_relative_error:
             return data
         # Only an error that changes the weights matters: its variance term (2 e)^2 |P w|^4 must reach

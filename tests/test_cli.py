@@ -7,7 +7,10 @@ Trials are short (10 s of motion, 2 s rest) so the whole file runs in seconds.
 
 from __future__ import annotations
 
+import base64
 import dataclasses
+import html
+import html.parser
 import importlib.metadata
 import json
 import logging
@@ -70,7 +73,7 @@ def trial_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_help_lists_commands(capsys):
     code, out, err = run(capsys, "--help")
     assert code == 0 and err == ""
-    for command in ("simulate", "solve", "demo", "--version", "--verbose"):
+    for command in ("simulate", "solve", "report", "demo", "--version", "--verbose"):
         assert command in out
 
 
@@ -81,7 +84,11 @@ def test_help_lists_commands(capsys):
                       "--list"]),
         ("solve", ["FILE", "--json", "--gyr-unit", "--acc-unit", "--time-unit", "--sampling-rate-hz",
                    "--column-map", "--j1-hint", "--no-bias-removal", "--gyr-noise-rad-s", "--acc-noise-m-s2",
-                   "--robust-loss", "--overwrite"]),
+                   "--robust-loss", "--overwrite", "--report", "--no-landscape", "--no-sensitivity",
+                   "--bootstrap", "--seed", "--grid-deg", "--jobs"]),
+        ("report", ["FILE", "--out", "--gyr-unit", "--acc-unit", "--time-unit", "--sampling-rate-hz",
+                    "--column-map", "--no-landscape", "--no-sensitivity", "--bootstrap", "--seed",
+                    "--overwrite", "--grid-deg", "--jobs", "--j1-hint", "--robust-loss"]),
         ("demo", ["--seed"]),
     ],
 )  # fmt: skip
@@ -116,6 +123,12 @@ def test_version(capsys):
         (["simulate", "nomotion", "--out", "x.csv"], "unknown motion 'nomotion'"),
         (["simulate", MOTION, "--out", "x.csv", "--duration-s", "nan"], "finite"),
         (["demo", "--seed", "-1"], "--seed"),
+        (["report", "x.csv"], "--out"),
+        (["report", "x.csv", "--out", "r", "--bootstrap", "0"], "--bootstrap"),
+        (["report", "x.csv", "--out", "r", "--grid-deg", "7"], "divides 180"),
+        (["report", "x.csv", "--out", "r", "--seed", "-2"], "--seed"),
+        (["report", "missing.csv", "--out", "r"], "No such file or directory: 'missing.csv'"),
+        (["solve", "missing.csv", "--report", "r", "--jobs", "0"], "--jobs"),
     ],
 )
 def test_usage_errors_are_one_line_with_exit_code_2(capsys, tmp_path, monkeypatch, argv, fragment):
@@ -381,6 +394,127 @@ def test_unconverged_estimate_is_reported_and_exits_1(capsys, trial_csv, tmp_pat
     assert "FAILED" in out
     assert_one_line_error(err, "did not converge", "Maximum_Iterations_Exceeded")
     assert json.loads(out_json.read_text(encoding="utf-8"))["success"] is False
+
+
+# --------------------------------------------------------------------------------------------------
+# report, solve --report
+
+
+class _Images(html.parser.HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.images: dict[str, str] = {}
+
+    def handle_starttag(self, tag, attrs):
+        attributes = dict(attrs)
+        if tag == "img":
+            self.images[attributes["id"]] = attributes["src"]
+
+
+def report_images(path: Path) -> dict[str, bytes]:
+    parser = _Images()
+    parser.feed(path.read_text(encoding="utf-8"))
+    prefix = "data:image/png;base64,"
+    assert all(src.startswith(prefix) for src in parser.images.values())
+    return {name: base64.b64decode(src[len(prefix) :]) for name, src in parser.images.items()}
+
+
+def test_report_writes_html_and_json_with_the_truth_errors(capsys, trial_csv, tmp_path):
+    out = tmp_path / "knee_report"
+    code, stdout, err = run(capsys, "report", str(trial_csv), "--out", str(out), "--bootstrap", "8")
+    assert code == 0 and err == ""
+    assert f"wrote {out / 'report.html'}" in stdout and f"wrote {out / 'report.json'}" in stdout
+    api = identify(read_trial(trial_csv))
+    words = {"unique": "unique", "up_to_sign": "unique up to the sign pairing", "not_identifiable": "NOT"}
+    assert f"Identifiability: {words[api.identifiability]}" in stdout
+    assert f"Comparison with the truth in {truth_path(trial_csv)}" in stdout
+
+    content = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    np.testing.assert_allclose(content["estimate"]["j1"], api.j1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(content["estimate"]["j2"], api.j2, rtol=0, atol=1e-12)
+    assert content["identifiability"]["verdict"] == api.identifiability
+    truth = read_truth(trial_csv)
+    comparison = compare_with_truth(api.j1, api.j2, truth["j1"], truth["j2"])
+    assert content["truth"]["j1_error_deg"] == pytest.approx(comparison.j1_error_deg, abs=1e-12)
+    assert content["truth"]["j2_error_deg"] == pytest.approx(comparison.j2_error_deg, abs=1e-12)
+    assert content["sensitivity"]["bootstrap"]["n_bootstrap"] == 8
+    assert content["report"]["title"] == f"Hinge-axis report: {trial_csv.name}"
+
+    images = report_images(out / "report.html")
+    assert list(images) == content["figures"] == ["signals", "information", "landscape", "residuals"]
+    assert all(png.startswith(b"\x89PNG\r\n\x1a\n") for png in images.values())
+    html_text = (out / "report.html").read_text(encoding="utf-8")
+    assert f"{comparison.j1_error_deg:.4g}" in html_text
+
+
+def test_report_refuses_to_overwrite_without_flag(capsys, trial_csv, tmp_path):
+    out = tmp_path / "rep"
+    argv = ["report", str(trial_csv), "--out", str(out), "--no-sensitivity", "--no-landscape"]
+    assert run(capsys, *argv)[0] == 0
+    before = (out / "report.json").read_bytes(), (out / "report.json").stat().st_mtime_ns
+    code, stdout, err = run(capsys, *argv)
+    assert code == 2 and stdout == ""  # refused before reading or solving anything
+    assert_one_line_error(err, "report.html already exists", "--overwrite")
+    assert ((out / "report.json").read_bytes(), (out / "report.json").stat().st_mtime_ns) == before
+    code, _, err = run(capsys, *argv, "--overwrite")
+    assert code == 0 and err == ""
+    assert (out / "report.json").stat().st_mtime_ns > before[1]
+
+    target = tmp_path / "file.txt"
+    target.write_text("x", encoding="utf-8")
+    code, stdout, err = run(capsys, "report", str(trial_csv), "--out", str(target))
+    assert code == 2 and stdout == ""
+    assert_one_line_error(err, "--out", "file.txt is a file")
+
+
+def test_solve_report_writes_the_same_report(capsys, trial_csv, tmp_path):
+    out = tmp_path / "rep"
+    out_json = tmp_path / "estimate.json"
+    argv = ["solve", str(trial_csv), "--json", str(out_json), "--report", str(out), "--no-sensitivity",
+            "--grid-deg", "15"]  # fmt: skip
+    code, stdout, err = run(capsys, *argv)
+    assert code == 0 and err == ""
+    assert "Residual RMS" in stdout and f"wrote {out / 'report.html'}" in stdout
+    estimate = json.loads(out_json.read_text(encoding="utf-8"))
+    content = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert content["estimate"]["j1"] == estimate["j1"] and content["estimate"]["j2"] == estimate["j2"]
+    assert content["landscape"]["grid_deg"] == 15.0
+    assert content["sensitivity"] is None and content["skipped"] == {"sensitivity": "not requested"}
+    assert content["truth"] is not None
+    # an existing report stops solve before any work
+    code, stdout, err = run(capsys, "solve", str(trial_csv), "--report", str(out))
+    assert code == 2 and stdout == ""
+    assert_one_line_error(err, "report.html already exists", "--overwrite")
+
+
+def test_report_on_a_fixed_joint_says_not_identifiable_and_advises(capsys, tmp_path):
+    path = tmp_path / "fixed.csv"
+    assert main(["simulate", "fixed", "--out", str(path), *SHORT]) == 0
+    capsys.readouterr()
+    out = tmp_path / "rep"
+    code, stdout, err = run(capsys, "report", str(path), "--out", str(out), "--bootstrap", "4")
+    assert code == 0
+    assert "NOT identifiable" in stdout
+    # one warning from the estimate; the bootstrap replicates' warnings are not repeated
+    assert err.count("hingeaxis: warning: hinge axes not identifiable") == 1 and "Traceback" not in err
+    content = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert content["identifiability"]["verdict"] == "not_identifiable"
+    html_text = (out / "report.html").read_text(encoding="utf-8")
+    assert "NOT identifiable from this motion" in html_text
+    for advice in content["identifiability"]["advice"]:
+        assert html.escape(advice) in html_text
+
+
+def test_report_without_truth_sidecar_shows_no_comparison(capsys, trial_csv, tmp_path):
+    path = tmp_path / "trial.csv"
+    path.write_bytes(trial_csv.read_bytes())
+    out = tmp_path / "rep"
+    code, stdout, _ = run(
+        capsys, "report", str(path), "--out", str(out), "--no-sensitivity", "--no-landscape"
+    )
+    assert code == 0 and "Comparison with the truth" not in stdout
+    content = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert content["truth"] is None and content["landscape"] is None
 
 
 # --------------------------------------------------------------------------------------------------
