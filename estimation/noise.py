@@ -155,9 +155,9 @@ def estimate_relative_error(
     """Relative gyroscope model error implied by the squared-residual spread, dimensionless.
 
     If ``var r = v0 + (2 e)^2 (|P1 w1|^4 + |P2 w2|^4)`` with the white-noise part ``v0``, the median
-    of ``r^2 / median(chi2_1)`` estimates the variance; ``e^2`` is the median over rotating samples of ``(r^2 / 0.455 - v0) / (4 q)`` with
-    ``q = |P1 w1|^4 + |P2 w2|^4``. Medians make it robust to outliers; data that fit the white-noise
-    model give about zero (negative values are clipped).
+    of ``r^2 / median(chi2_1)`` estimates the variance; ``e^2`` is the median over rotating samples of
+    ``(r^2 / 0.455 - v0) / (4 q)`` with ``q = |P1 w1|^4 + |P2 w2|^4``. Medians make it robust to
+    outliers; data that fit the white-noise model give about zero (negative values are clipped).
 
     Parameters
     ----------

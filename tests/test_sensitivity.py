@@ -99,15 +99,21 @@ def test_harmless_gyro_bias_direction_moves_the_axes_much_less(rich, problem, ve
         moves = []
         # Re-solve with the data-dependent steps frozen as the derivatives assume them (cutoff, no
         # model-error estimate), so only the bias differs between the two solves.
-        frozen = dataclasses.replace(problem.options, lowpass_hz=estimate.lowpass_hz, estimate_model_error=False)
+        frozen = dataclasses.replace(
+            problem.options, lowpass_hz=estimate.lowpass_hz, estimate_model_error=False
+        )
         for direction in (jac.worst_direction, jac.harmless_direction):
             biases = [np.asarray(estimate.gyr1_bias_rad_s), np.asarray(estimate.gyr2_bias_rad_s)]
             base = HingeAxisProblem(
-                dataclasses.replace(frozen, gyr1_bias_rad_s=tuple(biases[0]), gyr2_bias_rad_s=tuple(biases[1]))
+                dataclasses.replace(
+                    frozen, gyr1_bias_rad_s=tuple(biases[0]), gyr2_bias_rad_s=tuple(biases[1])
+                )
             ).solve(sim.trial)
             biases[index] = biases[index] - size * direction  # the data carry +size * direction
             moved = HingeAxisProblem(
-                dataclasses.replace(frozen, gyr1_bias_rad_s=tuple(biases[0]), gyr2_bias_rad_s=tuple(biases[1]))
+                dataclasses.replace(
+                    frozen, gyr1_bias_rad_s=tuple(biases[0]), gyr2_bias_rad_s=tuple(biases[1])
+                )
             ).solve(sim.trial)
             moves.append(np.hypot(axis_angle_deg(moved.j1, base.j1), axis_angle_deg(moved.j2, base.j2)))
         worst, harmless = moves
