@@ -26,6 +26,14 @@ from analysis.landscape import (
     error_landscape,
 )
 from analysis.landscape_plot import LandscapeArtists, plot_landscape
+from analysis.report import (
+    Report,
+    ReportPaths,
+    build_report,
+    report_residuals,
+    truth_errors,
+    write_report,
+)
 from analysis.sensitivity import (
     BootstrapResult,
     SensitivityArgumentError,
@@ -51,6 +59,8 @@ __all__ = [
     "LandscapeArtists",
     "LandscapeMinimum",
     "MotionContent",
+    "Report",
+    "ReportPaths",
     "a_criterion",
     "axis_pair_distance_deg",
     "d_criterion",
@@ -60,5 +70,9 @@ __all__ = [
     "identifiability",
     "motion_content",
     "plot_landscape",
+    "report_residuals",
+    "truth_errors",
+    "write_report",
+    "build_report",
     "window_information",
 ]

@@ -9,6 +9,7 @@ that is written as JSON (:mod:`analysis.report_html`), so the two cannot disagre
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import importlib
@@ -19,7 +20,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -166,30 +167,50 @@ class ReportResiduals:
     ----------
     time_s : ndarray, shape (N,)
         Sample times from the start of the trial, s.
-    gyro_rad_s : ndarray, shape (N,)
-        ``|w1 x j1| - |w2 x j2|`` with the estimator's gyroscope biases removed, rad/s.
-    acc_m_s2 : ndarray, shape (N,)
-        ``j1'a1 - j2'a2``, m/s^2 (the estimator's constant offset not removed).
+    fitted_time_s : ndarray, shape (M,)
+        Times of the samples the estimator fits, s (after a low-pass it keeps every k-th sample, so
+        M is about N / k).
+    gyro_rad_s : ndarray, shape (M,)
+        ``|w1 x j1| - |w2 x j2|`` on the signals the estimator fits (gyroscope biases removed, then its
+        despiking, low-pass and decimation), rad/s; its RMS is ``estimate.gyr_rms_rad_s``.
+    acc_m_s2 : ndarray, shape (M,)
+        ``j1'a1 - j2'a2`` on the signals the estimator fits, m/s^2 (the constant offset not removed);
+        its RMS is ``estimate.acc_rms_m_s2``.
+    gyro_raw_rad_s, acc_raw_m_s2 : ndarray, shape (N,)
+        The same on the recorded signals at every sample (gyroscope biases removed, nothing filtered).
     acc_offset_m_s2 : float
         The constant accelerometer offset the estimator absorbs at these axes (the weighted mean of
         ``acc_m_s2`` within its bounds), m/s^2.
+    lowpass_hz : float or None
+        Cutoff of the estimator's low-pass, Hz; None when it did not filter.
     """
 
     time_s: np.ndarray
+    fitted_time_s: np.ndarray
     gyro_rad_s: np.ndarray
     acc_m_s2: np.ndarray
+    gyro_raw_rad_s: np.ndarray
+    acc_raw_m_s2: np.ndarray
     acc_offset_m_s2: float
+    lowpass_hz: float | None
 
     def to_dict(self) -> dict[str, Any]:
         """Statistics of the residuals (the series themselves are not stored)."""
-        gyro, acc = self.gyro_rad_s, self.acc_m_s2
+
+        def rms(x: np.ndarray) -> float:
+            return float(np.sqrt(np.mean(x**2)))
+
         return {
-            "gyro_rms_rad_s": float(np.sqrt(np.mean(gyro**2))),
-            "gyro_max_abs_rad_s": float(np.max(np.abs(gyro))),
-            "acc_rms_m_s2": float(np.sqrt(np.mean(acc**2))),
-            "acc_max_abs_m_s2": float(np.max(np.abs(acc))),
-            "acc_rms_about_offset_m_s2": float(np.sqrt(np.mean((acc - self.acc_offset_m_s2) ** 2))),
+            "gyro_rms_rad_s": rms(self.gyro_rad_s),
+            "gyro_max_abs_rad_s": float(np.max(np.abs(self.gyro_rad_s))),
+            "gyro_raw_rms_rad_s": rms(self.gyro_raw_rad_s),
+            "acc_rms_m_s2": rms(self.acc_m_s2),
+            "acc_max_abs_m_s2": float(np.max(np.abs(self.acc_m_s2))),
+            "acc_rms_about_offset_m_s2": rms(self.acc_m_s2 - self.acc_offset_m_s2),
+            "acc_raw_rms_m_s2": rms(self.acc_raw_m_s2),
             "acc_offset_m_s2": self.acc_offset_m_s2,
+            "lowpass_hz": self.lowpass_hz,
+            "n_fitted_samples": int(self.fitted_time_s.size),
         }
 
 
@@ -198,8 +219,10 @@ def report_residuals(
 ) -> ReportResiduals:
     """Evaluate both constraints at the estimate (:mod:`estimation.residuals`).
 
-    The gyroscopes are corrected by the biases the estimator removed (``estimate.gyr1_bias_rad_s``,
-    ``estimate.gyr2_bias_rad_s``), so the RMS of ``gyro_rad_s`` equals ``estimate.gyr_rms_rad_s``.
+    The fitted residuals use the signals exactly as the estimator prepares them
+    (:meth:`estimation.HingeAxisProblem.evaluate`: gyroscope biases removed, despiked, low-passed), so
+    their RMS values equal ``estimate.gyr_rms_rad_s`` and ``estimate.acc_rms_m_s2``; the raw residuals
+    use the recorded signals with only the estimator's gyroscope biases removed.
 
     Parameters
     ----------
@@ -207,20 +230,34 @@ def report_residuals(
     estimate : AxisEstimate
         The estimate of this trial.
     problem : HingeAxisProblem, optional
-        The problem of the estimate; its :meth:`~estimation.HingeAxisProblem.evaluate` at the estimated
-        axes gives the accelerometer offset (a default problem when omitted).
+        The problem of the estimate (a default problem when omitted).
 
     Returns
     -------
     ReportResiduals
     """
     problem = problem or HingeAxisProblem()
+    j1, j2 = estimate.j1, estimate.j2
+    evaluation = problem.evaluate(trial, j1, j2)
+    f = evaluation.features
+    time_s = trial.time_s - trial.time_s[0]
+    step = max(1, round(trial.sampling_rate_hz / evaluation.sampling_rate_hz))
+    fitted_time_s = time_s[::step]
+    if fitted_time_s.size != f.n_samples:
+        raise HingeAxisError(
+            f"the estimator fits {f.n_samples} of {trial.n_samples} samples at "
+            f"{evaluation.sampling_rate_hz:g} Hz, which is not every {step}-th sample"
+        )
     gyr1, gyr2 = _debiased_gyros(trial, estimate)
     return ReportResiduals(
-        time_s=trial.time_s - trial.time_s[0],
-        gyro_rad_s=gyro_residual_norm(gyr1, gyr2, estimate.j1, estimate.j2),
-        acc_m_s2=acc_residual(trial.acc1, trial.acc2, estimate.j1, estimate.j2),
-        acc_offset_m_s2=float(problem.evaluate(trial, estimate.j1, estimate.j2).acc_offset_m_s2),
+        time_s=time_s,
+        fitted_time_s=fitted_time_s,
+        gyro_rad_s=gyro_residual_norm(f.gyr1.T, f.gyr2.T, j1, j2),
+        acc_m_s2=acc_residual(f.acc[:3].T, -f.acc[3:].T, j1, j2),
+        gyro_raw_rad_s=gyro_residual_norm(gyr1, gyr2, j1, j2),
+        acc_raw_m_s2=acc_residual(trial.acc1, trial.acc2, j1, j2),
+        acc_offset_m_s2=float(evaluation.acc_offset_m_s2),
+        lowpass_hz=estimate.lowpass_hz,
     )
 
 
@@ -364,7 +401,8 @@ class Report:
             t = self.truth
             pairing = "right" if t.sign_pairing_matches else "WRONG"
             lines.append(
-                f"  vs truth: j1 {t.j1_error_deg:.3g} deg, j2 {t.j2_error_deg:.3g} deg, sign pairing {pairing}"
+                f"  vs truth: j1 {t.j1_error_deg:.3g} deg, j2 {t.j2_error_deg:.3g} deg, "
+                f"sign pairing {pairing}"
             )
         if self.landscape is not None:
             lines.append(f"  landscape: {self.landscape.verdict_hint}")
@@ -411,6 +449,34 @@ class _Steps:
     def __call__(self, what: str) -> None:
         logger.info("report: %s (%.2f s)", what, time.perf_counter() - self.started)
         self.started = time.perf_counter()
+
+
+class _DropWarnings(logging.Filter):
+    """Drop WARNING records (and count them); let errors through."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.dropped = 0
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno == logging.WARNING:
+            self.dropped += 1
+            return False
+        return True
+
+
+@contextlib.contextmanager
+def _quiet_replicates() -> Iterator[None]:
+    """Silence the estimator's per-solve warnings during the bootstrap (its verdicts are tabulated)."""
+    solver_logger = logging.getLogger("estimation.problem")
+    drop = _DropWarnings()
+    solver_logger.addFilter(drop)
+    try:
+        yield
+    finally:
+        solver_logger.removeFilter(drop)
+        if drop.dropped:
+            logger.info("report: %d estimator warnings of bootstrap replicates not shown", drop.dropped)
 
 
 def _check_flag(name: str, value: Any) -> None:
@@ -518,7 +584,8 @@ def build_report(
     else:
         n = DEFAULT_N_BOOTSTRAP if n_bootstrap is None else n_bootstrap
         logger.info("report: sensitivity analysis with %d bootstrap resamples ...", n)
-        sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs)
+        with _quiet_replicates():
+            sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs)
         step("sensitivity analysis")
 
     figures = _draw_figures(trial, estimate, fisher, land, residuals, rest_mask)
@@ -557,8 +624,10 @@ def _draw_figures(
         if land is not None:
             figures["landscape"] = landscape_figure(land, estimate_j1=estimate.j1, estimate_j2=estimate.j2)
         figures["residuals"] = residuals_figure(
-            time_s, residuals.gyro_rad_s, residuals.acc_m_s2,
+            residuals.fitted_time_s, residuals.gyro_rad_s, residuals.acc_m_s2, raw_time_s=time_s,
             offset_m_s2=residuals.acc_offset_m_s2, rest_mask=rest_mask,
+            gyro_raw_rad_s=residuals.gyro_raw_rad_s, acc_raw_m_s2=residuals.acc_raw_m_s2,
+            lowpass_hz=residuals.lowpass_hz,
         )  # fmt: skip
         return {name: figure_png(figure) for name, figure in figures.items()}
 
@@ -568,12 +637,15 @@ def _draw_figures(
 # --------------------------------------------------------------------------------------------------
 
 
-def _check_out_dir(out_dir: Path, overwrite: bool) -> tuple[Path, Path]:
+def _check_out_dir(out_dir: Path, overwrite: bool, save_figures: bool) -> tuple[Path, Path]:
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"{out_dir} exists and is not a directory; name a directory for the report")
     html_path, json_path = out_dir / HTML_NAME, out_dir / JSON_NAME
     if not overwrite:
-        for path in (html_path, json_path):
+        figures = (
+            [out_dir / FIGURES_DIR / f"report_{name}.png" for name in FIGURE_IDS] if save_figures else []
+        )
+        for path in (html_path, json_path, *figures):
             if path.exists():
                 raise FileExistsError(f"{path} already exists; pass overwrite=True to replace the report")
     return html_path, json_path
@@ -637,7 +709,7 @@ landscape_decimate, title
     _check_flag("overwrite", overwrite)
     _check_flag("save_figures", save_figures)
     out_dir = Path(out_dir)
-    html_path, json_path = _check_out_dir(out_dir, overwrite)
+    html_path, json_path = _check_out_dir(out_dir, overwrite, save_figures)
     report = build_report(
         trial, estimate=estimate, problem=problem, truth=truth, landscape=landscape,
         sensitivity=sensitivity, n_bootstrap=n_bootstrap, seed=seed, n_jobs=n_jobs,

@@ -50,12 +50,13 @@ FIGURE_CAPTIONS = {
     ),
     "residuals": (
         "Residuals over time",
-        "Gyroscope residual |w1 x j1| - |w2 x j2| (gyroscope biases removed, rad/s) and accelerometer "
-        "residual j1'a1 - j2'a2 (m/s<sup>2</sup>) at the estimate. Both should look like noise around "
-        "zero. The accelerometer residual grows during fast motion (lever-arm accelerations, which the "
-        "estimator down-weights); the dashed line is the constant offset (accelerometer biases projected "
-        "on the axis) the estimator absorbs. Structure that repeats with the motion hints at a model "
-        "error: a loose sensor, soft tissue, or a joint that is not a hinge.",
+        "Gyroscope residual |w1 x j1| - |w2 x j2| (rad/s) and accelerometer residual j1'a1 - j2'a2 "
+        "(m/s<sup>2</sup>) at the estimate, on the signals as the estimator fits them (gyroscope biases "
+        "removed, spikes replaced, low-passed); grey: the same on the unfiltered signals. Both should "
+        "look like noise around zero. The accelerometer residual grows during fast motion (lever-arm "
+        "accelerations, which the estimator down-weights); the dashed line is the constant offset "
+        "(accelerometer biases projected on the axis) the estimator absorbs. Structure that repeats with "
+        "the motion hints at a model error: a loose sensor, soft tissue, or a joint that is not a hinge.",
     ),
 }
 
@@ -144,17 +145,24 @@ class _Cells:
         except KeyError:
             return default
 
+    def _cell(self, key: str, fmt: str, cls: str) -> str:
+        try:
+            value = lookup(self.content, key)
+        except KeyError:  # a sub-report without this entry: say so rather than fail the whole page
+            return f'<td class="{cls} missing">n/a</td>'
+        return f'<td class="{cls}" data-key="{_esc(key)}">{_esc(_format(value, fmt))}</td>'
+
     def num(self, key: str, fmt: str = ".4g") -> str:
-        """A number (or a list of numbers) in a monospace cell."""
-        return f'<td class="num" data-key="{_esc(key)}">{_esc(_format(lookup(self.content, key), fmt))}</td>'
+        """A number (or a list of numbers) in a monospace cell; ``n/a`` when the entry is missing."""
+        return self._cell(key, fmt, "num")
 
     def text(self, key: str) -> str:
         """A string from the content."""
-        return f'<td data-key="{_esc(key)}">{_esc(_format(lookup(self.content, key), ""))}</td>'
+        return self._cell(key, "", "text")
 
     def mark(self, key: str) -> str:
         """``ok`` / ``!!`` for a boolean."""
-        ok = bool(lookup(self.content, key))
+        ok = bool(self.get(key))
         return f'<td class="{"ok" if ok else "bad"}" data-key="{_esc(key)}">{"ok" if ok else "!!"}</td>'
 
 
@@ -235,7 +243,8 @@ def _overview(c: _Cells, figures: Mapping[str, bytes]) -> str:
         _row("planarity, segment 2", c.num(f"{k}/planar2"), "1 = planar"),
         _row("rate ratio |w1|/|w2| variation", c.num(f"{k}/rate_ratio_cv"), "coefficient of variation (R4)"),
         _row("peak relative rate", c.num(f"{k}/relative_rate_rad_s"), "rad/s (R1: no relative motion)"),
-        _row("accelerometer rank (slow poses)", c.num(f"{k}/acc_rank"), "of 6; 5 means the poses alone suffice (R2)"),
+        _row("accelerometer rank (slow poses)", c.num(f"{k}/acc_rank"),
+             "of 6; 5 means the poses alone suffice (R2)"),
         _row("slow samples", c.num(f"{k}/acc_rows"), "samples in that rank test"),
         _row("largest axis elevation", c.num(f"{k}/max_elevation_deg"),
              "deg above horizontal; near 0 the sign pairing is unresolved"),
@@ -255,7 +264,8 @@ def _estimate(c: _Cells) -> str:
         _row("Cramer-Rao std of j1", c.num(f"{e}/j1_std_deg"), "deg (scaled by the reduced chi-square)"),
         _row("Cramer-Rao std of j2", c.num(f"{e}/j2_std_deg"), "deg"),
         _row("cost", c.num(f"{e}/cost"), "chi-square units"),
-        _row("reduced chi-square", c.num(f"{e}/evidence/reduced_chi_square"), "about 1 when the noise model fits"),
+        _row("reduced chi-square", c.num(f"{e}/evidence/reduced_chi_square"),
+             "about 1 when the noise model fits"),
         _row("gyroscope residual RMS", c.num(f"{e}/gyr_rms_rad_s"), "rad/s"),
         _row("accelerometer residual RMS", c.num(f"{e}/acc_rms_m_s2"), "m/s<sup>2</sup>"),
         _row("accelerometer offset", c.num(f"{e}/acc_offset_m_s2"), "m/s<sup>2</sup>, nuisance parameter"),
@@ -267,8 +277,8 @@ def _estimate(c: _Cells) -> str:
              "cost of (j1, -j2) minus the chosen one"),
         _row("solver status", c.text(f"{e}/status")),
         _row("converged", c.mark(f"{e}/success")),
-        _row("IPOPT solves / iterations", c.num(f"{e}/n_solves"), ""),
-        _row("", c.num(f"{e}/iterations"), "iterations"),
+        _row("IPOPT solves", c.num(f"{e}/n_solves")),
+        _row("IPOPT iterations", c.num(f"{e}/iterations"), "summed over the solves"),
         _row("solve time", c.num(f"{e}/wall_time_s"), "s"),
     ]  # fmt: skip
     alternative = ""
@@ -292,7 +302,15 @@ def _truth(c: _Cells) -> str:
         _row("error of j2", c.num("truth/j2_error_deg"), "deg"),
         _row("sign pairing right", c.mark("truth/sign_pairing_matches"), ""),
     ]
-    return f'<section id="truth"><h2>Comparison with the truth</h2>{_table(rows)}</section>'
+    verdict = c.get("estimate/identifiability")
+    note = {
+        "not_identifiable": "The data do not determine the axes (see the verdict), so these errors say "
+        "nothing about the method: any axis fits this motion equally well.",
+        "up_to_sign": "The data do not resolve the sign pairing (see the verdict): a right pairing here is "
+        "luck, not evidence.",
+    }.get(verdict, "")
+    note = f'<p class="note"><b>Note:</b> {note}</p>' if note else ""
+    return f'<section id="truth"><h2>Comparison with the truth</h2>{_table(rows)}{note}</section>'
 
 
 def _findings(c: _Cells) -> str:
@@ -318,12 +336,12 @@ def _fisher(c: _Cells, figures: Mapping[str, bytes]) -> str:
     rows += [
         _row("condition number", c.num(f"{f}/condition_number"), "largest / smallest eigenvalue"),
         _row("D-criterion", c.num(f"{f}/d_criterion"), "log det F (larger is better)"),
-        _row("A-criterion", c.num(f"{f}/a_criterion"), "trace F<sup>-1</sup>, rad<sup>2</sup> (smaller is better)"),
-        _row("E-criterion", c.num(f"{f}/e_criterion"), "smallest eigenvalue, rad<sup>-2</sup> (larger is better)"),
-        _row("Cramer-Rao bound, j1", c.num(f"{f}/crlb_deg/0") if c.get(f"{f}/crlb_deg") else c.num(f"{f}/crlb_deg"),
-             "deg, 1 sigma, white sensor noise only"),
-        _row("Cramer-Rao bound, j2", c.num(f"{f}/crlb_deg/1") if c.get(f"{f}/crlb_deg") else c.num(f"{f}/crlb_deg"),
-             "deg"),
+        _row("A-criterion", c.num(f"{f}/a_criterion"),
+             "trace F<sup>-1</sup>, rad<sup>2</sup> (smaller is better)"),
+        _row("E-criterion", c.num(f"{f}/e_criterion"),
+             "smallest eigenvalue, rad<sup>-2</sup> (larger is better)"),
+        _row("Cramer-Rao bound, j1 and j2", c.num(f"{f}/crlb_deg"),
+             "deg, 1 sigma, white sensor noise only (n/a: singular information)"),
         _row("least-informed direction", c.num(f"{f}/least_informed_std_deg"), "deg, 1 sigma"),
         _row("", c.text(f"{f}/least_informed_in_words"), ""),
     ]  # fmt: skip
@@ -353,7 +371,8 @@ def _landscape(c: _Cells, figures: Mapping[str, bytes]) -> str:
         return f'<section id="landscape"><h2>5. Error landscape</h2>{_skipped(c, "landscape")}</section>'
     g = "landscape"
     rows = [
-        _row("reading of the map", c.text(f"{g}/verdict_hint"), "a hint from a coarse picture, not the verdict"),
+        _row("reading of the map", c.text(f"{g}/verdict_hint"),
+             "a hint from a coarse picture, not the verdict"),
         _row("grid step", c.num(f"{g}/grid_deg"), "deg, all four angles"),
         _row("samples used", c.num(f"{g}/n_samples"), ""),
         _row("every n-th sample", c.num(f"{g}/decimate"), ""),
@@ -382,45 +401,87 @@ def _landscape(c: _Cells, figures: Mapping[str, bytes]) -> str:
 def _residuals(c: _Cells, figures: Mapping[str, bytes]) -> str:
     r = "residuals"
     rows = [
-        _row("gyroscope RMS", c.num(f"{r}/gyro_rms_rad_s"), "rad/s"),
+        _row("estimator's low-pass", c.num(f"{r}/lowpass_hz"), "Hz (n/a: not filtered)"),
+        _row("gyroscope RMS", c.num(f"{r}/gyro_rms_rad_s"), "rad/s, as fitted"),
+        _row("gyroscope RMS, unfiltered", c.num(f"{r}/gyro_raw_rms_rad_s"), "rad/s, bias removed"),
         _row("gyroscope largest", c.num(f"{r}/gyro_max_abs_rad_s"), "rad/s"),
-        _row("accelerometer RMS", c.num(f"{r}/acc_rms_m_s2"), "m/s<sup>2</sup>"),
-        _row("accelerometer RMS about the offset", c.num(f"{r}/acc_rms_about_offset_m_s2"), "m/s<sup>2</sup>"),
+        _row("accelerometer RMS", c.num(f"{r}/acc_rms_m_s2"), "m/s<sup>2</sup>, as fitted"),
+        _row("accelerometer RMS, unfiltered", c.num(f"{r}/acc_raw_rms_m_s2"), "m/s<sup>2</sup>"),
+        _row("accelerometer RMS about the offset", c.num(f"{r}/acc_rms_about_offset_m_s2"),
+             "m/s<sup>2</sup>"),
         _row("accelerometer largest", c.num(f"{r}/acc_max_abs_m_s2"), "m/s<sup>2</sup>"),
         _row("accelerometer offset", c.num(f"{r}/acc_offset_m_s2"), "m/s<sup>2</sup>"),
     ]  # fmt: skip
-    return f'<section id="residuals"><h2>6. Residuals</h2>{_figure(figures, "residuals", 4)}{_table(rows)}</section>'
-
-
-def _flatten(value: Any, key: str, out: list[tuple[str, Any]]) -> None:
-    if isinstance(value, Mapping):
-        for name, item in value.items():
-            _flatten(item, f"{key}/{name}", out)
-    elif isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
-        for k, item in enumerate(value):
-            _flatten(item, f"{key}/{k}", out)
-    else:
-        out.append((key, value))
+    figure = _figure(figures, "residuals", 4)
+    return f'<section id="residuals"><h2>6. Residuals</h2>{figure}{_table(rows)}</section>'
 
 
 def _sensitivity(c: _Cells) -> str:
-    if c.get("sensitivity") is None:
+    s = "sensitivity"
+    if c.get(s) is None:
         return f'<section id="sensitivity"><h2>7. Sensitivity</h2>{_skipped(c, "sensitivity")}</section>'
-    entries: list[tuple[str, Any]] = []
-    _flatten(c.get("sensitivity"), "sensitivity", entries)
-    rows = []
-    for key, value in entries:
-        label = _esc(key.removeprefix("sensitivity/"))
-        if isinstance(value, list) and (len(value) > 6 or not all(isinstance(v, (int, float)) or v is None
-                                                                  for v in value)):  # fmt: skip
-            rows.append(_row(label, f"<td>{len(value)} values</td>", "in report.json"))
-        elif isinstance(value, str):
-            rows.append(_row(label, c.text(key)))
-        else:
-            rows.append(_row(label, c.num(key)))
+    parts = [f"<p>Gyroscope bias: {_esc(c.get(f'{s}/bias_handling'))}.</p>"]
+    b = f"{s}/bootstrap"
+    if c.get(b) is not None:
+        verdicts = ", ".join(f"{_esc(k)}: {_esc(v)}" for k, v in c.get(f"{b}/verdicts", {}).items())
+        rows = [
+            _row("replicates", c.num(f"{b}/n_bootstrap"), f"{_esc(c.get(f'{b}/method'))}"),
+            _row("block length", c.num(f"{b}/block_s"), "s"),
+            _row("failed replicates", c.num(f"{b}/n_failed"), "left out"),
+            _row("not converged", c.num(f"{b}/n_not_converged"), "kept"),
+            _row("RMS deviation of j1", c.num(f"{b}/j1_rms_deg"), "deg from the full-data estimate"),
+            _row("RMS deviation of j2", c.num(f"{b}/j2_rms_deg"), "deg"),
+            _row("5-95 % of j1 deviations", c.num(f"{b}/j1_quantiles_deg"), "deg"),
+            _row("5-95 % of j2 deviations", c.num(f"{b}/j2_quantiles_deg"), "deg"),
+            _row("bootstrap / Cramer-Rao", c.num(f"{b}/ratio_to_crlb"),
+                 "j1, j2; about 1 when white noise explains the spread"),
+            _row("verdicts of the replicates", "<td></td>", verdicts),
+            _row("time", c.num(f"{b}/wall_time_s"), f"s on {_esc(c.get(f'{b}/n_jobs'))} process(es)"),
+        ]  # fmt: skip
+        parts.append(f"<h3>Block bootstrap</h3>{_table(rows)}")
+    derivatives = c.get(f"{s}/derivatives", [])
+    if derivatives:
+        rows = [
+            f"<tr>{c.text(f'{s}/derivatives/{k}/name')}{c.text(f'{s}/derivatives/{k}/unit')}"
+            f"{c.num(f'{s}/derivatives/{k}/j1_deg_per_unit')}{c.num(f'{s}/derivatives/{k}/j2_deg_per_unit')}"
+            f"{c.num(f'{s}/derivatives/{k}/nonlinearity', '.1e')}</tr>"
+            for k in range(len(derivatives))
+        ]
+        header = ("perturbation", "unit", "j1 (deg per unit)", "j2 (deg per unit)", "nonlinearity")
+        parts.append(
+            f"<h3>Derivatives (implicit function theorem at the estimate)</h3>{_table(rows, header)}"
+        )
+        jacobians = [
+            (group, k) for group in ("gyro_bias", "acc_bias") for k in range(len(c.get(f"{s}/{group}", [])))
+        ]
+        rows = [
+            f"<tr>{c.text(f'{s}/{g}/{k}/sensor')}{c.text(f'{s}/{g}/{k}/unit')}"
+            f"{c.num(f'{s}/{g}/{k}/worst_deg_per_unit')}{c.num(f'{s}/{g}/{k}/worst_direction', '.2f')}"
+            f"{c.num(f'{s}/{g}/{k}/harmless_deg_per_unit')}"
+            f"{c.num(f'{s}/{g}/{k}/harmless_direction', '.2f')}</tr>"
+            for g, k in jacobians
+        ]  # fmt: skip
+        header = ("sensor", "unit", "worst (deg per unit)", "worst bias direction", "least (deg per unit)",
+                  "least direction")  # fmt: skip
+        parts.append(f"<h3>Bias directions (sensor frames)</h3>{_table(rows, header)}")
+    else:
+        parts.append(
+            "<p>No derivatives: the Hessian is not positive definite (the axes are not identified).</p>"
+        )
+    n = f"{s}/noise"
+    if c.get(n) is not None:
+        rows = [
+            _row("Cramer-Rao bound", c.num(f"{n}/crlb_deg"), "deg, j1 and j2"),
+            _row("per gyroscope noise", c.num(f"{n}/crlb_per_gyr_noise"), "deg per (rad/s)"),
+            _row("per accelerometer noise", c.num(f"{n}/crlb_per_acc_noise"), "deg per (m/s<sup>2</sup>)"),
+            _row("gyroscope elasticity", c.num(f"{n}/gyr_elasticity", ".3f"), "d log CRLB / d log sigma"),
+            _row("accelerometer elasticity", c.num(f"{n}/acc_elasticity", ".3f"), ""),
+        ]
+        parts.append(f"<h3>Cramer-Rao bound against the noise levels</h3>{_table(rows)}")
     return (
-        '<section id="sensitivity"><h2>7. Sensitivity</h2><p>How much the estimate moves when the data are '
-        f"resampled or perturbed (analysis.sensitivity).</p>{_table(rows)}</section>"
+        '<section id="sensitivity"><h2>7. Sensitivity</h2><p>How far the axes move under sensor errors '
+        f"(biases, a timing offset of IMU 2, the noise level) and under resampling of the data.</p>"
+        f"{''.join(parts)}</section>"
     )
 
 
@@ -476,7 +537,7 @@ def render_html(content: Mapping[str, Any], figures: Mapping[str, bytes]) -> str
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>{title}</title><style>{_CSS}</style></head><body><main>"
-        f"<h1>{title}</h1><p class=\"meta\">Created {_esc(meta.get('created_utc', ''))} by hingeaxis "
+        f'<h1>{title}</h1><p class="meta">Created {_esc(meta.get("created_utc", ""))} by hingeaxis '
         f"{version}. The same numbers are in report.json; each table cell names its entry there "
         f"(data-key).</p><nav><ol>{toc}</ol></nav>{body}</main></body></html>\n"
     )

@@ -109,11 +109,17 @@ def rest_runs(rest_mask: np.ndarray) -> list[tuple[int, int]]:
     """Contiguous runs of True in a boolean mask, as ``(start, stop)`` sample indices (stop exclusive)."""
     mask = np.asarray(rest_mask, dtype=bool).astype(np.int8)
     edges = np.diff(np.concatenate([[0], mask, [0]]))
-    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True)]
+    return [
+        (int(a), int(b)) for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True)
+    ]
 
 
 def plot_rest_phases(
-    time_s: np.ndarray, rest_mask: np.ndarray, ax: Axes | None = None, *, label: str | None = "rest (detected)"
+    time_s: np.ndarray,
+    rest_mask: np.ndarray,
+    ax: Axes | None = None,
+    *,
+    label: str | None = "rest (detected)",
 ) -> list:
     """Shade the rest phases of a trial.
 
@@ -184,9 +190,7 @@ def plot_signal(
     """
     ax = _new_axes(ax, (8.0, 2.5))
     values = np.asarray(values, dtype=np.float64)
-    lines = [
-        ax.plot(time_s, values[:, k], color=AXIS_COLOURS[k], label=components[k])[0] for k in range(3)
-    ]
+    lines = [ax.plot(time_s, values[:, k], color=AXIS_COLOURS[k], label=components[k])[0] for k in range(3)]
     spans = [] if rest_mask is None else plot_rest_phases(time_s, rest_mask, ax)
     ax.set_xlabel("time (s)")
     ax.set_ylabel(ylabel)
@@ -232,18 +236,28 @@ def _plot_residual(
     label: str,
     ylabel: str,
     unit: str,
+    raw: np.ndarray | None,
+    raw_time_s: np.ndarray | None,
+    lowpass_hz: float | None,
     rest_mask: np.ndarray | None,
 ) -> list:
     ax = _new_axes(ax, (8.0, 2.5))
     residual = np.asarray(residual, dtype=np.float64)
     rms = float(np.sqrt(np.mean(residual**2)))
-    artists = [ax.plot(time_s, residual, color=colour, label=f"{label} (RMS {rms:.3g} {unit})")[0]]
+    fitted = "as fitted" if lowpass_hz is None else f"as fitted, low-pass {lowpass_hz:.3g} Hz"
+    artists = [ax.plot(time_s, residual, color=colour, label=f"{label} ({fitted}; RMS {rms:.3g} {unit})")[0]]
+    if raw is not None:
+        raw_rms = float(np.sqrt(np.mean(np.asarray(raw) ** 2)))
+        raw_time_s = time_s if raw_time_s is None else raw_time_s
+        label_raw = f"unfiltered (RMS {raw_rms:.3g} {unit})"
+        artists.append(ax.plot(raw_time_s, raw, color="0.6", lw=0.6, zorder=1, label=label_raw)[0])
+    full_time_s = time_s if raw_time_s is None else raw_time_s
     artists.append(ax.axhline(0.0, color="k", lw=0.6))
     if rest_mask is not None:
-        artists.extend(plot_rest_phases(time_s, rest_mask, ax))
+        artists.extend(plot_rest_phases(full_time_s, rest_mask, ax))
     ax.set_xlabel("time (s)")
     ax.set_ylabel(ylabel)
-    ax.set_xlim(float(time_s[0]), float(time_s[-1]))
+    ax.set_xlim(float(full_time_s[0]), float(full_time_s[-1]))
     return artists
 
 
@@ -252,6 +266,9 @@ def plot_gyro_residual(
     residual_rad_s: np.ndarray,
     ax: Axes | None = None,
     *,
+    unfiltered_rad_s: np.ndarray | None = None,
+    unfiltered_time_s: np.ndarray | None = None,
+    lowpass_hz: float | None = None,
     rest_mask: np.ndarray | None = None,
 ) -> list:
     """Plot the gyroscope residual ``|w1 x j1| - |w2 x j2|`` over time.
@@ -261,15 +278,23 @@ def plot_gyro_residual(
     time_s : ndarray, shape (N,)
         Sample times, s.
     residual_rad_s : ndarray, shape (N,)
-        The residual at the estimate (bias-corrected gyroscopes), rad/s.
+        The residual at the estimate on the signals the estimator fits, rad/s.
     ax : matplotlib.axes.Axes, optional
-    rest_mask : ndarray of bool, shape (N,), optional
-        Rest phases to shade.
+    unfiltered_rad_s : ndarray, shape (K,), optional
+        The same on the unfiltered (bias-corrected) rates, drawn in grey behind it.
+    unfiltered_time_s : ndarray, shape (K,), optional
+        Times of ``unfiltered_rad_s`` when they differ from ``time_s`` (the estimator decimates after
+        its low-pass), s.
+    lowpass_hz : float, optional
+        The estimator's low-pass cutoff, Hz (for the legend).
+    rest_mask : ndarray of bool, optional
+        Rest phases to shade, on the samples of ``unfiltered_time_s`` if given, else of ``time_s``.
 
     Returns
     -------
     list
-        The residual line (its legend entry holds the RMS), the zero line, the rest spans.
+        The residual line (its legend entry holds the RMS), the unfiltered line (if given), the zero
+        line, the rest spans.
     """
     return _plot_residual(
         time_s,
@@ -279,6 +304,9 @@ def plot_gyro_residual(
         label=r"$|\omega_1 \times j_1| - |\omega_2 \times j_2|$",
         ylabel="gyroscope residual (rad/s)",
         unit="rad/s",
+        raw=unfiltered_rad_s,
+        raw_time_s=unfiltered_time_s,
+        lowpass_hz=lowpass_hz,
         rest_mask=rest_mask,
     )
 
@@ -289,6 +317,9 @@ def plot_acc_residual(
     ax: Axes | None = None,
     *,
     offset_m_s2: float | None = None,
+    unfiltered_m_s2: np.ndarray | None = None,
+    unfiltered_time_s: np.ndarray | None = None,
+    lowpass_hz: float | None = None,
     rest_mask: np.ndarray | None = None,
 ) -> list:
     """Plot the accelerometer residual ``j1'a1 - j2'a2`` over time.
@@ -298,18 +329,26 @@ def plot_acc_residual(
     time_s : ndarray, shape (N,)
         Sample times, s.
     residual_m_s2 : ndarray, shape (N,)
-        The residual at the estimate, m/s^2 (before removing the estimator's constant offset).
+        The residual at the estimate on the signals the estimator fits, m/s^2 (before removing the
+        estimator's constant offset).
     ax : matplotlib.axes.Axes, optional
     offset_m_s2 : float, optional
         The constant offset the estimator absorbed (projected accelerometer biases), m/s^2; drawn
         as a dashed line.
-    rest_mask : ndarray of bool, shape (N,), optional
-        Rest phases to shade.
+    unfiltered_m_s2 : ndarray, shape (K,), optional
+        The same on the unfiltered specific forces, drawn in grey behind it.
+    unfiltered_time_s : ndarray, shape (K,), optional
+        Times of ``unfiltered_m_s2`` when they differ from ``time_s``, s.
+    lowpass_hz : float, optional
+        The estimator's low-pass cutoff, Hz (for the legend).
+    rest_mask : ndarray of bool, optional
+        Rest phases to shade, on the samples of ``unfiltered_time_s`` if given, else of ``time_s``.
 
     Returns
     -------
     list
-        The residual line, the zero line, the offset line (if given), the rest spans.
+        The residual line, the unfiltered line (if given), the offset line (if given), the zero line,
+        the rest spans.
     """
     ax = _new_axes(ax, (8.0, 2.5))
     artists = _plot_residual(
@@ -320,13 +359,16 @@ def plot_acc_residual(
         label=r"$j_1^\top a_1 - j_2^\top a_2$",
         ylabel=r"accelerometer residual (m/s$^2$)",
         unit="m/s$^2$",
+        raw=unfiltered_m_s2,
+        raw_time_s=unfiltered_time_s,
+        lowpass_hz=lowpass_hz,
         rest_mask=rest_mask,
     )
     if offset_m_s2 is not None:
         line = ax.axhline(
             offset_m_s2, color="k", ls="--", lw=0.9, label=f"estimated offset {offset_m_s2:.3g} m/s$^2$"
         )
-        artists.insert(2, line)
+        artists.insert(1 if unfiltered_m_s2 is None else 2, line)
     return artists
 
 
@@ -337,18 +379,29 @@ def residuals_figure(
     *,
     offset_m_s2: float | None = None,
     rest_mask: np.ndarray | None = None,
+    gyro_raw_rad_s: np.ndarray | None = None,
+    acc_raw_m_s2: np.ndarray | None = None,
+    raw_time_s: np.ndarray | None = None,
+    lowpass_hz: float | None = None,
 ) -> Figure:
     """Both residuals over time, one panel each (shared time axis).
 
     Parameters
     ----------
-    time_s : ndarray, shape (N,)
-        Sample times, s.
-    gyro_rad_s, acc_m_s2 : ndarray, shape (N,)
-        Gyroscope residual (rad/s) and accelerometer residual (m/s^2) at the estimate.
+    time_s : ndarray, shape (M,)
+        Times of the fitted samples, s.
+    gyro_rad_s, acc_m_s2 : ndarray, shape (M,)
+        Gyroscope residual (rad/s) and accelerometer residual (m/s^2) at the estimate, as fitted.
     offset_m_s2 : float, optional
         The accelerometer offset absorbed by the estimator, m/s^2.
-    rest_mask : ndarray of bool, shape (N,), optional
+    rest_mask : ndarray of bool, optional
+        Rest phases, on the samples of ``raw_time_s`` if given, else of ``time_s``.
+    gyro_raw_rad_s, acc_raw_m_s2 : ndarray, shape (N,), optional
+        The residuals on the unfiltered signals (grey).
+    raw_time_s : ndarray, shape (N,), optional
+        Times of the unfiltered residuals, s (``time_s`` when omitted).
+    lowpass_hz : float, optional
+        The estimator's low-pass cutoff, Hz.
 
     Returns
     -------
@@ -356,13 +409,19 @@ def residuals_figure(
     """
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(10.0, 5.2), layout="constrained")
+    figure = Figure(figsize=(10.0, 5.6), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True)
-    plot_gyro_residual(time_s, gyro_rad_s, top, rest_mask=rest_mask)
+    plot_gyro_residual(
+        time_s, gyro_rad_s, top, unfiltered_rad_s=gyro_raw_rad_s, unfiltered_time_s=raw_time_s,
+        lowpass_hz=lowpass_hz, rest_mask=rest_mask,
+    )  # fmt: skip
     top.set_xlabel("")
-    plot_acc_residual(time_s, acc_m_s2, bottom, offset_m_s2=offset_m_s2, rest_mask=rest_mask)
+    plot_acc_residual(
+        time_s, acc_m_s2, bottom, offset_m_s2=offset_m_s2, unfiltered_m_s2=acc_raw_m_s2,
+        unfiltered_time_s=raw_time_s, lowpass_hz=lowpass_hz, rest_mask=rest_mask,
+    )  # fmt: skip
     for ax in (top, bottom):
-        ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False, borderaxespad=0.2)
+        ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, frameon=False, borderaxespad=0.2)
     return figure
 
 

@@ -622,7 +622,9 @@ class HingeAxisProblem:
         n = data.features.n_samples
         reduced = best.cost / max(1.0, data.n_effective - 4.0)
         offset_free = abs(best.offset_m_s2) < 0.999 * self._max_offset
-        info = tangent_information(moments, j1, j2, offset_m_s2=best.offset_m_s2, offset_free=offset_free)
+        info = tangent_information(
+            moments, j1, j2, offset_m_s2=sign * best.offset_m_s2, offset_free=offset_free
+        )
         rises, ratios = probe_flatness(exact_cost, j1, j2, info)
         sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
         verdict, evidence, reasons = decide(
@@ -679,7 +681,7 @@ class HingeAxisProblem:
             gyr2_bias_rad_s=data.bias2,
             bias_source=data.bias_source,
             rest_s=data.rest_s,
-            acc_offset_m_s2=best.offset_m_s2,
+            acc_offset_m_s2=sign * best.offset_m_s2,
             lowpass_hz=data.lowpass_hz,
             gyr_model_error=data.noise.gyr_relative_error,
             n_samples=trial.n_samples,

@@ -430,3 +430,12 @@ def test_million_sample_trial_fits_in_a_few_hundred_megabytes():
     assert axis_angle_deg(est.j1, sim.truth.j1) < 0.5
     # The trial itself holds 96 MB; everything the solver allocates on top stays below 600 MB.
     assert peak < 600e6
+
+
+def test_accelerometer_offset_follows_the_global_sign(problem):
+    """Flipping both axes flips j1'a1 - j2'a2, so the absorbed offset flips with the sign convention."""
+    sim = simulate_named("random_3d", seed=3)
+    hinted = [identify(sim.trial, EstimationOptions(j1_hint=tuple(s * sim.truth.j1))) for s in (1.0, -1.0)]
+    assert hinted[0].acc_offset_m_s2 == pytest.approx(-hinted[1].acc_offset_m_s2, abs=1e-9)
+    evaluation = problem.evaluate(sim.trial, hinted[1].j1, hinted[1].j2)
+    assert evaluation.acc_offset_m_s2 == pytest.approx(hinted[1].acc_offset_m_s2, abs=1e-4)
