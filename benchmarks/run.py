@@ -158,8 +158,11 @@ def pairing_ok(j1: np.ndarray, j2: np.ndarray, truth) -> bool:
 
 # ---------------------------------------------------------------------- the two methods
 def solve_hingeaxis(problem: HingeAxisProblem, trial: Trial):
+    # A fresh Trial object each time: the problem caches the preprocessing of a trial it has seen, and
+    # a repeated solve of the same object would time only the cached path.
+    fresh = trial.replace()
     started = time.perf_counter()
-    estimate = problem.solve(trial)
+    estimate = problem.solve(fresh)
     return estimate, time.perf_counter() - started
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+import weakref
 from collections.abc import Callable
 
 import numpy as np
@@ -221,6 +222,7 @@ class HingeAxisProblem:
         self._coarse_nlp = AxisNLP(options.ipopt_options, coarse=True)
         self._nlp = AxisNLP(options.ipopt_options)
         self._max_offset = options.noise.max_acc_offset_m_s2 if options.use_accelerometer else 0.0
+        self._prepared: weakref.WeakKeyDictionary[Trial, _TrialData] = weakref.WeakKeyDictionary()
         self._grid1 = fibonacci_sphere(options.grid_points, hemisphere=True)
         self._grid2 = fibonacci_sphere(2 * options.grid_points)
 
@@ -358,6 +360,19 @@ class HingeAxisProblem:
 
     # ------------------------------------------------------------------ main
     def _prepare(self, trial: Trial) -> _TrialData:
+        """Bias removal, despiking, low-pass and features of a trial, cached while the trial lives.
+
+        Trials are immutable, so :meth:`solve` followed by :meth:`evaluate` (or the analysis built on
+        it) on the same trial prepares it once.
+        """
+        cached = self._prepared.get(trial)
+        if cached is not None:
+            return cached
+        data = self._prepare_uncached(trial)
+        self._prepared[trial] = data
+        return data
+
+    def _prepare_uncached(self, trial: Trial) -> _TrialData:
         opts = self.options
         bias1, bias2, bias_source, rest_s = self._biases(trial)
         gyr1 = trial.gyr1 if bias1 is None else trial.gyr1 - bias1
