@@ -40,7 +40,7 @@ from analysis.report_plots import (
     rest_runs,
     signals_figure,
 )
-from estimation import AxisEstimate, HingeAxisProblem, Trial
+from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
 from estimation.exceptions import HingeAxisError
 from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import detect_rest
@@ -551,7 +551,7 @@ def build_report(
                                     or n_bootstrap < 1):  # fmt: skip
         raise HingeAxisError(f"n_bootstrap must be a positive integer or None; got {n_bootstrap!r}")
     step = _Steps()
-    problem = problem or HingeAxisProblem()
+    problem = problem or HingeAxisProblem(EstimationOptions(crosscheck=True))
     if estimate is None:
         estimate = problem.solve(trial)
         step(f"solved: {estimate.identifiability}")

@@ -289,7 +289,35 @@ def _estimate(c: _Cells) -> str:
             _row("cost", c.num(f"{e}/alternative/cost")),
         ]
         alternative = f"<h3>The other sign pairing (fits about as well)</h3>{_table(alt)}"
-    return f'<section id="estimate"><h2>2. Estimate</h2>{_table(rows)}{alternative}</section>'
+    checks = _crosscheck_rows(c, e)
+    return f'<section id="estimate"><h2>2. Estimate</h2>{_table(rows)}{alternative}{checks}</section>'
+
+
+def _crosscheck_rows(c: _Cells, e: str) -> str:
+    """The orientation-based cross-check and the hinge-quality figures, when the estimate holds them."""
+    parts = []
+    if c.get(f"{e}/crosscheck") is not None:
+        x = f"{e}/crosscheck"
+        rows = [
+            _row("result", c.text(f"{x}/message")),
+            _row("agrees with the estimate", c.mark(f"{x}/agrees")),
+            _row("angle to the estimate, j1", c.num(f"{x}/j1_angle_deg"), "deg"),
+            _row("angle to the estimate, j2", c.num(f"{x}/j2_angle_deg"), "deg"),
+            _row("combined std, j1", c.num(f"{x}/j1_combined_std_deg"), "deg (estimate and cross-check)"),
+            _row("combined std, j2", c.num(f"{x}/j2_combined_std_deg"), "deg"),
+        ]
+        parts.append(f"<h3>Independent cross-check from 6D orientations (VQF)</h3>{_table(rows)}")
+    if c.get(f"{e}/hinge_quality") is not None:
+        q = f"{e}/hinge_quality"
+        rows = [
+            _row("verdict", c.text(f"{q}/message")),
+            _row("relative rotation off the axis", c.num(f"{q}/off_axis_percent"), "%"),
+            _row("off-axis rate (RMS)", c.num(f"{q}/off_axis_rms_rad_s"), "rad/s"),
+            _row("gyroscope residual / noise", c.num(f"{q}/gyr_residual_ratio"), "about 1 for a hinge"),
+            _row("accelerometer residual / noise", c.num(f"{q}/acc_residual_ratio"), "slow samples"),
+        ]
+        parts.append(f"<h3>How hinge-like is this joint?</h3>{_table(rows)}")
+    return "".join(parts)
 
 
 def _truth(c: _Cells) -> str:

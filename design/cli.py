@@ -295,6 +295,10 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="do not estimate and remove the gyroscope biases from the rest phases",
     )  # fmt: skip
     est.add_argument(
+        "--no-crosscheck", action="store_true",
+        help="skip the orientation-based cross-check and the hinge-quality figures (faster)",
+    )  # fmt: skip
+    est.add_argument(
         "--gyr-noise-rad-s", type=positive_float, metavar="F",
         help=f"gyroscope noise std per sample and axis, rad/s ({_DEFAULT_NOISE.gyr_noise_rad_s:g})",
     )  # fmt: skip
@@ -429,6 +433,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         remove_gyro_bias=not args.no_bias_removal,
         robust_loss=args.robust_loss,
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
+        crosscheck=not getattr(args, "no_crosscheck", False),
     )
 
 

@@ -1,5 +1,6 @@
 """hingeaxis estimation: the trial data model, file formats and the hinge-axis solver."""
 
+from estimation.crosscheck import CrossCheck, CrossCheckOptions, OrientationOptions, orientation_crosscheck
 from estimation.exceptions import (
     ExcitationWarning,
     HingeAxisError,
@@ -23,6 +24,7 @@ from estimation.formats import (
     write_trial,
     write_truth,
 )
+from estimation.hinge_quality import HingeQuality, HingeQualityOptions, hinge_quality
 from estimation.noise import NoiseModel
 from estimation.options import EstimationOptions
 from estimation.preprocessing import RestDetectionOptions
@@ -37,6 +39,11 @@ __all__ = [
     "UNIQUE",
     "UP_TO_SIGN",
     "AxisEstimate",
+    "CrossCheck",
+    "CrossCheckOptions",
+    "HingeQuality",
+    "HingeQualityOptions",
+    "OrientationOptions",
     "EstimationOptions",
     "Evidence",
     "ExcitationWarning",
@@ -53,7 +60,9 @@ __all__ = [
     "TrialError",
     "TrialFormatError",
     "UnitError",
+    "hinge_quality",
     "identify",
+    "orientation_crosscheck",
     "read_csv",
     "read_npz",
     "read_trial",

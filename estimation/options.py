@@ -88,6 +88,10 @@ class EstimationOptions:
     grid_points : int, default 400
         Points on the j1 hemisphere of the global grid search (j2 gets twice as many on the sphere); run
         when the lifted system is rank deficient.
+    crosscheck : bool, default False
+        Also compute the independent orientation-based cross-check and the hinge-quality figures
+        (:mod:`estimation.crosscheck`, :mod:`estimation.hinge_quality`; VQF sensor fusion, about
+        0.1-0.6 s per minute of data) and attach them to the estimate. The command line turns it on.
     ipopt_options : mapping, optional
         Extra IPOPT options (e.g. ``{"max_iter": 500}``), merged over the silent defaults of
         :data:`estimation.nlp.DEFAULT_IPOPT_OPTIONS`.
@@ -113,6 +117,7 @@ class EstimationOptions:
     sign_threshold: float = 25.0
     sign_z_threshold: float = 5.0
     grid_points: int = 400
+    crosscheck: bool = False
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -133,7 +138,13 @@ class EstimationOptions:
                 raise OptionsError(
                     f"{owner}.lowpass_hz must be 'auto', None or a cutoff in Hz > 0; got {self.lowpass_hz!r}"
                 )
-        for name in ("use_gyroscope", "use_accelerometer", "remove_gyro_bias", "estimate_model_error"):
+        for name in (
+            "use_gyroscope",
+            "use_accelerometer",
+            "remove_gyro_bias",
+            "estimate_model_error",
+            "crosscheck",
+        ):
             if not isinstance(getattr(self, name), bool):
                 raise OptionsError(f"{owner}.{name} must be True or False; got {getattr(self, name)!r}")
         if not (self.use_gyroscope or self.use_accelerometer):

@@ -28,9 +28,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from estimation.crosscheck import orientation_crosscheck
 from estimation.exceptions import HingeAxisError, SolverError
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.geometry import axis_angle_deg, vector_angle_deg
+from estimation.hinge_quality import hinge_quality
 from estimation.information import TangentInformation, tangent_information
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
@@ -673,6 +675,14 @@ class HingeAxisProblem:
             logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
         if verdict == NOT_IDENTIFIABLE:
             logger.warning("hinge axes not identifiable: %s", reasons[0])
+        crosscheck, quality = None, None
+        if opts.crosscheck:
+            std1, std2 = (None, None) if stds is None else stds
+            biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
+            crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
+            quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
+            if crosscheck.available and crosscheck.agrees is False:
+                logger.warning("orientation cross-check disagrees: %s", crosscheck.message)
         return AxisEstimate(
             j1=j1,
             j2=j2,
@@ -701,6 +711,8 @@ class HingeAxisProblem:
             gyr_model_error=data.noise.gyr_relative_error,
             n_samples=trial.n_samples,
             n_samples_used=n,
+            crosscheck=crosscheck,
+            hinge_quality=quality,
             solver_stats=best.stats,
         )
 

@@ -95,6 +95,13 @@ class AxisEstimate:
         Samples with non-zero weight in the final objective.
     solver_stats : dict
         CasADi's statistics of the final IPOPT solve.
+    crosscheck : CrossCheck or None
+        The independent orientation-based estimate and whether it agrees
+        (:func:`estimation.crosscheck.orientation_crosscheck`); None unless
+        ``EstimationOptions(crosscheck=True)``.
+    hinge_quality : HingeQuality or None
+        How hinge-like the joint behaves (:func:`estimation.hinge_quality.hinge_quality`); None unless
+        ``EstimationOptions(crosscheck=True)``.
     """
 
     j1: np.ndarray
@@ -125,6 +132,8 @@ class AxisEstimate:
     n_samples: int
     n_samples_used: int
     solver_stats: dict = dataclasses.field(repr=False)
+    crosscheck: Any = None
+    hinge_quality: Any = None
 
     def summary(self) -> str:
         """A short human-readable report."""
@@ -166,6 +175,10 @@ class AxisEstimate:
             )
         else:
             lines.append("  Gyroscope bias: none removed")
+        if self.crosscheck is not None:
+            lines.append(f"  Cross-check (6D orientations): {self.crosscheck.message}")
+        if self.hinge_quality is not None:
+            lines.append(f"  Hinge quality: {self.hinge_quality.message}")
         filtered = "off" if self.lowpass_hz is None else f"{self.lowpass_hz:.3g} Hz"
         lines.append(f"  Low-pass: {filtered}; relative gyroscope model error {self.gyr_model_error:.3g}")
         lines.append(
@@ -209,4 +222,6 @@ class AxisEstimate:
             "n_samples": self.n_samples,
             "n_samples_used": self.n_samples_used,
             "solver_stats": stats,
+            "crosscheck": None if self.crosscheck is None else self.crosscheck.to_dict(),
+            "hinge_quality": None if self.hinge_quality is None else self.hinge_quality.to_dict(),
         }
