@@ -1,5 +1,6 @@
 """hingeaxis design: the simulator, motion primitives, calibration protocols and the CLI."""
 
+from design.joints import ApproximateHinge, HingeJoint, JointTruth, fit_hinge_axis
 from design.motions import (
     JOINT_AXIS_SEGMENT,
     MOTIONS,
@@ -15,6 +16,7 @@ from design.motions import (
     static_poses,
     vertical_plane,
 )
+from design.mounting import MOUNT_PRESETS, MountModel, TranslationModel, WobbleModel, mount_preset
 from design.primitives import (
     AxisTilt,
     JointNames,
@@ -44,6 +46,15 @@ from design.simulator import (
 __all__ = [
     "JOINT_AXIS_SEGMENT",
     "MOTIONS",
+    "MOUNT_PRESETS",
+    "ApproximateHinge",
+    "HingeJoint",
+    "JointTruth",
+    "MountModel",
+    "TranslationModel",
+    "WobbleModel",
+    "fit_hinge_axis",
+    "mount_preset",
     "AxisTilt",
     "JointNames",
     "Limits",

@@ -1,5 +1,9 @@
 """Simulate two 6D IMUs on a hinge joint: mounting, sensor model, exact forward model, truth.
 
+Non-rigid mounts (``mount="foam"``, ``"skin"``, :class:`~design.mounting.MountModel`) and
+approximate hinges (:class:`~design.joints.ApproximateHinge`) go through
+:func:`design.realism.realistic_forward_model`; the defaults keep the rigid model below.
+
 Frames: world (z up, gravity ``g_w = [0, 0, -9.81]`` m/s^2), segment i (see
 :mod:`design.trajectory`) and sensor i. ``Mounting.rotation = M_i`` maps sensor-i to segment-i
 coordinates and ``Mounting.lever_arm_m = r_i`` is the sensor position relative to the joint centre
@@ -24,7 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from design.joints import ApproximateHinge, HingeJoint, JointTruth, check_joint
 from design.motions import Motion, make_motion
+from design.mounting import MountSpec, resolve_mounts
+from design.realism import MountTruth, realistic_forward_model
 from estimation.exceptions import OptionsError, UnitError
 from estimation.geometry import random_rotation
 from estimation.trial import (
@@ -402,6 +409,12 @@ class GroundTruth:
     sensor : SensorModel
         The sensor model actually applied (error-free if ``noise_free``).
     noise_free : bool
+    mount1, mount2 : MountTruth or None
+        How each sensor moved relative to its segment (:mod:`design.realism`); None for a rigid
+        mount. ``j1``, ``j2``, ``o1``, ``o2`` refer to the nominal mounting (the mount at rest).
+    joint : JointTruth or None
+        The best-fit hinge of a non-hinge joint (:class:`design.joints.ApproximateHinge`) and the
+        deviation from it; None for an exact hinge. ``j1``, ``j2`` are then the best-fit axes.
     """
 
     j1: np.ndarray
@@ -426,6 +439,9 @@ class GroundTruth:
     rest_s: float
     sensor: SensorModel
     noise_free: bool
+    mount1: MountTruth | None = None
+    mount2: MountTruth | None = None
+    joint: JointTruth | None = None
 
     @property
     def joint_angle_rad(self) -> np.ndarray:
@@ -463,8 +479,12 @@ class GroundTruth:
         return np.flatnonzero(self.saturated1 | self.saturated2)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (the sidecar of a simulated trial file)."""
-        return {
+        """JSON-ready summary (the sidecar of a simulated trial file).
+
+        The keys ``mount1``, ``mount2`` and ``joint`` appear only for a non-rigid mount or a
+        non-hinge joint, so a rigid hinge gives the same sidecar as before they existed.
+        """
+        out = {
             "j1": self.j1.tolist(),
             "j2": self.j2.tolist(),
             "joint_axis_segment": self.joint_axis_segment.tolist(),
@@ -486,6 +506,11 @@ class GroundTruth:
             "acc2_bias_m_s2": self.acc2_bias_m_s2.tolist(),
             "n_saturated_rows": int(self.saturated_rows.size),
         }
+        for key in ("mount1", "mount2", "joint"):
+            value = getattr(self, key)
+            if value is not None:
+                out[key] = value.to_dict()
+        return out
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -540,6 +565,8 @@ def simulate(
     sensor: SensorModel | None = None,
     seed: int = 0,
     noise_free: bool = False,
+    mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
+    joint: HingeJoint | ApproximateHinge | None = None,
 ) -> Simulation:
     """Simulate both IMUs during a motion.
 
@@ -558,10 +585,23 @@ def simulate(
         share mountings and motion. The same seed gives identical output.
     noise_free : bool, default False
         Apply ``sensor.without_errors()``: no noise and no bias (saturation still applies).
+    mount : str, MountModel or pair of them, default "rigid"
+        How the sensors are attached (:mod:`design.mounting`): ``"rigid"``, ``"foam"``, ``"skin"``
+        or a :class:`~design.mounting.MountModel`, for both sensors, or a pair (IMU 1, IMU 2). Its
+        randomness comes from two further children of the seed (spawned after the four above, so a
+        rigid run and the rigid sensor of a mixed run keep their mountings, biases and noise).
+    joint : HingeJoint or ApproximateHinge, optional
+        The joint model (:mod:`design.joints`); an exact hinge by default. For an approximate hinge
+        the truth axes are the best-fit hinge of the relative orientation over the moving part.
 
     Returns
     -------
     Simulation
+
+    Notes
+    -----
+    With a rigid mount on both sensors and an exact hinge (the defaults) the output is that of
+    :func:`forward_model` plus the sensor errors, bit for bit as before mounts and joints existed.
     """
     if not isinstance(motion, Motion):
         raise OptionsError(
@@ -572,9 +612,12 @@ def simulate(
         raise OptionsError(f"sensor must be a SensorModel; got {type(sensor).__name__}")
     if noise_free:
         sensor = sensor.without_errors()
-    rng_m1, rng_m2, rng_bias, rng_noise = (
-        np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(4)
-    )
+    mounts = resolve_mounts(mount)
+    joint = check_joint(joint)
+    # Children 0-3 are the original streams; 4 and 5 (mount 1, mount 2) were added after them,
+    # which leaves 0-3 unchanged (SeedSequence children depend only on the seed and their index).
+    children = np.random.SeedSequence(seed).spawn(6)
+    rng_m1, rng_m2, rng_bias, rng_noise = (np.random.default_rng(child) for child in children[:4])
     if mounting1 is None:
         mounting1 = random_mounting(rng_m1, segment=1)
     if mounting2 is None:
@@ -583,7 +626,19 @@ def simulate(
     rate = sensor.sampling_rate_hz
     n = int(round(motion.total_duration_s * rate)) + 1
     time_s = np.arange(n, dtype=np.float64) / rate
-    clean = forward_model(motion, time_s, mounting1, mounting2)
+    mount_truths: tuple[MountTruth | None, MountTruth | None] = (None, None)
+    joint_truth = None
+    if mounts[0].is_rigid and mounts[1].is_rigid and isinstance(joint, HingeJoint):
+        clean = forward_model(motion, time_s, mounting1, mounting2)
+        axis1 = axis2 = motion.joint_axis
+    else:
+        signals, mount_truths, joint_truth = realistic_forward_model(
+            motion, time_s, (mounting1, mounting2), mounts, joint, (children[4], children[5]), rate
+        )
+        clean = CleanSignals(**signals)
+        axis1 = axis2 = motion.joint_axis
+        if joint_truth is not None:
+            axis1, axis2 = joint_truth.axis_segment1, joint_truth.axis_segment2
 
     bias_draw = rng_bias.standard_normal((4, 3))
     biases = {
@@ -604,10 +659,9 @@ def simulate(
         measured[name], clipped = _saturate(signal, limits[kind])
         saturated[i] |= clipped
 
-    joint_axis = motion.joint_axis
     truth = GroundTruth(
-        j1=_readonly(mounting1.axis_in_sensor(joint_axis)),
-        j2=_readonly(mounting2.axis_in_sensor(joint_axis)),
+        j1=_readonly(mounting1.axis_in_sensor(axis1)),
+        j2=_readonly(mounting2.axis_in_sensor(axis2)),
         joint_axis_segment=motion.joint_axis,
         mounting1=mounting1,
         mounting2=mounting2,
@@ -628,21 +682,29 @@ def simulate(
         rest_s=float(motion.rest_s),
         sensor=sensor,
         noise_free=bool(noise_free),
+        mount1=mount_truths[0],
+        mount2=mount_truths[1],
+        joint=joint_truth,
     )
     if truth.saturated_rows.size:
         logger.info("%s: %d of %d rows saturated", motion.name, truth.saturated_rows.size, n)
+    metadata: dict[str, Any] = {
+        "source": "hingeaxis simulator",
+        "motion": motion.name,
+        "seed": int(seed),
+        "noise_free": bool(noise_free),
+    }
+    if not (mounts[0].is_rigid and mounts[1].is_rigid):
+        metadata["mount1"], metadata["mount2"] = mounts[0].name, mounts[1].name
+    if not isinstance(joint, HingeJoint):
+        metadata["joint"] = joint.name
     trial = Trial(
         acc1=measured["acc1"],
         gyr1=measured["gyr1"],
         acc2=measured["acc2"],
         gyr2=measured["gyr2"],
         sampling_rate_hz=rate,
-        metadata={
-            "source": "hingeaxis simulator",
-            "motion": motion.name,
-            "seed": int(seed),
-            "noise_free": bool(noise_free),
-        },
+        metadata=metadata,
         check_units=_units_plausible(measured),
     )
     logger.debug("simulated %r: %d samples at %g Hz, seed %d", motion, n, rate, seed)
@@ -657,6 +719,8 @@ def simulate_named(
     rest_s: float | None = None,
     noise_free: bool = False,
     sensor: SensorModel | None = None,
+    mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
+    joint: HingeJoint | ApproximateHinge | None = None,
 ) -> Simulation:
     """Simulate a named motion (see :func:`design.motions.list_motions`).
 
@@ -671,6 +735,11 @@ def simulate_named(
         Moving part and rest in s; the motion's defaults when omitted.
     noise_free : bool, default False
     sensor : SensorModel, optional
+    mount : str, MountModel or pair of them, default "rigid"
+        ``"rigid"``, ``"foam"``, ``"skin"`` or a :class:`~design.mounting.MountModel` (see
+        :func:`simulate`).
+    joint : HingeJoint or ApproximateHinge, optional
+        The joint model; an exact hinge by default.
     """
     motion = make_motion(name, duration_s=duration_s, rest_s=rest_s, seed=seed)
-    return simulate(motion, sensor=sensor, seed=seed, noise_free=noise_free)
+    return simulate(motion, sensor=sensor, seed=seed, noise_free=noise_free, mount=mount, joint=joint)
