@@ -43,6 +43,7 @@ from design.cli_support import (
     positive_int,
     write_json,
 )
+from design.joints import ApproximateHinge
 from design.motions import list_motions
 from design.simulator import SensorModel, simulate_named
 from estimation import (
@@ -235,6 +236,15 @@ def _add_simulate_parser(commands: argparse._SubParsersAction, verbosity: argpar
     p.add_argument("--duration-s", type=finite_float, metavar="T", help="moving part, s (motion default)")
     p.add_argument("--rest-s", type=finite_float, metavar="T", help="rest before and after, s (default 10)")
     p.add_argument("--noise-free", action="store_true", help="ideal sensors: no noise, no bias")
+    p.add_argument(
+        "--mount", choices=("rigid", "foam", "skin"), default="rigid",
+        help="sensor mounting: rigid, foam (wobbling soft mount) or skin (soft-tissue artefact); rigid",
+    )  # fmt: skip
+    p.add_argument(
+        "--approximate-hinge", action="store_true",
+        help="a joint that is only approximately a hinge (axial rotation and ab/adduction coupled to "
+        "flexion, as in a knee); the truth is the best-fit hinge axis",
+    )  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace existing files")
     p.set_defaults(run=_run_simulate)
 
@@ -407,6 +417,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
         rest_s=args.rest_s,
         noise_free=args.noise_free,
         sensor=sensor,
+        mount=args.mount,
+        joint=ApproximateHinge() if args.approximate_hinge else None,
     )
     trial, truth = simulation.trial, simulation.truth
     written = write_trial(trial, args.out, overwrite=args.overwrite)
