@@ -146,6 +146,16 @@ class IdentifiabilityReport:
     findings: tuple[Finding, ...]
 
     @property
+    def jacobian_singular_values(self) -> np.ndarray:
+        """Singular values of the weighted residual Jacobian on the tangent space, rad^-1, descending.
+
+        The square roots of the information eigenvalues (``F = J'WJ`` for generic motion): four
+        positive values mean the axes are locally identifiable.
+        """
+        evals = np.asarray(self.estimate.evidence.fisher_eigenvalues)
+        return np.sqrt(np.clip(evals, 0.0, None))[::-1]
+
+    @property
     def advice(self) -> tuple[str, ...]:
         """The advice of every finding that needs action."""
         return tuple(f.advice for f in self.findings if f.advice)
@@ -159,6 +169,13 @@ class IdentifiabilityReport:
         }[self.verdict]
         lines = [f"Identifiability: {words}"]
         lines.extend(f"  - {reason}" for reason in self.estimate.reasons)
+        ev = self.estimate.evidence
+        lines.append(
+            f"Rank conditions: tangent Jacobian singular values "
+            f"{np.array2string(self.jacobian_singular_values, precision=3)} rad^-1 (information rank "
+            f"{ev.information_rank} of 4); lifted gyroscope system rank {ev.lifted_rank} of 10; slow-sample "
+            f"accelerometer matrix rank {self.content.acc_rank} of 6 (R2 needs 5)"
+        )
         lines.append("Findings:")
         for f in self.findings:
             lines.append(f"  [{'ok' if f.ok else '!!'}] {f.message}")
@@ -174,6 +191,7 @@ class IdentifiabilityReport:
             "evidence": self.estimate.evidence.to_dict(),
             "content": self.content.to_dict(),
             "findings": [f.to_dict() for f in self.findings],
+            "jacobian_singular_values": self.jacobian_singular_values.tolist(),
             "advice": list(self.advice),
         }
 
