@@ -1,5 +1,17 @@
 """hingeaxis design: the simulator, motion primitives, calibration protocols and the CLI."""
 
+from design.checking import CheckResult, MissingExcitation, check_trial
+from design.designer import (
+    Candidate,
+    DesignSettings,
+    Prediction,
+    Proposal,
+    RemovalCheck,
+    is_minimal,
+    predict,
+    propose,
+)
+from design.evaluation import Evaluation, evaluate
 from design.joints import ApproximateHinge, HingeJoint, JointTruth, fit_hinge_axis
 from design.motions import (
     JOINT_AXIS_SEGMENT,
@@ -44,6 +56,19 @@ from design.simulator import (
 )
 
 __all__ = [
+    "Candidate",
+    "CheckResult",
+    "DesignSettings",
+    "Evaluation",
+    "MissingExcitation",
+    "Prediction",
+    "Proposal",
+    "RemovalCheck",
+    "check_trial",
+    "evaluate",
+    "is_minimal",
+    "predict",
+    "propose",
     "JOINT_AXIS_SEGMENT",
     "MOTIONS",
     "MOUNT_PRESETS",

@@ -29,6 +29,7 @@ from typing import NoReturn
 import numpy as np
 
 from analysis.report import HTML_NAME, JSON_NAME, write_report
+from design import cli_design
 from design.cli_support import (
     compare_with_truth,
     ensure_writable,
@@ -199,8 +200,12 @@ def build_parser() -> argparse.ArgumentParser:
             "  hingeaxis simulate --list\n"
             "  hingeaxis simulate sequential_tilted --out knee.csv\n"
             "  hingeaxis solve knee.csv --json knee.estimate.json\n"
-            "  hingeaxis report knee.csv --out knee_report\n\n"
-            "exit codes: 0 success, 1 solver failure, 2 usage or input error"
+            "  hingeaxis report knee.csv --out knee_report\n"
+            "  hingeaxis design --target-deg 1 --out protocol_dir\n"
+            "  hingeaxis simulate --protocol protocol_dir/protocol.json --seed 3 --out take.csv\n"
+            "  hingeaxis check take.csv --protocol protocol_dir/protocol.json\n\n"
+            "exit codes: 0 success, 1 solver failure, 2 usage or input error, 3 (check) excitation\n"
+            "insufficient or (design) target not met"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -214,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_parser(commands, verbosity)
     _add_report_parser(commands, verbosity)
     _add_demo_parser(commands, verbosity)
+    cli_design.add_commands(commands, parents=[verbosity])
     return parser
 
 
@@ -246,6 +252,7 @@ def _add_simulate_parser(commands: argparse._SubParsersAction, verbosity: argpar
         "flexion, as in a knee); the truth is the best-fit hinge axis",
     )  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace existing files")
+    cli_design.add_simulate_protocol_argument(p)
     p.set_defaults(run=_run_simulate)
 
 
@@ -393,6 +400,8 @@ def _sensor_words(sensor: SensorModel, noise_free: bool) -> str:
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
+    if args.protocol is not None:
+        return cli_design.simulate_protocol(args)
     if args.list:
         if args.motion is not None or args.out is not None:
             raise UsageError("simulate --list takes no MOTION and no --out")
@@ -642,7 +651,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version print and exit 0
         return exc.code if isinstance(exc.code, int) else EXIT_OK
     if args.command is None:
-        _error(f"a command is required: simulate, solve, report or demo (see '{PROG} --help')")
+        _error(f"a command is required: simulate, solve, report, demo, design or check (see '{PROG} --help')")
         return EXIT_USAGE
     run: Callable[[argparse.Namespace], int] = args.run
     with _library_logging(args.verbose + args.verbose_sub), _library_warnings():

@@ -33,7 +33,12 @@ from estimation.exceptions import HingeAxisError, SolverError
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.geometry import axis_angle_deg, vector_angle_deg
 from estimation.hinge_quality import hinge_quality
-from estimation.information import TangentInformation, tangent_information
+from estimation.information import (
+    TangentInformation,
+    geodesic_step,
+    objective_derivatives,
+    tangent_information,
+)
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
 from estimation.nlp import AxisNLP, NLPSolution
@@ -186,6 +191,34 @@ class AxisEvaluation:
     gyr1_bias_rad_s: np.ndarray | None
     gyr2_bias_rad_s: np.ndarray | None
     sampling_rate_hz: float
+
+
+def _profile_relaxation(
+    moments: Moments, offset_m_s2: float, iterations: int = 3, max_step_rad: float = 0.2
+) -> Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Newton steps on the moment-form objective with one tangent direction held fixed.
+
+    Returns ``relax(j1, j2, heading)``, which re-minimises (j1, j2) in the tangent directions
+    orthogonal to ``heading`` (an R^6 direction), for profile probes along curved valleys.
+    """
+
+    def relax(j1: np.ndarray, j2: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        for _ in range(iterations):
+            gradient, hessian, basis = objective_derivatives(moments, j1, j2, offset_m_s2)
+            v = basis.T @ heading
+            norm = float(np.linalg.norm(v))
+            if norm == 0.0:
+                break
+            v /= norm
+            projector = np.eye(4) - np.outer(v, v)
+            step = -np.linalg.pinv(projector @ hessian @ projector, rcond=1e-10) @ (projector @ gradient)
+            size = float(np.linalg.norm(step))
+            if not np.isfinite(size) or size < 1e-12:
+                break
+            j1, j2 = geodesic_step(j1, j2, basis, step / size, min(size, max_step_rad))
+        return j1, j2
+
+    return relax
 
 
 def _robust_weights(normalised: np.ndarray, loss: str, scale: float) -> np.ndarray:
@@ -642,7 +675,9 @@ class HingeAxisProblem:
         info = tangent_information(
             moments, j1, j2, offset_m_s2=sign * best.offset_m_s2, offset_free=offset_free
         )
-        rises, ratios = probe_flatness(exact_cost, j1, j2, info)
+        offset = sign * best.offset_m_s2
+        relax = _profile_relaxation(moments, offset)
+        rises, ratios = probe_flatness(exact_cost, j1, j2, info, relax=relax)
         sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
         verdict, evidence, reasons = decide(
             info,

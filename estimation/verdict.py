@@ -43,6 +43,7 @@ def probe_flatness(
     info: TangentInformation,
     *,
     angle_deg: float = PROBE_ANGLE_DEG,
+    relax: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Global check of the local curvature along each eigen-direction of the information.
 
@@ -51,7 +52,9 @@ def probe_flatness(
     any slope) with the increase the local information predicts, ``lambda * angle^2``. A genuinely
     curved direction gives a ratio near one (or far above where the cost grows faster than
     quadratically, as at the gyroscope constraint's kink); the valley of a non-identifiable motion,
-    whose local curvature is only noise, gives a ratio near zero.
+    whose local curvature is only noise, gives a ratio near zero. With ``relax(j1, j2, direction6)``,
+    each probe point is first re-minimised in the directions orthogonal to its step (a profile along
+    the direction), so a curved valley, which a straight step leaves, is followed and found flat.
 
     Returns
     -------
@@ -66,9 +69,15 @@ def probe_flatness(
     ratios = np.full(4, np.inf)
     for k in range(4):
         direction = info.eigenvectors[:, k]
-        both = [
-            exact_cost(*geodesic_step(j1, j2, info.basis, sign * direction, angle)) for sign in (1.0, -1.0)
-        ]
+        both = []
+        for sign in (1.0, -1.0):
+            point = geodesic_step(j1, j2, info.basis, sign * direction, angle)
+            cost = exact_cost(*point)
+            if relax is not None:
+                ahead = geodesic_step(j1, j2, info.basis, sign * direction, angle * 1.001)
+                heading = np.concatenate([ahead[0] - point[0], ahead[1] - point[1]])
+                cost = min(cost, exact_cost(*relax(point[0], point[1], heading)))
+            both.append(cost)
         rises[k] = 0.5 * (both[0] + both[1]) - base
         lam = float(info.eigenvalues[k])
         if lam > 0.0:
@@ -172,7 +181,9 @@ def decide(
     1. not identifiable if the information matrix has rank below 4 (``rank_rtol``), a direction is
        flat under the global probe (:func:`probe_flatness`: the exact cost rises by less than
        ``FLAT_RISE``, or by less than ``FLAT_RATIO`` of the local prediction while staying within
-       ``FLAT_FLUCTUATIONS`` chi-square fluctuations ``sqrt(2 N)``), or the least-informed direction's
+       ``FLAT_FLUCTUATIONS`` chi-square fluctuations ``sqrt(2 N)``; each probe point is re-minimised
+       in the other directions first, so curved valleys such as the cone of simultaneous motion at
+       a constant rate ratio are followed), or the least-informed direction's
        standard deviation exceeds ``max_std_deg`` (R1, R4 with a constant rate ratio: a flat valley of
        the cost);
     2. up to sign unless the other pairing costs at least ``sign_threshold`` more (chi-square units,

@@ -439,3 +439,23 @@ def test_accelerometer_offset_follows_the_global_sign(problem):
     assert hinted[0].acc_offset_m_s2 == pytest.approx(-hinted[1].acc_offset_m_s2, abs=1e-9)
     evaluation = problem.evaluate(sim.trial, hinted[1].j1, hinted[1].j2)
     assert evaluation.acc_offset_m_s2 == pytest.approx(hinted[1].acc_offset_m_s2, abs=1e-4)
+
+
+def test_simultaneous_motion_at_a_constant_rate_ratio_is_not_claimed_unique():
+    """THEORY R4: a constant |w1|/|w2| leaves a cone of equally good axes (gyroscope only)."""
+    from design.motions import _random_sum, _rate_scale, _rot, _window
+    from design.trajectory import E_X, E_Z, Motion, RotationProduct
+
+    rng = np.random.default_rng(1)
+    window = _window(10.0, 40.0, 2.0)
+    swing = window * _random_sum(rng, 2, (0.1, 0.3), 10.0)
+    scale = _rate_scale([swing], 1.0, 10.0, 50.0)
+    base = _rot(E_Z, rng.uniform(-np.pi, np.pi)) @ _rot(E_X, -np.pi / 2.0)
+    motion = Motion(
+        name="constant_ratio", description="both segments swing with |w1|/|w2| fixed",
+        rotation=RotationProduct(axes=(E_Z,), angles=(scale * swing,), base=base),
+        joint_angle=0.5 * scale * swing + 1.0, duration_s=40.0, rest_s=10.0, parameters={},
+    )
+    sim = simulate(motion, sensor=SensorModel(), seed=1)
+    est = identify(sim.trial, EstimationOptions(use_accelerometer=False))
+    assert est.identifiability == "not_identifiable"

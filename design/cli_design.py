@@ -1,0 +1,505 @@
+"""Command-line commands of the protocol designer: ``design``, ``check`` and ``simulate --protocol``.
+
+Examples::
+
+    hingeaxis design --target-deg 1 --segment-names "upper arm" "forearm" --joint-name elbow --out elbow
+    hingeaxis simulate --protocol elbow/protocol.json --seed 3 --out elbow/trial.csv
+    hingeaxis check elbow/trial.csv --protocol elbow/protocol.json
+
+Exit codes: 0 success (design: the target is met; check: the excitation is sufficient), 1 solver
+failure, 2 usage or input error (one line ``hingeaxis: error: ...`` on stderr, no traceback), 3 the
+request is not met (design: the target cannot be met within the limits, the best achievable protocol
+is written anyway; check: the recording lacks excitation, the primitives to add are printed).
+
+Wiring into :mod:`design.cli` (the handlers catch their own errors, so they also work alone)::
+
+    from design import cli_design
+    # build_parser(), after the other commands:
+    cli_design.add_commands(commands, parents=[verbosity])
+    # _add_simulate_parser(), before p.set_defaults(...):
+    cli_design.add_simulate_protocol_argument(p)
+    # _run_simulate(), first line:
+    if args.protocol is not None:
+        return cli_design.simulate_protocol(args)
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import functools
+import html
+import io
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from design.checking import check_trial
+from design.cli_support import (
+    ensure_writable,
+    format_vector,
+    non_negative_int,
+    one_line,
+    parse_column_map,
+    positive_float,
+    positive_int,
+    write_json,
+)
+from design.designer import Proposal, propose
+from design.evaluation import Evaluation, evaluate
+from design.primitives import JointNames, Limits
+from design.protocol import Protocol, plot_protocol
+from design.simulator import SensorModel, random_mounting, simulate
+from estimation import (
+    EstimationOptions,
+    HingeAxisError,
+    HingeAxisProblem,
+    NoiseModel,
+    SolverError,
+    read_trial,
+    truth_path,
+    write_trial,
+    write_truth,
+)
+from estimation.formats import SUPPORTED_SUFFIXES
+
+__all__ = [
+    "CHECK_INSUFFICIENT",
+    "DESIGN_FILES",
+    "DESIGN_NOT_MET",
+    "add_commands",
+    "add_simulate_protocol_argument",
+    "design_page_html",
+    "run_check",
+    "run_design",
+    "simulate_protocol",
+]
+
+PROG = "hingeaxis"
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+#: Exit code of ``design`` when the target cannot be met, and of ``check`` when excitation is missing.
+DESIGN_NOT_MET = CHECK_INSUFFICIENT = 3
+
+#: Files ``design`` writes into its output directory (``evaluation.json`` only with trials > 0).
+DESIGN_FILES = ("protocol.json", "instructions.md", "protocol.html", "design.json", "evaluation.json")
+
+_GYR_UNITS = ("rad/s", "deg/s")
+_ACC_UNITS = ("m/s^2", "g")
+_TIME_UNITS = ("s", "ms")
+
+
+class DesignUsageError(HingeAxisError):
+    """A bad combination of command-line arguments (exit code 2)."""
+
+
+def _say(text: str = "") -> None:
+    """Print to stdout (this module and design.cli are the only ones that print)."""
+    print(text, flush=True)  # noqa: T201
+
+
+def _error(message: str) -> None:
+    print(f"{PROG}: error: {message}", file=sys.stderr)  # noqa: T201
+
+
+def _guarded(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """Turn the library's errors into one line on stderr and an exit code (1 solver, 2 input)."""
+
+    @functools.wraps(handler)
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return handler(args)
+        except SolverError as exc:
+            _error(f"solver failed: {one_line(exc)}")
+            return EXIT_FAILURE
+        except (HingeAxisError, OSError) as exc:
+            _error(one_line(exc))
+            return EXIT_USAGE
+
+    return run
+
+
+def _quantile(text: str) -> float:
+    value = positive_float(text)
+    if value > 1.0:
+        raise argparse.ArgumentTypeError(f"expected a quantile in (0, 1]; got {text!r}")
+    return value
+
+
+# --------------------------------------------------------------------------------------------------
+# parsers
+
+
+def add_commands(
+    subparsers: argparse._SubParsersAction, parents: Sequence[argparse.ArgumentParser] = ()
+) -> None:
+    """Add the ``design`` and ``check`` commands to the ``hingeaxis`` subparsers.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``parser.add_subparsers()`` returned.
+    parents : sequence of ArgumentParser
+        Parents of each command (``design.cli`` passes its ``-v`` parser).
+    """
+    _add_design_parser(subparsers, list(parents))
+    _add_check_parser(subparsers, list(parents))
+
+
+def add_simulate_protocol_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--protocol FILE`` to the ``simulate`` parser (handled by :func:`simulate_protocol`)."""
+    parser.add_argument(
+        "--protocol", type=Path, metavar="JSON",
+        help="simulate one recording of a protocol file (from 'hingeaxis design') instead of a MOTION",
+    )  # fmt: skip
+
+
+def _add_design_parser(commands: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:
+    p = commands.add_parser(
+        "design",
+        parents=parents,
+        help="design the shortest calibration protocol that meets an accuracy target",
+        description=(
+            "Search motion protocols that identify the hinge axes uniquely (THEORY R2-R4 with rest for "
+            "the gyroscope bias) for the shortest one whose predicted Cramer-Rao standard deviation over "
+            "random sensor mountings is within the target, then check it by Monte Carlo. Writes "
+            "DIR/protocol.json, DIR/instructions.md, DIR/protocol.html (instructions, expected signals, "
+            "predicted and simulated accuracy; self-contained), DIR/design.json (every candidate) and "
+            "DIR/evaluation.json. Exit 3 if the target cannot be met (the best achievable protocol is "
+            "written). See docs/design.md."
+        ),
+    )
+    target = p.add_argument_group("target and limits")
+    target.add_argument("--target-deg", type=positive_float, default=1.0, metavar="DEG",
+                        help="largest Cramer-Rao std of each axis, degrees (1)")  # fmt: skip
+    target.add_argument("--max-rate-rad-s", type=positive_float, default=2.0, metavar="W",
+                        help="largest angular rate of either segment, rad/s (2)")  # fmt: skip
+    target.add_argument("--max-acc-m-s2", type=positive_float, default=2.0, metavar="A",
+                        help="largest sensor acceleration at the lever arm, m/s^2 (2)")  # fmt: skip
+    target.add_argument("--lever-arm-m", type=positive_float, default=0.15, metavar="L",
+                        help="sensor distance from the joint of that limit, m (0.15)")  # fmt: skip
+    target.add_argument("--max-duration-s", type=positive_float, default=300.0, metavar="T",
+                        help="longest protocol considered, s (300)")  # fmt: skip
+    target.add_argument("--quantile", type=_quantile, metavar="Q",
+                        help="judge this quantile over the mountings instead of the worst case")  # fmt: skip
+    search = p.add_argument_group("search and evaluation")
+    search.add_argument("--mountings", type=positive_int, default=8, metavar="N",
+                        help="random sensor mountings per prediction (8)")  # fmt: skip
+    search.add_argument("--evaluate-trials", type=non_negative_int, default=100, metavar="N",
+                        help="Monte Carlo trials of the result; 0 skips the evaluation (100)")  # fmt: skip
+    search.add_argument("--seed", type=non_negative_int, default=0, metavar="S",
+                        help="seed of the predictions; the evaluation uses S + 1 (0)")  # fmt: skip
+    search.add_argument("--jobs", type=positive_int, default=1, metavar="N",
+                        help="worker processes for predictions and evaluation (1)")  # fmt: skip
+    words = p.add_argument_group("instructions")
+    words.add_argument("--segment-names", nargs=2, metavar=("SEGMENT1", "SEGMENT2"),
+                       help='names of the two segments, e.g. "upper arm" "forearm"')  # fmt: skip
+    words.add_argument("--joint-name", metavar="NAME", help="name of the joint, e.g. elbow")
+    out = p.add_argument_group("output")
+    out.add_argument("--out", type=Path, metavar="DIR", required=True, help="output directory")
+    out.add_argument("--overwrite", action="store_true", help="replace existing files in DIR")
+    p.set_defaults(run=run_design)
+
+
+def _add_check_parser(commands: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:
+    p = commands.add_parser(
+        "check",
+        parents=parents,
+        help="check whether a recording holds the excitation the hinge axes need",
+        description=(
+            "Solve a trial and say whether its motion identifies the hinge axes (verdict and findings); "
+            "if not, print exactly which motion primitive to add, with an instruction. With --protocol, "
+            "also compare the recording with the protocol it should follow. Exit 0 if sufficient, 3 if "
+            "not, 2 on errors."
+        ),
+    )
+    p.add_argument("file", type=Path, metavar="FILE", help="the trial: NAME.csv or NAME.npz")
+    p.add_argument("--protocol", type=Path, metavar="JSON", help="the protocol file the recording follows")
+    p.add_argument("--target-deg", type=positive_float, metavar="DEG",
+                   help="also require both Cramer-Rao std within this, degrees")  # fmt: skip
+    p.add_argument("--json", type=Path, metavar="OUT", help="write the check result as JSON to OUT")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --json file")
+    data = p.add_argument_group("reading the file (as for 'hingeaxis solve')")
+    data.add_argument("--gyr-unit", choices=_GYR_UNITS, default="rad/s", help="gyroscope unit (rad/s)")
+    data.add_argument("--acc-unit", choices=_ACC_UNITS, default="m/s^2", help="accelerometer unit (m/s^2)")
+    data.add_argument("--time-unit", choices=_TIME_UNITS, default="s", help="unit of the t column (s)")
+    data.add_argument("--sampling-rate-hz", type=positive_float, metavar="F",
+                      help="CSV: sampling rate, Hz (required without a t column; else inferred)")  # fmt: skip
+    data.add_argument("--column-map", metavar="JSON_OR_FILE",
+                      help="CSV: hingeaxis names to the file's, inline JSON or a JSON file")  # fmt: skip
+    data.add_argument("--no-unit-check", action="store_true",
+                      help="skip the checks that reject data looking like deg/s or g")  # fmt: skip
+    est = p.add_argument_group("estimation")
+    est.add_argument("--gyr-noise-rad-s", type=positive_float, metavar="F",
+                     help="gyroscope noise std per sample and axis, rad/s")  # fmt: skip
+    est.add_argument("--acc-noise-m-s2", type=positive_float, metavar="F",
+                     help="accelerometer noise std per sample and axis, m/s^2")  # fmt: skip
+    p.set_defaults(run=run_check)
+
+
+# --------------------------------------------------------------------------------------------------
+# files
+
+
+def _read_protocol(path: Path) -> Protocol:
+    if not path.is_file():
+        raise FileNotFoundError(2, "No such file or directory", str(path))
+    try:
+        return Protocol.from_json(path.read_text(encoding="utf-8"))
+    except HingeAxisError as exc:
+        raise HingeAxisError(f"{path}: {one_line(exc)}") from None
+
+
+def _write_text(path: Path, text: str, overwrite: bool) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with open(path, "w" if overwrite else "x", encoding="utf-8") as handle:
+            handle.write(text)
+    except FileExistsError:
+        raise FileExistsError(f"{path} already exists; pass --overwrite to replace it") from None
+    return path
+
+
+def _figure_png(protocol: Protocol) -> bytes:
+    """The expected signals (:func:`plot_protocol`) as PNG bytes (no window, no global figure)."""
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(9.0, 7.0), layout="constrained")
+    axes = figure.subplots(3, 1, sharex=True)
+    plot_protocol(protocol, ax=list(axes))
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=96)
+    return buffer.getvalue()
+
+
+_CSS = (
+    "body{font-family:system-ui,sans-serif;max-width:60rem;margin:2rem auto;padding:0 1rem;color:#222}"
+    "table{border-collapse:collapse;margin:0.5rem 0}td,th{border:1px solid #ccc;padding:0.2rem 0.5rem;"
+    "text-align:left}pre{background:#f5f5f5;padding:0.6rem;overflow-x:auto}img{max-width:100%}"
+    ".bad{color:#a00}.good{color:#070}"
+)
+
+
+def _std_text(std: tuple[float | None, float | None]) -> str:
+    a, b = std
+    return "n/a" if a is None or b is None else f"j1 {a:.3g} deg, j2 {b:.3g} deg"
+
+
+def design_page_html(
+    proposal: Proposal, evaluation: Evaluation | None = None, png: bytes | None = None
+) -> str:
+    """A self-contained HTML page: the answer, instructions, expected signals, accuracy, candidates.
+
+    Parameters
+    ----------
+    proposal : Proposal
+    evaluation : Evaluation, optional
+        The Monte Carlo check of the proposal.
+    png : bytes, optional
+        The figure; drawn with :func:`plot_protocol` when omitted.
+    """
+    p = proposal.protocol
+    e = html.escape
+    png = _figure_png(p) if png is None else png
+    steps = p.instructions().split("\n")
+    lim = p.limits
+    verdict = "good" if proposal.feasible else "bad"
+    q = proposal.settings.quantile
+    message = proposal.message[:1].upper() + proposal.message[1:]
+    over = "worst case" if q is None else f"{q:g} quantile"
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>Calibration protocol: {e(p.name)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>Calibration protocol for the {e(p.names.joint)} ({p.duration_s:.1f} s)</h1>",
+        f'<p class="{verdict}"><b>{"Meets" if proposal.feasible else "Does not meet"} the target of '
+        f"{proposal.settings.target_deg:g} deg.</b> {e(message)}.</p>",
+        f"<p>Limits: angular rate {lim.max_rate_rad_s:g} rad/s, sensor acceleration {lim.max_acc_m_s2:g} "
+        f"m/s<sup>2</sup> at {lim.lever_arm_m:g} m from the {e(p.names.joint)}.</p>",
+        "<h2>Instructions</h2>",
+        f"<p>{e(steps[0])}</p><ol>",
+        *(f"<li>{e(line.split('. ', 1)[1])}</li>" for line in steps[1:-1]),
+        f"</ol><p>{e(steps[-1])}</p>",
+        "<h2>Expected signals</h2>",
+        f'<img alt="expected angles, rates and accelerations" src="data:image/png;base64,'
+        f'{base64.b64encode(png).decode("ascii")}">',
+        "<h2>Predicted accuracy</h2>",
+        f"<p>Cramer-Rao standard deviation over {proposal.settings.n_mountings} random sensor mountings "
+        f"({over}): {_std_text(proposal.predicted_std_deg)}; verdict unique for "
+        f"{proposal.verdicts.count('unique')} of {len(proposal.verdicts)} mountings.</p>",
+    ]
+    if proposal.minimality:
+        parts.append("<p>Leaving out any one step breaks a requirement:</p><ul>")
+        for c in proposal.minimality:
+            why = "; ".join(c.reasons) or "nothing breaks"
+            parts.append(f"<li>step {c.index + 1} ({e(c.step)}): {e(why)}</li>")
+        parts.append("</ul>")
+    parts.append("<h2>Monte Carlo evaluation</h2>")
+    if evaluation is None:
+        parts.append("<p>Not evaluated.</p>")
+    else:
+        parts.append(f"<pre>{e(evaluation.summary())}</pre>")
+    parts.append("<h2>Candidates tried</h2><pre>")
+    parts.append(e(proposal.summary().split("  candidates:\n", 1)[-1]))
+    parts.append("</pre></body></html>")
+    return "\n".join(parts) + "\n"
+
+
+# --------------------------------------------------------------------------------------------------
+# handlers
+
+
+def _joint_names(args: argparse.Namespace) -> JointNames:
+    default = JointNames()
+    segment1, segment2 = args.segment_names if args.segment_names else (default.segment1, default.segment2)
+    return JointNames(segment1, segment2, args.joint_name or default.joint)
+
+
+@_guarded
+def run_design(args: argparse.Namespace) -> int:
+    """Handle ``hingeaxis design`` (arguments from :func:`add_commands`); returns the exit code."""
+    out: Path = args.out
+    if out.exists() and not out.is_dir():
+        raise DesignUsageError(f"--out {out} is a file; name a directory for the protocol")
+    names = DESIGN_FILES if args.evaluate_trials > 0 else DESIGN_FILES[:-1]
+    paths = {name: out / name for name in names}
+    ensure_writable(paths.values(), args.overwrite)
+    limits = Limits(args.max_rate_rad_s, args.max_acc_m_s2, args.lever_arm_m)
+    joint = _joint_names(args)
+    _say(
+        f"Designing a protocol for the {joint.joint}: target {args.target_deg:g} deg, limits "
+        f"{limits.max_rate_rad_s:g} rad/s and {limits.max_acc_m_s2:g} m/s^2 at {limits.lever_arm_m:g} m, "
+        f"{args.mountings} mountings per prediction ..."
+    )
+    proposal = propose(
+        args.target_deg,
+        limits,
+        joint=joint,
+        quantile=args.quantile,
+        n_mountings=args.mountings,
+        seed=args.seed,
+        max_duration_s=args.max_duration_s,
+        n_jobs=args.jobs,
+    )
+    _say(proposal.summary())
+    evaluation = None
+    if args.evaluate_trials > 0:
+        _say(f"\nEvaluating by Monte Carlo ({args.evaluate_trials} trials) ...")
+        evaluation = evaluate(
+            proposal.protocol,
+            args.evaluate_trials,
+            seed=args.seed + 1,
+            target_deg=args.target_deg,
+            n_jobs=args.jobs,
+        )
+        _say(evaluation.summary())
+    protocol = proposal.protocol
+    written = [
+        _write_text(paths["protocol.json"], protocol.to_json() + "\n", args.overwrite),
+        _write_text(paths["instructions.md"], protocol.to_markdown(), args.overwrite),
+        write_json(proposal.to_dict(), paths["design.json"], args.overwrite),
+    ]
+    if evaluation is not None:
+        written.append(write_json(evaluation.to_dict(), paths["evaluation.json"], args.overwrite))
+    html_text = design_page_html(proposal, evaluation)
+    written.append(_write_text(paths["protocol.html"], html_text, args.overwrite))
+    _say()
+    for path in written:
+        _say(f"wrote {path}")
+    if not proposal.feasible:
+        _error(f"the target cannot be met: {proposal.message}")
+        return DESIGN_NOT_MET
+    if evaluation is not None and not evaluation.target_met:
+        _error(
+            "the Monte Carlo evaluation does not confirm the target (fewer than 95 % of the trials within "
+            "it, or a verdict not unique); try a smaller --target-deg or more --mountings"
+        )
+        return DESIGN_NOT_MET
+    return EXIT_OK
+
+
+@_guarded
+def simulate_protocol(args: argparse.Namespace) -> int:
+    """Handle ``hingeaxis simulate --protocol FILE --out TRIAL [--seed S] [--noise-free] [--overwrite]``.
+
+    Needs ``args.protocol`` (Path), ``args.out`` (Path or None), ``args.seed`` (int),
+    ``args.overwrite`` (bool); reads ``args.noise_free`` and rejects a ``args.motion``, ``args.list``,
+    ``args.duration_s`` or ``args.rest_s`` that is set (if those attributes exist). The mountings
+    (lever arms at the protocol's ``Limits.lever_arm_m``), heading, biases and noise are drawn from the
+    seed; the sensors are ``SensorModel.typical_mems()``. Writes the trial (CSV or NPZ by suffix) and its
+    truth sidecar ``NAME.truth.json``.
+    """
+    for name, flag in (("motion", "MOTION"), ("list", "--list"), ("duration_s", "--duration-s"),
+                       ("rest_s", "--rest-s")):  # fmt: skip
+        if getattr(args, name, None):
+            raise DesignUsageError(f"simulate --protocol takes no {flag} (the protocol fixes the motion)")
+    if args.out is None:
+        raise DesignUsageError("simulate --protocol needs --out FILE (NAME.csv or NAME.npz)")
+    if args.out.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise DesignUsageError(f"--out {args.out}: the suffix must be one of {', '.join(SUPPORTED_SUFFIXES)}")
+    sidecar = truth_path(args.out)
+    ensure_writable([args.out, sidecar], args.overwrite)
+    protocol = _read_protocol(args.protocol)
+    seed = int(args.seed)
+    noise_free = bool(getattr(args, "noise_free", False))
+    # the mountings from the streams simulate() itself would use, at the protocol's lever arm
+    rng1, rng2 = (np.random.default_rng(c) for c in np.random.SeedSequence(seed).spawn(2))
+    lever = protocol.limits.lever_arm_m
+    simulation = simulate(
+        protocol.to_motion(seed=seed),
+        mounting1=random_mounting(rng1, segment=1, lever_arm_m=lever),
+        mounting2=random_mounting(rng2, segment=2, lever_arm_m=lever),
+        sensor=SensorModel.typical_mems(),
+        seed=seed,
+        noise_free=noise_free,
+    )
+    trial, truth = simulation.trial, simulation.truth
+    written = write_trial(trial, args.out, overwrite=args.overwrite)
+    try:
+        truth_file = write_truth(truth.to_dict(), written, overwrite=args.overwrite)
+    except BaseException:
+        written.unlink(missing_ok=True)  # never leave a trial without its truth
+        raise
+    _say(
+        f"wrote {written}: protocol {protocol.name!r} ({protocol.duration_s:.1f} s, "
+        f"{len(protocol.primitives)} steps), seed {seed}, {trial.n_samples} samples at "
+        f"{trial.sampling_rate_hz:g} Hz"
+    )
+    sensors = "typical MEMS (white noise, random constant biases)"
+    if noise_free:
+        sensors = "ideal (noise-free, no bias)"
+    _say(f"  sensors: {sensors}")
+    _say(f"wrote {truth_file}: j1 {format_vector(truth.j1)}, j2 {format_vector(truth.j2)} (matched signs)")
+    return EXIT_OK
+
+
+@_guarded
+def run_check(args: argparse.Namespace) -> int:
+    """Handle ``hingeaxis check FILE`` (arguments from :func:`add_commands`); 0 sufficient, 3 not."""
+    if args.json is not None:
+        ensure_writable([args.json], args.overwrite)
+    protocol = None if args.protocol is None else _read_protocol(args.protocol)
+    column_map = None if args.column_map is None else parse_column_map(args.column_map)
+    trial = read_trial(
+        args.file,
+        column_map=column_map,
+        gyr_unit=args.gyr_unit,
+        acc_unit=args.acc_unit,
+        time_unit=args.time_unit,
+        sampling_rate_hz=args.sampling_rate_hz,
+        check_units=not args.no_unit_check,
+    )
+    _say(
+        f"Trial {args.file}: {trial.n_samples} samples at {trial.sampling_rate_hz:g} Hz "
+        f"({trial.duration_s:.2f} s)"
+    )
+    given = {"gyr_noise_rad_s": args.gyr_noise_rad_s, "acc_noise_m_s2": args.acc_noise_m_s2}
+    noise = NoiseModel(**{k: v for k, v in given.items() if v is not None})
+    problem = HingeAxisProblem(EstimationOptions(noise=noise))
+    result = check_trial(trial, protocol, problem=problem, target_deg=args.target_deg)
+    _say(result.summary())
+    if args.json is not None:
+        _say(f"wrote {write_json(result.to_dict(), args.json, args.overwrite)}")
+    return EXIT_OK if result.sufficient else CHECK_INSUFFICIENT
