@@ -39,9 +39,10 @@ from design.cli_support import (
     landscape_grid_deg,
     non_negative_int,
     one_line,
-    parse_column_map,
     positive_float,
     positive_int,
+    read_trial_from_args,
+    trial_line,
     write_json,
 )
 from design.joints import ApproximateHinge
@@ -59,7 +60,6 @@ from estimation import (
     NoiseModel,
     SolverError,
     identify,
-    read_trial,
     read_truth,
     truth_path,
     write_trial,
@@ -497,20 +497,8 @@ def _print_truth_comparison(path: Path, estimate: AxisEstimate, truth: dict | No
 
 def _read_trial_file(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     """Read ``args.file`` with the flags of the "reading the file" group and print one line about it."""
-    column_map = None if args.column_map is None else parse_column_map(args.column_map)
-    trial = read_trial(
-        args.file,
-        column_map=column_map,
-        gyr_unit=args.gyr_unit,
-        acc_unit=args.acc_unit,
-        time_unit=args.time_unit,
-        sampling_rate_hz=args.sampling_rate_hz,
-        check_units=not args.no_unit_check,
-    )
-    print(
-        f"Trial {args.file}: {trial.n_samples} samples at {trial.sampling_rate_hz:g} Hz "
-        f"({trial.duration_s:.2f} s)"
-    )
+    trial = read_trial_from_args(args)
+    print(trial_line(args.file, trial))
     return trial
 
 

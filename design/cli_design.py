@@ -42,9 +42,10 @@ from design.cli_support import (
     format_vector,
     non_negative_int,
     one_line,
-    parse_column_map,
     positive_float,
     positive_int,
+    read_trial_from_args,
+    trial_line,
     write_json,
 )
 from design.designer import Proposal, propose
@@ -58,7 +59,6 @@ from estimation import (
     HingeAxisProblem,
     NoiseModel,
     SolverError,
-    read_trial,
     truth_path,
     write_trial,
     write_truth,
@@ -481,20 +481,8 @@ def run_check(args: argparse.Namespace) -> int:
     if args.json is not None:
         ensure_writable([args.json], args.overwrite)
     protocol = None if args.protocol is None else _read_protocol(args.protocol)
-    column_map = None if args.column_map is None else parse_column_map(args.column_map)
-    trial = read_trial(
-        args.file,
-        column_map=column_map,
-        gyr_unit=args.gyr_unit,
-        acc_unit=args.acc_unit,
-        time_unit=args.time_unit,
-        sampling_rate_hz=args.sampling_rate_hz,
-        check_units=not args.no_unit_check,
-    )
-    _say(
-        f"Trial {args.file}: {trial.n_samples} samples at {trial.sampling_rate_hz:g} Hz "
-        f"({trial.duration_s:.2f} s)"
-    )
+    trial = read_trial_from_args(args)
+    _say(trial_line(args.file, trial))
     given = {"gyr_noise_rad_s": args.gyr_noise_rad_s, "acc_noise_m_s2": args.acc_noise_m_s2}
     noise = NoiseModel(**{k: v for k, v in given.items() if v is not None})
     problem = HingeAxisProblem(EstimationOptions(noise=noise))

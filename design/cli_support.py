@@ -296,3 +296,25 @@ def format_comparison(
         pairing += "; the verdict says the data do not resolve the pairing"
     lines.append(f"  sign pairing: {pairing}")
     return "\n".join(lines)
+
+
+def read_trial_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """Read ``args.file`` with the flags of the "reading the file" group (no printing)."""
+    from estimation import read_trial
+
+    column_map = None if args.column_map is None else parse_column_map(args.column_map)
+    return read_trial(
+        args.file,
+        column_map=column_map,
+        gyr_unit=args.gyr_unit,
+        acc_unit=args.acc_unit,
+        time_unit=args.time_unit,
+        sampling_rate_hz=args.sampling_rate_hz,
+        check_units=not args.no_unit_check,
+    )
+
+
+def trial_line(path: object, trial) -> str:  # type: ignore[no-untyped-def]
+    """One line describing a trial read from ``path``."""
+    rate, duration = trial.sampling_rate_hz, trial.duration_s
+    return f"Trial {path}: {trial.n_samples} samples at {rate:g} Hz ({duration:.2f} s)"
