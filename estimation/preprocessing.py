@@ -271,11 +271,14 @@ def despike_once(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) 
         return signal, 0
     neighbours = 0.5 * (signal[:-2] + signal[2:])
     second = np.abs(signal[1:-1] - neighbours)
-    size = max(3, int(round(DESPIKE_WINDOW_S * sampling_rate_hz)))
+    size = 2 * max(1, int(round(DESPIKE_WINDOW_S * sampling_rate_hz / 2.0))) + 1
     n = second.shape[0]
     n_blocks = -(-n // size)
     padded = np.concatenate([second, np.repeat(second[-1:], n_blocks * size - n, axis=0)])
-    block_median = np.median(padded.reshape(n_blocks, size, -1), axis=1)
+    # Blocks along the last, contiguous axis and an odd block length: np.partition finds each median
+    # several times faster than np.median.
+    blocks = np.ascontiguousarray(np.moveaxis(padded.reshape(n_blocks, size, -1), 1, 2))
+    block_median = np.partition(blocks, size // 2, axis=-1)[..., size // 2]
     # The larger of each block's median and its neighbours' follows the motion's changing curvature.
     neighbourhood = np.maximum(
         block_median, np.maximum(np.roll(block_median, 1, 0), np.roll(block_median, -1, 0))
