@@ -32,7 +32,7 @@ from estimation.crosscheck import orientation_crosscheck
 from estimation.exceptions import HingeAxisError, SolverError
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.geometry import axis_angle_deg, vector_angle_deg
-from estimation.hinge_quality import hinge_quality
+from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
 from estimation.information import (
     TangentInformation,
     geodesic_step,
@@ -718,6 +718,13 @@ class HingeAxisProblem:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             if crosscheck.available and crosscheck.agrees is False:
                 logger.warning("orientation cross-check disagrees: %s", crosscheck.message)
+                reasons = (*reasons, crosscheck.message)
+            if quality.verdict in (APPROXIMATE, NOT_HINGE):
+                reasons = (
+                    *reasons,
+                    f"the joint does not behave like an ideal hinge ({quality.message}); the axis is the "
+                    "best hinge fit and its uncertainty may be larger than the Cramer-Rao bound says",
+                )
         return AxisEstimate(
             j1=j1,
             j2=j2,

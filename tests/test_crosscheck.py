@@ -223,3 +223,18 @@ def test_options_are_strict():
         CrossCheckOptions(orientation={"heading_knot_s": 5.0})
     options = CrossCheckOptions(orientation=OrientationOptions(vqf_params={"tauAcc": 2.0}))
     assert options.orientation.vqf_params["tauAcc"] == 2.0
+
+
+def test_estimate_reasons_mention_a_joint_that_is_not_hinge_like():
+    from design.simulator import SensorModel, simulate_named
+    from estimation import EstimationOptions, identify
+
+    sim = simulate_named("sequential_tilted", seed=2, sensor=SensorModel(), mount="foam")
+    est = identify(sim.trial, EstimationOptions(crosscheck=True))
+    assert est.hinge_quality is not None and est.crosscheck is not None
+    # A foam mount wobbles: much of the relative rotation is off the hinge axis.
+    assert est.hinge_quality.verdict in ("approximate", "not_hinge")
+    assert any("ideal hinge" in reason for reason in est.reasons)
+    data = est.to_dict()
+    assert data["hinge_quality"]["verdict"] == est.hinge_quality.verdict
+    assert "Hinge quality" in est.summary()
