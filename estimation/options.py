@@ -92,6 +92,10 @@ class EstimationOptions:
         Also compute the independent orientation-based cross-check and the hinge-quality figures
         (:mod:`estimation.crosscheck`, :mod:`estimation.hinge_quality`; VQF sensor fusion, about
         0.1-0.6 s per minute of data) and attach them to the estimate. The command line turns it on.
+    joint_position : bool, default False
+        Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
+        the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as
+        ``AxisEstimate.joint_position``.
     ipopt_options : mapping, optional
         Extra IPOPT options (e.g. ``{"max_iter": 500}``), merged over the silent defaults of
         :data:`estimation.nlp.DEFAULT_IPOPT_OPTIONS`.
@@ -118,6 +122,7 @@ class EstimationOptions:
     sign_z_threshold: float = 5.0
     grid_points: int = 400
     crosscheck: bool = False
+    joint_position: bool = False
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -144,6 +149,7 @@ class EstimationOptions:
             "remove_gyro_bias",
             "estimate_model_error",
             "crosscheck",
+            "joint_position",
         ):
             if not isinstance(getattr(self, name), bool):
                 raise OptionsError(f"{owner}.{name} must be True or False; got {getattr(self, name)!r}")

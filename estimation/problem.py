@@ -39,6 +39,13 @@ from estimation.information import (
     objective_derivatives,
     tangent_information,
 )
+from estimation.joint_position import (
+    EXACT_MODEL_FLOOR_M_S2,
+    JointPosition,
+    JointPositionNLP,
+    exact_features,
+    solve_joint_position,
+)
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Features, Moments, accumulate_moments, fibonacci_sphere, grid_costs
 from estimation.nlp import AxisNLP, NLPSolution
@@ -125,6 +132,8 @@ class _TrialData:
     noise_fraction: float = 1.0
     decimation: int = 1
     sampling_rate_hz: float = 0.0
+    dgyr1: np.ndarray | None = None
+    dgyr2: np.ndarray | None = None
     step: int = 1
 
     @property
@@ -148,7 +157,12 @@ class _TrialData:
         if step == 1:
             return self
         return dataclasses.replace(
-            self, features=features, acc_variance=np.ascontiguousarray(self.acc_variance[::step]), step=step
+            self,
+            features=features,
+            acc_variance=np.ascontiguousarray(self.acc_variance[::step]),
+            dgyr1=None if self.dgyr1 is None else self.dgyr1[::step],
+            dgyr2=None if self.dgyr2 is None else self.dgyr2[::step],
+            step=step,
         )
 
 
@@ -258,6 +272,7 @@ class HingeAxisProblem:
         self._nlp = AxisNLP(options.ipopt_options)
         self._max_offset = options.noise.max_acc_offset_m_s2 if options.use_accelerometer else 0.0
         self._prepared: weakref.WeakKeyDictionary[Trial, _TrialData] = weakref.WeakKeyDictionary()
+        self._joint_nlp: JointPositionNLP | None = None
         self._grid1 = fibonacci_sphere(options.grid_points, hemisphere=True)
         self._grid2 = fibonacci_sphere(2 * options.grid_points)
 
@@ -435,27 +450,23 @@ class HingeAxisProblem:
             step = max(1, int(rate // (DECIMATION_MARGIN * cutoff)))
             if trial.n_samples // step < MIN_DECIMATED_SAMPLES:
                 step = 1
+            # Angular accelerations from the band-limited rates at the full rate, before decimation.
+            dgyr = angular_acceleration(stacked[:, :6], rate)[::step]
             stacked = np.ascontiguousarray(stacked[::step])
             gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
             rate = rate / step
             logger.debug("low-pass at %.3g Hz (noise fraction %.3g), decimated by %d", cutoff, fraction, step)
         else:
             cutoff = None
+            dgyr = np.hstack([angular_acceleration(gyr1, rate), angular_acceleration(gyr2, rate)])
+        dgyr1, dgyr2 = np.ascontiguousarray(dgyr[:, :3]), np.ascontiguousarray(dgyr[:, 3:])
         # After a low-pass the white noise left in each sample has `fraction` of its variance.
         noise = dataclasses.replace(
             opts.noise,
             gyr_noise_rad_s=opts.noise.gyr_noise_rad_s * np.sqrt(fraction),
             acc_noise_m_s2=opts.noise.acc_noise_m_s2 * np.sqrt(fraction),
         )
-        acc_variance = acc_residual_variance(
-            acc1,
-            gyr1,
-            angular_acceleration(gyr1, rate),
-            acc2,
-            gyr2,
-            angular_acceleration(gyr2, rate),
-            noise,
-        )
+        acc_variance = acc_residual_variance(acc1, gyr1, dgyr1, acc2, gyr2, dgyr2, noise)
         features = Features.from_signals(gyr1, gyr2, acc1, acc2)
         return _TrialData(
             features,
@@ -469,6 +480,8 @@ class HingeAxisProblem:
             fraction,
             decimation=step,
             sampling_rate_hz=rate,
+            dgyr1=dgyr1,
+            dgyr2=dgyr2,
         )
 
     def solve(self, trial: Trial) -> AxisEstimate:
@@ -524,9 +537,15 @@ class HingeAxisProblem:
         motion = relative_motion(
             thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
         )
-        return self._result(
+        estimate = self._result(
             trial, data, moments, best, alternative, solves, lifted_rank, exact_cost, motion, started
         )
+        if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
+            position = self.joint_position(trial, estimate)
+            estimate = dataclasses.replace(
+                estimate, joint_position=position, wall_time_s=time.perf_counter() - started
+            )
+        return estimate
 
     def _reweight(
         self, data: _TrialData, best: NLPSolution, solves: list[NLPSolution]
@@ -556,6 +575,56 @@ class HingeAxisProblem:
             if moved < tolerance:
                 break
         return best, moments, weights
+
+    def joint_position(self, trial: Trial, estimate: AxisEstimate) -> JointPosition:
+        """Joint centre and refined axes from the exact accelerometer constraint.
+
+        Starts from the axis-only estimate, solves the joint position in closed form for those axes, then
+        refines axes and position together in one CasADi/IPOPT NLP (:mod:`estimation.joint_position`)
+        with the same gyroscope moments. The exact residual's variance is white accelerometer noise plus
+        the angular-acceleration noise at a lever arm ``NoiseModel.lever_arm_m`` plus a 0.05 m/s^2 floor
+        for mount motion and timing.
+
+        Parameters
+        ----------
+        trial : Trial
+        estimate : AxisEstimate
+            The axis-only estimate of the same trial (:meth:`solve`).
+
+        Returns
+        -------
+        JointPosition
+        """
+        if not isinstance(trial, Trial):
+            raise HingeAxisError(f"joint_position() needs an estimation.Trial; got {type(trial).__name__}")
+        if self._joint_nlp is None:
+            self._joint_nlp = JointPositionNLP(self.options.ipopt_options)
+        data = self._prepare(trial)
+        j1, j2 = estimate.j1, estimate.j2
+        weights = self._weights(data, (j1, j2))
+        moments = accumulate_moments(
+            data.features, weights[0], weights[1], (j1, j2),
+            gyr_noise_var=data.noise.gyr_noise_rad_s**2, correction_weight=weights[4],
+        )  # fmt: skip
+        f = data.features
+        gyr1, gyr2 = f.gyr1.T, f.gyr2.T
+        rate = data.sampling_rate_hz
+        features = exact_features(f.acc[:3].T, gyr1, data.dgyr1, -f.acc[3:].T, gyr2, data.dgyr2)
+        noise = data.noise
+        dgyr_std = noise.gyr_noise_rad_s * rate / np.sqrt(2.0)
+        variance = (
+            2.0 * noise.acc_noise_m_s2**2
+            + 2.0 * (noise.lever_arm_m * dgyr_std) ** 2
+            + EXACT_MODEL_FLOOR_M_S2**2
+        )
+        weight = np.full(f.n_samples, data.weight_scale / variance) * weights[3]
+        gyro_params = (
+            moments.gyro, moments.gyro_center, moments.gyro_linear, moments.gyro_offset,
+            moments.gyro_correction,
+        )  # fmt: skip
+        return solve_joint_position(
+            self._joint_nlp, gyro_params, features, weight, j1, j2, self._max_offset, f.n_samples
+        )
 
     def evaluate(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> AxisEvaluation:
         """The objective and its information at given axes, with this problem's preprocessing.

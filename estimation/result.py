@@ -99,6 +99,9 @@ class AxisEstimate:
         The independent orientation-based estimate and whether it agrees
         (:func:`estimation.crosscheck.orientation_crosscheck`); None unless
         ``EstimationOptions(crosscheck=True)``.
+    joint_position : JointPosition or None
+        Joint centre and jointly refined axes from the exact accelerometer constraint; None unless
+        ``EstimationOptions(joint_position=True)``.
     hinge_quality : HingeQuality or None
         How hinge-like the joint behaves (:func:`estimation.hinge_quality.hinge_quality`); None unless
         ``EstimationOptions(crosscheck=True)``.
@@ -134,6 +137,7 @@ class AxisEstimate:
     solver_stats: dict = dataclasses.field(repr=False)
     crosscheck: Any = None
     hinge_quality: Any = None
+    joint_position: Any = None
 
     def summary(self) -> str:
         """A short human-readable report."""
@@ -179,6 +183,8 @@ class AxisEstimate:
             lines.append(f"  Cross-check (6D orientations): {self.crosscheck.message}")
         if self.hinge_quality is not None:
             lines.append(f"  Hinge quality: {self.hinge_quality.message}")
+        if self.joint_position is not None:
+            lines.append(f"  {self.joint_position.summary()}")
         filtered = "off" if self.lowpass_hz is None else f"{self.lowpass_hz:.3g} Hz"
         lines.append(f"  Low-pass: {filtered}; relative gyroscope model error {self.gyr_model_error:.3g}")
         lines.append(
@@ -224,4 +230,5 @@ class AxisEstimate:
             "solver_stats": stats,
             "crosscheck": None if self.crosscheck is None else self.crosscheck.to_dict(),
             "hinge_quality": None if self.hinge_quality is None else self.hinge_quality.to_dict(),
+            "joint_position": None if self.joint_position is None else self.joint_position.to_dict(),
         }
