@@ -44,6 +44,7 @@ from design.cli_support import (
     read_trial_from_args,
     trial_line,
     write_json,
+    write_trial_and_truth,
 )
 from design.joints import ApproximateHinge
 from design.motions import list_motions
@@ -62,8 +63,6 @@ from estimation import (
     identify,
     read_truth,
     truth_path,
-    write_trial,
-    write_truth,
 )
 from estimation.formats import SUPPORTED_SUFFIXES
 
@@ -430,12 +429,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         joint=ApproximateHinge() if args.approximate_hinge else None,
     )
     trial, truth = simulation.trial, simulation.truth
-    written = write_trial(trial, args.out, overwrite=args.overwrite)
-    try:
-        truth_file = write_truth(truth.to_dict(), written, overwrite=args.overwrite)
-    except BaseException:
-        written.unlink(missing_ok=True)  # never leave a trial without its truth
-        raise
+    written, truth_file = write_trial_and_truth(trial, truth, args.out, args.overwrite)
     print(
         f"wrote {written}: motion {args.motion!r}, seed {args.seed}, {trial.n_samples} samples at "
         f"{trial.sampling_rate_hz:g} Hz ({truth.duration_s:g} s of motion, {truth.rest_s:g} s rest before "

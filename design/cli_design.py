@@ -47,6 +47,7 @@ from design.cli_support import (
     read_trial_from_args,
     trial_line,
     write_json,
+    write_trial_and_truth,
 )
 from design.designer import Proposal, propose
 from design.evaluation import Evaluation, evaluate
@@ -60,8 +61,6 @@ from estimation import (
     NoiseModel,
     SolverError,
     truth_path,
-    write_trial,
-    write_truth,
 )
 from estimation.formats import SUPPORTED_SUFFIXES
 
@@ -456,12 +455,7 @@ def simulate_protocol(args: argparse.Namespace) -> int:
         noise_free=noise_free,
     )
     trial, truth = simulation.trial, simulation.truth
-    written = write_trial(trial, args.out, overwrite=args.overwrite)
-    try:
-        truth_file = write_truth(truth.to_dict(), written, overwrite=args.overwrite)
-    except BaseException:
-        written.unlink(missing_ok=True)  # never leave a trial without its truth
-        raise
+    written, truth_file = write_trial_and_truth(trial, truth, args.out, args.overwrite)
     _say(
         f"wrote {written}: protocol {protocol.name!r} ({protocol.duration_s:.1f} s, "
         f"{len(protocol.primitives)} steps), seed {seed}, {trial.n_samples} samples at "

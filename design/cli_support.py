@@ -318,3 +318,16 @@ def trial_line(path: object, trial) -> str:  # type: ignore[no-untyped-def]
     """One line describing a trial read from ``path``."""
     rate, duration = trial.sampling_rate_hz, trial.duration_s
     return f"Trial {path}: {trial.n_samples} samples at {rate:g} Hz ({duration:.2f} s)"
+
+
+def write_trial_and_truth(trial, truth, out: Path, overwrite: bool) -> tuple[Path, Path]:  # type: ignore[no-untyped-def]
+    """Write a simulated trial and its truth sidecar; never leave a trial without its truth."""
+    from estimation import write_trial, write_truth
+
+    written = write_trial(trial, out, overwrite=overwrite)
+    try:
+        truth_file = write_truth(truth.to_dict(), written, overwrite=overwrite)
+    except BaseException:
+        written.unlink(missing_ok=True)
+        raise
+    return written, truth_file

@@ -29,6 +29,7 @@ Angles are in degrees in the user-facing parameters (rad inside), times in s.
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import functools
 import logging
@@ -340,7 +341,7 @@ def _axis_name(names: JointNames) -> str:
 # the primitives
 
 
-class Primitive:
+class Primitive(abc.ABC):
     """Base class of the motion primitives (subclasses are frozen dataclasses).
 
     Subclasses implement :meth:`moves`, :attr:`duration_s`, :meth:`instruction` and :meth:`label`, and
@@ -351,9 +352,9 @@ class Primitive:
     time_field: ClassVar[str | None] = None
 
     # -- what the primitive does ------------------------------------------------------------------
+    @abc.abstractmethod
     def moves(self, start: Pose) -> tuple[Move, ...]:
         """The shaped steps of the channels from ``start`` (see :class:`design.shaping.Move`)."""
-        raise NotImplementedError
 
     @property
     def duration_s(self) -> float:
@@ -366,13 +367,13 @@ class Primitive:
         net = sum((move.net for move in self.moves(start)), np.zeros(3))
         return Pose.from_channels(tuple(np.asarray(start.channels()) + net))
 
+    @abc.abstractmethod
     def label(self, names: JointNames | None = None) -> str:
         """A few words naming the primitive (for tables and plots)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
         """One step of plain-language instructions (no numbering)."""
-        raise NotImplementedError
 
     def to_motion(self, start: Pose | None = None, *, seed: int = 0) -> Motion:
         """The primitive alone as a :class:`~design.trajectory.Motion` starting from ``start``.

@@ -17,6 +17,7 @@ Time is in s; angles in rad; a signal's derivatives are per s and per s^2 of its
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
@@ -97,13 +98,14 @@ def septic_smoothstep(x: np.ndarray) -> Derivatives:
     return s, ds, dds
 
 
-class ScalarSignal:
+class ScalarSignal(abc.ABC):
     """A scalar function of time with exact first and second derivatives.
 
     Subclasses implement :meth:`evaluate`. Signals combine with ``+``, ``-`` and ``*`` (by a number
     or by another signal) into :class:`Sum`, :class:`Scaled` and :class:`Product`.
     """
 
+    @abc.abstractmethod
     def evaluate(self, t: np.ndarray | float) -> Derivatives:
         """Return the value and its first and second time derivatives at the times ``t``.
 
@@ -117,7 +119,6 @@ class ScalarSignal:
         value, first, second : ndarray, shape (N,)
             In the signal's unit, per s and per s^2.
         """
-        raise NotImplementedError
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         """Return the value at the times ``t`` (s)."""
