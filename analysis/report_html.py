@@ -317,6 +317,17 @@ def _crosscheck_rows(c: _Cells, e: str) -> str:
             _row("accelerometer residual / noise", c.num(f"{q}/acc_residual_ratio"), "slow samples"),
         ]
         parts.append(f"<h3>How hinge-like is this joint?</h3>{_table(rows)}")
+    if c.get(f"{e}/joint_position") is not None:
+        p = f"{e}/joint_position"
+        rows = [
+            _row("joint centre from IMU 1 (o1)", c.num(f"{p}/o1_m", ".4f"), "m, IMU 1 frame"),
+            _row("joint centre from IMU 2 (o2)", c.num(f"{p}/o2_m", ".4f"), "m, IMU 2 frame"),
+            _row("std perpendicular to the axis, o1", c.num(f"{p}/o1_std_m"), "m"),
+            _row("std perpendicular to the axis, o2", c.num(f"{p}/o2_std_m"), "m"),
+            _row("exact accelerometer residual (RMS)", c.num(f"{p}/exact_rms_m_s2"), "m/s<sup>2</sup>"),
+            _row("slow-motion residual (RMS)", c.num(f"{p}/slow_rms_m_s2"), "m/s<sup>2</sup>, same axes"),
+        ]
+        parts.append(f"<h3>Joint position (exact accelerometer constraint)</h3>{_table(rows)}")
     return "".join(parts)
 
 

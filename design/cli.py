@@ -315,6 +315,10 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="skip the orientation-based cross-check and the hinge-quality figures (faster)",
     )  # fmt: skip
     est.add_argument(
+        "--joint-position", action="store_true",
+        help="also estimate the joint centre (o1, o2) with the exact accelerometer constraint",
+    )  # fmt: skip
+    est.add_argument(
         "--gyr-noise-rad-s", type=positive_float, metavar="F",
         help=f"gyroscope noise std per sample and axis, rad/s ({_DEFAULT_NOISE.gyr_noise_rad_s:g})",
     )  # fmt: skip
@@ -449,6 +453,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         robust_loss=args.robust_loss,
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
         crosscheck=not getattr(args, "no_crosscheck", False),
+        joint_position=getattr(args, "joint_position", False),
     )
 
 

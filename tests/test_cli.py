@@ -606,3 +606,14 @@ def test_compare_with_truth_is_sign_agnostic_and_checks_the_pairing():
     np.testing.assert_array_equal(same.truth_j1, j1)
     mirrored = compare_with_truth(j1, j2, j1, -j2)
     assert mirrored.j2_error_deg == 0.0 and not mirrored.sign_pairing_matches
+
+
+def test_solve_joint_position_flag_prints_the_centre(tmp_path, capsys):
+    from design.cli import main
+
+    trial = tmp_path / "fast.csv"
+    assert main(["simulate", "fast", "--out", str(trial), "--duration-s", "12", "--rest-s", "2"]) == 0
+    capsys.readouterr()
+    assert main(["solve", str(trial), "--joint-position", "--no-crosscheck"]) == 0
+    out = capsys.readouterr().out
+    assert "Joint centre: o1 =" in out and "mm" in out
