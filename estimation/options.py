@@ -184,6 +184,10 @@ class EstimationOptions:
             raise OptionsError(f"{owner}.ipopt_options must be a mapping; got {self.ipopt_options!r}")
         object.__setattr__(self, "ipopt_options", MappingProxyType(dict(self.ipopt_options)))
 
+    def __reduce__(self) -> tuple:
+        """Pickle support (the read-only ``ipopt_options`` view itself cannot be pickled)."""
+        return (_rebuild_options, (self.to_dict(),))
+
     @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> EstimationOptions:
         """Build options from a mapping (e.g. parsed JSON); ``noise`` and ``rest_detection`` may be dicts.
@@ -225,3 +229,7 @@ class EstimationOptions:
                 value = list(value)
             out[field.name] = value
         return out
+
+
+def _rebuild_options(values: dict[str, Any]) -> EstimationOptions:
+    return EstimationOptions.from_dict(values)

@@ -459,3 +459,14 @@ def test_simultaneous_motion_at_a_constant_rate_ratio_is_not_claimed_unique():
     sim = simulate(motion, sensor=SensorModel(), seed=1)
     est = identify(sim.trial, EstimationOptions(use_accelerometer=False))
     assert est.identifiability == "not_identifiable"
+
+
+def test_options_pickle_round_trip():
+    import pickle
+
+    options = EstimationOptions(
+        noise=NoiseModel(gyr_noise_rad_s=0.01), j1_hint=(0.0, 0.0, 1.0), ipopt_options={"max_iter": 50}
+    )
+    clone = pickle.loads(pickle.dumps(options))
+    assert clone == options
+    assert dict(clone.ipopt_options) == {"max_iter": 50}
