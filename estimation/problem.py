@@ -207,6 +207,18 @@ class AxisEvaluation:
     sampling_rate_hz: float
 
 
+def _weighted_moments(data: _TrialData, weights: tuple, center: tuple[np.ndarray, np.ndarray]) -> Moments:
+    """Moments of all samples under ``weights`` (from ``_weights``), centred at ``center``."""
+    return accumulate_moments(
+        data.features,
+        weights[0],
+        weights[1],
+        center,
+        gyr_noise_var=data.noise.gyr_noise_rad_s**2,
+        correction_weight=weights[4],
+    )
+
+
 def _profile_relaxation(
     moments: Moments, offset_m_s2: float, iterations: int = 3, max_step_rad: float = 0.2
 ) -> Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
@@ -555,14 +567,7 @@ class HingeAxisProblem:
         weights = self._weights(data, (best.j1, best.j2))
         moments = None
         for iteration in range(max(1, opts.max_reweighting_iterations)):
-            moments = accumulate_moments(
-                data.features,
-                weights[0],
-                weights[1],
-                (best.j1, best.j2),
-                gyr_noise_var=data.noise.gyr_noise_rad_s**2,
-                correction_weight=weights[4],
-            )
+            moments = _weighted_moments(data, weights, (best.j1, best.j2))
             new = self._polish(moments, (best.j1, best.j2), solves)
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
@@ -599,13 +604,10 @@ class HingeAxisProblem:
             raise HingeAxisError(f"joint_position() needs an estimation.Trial; got {type(trial).__name__}")
         if self._joint_nlp is None:
             self._joint_nlp = JointPositionNLP(self.options.ipopt_options)
-        data = self._prepare(trial)
         j1, j2 = estimate.j1, estimate.j2
+        data = self._data_at(trial, j1, j2)
         weights = self._weights(data, (j1, j2))
-        moments = accumulate_moments(
-            data.features, weights[0], weights[1], (j1, j2),
-            gyr_noise_var=data.noise.gyr_noise_rad_s**2, correction_weight=weights[4],
-        )  # fmt: skip
+        moments = _weighted_moments(data, weights, (j1, j2))
         f = data.features
         gyr1, gyr2 = f.gyr1.T, f.gyr2.T
         rate = data.sampling_rate_hz
@@ -653,19 +655,9 @@ class HingeAxisProblem:
                 raise HingeAxisError(f"{name} must be a finite non-zero vector of 3 numbers; got {value!r}")
             axes.append(v / np.linalg.norm(v))
         j1, j2 = axes
-        opts = self.options
-        data = self._prepare(trial)
-        if opts.estimate_model_error and opts.use_gyroscope:
-            data = self._with_model_error(data, j1, j2)
+        data = self._data_at(trial, j1, j2)
         weights = self._weights(data, (j1, j2))
-        moments = accumulate_moments(
-            data.features,
-            weights[0],
-            weights[1],
-            (j1, j2),
-            gyr_noise_var=data.noise.gyr_noise_rad_s**2,
-            correction_weight=weights[4],
-        )
+        moments = _weighted_moments(data, weights, (j1, j2))
         offset = moments.best_offset(j1, j2, self._max_offset)
         offset_free = abs(offset) < 0.999 * self._max_offset
         info = tangent_information(moments, j1, j2, offset_m_s2=offset, offset_free=offset_free)
@@ -683,6 +675,13 @@ class HingeAxisProblem:
             gyr2_bias_rad_s=data.bias2,
             sampling_rate_hz=data.sampling_rate_hz,
         )
+
+    def _data_at(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> _TrialData:
+        """The prepared trial with the model error :meth:`solve` would estimate at (j1, j2)."""
+        data = self._prepare(trial)
+        if self.options.estimate_model_error and self.options.use_gyroscope:
+            data = self._with_model_error(data, j1, j2)
+        return data
 
     def _with_model_error(self, data: _TrialData, j1: np.ndarray, j2: np.ndarray) -> _TrialData:
         """Add the relative gyroscope error the residuals at (j1, j2) imply to the data's noise model."""
