@@ -184,14 +184,24 @@ def axis_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     a, b : ndarray, shape (3,)
         Axis directions (normalised internally).
     """
-    c = abs(float(np.dot(normalize(a), normalize(b))))
-    return float(np.degrees(np.arccos(min(1.0, c))))
+    return min(vector_angle_deg(a, b), 180.0 - vector_angle_deg(a, b))
 
 
 def vector_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle between two directions in degrees, sign-sensitive (result in [0, 180])."""
-    c = float(np.dot(normalize(a), normalize(b)))
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+    """Angle between two directions in degrees, sign-sensitive (result in [0, 180]).
+
+    ``atan2(|a x b|, a'b)``: accurate for nearly parallel directions too, where ``arccos`` of the cosine
+    loses half the digits.
+    """
+    a, b = normalize(a), normalize(b)
+    return float(np.degrees(np.arctan2(np.linalg.norm(cross(a, b)), float(np.dot(a, b)))))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of 3-vectors along the last axis (``np.cross`` without its generality, much faster)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def tangent_basis(j: np.ndarray) -> np.ndarray:
@@ -202,20 +212,20 @@ def tangent_basis(j: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    j : ndarray, shape (3,)
-        Unit vector.
+    j : ndarray, shape (..., 3)
+        Unit vectors.
 
     Returns
     -------
-    ndarray, shape (3, 2)
+    ndarray, shape (..., 3, 2)
         Columns ``u, v`` with ``u'j = v'j = u'v = 0`` and ``|u| = |v| = 1``; ``(u, v, j)`` is right-handed.
     """
     j = normalize(j)
-    ref = np.zeros(3)
-    ref[int(np.argmin(np.abs(j)))] = 1.0
-    u = normalize(np.cross(j, ref))
-    v = np.cross(j, u)
-    return np.column_stack([u, v])
+    ref = np.zeros(j.shape)
+    np.put_along_axis(ref, np.argmin(np.abs(j), axis=-1)[..., None], 1.0, axis=-1)
+    u = normalize(cross(j, ref))
+    v = cross(j, u)
+    return np.stack([u, v], axis=-1)
 
 
 def spherical_to_unit(theta_rad: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:

@@ -62,9 +62,10 @@ class TangentInformation:
 
 
 def _gyro_lifted_jacobian(j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
-    jac = np.zeros((LIFTED_SIZE, 6))
-    jac[1:7, :3] = monomial_jacobian(j1)
-    jac[7:13, 3:] = monomial_jacobian(j2)
+    """Derivative of the lifted vector z in [j1, j2], shape (..., 13, 6) for axes of shape (..., 3)."""
+    jac = np.zeros(j1.shape[:-1] + (LIFTED_SIZE, 6))
+    jac[..., 1:7, :3] = monomial_jacobian(j1)
+    jac[..., 7:13, 3:] = monomial_jacobian(j2)
     return jac
 
 
@@ -84,20 +85,44 @@ _MONOMIAL_HESSIANS = _monomial_hessians()
 def cost_derivatives(
     moments: Moments, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Euclidean gradient (6,) and Hessian (6, 6) of the moment-form cost at ``[j1, j2]``.
+    """Euclidean gradient (..., 6) and Hessian (..., 6, 6) of the moment-form cost at ``[j1, j2]``.
 
-    ``offset_m_s2`` is the constant offset of the accelerometer residual (held fixed).
+    ``j1, j2`` have shape (3,) or (K, 3) (K points at once); ``offset_m_s2`` is the constant offset of
+    the accelerometer residual (held fixed).
     """
     jac = _gyro_lifted_jacobian(j1, j2)
     z = lifted_vector(j1, j2)
     gz = moments.gyro_gradient_lifted(z)
-    y = np.concatenate([j1, j2])
-    grad = 2.0 * jac.T @ gz + 2.0 * moments.acc_gradient(y) - 2.0 * offset_m_s2 * moments.acc_sum
-    hess = 2.0 * jac.T @ moments.gyro @ jac + 2.0 * moments.acc
-    for block, offset in ((0, 1), (1, 7)):
-        sl = slice(3 * block, 3 * block + 3)
-        hess[sl, sl] += 2.0 * np.einsum("m,mab->ab", gz[offset : offset + 6], _MONOMIAL_HESSIANS)
-    return grad, 0.5 * (hess + hess.T)
+    y = np.concatenate([j1, j2], axis=-1)
+    grad = 2.0 * np.einsum("...za,...z->...a", jac, gz) + 2.0 * moments.acc_gradient(y)
+    grad -= 2.0 * offset_m_s2 * moments.acc_sum
+    hess = 2.0 * np.einsum("...za,zw,...wb->...ab", jac, moments.gyro, jac) + 2.0 * moments.acc
+    _add_monomial_curvature(hess, 2.0 * gz)
+    return grad, 0.5 * (hess + np.swapaxes(hess, -1, -2))
+
+
+def _add_monomial_curvature(hess: np.ndarray, weights: np.ndarray) -> None:
+    """Add ``sum_m w_m d^2 q_m / dj^2`` for both axes (``w`` indexed like the lifted vector), in place."""
+    hess[..., :3, :3] += np.einsum("...m,mab->...ab", weights[..., 1:7], _MONOMIAL_HESSIANS)
+    hess[..., 3:, 3:] += np.einsum("...m,mab->...ab", weights[..., 7:13], _MONOMIAL_HESSIANS)
+
+
+def _tangent_frame(j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
+    """Block-diagonal tangent basis ``diag(T1, T2)``, shape (..., 6, 4)."""
+    basis = np.zeros(j1.shape[:-1] + (6, 4))
+    basis[..., :3, :2] = tangent_basis(j1)
+    basis[..., 3:, 2:] = tangent_basis(j2)
+    return basis
+
+
+def _riemannian(grad: np.ndarray, hess: np.ndarray, j1: np.ndarray, j2: np.ndarray, basis: np.ndarray):
+    """``T'(H - diag((j1'g1) I, (j2'g2) I))T``, symmetrised (..., 4, 4)."""
+    normal = np.array(hess)
+    eye = np.eye(3)
+    normal[..., :3, :3] -= np.einsum("...a,...a->...", j1, grad[..., :3])[..., None, None] * eye
+    normal[..., 3:, 3:] -= np.einsum("...a,...a->...", j2, grad[..., 3:])[..., None, None] * eye
+    riem = np.einsum("...ia,...ij,...jb->...ab", basis, normal, basis)
+    return 0.5 * (riem + np.swapaxes(riem, -1, -2))
 
 
 def riemannian_hessian(
@@ -110,14 +135,8 @@ def riemannian_hessian(
     space. Returns it (4 x 4, rad^-2) with the 6 x 4 tangent basis.
     """
     grad, hess = cost_derivatives(moments, j1, j2, offset_m_s2)
-    basis = np.zeros((6, 4))
-    basis[:3, :2] = tangent_basis(j1)
-    basis[3:, 2:] = tangent_basis(j2)
-    correction = np.zeros((6, 6))
-    correction[:3, :3] = float(j1 @ grad[:3]) * np.eye(3)
-    correction[3:, 3:] = float(j2 @ grad[3:]) * np.eye(3)
-    riem = basis.T @ (hess - correction) @ basis
-    return 0.5 * (riem + riem.T), basis
+    basis = _tangent_frame(j1, j2)
+    return _riemannian(grad, hess, j1, j2, basis), basis
 
 
 def tangent_information(
@@ -167,20 +186,23 @@ def tangent_information(
 
 
 def geodesic_step(
-    j1: np.ndarray, j2: np.ndarray, basis: np.ndarray, direction: np.ndarray, angle_rad: float
+    j1: np.ndarray, j2: np.ndarray, basis: np.ndarray, direction: np.ndarray, angle_rad: float | np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Move (j1, j2) by ``angle_rad`` along the unit tangent ``direction`` (4,) on both spheres.
 
     Each axis turns along its great circle by ``angle_rad`` times the norm of its part of ``direction``.
+    Batched: axes (K, 3), bases (K, 6, 4), directions (K, 4) and angles (K,) move K points at once.
     """
     out = []
-    for j, t, d in ((j1, basis[:3, :2], direction[:2]), (j2, basis[3:, 2:], direction[2:])):
-        norm = float(np.linalg.norm(d))
-        if norm == 0.0:
-            out.append(j)
-            continue
-        step = angle_rad * norm
-        out.append(np.cos(step) * j + np.sin(step) * (t @ d) / norm)
+    angle = np.asarray(angle_rad, dtype=np.float64)[..., None]
+    for j, t, d in (
+        (j1, basis[..., :3, :2], direction[..., :2]),
+        (j2, basis[..., 3:, 2:], direction[..., 2:]),
+    ):
+        norm = np.linalg.norm(d, axis=-1, keepdims=True)
+        safe = np.where(norm > 0.0, norm, 1.0)
+        step = angle * norm
+        out.append(np.cos(step) * j + np.sin(step) * np.einsum("...ab,...b->...a", t, d) / safe)
     return out[0], out[1]
 
 
@@ -192,7 +214,8 @@ def objective_derivatives(
     The objective is :meth:`estimation.moments.Moments.corrected_cost` (the weighted squared residuals
     minus the errors-in-variables correction), at a fixed accelerometer offset. For the implicit
     function theorem: if data change by ``dp`` and the tangent gradient by ``dg``, the solution moves by
-    ``-H^-1 dg`` in tangent coordinates.
+    ``-H^-1 dg`` in tangent coordinates. ``j1, j2`` of shape (K, 3) give K points at once (a leading K
+    on every output).
 
     Returns
     -------
@@ -204,18 +227,8 @@ def objective_derivatives(
         ``diag(T1, T2)``.
     """
     grad, hess = cost_derivatives(moments, j1, j2, offset_m_s2)
-    jac = _gyro_lifted_jacobian(j1, j2)
-    grad = grad - jac.T @ moments.gyro_correction
-    for block, offset in ((0, 1), (1, 7)):
-        sl = slice(3 * block, 3 * block + 3)
-        hess[sl, sl] -= np.einsum(
-            "m,mab->ab", moments.gyro_correction[offset : offset + 6], _MONOMIAL_HESSIANS
-        )
-    basis = np.zeros((6, 4))
-    basis[:3, :2] = tangent_basis(j1)
-    basis[3:, 2:] = tangent_basis(j2)
-    normal = np.zeros((6, 6))
-    normal[:3, :3] = float(j1 @ grad[:3]) * np.eye(3)
-    normal[3:, 3:] = float(j2 @ grad[3:]) * np.eye(3)
-    riem = basis.T @ (hess - normal) @ basis
-    return basis.T @ grad, 0.5 * (riem + riem.T), basis
+    grad = grad - np.einsum("...za,z->...a", _gyro_lifted_jacobian(j1, j2), moments.gyro_correction)
+    _add_monomial_curvature(hess, -moments.gyro_correction)
+    basis = _tangent_frame(j1, j2)
+    tangent_gradient = np.einsum("...ia,...i->...a", basis, grad)
+    return tangent_gradient, _riemannian(grad, hess, j1, j2, basis), basis

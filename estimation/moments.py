@@ -32,23 +32,22 @@ def quadratic_monomials(j: np.ndarray) -> np.ndarray:
 
 
 def monomial_jacobian(j: np.ndarray) -> np.ndarray:
-    """Derivative of :func:`quadratic_monomials` with respect to ``j`` (shape (6, 3))."""
-    x, y, z = j
-    return np.array(
-        [
-            [2 * x, 0, 0],
-            [0, 2 * y, 0],
-            [0, 0, 2 * z],
-            [SQRT2 * y, SQRT2 * x, 0],
-            [SQRT2 * z, 0, SQRT2 * x],
-            [0, SQRT2 * z, SQRT2 * y],
-        ]
-    )
+    """Derivative of :func:`quadratic_monomials` with respect to ``j``, shape (..., 6, 3)."""
+    x, y, z = j[..., 0], j[..., 1], j[..., 2]
+    out = np.zeros(j.shape[:-1] + (6, 3))
+    out[..., 0, 0] = 2 * x
+    out[..., 1, 1] = 2 * y
+    out[..., 2, 2] = 2 * z
+    out[..., 3, 0], out[..., 3, 1] = SQRT2 * y, SQRT2 * x
+    out[..., 4, 0], out[..., 4, 2] = SQRT2 * z, SQRT2 * x
+    out[..., 5, 1], out[..., 5, 2] = SQRT2 * z, SQRT2 * y
+    return out
 
 
 def lifted_vector(j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
-    """The lifted vector ``z = [1, q(j1), q(j2)]`` (shape (13,))."""
-    return np.concatenate([[1.0], quadratic_monomials(j1), quadratic_monomials(j2)])
+    """The lifted vector ``z = [1, q(j1), q(j2)]``, shape (..., 13) for axes of shape (..., 3)."""
+    one = np.ones(j1.shape[:-1] + (1,))
+    return np.concatenate([one, quadratic_monomials(j1), quadratic_monomials(j2)], axis=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,12 +138,12 @@ class Moments:
         return self.cost(j1, j2, self.best_offset(j1, j2, max_offset_m_s2))
 
     def gyro_gradient_lifted(self, z: np.ndarray) -> np.ndarray:
-        """``G z`` evaluated accurately as ``b + G (z - z0)`` (shape (13,))."""
-        return self.gyro_linear + self.gyro @ (z - self.gyro_center)
+        """``G z`` evaluated accurately as ``b + G (z - z0)``, shape (..., 13) (``G`` is symmetric)."""
+        return self.gyro_linear + (z - self.gyro_center) @ self.gyro
 
     def acc_gradient(self, y: np.ndarray) -> np.ndarray:
-        """``A y`` evaluated accurately as ``b + A (y - y0)`` (shape (6,))."""
-        return self.acc_linear + self.acc @ (y - self.acc_center)
+        """``A y`` evaluated accurately as ``b + A (y - y0)``, shape (..., 6) (``A`` is symmetric)."""
+        return self.acc_linear + (y - self.acc_center) @ self.acc
 
     def without_acc(self) -> Moments:
         """The gyroscope part alone."""
@@ -261,8 +260,8 @@ class Features:
         ), step
 
     def residuals(self, j1: np.ndarray, j2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Squared gyroscope residual (rad^2/s^2) and accelerometer residual (m/s^2) per sample."""
-        return lifted_vector(j1, j2) @ self.gyro, np.concatenate([j1, j2]) @ self.acc
+        """Squared gyroscope residual (rad^2/s^2) and accelerometer residual (m/s^2) per sample (..., N)."""
+        return lifted_vector(j1, j2) @ self.gyro, np.concatenate([j1, j2], axis=-1) @ self.acc
 
 
 def accumulate_moments(

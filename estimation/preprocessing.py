@@ -1,4 +1,4 @@
-"""Rest detection, gyroscope bias removal and angular acceleration from sampled rates."""
+"""Rest detection, gyroscope bias removal, despiking and angular acceleration from sampled rates."""
 
 from __future__ import annotations
 
@@ -60,13 +60,35 @@ class RestDetectionOptions:
                 )
 
 
-def _block_stats(x: np.ndarray, size: int, n_blocks: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-block mean (n_blocks, 3) and root-sum-square of per-axis standard deviations (n_blocks,)."""
-    blocks = np.ascontiguousarray(x[: n_blocks * size].T).reshape(3, n_blocks, size)
-    mean = blocks.mean(axis=2)
-    mean_sq = np.einsum("abk,abk->ab", blocks, blocks) / size
-    spread = np.sqrt(np.maximum(mean_sq - mean * mean, 0.0).sum(axis=0))
-    return mean.T, spread
+def _rest_blocks(
+    stacked: np.ndarray, sampling_rate_hz: float, options: RestDetectionOptions
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Rest windows of stacked signals ``[gyr1, gyr2, acc1, acc2]`` (N, 12).
+
+    Returns the eroded rest mask per window (n_windows,), the per-window means (n_windows, 12) and the
+    window length in samples.
+    """
+    size = max(3, int(round(options.window_s * sampling_rate_hz)))
+    n_blocks = stacked.shape[0] // size
+    blocks = stacked[: n_blocks * size].reshape(n_blocks, size, 12)
+    mean = blocks.mean(axis=1)
+    mean_sq = np.einsum("bkc,bkc->bc", blocks, blocks) / size
+    variance = np.maximum(mean_sq - mean * mean, 0.0)
+    spread = np.sqrt(variance.reshape(n_blocks, 4, 3).sum(axis=2))
+    norms = np.sqrt(np.einsum("bsa,bsa->bs", mean.reshape(n_blocks, 4, 3), mean.reshape(n_blocks, 4, 3)))
+    rest_blocks = np.all(spread[:, :2] < options.max_gyr_std_rad_s, axis=1)
+    rest_blocks &= np.all(spread[:, 2:] < options.max_acc_std_m_s2, axis=1)
+    rest_blocks &= np.all(norms[:, :2] < options.max_rate_rad_s, axis=1)
+    rest_blocks &= np.all(np.abs(norms[:, 2:] - GRAVITY_M_S2) < options.max_gravity_error_m_s2, axis=1)
+    if n_blocks > 1:
+        for k in (2, 3):
+            direction = mean[:, 3 * k : 3 * k + 3] / np.maximum(norms[:, k], np.finfo(float).tiny)[:, None]
+            cosine = np.clip(np.einsum("ij,ij->i", direction[1:], direction[:-1]), -1.0, 1.0)
+            turned = np.degrees(np.arccos(cosine)) > options.max_tilt_change_deg
+            rest_blocks[1:] &= ~turned
+            rest_blocks[:-1] &= ~turned
+    eroded = binary_erosion(rest_blocks, structure=np.ones(3, dtype=bool), border_value=1)
+    return eroded, mean, size
 
 
 def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np.ndarray:
@@ -88,26 +110,9 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     ndarray of bool, shape (N,)
     """
     options = options or RestDetectionOptions()
-    size = max(3, int(round(options.window_s * trial.sampling_rate_hz)))
-    n_blocks = trial.n_samples // size
-    rest_blocks = np.ones(n_blocks, dtype=bool)
-    for acc, gyr in ((trial.acc1, trial.gyr1), (trial.acc2, trial.gyr2)):
-        gyr_mean, gyr_spread = _block_stats(gyr, size, n_blocks)
-        acc_mean, acc_spread = _block_stats(acc, size, n_blocks)
-        rest_blocks &= gyr_spread < options.max_gyr_std_rad_s
-        rest_blocks &= acc_spread < options.max_acc_std_m_s2
-        rest_blocks &= np.sqrt(np.einsum("ij,ij->i", gyr_mean, gyr_mean)) < options.max_rate_rad_s
-        gravity = np.sqrt(np.einsum("ij,ij->i", acc_mean, acc_mean))
-        rest_blocks &= np.abs(gravity - GRAVITY_M_S2) < options.max_gravity_error_m_s2
-        if n_blocks > 1:
-            direction = acc_mean / np.maximum(gravity, np.finfo(float).tiny)[:, None]
-            cosine = np.clip(np.einsum("ij,ij->i", direction[1:], direction[:-1]), -1.0, 1.0)
-            turned = np.degrees(np.arccos(cosine)) > options.max_tilt_change_deg
-            rest_blocks[1:] &= ~turned
-            rest_blocks[:-1] &= ~turned
-    eroded = binary_erosion(rest_blocks, structure=np.ones(3, dtype=bool), border_value=1)
+    eroded, _, size = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
     rest = np.zeros(trial.n_samples, dtype=bool)
-    rest[: n_blocks * size] = np.repeat(eroded, size)
+    rest[: eroded.size * size] = np.repeat(eroded, size)
     return rest
 
 
@@ -124,90 +129,30 @@ def estimate_gyro_bias(
     Returns
     -------
     bias1, bias2 : ndarray, shape (3,), or None
-        Mean gyroscope reading of each sensor over the rest samples; ``None`` when the trial holds less
-        than ``options.min_rest_s`` of rest.
+        Mean gyroscope reading of each sensor over the rest samples (:func:`detect_rest`); ``None`` when
+        the trial holds less than ``options.min_rest_s`` of rest.
     rest : ndarray of bool, shape (N,)
         The rest mask used.
     """
     options = options or RestDetectionOptions()
-    rest = detect_rest(trial, options)
-    rest_s = rest.sum() / trial.sampling_rate_hz
+    eroded, mean, size = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
+    rest = np.zeros(trial.n_samples, dtype=bool)
+    rest[: eroded.size * size] = np.repeat(eroded, size)
+    rest_s = eroded.sum() * size / trial.sampling_rate_hz
     if rest_s < options.min_rest_s:
         logger.info(
             "%.2f s of rest found (< %.2f s): gyroscope bias not estimated", rest_s, options.min_rest_s
         )
         return None, None, rest
-    bias1 = trial.gyr1[rest].mean(axis=0)
-    bias2 = trial.gyr2[rest].mean(axis=0)
-    logger.info("gyroscope bias from %.2f s of rest: %s, %s rad/s", rest_s, bias1, bias2)
-    return bias1, bias2, rest
+    # Every rest window has the same length: the mean over rest samples is the mean of window means.
+    bias = mean[eroded, :6].mean(axis=0)
+    logger.info("gyroscope bias from %.2f s of rest: %s, %s rad/s", rest_s, bias[:3], bias[3:])
+    return bias[:3], bias[3:], rest
 
 
 def angular_acceleration(gyr: np.ndarray, sampling_rate_hz: float) -> np.ndarray:
     """Angular acceleration by second-order central differences of sampled rates, rad/s^2 (N, 3)."""
     return np.gradient(gyr, 1.0 / sampling_rate_hz, axis=0)
-
-
-#: Order of the Butterworth low-pass applied forwards and backwards (zero phase).
-LOWPASS_ORDER = 4
-
-#: Band of the automatic cutoff, Hz: calibration motions of people and machines live below ~2 Hz,
-#: resonances of soft mounts and skin at 5-15 Hz.
-AUTO_CUTOFF_BAND_HZ = (3.0, 6.0)
-
-#: The automatic cutoff is this many times the frequency below which 90 % of the rate power lies.
-AUTO_CUTOFF_FACTOR = 4.0
-
-
-def auto_cutoff_hz(gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float) -> float | None:
-    """Cutoff of the zero-phase low-pass chosen from the data, Hz; None if filtering would not help.
-
-    ``AUTO_CUTOFF_FACTOR`` times the frequency below which 90 % of the (mean-removed) angular-rate
-    power lies (periodogram of the whole trial), clipped to ``AUTO_CUTOFF_BAND_HZ``: four times the
-    motion's bandwidth keeps the motion (a 4th-order zero-phase Butterworth attenuates it by less than
-    2e-5 in power) while removing high-frequency noise and mount resonances. None when the cutoff would
-    lie above 0.4 times the sampling rate (nothing to remove).
-    """
-    from scipy.fft import next_fast_len, rfft, rfftfreq
-
-    size = next_fast_len(gyr1.shape[0], real=True)
-    spectrum = rfft(np.hstack([gyr1 - gyr1.mean(axis=0), gyr2 - gyr2.mean(axis=0)]), n=size, axis=0)
-    power = (spectrum.real**2 + spectrum.imag**2).sum(axis=1)
-    freqs = rfftfreq(size, d=1.0 / sampling_rate_hz)
-    cumulative = np.cumsum(power) / max(power.sum(), np.finfo(float).tiny)
-    f90 = float(freqs[min(np.searchsorted(cumulative, 0.9), freqs.size - 1)])
-    cutoff = float(np.clip(AUTO_CUTOFF_FACTOR * f90, *AUTO_CUTOFF_BAND_HZ))
-    if cutoff >= 0.4 * sampling_rate_hz:
-        return None
-    return cutoff
-
-
-def lowpass(signal: np.ndarray, cutoff_hz: float, sampling_rate_hz: float) -> np.ndarray:
-    """Zero-phase Butterworth low-pass (order ``LOWPASS_ORDER``, forwards and backwards), shape kept.
-
-    Parameters
-    ----------
-    signal : ndarray, shape (N, k)
-        Samples in rows (any number of columns).
-    cutoff_hz : float
-        -3 dB frequency of one pass, Hz (below the Nyquist frequency).
-    sampling_rate_hz : float
-    """
-    from scipy.signal import butter, sosfiltfilt
-
-    sos = butter(LOWPASS_ORDER, cutoff_hz, fs=sampling_rate_hz, output="sos")
-    return sosfiltfilt(sos, signal, axis=0)
-
-
-def lowpass_noise_fraction(cutoff_hz: float, sampling_rate_hz: float) -> float:
-    """Fraction of white-noise variance passing :func:`lowpass`: ``2 B / fs``, ``B`` the noise bandwidth."""
-    from scipy.signal import butter, sosfreqz
-
-    sos = butter(LOWPASS_ORDER, cutoff_hz, fs=sampling_rate_hz, output="sos")
-    freqs, response = sosfreqz(sos, worN=8192, fs=sampling_rate_hz)
-    gain = np.abs(response) ** 4
-    bandwidth = float(np.trapezoid(gain, freqs))
-    return min(1.0, 2.0 * bandwidth / sampling_rate_hz)
 
 
 #: Window of the local spread of the despiker, s, and its threshold in local mean absolute deviations.
@@ -219,19 +164,21 @@ DESPIKE_THRESHOLD = 8.0
 DESPIKE_PASSES = 3
 
 
-def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> np.ndarray:
+def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float | np.ndarray) -> np.ndarray:
     """Replace isolated spikes (:func:`despike_once`, repeated up to ``DESPIKE_PASSES`` times).
 
     Parameters
     ----------
-    signal : ndarray, shape (N, 3)
+    signal : ndarray, shape (N, C)
+        Samples in rows, any number of columns.
     sampling_rate_hz : float
-    noise_std : float
-        White-noise standard deviation of the signal (its unit).
+    noise_std : float or ndarray, shape (C,)
+        White-noise standard deviation of each column (its unit).
 
     Returns
     -------
-    ndarray, shape (N, 3)
+    ndarray, shape (N, C)
+        ``signal`` itself when it holds no spike, otherwise a cleaned copy.
     """
     total = 0
     for _ in range(DESPIKE_PASSES):
@@ -244,7 +191,9 @@ def despike(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> np
     return signal
 
 
-def despike_once(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) -> tuple[np.ndarray, int]:
+def despike_once(
+    signal: np.ndarray, sampling_rate_hz: float, noise_std: float | np.ndarray
+) -> tuple[np.ndarray, int]:
     """Replace isolated spikes by the mean of their neighbours, before any low-pass.
 
     A sample is a spike when its second difference ``x_k - (x_{k-1} + x_{k+1}) / 2`` exceeds
@@ -252,47 +201,62 @@ def despike_once(signal: np.ndarray, sampling_rate_hz: float, noise_std: float) 
     medians of ``DESPIKE_WINDOW_S`` blocks and their neighbours, so it follows the motion's own
     curvature and ignores the spikes) and the white noise's ``sqrt(1.5) * 0.8 * noise_std``, and is the
     largest of its neighbours. A low-pass would otherwise smear each spike over its neighbours, where no
-    robust loss can find it again. O(N).
+    robust loss can find it again. O(N); the block medians are only computed around samples above the
+    noise threshold, which smooth motion rarely reaches.
 
     Parameters
     ----------
-    signal : ndarray, shape (N, 3)
+    signal : ndarray, shape (N, C)
     sampling_rate_hz : float
-    noise_std : float
-        White-noise standard deviation of the signal (its unit).
+    noise_std : float or ndarray, shape (C,)
+        White-noise standard deviation of each column (its unit).
 
     Returns
     -------
-    cleaned : ndarray, shape (N, 3)
+    cleaned : ndarray, shape (N, C)
     n_spikes : int
         Number of replaced values.
     """
     if signal.shape[0] < 5:
         return signal, 0
-    neighbours = 0.5 * (signal[:-2] + signal[2:])
-    second = np.abs(signal[1:-1] - neighbours)
+    neighbours = signal[:-2] + signal[2:]
+    neighbours *= 0.5
+    second = signal[1:-1] - neighbours
+    np.abs(second, out=second)
+    floor = DESPIKE_THRESHOLD * np.sqrt(1.5) * np.sqrt(2.0 / np.pi) * np.asarray(noise_std, dtype=np.float64)
+    # Every spike exceeds the noise threshold; without such samples there is nothing to do.
+    above = second > floor
+    if not above.any():
+        return signal, 0
+    rows, cols = np.nonzero(above)
     size = 2 * max(1, int(round(DESPIKE_WINDOW_S * sampling_rate_hz / 2.0))) + 1
     n = second.shape[0]
     n_blocks = -(-n // size)
-    padded = np.concatenate([second, np.repeat(second[-1:], n_blocks * size - n, axis=0)])
-    # Blocks along the last, contiguous axis and an odd block length: np.partition finds each median
-    # several times faster than np.median.
-    blocks = np.ascontiguousarray(np.moveaxis(padded.reshape(n_blocks, size, -1), 1, 2))
-    block_median = np.partition(blocks, size // 2, axis=-1)[..., size // 2]
-    # The larger of each block's median and its neighbours' follows the motion's changing curvature.
-    neighbourhood = np.maximum(
-        block_median, np.maximum(np.roll(block_median, 1, 0), np.roll(block_median, -1, 0))
+    # The larger of each block's median and its neighbours' follows the motion's changing curvature;
+    # only the blocks next to a candidate are needed.
+    blocks = np.unique(np.concatenate([rows // size + d for d in (-1, 0, 1)]) % n_blocks)
+    starts = blocks * size
+    window = np.minimum(starts[:, None] + np.arange(size), n - 1)
+    # Odd block length along the last, contiguous axis: np.partition finds each median several times
+    # faster than np.median. The last block is padded with its last value.
+    values = np.ascontiguousarray(np.moveaxis(second[window], 1, 2))
+    medians = np.full((n_blocks, second.shape[1]), np.nan)
+    medians[blocks] = np.partition(values, size // 2, axis=-1)[..., size // 2]
+    block = rows // size
+    local = np.fmax(
+        medians[block, cols],
+        np.fmax(medians[(block - 1) % n_blocks, cols], medians[(block + 1) % n_blocks, cols]),
     )
-    local = np.repeat(neighbourhood, size, axis=0)[:n] / 0.6745 * np.sqrt(2.0 / np.pi)
-    floor = np.sqrt(1.5) * np.sqrt(2.0 / np.pi) * noise_std
-    spikes = second > DESPIKE_THRESHOLD * np.maximum(local, floor)
+    local *= np.sqrt(2.0 / np.pi) / 0.6745
+    height = second[rows, cols]
+    spike = height > DESPIKE_THRESHOLD * local
+    spike &= height > np.broadcast_to(floor, (second.shape[1],))[cols]
     # A spike of height A leaves A/2 in its neighbours' second differences: keep only local maxima.
-    peak = np.ones_like(spikes)
-    peak[1:] &= second[1:] >= second[:-1]
-    peak[:-1] &= second[:-1] >= second[1:]
-    spikes &= peak
-    if not spikes.any():
+    spike &= (rows == 0) | (height >= second[np.maximum(rows - 1, 0), cols])
+    spike &= (rows == n - 1) | (height >= second[np.minimum(rows + 1, n - 1), cols])
+    if not spike.any():
         return signal, 0
+    rows, cols = rows[spike], cols[spike]
     cleaned = np.array(signal)
-    cleaned[1:-1] = np.where(spikes, neighbours, signal[1:-1])
-    return cleaned, int(spikes.sum())
+    cleaned[rows + 1, cols] = neighbours[rows, cols]
+    return cleaned, int(rows.size)

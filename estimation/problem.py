@@ -54,19 +54,12 @@ from estimation.noise import (
     acc_residual_variance,
     estimate_relative_error,
     gyro_prior_variance,
-    gyro_residual_variance,
     gyro_variance_from_perpendicular,
 )
 from estimation.options import EstimationOptions
-from estimation.preprocessing import (
-    angular_acceleration,
-    auto_cutoff_hz,
-    despike,
-    estimate_gyro_bias,
-    lowpass,
-    lowpass_noise_fraction,
-)
+from estimation.preprocessing import angular_acceleration, despike, estimate_gyro_bias
 from estimation.result import AxisEstimate, SignCandidate
+from estimation.spectral import band_limit
 from estimation.trial import Trial
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
@@ -224,27 +217,50 @@ def _profile_relaxation(
 ) -> Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
     """Newton steps on the moment-form objective with one tangent direction held fixed.
 
-    Returns ``relax(j1, j2, heading)``, which re-minimises (j1, j2) in the tangent directions
-    orthogonal to ``heading`` (an R^6 direction), for profile probes along curved valleys.
+    Returns ``relax(j1, j2, headings)``, which re-minimises K points (axes of shape (K, 3)) in the
+    tangent directions orthogonal to each point's heading (rows of the (K, 6) ``headings``), for
+    profile probes along curved valleys.
     """
 
-    def relax(j1: np.ndarray, j2: np.ndarray, heading: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def relax(j1: np.ndarray, j2: np.ndarray, headings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        active = np.ones(j1.shape[0], dtype=bool)
         for _ in range(iterations):
             gradient, hessian, basis = objective_derivatives(moments, j1, j2, offset_m_s2)
-            v = basis.T @ heading
-            norm = float(np.linalg.norm(v))
-            if norm == 0.0:
+            v = np.einsum("kia,ki->ka", basis, headings)
+            norm = np.linalg.norm(v, axis=1)
+            active &= norm > 0.0
+            v /= np.where(active, norm, 1.0)[:, None]
+            projector = np.eye(4) - v[:, :, None] * v[:, None, :]
+            reduced = projector @ hessian @ projector
+            projected = np.einsum("kab,kb->ka", projector, gradient)
+            step = -np.einsum("kab,kb->ka", np.linalg.pinv(reduced, rcond=1e-10), projected)
+            size = np.linalg.norm(step, axis=1)
+            active &= np.isfinite(size) & (size >= 1e-12)
+            if not active.any():
                 break
-            v /= norm
-            projector = np.eye(4) - np.outer(v, v)
-            step = -np.linalg.pinv(projector @ hessian @ projector, rcond=1e-10) @ (projector @ gradient)
-            size = float(np.linalg.norm(step))
-            if not np.isfinite(size) or size < 1e-12:
-                break
-            j1, j2 = geodesic_step(j1, j2, basis, step / size, min(size, max_step_rad))
+            unit = step / np.where(active, size, 1.0)[:, None]
+            moved1, moved2 = geodesic_step(j1, j2, basis, unit, np.minimum(size, max_step_rad))
+            j1 = np.where(active[:, None], moved1, j1)
+            j2 = np.where(active[:, None], moved2, j2)
         return j1, j2
 
     return relax
+
+
+def _start_solution(moments: Moments, start: tuple[np.ndarray, np.ndarray], max_offset: float) -> NLPSolution:
+    """A start as an (unpolished) solution: its costs under ``moments``, no IPOPT iterations."""
+    offset = moments.best_offset(start[0], start[1], max_offset)
+    return NLPSolution(
+        j1=start[0],
+        j2=start[1],
+        offset_m_s2=offset,
+        cost=moments.cost(start[0], start[1], offset),
+        corrected_cost=moments.corrected_cost(start[0], start[1], offset),
+        success=True,
+        status="start",
+        iterations=0,
+        stats={},
+    )
 
 
 def _robust_weights(normalised: np.ndarray, loss: str, scale: float) -> np.ndarray:
@@ -339,10 +355,11 @@ class HingeAxisProblem:
 
     def _exact_cost(
         self, data: _TrialData, robust_gyro: np.ndarray, robust_acc: np.ndarray
-    ) -> Callable[[np.ndarray, np.ndarray], float]:
+    ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         """The objective with the gyroscope variances evaluated at the axes themselves.
 
-        Evaluated on ``data`` (possibly thinned) and scaled by its ``step`` to the size of the trial.
+        Evaluated on ``data`` (possibly thinned) and scaled by its ``step`` to the size of the trial;
+        the returned function takes K axis pairs of shape (K, 3) and returns the K costs.
         """
         opts = self.options
         features = data.features
@@ -353,14 +370,17 @@ class HingeAxisProblem:
         acc_w_sum = max(float(acc_w.sum()), np.finfo(float).tiny)
         max_offset = self._max_offset
 
-        def cost(j1: np.ndarray, j2: np.ndarray) -> float:
+        def cost(j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
             r_gyro, r_acc = features.residuals(j1, j2)
-            offset = float(np.clip(np.dot(acc_w, r_acc) / acc_w_sum, -max_offset, max_offset))
-            r_acc = r_acc - offset
-            total = float(np.sum(acc_w * r_acc * r_acc))
+            offset = np.clip(r_acc @ acc_w / acc_w_sum, -max_offset, max_offset)
+            r_acc -= offset[:, None]
+            r_acc *= r_acc
+            total = r_acc @ acc_w
             if opts.use_gyroscope:
-                var = gyro_residual_variance(features.gyr1.T, features.gyr2.T, j1, j2, data.noise)
-                total += float(np.sum(robust_gyro * r_gyro * r_gyro / var))
+                var = gyro_variance_from_perpendicular(*features.rate_components(j1, j2), data.noise)
+                r_gyro *= r_gyro
+                r_gyro /= var
+                total += r_gyro @ robust_gyro
             return step * data.weight_scale * total
 
         return cost
@@ -437,9 +457,6 @@ class HingeAxisProblem:
     def _prepare_uncached(self, trial: Trial) -> _TrialData:
         opts = self.options
         bias1, bias2, bias_source, rest_s = self._biases(trial)
-        gyr1 = trial.gyr1 if bias1 is None else trial.gyr1 - bias1
-        gyr2 = trial.gyr2 if bias2 is None else trial.gyr2 - bias2
-        acc1, acc2 = trial.acc1, trial.acc2
         rate = trial.sampling_rate_hz
         cutoff = opts.lowpass_hz
         if cutoff is not None and not isinstance(cutoff, str) and cutoff >= 0.5 * rate:
@@ -447,29 +464,39 @@ class HingeAxisProblem:
                 f"lowpass_hz={cutoff!r} must lie below the Nyquist frequency {0.5 * rate:g} Hz of this trial"
             )
         fraction = 1.0
-        if cutoff is not None and trial.n_samples > 60:
-            gyr1, gyr2 = (despike(s, rate, opts.noise.gyr_noise_rad_s) for s in (gyr1, gyr2))
-            acc1, acc2 = (despike(s, rate, opts.noise.acc_noise_m_s2) for s in (acc1, acc2))
-            if cutoff == "auto":
-                cutoff = auto_cutoff_hz(gyr1, gyr2, rate)
         step = 1
+        band = None
+        stacked = trial.stacked_signals
         if cutoff is not None and trial.n_samples > 60:
-            stacked = lowpass(np.hstack([gyr1, gyr2, acc1, acc2]), cutoff, rate)
-            fraction = lowpass_noise_fraction(cutoff, rate)
-            # The band-limited signals are kept at no less than DECIMATION_MARGIN times the cutoff: every
-            # sample then stands for `step` original ones (weights times step), which keeps the
-            # information and the chi-square scale while all later O(N) work shrinks by `step`.
-            step = max(1, int(rate // (DECIMATION_MARGIN * cutoff)))
-            if trial.n_samples // step < MIN_DECIMATED_SAMPLES:
-                step = 1
-            # Angular accelerations from the band-limited rates at the full rate, before decimation.
-            dgyr = angular_acceleration(stacked[:, :6], rate)[::step]
-            stacked = np.ascontiguousarray(stacked[::step])
-            gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
-            rate = rate / step
-            logger.debug("low-pass at %.3g Hz (noise fraction %.3g), decimated by %d", cutoff, fraction, step)
+            noise_std = np.repeat([opts.noise.gyr_noise_rad_s, opts.noise.acc_noise_m_s2], 6)
+            stacked = despike(stacked, rate, noise_std)
+            # One FFT: the cutoff (if automatic), the zero-phase low-pass evaluated at every step-th
+            # sample, and the angular accelerations of the band-limited rates. The band-limited signals
+            # are kept at no less than DECIMATION_MARGIN samples per cutoff period: every sample then
+            # stands for `step` original ones (weights times step), which keeps the information and the
+            # chi-square scale while all later O(N) work shrinks by `step`.
+            band = band_limit(
+                stacked,
+                rate,
+                cutoff,
+                margin=DECIMATION_MARGIN,
+                min_samples=MIN_DECIMATED_SAMPLES,
+                derivative_columns=6,
+                auto_columns=6,
+            )
+        if band is not None:
+            cutoff, fraction, step = band.cutoff_hz, band.noise_fraction, band.step
+            rate = band.sampling_rate_hz
+            stacked, dgyr = band.signals, band.derivatives
         else:
             cutoff = None
+            stacked = np.array(stacked)
+        # Despiking, the low-pass and differentiation commute with removing a constant bias, so it is
+        # removed from the (fewer) samples that are kept.
+        if bias1 is not None:
+            stacked[:, :6] -= np.concatenate([bias1, bias2])
+        gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
+        if band is None:
             dgyr = np.hstack([angular_acceleration(gyr1, rate), angular_acceleration(gyr2, rate)])
         dgyr1, dgyr2 = np.ascontiguousarray(dgyr[:, :3]), np.ascontiguousarray(dgyr[:, 3:])
         # After a low-pass the white noise left in each sample has `fraction` of its variance.
@@ -525,15 +552,20 @@ class HingeAxisProblem:
         thin = data.thinned(START_SAMPLES)
         start_moments = accumulate_moments(thin.features, *self._weights(thin, None)[:2])
         solves: list[NLPSolution] = []
-        starts, lifted_rank, _ = self._starts(start_moments)
-        polished = [self._polish(start_moments, s, solves, coarse=True) for s in starts]
-        finite = [p for p in polished if np.isfinite(p.cost)]
-        if not finite:
-            raise SolverError(
-                f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
-            )
-        best = min(finite, key=lambda p: p.cost)
-        best, moments, weights = self._reweight(data, best, solves)
+        starts, lifted_rank, rank1_ratio = self._starts(start_moments)
+        if len(starts) == 1 and lifted_rank == 10 and rank1_ratio <= MAX_LIFTED_RANK1_RATIO:
+            # A single, well-determined closed-form start: the first reweighting polish starts from it
+            # (a coarse polish under the axis-free weights would only move it within the same basin).
+            best = _start_solution(start_moments, starts[0], self._max_offset)
+        else:
+            polished = [self._polish(start_moments, s, solves, coarse=True) for s in starts]
+            finite = [p for p in polished if np.isfinite(p.cost)]
+            if not finite:
+                raise SolverError(
+                    f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
+                )
+            best = min(finite, key=lambda p: p.cost)
+        best, moments, weights = self._reweight(data, best, solves, polish_first=not solves)
         if opts.estimate_model_error and opts.use_gyroscope:
             # The model error is estimated at the converged (and, with a robust loss, outlier-resistant)
             # solution; only if it is significant does a second round of reweighting run.
@@ -560,26 +592,63 @@ class HingeAxisProblem:
         return estimate
 
     def _reweight(
-        self, data: _TrialData, best: NLPSolution, solves: list[NLPSolution]
+        self, data: _TrialData, best: NLPSolution, solves: list[NLPSolution], *, polish_first: bool = False
     ) -> tuple[NLPSolution, Moments, tuple]:
-        """Reweighting passes on all samples until the axes stop moving; returns the last state."""
+        """Reweighting passes on all samples until the axes stop moving; returns the last state.
+
+        Before each IPOPT polish, one Newton step on the reweighted objective predicts how far the polish
+        would move the axes; when that is below the tolerance the axes have converged and the polish is
+        skipped (the returned moments then carry the weights of the returned axes). With
+        ``polish_first`` the first polish always runs (``best`` is a start, not a solution).
+        """
         opts = self.options
         weights = self._weights(data, (best.j1, best.j2))
         moments = None
         for iteration in range(max(1, opts.max_reweighting_iterations)):
             moments = _weighted_moments(data, weights, (best.j1, best.j2))
+            predicted = None if polish_first and iteration == 0 else self._predicted_move(moments, best)
+            if predicted is not None and predicted[0] < predicted[1]:
+                logger.debug("reweighting converged: Newton step %.3g deg", predicted[0])
+                break
             new = self._polish(moments, (best.j1, best.j2), solves)
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
             weights = self._weights(data, (best.j1, best.j2))
             stds = tangent_information(moments, best.j1, best.j2).axis_std_deg()
-            tolerance = opts.reweighting_tol_deg
-            if stds is not None:
-                tolerance = max(tolerance, REWEIGHTING_STD_FRACTION * min(stds))
             logger.debug("reweighting pass %d moved the axes by %.3g deg", iteration + 1, moved)
-            if moved < tolerance:
+            if moved < self._reweighting_tolerance(stds):
                 break
         return best, moments, weights
+
+    def _reweighting_tolerance(self, stds: tuple[float, float] | None) -> float:
+        """Axes moving less than this (degrees) have converged: the option, or 2 % of the smaller std."""
+        tolerance = self.options.reweighting_tol_deg
+        if stds is not None:
+            tolerance = max(tolerance, REWEIGHTING_STD_FRACTION * min(stds))
+        return tolerance
+
+    def _predicted_move(self, moments: Moments, at: NLPSolution) -> tuple[float, float] | None:
+        """Angle of one Newton step of the NLP's objective from ``at``, and the tolerance, degrees.
+
+        The accelerometer offset is profiled out when it lies inside its bounds. None when the Hessian
+        is not positive definite (no prediction; the polish must run).
+        """
+        offset = moments.best_offset(at.j1, at.j2, self._max_offset)
+        gradient, hessian, basis = objective_derivatives(moments, at.j1, at.j2, offset)
+        if moments.acc_weight_sum > 0.0 and abs(offset) < 0.999 * self._max_offset:
+            coupling = basis.T @ moments.acc_sum
+            hessian = hessian - 2.0 * np.outer(coupling, coupling) / moments.acc_weight_sum
+        eigenvalues, eigenvectors = np.linalg.eigh(hessian)
+        if not eigenvalues[0] > 0.0:
+            return None
+        step = -(eigenvectors / eigenvalues) @ (eigenvectors.T @ gradient)
+        covariance = 2.0 * (eigenvectors / eigenvalues) @ eigenvectors.T
+        stds = (
+            float(np.degrees(np.sqrt(np.trace(covariance[:2, :2])))),
+            float(np.degrees(np.sqrt(np.trace(covariance[2:, 2:])))),
+        )
+        move = float(np.degrees(max(np.linalg.norm(step[:2]), np.linalg.norm(step[2:]))))
+        return move, self._reweighting_tolerance(stds)
 
     def joint_position(self, trial: Trial, estimate: AxisEstimate) -> JointPosition:
         """Joint centre and refined axes from the exact accelerometer constraint.

@@ -35,6 +35,9 @@ G_UNIT_BAND_M_S2 = (0.5, 2.0)
 
 SIGNAL_NAMES = ("acc1", "gyr1", "acc2", "gyr2")
 
+#: Column order of :attr:`Trial.stacked_signals`: the two rates, then the two specific forces.
+STACKED_ORDER = ("gyr1", "gyr2", "acc1", "acc2")
+
 
 def _as_signal(name: str, value: Any) -> np.ndarray:
     raw = np.asarray(value)
@@ -43,7 +46,7 @@ def _as_signal(name: str, value: Any) -> np.ndarray:
             f"{name} must be a real numeric array of shape (N, 3); got dtype {raw.dtype} "
             "(complex numbers, strings and objects are not converted)"
         )
-    array = np.array(raw, dtype=np.float64, copy=True)
+    array = np.asarray(raw, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 3:
         hint = ""
         if array.ndim == 2 and array.shape[0] == 3:
@@ -170,9 +173,15 @@ class Trial:
         time = self._check_time(self.time_s, n, rate)
         if check_units:
             check_signal_units(signals["acc1"], signals["gyr1"], signals["acc2"], signals["gyr2"])
-        for name, s in signals.items():
-            s.flags.writeable = False
-            object.__setattr__(self, name, s)
+        # One read-only (N, 12) buffer holds the four signals (the order of STACKED_ORDER); the
+        # attributes are views of it, so preprocessing gets all columns without another copy.
+        stacked = np.empty((n, 12))
+        for k, name in enumerate(STACKED_ORDER):
+            stacked[:, 3 * k : 3 * k + 3] = signals[name]
+        stacked.flags.writeable = False
+        object.__setattr__(self, "_stacked", stacked)
+        for k, name in enumerate(STACKED_ORDER):
+            object.__setattr__(self, name, stacked[:, 3 * k : 3 * k + 3])
         object.__setattr__(self, "sampling_rate_hz", rate)
         object.__setattr__(self, "time_s", time)
         if not isinstance(self.metadata, Mapping):
@@ -238,6 +247,14 @@ class Trial:
                 )
         time.flags.writeable = False
         return time
+
+    @property
+    def stacked_signals(self) -> np.ndarray:
+        """All four signals side by side, read-only, shape (N, 12): ``[gyr1, gyr2, acc1, acc2]``.
+
+        Columns 0-5 in rad/s, 6-11 in m/s^2; ``acc1`` and the others are views of this array.
+        """
+        return self._stacked
 
     @property
     def n_samples(self) -> int:

@@ -37,7 +37,7 @@ QUARTIC_RATIO = 10.0
 
 
 def probe_flatness(
-    exact_cost: Callable[[np.ndarray, np.ndarray], float],
+    exact_cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
     j1: np.ndarray,
     j2: np.ndarray,
     info: TangentInformation,
@@ -52,9 +52,22 @@ def probe_flatness(
     any slope) with the increase the local information predicts, ``lambda * angle^2``. A genuinely
     curved direction gives a ratio near one (or far above where the cost grows faster than
     quadratically, as at the gyroscope constraint's kink); the valley of a non-identifiable motion,
-    whose local curvature is only noise, gives a ratio near zero. With ``relax(j1, j2, direction6)``,
+    whose local curvature is only noise, gives a ratio near zero. With ``relax(j1, j2, headings)``,
     each probe point is first re-minimised in the directions orthogonal to its step (a profile along
     the direction), so a curved valley, which a straight step leaves, is followed and found flat.
+
+    Parameters
+    ----------
+    exact_cost : callable
+        ``exact_cost(j1, j2)`` for axes of shape (K, 3), returning the K costs (chi-square units).
+    j1, j2 : ndarray, shape (3,)
+        The solution.
+    info : TangentInformation
+        Information at the solution.
+    angle_deg : float
+    relax : callable, optional
+        ``relax(j1, j2, headings)`` for K points (axes (K, 3), headings (K, 6) in R^6), returning the
+        relaxed axes.
 
     Returns
     -------
@@ -63,25 +76,22 @@ def probe_flatness(
     ratios : ndarray, shape (4,)
         ``rise / (lambda angle^2)``; ``inf`` where the eigenvalue is not positive.
     """
-    base = exact_cost(j1, j2)
     angle = np.radians(angle_deg)
-    rises = np.zeros(4)
+    # Eight probes: +-angle along each eigenvector, in that order.
+    directions = np.repeat(info.eigenvectors.T, 2, axis=0) * np.tile([1.0, -1.0], 4)[:, None]
+    basis = np.broadcast_to(info.basis, (8, 6, 4))
+    centre1, centre2 = np.broadcast_to(j1, (8, 3)), np.broadcast_to(j2, (8, 3))
+    p1, p2 = geodesic_step(centre1, centre2, basis, directions, angle)
+    costs = exact_cost(np.vstack([j1[None], p1]), np.vstack([j2[None], p2]))
+    base, costs = costs[0], costs[1:]
+    if relax is not None:
+        a1, a2 = geodesic_step(centre1, centre2, basis, directions, angle * 1.001)
+        r1, r2 = relax(p1, p2, np.hstack([a1 - p1, a2 - p2]))
+        costs = np.minimum(costs, exact_cost(r1, r2))
+    rises = 0.5 * (costs[0::2] + costs[1::2]) - base
     ratios = np.full(4, np.inf)
-    for k in range(4):
-        direction = info.eigenvectors[:, k]
-        both = []
-        for sign in (1.0, -1.0):
-            point = geodesic_step(j1, j2, info.basis, sign * direction, angle)
-            cost = exact_cost(*point)
-            if relax is not None:
-                ahead = geodesic_step(j1, j2, info.basis, sign * direction, angle * 1.001)
-                heading = np.concatenate([ahead[0] - point[0], ahead[1] - point[1]])
-                cost = min(cost, exact_cost(*relax(point[0], point[1], heading)))
-            both.append(cost)
-        rises[k] = 0.5 * (both[0] + both[1]) - base
-        lam = float(info.eigenvalues[k])
-        if lam > 0.0:
-            ratios[k] = rises[k] / (lam * angle * angle)
+    positive = info.eigenvalues > 0.0
+    ratios[positive] = rises[positive] / (info.eigenvalues[positive] * angle * angle)
     return rises, ratios
 
 

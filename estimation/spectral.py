@@ -1,0 +1,269 @@
+"""Zero-phase low-pass, decimation and angular acceleration in one FFT (robust preprocessing).
+
+The response is that of a Butterworth filter of order ``LOWPASS_ORDER`` run forwards and backwards,
+``|H(f)|^2 = 1 / (1 + (f / fc)^(2 LOWPASS_ORDER))``, applied in the frequency domain: the signal is
+extended at both ends by point reflection (as ``scipy.signal.filtfilt`` pads), a straight line through
+the ends of the extension is removed so that its periodic continuation is continuous, and one real FFT
+of all columns serves three purposes:
+
+- the automatic cutoff, from the angular-rate power spectrum (:func:`automatic_cutoff_hz`);
+- the low-pass itself, evaluated directly at every ``step``-th sample by an inverse FFT of the kept
+  band (the decimation cannot alias: nothing above the new Nyquist frequency is kept);
+- the angular acceleration of the band-limited rates, by spectral differentiation.
+
+With white noise of variance ``s^2`` at the input, each output sample carries ``noise_fraction s^2``
+(:attr:`BandLimited.noise_fraction`, summed over the kept band, exact for this filter).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+from scipy import fft as sp_fft
+
+from estimation.exceptions import OptionsError
+
+logger = logging.getLogger(__name__)
+
+#: Order of the Butterworth response run forwards and backwards (zero phase).
+LOWPASS_ORDER = 4
+
+#: Band of the automatic cutoff, Hz: calibration motions of people and machines live below ~2 Hz,
+#: resonances of soft mounts and skin at 5-15 Hz.
+AUTO_CUTOFF_BAND_HZ = (3.0, 6.0)
+
+#: The automatic cutoff is this many times the frequency below which 90 % of the rate power lies.
+AUTO_CUTOFF_FACTOR = 4.0
+
+#: The automatic cutoff is not applied above this fraction of the sampling rate (nothing to remove).
+MAX_CUTOFF_FRACTION = 0.4
+
+#: Length of each reflected extension, in periods of the cutoff (the response decays within ~1 period).
+PAD_PERIODS = 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class BandLimited:
+    """Low-passed signals at every ``step``-th sample, with the derivatives of some columns.
+
+    Attributes
+    ----------
+    signals : ndarray, shape (M, C)
+        The filtered columns at samples ``0, step, 2 step, ...`` of the input (``M = ceil(N / step)``).
+    derivatives : ndarray, shape (M, D)
+        Time derivatives of the first ``D`` filtered columns (their unit per second).
+    cutoff_hz : float
+        Frequency where ``|H|^2 = 1/2``, Hz.
+    step : int
+        Decimation factor.
+    noise_fraction : float
+        Variance of a filtered white-noise sample over the input's.
+    sampling_rate_hz : float
+        Rate of the output samples, Hz.
+    """
+
+    signals: np.ndarray
+    derivatives: np.ndarray
+    cutoff_hz: float
+    step: int
+    noise_fraction: float
+    sampling_rate_hz: float
+
+
+def squared_response(freqs_hz: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """``|H(f)|^2`` of the forwards-backwards Butterworth low-pass (dimensionless)."""
+    return 1.0 / (1.0 + (np.abs(freqs_hz) / cutoff_hz) ** (2 * LOWPASS_ORDER))
+
+
+def _largest_smooth_at_most(n: int) -> int:
+    """Largest ``2^a 3^b 5^c`` not above ``n`` (1 for n < 1): decimation steps with fast FFT sizes."""
+    best = 1
+    p2 = 1
+    while p2 <= n:
+        p3 = p2
+        while p3 <= n:
+            p5 = p3
+            while p5 <= n:
+                best = max(best, p5)
+                p5 *= 5
+            p3 *= 3
+        p2 *= 2
+    return best
+
+
+def decimation_step(cutoff_hz: float, sampling_rate_hz: float, margin: float) -> int:
+    """Largest smooth step keeping at least ``margin`` output samples per cutoff period."""
+    return _largest_smooth_at_most(int(sampling_rate_hz // (margin * cutoff_hz)))
+
+
+def automatic_cutoff_hz(power: np.ndarray, freqs_hz: np.ndarray, sampling_rate_hz: float) -> float | None:
+    """Cutoff chosen from an angular-rate power spectrum, Hz; None if filtering would not help.
+
+    ``AUTO_CUTOFF_FACTOR`` times the frequency below which 90 % of the power (DC excluded) lies,
+    clipped to ``AUTO_CUTOFF_BAND_HZ``: four times the motion's bandwidth keeps the motion (the filter
+    attenuates it by less than 2e-5 in power) while removing high-frequency noise and mount resonances.
+    None when the cutoff would lie above ``MAX_CUTOFF_FRACTION`` times the sampling rate.
+
+    Parameters
+    ----------
+    power : ndarray, shape (K,)
+        Power per frequency bin (any unit), bin 0 at DC.
+    freqs_hz : ndarray, shape (K,)
+        Bin frequencies, Hz, ascending.
+    sampling_rate_hz : float
+    """
+    power = np.asarray(power, dtype=np.float64)[1:]
+    cumulative = np.cumsum(power)
+    total = cumulative[-1] if cumulative.size else 0.0
+    if not total > 0.0:
+        f90 = 0.0
+    else:
+        f90 = float(freqs_hz[1:][min(int(np.searchsorted(cumulative, 0.9 * total)), power.size - 1)])
+    cutoff = float(np.clip(AUTO_CUTOFF_FACTOR * f90, *AUTO_CUTOFF_BAND_HZ))
+    if cutoff >= MAX_CUTOFF_FRACTION * sampling_rate_hz:
+        return None
+    return cutoff
+
+
+def band_limit(
+    signals: np.ndarray,
+    sampling_rate_hz: float,
+    cutoff_hz: float | str,
+    *,
+    margin: float = 4.0,
+    min_samples: int = 0,
+    derivative_columns: int = 0,
+    auto_columns: int = 0,
+) -> BandLimited | None:
+    """Zero-phase low-pass with decimation and derivatives, from one FFT of all columns.
+
+    Parameters
+    ----------
+    signals : ndarray, shape (N, C)
+        Samples in rows.
+    sampling_rate_hz : float
+    cutoff_hz : float or "auto"
+        Frequency where ``|H|^2 = 1/2``, Hz (below the Nyquist frequency), or ``"auto"``: chosen by
+        :func:`automatic_cutoff_hz` from the power of the first ``auto_columns`` columns (angular rates).
+    margin : float, default 4
+        Least output samples per period of the cutoff: the step is the largest ``2^a 3^b 5^c`` at most
+        ``rate / (margin cutoff)`` that also divides the transform (1 when that would leave fewer than
+        ``min_samples`` samples).
+    min_samples : int, default 0
+    derivative_columns : int, default 0
+        Differentiate the first this many columns.
+    auto_columns : int, default 0
+        Columns whose power chooses the automatic cutoff.
+
+    Returns
+    -------
+    BandLimited or None
+        None when the automatic cutoff finds nothing to remove.
+
+    Raises
+    ------
+    OptionsError
+        If a given cutoff is not below the Nyquist frequency, or ``"auto"`` has no columns to use.
+    """
+    x = np.asarray(signals, dtype=np.float64)
+    n, n_columns = x.shape
+    rate = float(sampling_rate_hz)
+    auto = isinstance(cutoff_hz, str)
+    if auto and not 0 < auto_columns <= n_columns:
+        raise OptionsError(f"an automatic cutoff needs 1..{n_columns} rate columns; got {auto_columns}")
+    if not auto and not 0.0 < cutoff_hz < 0.5 * rate:
+        raise OptionsError(f"cutoff {cutoff_hz!r} Hz must lie in (0, {0.5 * rate:g}) Hz, the Nyquist band")
+    lowest = AUTO_CUTOFF_BAND_HZ[0] if auto else float(cutoff_hz)
+    # Every transform length is a multiple of the largest step the cutoff can ask for, and so is the
+    # leading pad: output samples then fall on input samples.
+    step_max = decimation_step(lowest, rate, margin)
+    pad = step_max * math.ceil(PAD_PERIODS * rate / lowest / step_max)
+    length = step_max * sp_fft.next_fast_len(math.ceil((n + 2 * pad) / step_max), real=True)
+    extended = np.pad(x, ((pad, length - n - pad), (0, 0)), mode="reflect", reflect_type="odd")
+    spectrum = sp_fft.rfft(extended, axis=0)
+    # The straight line through the ends of the extension, removed in the frequency domain, makes the
+    # periodic continuation continuous: its transform is start L delta_k + rise ramp_k.
+    start, rise = extended[0].copy(), extended[-1] - extended[0]
+    del extended
+    freqs = np.arange(spectrum.shape[0]) * (rate / length)
+    ramp = _ramp_transform(length, spectrum.shape[0])
+    if auto:
+        cutoff = automatic_cutoff_hz(
+            _detrended_power(spectrum[:, :auto_columns], rise[:auto_columns], ramp), freqs, rate
+        )
+        if cutoff is None:
+            return None
+    else:
+        cutoff = float(cutoff_hz)
+    step = _common_step(decimation_step(cutoff, rate, margin), length, pad)
+    if -(-n // step) < min_samples:
+        step = 1
+    out_length = length // step
+    kept = out_length // 2 + 1
+    gain = squared_response(freqs[:kept], cutoff)
+    if out_length % 2 == 0:
+        gain[-1] = 0.0  # the new Nyquist bin cannot hold a complex value
+    band = spectrum[:kept] - ramp[:kept, None] * rise
+    band[0] -= length * start
+    band *= gain[:, None]
+    scale = out_length / length
+    first, count = pad // step, -(-n // step)
+    times = (np.arange(count) * step + pad) / (length - 1)
+    filtered = sp_fft.irfft(band, n=out_length, axis=0)[first : first + count]
+    filtered *= scale
+    filtered += start + times[:, None] * rise
+    derivatives = np.empty((count, 0))
+    if derivative_columns:
+        omega = 2.0j * np.pi * freqs[:kept, None]
+        derived = sp_fft.irfft(band[:, :derivative_columns] * omega, n=out_length, axis=0)
+        derivatives = derived[first : first + count] * scale + rise[:derivative_columns] * (
+            rate / (length - 1)
+        )
+    weights = np.full(kept, 2.0)
+    weights[0] = 1.0
+    fraction = float(np.sum(weights * gain**2) / length)
+    logger.debug("low-pass at %.3g Hz (noise fraction %.3g), step %d", cutoff, fraction, step)
+    return BandLimited(
+        signals=np.ascontiguousarray(filtered),
+        derivatives=np.ascontiguousarray(derivatives),
+        cutoff_hz=cutoff,
+        step=step,
+        noise_fraction=fraction,
+        sampling_rate_hz=rate / step,
+    )
+
+
+def _ramp_transform(length: int, bins: int) -> np.ndarray:
+    """Real FFT of ``i / (length - 1)``, ``i = 0 .. length - 1``, bins ``0 .. bins - 1``.
+
+    ``-length / ((length - 1)(1 - w^k))`` with ``w = exp(-2 pi i / length)``, written with
+    ``1 / (1 - exp(-i t)) = (1 - i cot(t / 2)) / 2``.
+    """
+    out = np.empty(bins, dtype=np.complex128)
+    out[0] = 0.5 * length
+    factor = -0.5 * length / (length - 1)
+    out.real[1:] = factor
+    out.imag[1:] = -factor / np.tan(np.pi * np.arange(1, bins) / length)
+    return out
+
+
+def _detrended_power(spectrum: np.ndarray, rise: np.ndarray, ramp: np.ndarray) -> np.ndarray:
+    """Power per bin summed over columns of ``spectrum - ramp rise`` (DC bin not meaningful)."""
+    pairs = spectrum.view(np.float64)
+    power = np.einsum("ij,ij->i", pairs, pairs)
+    cross = spectrum @ rise
+    power -= 2.0 * (ramp * cross.conj()).real
+    power += (ramp.real**2 + ramp.imag**2) * float(rise @ rise)
+    return power
+
+
+def _common_step(wanted: int, length: int, pad: int) -> int:
+    """Largest divisor of both ``length`` and ``pad`` that is at most ``wanted`` (at least 1)."""
+    common = math.gcd(length, pad)
+    for step in range(max(1, wanted), 0, -1):
+        if common % step == 0:
+            return step
+    return 1

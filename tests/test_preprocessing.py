@@ -1,0 +1,202 @@
+"""Preprocessing against closed forms and reference implementations: spectral low-pass, despiking, rest."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import butter, sosfiltfilt
+
+from design import SensorModel, simulate_named
+from estimation.exceptions import OptionsError
+from estimation.preprocessing import (
+    DESPIKE_THRESHOLD,
+    DESPIKE_WINDOW_S,
+    despike,
+    despike_once,
+    detect_rest,
+    estimate_gyro_bias,
+)
+from estimation.spectral import (
+    AUTO_CUTOFF_BAND_HZ,
+    LOWPASS_ORDER,
+    automatic_cutoff_hz,
+    band_limit,
+    decimation_step,
+    squared_response,
+)
+
+RATE_HZ = 100.0
+
+
+def _sines(n: int, freqs_hz, amplitudes, rate_hz: float = RATE_HZ) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(n) / rate_hz
+    columns = [
+        a * np.sin(2 * np.pi * f * t + 0.3 * k)
+        for k, (f, a) in enumerate(zip(freqs_hz, amplitudes, strict=True))
+    ]
+    return t, np.column_stack(columns)
+
+
+# ---------------------------------------------------------------------------------------------- low-pass
+def test_each_frequency_is_scaled_by_the_squared_butterworth_response():
+    """Away from the ends a sinusoid comes out scaled by |H(f)|^2 = 1 / (1 + (f/fc)^8), phase unchanged."""
+    freqs = [0.5, 2.0, 3.0, 4.0, 6.0]
+    t, x = _sines(6000, freqs, [1.0] * 5)
+    band = band_limit(x, RATE_HZ, 3.0)
+    assert band.step == decimation_step(3.0, RATE_HZ, 4.0) == 8
+    t_out = t[:: band.step]
+    inner = (t_out > 2.0) & (t_out < t[-1] - 2.0)
+    for k, f in enumerate(freqs):
+        expected = squared_response(f, 3.0) * np.sin(2 * np.pi * f * t_out + 0.3 * k)
+        np.testing.assert_allclose(band.signals[inner, k], expected[inner], atol=2e-4)
+    assert squared_response(3.0, 3.0) == pytest.approx(0.5)
+
+
+def test_matches_scipy_forwards_backwards_butterworth_in_the_interior():
+    """The digital filtfilt response differs from the analogue one only by the bilinear warp (tiny here)."""
+    rng = np.random.default_rng(3)
+    x = np.cumsum(rng.normal(size=(5000, 4)), axis=0) * 0.01 + rng.normal(scale=0.01, size=(5000, 4))
+    band = band_limit(x, RATE_HZ, 3.0, min_samples=10_000)  # step 1: compare sample by sample
+    assert band.step == 1
+    reference = sosfiltfilt(butter(LOWPASS_ORDER, 3.0, fs=RATE_HZ, output="sos"), x, axis=0)
+    inner = slice(300, -300)
+    scale = np.std(reference[inner])
+    assert np.max(np.abs(band.signals[inner] - reference[inner])) < 2e-3 * scale
+
+
+def test_straight_lines_pass_exactly_with_their_slopes():
+    """A zero-phase filter with unit DC gain passes a ramp unchanged, ends included (the ramp handling)."""
+    n = 3001
+    t = np.arange(n) / RATE_HZ
+    x = np.column_stack([0.3 + 0.02 * t, -1.0 - 0.5 * t, np.full(n, 9.81)])
+    band = band_limit(x, RATE_HZ, 4.0, derivative_columns=2)
+    t_out = t[:: band.step]
+    np.testing.assert_allclose(band.signals[:, 0], 0.3 + 0.02 * t_out, atol=1e-9)
+    np.testing.assert_allclose(band.signals[:, 1], -1.0 - 0.5 * t_out, atol=1e-9)
+    np.testing.assert_allclose(band.signals[:, 2], 9.81, atol=1e-9)
+    np.testing.assert_allclose(band.derivatives, [[0.02, -0.5]] * t_out.size, atol=1e-9)
+
+
+def test_derivatives_of_the_band_limited_signal():
+    freqs = [0.4, 1.1]
+    t, x = _sines(8000, freqs, [1.5, 0.7])
+    band = band_limit(x, RATE_HZ, 3.0, derivative_columns=2)
+    t_out = t[:: band.step]
+    inner = (t_out > 2.0) & (t_out < t[-1] - 2.0)
+    for k, (f, a) in enumerate(zip(freqs, [1.5, 0.7], strict=True)):
+        expected = squared_response(f, 3.0) * a * 2 * np.pi * f * np.cos(2 * np.pi * f * t_out + 0.3 * k)
+        np.testing.assert_allclose(band.derivatives[inner, k], expected[inner], atol=1e-3)
+
+
+def test_constants_commute_with_the_filter():
+    """Bias removal after filtering equals bias removal before it (the estimator relies on this)."""
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=(4000, 3))
+    offset = np.array([0.02, -0.5, 3.0])
+    plain, shifted = band_limit(x, RATE_HZ, 5.0), band_limit(x + offset, RATE_HZ, 5.0)
+    np.testing.assert_allclose(shifted.signals - offset, plain.signals, atol=1e-12)
+
+
+def test_noise_fraction_is_the_filtered_white_noise_variance():
+    """Closed form: 2 fc / fs * int_0^inf du / (1 + u^8)^2 = 2 fc / fs * (7/8) pi / (8 sin(pi/8))."""
+    n_order = 2 * LOWPASS_ORDER
+    integral = (1.0 - 1.0 / n_order) * math.pi / (n_order * math.sin(math.pi / n_order))
+    x = np.random.default_rng(11).normal(size=(200_000, 4))
+    band = band_limit(x, RATE_HZ, 3.0)
+    assert band.noise_fraction == pytest.approx(2.0 * 3.0 / RATE_HZ * integral, rel=1e-3)
+    # Monte Carlo: 4 x 25,000 output samples, correlated over ~2 samples -> relative spread ~1.3 %.
+    measured = float(np.mean(band.signals[100:-100] ** 2))
+    assert measured == pytest.approx(band.noise_fraction, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("motion_hz", "expected_hz"), [(0.3, AUTO_CUTOFF_BAND_HZ[0]), (1.25, 5.0), (3.0, AUTO_CUTOFF_BAND_HZ[1])]
+)
+def test_automatic_cutoff_is_four_times_the_rate_bandwidth_within_its_band(motion_hz, expected_hz):
+    _, x = _sines(20_000, [motion_hz] * 6, [1.0] * 6)
+    band = band_limit(x, RATE_HZ, "auto", auto_columns=6)
+    assert band.cutoff_hz == pytest.approx(expected_hz, abs=0.02)
+
+
+def test_output_rate_keeps_four_samples_per_cutoff_period():
+    _, x = _sines(20_000, [1.25] * 6, [1.0] * 6)
+    band = band_limit(x, RATE_HZ, "auto", auto_columns=6)
+    assert band.sampling_rate_hz >= 4.0 * band.cutoff_hz
+    assert band.signals.shape == (math.ceil(20_000 / band.step), 6)
+
+
+def test_no_filter_when_the_cutoff_would_reach_the_sampling_rate():
+    power = np.ones(50)
+    freqs = np.linspace(0.0, 5.0, 50)
+    assert automatic_cutoff_hz(power, freqs, sampling_rate_hz=10.0) is None
+    _, x = _sines(2000, [2.0] * 6, [1.0] * 6, rate_hz=12.0)
+    assert band_limit(x, 12.0, "auto", auto_columns=6) is None
+
+
+@pytest.mark.parametrize(("cutoff", "columns"), [(50.0, 0), (0.0, 0), (-1.0, 0), ("auto", 0), ("auto", 7)])
+def test_bad_cutoffs_are_rejected(cutoff, columns):
+    with pytest.raises(OptionsError, match="cutoff"):
+        band_limit(np.zeros((500, 6)), RATE_HZ, cutoff, auto_columns=columns)
+
+
+# ---------------------------------------------------------------------------------------------- despiking
+def _despike_reference(x: np.ndarray, rate_hz: float, noise_std: np.ndarray) -> np.ndarray:
+    """One pass written out with np.median over every block, for comparison."""
+    second = np.abs(x[1:-1] - 0.5 * (x[:-2] + x[2:]))
+    size = 2 * max(1, int(round(DESPIKE_WINDOW_S * rate_hz / 2.0))) + 1
+    n = second.shape[0]
+    n_blocks = -(-n // size)
+    padded = np.concatenate([second, np.repeat(second[-1:], n_blocks * size - n, axis=0)])
+    medians = np.median(padded.reshape(n_blocks, size, -1), axis=1)
+    neighbourhood = np.maximum(medians, np.maximum(np.roll(medians, 1, 0), np.roll(medians, -1, 0)))
+    local = np.repeat(neighbourhood, size, axis=0)[:n] / 0.6745 * np.sqrt(2.0 / np.pi)
+    floor = np.sqrt(1.5) * np.sqrt(2.0 / np.pi) * noise_std
+    spikes = second > DESPIKE_THRESHOLD * np.maximum(local, floor)
+    peak = np.ones_like(spikes)
+    peak[1:] &= second[1:] >= second[:-1]
+    peak[:-1] &= second[:-1] >= second[1:]
+    spikes &= peak
+    cleaned = np.array(x)
+    cleaned[1:-1] = np.where(spikes, 0.5 * (x[:-2] + x[2:]), x[1:-1])
+    return cleaned
+
+
+def test_despiking_matches_the_written_out_reference():
+    rng = np.random.default_rng(7)
+    noise = np.array([0.005, 0.005, 0.03])
+    for _ in range(20):
+        n = int(rng.integers(60, 3000))
+        t, x = _sines(n, rng.uniform(0.2, 4.0, 3), rng.uniform(0.1, 3.0, 3))
+        x += rng.normal(size=x.shape) * noise
+        rows = rng.integers(0, n, int(rng.integers(0, 15)))
+        x[rows, rng.integers(0, 3, rows.size)] += rng.normal(0.0, 2.0, rows.size)
+        cleaned, _ = despike_once(x, RATE_HZ, noise)
+        np.testing.assert_array_equal(cleaned, _despike_reference(x, RATE_HZ, noise))
+
+
+def test_despiking_removes_isolated_spikes_and_leaves_clean_data_alone():
+    t, clean = _sines(4000, [0.5, 1.0], [1.0, 2.0])
+    noisy = clean + np.random.default_rng(2).normal(scale=0.005, size=clean.shape)
+    assert despike(noisy, RATE_HZ, 0.005) is noisy  # nothing to replace: not even a copy
+    spiked = np.array(noisy)
+    spiked[[500, 1700, 1703, 3000], [0, 1, 1, 0]] += [3.0, -2.0, 2.5, 1.0]
+    cleaned = despike(spiked, RATE_HZ, 0.005)
+    # Each spike becomes the mean of its neighbours: off by the curvature and noise only.
+    np.testing.assert_allclose(cleaned, clean, atol=0.02)
+    changed = np.flatnonzero(np.any(cleaned != spiked, axis=1))
+    np.testing.assert_array_equal(changed, [500, 1700, 1703, 3000])
+
+
+# ---------------------------------------------------------------------------------------------- rest, bias
+def test_bias_is_the_mean_rate_over_the_rest_samples():
+    sim = simulate_named("sequential_tilted", seed=4, sensor=SensorModel.typical_mems())
+    trial = sim.trial
+    bias1, bias2, rest = estimate_gyro_bias(trial)
+    np.testing.assert_array_equal(rest, detect_rest(trial))
+    assert rest.sum() > 2 * trial.sampling_rate_hz
+    np.testing.assert_allclose(bias1, trial.gyr1[rest].mean(axis=0), atol=1e-15)
+    np.testing.assert_allclose(bias2, trial.gyr2[rest].mean(axis=0), atol=1e-15)
+    # ... and close to the simulated bias (0.005 rad/s noise averaged over the rest samples)
+    np.testing.assert_allclose(bias1, sim.truth.gyr1_bias_rad_s, atol=1e-3)
