@@ -71,8 +71,15 @@ def _rest_blocks(
     size = max(3, int(round(options.window_s * sampling_rate_hz)))
     n_blocks = stacked.shape[0] // size
     blocks = stacked[: n_blocks * size].reshape(n_blocks, size, 12)
-    mean = blocks.mean(axis=1)
-    mean_sq = np.einsum("bkc,bkc->bc", blocks, blocks) / size
+    mean = np.empty((n_blocks, 12))
+    mean_sq = np.empty((n_blocks, 12))
+    # Both sums in one pass over memory: cache-sized groups of windows.
+    group = max(1, _CHUNK_ROWS // size)
+    for start in range(0, n_blocks, group):
+        part = blocks[start : start + group]
+        np.mean(part, axis=1, out=mean[start : start + group])
+        np.einsum("bkc,bkc->bc", part, part, out=mean_sq[start : start + group])
+    mean_sq /= size
     variance = np.maximum(mean_sq - mean * mean, 0.0)
     spread = np.sqrt(variance.reshape(n_blocks, 4, 3).sum(axis=2))
     norms = np.sqrt(np.einsum("bsa,bsa->bs", mean.reshape(n_blocks, 4, 3), mean.reshape(n_blocks, 4, 3)))
@@ -219,28 +226,23 @@ def despike_once(
     """
     if signal.shape[0] < 5:
         return signal, 0
-    neighbours = signal[:-2] + signal[2:]
-    neighbours *= 0.5
-    second = signal[1:-1] - neighbours
-    np.abs(second, out=second)
     floor = DESPIKE_THRESHOLD * np.sqrt(1.5) * np.sqrt(2.0 / np.pi) * np.asarray(noise_std, dtype=np.float64)
+    floor = np.broadcast_to(floor, (signal.shape[1],))
     # Every spike exceeds the noise threshold; without such samples there is nothing to do.
-    above = second > floor
-    if not above.any():
+    rows, cols = _above_noise(signal, floor)
+    if rows.size == 0:
         return signal, 0
-    rows, cols = np.nonzero(above)
     size = 2 * max(1, int(round(DESPIKE_WINDOW_S * sampling_rate_hz / 2.0))) + 1
-    n = second.shape[0]
+    n = signal.shape[0] - 2
     n_blocks = -(-n // size)
     # The larger of each block's median and its neighbours' follows the motion's changing curvature;
     # only the blocks next to a candidate are needed.
     blocks = np.unique(np.concatenate([rows // size + d for d in (-1, 0, 1)]) % n_blocks)
-    starts = blocks * size
-    window = np.minimum(starts[:, None] + np.arange(size), n - 1)
+    window = np.minimum(blocks[:, None] * size + np.arange(size), n - 1)
     # Odd block length along the last, contiguous axis: np.partition finds each median several times
     # faster than np.median. The last block is padded with its last value.
-    values = np.ascontiguousarray(np.moveaxis(second[window], 1, 2))
-    medians = np.full((n_blocks, second.shape[1]), np.nan)
+    values = np.ascontiguousarray(np.moveaxis(_second_difference(signal, window), 1, 2))
+    medians = np.full((n_blocks, signal.shape[1]), np.nan)
     medians[blocks] = np.partition(values, size // 2, axis=-1)[..., size // 2]
     block = rows // size
     local = np.fmax(
@@ -248,15 +250,50 @@ def despike_once(
         np.fmax(medians[(block - 1) % n_blocks, cols], medians[(block + 1) % n_blocks, cols]),
     )
     local *= np.sqrt(2.0 / np.pi) / 0.6745
-    height = second[rows, cols]
+    height = _second_difference(signal, rows, cols)
     spike = height > DESPIKE_THRESHOLD * local
-    spike &= height > np.broadcast_to(floor, (second.shape[1],))[cols]
     # A spike of height A leaves A/2 in its neighbours' second differences: keep only local maxima.
-    spike &= (rows == 0) | (height >= second[np.maximum(rows - 1, 0), cols])
-    spike &= (rows == n - 1) | (height >= second[np.minimum(rows + 1, n - 1), cols])
+    spike &= (rows == 0) | (height >= _second_difference(signal, np.maximum(rows - 1, 0), cols))
+    spike &= (rows == n - 1) | (height >= _second_difference(signal, np.minimum(rows + 1, n - 1), cols))
     if not spike.any():
         return signal, 0
     rows, cols = rows[spike], cols[spike]
     cleaned = np.array(signal)
-    cleaned[rows + 1, cols] = neighbours[rows, cols]
+    cleaned[rows + 1, cols] = 0.5 * (signal[rows, cols] + signal[rows + 2, cols])
     return cleaned, int(rows.size)
+
+
+#: Rows per chunk of the despiker's first pass (about 400 kB for 12 columns: stays in cache).
+_CHUNK_ROWS = 4096
+
+
+def _above_noise(signal: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (k, column) where the absolute second difference at sample ``k + 1`` exceeds ``floor``.
+
+    One pass in cache-sized chunks: the signal is read from memory once.
+    """
+    n = signal.shape[0] - 2
+    buffer = np.empty((min(n, _CHUNK_ROWS), signal.shape[1]))
+    found_rows, found_cols = [], []
+    for start in range(0, n, _CHUNK_ROWS):
+        stop = min(start + _CHUNK_ROWS, n)
+        second = buffer[: stop - start]
+        np.add(signal[start:stop], signal[start + 2 : stop + 2], out=second)
+        second *= -0.5
+        second += signal[start + 1 : stop + 1]
+        np.abs(second, out=second)
+        above = second > floor
+        if above.any():
+            r, c = np.nonzero(above)
+            found_rows.append(r + start)
+            found_cols.append(c)
+    if not found_rows:
+        return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+    return np.concatenate(found_rows), np.concatenate(found_cols)
+
+
+def _second_difference(signal: np.ndarray, k: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
+    """``|x[k+1] - (x[k] + x[k+2]) / 2|`` at indices ``k`` (all columns, or the matching ``cols``)."""
+    if cols is None:
+        return np.abs(signal[k + 1] - 0.5 * (signal[k] + signal[k + 2]))
+    return np.abs(signal[k + 1, cols] - 0.5 * (signal[k, cols] + signal[k + 2, cols]))

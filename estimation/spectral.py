@@ -182,17 +182,17 @@ def band_limit(
     step_max = decimation_step(lowest, rate, margin)
     pad = step_max * math.ceil(PAD_PERIODS * rate / lowest / step_max)
     length = step_max * sp_fft.next_fast_len(math.ceil((n + 2 * pad) / step_max), real=True)
-    extended = np.pad(x, ((pad, length - n - pad), (0, 0)), mode="reflect", reflect_type="odd")
-    spectrum = sp_fft.rfft(extended, axis=0)
+    extended = _reflected_columns(x, pad, length)
+    spectrum = sp_fft.rfft(extended, axis=1)
     # The straight line through the ends of the extension, removed in the frequency domain, makes the
     # periodic continuation continuous: its transform is start L delta_k + rise ramp_k.
-    start, rise = extended[0].copy(), extended[-1] - extended[0]
+    start, rise = extended[:, 0].copy(), extended[:, -1] - extended[:, 0]
     del extended
-    freqs = np.arange(spectrum.shape[0]) * (rate / length)
-    ramp = _ramp_transform(length, spectrum.shape[0])
+    freqs = np.arange(spectrum.shape[1]) * (rate / length)
+    ramp = _ramp_transform(length, spectrum.shape[1])
     if auto:
         cutoff = automatic_cutoff_hz(
-            _detrended_power(spectrum[:, :auto_columns], rise[:auto_columns], ramp), freqs, rate
+            _detrended_power(spectrum[:auto_columns], rise[:auto_columns], ramp), freqs, rate
         )
         if cutoff is None:
             return None
@@ -206,22 +206,20 @@ def band_limit(
     gain = squared_response(freqs[:kept], cutoff)
     if out_length % 2 == 0:
         gain[-1] = 0.0  # the new Nyquist bin cannot hold a complex value
-    band = spectrum[:kept] - ramp[:kept, None] * rise
-    band[0] -= length * start
-    band *= gain[:, None]
+    band = spectrum[:, :kept] - rise[:, None] * ramp[:kept]
+    band[:, 0] -= length * start
+    band *= gain
     scale = out_length / length
     first, count = pad // step, -(-n // step)
     times = (np.arange(count) * step + pad) / (length - 1)
-    filtered = sp_fft.irfft(band, n=out_length, axis=0)[first : first + count]
-    filtered *= scale
+    filtered = sp_fft.irfft(band, n=out_length, axis=1)[:, first : first + count].T * scale
     filtered += start + times[:, None] * rise
     derivatives = np.empty((count, 0))
     if derivative_columns:
-        omega = 2.0j * np.pi * freqs[:kept, None]
-        derived = sp_fft.irfft(band[:, :derivative_columns] * omega, n=out_length, axis=0)
-        derivatives = derived[first : first + count] * scale + rise[:derivative_columns] * (
-            rate / (length - 1)
-        )
+        omega = 2.0j * np.pi * freqs[:kept]
+        derived = sp_fft.irfft(band[:derivative_columns] * omega, n=out_length, axis=1)
+        derivatives = derived[:, first : first + count].T * scale
+        derivatives += rise[:derivative_columns] * (rate / (length - 1))
     weights = np.full(kept, 2.0)
     weights[0] = 1.0
     fraction = float(np.sum(weights * gain**2) / length)
@@ -234,6 +232,31 @@ def band_limit(
         noise_fraction=fraction,
         sampling_rate_hz=rate / step,
     )
+
+
+#: Rows per chunk when transposing into the transform's layout (stays in cache).
+_CHUNK_ROWS = 2048
+
+
+def _reflected_columns(x: np.ndarray, pad: int, length: int) -> np.ndarray:
+    """The columns of ``x`` (N, C) as rows of length ``length``, extended by point reflection.
+
+    ``pad`` samples before the data and ``length - N - pad`` after it, reflected about the end samples
+    (``2 x_0 - x_k``) as ``scipy.signal.filtfilt`` pads; repeated reflection where the data are shorter
+    than the extension. Transposed in cache-sized chunks, so the transform runs along contiguous rows.
+    """
+    n = x.shape[0]
+    tail = length - n - pad
+    if pad >= n or tail >= n:
+        return np.ascontiguousarray(np.pad(x, ((pad, tail), (0, 0)), mode="reflect", reflect_type="odd").T)
+    out = np.empty((x.shape[1], length))
+    for start in range(0, n, _CHUNK_ROWS):
+        stop = min(start + _CHUNK_ROWS, n)
+        out[:, pad + start : pad + stop] = x[start:stop].T
+    first, last = pad, pad + n - 1
+    out[:, :pad] = 2.0 * out[:, first : first + 1] - out[:, first + pad : first : -1]
+    out[:, last + 1 :] = 2.0 * out[:, last : last + 1] - out[:, last - 1 : last - 1 - tail : -1]
+    return out
 
 
 def _ramp_transform(length: int, bins: int) -> np.ndarray:
@@ -251,10 +274,11 @@ def _ramp_transform(length: int, bins: int) -> np.ndarray:
 
 
 def _detrended_power(spectrum: np.ndarray, rise: np.ndarray, ramp: np.ndarray) -> np.ndarray:
-    """Power per bin summed over columns of ``spectrum - ramp rise`` (DC bin not meaningful)."""
-    pairs = spectrum.view(np.float64)
-    power = np.einsum("ij,ij->i", pairs, pairs)
-    cross = spectrum @ rise
+    """Power per bin summed over the rows of ``spectrum - rise ramp`` (DC bin not meaningful)."""
+    power = np.einsum("ck,ck->k", spectrum.real, spectrum.real) + np.einsum(
+        "ck,ck->k", spectrum.imag, spectrum.imag
+    )
+    cross = rise @ spectrum
     power -= 2.0 * (ramp * cross.conj()).real
     power += (ramp.real**2 + ramp.imag**2) * float(rise @ rise)
     return power
