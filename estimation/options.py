@@ -95,7 +95,12 @@ class EstimationOptions:
     joint_position : bool, default False
         Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
         the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as
-        ``AxisEstimate.joint_position``.
+        ``AxisEstimate.joint_position``. When the joint model's axes are better supported
+        (:func:`estimation.joint_position.adopt_joint_axes`) they become the estimate's axes
+        (``AxisEstimate.axes_source == "joint_position"``); the verdict stays the axis-only one.
+    joint_position_max_std_m : float, default 0.01
+        Cramer-Rao standard deviation up to which a direction of the joint centre counts as identified
+        in the joint-position verdict, m.
     ipopt_options : mapping, optional
         Extra IPOPT options (e.g. ``{"max_iter": 500}``), merged over the silent defaults of
         :data:`estimation.nlp.DEFAULT_IPOPT_OPTIONS`.
@@ -123,6 +128,7 @@ class EstimationOptions:
     grid_points: int = 400
     crosscheck: bool = False
     joint_position: bool = False
+    joint_position_max_std_m: float = 0.01
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -171,6 +177,7 @@ class EstimationOptions:
             "sign_threshold",
             "min_relative_rate_rad_s",
             "sign_z_threshold",
+            "joint_position_max_std_m",
         )
         for name in positive:
             value = getattr(self, name)

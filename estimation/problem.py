@@ -21,6 +21,7 @@ Algorithm (THEORY.md sections 3 and 6):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import time
 import weakref
@@ -41,9 +42,13 @@ from estimation.information import (
 )
 from estimation.joint_position import (
     EXACT_MODEL_FLOOR_M_S2,
+    ExactNoise,
     JointPosition,
     JointPositionNLP,
+    adopt_joint_axes,
+    derivative_noise_variance,
     exact_features,
+    smoothed_angular_acceleration,
     solve_joint_position,
 )
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
@@ -554,8 +559,13 @@ class HingeAxisProblem:
         )
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
+            axes = {}
+            if position.axes_adopted:
+                std = position.information.axis_std_deg
+                axes = {"j1": position.j1, "j2": position.j2, "j1_std_deg": std[0], "j2_std_deg": std[1]}
+                axes["axes_source"] = "joint_position"
             estimate = dataclasses.replace(
-                estimate, joint_position=position, wall_time_s=time.perf_counter() - started
+                estimate, joint_position=position, wall_time_s=time.perf_counter() - started, **axes
             )
         return estimate
 
@@ -586,9 +596,16 @@ class HingeAxisProblem:
 
         Starts from the axis-only estimate, solves the joint position in closed form for those axes, then
         refines axes and position together in one CasADi/IPOPT NLP (:mod:`estimation.joint_position`)
-        with the same gyroscope moments. The exact residual's variance is white accelerometer noise plus
-        the angular-acceleration noise at a lever arm ``NoiseModel.lever_arm_m`` plus a 0.05 m/s^2 floor
-        for mount motion and timing.
+        with the same gyroscope moments, reweighting twice at the solution. The exact residual's
+        variance is propagated from the noise model
+        (:func:`estimation.joint_position.exact_residual_variance`: accelerometer noise, rate noise in
+        the centripetal term, angular-acceleration noise after the low-pass and the central difference,
+        or of a Savitzky-Golay derivative when the rates are unfiltered, at the lever arms ``o_i`` being
+        estimated) plus a model floor estimated from the residuals (at least 0.005 m/s^2). The
+        information, the per-direction Cramer-Rao standard deviations of the centre and the
+        joint-position verdict come with it (:mod:`estimation.joint_information`), and
+        ``axes_adopted`` says whether :meth:`solve` reports these axes
+        (:func:`estimation.joint_position.adopt_joint_axes`).
 
         Parameters
         ----------
@@ -604,29 +621,50 @@ class HingeAxisProblem:
             raise HingeAxisError(f"joint_position() needs an estimation.Trial; got {type(trial).__name__}")
         if self._joint_nlp is None:
             self._joint_nlp = JointPositionNLP(self.options.ipopt_options)
-        j1, j2 = estimate.j1, estimate.j2
+        opts = self.options
+        if estimate.axes_source == "joint_position" and estimate.joint_position is not None:
+            j1, j2 = estimate.joint_position.axis_only_j1, estimate.joint_position.axis_only_j2
+        else:
+            j1, j2 = estimate.j1, estimate.j2
         data = self._data_at(trial, j1, j2)
         weights = self._weights(data, (j1, j2))
         moments = _weighted_moments(data, weights, (j1, j2))
         f = data.features
         gyr1, gyr2 = f.gyr1.T, f.gyr2.T
-        rate = data.sampling_rate_hz
-        features = exact_features(f.acc[:3].T, gyr1, data.dgyr1, -f.acc[3:].T, gyr2, data.dgyr2)
-        noise = data.noise
-        dgyr_std = noise.gyr_noise_rad_s * rate / np.sqrt(2.0)
-        variance = (
-            2.0 * noise.acc_noise_m_s2**2
-            + 2.0 * (noise.lever_arm_m * dgyr_std) ** 2
-            + EXACT_MODEL_FLOOR_M_S2**2
+        raw_rate = data.sampling_rate_hz * data.decimation
+        dgyr1, dgyr2 = data.dgyr1, data.dgyr2
+        dgyr_variance = derivative_noise_variance(opts.noise.gyr_noise_rad_s, raw_rate, data.lowpass_hz)
+        smoothed = None
+        if data.lowpass_hz is None:
+            smoothed = smoothed_angular_acceleration(gyr1, gyr2, raw_rate, opts.noise.gyr_noise_rad_s)
+        if smoothed is not None:
+            dgyr1, dgyr2, dgyr_variance = smoothed
+        features = exact_features(f.acc[:3].T, gyr1, dgyr1, -f.acc[3:].T, gyr2, dgyr2)
+        noise = ExactNoise(
+            acc_variance_m2_s4=data.noise.acc_noise_m_s2**2,
+            gyr_variance_rad2_s2=data.noise.gyr_noise_rad_s**2,
+            dgyr_variance_rad2_s4=dgyr_variance,
+            gyr_relative_error=data.noise.gyr_relative_error,
+            weight_scale=data.weight_scale,
         )
-        weight = np.full(f.n_samples, data.weight_scale / variance) * weights[3]
+        robust = None
+        if opts.robust_loss != "none":
+            robust = functools.partial(_robust_weights, loss=opts.robust_loss, scale=opts.robust_scale)
         gyro_params = (
             moments.gyro, moments.gyro_center, moments.gyro_linear, moments.gyro_offset,
             moments.gyro_correction,
         )  # fmt: skip
-        return solve_joint_position(
-            self._joint_nlp, gyro_params, features, weight, j1, j2, self._max_offset, f.n_samples
-        )
+        position = solve_joint_position(
+            self._joint_nlp, gyro_params, features, (gyr1, dgyr1, gyr2, dgyr2), noise, j1, j2,
+            self._max_offset, f.n_samples, max_std_m=opts.joint_position_max_std_m, robust=robust,
+        )  # fmt: skip
+        axis_only_std = None
+        if estimate.axes_source == "axis_only" and estimate.j1_std_deg is not None:
+            axis_only_std = (estimate.j1_std_deg, estimate.j2_std_deg)
+        adopted, reason = adopt_joint_axes(position, axis_only_std)
+        if position.model_floor_m_s2 > EXACT_MODEL_FLOOR_M_S2:
+            logger.debug("exact-model floor estimated at %.3g m/s^2", position.model_floor_m_s2)
+        return dataclasses.replace(position, axes_adopted=adopted, axes_reason=reason)
 
     def evaluate(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> AxisEvaluation:
         """The objective and its information at given axes, with this problem's preprocessing.

@@ -102,7 +102,10 @@ class AxisEstimate:
     joint_position : JointPosition or None
         Joint centre and jointly refined axes from the exact accelerometer constraint; None unless
         ``EstimationOptions(joint_position=True)``.
-    hinge_quality : HingeQuality or None
+    axes_source : str
+        ``"axis_only"``, or ``"joint_position"`` when ``j1``, ``j2`` and their standard deviations come
+        from the joint model (:func:`estimation.joint_position.adopt_joint_axes`); ``fisher`` and the
+        verdict are always the axis-only model's. : HingeQuality or None
         How hinge-like the joint behaves (:func:`estimation.hinge_quality.hinge_quality`); None unless
         ``EstimationOptions(crosscheck=True)``.
     """
@@ -138,6 +141,7 @@ class AxisEstimate:
     crosscheck: Any = None
     hinge_quality: Any = None
     joint_position: Any = None
+    axes_source: str = "axis_only"
 
     def summary(self) -> str:
         """A short human-readable report."""
@@ -231,4 +235,5 @@ class AxisEstimate:
             "crosscheck": None if self.crosscheck is None else self.crosscheck.to_dict(),
             "hinge_quality": None if self.hinge_quality is None else self.hinge_quality.to_dict(),
             "joint_position": None if self.joint_position is None else self.joint_position.to_dict(),
+            "axes_source": self.axes_source,
         }
