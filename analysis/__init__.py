@@ -6,6 +6,7 @@ from analysis.fisher import (
     d_criterion,
     e_criterion,
     fisher_information,
+    joint_position_information,
     window_information,
 )
 from analysis.identifiability import (
@@ -68,6 +69,7 @@ __all__ = [
     "error_landscape",
     "fisher_information",
     "identifiability",
+    "joint_position_information",
     "motion_content",
     "plot_landscape",
     "report_residuals",

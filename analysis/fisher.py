@@ -18,8 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from estimation import EstimationOptions, HingeAxisProblem, NoiseModel, Trial
+from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
 from estimation.exceptions import HingeAxisError
+from estimation.joint_information import JointInformation
 from estimation.problem import AxisEvaluation
 
 
@@ -302,3 +303,44 @@ def fisher_information(
         window_s=float(window_s),
         noise=problem.options.noise,
     )
+
+
+def joint_position_information(
+    trial: Trial,
+    estimate: AxisEstimate,
+    *,
+    options: EstimationOptions | None = None,
+    problem: HingeAxisProblem | None = None,
+) -> JointInformation:
+    """Fisher information of the joint position and the axes under the exact accelerometer constraint.
+
+    The information of ``(j1, j2, o1, o2)`` on the tangent space of the unit spheres and the gauge
+    ``j1'o1 + j2'o2 = 0``, the offset of the exact residual a nuisance, at the joint solution
+    (:mod:`estimation.joint_information`): per-direction Cramer-Rao standard deviations of the joint
+    centre perpendicular to the axis (m), the axes' bound under the exact model, and the joint-position
+    verdict with its message.
+
+    Parameters
+    ----------
+    trial : Trial
+    estimate : AxisEstimate
+        The estimate of this trial. If it carries a joint position
+        (``EstimationOptions(joint_position=True)``) its information is returned; otherwise the joint
+        position is solved here from the estimate's axes.
+    options : EstimationOptions, optional
+        Preprocessing and weighting (ignored when ``problem`` is given).
+    problem : HingeAxisProblem, optional
+        A problem to reuse.
+
+    Returns
+    -------
+    JointInformation
+    """
+    if not isinstance(estimate, AxisEstimate):
+        raise HingeAxisError(f"estimate must be an AxisEstimate; got {type(estimate).__name__}")
+    position = estimate.joint_position
+    if position is not None and position.information is not None:
+        return position.information
+    if problem is None:
+        problem = HingeAxisProblem(options or EstimationOptions())
+    return problem.joint_position(trial, estimate).information

@@ -16,6 +16,7 @@ import numpy as np
 
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
 from estimation.exceptions import HingeAxisError
+from estimation.joint_information import POSITION_IDENTIFIED
 from estimation.trial import GRAVITY_M_S2
 from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN
 
@@ -390,6 +391,21 @@ def _findings(content: MotionContent, estimate: AxisEstimate) -> tuple[Finding, 
                 ok,
                 f"the least-informed direction is known to {ev.least_informed_std_deg:.3g} deg (1 sigma)",
                 None if ok else "record longer or with more varied motion",
+            )
+        )
+    position = getattr(estimate, "joint_position", None)
+    if position is not None and position.information is not None:
+        info = position.information
+        out.append(
+            Finding(
+                "joint_position",
+                info.verdict == POSITION_IDENTIFIED,
+                f"joint position {info.verdict.replace('_', ' ')}: {info.message}",
+                None
+                if info.verdict == POSITION_IDENTIFIED
+                else "rotate the whole limb about axes other than the hinge, faster, with the sensors "
+                "away from the joint: the joint centre is seen only through tangential and centripetal "
+                "accelerations",
             )
         )
     return tuple(out)
