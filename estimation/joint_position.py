@@ -128,6 +128,8 @@ class JointPosition:
         (:func:`exact_model_floor`), m/s^2.
     axis_only_j1, axis_only_j2 : ndarray, shape (3,) or None
         The axis-only estimate the joint solve started from.
+    axis_only_std_deg : (float, float) or None
+        Its Cramer-Rao bounds, degrees.
     axes_adopted : bool
         Whether :meth:`estimation.HingeAxisProblem.solve` reports these axes as the estimate
         (:func:`adopt_joint_axes`).
@@ -151,6 +153,7 @@ class JointPosition:
     model_floor_m_s2: float = 0.0
     axis_only_j1: np.ndarray | None = None
     axis_only_j2: np.ndarray | None = None
+    axis_only_std_deg: tuple[float, float] | None = None
     axes_adopted: bool = False
     axes_reason: str = ""
 
@@ -162,13 +165,13 @@ class JointPosition:
             else f"+- {1e3 * self.o1_std_m:.2g} mm / {1e3 * self.o2_std_m:.2g} mm"
         )
         text = (
-            f"Joint centre ({self.verdict}): o1 = {np.array2string(1e3 * self.o1_m, precision=1)} mm "
+            f"Joint centre: o1 = {np.array2string(1e3 * self.o1_m, precision=1)} mm "
             f"(IMU 1 frame), o2 = {np.array2string(1e3 * self.o2_m, precision=1)} mm (IMU 2 frame), "
             f"{std} perpendicular to the axis; exact accelerometer residual {self.exact_rms_m_s2:.3g} m/s^2 "
             f"RMS (slow-motion model {self.slow_rms_m_s2:.3g}, model floor {self.model_floor_m_s2:.3g})"
         )
         if self.information is not None:
-            text += f"; {self.information.message}"
+            text += f"; position {self.verdict}: {self.information.message}"
         if self.axes_reason:
             text += f"; axes: {self.axes_reason}"
         return text
@@ -181,6 +184,8 @@ class JointPosition:
         for key in ("j1", "j2", "o1_m", "o2_m", "axis_only_j1", "axis_only_j2"):
             if out[key] is not None:
                 out[key] = [float(v) for v in out[key]]
+        if out["axis_only_std_deg"] is not None:
+            out["axis_only_std_deg"] = [float(v) for v in out["axis_only_std_deg"]]
         out["information"] = None if self.information is None else self.information.to_dict()
         return out
 
@@ -391,8 +396,13 @@ def lever_excitation(features: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> tu
     return out[0], out[1]
 
 
-def _parameters(gyro_params: tuple, features: np.ndarray, weight: np.ndarray, center: np.ndarray,
-                n_samples: int) -> np.ndarray:  # fmt: skip
+def nlp_parameters(gyro_params: tuple, features: np.ndarray, weight: np.ndarray, center: np.ndarray,
+                   n_samples: int) -> np.ndarray:  # fmt: skip
+    """Parameter vector of :class:`JointPositionNLP`.
+
+    The gyroscope moments ``gyro_params``, the exact moments of ``features`` under ``weight`` centred
+    at ``center`` (:func:`lifted_exact`), and the objective scale ``1 / n_samples``.
+    """
     a_mat, b_a, c_a, s_a, w_a = exact_moments(features, weight, center)
     g_mat, z0, b_g, c_g, kappa = gyro_params
     return np.concatenate(
@@ -462,7 +472,7 @@ def solve_joint_position(
         weight, _ = weights(j1, j2, o1, o2, floor)
         if robust is not None:
             weight = weight * robust((lifted_exact(j1, j2, o1, o2) @ features - offset) * np.sqrt(weight))
-        params = _parameters(gyro_params, features, weight, lifted_exact(j1, j2, o1, o2), n_samples)
+        params = nlp_parameters(gyro_params, features, weight, lifted_exact(j1, j2, o1, o2), n_samples)
         x, status, success = nlp.solve(params, np.concatenate([j1, j2, o1, o2, [offset]]), max_offset_m_s2)
         if not np.all(np.isfinite(x)):
             raise SolverError(f"the joint-position NLP returned non-finite values ({status})")

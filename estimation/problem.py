@@ -622,10 +622,14 @@ class HingeAxisProblem:
         if self._joint_nlp is None:
             self._joint_nlp = JointPositionNLP(self.options.ipopt_options)
         opts = self.options
-        if estimate.axes_source == "joint_position" and estimate.joint_position is not None:
-            j1, j2 = estimate.joint_position.axis_only_j1, estimate.joint_position.axis_only_j2
+        earlier = estimate.joint_position
+        if estimate.axes_source == "joint_position" and earlier is not None:
+            j1, j2, axis_only_std = earlier.axis_only_j1, earlier.axis_only_j2, earlier.axis_only_std_deg
         else:
             j1, j2 = estimate.j1, estimate.j2
+            axis_only_std = None
+            if estimate.j1_std_deg is not None and estimate.j2_std_deg is not None:
+                axis_only_std = (estimate.j1_std_deg, estimate.j2_std_deg)
         data = self._data_at(trial, j1, j2)
         weights = self._weights(data, (j1, j2))
         moments = _weighted_moments(data, weights, (j1, j2))
@@ -658,13 +662,12 @@ class HingeAxisProblem:
             self._joint_nlp, gyro_params, features, (gyr1, dgyr1, gyr2, dgyr2), noise, j1, j2,
             self._max_offset, f.n_samples, max_std_m=opts.joint_position_max_std_m, robust=robust,
         )  # fmt: skip
-        axis_only_std = None
-        if estimate.axes_source == "axis_only" and estimate.j1_std_deg is not None:
-            axis_only_std = (estimate.j1_std_deg, estimate.j2_std_deg)
         adopted, reason = adopt_joint_axes(position, axis_only_std)
         if position.model_floor_m_s2 > EXACT_MODEL_FLOOR_M_S2:
             logger.debug("exact-model floor estimated at %.3g m/s^2", position.model_floor_m_s2)
-        return dataclasses.replace(position, axes_adopted=adopted, axes_reason=reason)
+        return dataclasses.replace(
+            position, axis_only_std_deg=axis_only_std, axes_adopted=adopted, axes_reason=reason
+        )
 
     def evaluate(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> AxisEvaluation:
         """The objective and its information at given axes, with this problem's preprocessing.

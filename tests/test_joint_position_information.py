@@ -10,12 +10,22 @@ import pytest
 from analysis import identifiability, joint_position_information
 from design.simulator import SensorModel, simulate_named
 from estimation import EstimationOptions, HingeAxisProblem, identify
-from estimation.geometry import axis_angle_deg
+from estimation.geometry import axis_angle_deg, random_unit_vector
 from estimation.joint_information import (
     POSITION_IDENTIFIED,
     POSITION_NOT_IDENTIFIABLE,
+    lagrangian_hessian,
+    tangent_coordinates,
 )
-from estimation.joint_position import derivative_noise_variance, smoothed_angular_acceleration
+from estimation.joint_position import (
+    JointPositionNLP,
+    derivative_noise_variance,
+    exact_features,
+    lifted_exact,
+    nlp_parameters,
+    smoothed_angular_acceleration,
+)
+from estimation.moments import LIFTED_SIZE
 from estimation.preprocessing import angular_acceleration, lowpass
 
 #: The automatic low-pass biases both models on the fast motion (noise-free: 0.010 deg RMS axis error
@@ -64,6 +74,53 @@ def test_smoothed_derivative_noise_and_signal():
     assert np.sqrt(variance) < 0.4 * 0.005 * rate / np.sqrt(2.0)
 
 
+def test_observed_information_is_the_curvature_on_the_constraint_manifold():
+    """At a KKT point, half the second derivative of the objective along any curve on the manifold."""
+    rng = np.random.default_rng(5)
+    n = 400
+    a1, w1, dw1, a2, w2, dw2 = (rng.standard_normal((n, 3)) for _ in range(6))
+    features = exact_features(a1 + [0, 0, 9.81], w1, dw1, a2 + [0, 0, 9.81], w2, dw2)
+    weight = rng.uniform(0.5, 2.0, n)
+    j1, j2 = random_unit_vector(rng), random_unit_vector(rng)
+    o1, o2 = 0.1 * rng.standard_normal(3), 0.1 * rng.standard_normal(3)
+    no_gyro = (
+        np.zeros((LIFTED_SIZE, LIFTED_SIZE)),
+        *(np.zeros(LIFTED_SIZE),) * 2,
+        0.0,
+        np.zeros(LIFTED_SIZE),
+    )
+    params = nlp_parameters(no_gyro, features, weight, lifted_exact(j1, j2, o1, o2), n)
+    nlp = JointPositionNLP()
+    x, _, success = nlp.solve(params, np.concatenate([j1, j2, o1, o2, [0.0]]), 100.0)
+    assert success and abs(x[12]) < 99.0
+    x[0:3] /= np.linalg.norm(x[0:3])
+    x[3:6] /= np.linalg.norm(x[3:6])
+    gradient, hessian = nlp.derivatives(params, x)
+    basis = tangent_coordinates(x, offset_free=True)
+    fisher = 0.5 * basis.T @ lagrangian_hessian(x, gradient, hessian) @ basis
+
+    def objective(y):
+        e = lifted_exact(y[0:3], y[3:6], y[6:9], y[9:12]) @ features - y[12]
+        return float(np.sum(weight * e * e))
+
+    def on_manifold(v):
+        y = x + basis @ v
+        y[0:3] /= np.linalg.norm(y[0:3])
+        y[3:6] /= np.linalg.norm(y[3:6])
+        shift = 0.5 * (y[0:3] @ y[6:9] + y[3:6] @ y[9:12])
+        y[6:9] -= shift * y[0:3]
+        y[9:12] -= shift * y[3:6]
+        return y
+
+    step = 1e-4
+    for _ in range(4):
+        v = rng.standard_normal(basis.shape[1])
+        v /= np.linalg.norm(v)
+        curvature = objective(on_manifold(step * v)) - 2 * objective(x) + objective(on_manifold(-step * v))
+        # The multipliers' terms change the matrix by about 1 %; finite differences agree to 1e-5.
+        assert 0.5 * curvature / step**2 == pytest.approx(v @ fisher @ v, rel=1e-3)
+
+
 def test_fast_motion_identifies_the_centre_in_all_perpendicular_directions():
     sim = simulate_named("fast", seed=0, sensor=SensorModel())
     estimate = identify(sim.trial, EstimationOptions(joint_position=True))
@@ -84,6 +141,10 @@ def test_fast_motion_identifies_the_centre_in_all_perpendicular_directions():
     data = json.loads(json.dumps(estimate.to_dict()))
     assert data["axes_source"] == "joint_position"
     assert data["joint_position"]["information"]["verdict"] == POSITION_IDENTIFIED
+    # Asking again with the adopted estimate starts from the axis-only axes and finds the same.
+    again = HingeAxisProblem(EstimationOptions(joint_position=True)).joint_position(sim.trial, estimate)
+    assert again.axes_adopted
+    np.testing.assert_allclose(again.o1_m, position.o1_m, atol=1e-9)
     # The analysis layer reports the same information and a positive finding.
     assert joint_position_information(sim.trial, estimate) is info
     report = identifiability(sim.trial, estimate)
@@ -172,3 +233,34 @@ def test_joint_model_lowers_the_fast_motion_axis_error():
     assert rms(errors_joint) < rms(errors_axis)
     # and the errors stay at the level of the bound (2 axes x 12 seeds; ratio measured 0.9).
     assert rms(errors_joint) < 1.5 * rms(bound_joint)
+
+
+@pytest.mark.slow
+def test_joint_model_removes_the_lever_arm_error_of_moderate_motion():
+    """Static poses joined by moderate motion: the axis-only model must down-weight every moving sample."""
+    axis_only = HingeAxisProblem()
+    joint = HingeAxisProblem(EstimationOptions(joint_position=True))
+    errors_axis, errors_joint = [], []
+    for seed in range(6):
+        sim = simulate_named("static_poses", seed=seed, sensor=SensorModel.typical_mems())
+        truth = sim.truth
+        a, b = axis_only.solve(sim.trial), joint.solve(sim.trial)
+        assert b.axes_source == "joint_position"
+        errors_axis += [axis_angle_deg(a.j1, truth.j1), axis_angle_deg(a.j2, truth.j2)]
+        errors_joint += [axis_angle_deg(b.j1, truth.j1), axis_angle_deg(b.j2, truth.j2)]
+    # Measured over 10 seeds: 0.067 deg RMS axis-only, 0.023 deg with the exact model; the noise-free
+    # error of the axis-only model is 0.003 deg (unmodelled lever-arm accelerations), the joint one 1e-4.
+    assert np.sqrt(np.mean(np.square(errors_joint))) < 0.6 * np.sqrt(np.mean(np.square(errors_axis)))
+
+
+def test_noise_free_moderate_motion_is_fitted_exactly_by_the_joint_model():
+    sim = simulate_named("static_poses", seed=0, sensor=SensorModel.noise_free())
+    truth = sim.truth
+    a = identify(sim.trial)
+    b = identify(sim.trial, EstimationOptions(joint_position=True))
+    error_axis = max(axis_angle_deg(a.j1, truth.j1), axis_angle_deg(a.j2, truth.j2))
+    error_joint = max(axis_angle_deg(b.j1, truth.j1), axis_angle_deg(b.j2, truth.j2))
+    # Measured 2.7e-3 deg (lever arms the axis-only model cannot describe) and 9e-5 deg: model-exact
+    # accuracy is kept, and here gained.
+    assert error_joint < 5e-4
+    assert error_joint <= error_axis + 1e-4
