@@ -35,7 +35,6 @@ from estimation.joint_information import (
 from estimation.moments import LIFTED_SIZE, SQRT2
 from estimation.nlp import DEFAULT_IPOPT_OPTIONS
 from estimation.noise import CHI2_1_MEDIAN
-from estimation.preprocessing import LOWPASS_ORDER
 
 logger = logging.getLogger(__name__)
 
@@ -309,33 +308,21 @@ class ExactNoise:
     weight_scale: float = 1.0
 
 
-def derivative_noise_variance(
-    gyr_noise_rad_s: float, sampling_rate_hz: float, cutoff_hz: float | None
-) -> float:
-    """Variance of the white gyroscope noise after the low-pass and the central difference, rad^2/s^4.
+def derivative_noise_variance(gyr_noise_rad_s: float, sampling_rate_hz: float) -> float:
+    """Variance of white gyroscope noise after the central difference ``(x[k+1] - x[k-1]) / (2 dt)``.
 
-    The central difference ``(x[k+1] - x[k-1]) / (2 dt)`` has gain ``fs sin(2 pi f / fs)``; the
-    zero-phase low-pass of :func:`estimation.preprocessing.lowpass` has power gain ``|H(f)|^4``. For
-    white noise of variance ``s^2`` at the raw rate ``fs`` the derivative's variance is
-    ``(2 s^2 / fs) int_0^{fs/2} fs^2 sin^2(2 pi f / fs) |H(f)|^4 df`` (``s^2 fs^2 / 2`` unfiltered).
+    The difference has gain ``fs sin(2 pi f / fs)``, so white noise of variance ``s^2`` gives
+    ``s^2 fs^2 / 2`` (rad^2/s^4). After the estimator's low-pass the derivative is spectral and its
+    variance is ``s^2`` times :attr:`estimation.spectral.BandLimited.derivative_noise_gain_s2`.
 
     Parameters
     ----------
     gyr_noise_rad_s : float
-        Raw gyroscope white-noise standard deviation per axis, rad/s.
+        Gyroscope white-noise standard deviation per axis, rad/s.
     sampling_rate_hz : float
-        Raw sampling rate (the derivative is taken at this rate), Hz.
-    cutoff_hz : float or None
-        Low-pass cutoff, Hz; None without a low-pass.
+        Sampling rate, Hz.
     """
-    if cutoff_hz is None:
-        return gyr_noise_rad_s**2 * sampling_rate_hz**2 / 2.0
-    from scipy.signal import butter, sosfreqz
-
-    sos = butter(LOWPASS_ORDER, cutoff_hz, fs=sampling_rate_hz, output="sos")
-    freqs, response = sosfreqz(sos, worN=8192, fs=sampling_rate_hz)
-    gain = np.abs(response) ** 4 * (sampling_rate_hz * np.sin(2.0 * np.pi * freqs / sampling_rate_hz)) ** 2
-    return float(2.0 * gyr_noise_rad_s**2 / sampling_rate_hz * np.trapezoid(gain, freqs))
+    return gyr_noise_rad_s**2 * sampling_rate_hz**2 / 2.0
 
 
 def _lever_gradient(gyr: np.ndarray, j: np.ndarray, o: np.ndarray) -> np.ndarray:

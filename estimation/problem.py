@@ -133,6 +133,7 @@ class _TrialData:
     dgyr1: np.ndarray | None = None
     dgyr2: np.ndarray | None = None
     step: int = 1
+    derivative_noise_gain_s2: float = 0.0
 
     @property
     def weight_scale(self) -> float:
@@ -471,6 +472,7 @@ class HingeAxisProblem:
         fraction = 1.0
         step = 1
         band = None
+        derivative_gain = 0.0
         stacked = trial.stacked_signals
         if cutoff is not None and trial.n_samples > 60:
             noise_std = np.repeat([opts.noise.gyr_noise_rad_s, opts.noise.acc_noise_m_s2], 6)
@@ -493,6 +495,7 @@ class HingeAxisProblem:
             cutoff, fraction, step = band.cutoff_hz, band.noise_fraction, band.step
             rate = band.sampling_rate_hz
             stacked, dgyr = band.signals, band.derivatives
+            derivative_gain = band.derivative_noise_gain_s2
         else:
             cutoff = None
             stacked = np.array(stacked)
@@ -526,6 +529,7 @@ class HingeAxisProblem:
             sampling_rate_hz=rate,
             dgyr1=dgyr1,
             dgyr2=dgyr2,
+            derivative_noise_gain_s2=derivative_gain,
         )
 
     def solve(self, trial: Trial) -> AxisEstimate:
@@ -706,7 +710,10 @@ class HingeAxisProblem:
         gyr1, gyr2 = f.gyr1.T, f.gyr2.T
         raw_rate = data.sampling_rate_hz * data.decimation
         dgyr1, dgyr2 = data.dgyr1, data.dgyr2
-        dgyr_variance = derivative_noise_variance(opts.noise.gyr_noise_rad_s, raw_rate, data.lowpass_hz)
+        if data.lowpass_hz is None:
+            dgyr_variance = derivative_noise_variance(opts.noise.gyr_noise_rad_s, raw_rate)
+        else:
+            dgyr_variance = opts.noise.gyr_noise_rad_s**2 * data.derivative_noise_gain_s2
         smoothed = None
         if data.lowpass_hz is None:
             smoothed = smoothed_angular_acceleration(gyr1, gyr2, raw_rate, opts.noise.gyr_noise_rad_s)

@@ -63,6 +63,8 @@ class BandLimited:
         Variance of a filtered white-noise sample over the input's.
     sampling_rate_hz : float
         Rate of the output samples, Hz.
+    derivative_noise_gain_s2 : float
+        Variance of the derivative of filtered white noise over the input noise's variance, 1/s^2.
     """
 
     signals: np.ndarray
@@ -71,6 +73,7 @@ class BandLimited:
     step: int
     noise_fraction: float
     sampling_rate_hz: float
+    derivative_noise_gain_s2: float
 
 
 def squared_response(freqs_hz: np.ndarray, cutoff_hz: float) -> np.ndarray:
@@ -223,6 +226,7 @@ def band_limit(
     weights = np.full(kept, 2.0)
     weights[0] = 1.0
     fraction = float(np.sum(weights * gain**2) / length)
+    derivative_gain = float(np.sum(weights * (gain * 2.0 * np.pi * freqs[:kept]) ** 2) / length)
     logger.debug("low-pass at %.3g Hz (noise fraction %.3g), step %d", cutoff, fraction, step)
     return BandLimited(
         signals=np.ascontiguousarray(filtered),
@@ -231,6 +235,7 @@ def band_limit(
         step=step,
         noise_fraction=fraction,
         sampling_rate_hz=rate / step,
+        derivative_noise_gain_s2=derivative_gain,
     )
 
 

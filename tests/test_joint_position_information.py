@@ -26,7 +26,8 @@ from estimation.joint_position import (
     smoothed_angular_acceleration,
 )
 from estimation.moments import LIFTED_SIZE
-from estimation.preprocessing import angular_acceleration, lowpass
+from estimation.preprocessing import angular_acceleration
+from estimation.spectral import band_limit
 
 #: The automatic low-pass biases both models on the fast motion (noise-free: 0.010 deg RMS axis error
 #: with it, 0.0003 deg without), which would hide the accelerometer's contribution; these tests compare
@@ -47,12 +48,16 @@ def _perpendicular_errors(position, truth):
 
 @pytest.mark.parametrize(("lowpass_hz", "sampling_rate_hz"), [(None, 100.0), (6.0, 100.0), (20.0, 200.0)])
 def test_derivative_noise_variance_matches_filtered_white_noise(lowpass_hz, sampling_rate_hz):
+    """Central differences without a low-pass, the spectral derivative of the band-limited rates with it."""
     rng = np.random.default_rng(3)
     noise = 0.005 * rng.standard_normal((200_000, 3))
-    if lowpass_hz is not None:
-        noise = lowpass(noise, lowpass_hz, sampling_rate_hz)
-    empirical = float(np.var(angular_acceleration(noise, sampling_rate_hz)[100:-100]))
-    predicted = derivative_noise_variance(0.005, sampling_rate_hz, lowpass_hz)
+    if lowpass_hz is None:
+        empirical = float(np.var(angular_acceleration(noise, sampling_rate_hz)[100:-100]))
+        predicted = derivative_noise_variance(0.005, sampling_rate_hz)
+    else:
+        band = band_limit(noise, sampling_rate_hz, lowpass_hz, derivative_columns=3)
+        empirical = float(np.var(band.derivatives[100:-100]))
+        predicted = 0.005**2 * band.derivative_noise_gain_s2
     # 600k samples of a correlated process: a few per cent of sampling error.
     assert empirical == pytest.approx(predicted, rel=0.05)
 
