@@ -57,12 +57,9 @@ if __name__ == "__main__":
 
 import numpy as np  # noqa: E402  (after the BLAS thread pinning)
 
-try:
-    import estimation  # noqa: F401
-except ImportError:  # running from a checkout that is not installed
-    sys.path.insert(0, str(ROOT))
-    import estimation  # noqa: F401
-
+# The checkout's packages come first: an installed copy of another checkout must not be benchmarked.
+sys.path.insert(0, str(ROOT))
+import estimation  # noqa: E402, F401
 from design.motions import MOTIONS  # noqa: E402
 from design.simulator import SensorModel, simulate_named  # noqa: E402
 from estimation import identify, read_trial  # noqa: E402

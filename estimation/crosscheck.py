@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
+from estimation.crosscheck_result import CrossCheck, _message, _unavailable
 from estimation.exceptions import HingeAxisError, OptionsError
 from estimation.geometry import axis_angle_deg, normalize, quat_to_matrix, tangent_basis
 from estimation.preprocessing import estimate_gyro_bias
@@ -604,187 +605,24 @@ def _joint_angle_rad(rot1, rot2, basis, fit: _HingeFit) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------------
-# The result
-# --------------------------------------------------------------------------------------------------
-
-
-def _vec(v: np.ndarray | None) -> list[float] | None:
-    return None if v is None else [float(x) for x in v]
-
-
-def _fmt_vec(v: np.ndarray) -> str:
-    return f"[{v[0]: .4f}, {v[1]: .4f}, {v[2]: .4f}]"
-
-
-@dataclasses.dataclass(frozen=True)
-class CrossCheck:
-    """The orientation-based cross-check of a hinge-axis estimate.
-
-    Attributes
-    ----------
-    available : bool
-        False when the data do not allow the cross-check (``reason`` says why); the axis fields are
-        then None.
-    reason : str
-        Why it is not available (empty when available).
-    message : str
-        One line for people: agreement or disagreement and by how much, or why it is not available.
-    agrees : bool or None
-        True when each axis' angle to the estimate is at most ``k_sigma`` combined standard deviations
-        and the sign pairing does not contradict the estimate's; None when not available.
-    j1, j2 : ndarray, shape (3,), or None
-        Cross-check axes in the frames of IMU 1 and IMU 2 (matched signs), with the global sign of the
-        estimate (``j1 . j1_estimate >= 0``).
-    j1_angle_deg, j2_angle_deg : float or None
-        Angle between the cross-check's and the estimate's axis, sign-blind, degrees.
-    j1_std_deg, j2_std_deg : float or None
-        Standard deviation of the cross-check's angle error (block jackknife plus
-        ``systematic_std_deg`` in quadrature), degrees.
-    j1_combined_std_deg, j2_combined_std_deg : float or None
-        ``sqrt(std_estimate^2 + std_crosscheck^2)``, degrees (the estimate's std counts as 0 when not given).
-    k_sigma : float
-        Agreement threshold in combined standard deviations.
-    pairing_resolved : bool or None
-        Whether the relative orientation tells ``(j1, j2)`` from ``(j1, -j2)`` (False when the axis
-        stays horizontal).
-    pairing_agrees : bool or None
-        Whether the cross-check's sign pairing equals the estimate's (None when not resolved).
-    residual_rms_deg : float or None
-        RMS of ``|R1 j1 - Rz(delta) R2 j2|`` at the fitted hinge, as an angle in degrees: how well one
-        hinge explains the relative orientation.
-    other_pairing_rms_deg : float or None
-        The same for the refitted other pairing ``(j1, -j2)``, degrees.
-    joint_angle_range_deg : float or None
-        2.5 to 97.5 percentile range of the fitted joint angle, degrees.
-    heading_drift_deg : float or None
-        Range of the fitted heading offset between the sensors' earth frames over the trial, degrees.
-    n_blocks : int
-        Blocks of the jackknife.
-    n_samples_used : int
-        Samples in the fit (after thinning).
-    bias_source : str
-        Gyroscope biases removed before the fusion: ``"given"``, ``"rest"`` (estimated from rest phases)
-        or ``"none"`` (VQF's own bias estimation only).
-    wall_time_s : float
-        Time spent, s.
-    """
-
-    available: bool
-    reason: str
-    message: str
-    agrees: bool | None
-    j1: np.ndarray | None
-    j2: np.ndarray | None
-    j1_angle_deg: float | None
-    j2_angle_deg: float | None
-    j1_std_deg: float | None
-    j2_std_deg: float | None
-    j1_combined_std_deg: float | None
-    j2_combined_std_deg: float | None
-    k_sigma: float
-    pairing_resolved: bool | None
-    pairing_agrees: bool | None
-    residual_rms_deg: float | None
-    other_pairing_rms_deg: float | None
-    joint_angle_range_deg: float | None
-    heading_drift_deg: float | None
-    n_blocks: int
-    n_samples_used: int
-    bias_source: str
-    wall_time_s: float
-
-    def summary(self) -> str:
-        """A short human-readable report."""
-        lines = ["Orientation cross-check (VQF 6D orientations, hinge with drifting heading offset)"]
-        if not self.available:
-            lines.append(f"  not available: {self.reason}")
-            return "\n".join(lines)
-        for i, (axis, angle, std, comb) in enumerate(
-            (
-                (self.j1, self.j1_angle_deg, self.j1_std_deg, self.j1_combined_std_deg),
-                (self.j2, self.j2_angle_deg, self.j2_std_deg, self.j2_combined_std_deg),
-            ),
-            start=1,
-        ):
-            lines.append(
-                f"  j{i} (IMU {i} frame): {_fmt_vec(axis)}  {angle:.2f} deg from the estimate "
-                f"(cross-check std {std:.2g} deg, combined {comb:.2g} deg)"
-            )
-        pairing = (
-            "not resolved (axis near horizontal)"
-            if not self.pairing_resolved
-            else (
-                "resolved, same as the estimate"
-                if self.pairing_agrees
-                else "resolved, OPPOSITE to the estimate"
-            )
-        )
-        lines.append(f"  Sign pairing: {pairing}")
-        lines.append(
-            f"  Hinge fit residual {self.residual_rms_deg:.2f} deg RMS (other pairing "
-            f"{self.other_pairing_rms_deg:.2f} deg), joint angle range {self.joint_angle_range_deg:.0f} deg, "
-            f"heading drift {self.heading_drift_deg:.1f} deg"
-        )
-        lines.append(f"  {self.message}")
-        lines.append(
-            f"  {self.n_samples_used} samples, {self.n_blocks} jackknife blocks, gyroscope bias "
-            f"{self.bias_source}, {1e3 * self.wall_time_s:.0f} ms"
-        )
-        return "\n".join(lines)
-
-    def to_dict(self) -> dict[str, Any]:
-        """All fields as JSON-serialisable values (arrays become lists)."""
-        out = {}
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            out[field.name] = _vec(value) if isinstance(value, np.ndarray) else value
-        return out
-
-
-def _unavailable(reason: str, k_sigma: float, n_used: int, start: float, **known: Any) -> CrossCheck:
-    logger.info("orientation cross-check not available: %s", reason)
-    fields = {
-        "j1": None,
-        "j2": None,
-        "j1_angle_deg": None,
-        "j2_angle_deg": None,
-        "j1_std_deg": None,
-        "j2_std_deg": None,
-        "j1_combined_std_deg": None,
-        "j2_combined_std_deg": None,
-        "pairing_resolved": None,
-        "pairing_agrees": None,
-        "residual_rms_deg": None,
-        "other_pairing_rms_deg": None,
-        "joint_angle_range_deg": None,
-        "heading_drift_deg": None,
-        "n_blocks": 0,
-    }
-    fields.update(known)
-    return CrossCheck(
-        available=False,
-        reason=reason,
-        message=f"orientation cross-check not available: {reason}",
-        agrees=None,
-        k_sigma=k_sigma,
-        n_samples_used=n_used,
-        wall_time_s=time.perf_counter() - start,
-        **fields,
-    )
-
-
-def _jackknife_std_deg(
+def _jackknife(
     rot1, rot2, basis, fit: _HingeFit, penalty: float, n_blocks: int
-) -> tuple[float, float]:
-    """Block-jackknife standard deviation of each axis' angle, degrees (root of the 2 x 2 traces)."""
+) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
+    """Block jackknife of the orientation hinge.
+
+    Returns each axis' standard deviation (degrees, root of the 2 x 2 trace), the block edges (indices
+    into the thinned samples) and the leave-one-block-out axes (rows, the fit's signs).
+    """
     n = rot1.shape[0]
     edges = np.linspace(0, n, n_blocks + 1).astype(int)
     t1, t2 = tangent_basis(fit.j1), tangent_basis(fit.j2)
     devs = np.empty((n_blocks, 4))
+    sub1, sub2 = np.empty((n_blocks, 3)), np.empty((n_blocks, 3))
     for k in range(n_blocks):
         keep = np.ones(n, dtype=bool)
         keep[edges[k] : edges[k + 1]] = False
         sub = _fit(rot1[keep], rot2[keep], basis[keep], fit.j1, fit.j2, fit.delta, penalty, max_nfev=200)
+        sub1[k], sub2[k] = sub.j1, sub.j2
         devs[k, :2] = t1.T @ sub.j1
         devs[k, 2:] = t2.T @ sub.j2
     centred = devs - devs.mean(axis=0)
@@ -792,6 +630,9 @@ def _jackknife_std_deg(
     return (
         math.degrees(math.sqrt(max(np.trace(cov[:2, :2]), 0.0))),
         math.degrees(math.sqrt(max(np.trace(cov[2:, 2:]), 0.0))),
+        edges,
+        sub1,
+        sub2,
     )
 
 
@@ -906,7 +747,9 @@ def orientation_crosscheck(
     known["pairing_resolved"] = bool(pairing_resolved)
     known["n_blocks"] = n_blocks
 
-    jk1, jk2 = _jackknife_std_deg(rot1, rot2, basis, fit, penalty, n_blocks)
+    jk1, jk2, edges, sub1, sub2 = _jackknife(rot1, rot2, basis, fit, penalty, n_blocks)
+    thin_time = orientations.time_s[hinge._thin]
+    known["block_edges_s"] = np.append(thin_time[edges[:-1]], orientations.time_s[-1])
     std1 = math.hypot(jk1, options.systematic_std_deg)
     std2 = math.hypot(jk2, options.systematic_std_deg)
     if not (math.isfinite(std1) and math.isfinite(std2)) or max(std1, std2) > options.max_std_deg:
@@ -927,6 +770,8 @@ def orientation_crosscheck(
     pairing_agrees: bool | None = bool(same_pairing) if pairing_resolved else None
     if not pairing_resolved and not same_pairing:
         c2 = -c2
+    known["jackknife_j1"] = sub1 * (1.0 if float(c1 @ fit.j1) >= 0.0 else -1.0)
+    known["jackknife_j2"] = sub2 * (1.0 if float(c2 @ fit.j2) >= 0.0 else -1.0)
     angle1, angle2 = axis_angle_deg(c1, je1), axis_angle_deg(c2, je2)
     comb1 = math.hypot(std1, std_e1 or 0.0)
     comb2 = math.hypot(std2, std_e2 or 0.0)
@@ -952,28 +797,4 @@ def orientation_crosscheck(
         n_samples_used=n_used,
         wall_time_s=time.perf_counter() - start,
         **known,
-    )
-
-
-def _message(
-    agrees: bool,
-    within: bool,
-    pairing_agrees: bool | None,
-    angles: tuple[float, float],
-    combined: tuple[float, float],
-    k_sigma: float,
-) -> str:
-    worst = int(np.argmax([a / max(c, 1e-12) for a, c in zip(angles, combined, strict=True)]))
-    largest = max(angles)
-    if agrees:
-        return f"the orientation-based cross-check agrees within {largest:.2g} deg"
-    if within and pairing_agrees is False:
-        return (
-            f"the orientation-based cross-check finds the same axes (within {largest:.2g} deg) but the other "
-            "sign pairing (j1, -j2): the estimate's pairing is contradicted by the relative orientation"
-        )
-    return (
-        f"the orientation-based cross-check disagrees by {angles[worst]:.2g} deg (j{worst + 1}), more than "
-        f"{k_sigma:g} x the combined uncertainty {combined[worst]:.2g} deg: the hinge model may be violated "
-        "(non-rigid mounting, joint not a hinge) or the motion poorly excites the axis"
     )

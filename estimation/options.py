@@ -16,6 +16,9 @@ from estimation.preprocessing import RestDetectionOptions
 
 ROBUST_LOSSES = ("none", "huber", "cauchy")
 
+#: Values of ``EstimationOptions.fusion`` (as in :data:`estimation.fusion.FUSION_MODES`).
+FUSION_MODES = ("auto", "always", "never")
+
 
 def _vector_or_none(owner: str, name: str, value: Any) -> tuple[float, float, float] | None:
     if value is None:
@@ -92,6 +95,18 @@ class EstimationOptions:
         Also compute the independent orientation-based cross-check and the hinge-quality figures
         (:mod:`estimation.crosscheck`, :mod:`estimation.hinge_quality`; VQF sensor fusion, about
         0.1-0.6 s per minute of data) and attach them to the estimate. The command line turns it on.
+    fusion : {"auto", "always", "never"}, default "auto"
+        Combine the constraint estimate with the orientation cross-check (:mod:`estimation.fusion`: a
+        random-effects combination whose uncertainty includes their unexplained disagreement).
+        ``"auto"`` does so when the residuals reveal a relative gyroscope model error large enough to
+        change the weights (the joint or the mounts are measurably not an exact rigid hinge; the
+        cross-check is then computed even with ``crosscheck=False``, about 0.1-0.6 s per minute of
+        data), and combines only with evidence that the constraint estimate's uncertainty is
+        understated (the two disagree beyond their errors, or its block-jackknife variance exceeds its
+        Cramer-Rao variance at the 1 % level); data that fit the hinge model keep the constraint
+        estimate untouched. ``"always"``
+        combines whenever the cross-check is available, ``"never"`` never. The combination and both
+        inputs are reported in ``AxisEstimate.fusion``.
     joint_position : bool, default False
         Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
         the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as
@@ -122,6 +137,7 @@ class EstimationOptions:
     sign_z_threshold: float = 5.0
     grid_points: int = 400
     crosscheck: bool = False
+    fusion: str = "auto"
     joint_position: bool = False
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
@@ -159,6 +175,8 @@ class EstimationOptions:
             object.__setattr__(self, name, _vector_or_none(owner, name, getattr(self, name)))
         if self.j1_hint is not None and np.linalg.norm(self.j1_hint) == 0.0:
             raise OptionsError(f"{owner}.j1_hint must be a non-zero vector; got {self.j1_hint}")
+        if self.fusion not in FUSION_MODES:
+            raise OptionsError(f"{owner}.fusion must be one of {FUSION_MODES}; got {self.fusion!r}")
         if self.robust_loss not in ROBUST_LOSSES:
             raise OptionsError(
                 f"{owner}.robust_loss must be one of {ROBUST_LOSSES}; got {self.robust_loss!r}"

@@ -31,6 +31,7 @@ import numpy as np
 from estimation.crosscheck import orientation_crosscheck
 from estimation.exceptions import HingeAxisError, SolverError
 from estimation.excitation import RelativeMotion, relative_motion
+from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg, vector_angle_deg
 from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
 from estimation.information import (
@@ -778,13 +779,25 @@ class HingeAxisProblem:
             logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
         if verdict == NOT_IDENTIFIABLE:
             logger.warning("hinge axes not identifiable: %s", reasons[0])
-        crosscheck, quality = None, None
-        if opts.crosscheck:
+        crosscheck, quality, fusion = None, None, None
+        fuse = verdict != NOT_IDENTIFIABLE and (
+            opts.fusion == "always"
+            or (opts.fusion == "auto" and data.noise.gyr_relative_error > opts.noise.gyr_relative_error)
+        )
+        if opts.crosscheck or fuse:
             std1, std2 = (None, None) if stds is None else stds
             biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
             crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
+        if fuse:
+            fusion = self._fuse(trial, data, j1, j2, offset, stds, crosscheck)
+            if fusion.applied:
+                j1, j2, stds = fusion.j1, fusion.j2, (fusion.j1_std_deg, fusion.j2_std_deg)
+                if max(fusion.heterogeneity_deg) > 0.0:
+                    reasons = (*reasons, fusion.message)
+        if opts.crosscheck:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
-            if crosscheck.available and crosscheck.agrees is False:
+            fused = fusion is not None and fusion.applied
+            if crosscheck.available and crosscheck.agrees is False and not fused:
                 logger.warning("orientation cross-check disagrees: %s", crosscheck.message)
                 reasons = (*reasons, crosscheck.message)
             if quality.verdict in (APPROXIMATE, NOT_HINGE):
@@ -823,8 +836,31 @@ class HingeAxisProblem:
             n_samples_used=n,
             crosscheck=crosscheck,
             hinge_quality=quality,
+            fusion=fusion,
             solver_stats=best.stats,
         )
+
+    def _fuse(
+        self,
+        trial: Trial,
+        data: _TrialData,
+        j1: np.ndarray,
+        j2: np.ndarray,
+        offset: float,
+        stds: tuple[float, float] | None,
+        crosscheck,
+    ) -> AxisFusion:
+        """Combine the estimate with the orientation cross-check (:mod:`estimation.fusion`)."""
+        if crosscheck is None:
+            return not_fused(j1, j2, "no cross-check")
+        weights = self._weights(data, (j1, j2))
+        n = data.features.n_samples
+        time_s = np.asarray(trial.time_s)[:: data.decimation][:n]
+        noise_var = data.noise.gyr_noise_rad_s**2
+        return fuse_with_crosscheck(
+            data.features, (weights[0], weights[1], weights[4]), noise_var, time_s, j1, j2, offset, stds,
+            crosscheck, require_evidence=self.options.fusion == "auto",
+        )  # fmt: skip
 
 
 def identify(trial: Trial, options: EstimationOptions | None = None) -> AxisEstimate:

@@ -67,6 +67,7 @@ class AxisEstimate:
         RMS of the accelerometer constraint ``j1'a1 - j2'a2``, m/s^2.
     j1_std_deg, j2_std_deg : float or None
         Cramer-Rao standard deviation of each axis' angle error, degrees; None when not identifiable.
+        After a fusion with the cross-check (``fusion.applied``), the combined standard deviation.
     fisher : ndarray, shape (4, 4)
         Tangent-space information at the solution, rad^-2.
     iterations : int
@@ -105,6 +106,11 @@ class AxisEstimate:
     hinge_quality : HingeQuality or None
         How hinge-like the joint behaves (:func:`estimation.hinge_quality.hinge_quality`); None unless
         ``EstimationOptions(crosscheck=True)``.
+    fusion : AxisFusion or None
+        The combination with the orientation cross-check (:mod:`estimation.fusion`); None when it was
+        not attempted (``EstimationOptions.fusion``). When ``fusion.applied``, ``j1``, ``j2`` and their
+        standard deviations are the combined ones and ``fusion.constraint_j1``/``constraint_j2`` hold
+        the constraint estimate (``crosscheck`` then compares with the latter).
     """
 
     j1: np.ndarray
@@ -138,6 +144,7 @@ class AxisEstimate:
     crosscheck: Any = None
     hinge_quality: Any = None
     joint_position: Any = None
+    fusion: Any = None
 
     def summary(self) -> str:
         """A short human-readable report."""
@@ -147,7 +154,8 @@ class AxisEstimate:
             f"  j2 (IMU 2 frame): [{self.j2[0]: .6f}, {self.j2[1]: .6f}, {self.j2[2]: .6f}]",
         ]
         if self.j1_std_deg is not None and self.j2_std_deg is not None:
-            lines.append(f"  Cramer-Rao std: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg")
+            kind = "Combined" if self.fusion is not None and self.fusion.applied else "Cramer-Rao"
+            lines.append(f"  {kind} std: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg")
         else:
             lines.append("  Cramer-Rao std: not available (axes not identifiable)")
         verdict_words = {
@@ -183,6 +191,8 @@ class AxisEstimate:
             lines.append(f"  Cross-check (6D orientations): {self.crosscheck.message}")
         if self.hinge_quality is not None:
             lines.append(f"  Hinge quality: {self.hinge_quality.message}")
+        if self.fusion is not None:
+            lines.append(f"  Fusion: {self.fusion.message}")
         if self.joint_position is not None:
             lines.append(f"  {self.joint_position.summary()}")
         filtered = "off" if self.lowpass_hz is None else f"{self.lowpass_hz:.3g} Hz"
@@ -231,4 +241,5 @@ class AxisEstimate:
             "crosscheck": None if self.crosscheck is None else self.crosscheck.to_dict(),
             "hinge_quality": None if self.hinge_quality is None else self.hinge_quality.to_dict(),
             "joint_position": None if self.joint_position is None else self.joint_position.to_dict(),
+            "fusion": None if self.fusion is None else self.fusion.to_dict(),
         }

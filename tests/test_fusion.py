@@ -1,0 +1,161 @@
+"""The random-effects combination of the constraint estimate with the orientation cross-check.
+
+Known truth two ways: the combination formulas against closed forms for isotropic, independent
+inputs (replicates built with exactly known jackknife covariances), and whole estimates against the
+simulator's ground truth (exact hinge: untouched; foam mounts: closer to the truth, honest std).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from design.simulator import SensorModel, simulate_named
+from estimation import EstimationOptions, HingeAxisProblem, identify
+from estimation.exceptions import OptionsError
+from estimation.fusion import combine
+from estimation.geometry import axis_angle_deg
+
+N_BLOCKS = 10
+
+
+def _replicates(stds_rad: np.ndarray) -> np.ndarray:
+    """(N_BLOCKS, k) replicates whose jackknife covariance is exactly ``diag(stds^2)``.
+
+    Columns are zero-mean, mutually orthogonal cosines (a DCT-II basis without its constant term).
+    """
+    k = stds_rad.size
+    n = np.arange(N_BLOCKS)
+    cols = np.stack([np.cos(np.pi * (n + 0.5) * (m + 1) / N_BLOCKS) for m in range(k)], axis=1)
+    cols /= np.linalg.norm(cols, axis=0)
+    scale = math.sqrt(N_BLOCKS / (N_BLOCKS - 1))
+    return cols * stds_rad * scale
+
+
+def _split(sc: float, so: float) -> tuple[np.ndarray, np.ndarray]:
+    z = _replicates(np.radians([sc] * 4 + [so] * 4))
+    return z[:, :4], z[:, 4:]
+
+
+def test_replicates_have_the_intended_jackknife_covariance():
+    z = _replicates(np.radians([1.0, 2.0, 3.0]))
+    centred = z - z.mean(axis=0)
+    cov = (N_BLOCKS - 1) / N_BLOCKS * centred.T @ centred
+    np.testing.assert_allclose(cov, np.diag(np.radians([1.0, 2.0, 3.0]) ** 2), atol=1e-15)
+
+
+def test_agreeing_estimates_are_weighted_by_inverse_variance_without_heterogeneity():
+    sc, so = 0.2, 0.8  # per tangent direction, degrees
+    rc, ro = _split(sc, so)
+    d = np.radians([0.3, -0.2, 0.1, 0.4])  # well within 3 std of the difference
+    step, std, used_c, used_o, tau = combine(rc, d, ro, (None, None), (None, None))
+    assert tau == (0.0, 0.0)
+    share = sc**2 / (sc**2 + so**2)
+    np.testing.assert_allclose(step, share * d, rtol=1e-12)
+    # independent inputs: per-direction variance sc^2 so^2 / (sc^2 + so^2), two directions per axis
+    expected = math.sqrt(2.0 * sc**2 * so**2 / (sc**2 + so**2))
+    np.testing.assert_allclose(std, (expected, expected), rtol=1e-12)
+    np.testing.assert_allclose(used_c, (sc * math.sqrt(2),) * 2, rtol=1e-12)
+    np.testing.assert_allclose(used_o, (so * math.sqrt(2),) * 2, rtol=1e-12)
+
+
+def test_disagreement_beyond_k_sigma_adds_heterogeneity_to_both_estimates():
+    sc, so = 0.2, 0.8
+    rc, ro = _split(sc, so)
+    d = np.radians([4.0, 0.0, 0.0, 0.5])  # j1 disagrees by 4 deg (> 3 x 1.17 deg), j2 agrees
+    step, std, _, _, tau = combine(rc, d, ro, (None, None), (None, None))
+    trace_spread = 2.0 * (sc**2 + so**2)
+    tau2 = (4.0**2 - trace_spread) / 4.0
+    assert tau[0] == pytest.approx(math.sqrt(tau2), rel=1e-12)
+    assert tau[1] == 0.0
+    vc, vo = sc**2 + tau2, so**2 + tau2
+    assert math.degrees(step[0]) == pytest.approx(4.0 * vc / (vc + vo), rel=1e-12)
+    assert std[0] == pytest.approx(math.sqrt(2.0 * vc * vo / (vc + vo)), rel=1e-12)
+    # the uncertainty now covers the unexplained disagreement: the midpoint is ~1.6 deg from both ends
+    assert std[0] > 0.4 * 4.0
+
+
+def test_floors_raise_a_too_small_jackknife_to_the_reported_std():
+    rc, ro = _split(0.01, 0.01)
+    d = np.zeros(4)
+    _, std, used_c, used_o, _ = combine(rc, d, ro, (0.5, 0.5), (1.0, 1.0))
+    np.testing.assert_allclose(used_c, (0.5, 0.5), rtol=1e-12)
+    np.testing.assert_allclose(used_o, (1.0, 1.0), rtol=1e-12)
+    assert std[0] == pytest.approx(math.sqrt(0.25 * 1.0 / 1.25), rel=1e-12)
+
+
+def test_correlated_replicates_never_move_beyond_either_estimate():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        base = rng.normal(size=(N_BLOCKS, 4)) * 0.01
+        rc = base + rng.normal(size=(N_BLOCKS, 4)) * 0.002
+        ro = 1.5 * base + rng.normal(size=(N_BLOCKS, 4)) * 0.004  # strongly correlated
+        d = rng.normal(size=4) * 0.05
+        step, std, *_ = combine(rc, d, ro, (None, None), (None, None))
+        for a in (slice(0, 2), slice(2, 4)):
+            share = float(step[a] @ d[a] / (d[a] @ d[a]))
+            assert -1e-9 <= share <= 1.0 + 1e-9
+        assert all(np.isfinite(std))
+
+
+def test_fusion_option_is_checked():
+    with pytest.raises(OptionsError, match="fusion"):
+        EstimationOptions(fusion="sometimes")
+
+
+def test_exact_hinge_keeps_the_constraint_estimate_untouched():
+    # White noise only. Seed 1: no model error in the residuals, "auto" does not even run the
+    # cross-check; seed 2: a noise-level model error (0.001) opens the gate, but the two estimates
+    # agree and the jackknife matches the Cramer-Rao bound, so the efficient estimate is kept.
+    sim = simulate_named("random_3d", seed=1, sensor=SensorModel())
+    auto = identify(sim.trial)
+    assert auto.fusion is None and auto.crosscheck is None
+    sim = simulate_named("random_3d", seed=2, sensor=SensorModel())
+    auto = identify(sim.trial)
+    never = identify(sim.trial, EstimationOptions(fusion="never"))
+    assert auto.fusion is not None and not auto.fusion.applied and "kept" in auto.fusion.reason
+    np.testing.assert_array_equal(auto.j1, never.j1)
+    np.testing.assert_array_equal(auto.j2, never.j2)
+    assert auto.j1_std_deg == never.j1_std_deg
+
+
+def test_always_on_an_exact_hinge_finds_agreement_and_keeps_the_efficient_estimate():
+    sim = simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems())
+    est = identify(sim.trial, EstimationOptions(fusion="always"))
+    fusion = est.fusion
+    assert fusion.applied and fusion.heterogeneity_deg == (0.0, 0.0)
+    # the cross-check's std (>= 0.5 deg systematic) is several times the Cramer-Rao one
+    assert max(fusion.crosscheck_share) < 0.1
+    for axis, truth, std in ((est.j1, sim.truth.j1, est.j1_std_deg), (est.j2, sim.truth.j2, est.j2_std_deg)):
+        assert axis_angle_deg(axis, truth) <= 4.0 * std
+    json.dumps(est.to_dict())
+    assert "Fusion" in est.summary()
+
+
+def test_foam_mounts_fused_estimate_is_closer_to_the_truth_with_an_honest_std():
+    # Foam wobble: a model error the residuals reveal, so "auto" combines the two estimates.
+    problem = HingeAxisProblem()
+    never = HingeAxisProblem(EstimationOptions(fusion="never"))
+    fused_err, constraint_err, z = [], [], []
+    for seed in range(3):
+        sim = simulate_named("random_3d", seed=seed, sensor=SensorModel.typical_mems(), mount="foam")
+        est = problem.solve(sim.trial)
+        plain = never.solve(sim.trial)
+        assert est.fusion is not None and est.fusion.applied
+        np.testing.assert_allclose(est.fusion.constraint_j1, plain.j1, atol=1e-12)
+        for axis, ref, truth, std in (
+            (est.j1, plain.j1, sim.truth.j1, est.j1_std_deg),
+            (est.j2, plain.j2, sim.truth.j2, est.j2_std_deg),
+        ):
+            fused_err.append(axis_angle_deg(axis, truth))
+            constraint_err.append(axis_angle_deg(ref, truth))
+            z.append(fused_err[-1] / std)
+    rms = lambda v: math.sqrt(float(np.mean(np.square(v))))  # noqa: E731
+    # The cross-check's orientation fit is far less sensitive to the wobble's rates: the combination
+    # must be clearly better (pooled RMS 2.4 -> 1.7 deg on these seeds; require 15 %).
+    assert rms(fused_err) < 0.85 * rms(constraint_err)
+    # honest uncertainty: no error beyond 3 reported standard deviations
+    assert max(z) < 3.0
