@@ -29,8 +29,8 @@ def normalize(v: np.ndarray) -> np.ndarray:
         If any vector has zero (or non-finite) norm.
     """
     v = np.asarray(v, dtype=np.float64)
-    norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    if not np.all(np.isfinite(norm)) or np.any(norm == 0.0):
+    norm = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+    if not (np.isfinite(norm).all() and norm.all()):
         raise ValueError(f"cannot normalise a zero or non-finite vector; got {v!r}")
     return v / norm
 
@@ -201,7 +201,11 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of 3-vectors along the last axis (``np.cross`` without its generality, much faster)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def tangent_basis(j: np.ndarray) -> np.ndarray:

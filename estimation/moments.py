@@ -28,7 +28,14 @@ LIFTED_SIZE = 13
 def quadratic_monomials(j: np.ndarray) -> np.ndarray:
     """Scaled quadratic monomials ``q(j)`` of unit vectors, shape (..., 6)."""
     x, y, z = j[..., 0], j[..., 1], j[..., 2]
-    return np.stack([x * x, y * y, z * z, SQRT2 * x * y, SQRT2 * x * z, SQRT2 * y * z], axis=-1)
+    out = np.empty(j.shape[:-1] + (6,))
+    out[..., 0] = x * x
+    out[..., 1] = y * y
+    out[..., 2] = z * z
+    out[..., 3] = SQRT2 * x * y
+    out[..., 4] = SQRT2 * x * z
+    out[..., 5] = SQRT2 * y * z
+    return out
 
 
 def monomial_jacobian(j: np.ndarray) -> np.ndarray:
@@ -46,8 +53,11 @@ def monomial_jacobian(j: np.ndarray) -> np.ndarray:
 
 def lifted_vector(j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
     """The lifted vector ``z = [1, q(j1), q(j2)]``, shape (..., 13) for axes of shape (..., 3)."""
-    one = np.ones(j1.shape[:-1] + (1,))
-    return np.concatenate([one, quadratic_monomials(j1), quadratic_monomials(j2)], axis=-1)
+    out = np.empty(j1.shape[:-1] + (LIFTED_SIZE,))
+    out[..., 0] = 1.0
+    out[..., 1:7] = quadratic_monomials(j1)
+    out[..., 7:13] = quadratic_monomials(j2)
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
