@@ -24,7 +24,10 @@ from estimation.formats import (
     write_trial,
     write_truth,
 )
+from estimation.fusion import AxisFusion
 from estimation.hinge_quality import HingeQuality, HingeQualityOptions, hinge_quality
+from estimation.joint_information import JointInformation
+from estimation.joint_position import JointPosition
 from estimation.noise import NoiseModel
 from estimation.options import EstimationOptions
 from estimation.preprocessing import RestDetectionOptions
@@ -39,10 +42,13 @@ __all__ = [
     "UNIQUE",
     "UP_TO_SIGN",
     "AxisEstimate",
+    "AxisFusion",
     "CrossCheck",
     "CrossCheckOptions",
     "HingeQuality",
     "HingeQualityOptions",
+    "JointInformation",
+    "JointPosition",
     "OrientationOptions",
     "EstimationOptions",
     "Evidence",
