@@ -208,6 +208,10 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+
+
 def tangent_basis(j: np.ndarray) -> np.ndarray:
     """Two orthonormal vectors spanning the plane perpendicular to a unit vector.
 
@@ -225,8 +229,7 @@ def tangent_basis(j: np.ndarray) -> np.ndarray:
         Columns ``u, v`` with ``u'j = v'j = u'v = 0`` and ``|u| = |v| = 1``; ``(u, v, j)`` is right-handed.
     """
     j = normalize(j)
-    ref = np.zeros(j.shape)
-    np.put_along_axis(ref, np.argmin(np.abs(j), axis=-1)[..., None], 1.0, axis=-1)
+    ref = _IDENTITY[np.argmin(np.abs(j), axis=-1)]
     u = normalize(cross(j, ref))
     v = cross(j, u)
     return np.stack([u, v], axis=-1)
