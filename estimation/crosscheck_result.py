@@ -12,11 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from estimation.serialization import fields_as_dict
+
 logger = logging.getLogger("estimation.crosscheck")
-
-
-def _vec(v: np.ndarray | None) -> list | None:
-    return None if v is None else np.asarray(v, dtype=np.float64).tolist()
 
 
 def _fmt_vec(v: np.ndarray) -> str:
@@ -150,11 +148,7 @@ class CrossCheck:
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as JSON-serialisable values (arrays become lists)."""
-        out = {}
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            out[field.name] = _vec(value) if isinstance(value, np.ndarray) else value
-        return out
+        return fields_as_dict(self)
 
 
 def _unavailable(reason: str, k_sigma: float, n_used: int, start: float, **known: Any) -> CrossCheck:

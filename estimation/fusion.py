@@ -51,6 +51,7 @@ from estimation.crosscheck_result import CrossCheck
 from estimation.geometry import tangent_basis
 from estimation.information import geodesic_step, objective_derivatives
 from estimation.moments import Features, accumulate_moments
+from estimation.serialization import fields_as_dict
 
 logger = logging.getLogger(__name__)
 
@@ -59,10 +60,6 @@ FUSION_MODES = ("auto", "always", "never")
 
 #: Significance level of the test "jackknife variance above the Cramer-Rao variance" (``"auto"`` mode).
 EVIDENCE_LEVEL = 0.01
-
-
-def _vec(v: np.ndarray | None) -> list[float] | None:
-    return None if v is None else [float(x) for x in v]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,14 +142,7 @@ class AxisFusion:
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as JSON-serialisable values (arrays and tuples become lists)."""
-        out: dict[str, Any] = {}
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, np.ndarray):
-                value = _vec(value)
-            elif isinstance(value, tuple):
-                value = [float(x) for x in value]
-            out[field.name] = value
+        out = fields_as_dict(self)
         out["message"] = self.message
         return out
 

@@ -47,6 +47,7 @@ from estimation.crosscheck import (
 from estimation.exceptions import HingeAxisError, OptionsError
 from estimation.noise import NoiseModel
 from estimation.preprocessing import detect_rest
+from estimation.serialization import fields_as_dict
 from estimation.trial import GRAVITY_M_S2, Trial
 
 logger = logging.getLogger(__name__)
@@ -221,16 +222,7 @@ class HingeQuality:
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as JSON-serialisable values (arrays become lists, the noise model a dict)."""
-        out: dict[str, Any] = {}
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, np.ndarray):
-                value = [float(x) for x in value]
-            elif isinstance(value, tuple):
-                value = list(value)
-            elif isinstance(value, NoiseModel):
-                value = dataclasses.asdict(value)
-            out[field.name] = value
+        out = fields_as_dict(self)
         out["off_axis_rms_deg_s"] = self.off_axis_rms_deg_s
         return out
 
