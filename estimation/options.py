@@ -51,12 +51,14 @@ class EstimationOptions:
     rest_detection : RestDetectionOptions
         Thresholds of the rest detector.
     lowpass_hz : float, "auto" or None, default "auto"
-        Zero-phase low-pass of the bias-corrected rates and the specific forces before solving
-        (4th-order Butterworth, forwards and backwards). ``"auto"`` picks the cutoff from the data
-        (:func:`estimation.preprocessing.auto_cutoff_hz`: four times the rate bandwidth, within 3-6 Hz),
+        Zero-phase low-pass of the rates and the specific forces before solving (the response of a
+        4th-order Butterworth run forwards and backwards, applied in the frequency domain with the
+        decimation: :func:`estimation.spectral.band_limit`). ``"auto"`` picks the cutoff from the data
+        (:func:`estimation.spectral.automatic_cutoff_hz`: four times the rate bandwidth, within 3-6 Hz),
         a number sets it in Hz, None turns the filter off. It removes sensor noise and the 5-15 Hz
         resonances of soft mounts without touching calibration motions. Isolated spikes are replaced by
-        the local median first (:func:`estimation.preprocessing.despike`), so the filter cannot smear them.
+        the mean of their neighbours first (:func:`estimation.preprocessing.despike`), so the filter
+        cannot smear them.
     estimate_model_error : bool, default True
         Estimate a relative gyroscope model error (scale factor, misalignment, non-rigid mounting) from
         the residuals of a first fit and add it to the noise model's ``gyr_relative_error`` when it is
