@@ -8,6 +8,7 @@ to it (:func:`estimation.geometry.tangent_basis`), so the information is a 4 x 4
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import numpy as np
 
@@ -232,3 +233,38 @@ def objective_derivatives(
     basis = _tangent_frame(j1, j2)
     tangent_gradient = np.einsum("...ia,...i->...a", basis, grad)
     return tangent_gradient, _riemannian(grad, hess, j1, j2, basis), basis
+
+
+def profile_relaxation(
+    moments: Moments, offset_m_s2: float, iterations: int = 3, max_step_rad: float = 0.2
+) -> Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """Newton steps on the moment-form objective with one tangent direction held fixed.
+
+    Returns ``relax(j1, j2, headings)``, which re-minimises K points (axes of shape (K, 3)) in the
+    tangent directions orthogonal to each point's heading (rows of the (K, 6) ``headings``), for
+    profile probes along curved valleys.
+    """
+
+    def relax(j1: np.ndarray, j2: np.ndarray, headings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        active = np.ones(j1.shape[0], dtype=bool)
+        for _ in range(iterations):
+            gradient, hessian, basis = objective_derivatives(moments, j1, j2, offset_m_s2)
+            v = np.einsum("kia,ki->ka", basis, headings)
+            norm = np.linalg.norm(v, axis=1)
+            active &= norm > 0.0
+            v /= np.where(active, norm, 1.0)[:, None]
+            projector = np.eye(4) - v[:, :, None] * v[:, None, :]
+            reduced = projector @ hessian @ projector
+            projected = np.einsum("kab,kb->ka", projector, gradient)
+            step = -np.einsum("kab,kb->ka", np.linalg.pinv(reduced, rcond=1e-10), projected)
+            size = np.linalg.norm(step, axis=1)
+            active &= np.isfinite(size) & (size >= 1e-12)
+            if not active.any():
+                break
+            unit = step / np.where(active, size, 1.0)[:, None]
+            moved1, moved2 = geodesic_step(j1, j2, basis, unit, np.minimum(size, max_step_rad))
+            j1 = np.where(active[:, None], moved1, j1)
+            j2 = np.where(active[:, None], moved2, j2)
+        return j1, j2
+
+    return relax

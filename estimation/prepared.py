@@ -1,0 +1,195 @@
+"""One trial prepared for the solver: biases removed, despiked, band-limited, decimated, featurised.
+
+:func:`prepare_trial` runs the preprocessing of :class:`estimation.HingeAxisProblem` (docs/estimation.md,
+"Preprocessing"); :func:`with_model_error` adds the relative gyroscope model error the residuals at
+given axes imply.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+
+from estimation.exceptions import HingeAxisError
+from estimation.moments import Features
+from estimation.noise import NoiseModel, acc_residual_variance, estimate_relative_error
+from estimation.options import EstimationOptions
+from estimation.preprocessing import angular_acceleration, despike, estimate_gyro_bias
+from estimation.spectral import band_limit
+from estimation.trial import Trial
+
+logger = logging.getLogger("estimation.problem")
+
+#: After a low-pass at ``f_c`` the signals are decimated to no less than this many samples per period.
+DECIMATION_MARGIN = 4.0
+
+#: Decimation is skipped when it would leave fewer samples than this.
+MIN_DECIMATED_SAMPLES = 400
+
+
+@dataclasses.dataclass(frozen=True)
+class PreparedTrial:
+    """One trial prepared for the solver: features, accelerometer variances and the removed biases.
+
+    Built by :func:`prepare_trial`; ``noise`` is the noise model of the kept (filtered) samples and
+    ``decimation`` how many raw samples each kept sample stands for.
+    """
+
+    features: Features
+    acc_variance: np.ndarray
+    bias1: np.ndarray | None
+    bias2: np.ndarray | None
+    bias_source: str
+    rest_s: float
+    noise: NoiseModel
+    lowpass_hz: float | None = None
+    noise_fraction: float = 1.0
+    decimation: int = 1
+    sampling_rate_hz: float = 0.0
+    dgyr1: np.ndarray | None = None
+    dgyr2: np.ndarray | None = None
+    step: int = 1
+    derivative_noise_gain_s2: float = 0.0
+
+    @property
+    def weight_scale(self) -> float:
+        """Factor on every weight ``1 / variance``: ``decimation * noise_fraction``.
+
+        After a low-pass the noise model is the filtered one (variance times ``noise_fraction``) and
+        neighbouring samples are correlated; each kept sample then carries ``decimation *
+        noise_fraction`` independent samples' worth of information (1 without a low-pass).
+        """
+        return self.decimation * self.noise_fraction
+
+    @property
+    def n_effective(self) -> float:
+        """Samples of the full trial as independent samples: ``N * noise_fraction`` after a low-pass."""
+        return self.features.n_samples * self.step * self.weight_scale
+
+    def thinned(self, max_samples: int) -> PreparedTrial:
+        """Every k-th sample (the smallest k leaving at most ``max_samples``); ``step`` records k."""
+        features, step = self.features.subset(max_samples)
+        if step == 1:
+            return self
+        return dataclasses.replace(
+            self,
+            features=features,
+            acc_variance=np.ascontiguousarray(self.acc_variance[::step]),
+            dgyr1=None if self.dgyr1 is None else self.dgyr1[::step],
+            dgyr2=None if self.dgyr2 is None else self.dgyr2[::step],
+            step=step,
+        )
+
+
+def gyro_biases(
+    trial: Trial, opts: EstimationOptions
+) -> tuple[np.ndarray | None, np.ndarray | None, str, float]:
+    """Gyroscope biases to remove (given, from rest phases, or none), their source and the rest time, s."""
+    if opts.gyr1_bias_rad_s is not None or opts.gyr2_bias_rad_s is not None:
+        b1 = np.asarray(opts.gyr1_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
+        b2 = np.asarray(opts.gyr2_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
+        return b1, b2, "given", 0.0
+    if not opts.remove_gyro_bias:
+        return None, None, "none", 0.0
+    b1, b2, rest = estimate_gyro_bias(trial, opts.rest_detection)
+    rest_s = float(rest.sum() / trial.sampling_rate_hz)
+    if b1 is None:
+        return None, None, "none", rest_s
+    return b1, b2, "rest", rest_s
+
+
+def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
+    """Bias removal, despiking, the zero-phase low-pass with decimation, features and variances of a trial.
+
+    Raises
+    ------
+    HingeAxisError
+        If a given cutoff does not lie below the trial's Nyquist frequency.
+    """
+    bias1, bias2, bias_source, rest_s = gyro_biases(trial, opts)
+    rate = trial.sampling_rate_hz
+    cutoff = opts.lowpass_hz
+    if cutoff is not None and not isinstance(cutoff, str) and cutoff >= 0.5 * rate:
+        raise HingeAxisError(
+            f"lowpass_hz={cutoff!r} must lie below the Nyquist frequency {0.5 * rate:g} Hz of this trial"
+        )
+    fraction = 1.0
+    step = 1
+    band = None
+    derivative_gain = 0.0
+    stacked = trial.stacked_signals
+    if cutoff is not None and trial.n_samples > 60:
+        noise_std = np.repeat([opts.noise.gyr_noise_rad_s, opts.noise.acc_noise_m_s2], 6)
+        stacked = despike(stacked, rate, noise_std)
+        # One FFT: the cutoff (if automatic), the zero-phase low-pass evaluated at every step-th
+        # sample, and the angular accelerations of the band-limited rates. The band-limited signals
+        # are kept at no less than DECIMATION_MARGIN samples per cutoff period: every sample then
+        # stands for `step` original ones (weights times step), which keeps the information and the
+        # chi-square scale while all later O(N) work shrinks by `step`.
+        band = band_limit(
+            stacked,
+            rate,
+            cutoff,
+            margin=DECIMATION_MARGIN,
+            min_samples=MIN_DECIMATED_SAMPLES,
+            derivative_columns=6,
+            auto_columns=6,
+        )
+    if band is not None:
+        cutoff, fraction, step = band.cutoff_hz, band.noise_fraction, band.step
+        rate = band.sampling_rate_hz
+        stacked, dgyr = band.signals, band.derivatives
+        derivative_gain = band.derivative_noise_gain_s2
+    else:
+        cutoff = None
+        stacked = np.array(stacked)
+    # Despiking, the low-pass and differentiation commute with removing a constant bias, so it is
+    # removed from the (fewer) samples that are kept.
+    if bias1 is not None:
+        stacked[:, :6] -= np.concatenate([bias1, bias2])
+    gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
+    if band is None:
+        dgyr = np.hstack([angular_acceleration(gyr1, rate), angular_acceleration(gyr2, rate)])
+    dgyr1, dgyr2 = np.ascontiguousarray(dgyr[:, :3]), np.ascontiguousarray(dgyr[:, 3:])
+    # After a low-pass the white noise left in each sample has `fraction` of its variance.
+    noise = dataclasses.replace(
+        opts.noise,
+        gyr_noise_rad_s=opts.noise.gyr_noise_rad_s * np.sqrt(fraction),
+        acc_noise_m_s2=opts.noise.acc_noise_m_s2 * np.sqrt(fraction),
+    )
+    acc_variance = acc_residual_variance(acc1, gyr1, dgyr1, acc2, gyr2, dgyr2, noise)
+    features = Features.from_signals(gyr1, gyr2, acc1, acc2)
+    return PreparedTrial(
+        features,
+        acc_variance,
+        bias1,
+        bias2,
+        bias_source,
+        rest_s,
+        noise,
+        cutoff,
+        fraction,
+        decimation=step,
+        sampling_rate_hz=rate,
+        dgyr1=dgyr1,
+        dgyr2=dgyr2,
+        derivative_noise_gain_s2=derivative_gain,
+    )
+
+
+def with_model_error(data: PreparedTrial, j1: np.ndarray, j2: np.ndarray) -> PreparedTrial:
+    """Add the relative gyroscope error the residuals at (j1, j2) imply to the data's noise model."""
+    perp1, perp2 = data.features.rate_components(j1, j2)
+    residual, _ = data.features.residuals(j1, j2)
+    error = estimate_relative_error(residual, perp1, perp2, data.noise)
+    if error <= data.noise.gyr_relative_error:
+        return data
+    # Only an error that changes the weights matters: its variance term (2 e)^2 |P w|^4 must reach
+    # 10 % of the white-noise term 4 s^2 |P w|^2 at the median rotating sample.
+    perp = np.median((perp1 + perp2)[perp1 + perp2 > 0]) if np.any(perp1 + perp2 > 0) else 0.0
+    if (2.0 * error) ** 2 * perp**2 < 0.1 * 4.0 * data.noise.gyr_noise_rad_s**2 * perp:
+        return data
+    logger.debug("relative gyroscope model error estimated at %.3g", error)
+    return dataclasses.replace(data, noise=dataclasses.replace(data.noise, gyr_relative_error=error))

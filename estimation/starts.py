@@ -1,0 +1,96 @@
+"""Start values of the NLP without a user guess (docs/estimation.md, "Global by construction")."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from estimation.geometry import vector_angle_deg
+from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
+from estimation.moments import Moments, grid_costs
+from estimation.nlp import NLPSolution
+from estimation.options import EstimationOptions
+
+logger = logging.getLogger("estimation.problem")
+
+#: Two solutions closer than this (degrees, on both axes) are the same start.
+DISTINCT_DEG = 15.0
+
+#: Most grid points polished in addition to the closed-form starts.
+MAX_GRID_STARTS = 3
+
+#: The lifted solution is trusted as a start only if its matrices are this close to rank one.
+MAX_LIFTED_RANK1_RATIO = 0.2
+
+
+def pair_distance_deg(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
+    """Distance between two axis pairs up to a common sign flip, degrees (sign pairing matters)."""
+    return min(max(vector_angle_deg(a[0], s * b[0]), vector_angle_deg(a[1], s * b[1])) for s in (1.0, -1.0))
+
+
+def start_values(
+    moments: Moments,
+    opts: EstimationOptions,
+    grid1: np.ndarray,
+    grid2: np.ndarray,
+    max_offset: float,
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], int, float]:
+    """Start values without an initial guess, and the lifted system's rank and rank-one ratio.
+
+    The closed-form lifted gyroscope solution with the sign pairing the accelerometer prefers
+    (profiled offset within ``max_offset``), the accelerometer kernel, and, when the lifted system is
+    rank deficient or not rank one, the best distinct points of the grid ``grid1 x grid2`` (unit
+    vectors, (K1, 3) and (K2, 3)).
+    """
+    starts: list[tuple[np.ndarray, np.ndarray]] = []
+    lifted_rank, rank1_ratio = 0, 1.0
+    if opts.use_gyroscope:
+        lifted = lifted_gyro_solution(moments, rank_rtol=opts.rank_rtol)
+        lifted_rank, rank1_ratio = lifted.rank, lifted.rank1_ratio
+        pairings = [(lifted.j1, lifted.j2), (lifted.j1, -lifted.j2)]
+        starts.append(min(pairings, key=lambda p: moments.profiled_cost(*p, max_offset)))
+    if opts.use_accelerometer:
+        kernel = acc_kernel_solution(moments)
+        if kernel is not None:
+            candidate = (kernel[0], kernel[1])
+            if all(pair_distance_deg(candidate, s) > DISTINCT_DEG for s in starts):
+                starts.append(candidate)
+    need_grid = lifted_rank < 10 or rank1_ratio > MAX_LIFTED_RANK1_RATIO or not opts.use_gyroscope
+    if need_grid:
+        costs = grid_costs(moments, grid1, grid2)
+        order = np.argsort(costs, axis=None)
+        added = 0
+        for flat in order[: 50 * MAX_GRID_STARTS]:
+            i, k = np.unravel_index(flat, costs.shape)
+            candidate = (grid1[i], grid2[k])
+            if all(pair_distance_deg(candidate, s) > DISTINCT_DEG for s in starts):
+                starts.append(candidate)
+                added += 1
+                if added == MAX_GRID_STARTS:
+                    break
+        logger.debug(
+            "lifted rank %d, rank-one ratio %.3g: %d grid starts added", lifted_rank, rank1_ratio, added
+        )
+    return starts, lifted_rank, rank1_ratio
+
+
+def start_solution(moments: Moments, start: tuple[np.ndarray, np.ndarray], max_offset: float) -> NLPSolution:
+    """A start as an (unpolished) solution: its costs under ``moments``, no IPOPT iterations."""
+    offset = moments.best_offset(start[0], start[1], max_offset)
+    return NLPSolution(
+        j1=start[0],
+        j2=start[1],
+        offset_m_s2=offset,
+        cost=moments.cost(start[0], start[1], offset),
+        corrected_cost=moments.corrected_cost(start[0], start[1], offset),
+        success=True,
+        status="start",
+        iterations=0,
+        stats={},
+    )
+
+
+def single_trusted_start(starts: list, lifted_rank: int, rank1_ratio: float) -> bool:
+    """Whether the only start is a full-rank, nearly rank-one lifted solution (no coarse polish needed)."""
+    return len(starts) == 1 and lifted_rank == 10 and rank1_ratio <= MAX_LIFTED_RANK1_RATIO
