@@ -92,12 +92,13 @@ def cost_derivatives(
     the accelerometer residual (held fixed).
     """
     jac = _gyro_lifted_jacobian(j1, j2)
+    jac_t = np.swapaxes(jac, -1, -2)
     z = lifted_vector(j1, j2)
     gz = moments.gyro_gradient_lifted(z)
     y = np.concatenate([j1, j2], axis=-1)
-    grad = 2.0 * np.einsum("...za,...z->...a", jac, gz) + 2.0 * moments.acc_gradient(y)
+    grad = 2.0 * (jac_t @ gz[..., None])[..., 0] + 2.0 * moments.acc_gradient(y)
     grad -= 2.0 * offset_m_s2 * moments.acc_sum
-    hess = 2.0 * np.einsum("...za,zw,...wb->...ab", jac, moments.gyro, jac) + 2.0 * moments.acc
+    hess = 2.0 * (jac_t @ (moments.gyro @ jac)) + 2.0 * moments.acc
     _add_monomial_curvature(hess, 2.0 * gz)
     return grad, 0.5 * (hess + np.swapaxes(hess, -1, -2))
 
@@ -122,7 +123,7 @@ def _riemannian(grad: np.ndarray, hess: np.ndarray, j1: np.ndarray, j2: np.ndarr
     eye = np.eye(3)
     normal[..., :3, :3] -= np.einsum("...a,...a->...", j1, grad[..., :3])[..., None, None] * eye
     normal[..., 3:, 3:] -= np.einsum("...a,...a->...", j2, grad[..., 3:])[..., None, None] * eye
-    riem = np.einsum("...ia,...ij,...jb->...ab", basis, normal, basis)
+    riem = np.swapaxes(basis, -1, -2) @ normal @ basis
     return 0.5 * (riem + np.swapaxes(riem, -1, -2))
 
 
