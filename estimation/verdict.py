@@ -25,9 +25,13 @@ PROBE_ANGLE_DEG = 30.0
 #: curvature predicts at the probe angle ...
 FLAT_RATIO = 0.25
 
-#: ... while the rise stays below this many standard deviations of the chi-square fluctuation
-#: (``sqrt(2 N)``) between points of a flat valley ...
-FLAT_FLUCTUATIONS = 10.0
+#: ... while the rise stays below this many units ``sqrt(2 N)`` of chi-square fluctuation between
+#: points of a flat valley. There the cost difference of two points is a sum of N differences of two
+#: (non-negatively correlated) chi-square(1) terms, whose standard deviation is at most ``2 sqrt(N)``:
+#: 7 units are 4.9 of those, so a flat valley exceeds it with probability below 1e-6, while a curved
+#: direction of a short trial with a model error (10 % on skin-mounted fast motion rises about 9
+#: units at the probe) is no longer taken for a valley ...
+FLAT_FLUCTUATIONS = 7.0
 
 #: ... or when the rise is below this many chi-square units in absolute terms.
 FLAT_RISE = 25.0
