@@ -189,11 +189,11 @@ class _Runner:
 _WORKER: _Runner | None = None
 
 
-def _init_worker(options: dict[str, Any], sensor: SensorModel) -> None:
+def _init_worker(options: EstimationOptions, sensor: SensorModel) -> None:
     global _WORKER
     # The parent aggregates verdicts; per-trial warnings would only reach the workers' stderr.
     logging.getLogger("estimation").setLevel(logging.ERROR)
-    _WORKER = _Runner(EstimationOptions.from_dict(options), sensor)
+    _WORKER = _Runner(options, sensor)
 
 
 def _run_in_worker(subject: Protocol | Motion, draw: TrialDraw) -> TrialOutcome:
@@ -270,7 +270,7 @@ class TrialPool:
                     max_workers=self.n_jobs,
                     mp_context=multiprocessing.get_context(MP_START_METHOD),
                     initializer=_init_worker,
-                    initargs=(self.options.to_dict(), self.sensor),
+                    initargs=(self.options, self.sensor),
                 )
             futures = [self._pool.submit(_run_in_worker, subject, draw) for subject, draw in tasks]
             for k, future in enumerate(futures):

@@ -12,12 +12,11 @@ import math
 import numpy as np
 import pytest
 
+from design.design_search import _last_below, _level_guess
 from design.designer import (
     AMPLITUDES_DEG,
     STRUCTURES,
     Proposal,
-    _last_below,
-    _level_guess,
     is_minimal,
     predict,
     propose,
