@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from design.primitive_words import _axis_name, _axis_words, _degrees, _seconds
 from design.primitives import (
     AxisTilt,
     JointNames,
@@ -26,10 +27,6 @@ from design.primitives import (
     PrimitiveProfile,
     Rest,
     SequentialRotation,
-    _axis_name,
-    _axis_words,
-    _degrees,
-    _seconds,
     acceleration_per_lever_arm,
     primitive_from_dict,
 )
