@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from estimation import formats
+from estimation import csv_format
 from estimation.exceptions import TrialError, TrialFormatError, UnitError
 from estimation.formats import (
     CSV_COLUMNS,
@@ -229,7 +229,7 @@ def test_clean_file_is_parsed_in_one_numpy_pass(csv_file, trial, monkeypatch):
     def fail(*args, **kwargs):
         raise AssertionError("the row-by-row scan must not run for a clean file")
 
-    monkeypatch.setattr(formats, "_scan_csv", fail)
+    monkeypatch.setattr(csv_format, "_scan_csv", fail)
     assert_same_data(trial, read_csv(csv_file))
 
 

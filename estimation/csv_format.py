@@ -1,0 +1,328 @@
+"""The CSV format of a trial: :func:`read_csv` and :func:`write_csv` (see ``docs/data_model.md``).
+
+The data rows are parsed in one pass with :func:`numpy.loadtxt`; only when that fails (or an ignored
+column holds text) are they scanned row by row (:func:`_scan_csv`), to read them or to report the
+first problem by line and column. The header and the columns are found by :mod:`estimation.csv_columns`.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from estimation.csv_columns import (
+    _SIGNAL_COLUMNS,
+    CSV_COLUMNS,
+    _locate_columns,
+    _read_csv_header,
+    _resolve_column_map,
+)
+from estimation.exceptions import TrialError, TrialFormatError
+from estimation.format_io import _build_trial, _check_trial, _open_for_writing
+from estimation.format_units import _converters
+from estimation.trial import MAX_SAMPLING_RATE_HZ, MIN_SAMPLES, MIN_SAMPLING_RATE_HZ, Trial
+
+# The file formats log under the name of the public module that documents them, where users filter it.
+logger = logging.getLogger("estimation.formats")
+
+__all__ = ["read_csv", "write_csv"]
+
+#: Number of rows formatted at a time when writing CSV (bounds the memory of one text chunk).
+_CSV_WRITE_CHUNK_ROWS = 20_000
+
+#: Significant digits kept of a sampling rate inferred from time stamps (so that time stamps 0.01 s
+#: apart give exactly 100.0 Hz, not 99.99999999999991 Hz).
+_INFERRED_RATE_DIGITS = 10
+
+
+def read_csv(
+    path: str | os.PathLike[str],
+    *,
+    column_map: Mapping[str, str] | None = None,
+    gyr_unit: str = "rad/s",
+    acc_unit: str = "m/s^2",
+    time_unit: str = "s",
+    sampling_rate_hz: float | None = None,
+    check_units: bool = True,
+) -> Trial:
+    """Read a trial from a CSV file.
+
+    The file is UTF-8 text (a byte-order mark is allowed). Empty lines and lines starting with ``#``
+    before the header are skipped. The header names the columns, separated by commas; the 12 signal
+    columns of :data:`CSV_COLUMNS` are required, ``t`` is required unless ``sampling_rate_hz`` is
+    given, and any other column is ignored. After the header every non-empty line is a data row with
+    exactly as many fields as the header; cells of the columns read must be numbers (``nan``/``inf``
+    parse but are rejected as data). Comments are not allowed after the header.
+
+    The data are parsed in one pass with :func:`numpy.loadtxt`; only when that fails (or when an
+    ignored column holds text) is the file scanned row by row, to read it or to report the first
+    problem by line and column.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The CSV file (any suffix).
+    column_map : mapping of str to str, optional
+        Maps hingeaxis column names (keys, from :data:`CSV_COLUMNS`) to the file's column names
+        (values), e.g. ``{"t": "time", "gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their names.
+    gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
+        Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``.
+    acc_unit : {"m/s^2", "g"}, default "m/s^2"
+        Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2).
+    time_unit : {"s", "ms"}, default "s"
+        Unit of the ``t`` column; ms is divided by 1000.
+    sampling_rate_hz : float, optional
+        Sampling rate in Hz. When omitted it is ``1 / median(diff(t))`` (after the time unit
+        conversion), rounded to 10 significant digits. When given together with a ``t`` column,
+        the two must agree (checked by :class:`~estimation.trial.Trial`); without a ``t`` column the
+        time stamps are ``arange(N) / sampling_rate_hz``.
+    check_units : bool, default True
+        Run the unit sanity checks of :class:`~estimation.trial.Trial` on the converted data.
+
+    Returns
+    -------
+    Trial
+        The data in SI units, with ``metadata == {"source_file": str(path)}``.
+
+    Raises
+    ------
+    TrialFormatError
+        An unknown unit or ``column_map`` key; no header or no data rows; missing or duplicated
+        columns; a cell that is not a number or a row with too few or too many fields (the message
+        names the file, the 1-based line number and the column).
+    TrialError
+        Non-finite values or time stamps that do not increase (naming file, line and column), an
+        inferred sampling rate outside [1, 100000] Hz, or any other rejection by
+        :class:`~estimation.trial.Trial` (prefixed with the file name).
+    UnitError
+        Data that look like deg/s or g after the requested conversion.
+    FileNotFoundError
+        If ``path`` does not exist.
+
+    Examples
+    --------
+    A file with the standard header needs no options::
+
+        t,acc1_x,acc1_y,acc1_z,gyr1_x,gyr1_y,gyr1_z,acc2_x,acc2_y,acc2_z,gyr2_x,gyr2_y,gyr2_z
+        0,0.12,-0.03,9.80,0.5,-1.25,0.02,0.31,0.05,9.79,0.48,-1.3,0.01
+
+    >>> trial = read_csv("knee.csv")  # doctest: +SKIP
+
+    An export in deg/s and g, time in ms, with its own column names:
+
+    >>> names = {f"{s}_{a}": f"{s.upper()}{a.upper()}" for s in ("acc1", "gyr1", "acc2", "gyr2")
+    ...          for a in "xyz"}
+    >>> trial = read_csv("export.csv", column_map={"t": "ms", **names}, gyr_unit="deg/s",
+    ...                  acc_unit="g", time_unit="ms")  # doctest: +SKIP
+    """
+    path = Path(path)
+    gyr_to_si, acc_to_si, time_to_si = _converters(gyr_unit, acc_unit, time_unit)
+    file_names = _resolve_column_map(column_map)
+    header, header_line = _read_csv_header(path)
+    wanted = _locate_columns(path, header, header_line, file_names, column_map, sampling_rate_hz)
+
+    values = _parse_csv_values(path, header, header_line, wanted)
+    if values.shape[0] < MIN_SAMPLES:
+        raise TrialError(
+            f"{path}: a trial needs at least {MIN_SAMPLES} samples; got {values.shape[0]} data row(s)"
+        )
+    _check_finite(path, header, header_line, wanted, values)
+    column = {ours: values[:, k] for k, ours in enumerate(wanted)}
+
+    signals = {
+        signal: (gyr_to_si if signal.startswith("gyr") else acc_to_si)(
+            np.column_stack([column[c] for c in names])
+        )
+        for signal, names in _SIGNAL_COLUMNS.items()
+    }
+    time_s = None
+    if "t" in column:
+        time_s = time_to_si(column["t"])
+        _check_increasing(path, header, header_line, wanted, time_s)
+        if sampling_rate_hz is None:
+            sampling_rate_hz = _infer_rate(path, time_s, time_unit)
+    return _build_trial(
+        path,
+        check_units,
+        **signals,
+        sampling_rate_hz=sampling_rate_hz,
+        time_s=time_s,
+        metadata={"source_file": str(path)},
+    )
+
+
+def write_csv(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Write a trial to a CSV file with the header :data:`CSV_COLUMNS`.
+
+    Values are written with Python's shortest round-trip representation (``repr``), so
+    :func:`read_csv` reproduces ``time_s`` and the signals exactly. The sampling rate is not stored
+    (it is inferred from ``t`` on reading) and neither is the metadata; use NPZ to keep them.
+    Missing parent directories are created; lines end with a line feed.
+
+    Parameters
+    ----------
+    trial : Trial
+        The trial (SI units: ``t`` in s, acc in m/s^2, gyr in rad/s).
+    path : str or path-like
+        Target file (any suffix).
+    overwrite : bool, default False
+        Replace an existing file. Without it an existing file is never touched.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    FileExistsError
+        If ``path`` exists and ``overwrite`` is False.
+    TypeError
+        If ``trial`` is not a :class:`~estimation.trial.Trial`.
+
+    Examples
+    --------
+    >>> write_csv(trial, "knee.csv")  # doctest: +SKIP
+    PosixPath('knee.csv')
+    """
+    _check_trial(trial)
+    path = Path(path)
+    table = np.column_stack([trial.time_s, trial.acc1, trial.gyr1, trial.acc2, trial.gyr2])
+    with _open_for_writing(path, overwrite) as handle:
+        handle.write((",".join(CSV_COLUMNS) + "\n").encode("utf-8"))
+        for start in range(0, table.shape[0], _CSV_WRITE_CHUNK_ROWS):
+            rows = table[start : start + _CSV_WRITE_CHUNK_ROWS].tolist()  # Python floats: repr is exact
+            text = "".join(",".join(map(repr, row)) + "\n" for row in rows)
+            handle.write(text.encode("utf-8"))
+    return path
+
+
+def _parse_csv_values(path: Path, header: list[str], header_line: int, wanted: dict[str, int]) -> np.ndarray:
+    """Return the wanted columns as an (N, len(wanted)) float64 array, ordered like ``wanted``."""
+    indices = list(wanted.values())
+    try:
+        table = np.loadtxt(
+            path,
+            delimiter=",",
+            skiprows=header_line,
+            comments=None,
+            ndmin=2,
+            dtype=np.float64,
+            encoding="utf-8",
+        )
+    except ValueError as exc:  # a bad cell, a ragged row, text in an ignored column, bad UTF-8
+        logger.debug("%s: fast parse failed (%s); scanning row by row", path, exc)
+    else:
+        if table.shape[1] == len(header):
+            return table[:, indices]
+        logger.debug("%s: rows have %d fields, header %d; scanning", path, table.shape[1], len(header))
+    values, _ = _scan_csv(path, header, header_line, wanted)
+    return values
+
+
+def _parse_cell(cell: str) -> float:
+    """Parse one cell like :func:`numpy.loadtxt` does (``float`` but without digit separators)."""
+    if "_" in cell:
+        raise ValueError(cell)
+    return float(cell)
+
+
+def _scan_csv(
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Read the data rows one by one; raise on the first bad row, naming its line and column.
+
+    Returns the wanted columns, shape (N, len(wanted)), and the 1-based line number of each row.
+    """
+    n_fields = len(header)
+    items = list(wanted.items())
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    with open(path, encoding="utf-8-sig", errors="replace", newline="") as handle:
+        for _ in range(header_line):
+            handle.readline()
+        reader = csv.reader(handle)
+        for row in reader:
+            line = header_line + reader.line_num
+            if not row or (len(row) == 1 and not row[0].strip()):
+                continue
+            if len(row) < n_fields:
+                raise TrialFormatError(
+                    f"{path}, line {line}, column {header[len(row)]}: the row ends after "
+                    f"{len(row)} of the header's {n_fields} fields"
+                )
+            if len(row) > n_fields:
+                raise TrialFormatError(
+                    f"{path}, line {line}, column {header[-1]}: the row has {len(row)} fields "
+                    f"but the header has {n_fields}; extra field(s) after the last column"
+                )
+            parsed = []
+            for ours, index in items:
+                cell = row[index].strip()
+                try:
+                    parsed.append(_parse_cell(cell))
+                except ValueError:
+                    raise TrialFormatError(
+                        f"{path}, line {line}, column {_column_label(ours, header[index])}: "
+                        f"could not parse {cell!r} as a number"
+                    ) from None
+            rows.append(parsed)
+            lines.append(line)
+    values = np.array(rows, dtype=np.float64).reshape(len(rows), len(items))
+    return values, np.array(lines, dtype=np.int64)
+
+
+def _column_label(ours: str, theirs: str) -> str:
+    return ours if ours == theirs else f"{theirs} ({ours})"
+
+
+def _check_finite(
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int], values: np.ndarray
+) -> None:
+    bad = ~np.isfinite(values)
+    if not bad.any():
+        return
+    rows, cols = np.nonzero(bad)
+    _, lines = _scan_csv(path, header, header_line, wanted)
+    ours = list(wanted)[cols[0]]
+    label = _column_label(ours, header[wanted[ours]])
+    value = float(values[rows[0], cols[0]])
+    raise TrialError(
+        f"{path}, line {lines[rows[0]]}, column {label}: {value!r} is not "
+        f"a finite number ({rows.size} non-finite value(s) in the columns read); remove or "
+        "interpolate those samples"
+    )
+
+
+def _check_increasing(
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int], time_s: np.ndarray
+) -> None:
+    bad = np.flatnonzero(np.diff(time_s) <= 0.0)
+    if not bad.size:
+        return
+    _, lines = _scan_csv(path, header, header_line, wanted)
+    k = int(bad[0])
+    raise TrialError(
+        f"{path}, line {lines[k + 1]}, column {_column_label('t', header[wanted['t']])}: "
+        f"time stamps must increase strictly; {float(time_s[k + 1])!r} s follows "
+        f"{float(time_s[k])!r} s "
+        f"on line {lines[k]} ({bad.size} such step(s) in total)"
+    )
+
+
+def _infer_rate(path: Path, time_s: np.ndarray, time_unit: str) -> float:
+    step_s = float(np.median(np.diff(time_s)))
+    rate = float(f"{1.0 / step_s:.{_INFERRED_RATE_DIGITS}g}")
+    if not (MIN_SAMPLING_RATE_HZ <= rate <= MAX_SAMPLING_RATE_HZ):
+        other = "ms (pass time_unit='ms')" if time_unit == "s" else "s (pass time_unit='s')"
+        raise TrialError(
+            f"{path}: the time stamps have a median step of {step_s:.6g} s, i.e. {rate:.6g} Hz, "
+            f"outside [{MIN_SAMPLING_RATE_HZ:g}, {MAX_SAMPLING_RATE_HZ:g}] Hz; are they in {other}?"
+        )
+    logger.debug("%s: sampling rate %g Hz inferred from the time stamps", path, rate)
+    return rate

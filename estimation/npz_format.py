@@ -1,0 +1,198 @@
+"""The NPZ format of a trial: :func:`read_npz` and :func:`write_npz` (see ``docs/data_model.md``).
+
+An uncompressed NumPy archive with the arrays :data:`NPZ_KEYS`, read with ``allow_pickle=False``; it
+keeps the sampling rate and the metadata (as JSON) exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from estimation.exceptions import TrialFormatError
+from estimation.format_io import _build_trial, _check_trial, _open_for_writing, _to_json
+from estimation.format_units import _converters
+from estimation.trial import Trial
+
+# The file formats log under the name of the public module that documents them, where users filter it.
+logger = logging.getLogger("estimation.formats")
+
+__all__ = ["NPZ_KEYS", "read_npz", "write_npz"]
+
+#: Arrays stored in the NPZ format: four (N, 3) signals, ``time_s`` (N,), a scalar
+#: ``sampling_rate_hz`` and ``metadata_json`` (a JSON object as a 0-d string array).
+NPZ_KEYS = ("acc1", "gyr1", "acc2", "gyr2", "time_s", "sampling_rate_hz", "metadata_json")
+
+
+def read_npz(
+    path: str | os.PathLike[str],
+    *,
+    gyr_unit: str = "rad/s",
+    acc_unit: str = "m/s^2",
+    time_unit: str = "s",
+    check_units: bool = True,
+) -> Trial:
+    """Read a trial from an NPZ archive written by :func:`write_npz`.
+
+    The archive must hold every key of :data:`NPZ_KEYS`; other keys are ignored. It is opened with
+    ``allow_pickle=False``, so object arrays are rejected. Files written by :func:`write_npz` are in
+    SI units; the unit options exist to read archives made elsewhere.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The NPZ file (any suffix).
+    gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
+        Unit of ``gyr1`` and ``gyr2`` in the file.
+    acc_unit : {"m/s^2", "g"}, default "m/s^2"
+        Unit of ``acc1`` and ``acc2`` in the file.
+    time_unit : {"s", "ms"}, default "s"
+        Unit of ``time_s`` in the file.
+    check_units : bool, default True
+        Run the unit sanity checks of :class:`~estimation.trial.Trial` on the converted data.
+
+    Returns
+    -------
+    Trial
+        The stored trial; its metadata is the stored metadata with ``source_file`` set to
+        ``str(path)`` (replacing a stored ``source_file``).
+
+    Raises
+    ------
+    TrialFormatError
+        An unknown unit; a file that is not an NPZ archive; a missing key (named), an object
+        array, a ``sampling_rate_hz`` that is not a numeric scalar, or ``metadata_json`` that is
+        not a JSON object.
+    TrialError
+        Invalid arrays (rejected by :class:`~estimation.trial.Trial`; the message names the file).
+    UnitError
+        Data that look like deg/s or g after the requested conversion.
+    FileNotFoundError
+        If ``path`` does not exist.
+
+    Examples
+    --------
+    >>> trial = read_npz("knee.npz")  # doctest: +SKIP
+    """
+    path = Path(path)
+    gyr_to_si, acc_to_si, time_to_si = _converters(gyr_unit, acc_unit, time_unit)
+    arrays = _load_npz(path)
+    rate = arrays["sampling_rate_hz"]
+    if rate.shape != () or rate.dtype.kind not in "iuf":
+        raise TrialFormatError(
+            f"{path}: sampling_rate_hz must be a numeric scalar (in Hz); got dtype {rate.dtype} "
+            f"and shape {rate.shape}"
+        )
+    text = arrays["metadata_json"]
+    if text.shape != () or text.dtype.kind != "U":
+        raise TrialFormatError(
+            f"{path}: metadata_json must be a scalar string; got dtype {text.dtype} and shape {text.shape}"
+        )
+    try:
+        metadata = json.loads(str(text))
+    except json.JSONDecodeError as exc:
+        raise TrialFormatError(f"{path}: metadata_json is not valid JSON: {exc}") from None
+    if not isinstance(metadata, dict):
+        raise TrialFormatError(
+            f"{path}: metadata_json must hold a JSON object; got {type(metadata).__name__}"
+        )
+    metadata["source_file"] = str(path)
+    return _build_trial(
+        path,
+        check_units,
+        acc1=acc_to_si(arrays["acc1"]),
+        gyr1=gyr_to_si(arrays["gyr1"]),
+        acc2=acc_to_si(arrays["acc2"]),
+        gyr2=gyr_to_si(arrays["gyr2"]),
+        sampling_rate_hz=float(rate),
+        time_s=time_to_si(arrays["time_s"]),
+        metadata=metadata,
+    )
+
+
+def write_npz(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+    """Write a trial to an uncompressed NPZ archive with the keys :data:`NPZ_KEYS`.
+
+    Everything round-trips exactly: the signals, ``time_s``, ``sampling_rate_hz`` and the metadata
+    (stored as a JSON object; JSON turns tuples into lists). Missing parent directories are created.
+    The file is written to ``path`` as given (NumPy's habit of appending ``.npz`` does not apply).
+
+    Parameters
+    ----------
+    trial : Trial
+        The trial (SI units).
+    path : str or path-like
+        Target file (any suffix).
+    overwrite : bool, default False
+        Replace an existing file. Without it an existing file is never touched.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    TrialFormatError
+        If the metadata is not JSON-serialisable (a key that is not a string, an array, a set, ...);
+        checked before any file is touched.
+    FileExistsError
+        If ``path`` exists and ``overwrite`` is False.
+    TypeError
+        If ``trial`` is not a :class:`~estimation.trial.Trial`.
+
+    Examples
+    --------
+    >>> write_npz(trial, "knee.npz", overwrite=True)  # doctest: +SKIP
+    PosixPath('knee.npz')
+    """
+    _check_trial(trial)
+    path = Path(path)
+    metadata_json = _to_json(trial.metadata)
+    with _open_for_writing(path, overwrite) as handle:
+        np.savez(
+            handle,
+            acc1=trial.acc1,
+            gyr1=trial.gyr1,
+            acc2=trial.acc2,
+            gyr2=trial.gyr2,
+            time_s=trial.time_s,
+            sampling_rate_hz=np.float64(trial.sampling_rate_hz),
+            metadata_json=np.str_(metadata_json),
+        )
+    return path
+
+
+def _load_npz(path: Path) -> dict[str, np.ndarray]:
+    """Load the :data:`NPZ_KEYS` arrays of an archive, with clear errors."""
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise TrialFormatError(f"{path}: not a readable .npz archive ({exc})") from None
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise TrialFormatError(f"{path}: holds a single .npy array, not an .npz archive of named arrays")
+    with archive:
+        found = list(archive.files)
+        missing = [key for key in NPZ_KEYS if key not in found]
+        if missing:
+            raise TrialFormatError(
+                f"{path}: missing key(s) {', '.join(map(repr, missing))}; the archive holds "
+                f"{', '.join(map(repr, found)) or 'no arrays'}"
+            )
+        extra = [key for key in found if key not in NPZ_KEYS]
+        if extra:
+            logger.debug("%s: ignoring key(s) %s", path, ", ".join(map(repr, extra)))
+        arrays = {}
+        for key in NPZ_KEYS:
+            try:
+                arrays[key] = archive[key]
+            except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+                raise TrialFormatError(f"{path}: cannot read key {key!r}: {exc}") from None
+    return arrays
