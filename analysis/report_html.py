@@ -133,6 +133,11 @@ def _format(value: Any, fmt: str) -> str:
     return str(value)
 
 
+#: Kinds of a quantity cell other than a formatted number (see :meth:`_Cells.quantities`).
+_TEXT = "text"
+_MARK = "mark"
+
+
 class _Cells:
     """Table cells whose values come from the content dictionary (each tagged with its path)."""
 
@@ -164,6 +169,21 @@ class _Cells:
         """``ok`` / ``!!`` for a boolean."""
         ok = bool(self.get(key))
         return f'<td class="{"ok" if ok else "bad"}" data-key="{_esc(key)}">{"ok" if ok else "!!"}</td>'
+
+    def quantities(self, under: str, spec: Iterable[tuple[str, ...]]) -> list[str]:
+        """Rows of a quantity table, one per ``(label, entry, note)`` or ``(label, entry, note, kind)``.
+
+        ``entry`` is the path of the value below ``under`` (the whole path when ``under`` is empty);
+        ``kind`` is the number format (``".4g"`` when omitted), :data:`_TEXT` for a string or
+        :data:`_MARK` for a boolean shown as ``ok`` / ``!!``.
+        """
+        rows = []
+        for label, entry, note, *kind in spec:
+            key = f"{under}/{entry}" if under else entry
+            fmt = kind[0] if kind else ".4g"
+            cell = self.text(key) if fmt == _TEXT else self.mark(key) if fmt == _MARK else self.num(key, fmt)
+            rows.append(_row(label, cell, note))
+        return rows
 
 
 def _row(label: str, cell: str, note: str = "") -> str:
@@ -204,12 +224,12 @@ def _verdict(c: _Cells) -> str:
         if advice
         else "<p>Nothing: the findings below raise no problem.</p>"
     )
-    rows = [
-        _row("j1 (IMU 1 frame)", c.num("estimate/j1", ".6f"), "unit axis"),
-        _row("j2 (IMU 2 frame)", c.num("estimate/j2", ".6f"), "unit axis, same physical direction as j1"),
-        _row("std of j1", c.num("estimate/j1_std_deg"), "deg, Cramer-Rao (n/a when not identifiable)"),
-        _row("std of j2", c.num("estimate/j2_std_deg"), "deg"),
-    ]
+    rows = c.quantities("estimate", [
+        ("j1 (IMU 1 frame)", "j1", "unit axis", ".6f"),
+        ("j2 (IMU 2 frame)", "j2", "unit axis, same physical direction as j1", ".6f"),
+        ("std of j1", "j1_std_deg", "deg, Cramer-Rao (n/a when not identifiable)"),
+        ("std of j2", "j2_std_deg", "deg"),
+    ])  # fmt: skip
     return (
         f'<section id="verdict" class="verdict v-{_esc(verdict)}">'
         f'<h2>Verdict: <span data-key="estimate/identifiability" data-value="{_esc(verdict)}">'
@@ -221,34 +241,32 @@ def _verdict(c: _Cells) -> str:
 
 def _overview(c: _Cells, figures: Mapping[str, bytes]) -> str:
     phases = c.get("trial/rest_phases_s", [])
-    rows = [
-        _row("samples", c.num("trial/n_samples")),
-        _row("sampling rate", c.num("trial/sampling_rate_hz"), "Hz"),
-        _row("duration", c.num("trial/duration_s"), "s"),
-        _row("rest detected", c.num("trial/rest_s"), f"s, in {len(phases)} phase(s) (grey in Figure 1)"),
-        _row("gyroscope bias source", c.text("estimate/bias_source"), "rest, given, or none"),
-        _row("gyroscope bias, IMU 1", c.num("estimate/gyr1_bias_rad_s"), "rad/s, removed"),
-        _row("gyroscope bias, IMU 2", c.num("estimate/gyr2_bias_rad_s"), "rad/s, removed"),
-        _row("peak rate, IMU 1", c.num("trial/peak_rate1_rad_s"), "rad/s (bias removed)"),
-        _row("peak rate, IMU 2", c.num("trial/peak_rate2_rad_s"), "rad/s (bias removed)"),
-    ]
-    for name in c.get("trial/metadata", {}):
-        rows.append(_row(f"metadata: {_esc(name)}", c.text(f"trial/metadata/{name}")))
-    k = "identifiability/content"
-    excitation = [
-        _row("only segment 1 moving", c.num(f"{k}/only_segment1_s"), "s (sequential motion, R3)"),
-        _row("only segment 2 moving", c.num(f"{k}/only_segment2_s"), "s (R3)"),
-        _row("both segments moving", c.num(f"{k}/both_moving_s"), "s"),
-        _row("planarity, segment 1", c.num(f"{k}/planar1"), "share of squared rate about one axis (R4)"),
-        _row("planarity, segment 2", c.num(f"{k}/planar2"), "1 = planar"),
-        _row("rate ratio |w1|/|w2| variation", c.num(f"{k}/rate_ratio_cv"), "coefficient of variation (R4)"),
-        _row("peak relative rate", c.num(f"{k}/relative_rate_rad_s"), "rad/s (R1: no relative motion)"),
-        _row("accelerometer rank (slow poses)", c.num(f"{k}/acc_rank"),
-             "of 6; 5 means the poses alone suffice (R2)"),
-        _row("slow samples", c.num(f"{k}/acc_rows"), "samples in that rank test"),
-        _row("largest axis elevation", c.num(f"{k}/max_elevation_deg"),
-             "deg above horizontal; near 0 the sign pairing is unresolved"),
-    ]  # fmt: skip
+    rows = c.quantities("", [
+        ("samples", "trial/n_samples", ""),
+        ("sampling rate", "trial/sampling_rate_hz", "Hz"),
+        ("duration", "trial/duration_s", "s"),
+        ("rest detected", "trial/rest_s", f"s, in {len(phases)} phase(s) (grey in Figure 1)"),
+        ("gyroscope bias source", "estimate/bias_source", "rest, given, or none", _TEXT),
+        ("gyroscope bias, IMU 1", "estimate/gyr1_bias_rad_s", "rad/s, removed"),
+        ("gyroscope bias, IMU 2", "estimate/gyr2_bias_rad_s", "rad/s, removed"),
+        ("peak rate, IMU 1", "trial/peak_rate1_rad_s", "rad/s (bias removed)"),
+        ("peak rate, IMU 2", "trial/peak_rate2_rad_s", "rad/s (bias removed)"),
+        *((f"metadata: {_esc(name)}", f"trial/metadata/{name}", "", _TEXT)
+          for name in c.get("trial/metadata", {})),
+    ])  # fmt: skip
+    excitation = c.quantities("identifiability/content", [
+        ("only segment 1 moving", "only_segment1_s", "s (sequential motion, R3)"),
+        ("only segment 2 moving", "only_segment2_s", "s (R3)"),
+        ("both segments moving", "both_moving_s", "s"),
+        ("planarity, segment 1", "planar1", "share of squared rate about one axis (R4)"),
+        ("planarity, segment 2", "planar2", "1 = planar"),
+        ("rate ratio |w1|/|w2| variation", "rate_ratio_cv", "coefficient of variation (R4)"),
+        ("peak relative rate", "relative_rate_rad_s", "rad/s (R1: no relative motion)"),
+        ("accelerometer rank (slow poses)", "acc_rank", "of 6; 5 means the poses alone suffice (R2)"),
+        ("slow samples", "acc_rows", "samples in that rank test"),
+        ("largest axis elevation", "max_elevation_deg",
+         "deg above horizontal; near 0 the sign pairing is unresolved"),
+    ])  # fmt: skip
     return (
         '<section id="data"><h2>1. Data</h2>'
         f"{_table(rows)}<h3>Excitation (what the motion contained)</h3>{_table(excitation)}"
@@ -258,36 +276,32 @@ def _overview(c: _Cells, figures: Mapping[str, bytes]) -> str:
 
 def _estimate(c: _Cells) -> str:
     e = "estimate"
-    rows = [
-        _row("j1 (IMU 1 frame)", c.num(f"{e}/j1", ".6f")),
-        _row("j2 (IMU 2 frame)", c.num(f"{e}/j2", ".6f")),
-        _row("Cramer-Rao std of j1", c.num(f"{e}/j1_std_deg"), "deg (scaled by the reduced chi-square)"),
-        _row("Cramer-Rao std of j2", c.num(f"{e}/j2_std_deg"), "deg"),
-        _row("cost", c.num(f"{e}/cost"), "chi-square units"),
-        _row("reduced chi-square", c.num(f"{e}/evidence/reduced_chi_square"),
-             "about 1 when the noise model fits"),
-        _row("gyroscope residual RMS", c.num(f"{e}/gyr_rms_rad_s"), "rad/s"),
-        _row("accelerometer residual RMS", c.num(f"{e}/acc_rms_m_s2"), "m/s<sup>2</sup>"),
-        _row("accelerometer offset", c.num(f"{e}/acc_offset_m_s2"), "m/s<sup>2</sup>, nuisance parameter"),
-        _row("samples used", c.num(f"{e}/n_samples_used")),
-        _row("information rank", c.num(f"{e}/evidence/information_rank"), "of 4"),
-        _row("flat directions", c.num(f"{e}/evidence/flat_directions"), "along which the cost does not rise"),
-        _row("lifted gyroscope rank", c.num(f"{e}/evidence/lifted_rank"), "of 10"),
-        _row("sign-pairing cost gap", c.num(f"{e}/evidence/sign_cost_gap"),
-             "cost of (j1, -j2) minus the chosen one"),
-        _row("solver status", c.text(f"{e}/status")),
-        _row("converged", c.mark(f"{e}/success")),
-        _row("IPOPT solves", c.num(f"{e}/n_solves")),
-        _row("IPOPT iterations", c.num(f"{e}/iterations"), "summed over the solves"),
-        _row("solve time", c.num(f"{e}/wall_time_s"), "s"),
-    ]  # fmt: skip
+    rows = c.quantities(e, [
+        ("j1 (IMU 1 frame)", "j1", "", ".6f"),
+        ("j2 (IMU 2 frame)", "j2", "", ".6f"),
+        ("Cramer-Rao std of j1", "j1_std_deg", "deg (scaled by the reduced chi-square)"),
+        ("Cramer-Rao std of j2", "j2_std_deg", "deg"),
+        ("cost", "cost", "chi-square units"),
+        ("reduced chi-square", "evidence/reduced_chi_square", "about 1 when the noise model fits"),
+        ("gyroscope residual RMS", "gyr_rms_rad_s", "rad/s"),
+        ("accelerometer residual RMS", "acc_rms_m_s2", "m/s<sup>2</sup>"),
+        ("accelerometer offset", "acc_offset_m_s2", "m/s<sup>2</sup>, nuisance parameter"),
+        ("samples used", "n_samples_used", ""),
+        ("information rank", "evidence/information_rank", "of 4"),
+        ("flat directions", "evidence/flat_directions", "along which the cost does not rise"),
+        ("lifted gyroscope rank", "evidence/lifted_rank", "of 10"),
+        ("sign-pairing cost gap", "evidence/sign_cost_gap", "cost of (j1, -j2) minus the chosen one"),
+        ("solver status", "status", "", _TEXT),
+        ("converged", "success", "", _MARK),
+        ("IPOPT solves", "n_solves", ""),
+        ("IPOPT iterations", "iterations", "summed over the solves"),
+        ("solve time", "wall_time_s", "s"),
+    ])  # fmt: skip
     alternative = ""
     if c.get(f"{e}/alternative") is not None:
-        alt = [
-            _row("j1", c.num(f"{e}/alternative/j1", ".6f")),
-            _row("j2", c.num(f"{e}/alternative/j2", ".6f")),
-            _row("cost", c.num(f"{e}/alternative/cost")),
-        ]
+        alt = c.quantities(
+            f"{e}/alternative", [("j1", "j1", "", ".6f"), ("j2", "j2", "", ".6f"), ("cost", "cost", "")]
+        )
         alternative = f"<h3>The other sign pairing (fits about as well)</h3>{_table(alt)}"
     checks = _crosscheck_rows(c, e)
     return f'<section id="estimate"><h2>2. Estimate</h2>{_table(rows)}{alternative}{checks}</section>'
@@ -297,36 +311,33 @@ def _crosscheck_rows(c: _Cells, e: str) -> str:
     """The orientation-based cross-check and the hinge-quality figures, when the estimate holds them."""
     parts = []
     if c.get(f"{e}/crosscheck") is not None:
-        x = f"{e}/crosscheck"
-        rows = [
-            _row("result", c.text(f"{x}/message")),
-            _row("agrees with the estimate", c.mark(f"{x}/agrees")),
-            _row("angle to the estimate, j1", c.num(f"{x}/j1_angle_deg"), "deg"),
-            _row("angle to the estimate, j2", c.num(f"{x}/j2_angle_deg"), "deg"),
-            _row("combined std, j1", c.num(f"{x}/j1_combined_std_deg"), "deg (estimate and cross-check)"),
-            _row("combined std, j2", c.num(f"{x}/j2_combined_std_deg"), "deg"),
-        ]
+        rows = c.quantities(f"{e}/crosscheck", [
+            ("result", "message", "", _TEXT),
+            ("agrees with the estimate", "agrees", "", _MARK),
+            ("angle to the estimate, j1", "j1_angle_deg", "deg"),
+            ("angle to the estimate, j2", "j2_angle_deg", "deg"),
+            ("combined std, j1", "j1_combined_std_deg", "deg (estimate and cross-check)"),
+            ("combined std, j2", "j2_combined_std_deg", "deg"),
+        ])  # fmt: skip
         parts.append(f"<h3>Independent cross-check from 6D orientations (VQF)</h3>{_table(rows)}")
     if c.get(f"{e}/hinge_quality") is not None:
-        q = f"{e}/hinge_quality"
-        rows = [
-            _row("verdict", c.text(f"{q}/message")),
-            _row("relative rotation off the axis", c.num(f"{q}/off_axis_percent"), "%"),
-            _row("off-axis rate (RMS)", c.num(f"{q}/off_axis_rms_rad_s"), "rad/s"),
-            _row("gyroscope residual / noise", c.num(f"{q}/gyr_residual_ratio"), "about 1 for a hinge"),
-            _row("accelerometer residual / noise", c.num(f"{q}/acc_residual_ratio"), "slow samples"),
-        ]
+        rows = c.quantities(f"{e}/hinge_quality", [
+            ("verdict", "message", "", _TEXT),
+            ("relative rotation off the axis", "off_axis_percent", "%"),
+            ("off-axis rate (RMS)", "off_axis_rms_rad_s", "rad/s"),
+            ("gyroscope residual / noise", "gyr_residual_ratio", "about 1 for a hinge"),
+            ("accelerometer residual / noise", "acc_residual_ratio", "slow samples"),
+        ])  # fmt: skip
         parts.append(f"<h3>How hinge-like is this joint?</h3>{_table(rows)}")
     if c.get(f"{e}/joint_position") is not None:
-        p = f"{e}/joint_position"
-        rows = [
-            _row("joint centre from IMU 1 (o1)", c.num(f"{p}/o1_m", ".4f"), "m, IMU 1 frame"),
-            _row("joint centre from IMU 2 (o2)", c.num(f"{p}/o2_m", ".4f"), "m, IMU 2 frame"),
-            _row("std perpendicular to the axis, o1", c.num(f"{p}/o1_std_m"), "m"),
-            _row("std perpendicular to the axis, o2", c.num(f"{p}/o2_std_m"), "m"),
-            _row("exact accelerometer residual (RMS)", c.num(f"{p}/exact_rms_m_s2"), "m/s<sup>2</sup>"),
-            _row("slow-motion residual (RMS)", c.num(f"{p}/slow_rms_m_s2"), "m/s<sup>2</sup>, same axes"),
-        ]
+        rows = c.quantities(f"{e}/joint_position", [
+            ("joint centre from IMU 1 (o1)", "o1_m", "m, IMU 1 frame", ".4f"),
+            ("joint centre from IMU 2 (o2)", "o2_m", "m, IMU 2 frame", ".4f"),
+            ("std perpendicular to the axis, o1", "o1_std_m", "m"),
+            ("std perpendicular to the axis, o2", "o2_std_m", "m"),
+            ("exact accelerometer residual (RMS)", "exact_rms_m_s2", "m/s<sup>2</sup>"),
+            ("slow-motion residual (RMS)", "slow_rms_m_s2", "m/s<sup>2</sup>, same axes"),
+        ])  # fmt: skip
         parts.append(f"<h3>Joint position (exact accelerometer constraint)</h3>{_table(rows)}")
     return "".join(parts)
 
@@ -334,13 +345,13 @@ def _crosscheck_rows(c: _Cells, e: str) -> str:
 def _truth(c: _Cells) -> str:
     if c.get("truth") is None:
         return ""
-    rows = [
-        _row("true j1 (IMU 1 frame)", c.num("truth/truth_j1", ".6f"), "global sign matched to the estimate"),
-        _row("true j2 (IMU 2 frame)", c.num("truth/truth_j2", ".6f")),
-        _row("error of j1", c.num("truth/j1_error_deg"), "deg, sign-agnostic"),
-        _row("error of j2", c.num("truth/j2_error_deg"), "deg"),
-        _row("sign pairing right", c.mark("truth/sign_pairing_matches"), ""),
-    ]
+    rows = c.quantities("truth", [
+        ("true j1 (IMU 1 frame)", "truth_j1", "global sign matched to the estimate", ".6f"),
+        ("true j2 (IMU 2 frame)", "truth_j2", "", ".6f"),
+        ("error of j1", "j1_error_deg", "deg, sign-agnostic"),
+        ("error of j2", "j2_error_deg", "deg"),
+        ("sign pairing right", "sign_pairing_matches", "", _MARK),
+    ])  # fmt: skip
     verdict = c.get("estimate/identifiability")
     note = {
         "not_identifiable": "The data do not determine the axes (see the verdict), so these errors say "
@@ -370,20 +381,19 @@ def _findings(c: _Cells) -> str:
 
 def _fisher(c: _Cells, figures: Mapping[str, bytes]) -> str:
     f = "fisher"
-    rows = [_row(f"eigenvalue {k + 1}", c.num(f"{f}/eigenvalues/{k}"), "rad<sup>-2</sup>" if k == 0 else "")
-            for k in range(len(c.get(f"{f}/eigenvalues", [])))]  # fmt: skip
-    rows += [
-        _row("condition number", c.num(f"{f}/condition_number"), "largest / smallest eigenvalue"),
-        _row("D-criterion", c.num(f"{f}/d_criterion"), "log det F (larger is better)"),
-        _row("A-criterion", c.num(f"{f}/a_criterion"),
-             "trace F<sup>-1</sup>, rad<sup>2</sup> (smaller is better)"),
-        _row("E-criterion", c.num(f"{f}/e_criterion"),
-             "smallest eigenvalue, rad<sup>-2</sup> (larger is better)"),
-        _row("Cramer-Rao bound, j1 and j2", c.num(f"{f}/crlb_deg"),
-             "deg, 1 sigma, white sensor noise only (n/a: singular information)"),
-        _row("least-informed direction", c.num(f"{f}/least_informed_std_deg"), "deg, 1 sigma"),
-        _row("", c.text(f"{f}/least_informed_in_words"), ""),
-    ]  # fmt: skip
+    eigenvalues = range(len(c.get(f"{f}/eigenvalues", [])))
+    rows = c.quantities(f, [
+        *((f"eigenvalue {k + 1}", f"eigenvalues/{k}", "rad<sup>-2</sup>" if k == 0 else "")
+          for k in eigenvalues),
+        ("condition number", "condition_number", "largest / smallest eigenvalue"),
+        ("D-criterion", "d_criterion", "log det F (larger is better)"),
+        ("A-criterion", "a_criterion", "trace F<sup>-1</sup>, rad<sup>2</sup> (smaller is better)"),
+        ("E-criterion", "e_criterion", "smallest eigenvalue, rad<sup>-2</sup> (larger is better)"),
+        ("Cramer-Rao bound, j1 and j2", "crlb_deg",
+         "deg, 1 sigma, white sensor noise only (n/a: singular information)"),
+        ("least-informed direction", "least_informed_std_deg", "deg, 1 sigma"),
+        ("", "least_informed_in_words", "", _TEXT),
+    ])  # fmt: skip
     note = ""
     if c.get("estimate/identifiability") == "not_identifiable":
         note = (
@@ -409,20 +419,19 @@ def _landscape(c: _Cells, figures: Mapping[str, bytes]) -> str:
     if c.get("landscape") is None:
         return f'<section id="landscape"><h2>5. Error landscape</h2>{_skipped(c, "landscape")}</section>'
     g = "landscape"
-    rows = [
-        _row("reading of the map", c.text(f"{g}/verdict_hint"),
-             "a hint from a coarse picture, not the verdict"),
-        _row("grid step", c.num(f"{g}/grid_deg"), "deg, all four angles"),
-        _row("samples used", c.num(f"{g}/n_samples"), ""),
-        _row("every n-th sample", c.num(f"{g}/decimate"), ""),
-        _row("flatness", c.num(f"{g}/flatness"), ""),
-        _row("flat below", c.num(f"{g}/flat_threshold"), ""),
-        _row("global minimum e", c.num(f"{g}/global_min/value"), "dimensionless, in [0, 1]"),
-        _row("at theta2", c.num(f"{g}/global_min/theta2_deg", ".0f"), "deg"),
-        _row("at phi2", c.num(f"{g}/global_min/phi2_deg", ".0f"), "deg"),
-        _row("e at the truth", c.num(f"{g}/e_true"), "n/a without a truth"),
-        _row("global minimum from the truth", c.num(f"{g}/truth_offset_deg"), "deg"),
-    ]  # fmt: skip
+    rows = c.quantities(g, [
+        ("reading of the map", "verdict_hint", "a hint from a coarse picture, not the verdict", _TEXT),
+        ("grid step", "grid_deg", "deg, all four angles"),
+        ("samples used", "n_samples", ""),
+        ("every n-th sample", "decimate", ""),
+        ("flatness", "flatness", ""),
+        ("flat below", "flat_threshold", ""),
+        ("global minimum e", "global_min/value", "dimensionless, in [0, 1]"),
+        ("at theta2", "global_min/theta2_deg", "deg", ".0f"),
+        ("at phi2", "global_min/phi2_deg", "deg", ".0f"),
+        ("e at the truth", "e_true", "n/a without a truth"),
+        ("global minimum from the truth", "truth_offset_deg", "deg"),
+    ])  # fmt: skip
     minima = [
         f"<tr><td>{k + 1}</td>{c.num(f'{g}/minima/{k}/value')}{c.num(f'{g}/minima/{k}/prominence')}"
         f"{c.num(f'{g}/minima/{k}/theta2_deg', '.0f')}{c.num(f'{g}/minima/{k}/phi2_deg', '.0f')}"
@@ -439,18 +448,17 @@ def _landscape(c: _Cells, figures: Mapping[str, bytes]) -> str:
 
 def _residuals(c: _Cells, figures: Mapping[str, bytes]) -> str:
     r = "residuals"
-    rows = [
-        _row("estimator's low-pass", c.num(f"{r}/lowpass_hz"), "Hz (n/a: not filtered)"),
-        _row("gyroscope RMS", c.num(f"{r}/gyro_rms_rad_s"), "rad/s, as fitted"),
-        _row("gyroscope RMS, unfiltered", c.num(f"{r}/gyro_raw_rms_rad_s"), "rad/s, bias removed"),
-        _row("gyroscope largest", c.num(f"{r}/gyro_max_abs_rad_s"), "rad/s"),
-        _row("accelerometer RMS", c.num(f"{r}/acc_rms_m_s2"), "m/s<sup>2</sup>, as fitted"),
-        _row("accelerometer RMS, unfiltered", c.num(f"{r}/acc_raw_rms_m_s2"), "m/s<sup>2</sup>"),
-        _row("accelerometer RMS about the offset", c.num(f"{r}/acc_rms_about_offset_m_s2"),
-             "m/s<sup>2</sup>"),
-        _row("accelerometer largest", c.num(f"{r}/acc_max_abs_m_s2"), "m/s<sup>2</sup>"),
-        _row("accelerometer offset", c.num(f"{r}/acc_offset_m_s2"), "m/s<sup>2</sup>"),
-    ]  # fmt: skip
+    rows = c.quantities(r, [
+        ("estimator's low-pass", "lowpass_hz", "Hz (n/a: not filtered)"),
+        ("gyroscope RMS", "gyro_rms_rad_s", "rad/s, as fitted"),
+        ("gyroscope RMS, unfiltered", "gyro_raw_rms_rad_s", "rad/s, bias removed"),
+        ("gyroscope largest", "gyro_max_abs_rad_s", "rad/s"),
+        ("accelerometer RMS", "acc_rms_m_s2", "m/s<sup>2</sup>, as fitted"),
+        ("accelerometer RMS, unfiltered", "acc_raw_rms_m_s2", "m/s<sup>2</sup>"),
+        ("accelerometer RMS about the offset", "acc_rms_about_offset_m_s2", "m/s<sup>2</sup>"),
+        ("accelerometer largest", "acc_max_abs_m_s2", "m/s<sup>2</sup>"),
+        ("accelerometer offset", "acc_offset_m_s2", "m/s<sup>2</sup>"),
+    ])  # fmt: skip
     figure = _figure(figures, "residuals", 4)
     return f'<section id="residuals"><h2>6. Residuals</h2>{figure}{_table(rows)}</section>'
 
@@ -463,20 +471,20 @@ def _sensitivity(c: _Cells) -> str:
     b = f"{s}/bootstrap"
     if c.get(b) is not None:
         verdicts = ", ".join(f"{_esc(k)}: {_esc(v)}" for k, v in c.get(f"{b}/verdicts", {}).items())
-        rows = [
-            _row("replicates", c.num(f"{b}/n_bootstrap"), f"{_esc(c.get(f'{b}/method'))}"),
-            _row("block length", c.num(f"{b}/block_s"), "s"),
-            _row("failed replicates", c.num(f"{b}/n_failed"), "left out"),
-            _row("not converged", c.num(f"{b}/n_not_converged"), "kept"),
-            _row("RMS deviation of j1", c.num(f"{b}/j1_rms_deg"), "deg from the full-data estimate"),
-            _row("RMS deviation of j2", c.num(f"{b}/j2_rms_deg"), "deg"),
-            _row("5-95 % of j1 deviations", c.num(f"{b}/j1_quantiles_deg"), "deg"),
-            _row("5-95 % of j2 deviations", c.num(f"{b}/j2_quantiles_deg"), "deg"),
-            _row("bootstrap / Cramer-Rao", c.num(f"{b}/ratio_to_crlb"),
-                 "j1, j2; about 1 when white noise explains the spread"),
-            _row("verdicts of the replicates", "<td></td>", verdicts),
-            _row("time", c.num(f"{b}/wall_time_s"), f"s on {_esc(c.get(f'{b}/n_jobs'))} process(es)"),
-        ]  # fmt: skip
+        rows = c.quantities(b, [
+            ("replicates", "n_bootstrap", f"{_esc(c.get(f'{b}/method'))}"),
+            ("block length", "block_s", "s"),
+            ("failed replicates", "n_failed", "left out"),
+            ("not converged", "n_not_converged", "kept"),
+            ("RMS deviation of j1", "j1_rms_deg", "deg from the full-data estimate"),
+            ("RMS deviation of j2", "j2_rms_deg", "deg"),
+            ("5-95 % of j1 deviations", "j1_quantiles_deg", "deg"),
+            ("5-95 % of j2 deviations", "j2_quantiles_deg", "deg"),
+            ("bootstrap / Cramer-Rao", "ratio_to_crlb",
+             "j1, j2; about 1 when white noise explains the spread"),
+        ])  # fmt: skip
+        rows.append(_row("verdicts of the replicates", "<td></td>", verdicts))
+        rows += c.quantities(b, [("time", "wall_time_s", f"s on {_esc(c.get(f'{b}/n_jobs'))} process(es)")])
         parts.append(f"<h3>Block bootstrap</h3>{_table(rows)}")
     derivatives = c.get(f"{s}/derivatives", [])
     if derivatives:
@@ -509,13 +517,13 @@ def _sensitivity(c: _Cells) -> str:
         )
     n = f"{s}/noise"
     if c.get(n) is not None:
-        rows = [
-            _row("Cramer-Rao bound", c.num(f"{n}/crlb_deg"), "deg, j1 and j2"),
-            _row("per gyroscope noise", c.num(f"{n}/crlb_per_gyr_noise"), "deg per (rad/s)"),
-            _row("per accelerometer noise", c.num(f"{n}/crlb_per_acc_noise"), "deg per (m/s<sup>2</sup>)"),
-            _row("gyroscope elasticity", c.num(f"{n}/gyr_elasticity", ".3f"), "d log CRLB / d log sigma"),
-            _row("accelerometer elasticity", c.num(f"{n}/acc_elasticity", ".3f"), ""),
-        ]
+        rows = c.quantities(n, [
+            ("Cramer-Rao bound", "crlb_deg", "deg, j1 and j2"),
+            ("per gyroscope noise", "crlb_per_gyr_noise", "deg per (rad/s)"),
+            ("per accelerometer noise", "crlb_per_acc_noise", "deg per (m/s<sup>2</sup>)"),
+            ("gyroscope elasticity", "gyr_elasticity", "d log CRLB / d log sigma", ".3f"),
+            ("accelerometer elasticity", "acc_elasticity", "", ".3f"),
+        ])  # fmt: skip
         parts.append(f"<h3>Cramer-Rao bound against the noise levels</h3>{_table(rows)}")
     return (
         '<section id="sensitivity"><h2>7. Sensitivity</h2><p>How far the axes move under sensor errors '
