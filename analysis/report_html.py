@@ -308,7 +308,7 @@ def _estimate(c: _Cells) -> str:
 
 
 def _crosscheck_rows(c: _Cells, e: str) -> str:
-    """The orientation-based cross-check and the hinge-quality figures, when the estimate holds them."""
+    """The cross-check, hinge quality, joint position and fusion tables, when the estimate holds them."""
     parts = []
     if c.get(f"{e}/crosscheck") is not None:
         rows = c.quantities(f"{e}/crosscheck", [
@@ -331,14 +331,29 @@ def _crosscheck_rows(c: _Cells, e: str) -> str:
         parts.append(f"<h3>How hinge-like is this joint?</h3>{_table(rows)}")
     if c.get(f"{e}/joint_position") is not None:
         rows = c.quantities(f"{e}/joint_position", [
+            ("verdict", "verdict", "", _TEXT),
+            ("in words", "information/message", "", _TEXT),
             ("joint centre from IMU 1 (o1)", "o1_m", "m, IMU 1 frame", ".4f"),
             ("joint centre from IMU 2 (o2)", "o2_m", "m, IMU 2 frame", ".4f"),
             ("std perpendicular to the axis, o1", "o1_std_m", "m"),
             ("std perpendicular to the axis, o2", "o2_std_m", "m"),
             ("exact accelerometer residual (RMS)", "exact_rms_m_s2", "m/s<sup>2</sup>"),
             ("slow-motion residual (RMS)", "slow_rms_m_s2", "m/s<sup>2</sup>, same axes"),
+            ("joint-model axes adopted", "axes_adopted", "", _MARK),
+            ("why", "axes_reason", "", _TEXT),
         ])  # fmt: skip
         parts.append(f"<h3>Joint position (exact accelerometer constraint)</h3>{_table(rows)}")
+    if c.get(f"{e}/fusion") is not None:
+        rows = c.quantities(f"{e}/fusion", [
+            ("result", "message", "", _TEXT),
+            ("combined axes reported", "applied", "", _MARK),
+            ("disagreement, j1 / j2", "disagreement_deg", "deg, constraint estimate vs cross-check"),
+            ("unexplained spread (tau), j1 / j2", "heterogeneity_deg", "deg, 0 when the two agree"),
+            ("share of the cross-check, j1 / j2", "crosscheck_share", "0 = constraint kept, 1 = cross-check"),
+            ("std of the constraint estimate", "constraint_std_deg", "deg (block jackknife, floored)"),
+            ("std of the cross-check", "crosscheck_std_deg", "deg (block jackknife, floored)"),
+        ])  # fmt: skip
+        parts.append(f"<h3>Combination with the cross-check</h3>{_table(rows)}")
     return "".join(parts)
 
 

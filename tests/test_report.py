@@ -44,7 +44,7 @@ from analysis.report_plots import (
     rest_runs,
 )
 from design.simulator import SensorModel, simulate_named
-from estimation import HingeAxisError, HingeAxisProblem
+from estimation import EstimationOptions, HingeAxisError, HingeAxisProblem
 from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import detect_rest
 
@@ -459,3 +459,20 @@ def test_residuals_follow_the_estimators_decimation_on_a_long_trial():
         assert figure_png(figure).startswith(PNG_SIGNATURE)
     top = figure.axes[0]
     assert top.get_xlim() == (0.0, pytest.approx(trial.duration_s))
+
+
+def test_joint_position_and_fusion_tables_show_the_estimates_values():
+    """The joint-position verdict and the fusion with the cross-check appear with the estimate's values."""
+    sim = simulate_named("fast", seed=2, sensor=SensorModel.typical_mems(), mount="foam")
+    problem = HingeAxisProblem(EstimationOptions(joint_position=True, fusion="always", crosscheck=True))
+    estimate = problem.solve(sim.trial)
+    assert estimate.joint_position is not None and estimate.fusion is not None
+    report = build_report(sim.trial, estimate=estimate, problem=problem, landscape=False, sensitivity=False)
+    page = _ReportParser()
+    page.feed(report.to_html())
+    cells = dict(page.cells)
+    position = estimate.joint_position
+    assert cells["estimate/joint_position/verdict"] == position.verdict
+    assert cells["estimate/joint_position/information/message"] == position.information.message
+    assert cells["estimate/fusion/message"] == estimate.fusion.message
+    assert cells["estimate/fusion/applied"] == ("ok" if estimate.fusion.applied else "!!")
