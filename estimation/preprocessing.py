@@ -71,15 +71,10 @@ def _rest_blocks(
     size = max(3, int(round(options.window_s * sampling_rate_hz)))
     n_blocks = stacked.shape[0] // size
     blocks = stacked[: n_blocks * size].reshape(n_blocks, size, 12)
-    mean = np.empty((n_blocks, 12))
-    mean_sq = np.empty((n_blocks, 12))
-    # Both sums in one pass over memory: cache-sized groups of windows.
-    group = max(1, _CHUNK_ROWS // size)
-    for start in range(0, n_blocks, group):
-        part = blocks[start : start + group]
-        np.mean(part, axis=1, out=mean[start : start + group])
-        np.einsum("bkc,bkc->bc", part, part, out=mean_sq[start : start + group])
-    mean_sq /= size
+    # Window means as a batched product with a row of 1/size (several times faster than a reduction
+    # over the middle axis), mean squares by einsum.
+    mean = (np.full((1, size), 1.0 / size) @ blocks)[:, 0, :]
+    mean_sq = np.einsum("bkc,bkc->bc", blocks, blocks) / size
     variance = np.maximum(mean_sq - mean * mean, 0.0)
     spread = np.sqrt(variance.reshape(n_blocks, 4, 3).sum(axis=2))
     norms = np.sqrt(np.einsum("bsa,bsa->bs", mean.reshape(n_blocks, 4, 3), mean.reshape(n_blocks, 4, 3)))

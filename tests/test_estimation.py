@@ -452,9 +452,13 @@ def test_simultaneous_motion_at_a_constant_rate_ratio_is_not_claimed_unique():
     scale = _rate_scale([swing], 1.0, 10.0, 50.0)
     base = _rot(E_Z, rng.uniform(-np.pi, np.pi)) @ _rot(E_X, -np.pi / 2.0)
     motion = Motion(
-        name="constant_ratio", description="both segments swing with |w1|/|w2| fixed",
+        name="constant_ratio",
+        description="both segments swing with |w1|/|w2| fixed",
         rotation=RotationProduct(axes=(E_Z,), angles=(scale * swing,), base=base),
-        joint_angle=0.5 * scale * swing + 1.0, duration_s=40.0, rest_s=10.0, parameters={},
+        joint_angle=0.5 * scale * swing + 1.0,
+        duration_s=40.0,
+        rest_s=10.0,
+        parameters={},
     )
     sim = simulate(motion, sensor=SensorModel(), seed=1)
     est = identify(sim.trial, EstimationOptions(use_accelerometer=False))

@@ -105,8 +105,10 @@ def _random_product(seed: int) -> tr.RotationProduct:
     rng = np.random.default_rng(seed)
     axes = rng.standard_normal((4, 3))
     angles = tuple(
-        tr.SinusoidSum(tuple(rng.uniform(0.2, 1.0, 2)), tuple(rng.uniform(0.1, 0.6, 2)),
-                       tuple(rng.uniform(0, 6, 2))) + rng.uniform(-1, 1)
+        tr.SinusoidSum(
+            tuple(rng.uniform(0.2, 1.0, 2)), tuple(rng.uniform(0.1, 0.6, 2)), tuple(rng.uniform(0, 6, 2))
+        )
+        + rng.uniform(-1, 1)
         for _ in range(4)
     )
     base = Rotation.random(random_state=seed).as_matrix()
@@ -120,8 +122,9 @@ def test_rotation_product_rate_and_acceleration_are_exact(seed: int) -> None:
     rot, rate, acc = product.evaluate(t)
     rot_p, rate_p, _ = product.evaluate(t + H_S)
     rot_m, rate_m, _ = product.evaluate(t - H_S)
-    np.testing.assert_allclose(np.einsum("nji,njk->nik", rot, rot), np.broadcast_to(np.eye(3), rot.shape),
-                               atol=1e-14)
+    np.testing.assert_allclose(
+        np.einsum("nji,njk->nik", rot, rot), np.broadcast_to(np.eye(3), rot.shape), atol=1e-14
+    )
     np.testing.assert_allclose(_log_rate(rot_m, rot_p, H_S), rate, atol=FD_TOL)
     np.testing.assert_allclose(_first_difference(rate_p, rate_m, H_S), acc, atol=FD_TOL)
 
@@ -139,6 +142,7 @@ def test_rotation_product_matches_direct_matrix_product() -> None:
 
 # ----------------------------------------------------------------------------------------------------
 # named motions
+
 
 @pytest.fixture(scope="module")
 def motions() -> dict[str, tr.Motion]:
@@ -313,10 +317,14 @@ def test_unknown_motion_names_the_valid_ones() -> None:
         assert name in str(info.value)
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"duration_s": -1.0}, "duration_s"), ({"duration_s": float("nan")}, "duration_s"),
-    ({"rest_s": -0.5}, "rest_s"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"duration_s": -1.0}, "duration_s"),
+        ({"duration_s": float("nan")}, "duration_s"),
+        ({"rest_s": -0.5}, "rest_s"),
+    ],
+)
 def test_make_motion_rejects_bad_times(kwargs: dict, field: str) -> None:
     with pytest.raises(OptionsError, match=field):
         make_motion("random_3d", **kwargs)

@@ -385,10 +385,8 @@ def test_fixed_biases_are_added_in_the_sensor_frame() -> None:
     sensor = SensorModel.noise_free()
     sensor = dataclasses.replace(sensor, gyr1_bias_rad_s=(0.01, -0.02, 0.03), acc2_bias_m_s2=(0.1, 0, 0))
     sim = simulate(make_motion("fixed", duration_s=5.0, rest_s=1.0), sensor=sensor, seed=1)
-    np.testing.assert_allclose(sim.trial.gyr1 - sim.truth.clean.gyr1, [[0.01, -0.02, 0.03]] * 701,
-                               atol=1e-15)
-    np.testing.assert_allclose(sim.trial.acc2 - sim.truth.clean.acc2, [[0.1, 0.0, 0.0]] * 701,
-                               atol=1e-14)
+    np.testing.assert_allclose(sim.trial.gyr1 - sim.truth.clean.gyr1, [[0.01, -0.02, 0.03]] * 701, atol=1e-15)
+    np.testing.assert_allclose(sim.trial.acc2 - sim.truth.clean.acc2, [[0.1, 0.0, 0.0]] * 701, atol=1e-14)
     np.testing.assert_array_equal(sim.trial.gyr2, sim.truth.clean.gyr2)
 
 
