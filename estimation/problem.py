@@ -78,7 +78,7 @@ __all__ = ["AxisEvaluation", "HingeAxisProblem", "identify"]
 logger = logging.getLogger(__name__)
 
 #: Most samples used for the start values, the flatness probes and the relative-motion test.
-START_SAMPLES = 8192
+START_SAMPLES = 4096
 
 #: Reweighting stops once the axes move by less than this fraction of their standard deviation.
 REWEIGHTING_STD_FRACTION = 0.02
