@@ -231,6 +231,15 @@ class HingeAxisProblem:
         )
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
+            if position.axes_adopted and estimate.fusion is not None and estimate.fusion.applied:
+                # The joint model is a hinge model too: where the data showed the hinge model violated
+                # and the estimate was combined with the orientation cross-check, the combination stays.
+                position = dataclasses.replace(
+                    position,
+                    axes_adopted=False,
+                    axes_reason="the estimate was combined with the orientation cross-check (the joint "
+                    "does not behave like an exact hinge); the combined axes are kept",
+                )
             axes = {}
             if position.axes_adopted:
                 std = position.information.axis_std_deg

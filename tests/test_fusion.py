@@ -159,3 +159,16 @@ def test_foam_mounts_fused_estimate_is_closer_to_the_truth_with_an_honest_std():
     assert rms(fused_err) < 0.85 * rms(constraint_err)
     # honest uncertainty: no error beyond 3 reported standard deviations
     assert max(z) < 3.0
+
+
+def test_a_combined_estimate_keeps_its_axes_when_the_joint_position_is_estimated_too():
+    """The joint model is a hinge model as well: it must not undo a combination with the cross-check."""
+    sim = simulate_named("fast", seed=2, sensor=SensorModel.typical_mems(), mount="foam")
+    fused = HingeAxisProblem(EstimationOptions(fusion="always")).solve(sim.trial)
+    both = HingeAxisProblem(EstimationOptions(fusion="always", joint_position=True)).solve(sim.trial)
+    assert fused.fusion.applied and both.fusion.applied
+    assert both.joint_position is not None and not both.joint_position.axes_adopted
+    assert "combined" in both.joint_position.axes_reason
+    assert both.axes_source == "axis_only"
+    np.testing.assert_array_equal(both.j1, fused.j1)
+    np.testing.assert_array_equal(both.j2, fused.j2)
