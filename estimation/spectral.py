@@ -102,7 +102,9 @@ def decimation_step(cutoff_hz: float, sampling_rate_hz: float, margin: float) ->
     return _largest_smooth_at_most(int(sampling_rate_hz // (margin * cutoff_hz)))
 
 
-def automatic_cutoff_hz(power: np.ndarray, freqs_hz: np.ndarray, sampling_rate_hz: float) -> float | None:
+def automatic_cutoff_hz(
+    power: np.ndarray, freqs_hz: np.ndarray, sampling_rate_hz: float, total: float | None = None
+) -> float | None:
     """Cutoff chosen from an angular-rate power spectrum, Hz; None if filtering would not help.
 
     ``AUTO_CUTOFF_FACTOR`` times the frequency below which 90 % of the power (DC excluded) lies,
@@ -117,14 +119,22 @@ def automatic_cutoff_hz(power: np.ndarray, freqs_hz: np.ndarray, sampling_rate_h
     freqs_hz : ndarray, shape (K,)
         Bin frequencies, Hz, ascending.
     sampling_rate_hz : float
+    total : float, optional
+        The power of all bins but DC, when ``power`` holds only the first bins of the spectrum: they
+        must reach ``AUTO_CUTOFF_BAND_HZ[1] / AUTO_CUTOFF_FACTOR``, above which every 90 % frequency
+        gives the top of the band.
     """
     power = np.asarray(power, dtype=np.float64)[1:]
     cumulative = np.cumsum(power)
-    total = cumulative[-1] if cumulative.size else 0.0
+    partial = total is not None
+    if not partial:
+        total = cumulative[-1] if cumulative.size else 0.0
     if not total > 0.0:
         f90 = 0.0
     else:
-        f90 = float(freqs_hz[1:][min(int(np.searchsorted(cumulative, 0.9 * total)), power.size - 1)])
+        index = int(np.searchsorted(cumulative, 0.9 * total))
+        # Not reached within a partial spectrum: beyond its last bin, hence the top of the band.
+        f90 = np.inf if partial and index >= power.size else float(freqs_hz[1:][min(index, power.size - 1)])
     cutoff = float(np.clip(AUTO_CUTOFF_FACTOR * f90, *AUTO_CUTOFF_BAND_HZ))
     if cutoff >= MAX_CUTOFF_FRACTION * sampling_rate_hz:
         return None
@@ -190,17 +200,22 @@ def band_limit(
     # The straight line through the ends of the extension, removed in the frequency domain, makes the
     # periodic continuation continuous: its transform is start L delta_k + rise ramp_k.
     start, rise = extended[:, 0].copy(), extended[:, -1] - extended[:, 0]
-    del extended
     freqs = np.arange(spectrum.shape[1]) * (rate / length)
     ramp = _ramp_transform(length, spectrum.shape[1])
     if auto:
-        cutoff = automatic_cutoff_hz(
-            _detrended_power(spectrum[:auto_columns], rise[:auto_columns], ramp), freqs, rate
-        )
+        # Only the bins below the highest 90 % frequency that matters are summed one by one; the total
+        # comes from the time domain (Parseval).
+        highest = AUTO_CUTOFF_BAND_HZ[1] / AUTO_CUTOFF_FACTOR
+        top = min(spectrum.shape[1], int(np.searchsorted(freqs, highest)) + 2)
+        rows = slice(0, auto_columns)
+        power = _detrended_power(spectrum[rows, :top], rise[rows], ramp[:top])
+        total = _detrended_total_power(extended[rows], spectrum[rows], start[rows], rise[rows], ramp)
+        cutoff = automatic_cutoff_hz(power, freqs[:top], rate, total=total)
         if cutoff is None:
             return None
     else:
         cutoff = float(cutoff_hz)
+    del extended
     step = _common_step(decimation_step(cutoff, rate, margin), length, pad)
     if -(-n // step) < min_samples:
         step = 1
@@ -287,6 +302,32 @@ def _detrended_power(spectrum: np.ndarray, rise: np.ndarray, ramp: np.ndarray) -
     power -= 2.0 * (ramp * cross.conj()).real
     power += (ramp.real**2 + ramp.imag**2) * float(rise @ rise)
     return power
+
+
+def _detrended_total_power(
+    extended: np.ndarray, spectrum: np.ndarray, start: np.ndarray, rise: np.ndarray, ramp: np.ndarray
+) -> float:
+    """Sum over all bins but DC of :func:`_detrended_power`, from the time domain (Parseval).
+
+    ``d_i = x_i - start - rise u_i`` with ``u_i = i / (L - 1)``: the bins ``1 .. L/2`` of the real
+    transform hold ``(L sum d^2 - |D_0|^2 + |D_{L/2}|^2) / 2`` (the Nyquist term only for even L).
+    """
+    length = extended.shape[1]
+    u = np.arange(length) / (length - 1)
+    sum_x = extended.sum(axis=1)
+    sum_ux = extended @ u
+    sum_xx = np.einsum("ck,ck->c", extended, extended)
+    sum_u, sum_uu = 0.5 * length, length * (2.0 * length - 1.0) / (6.0 * (length - 1.0))
+    sum_dd = (
+        sum_xx - 2.0 * start * sum_x - 2.0 * rise * sum_ux + length * start**2
+        + 2.0 * start * rise * sum_u + rise**2 * sum_uu
+    )  # fmt: skip
+    dc = sum_x - length * start - rise * sum_u
+    total = length * sum_dd - dc**2
+    if length % 2 == 0:
+        nyquist = spectrum[:, -1] - rise * ramp[-1]
+        total += nyquist.real**2 + nyquist.imag**2
+    return float(0.5 * total.sum())
 
 
 def _common_step(wanted: int, length: int, pad: int) -> int:

@@ -20,6 +20,7 @@ from estimation.preprocessing import (
 )
 from estimation.spectral import (
     AUTO_CUTOFF_BAND_HZ,
+    AUTO_CUTOFF_FACTOR,
     LOWPASS_ORDER,
     automatic_cutoff_hz,
     band_limit,
@@ -200,3 +201,15 @@ def test_bias_is_the_mean_rate_over_the_rest_samples():
     np.testing.assert_allclose(bias2, trial.gyr2[rest].mean(axis=0), atol=1e-15)
     # ... and close to the simulated bias (0.005 rad/s noise averaged over the rest samples)
     np.testing.assert_allclose(bias1, sim.truth.gyr1_bias_rad_s, atol=1e-3)
+
+
+def test_automatic_cutoff_from_the_first_bins_and_the_total_equals_the_full_spectrum():
+    """band_limit sums only the bins below 1.5 Hz one by one and takes the total from Parseval."""
+    rng = np.random.default_rng(9)
+    freqs = np.arange(4000) * 0.01
+    top = int(np.searchsorted(freqs, AUTO_CUTOFF_BAND_HZ[1] / AUTO_CUTOFF_FACTOR)) + 2
+    for _ in range(50):
+        power = rng.exponential(size=freqs.size) * np.exp(-freqs / rng.uniform(0.05, 3.0))
+        full = automatic_cutoff_hz(power, freqs, RATE_HZ)
+        partial = automatic_cutoff_hz(power[:top], freqs[:top], RATE_HZ, total=float(power[1:].sum()))
+        assert partial == full
