@@ -35,18 +35,13 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 from scipy.special import i0e, i1e
 
-from estimation.crosscheck import (
-    OrientationOptions,
-    _check_axis,
-    _check_number,
-    _check_trial,
-    fit_orientation_hinge,
-    resolve_gyro_biases,
-    sensor_orientations,
-)
+from estimation.crosscheck import _check_axis
+from estimation.crosscheck_options import OrientationOptions, _check_number
 from estimation.exceptions import HingeAxisError, OptionsError
 from estimation.noise import NoiseModel
+from estimation.orientation_hinge import fit_orientation_hinge
 from estimation.preprocessing import detect_rest
+from estimation.sensor_orientations import _check_trial, resolve_gyro_biases, sensor_orientations
 from estimation.serialization import fields_as_dict
 from estimation.trial import GRAVITY_M_S2, Trial
 

@@ -1,0 +1,280 @@
+"""The hinge fitted to the relative orientation of two IMUs, with a slowly drifting heading offset.
+
+The model is described in :mod:`estimation.crosscheck` and ``docs/crosscheck.md``: ``R1 j1 =
+Rz(delta(t)) R2 j2`` with a piecewise-linear heading offset ``delta(t)``, fitted by Levenberg-Marquardt
+from start values of a scan over constant offsets. Split from :mod:`estimation.crosscheck`, which
+uses the fit; import it from there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from estimation.crosscheck_options import OrientationOptions
+from estimation.exceptions import HingeAxisError
+from estimation.geometry import normalize, tangent_basis
+from estimation.sensor_orientations import SensorOrientations, _check_orientation_options
+
+#: Most samples in a fit (long trials are thinned further than ``fit_rate_hz``): bounds memory and time.
+MAX_FIT_SAMPLES = 4000
+
+#: Most knots of the heading offset (long trials get a wider knot spacing than ``heading_knot_s``).
+MAX_HEADING_KNOTS = 40
+
+#: Grid of constant heading offsets scanned for the start values.
+_N_HEADING_GRID = 72
+
+#: Start values kept from the heading scan (local maxima of the top singular value).
+_N_STARTS = 3
+
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+class _HeadingModel:
+    """Piecewise-linear heading offset ``delta(t)`` with knots every ``knot_s`` seconds."""
+
+    def __init__(self, time_s: np.ndarray, knot_s: float) -> None:
+        self.t0 = float(time_s[0])
+        span = float(time_s[-1]) - self.t0
+        n_knots = min(MAX_HEADING_KNOTS, max(2, int(math.ceil(span / knot_s)) + 1))
+        self.knots = np.linspace(0.0, max(span, 1e-9), n_knots)
+
+    @property
+    def n_knots(self) -> int:
+        return int(self.knots.size)
+
+    def basis(self, time_s: np.ndarray) -> np.ndarray:
+        """Hat functions at the given times, shape (n, n_knots); rows sum to one."""
+        t = np.clip(np.asarray(time_s, dtype=np.float64) - self.t0, self.knots[0], self.knots[-1])
+        h = self.knots[1] - self.knots[0]
+        return np.maximum(0.0, 1.0 - np.abs(t[:, None] - self.knots[None, :]) / h)
+
+    def evaluate(self, time_s: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """``delta(t)`` at the given times from its knot values, rad (no dense basis: any length)."""
+        return np.interp(np.asarray(time_s, dtype=np.float64) - self.t0, self.knots, delta)
+
+
+def _rotate_z(u: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
+    """Rotate each row of ``u`` (n, 3) about z by its angle (n,)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.column_stack([c * u[:, 0] - s * u[:, 1], s * u[:, 0] + c * u[:, 1], u[:, 2]])
+
+
+@dataclasses.dataclass(frozen=True)
+class _HingeFit:
+    j1: np.ndarray
+    j2: np.ndarray
+    delta: np.ndarray
+    cost: float  # sum of squared sample residuals (penalty excluded)
+    rms_rad: float
+    nfev: int
+
+
+def _misalignment(rot1, rot2, basis, j1, j2, delta) -> np.ndarray:
+    return rot1 @ j1 - _rotate_z(rot2 @ j2, basis @ delta)
+
+
+def _fit(
+    rot1: np.ndarray,
+    rot2: np.ndarray,
+    basis: np.ndarray,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    delta: np.ndarray,
+    penalty: float,
+    *,
+    fit_axes: bool = True,
+    max_nfev: int | None = None,
+) -> _HingeFit:
+    """Levenberg-Marquardt on ``R1 j1 - Rz(delta) R2 j2`` (axes in tangent coordinates at the start)."""
+    n, n_knots = basis.shape
+    t1, t2 = tangent_basis(j1), tangent_basis(j2)
+    offset = 4 if fit_axes else 0
+    diff = penalty * np.diff(np.eye(n_knots), n=2, axis=0)  # (n_knots - 2, n_knots); empty for 2 knots
+    pen = np.zeros((diff.shape[0], offset + n_knots))
+    pen[:, offset:] = diff
+
+    def unpack(x):
+        if fit_axes:
+            return j1 + t1 @ x[0:2], j2 + t2 @ x[2:4], x[4:]
+        return j1, j2, x
+
+    def fun(x):
+        v1, v2, d = unpack(x)
+        r = _misalignment(rot1, rot2, basis, normalize(v1), normalize(v2), d).ravel()
+        return np.concatenate([r, diff @ d])
+
+    def jac(x):
+        v1, v2, d = unpack(x)
+        k1, k2 = normalize(v1), normalize(v2)
+        angle = basis @ d
+        u2 = _rotate_z(rot2 @ k2, angle)
+        blocks = []
+        if fit_axes:
+            n1 = (np.eye(3) - np.outer(k1, k1)) @ t1 / np.linalg.norm(v1)
+            n2 = (np.eye(3) - np.outer(k2, k2)) @ t2 / np.linalg.norm(v2)
+            blocks.append(rot1 @ n1)
+            r2n2 = rot2 @ n2
+            blocks.append(-np.stack([_rotate_z(r2n2[:, :, i], angle) for i in range(2)], axis=2))
+        ez_cross_u2 = np.column_stack([-u2[:, 1], u2[:, 0], np.zeros(n)])
+        blocks.append(-ez_cross_u2[:, :, None] * basis[:, None, :])
+        jmat = np.concatenate(blocks, axis=2).reshape(3 * n, -1)
+        return np.vstack([jmat, pen])
+
+    x0 = np.concatenate([np.zeros(4), delta]) if fit_axes else np.array(delta, dtype=np.float64)
+    kwargs = {} if max_nfev is None else {"max_nfev": max_nfev}
+    res = least_squares(fun, x0, jac=jac, method="lm", **kwargs)
+    v1, v2, d = unpack(res.x)
+    k1, k2 = normalize(v1), normalize(v2)
+    r = _misalignment(rot1, rot2, basis, k1, k2, d)
+    cost = float(np.einsum("ij,ij->", r, r))
+    return _HingeFit(
+        j1=k1, j2=k2, delta=np.array(d), cost=cost, rms_rad=math.sqrt(cost / n), nfev=int(res.nfev)
+    )
+
+
+def _heading_scan(rot1: np.ndarray, rot2: np.ndarray) -> list[tuple[float, np.ndarray, np.ndarray]]:
+    """Start values: for a constant heading offset d, ``sum_t R1' Rz(d) R2`` has top singular vectors j1, j2.
+
+    ``j1' R1' Rz(d) R2 j2 <= 1`` with equality for the hinge at every sample, so the top singular value
+    of the summed relative orientation is largest near the true offset (and equals N for a hinge).
+    """
+    proj = np.eye(3) - np.outer(_EZ, _EZ)
+    cross = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    a0 = np.einsum("nji,j,k,nkl->il", rot1, _EZ, _EZ, rot2)
+    a1 = np.einsum("nji,jk,nkl->il", rot1, proj, rot2)
+    a2 = np.einsum("nji,jk,nkl->il", rot1, cross, rot2)
+    grid = np.linspace(0.0, 2.0 * np.pi, _N_HEADING_GRID, endpoint=False)
+    top = np.empty(grid.size)
+    vectors = []
+    for i, d in enumerate(grid):
+        u, s, vt = np.linalg.svd(a0 + np.cos(d) * a1 + np.sin(d) * a2)
+        top[i] = s[0]
+        vectors.append((u[:, 0], vt[0]))
+    peaks = [i for i in range(grid.size) if top[i] >= top[i - 1] and top[i] >= top[(i + 1) % grid.size]]
+    peaks = sorted(peaks, key=lambda i: -top[i])[:_N_STARTS]
+    return [(float(grid[i]), vectors[i][0], vectors[i][1]) for i in peaks]
+
+
+def _global_fit(rot1, rot2, basis, penalty) -> _HingeFit:
+    best = None
+    for d0, j1, j2 in _heading_scan(rot1, rot2):
+        fit = _fit(rot1, rot2, basis, j1, j2, np.full(basis.shape[1], d0), penalty, max_nfev=400)
+        if best is None or fit.cost < best.cost:
+            best = fit
+    return best
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class OrientationHinge:
+    """The hinge that best explains the relative orientation of two IMUs (no initial guess).
+
+    Attributes
+    ----------
+    j1, j2 : ndarray, shape (3,)
+        Fitted unit axes in the frames of IMU 1 and IMU 2, matched signs (``j1' R12 j2 ~ +1``); global
+        sign arbitrary.
+    heading_rad : ndarray, shape (N,)
+        Fitted heading offset ``delta(t)`` between the two earth frames at every sample, rad:
+        ``R1 j1 = Rz(delta) R2 j2`` for the hinge.
+    residual_rms_deg : float
+        RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2``, degrees.
+    joint_angle_range_deg : float
+        2.5 to 97.5 percentile range of the joint angle about the fitted axis, degrees.
+    n_samples_used : int
+        Samples in the fit (after thinning).
+    """
+
+    j1: np.ndarray
+    j2: np.ndarray
+    heading_rad: np.ndarray
+    residual_rms_deg: float
+    joint_angle_range_deg: float
+    n_samples_used: int
+    _lsq: _HingeFit = dataclasses.field(repr=False)
+    _thin: np.ndarray = dataclasses.field(repr=False)
+    _basis: np.ndarray = dataclasses.field(repr=False)
+
+    def relative_rotation(self, orientations: SensorOrientations) -> np.ndarray:
+        """``R21(t) = R2' Rz(-delta) R1``: maps IMU-1 coordinates to IMU-2 coordinates, shape (N, 3, 3)."""
+        c, s = np.cos(self.heading_rad), np.sin(self.heading_rad)
+        rz_t = np.zeros((c.size, 3, 3))
+        rz_t[:, 0, 0], rz_t[:, 0, 1], rz_t[:, 1, 0], rz_t[:, 1, 1], rz_t[:, 2, 2] = c, s, -s, c, 1.0
+        return np.einsum("nji,njk,nkl->nil", orientations.rot2, rz_t, orientations.rot1)
+
+    def alignment_rms_deg(self, orientations: SensorOrientations, j1: np.ndarray, j2: np.ndarray) -> float:
+        """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg."""
+        chord = orientations.rot1 @ j1 - _rotate_z(orientations.rot2 @ j2, self.heading_rad)
+        return _angle_of_misalignment(math.sqrt(float(np.mean(np.einsum("ij,ij->i", chord, chord)))))
+
+
+def fit_orientation_hinge(
+    orientations: SensorOrientations, options: OrientationOptions | None = None
+) -> OrientationHinge:
+    """Fit one hinge to the relative orientation of two IMUs, allowing a slowly drifting heading offset.
+
+    Minimises ``sum_t |R1 j1 - Rz(delta(t)) R2 j2|^2`` over unit ``j1, j2`` and the piecewise-linear
+    ``delta`` (knots every ``heading_knot_s``, a weak penalty on changes of its rate) on samples thinned to
+    ``fit_rate_hz``. Start values: for each of 72 constant offsets, the top singular vectors of
+    ``sum_t R1' Rz(d) R2``; the best local maxima are polished by Levenberg-Marquardt.
+
+    Parameters
+    ----------
+    orientations : SensorOrientations
+        From :func:`sensor_orientations`.
+    options : OrientationOptions, optional
+
+    Returns
+    -------
+    OrientationHinge
+    """
+    if not isinstance(orientations, SensorOrientations):
+        raise HingeAxisError(
+            f"orientations must be a SensorOrientations (from sensor_orientations); got "
+            f"{type(orientations).__name__}"
+        )
+    options = _check_orientation_options(options)
+    thin = _thin_indices(orientations.time_s, options.fit_rate_hz)
+    rot1, rot2 = orientations.rot1[thin], orientations.rot2[thin]
+    model = _HeadingModel(orientations.time_s, options.heading_knot_s)
+    basis = model.basis(orientations.time_s[thin])
+    fit = _global_fit(rot1, rot2, basis, options.heading_penalty)
+    angle = _joint_angle_rad(rot1, rot2, basis, fit)
+    angle_range = math.degrees(float(np.percentile(angle, 97.5) - np.percentile(angle, 2.5)))
+    return OrientationHinge(
+        j1=fit.j1,
+        j2=fit.j2,
+        heading_rad=model.evaluate(orientations.time_s, fit.delta),
+        residual_rms_deg=_angle_of_misalignment(fit.rms_rad),
+        joint_angle_range_deg=angle_range,
+        n_samples_used=int(thin.size),
+        _lsq=fit,
+        _thin=thin,
+        _basis=basis,
+    )
+
+
+def _thin_indices(time_s: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Every k-th sample: at most ``rate_hz`` and at most ``MAX_FIT_SAMPLES`` samples."""
+    n = time_s.size
+    sampling = (n - 1) / max(float(time_s[-1] - time_s[0]), 1e-12)
+    step = max(1, int(round(sampling / rate_hz)), int(math.ceil(n / MAX_FIT_SAMPLES)))
+    return np.arange(0, n, step)
+
+
+def _joint_angle_rad(rot1, rot2, basis, fit: _HingeFit) -> np.ndarray:
+    """Joint angle about the fitted axis (arbitrary zero), unwrapped, rad."""
+    angle = basis @ fit.delta
+    p2 = tangent_basis(fit.j2)[:, 0]
+    t1 = tangent_basis(fit.j1)
+    v = np.einsum("nji,nj->ni", rot1, _rotate_z(rot2 @ p2, angle))
+    return np.unwrap(np.arctan2(v @ t1[:, 1], v @ t1[:, 0]))
+
+
+def _angle_of_misalignment(rms_chord: float) -> float:
+    """Angle in degrees of a chord ``|u - v|`` between unit vectors."""
+    return math.degrees(2.0 * math.asin(min(1.0, rms_chord / 2.0)))

@@ -1,0 +1,144 @@
+"""The 6D sensor-fusion orientations of both IMUs (VQF) and the gyroscope biases removed before it.
+
+Split from :mod:`estimation.crosscheck`, which uses them; import them from there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from estimation.crosscheck_options import OrientationOptions, _import_vqf
+from estimation.exceptions import HingeAxisError
+from estimation.geometry import quat_to_matrix
+from estimation.preprocessing import estimate_gyro_bias
+from estimation.trial import Trial
+
+
+def _check_bias(name: str, value: Any) -> np.ndarray | None:
+    if value is None:
+        return None
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise HingeAxisError(f"{name} must be None or 3 finite numbers in rad/s; got {value!r}") from None
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise HingeAxisError(f"{name} must be None or 3 finite numbers in rad/s; got {value!r}")
+    return arr
+
+
+def _check_trial(trial: Any) -> Trial:
+    if not isinstance(trial, Trial):
+        raise HingeAxisError(f"trial must be an estimation.Trial; got {type(trial).__name__}")
+    return trial
+
+
+def _check_orientation_options(options: Any) -> OrientationOptions:
+    if options is None:
+        return OrientationOptions()
+    if not isinstance(options, OrientationOptions):
+        raise HingeAxisError(f"options must be an OrientationOptions; got {type(options).__name__}")
+    return options
+
+
+def resolve_gyro_biases(
+    trial: Trial, gyr1_bias_rad_s: Any, gyr2_bias_rad_s: Any
+) -> tuple[np.ndarray | None, np.ndarray | None, str]:
+    """The gyroscope biases to remove before the fusion, rad/s, and where they come from.
+
+    Given biases are used as they are (``"given"``); when both are omitted they are estimated from the
+    rest phases like the estimator does (``"rest"``, :func:`estimation.preprocessing.estimate_gyro_bias`);
+    without enough rest none are removed (``"none"``) and VQF's own bias estimation has to cope.
+
+    Raises
+    ------
+    HingeAxisError
+        A bias that is not None or 3 finite numbers, or only one of the two given.
+    """
+    bias1 = _check_bias("gyr1_bias_rad_s", gyr1_bias_rad_s)
+    bias2 = _check_bias("gyr2_bias_rad_s", gyr2_bias_rad_s)
+    if (bias1 is None) != (bias2 is None):
+        raise HingeAxisError("give both gyr1_bias_rad_s and gyr2_bias_rad_s, or neither")
+    if bias1 is not None:
+        return bias1, bias2, "given"
+    rest1, rest2, _ = estimate_gyro_bias(trial)
+    if rest1 is None:
+        return None, None, "none"
+    return rest1, rest2, "rest"
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SensorOrientations:
+    """6D orientations of both IMUs from VQF (rotation sensor frame -> that sensor's earth frame).
+
+    Attributes
+    ----------
+    rot1, rot2 : ndarray, shape (N, 3, 3)
+        ``R_i(t)`` maps S_i coordinates to E_i coordinates; E_i is z-up with an arbitrary, drifting heading.
+    gyr1, gyr2 : ndarray, shape (N, 3)
+        The rates given to VQF (given biases removed), rad/s.
+    vqf_bias1_rad_s, vqf_bias2_rad_s : ndarray, shape (3,)
+        Median of VQF's own gyroscope-bias estimate over the trial (on top of any removed bias), rad/s.
+    time_s : ndarray, shape (N,)
+        Time stamps, s.
+    """
+
+    rot1: np.ndarray
+    rot2: np.ndarray
+    gyr1: np.ndarray
+    gyr2: np.ndarray
+    vqf_bias1_rad_s: np.ndarray
+    vqf_bias2_rad_s: np.ndarray
+    time_s: np.ndarray
+
+
+def sensor_orientations(
+    trial: Trial,
+    *,
+    gyr1_bias_rad_s: np.ndarray | None = None,
+    gyr2_bias_rad_s: np.ndarray | None = None,
+    options: OrientationOptions | None = None,
+) -> SensorOrientations:
+    """Run VQF (6D: gyroscope and accelerometer, no magnetometer) on both IMUs.
+
+    Parameters
+    ----------
+    trial : Trial
+    gyr1_bias_rad_s, gyr2_bias_rad_s : array_like, shape (3,), optional
+        Gyroscope biases subtracted before the fusion, rad/s (VQF's own bias estimation stays on).
+    options : OrientationOptions, optional
+
+    Returns
+    -------
+    SensorOrientations
+    """
+    trial = _check_trial(trial)
+    options = _check_orientation_options(options)
+    bias1 = _check_bias("gyr1_bias_rad_s", gyr1_bias_rad_s)
+    bias2 = _check_bias("gyr2_bias_rad_s", gyr2_bias_rad_s)
+    vqf = _import_vqf()
+    period_s = 1.0 / trial.sampling_rate_hz
+    rots, rates, biases = [], [], []
+    for gyr, acc, bias in ((trial.gyr1, trial.acc1, bias1), (trial.gyr2, trial.acc2, bias2)):
+        rate = np.array(gyr, dtype=np.float64) - (0.0 if bias is None else bias)
+        out = vqf.offlineVQF(
+            np.ascontiguousarray(rate),
+            np.ascontiguousarray(acc, dtype=np.float64),
+            None,
+            period_s,
+            dict(options.vqf_params),
+        )
+        rots.append(quat_to_matrix(out["quat6D"]))
+        rates.append(rate)
+        biases.append(np.median(out["bias"], axis=0))
+    return SensorOrientations(
+        rot1=rots[0],
+        rot2=rots[1],
+        gyr1=rates[0],
+        gyr2=rates[1],
+        vqf_bias1_rad_s=biases[0],
+        vqf_bias2_rad_s=biases[1],
+        time_s=np.asarray(trial.time_s),
+    )
