@@ -474,3 +474,24 @@ def test_options_pickle_round_trip():
     clone = pickle.loads(pickle.dumps(options))
     assert clone == options
     assert dict(clone.ipopt_options) == {"max_iter": 50}
+
+
+@pytest.mark.parametrize("name", ["random_3d", "sequential_tilted", "fast"])
+def test_newton_predicted_convergence_matches_reweighting_to_the_end(name):
+    """Reweighting stops when a Newton step predicts a move below 2 % of the standard deviation; ten
+    more polishes, each with the weights at the previous result, stay within that of the answer."""
+    from estimation.weighting import sample_weights, weighted_moments
+
+    sim = simulate_named(name, seed=3, sensor=SensorModel.typical_mems())
+    problem = HingeAxisProblem()
+    estimate = problem.solve(sim.trial)
+    j1, j2 = estimate.j1, estimate.j2
+    data = problem._data_at(sim.trial, j1, j2)
+    for _ in range(10):
+        weights = sample_weights(data, (j1, j2), problem.options)
+        moments = weighted_moments(data, weights, (j1, j2))
+        solution = problem._nlp.solve(moments, j1, j2, max_offset_m_s2=problem._max_offset)
+        j1, j2 = solution.j1, solution.j2
+    tolerance = 0.02 * min(estimate.j1_std_deg, estimate.j2_std_deg)
+    assert axis_angle_deg(estimate.j1, j1) < tolerance
+    assert axis_angle_deg(estimate.j2, j2) < tolerance
