@@ -101,7 +101,8 @@ class EstimationOptions:
         Combine the constraint estimate with the orientation cross-check (:mod:`estimation.fusion`: a
         random-effects combination whose uncertainty includes their unexplained disagreement).
         ``"auto"`` does so when the residuals reveal a relative gyroscope model error large enough to
-        change the weights (the joint or the mounts are measurably not an exact rigid hinge; the
+        change the weights, or a reduced chi-square far above one (the joint or the mounts are
+        measurably not an exact rigid hinge; the
         cross-check is then computed even with ``crosscheck=False``, about 0.1-0.6 s per minute of
         data), and combines only with evidence that the constraint estimate's uncertainty is
         understated (the two disagree beyond their errors, or its block-jackknife variance exceeds its

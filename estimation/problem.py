@@ -84,6 +84,30 @@ START_SAMPLES = 4096
 REWEIGHTING_STD_FRACTION = 0.02
 
 
+#: The fit is worse than the noise model allows when the reduced chi-square exceeds one by this many
+#: of its standard deviations ``sqrt(2 / n)`` (and by at least ``CHI_SQUARE_EXCESS_FLOOR``).
+CHI_SQUARE_EXCESS_SIGMAS = 8.0
+
+#: ... the least excess that counts, whatever the number of samples.
+CHI_SQUARE_EXCESS_FLOOR = 0.5
+
+
+def _hinge_model_violated(data: PreparedTrial, opts: EstimationOptions, reduced_chi_square: float) -> bool:
+    """Whether the residuals show the hinge model violated, beyond the sensors' noise.
+
+    Either the relative gyroscope model error estimated from the residuals changed the weights, or the
+    fit is significantly worse than the noise model allows: a reduced chi-square above
+    ``1 + max(CHI_SQUARE_EXCESS_FLOOR, CHI_SQUARE_EXCESS_SIGMAS sqrt(2 / n_effective))``. The second
+    catches violations the relative error cannot describe, e.g. a joint whose small off-axis rotations
+    follow the flexion angle, seen mostly where a segment rotates about the axis itself.
+    """
+    if data.noise.gyr_relative_error > opts.noise.gyr_relative_error:
+        return True
+    n = max(data.n_effective - 4.0, 1.0)
+    excess = max(CHI_SQUARE_EXCESS_FLOOR, CHI_SQUARE_EXCESS_SIGMAS * np.sqrt(2.0 / n))
+    return reduced_chi_square > 1.0 + excess
+
+
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:
     """Gyroscope and accelerometer weights before any axis is known (for the start values)."""
     weights = sample_weights(data, None, opts)
@@ -527,8 +551,7 @@ class HingeAxisProblem:
             logger.warning("hinge axes not identifiable: %s", reasons[0])
         crosscheck, quality, fusion = None, None, None
         fuse = verdict != NOT_IDENTIFIABLE and (
-            opts.fusion == "always"
-            or (opts.fusion == "auto" and data.noise.gyr_relative_error > opts.noise.gyr_relative_error)
+            opts.fusion == "always" or (opts.fusion == "auto" and _hinge_model_violated(data, opts, reduced))
         )
         if opts.crosscheck or fuse:
             std1, std2 = (None, None) if stds is None else stds

@@ -172,3 +172,28 @@ def test_a_combined_estimate_keeps_its_axes_when_the_joint_position_is_estimated
     assert both.axes_source == "axis_only"
     np.testing.assert_array_equal(both.j1, fused.j1)
     np.testing.assert_array_equal(both.j2, fused.j2)
+
+
+def test_a_fit_far_worse_than_the_noise_triggers_the_combination():
+    """A knee-like joint whose off-axis rotations follow the flexion angle shows them at the kink of the
+    gyroscope constraint, where no relative model error is estimated: the chi-square test catches it,
+    and the combined uncertainty then covers the error the Cramer-Rao bound alone understated."""
+    from design.joints import ApproximateHinge
+
+    sim = simulate_named(
+        "sequential_tilted", seed=4, sensor=SensorModel.typical_mems(), joint=ApproximateHinge()
+    )
+    plain = identify(sim.trial, EstimationOptions(fusion="never"))
+    auto = identify(sim.trial)
+    assert plain.gyr_model_error == 0.0 and plain.evidence.reduced_chi_square > 10.0
+    plain_error = axis_angle_deg(plain.j1, sim.truth.j1)
+    assert plain_error > 8.0 * plain.j1_std_deg  # overconfident without the combination
+    assert auto.fusion is not None and auto.fusion.applied
+    error = axis_angle_deg(auto.j1, sim.truth.j1)
+    assert error < plain_error and error < 3.0 * auto.j1_std_deg
+
+
+def test_exact_hinges_with_the_default_noise_do_not_trigger_the_combination():
+    for name in ("sequential_tilted", "random_3d", "static_poses"):
+        estimate = identify(simulate_named(name, seed=0, sensor=SensorModel.typical_mems()).trial)
+        assert estimate.fusion is None, name
