@@ -77,11 +77,19 @@ def gyro_variance_from_perpendicular(perp1: np.ndarray, perp2: np.ndarray, noise
     ``w_i`` (``P_i = I - j_i j_i'``), so to first order ``var r = 4 s^2 (|P1 w1|^2 + |P2 w2|^2)``;
     the quadratic noise term ``|P_i n_i|^2`` adds ``4 s^4`` per sensor, which keeps the variance positive
     where the rates are parallel to the axes (THEORY.md section 6, weighting).
+
+    ``perp1``, ``perp2`` are computed from measured rates, whose noise adds ``2 s^2`` to each on
+    average (``E |P (w + n)|^2 = |P w|^2 + 2 s^2``); the first-order term uses ``max(perp - 2 s^2, 0)``,
+    the unbiased estimate of the noise-free value. At the kink (a segment rotating about the axis
+    itself, or at rest) the measured value is noise only, and the biased form would overstate the
+    variance threefold (``24 s^4`` against the true ``8 s^4``).
     """
     s2 = noise.gyr_noise_rad_s**2
-    var = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2
+    true1 = np.maximum(perp1 - 2.0 * s2, 0.0)
+    true2 = np.maximum(perp2 - 2.0 * s2, 0.0)
+    var = 4.0 * s2 * (true1 + true2) + 8.0 * s2 * s2
     if noise.gyr_relative_error > 0.0:
-        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (perp1**2 + perp2**2)
+        var = var + (2.0 * noise.gyr_relative_error) ** 2 * (true1**2 + true2**2)
     return var
 
 

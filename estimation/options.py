@@ -67,7 +67,7 @@ class EstimationOptions:
         Loss applied to the normalised residuals by iteratively reweighted least squares.
     robust_scale : float, default 3.0
         Scale of the robust loss in standard deviations of the normalised residual.
-    max_reweighting_iterations : int, default 4
+    max_reweighting_iterations : int, default 8
         Passes that re-evaluate the axis-dependent gyroscope variances (and robust weights) at the
         current estimate and re-solve.
     reweighting_tol_deg : float, default 1e-3
@@ -135,7 +135,7 @@ class EstimationOptions:
     estimate_model_error: bool = True
     robust_loss: str = "none"
     robust_scale: float = 3.0
-    max_reweighting_iterations: int = 4
+    max_reweighting_iterations: int = 8
     reweighting_tol_deg: float = 1e-3
     j1_hint: tuple[float, float, float] | None = None
     max_std_deg: float = 10.0

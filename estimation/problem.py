@@ -301,6 +301,11 @@ class HingeAxisProblem:
             logger.debug("reweighting pass %d moved the axes by %.3g deg", iteration + 1, moved)
             if moved < self._reweighting_tolerance(stds):
                 break
+        else:
+            logger.debug(
+                "reweighting stopped after %d passes before meeting its tolerance",
+                opts.max_reweighting_iterations,
+            )
         return best, moments, weights
 
     def _reweighting_tolerance(self, stds: tuple[float, float] | None) -> float:

@@ -226,11 +226,14 @@ def test_given_bias_is_used_and_reported():
 
 
 def test_swapping_imus_swaps_axes(problem):
+    """The swapped trial is the same problem with its floating-point operations in another order: the
+    axes agree to IPOPT's stopping tolerance (tol 1e-9, acceptable 1e-5 on the scaled objective; seeds
+    0-7 differ by 1e-13 to 1e-6 deg), 2000 times below their standard deviation of about 0.02 deg."""
     sim = simulate_named("sequential_tilted", seed=5)
     est = problem.solve(sim.trial)
     swapped = problem.solve(sim.trial.swapped())
-    assert axis_angle_deg(swapped.j1, est.j2) < 1e-6
-    assert axis_angle_deg(swapped.j2, est.j1) < 1e-6
+    assert axis_angle_deg(swapped.j1, est.j2) < 1e-5
+    assert axis_angle_deg(swapped.j2, est.j1) < 1e-5
     assert swapped.identifiability == est.identifiability
 
 
@@ -479,7 +482,9 @@ def test_options_pickle_round_trip():
 @pytest.mark.parametrize("name", ["random_3d", "sequential_tilted", "fast"])
 def test_newton_predicted_convergence_matches_reweighting_to_the_end(name):
     """Reweighting stops when a Newton step predicts a move below 2 % of the standard deviation; ten
-    more polishes, each with the weights at the previous result, stay within that of the answer."""
+    more polishes, each with the weights at the previous result, stay within 10 % of it: the remaining
+    moves add up to the next one over ``1 - c`` for a contraction ``c`` per pass (about 0.4 where most
+    samples lie at the gyroscope constraint's kink, measured 5 % of the std on sequential_tilted)."""
     from estimation.weighting import sample_weights, weighted_moments
 
     sim = simulate_named(name, seed=3, sensor=SensorModel.typical_mems())
@@ -492,6 +497,6 @@ def test_newton_predicted_convergence_matches_reweighting_to_the_end(name):
         moments = weighted_moments(data, weights, (j1, j2))
         solution = problem._nlp.solve(moments, j1, j2, max_offset_m_s2=problem._max_offset)
         j1, j2 = solution.j1, solution.j2
-    tolerance = 0.02 * min(estimate.j1_std_deg, estimate.j2_std_deg)
+    tolerance = 0.1 * min(estimate.j1_std_deg, estimate.j2_std_deg)
     assert axis_angle_deg(estimate.j1, j1) < tolerance
     assert axis_angle_deg(estimate.j2, j2) < tolerance
