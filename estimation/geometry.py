@@ -184,7 +184,8 @@ def axis_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     a, b : ndarray, shape (3,)
         Axis directions (normalised internally).
     """
-    return min(vector_angle_deg(a, b), 180.0 - vector_angle_deg(a, b))
+    angle = vector_angle_deg(a, b)
+    return min(angle, 180.0 - angle)
 
 
 def vector_angle_deg(a: np.ndarray, b: np.ndarray) -> float:

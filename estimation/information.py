@@ -91,6 +91,13 @@ def cost_derivatives(
     ``j1, j2`` have shape (3,) or (K, 3) (K points at once); ``offset_m_s2`` is the constant offset of
     the accelerometer residual (held fixed).
     """
+    return _cost_derivatives(moments, j1, j2, offset_m_s2)[:2]
+
+
+def _cost_derivatives(
+    moments: Moments, j1: np.ndarray, j2: np.ndarray, offset_m_s2: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`cost_derivatives` and the transposed lifted Jacobian it used, shape (..., 6, 13)."""
     jac = _gyro_lifted_jacobian(j1, j2)
     jac_t = np.swapaxes(jac, -1, -2)
     z = lifted_vector(j1, j2)
@@ -100,7 +107,7 @@ def cost_derivatives(
     grad -= 2.0 * offset_m_s2 * moments.acc_sum
     hess = 2.0 * (jac_t @ (moments.gyro @ jac)) + 2.0 * moments.acc
     _add_monomial_curvature(hess, 2.0 * gz)
-    return grad, 0.5 * (hess + np.swapaxes(hess, -1, -2))
+    return grad, 0.5 * (hess + np.swapaxes(hess, -1, -2)), jac_t
 
 
 def _add_monomial_curvature(hess: np.ndarray, weights: np.ndarray) -> None:
@@ -228,8 +235,8 @@ def objective_derivatives(
     basis : ndarray, shape (6, 4)
         ``diag(T1, T2)``.
     """
-    grad, hess = cost_derivatives(moments, j1, j2, offset_m_s2)
-    grad = grad - np.einsum("...za,z->...a", _gyro_lifted_jacobian(j1, j2), moments.gyro_correction)
+    grad, hess, jac_t = _cost_derivatives(moments, j1, j2, offset_m_s2)
+    grad = grad - jac_t @ moments.gyro_correction
     _add_monomial_curvature(hess, -moments.gyro_correction)
     basis = _tangent_frame(j1, j2)
     tangent_gradient = np.einsum("...ia,...i->...a", basis, grad)

@@ -93,6 +93,13 @@ def _rest_blocks(
     return eroded, mean, size
 
 
+def _sample_mask(windows: np.ndarray, size: int, n_samples: int) -> np.ndarray:
+    """Per-window flags as a per-sample mask; samples after the last whole window are False."""
+    mask = np.zeros(n_samples, dtype=bool)
+    mask[: windows.size * size] = np.repeat(windows, size)
+    return mask
+
+
 def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np.ndarray:
     """Boolean mask (shape (N,)) of the samples where both sensors are at rest.
 
@@ -113,8 +120,7 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     """
     options = options or RestDetectionOptions()
     eroded, _, size = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
-    rest = np.zeros(trial.n_samples, dtype=bool)
-    rest[: eroded.size * size] = np.repeat(eroded, size)
+    rest = _sample_mask(eroded, size, trial.n_samples)
     return rest
 
 
@@ -138,8 +144,7 @@ def estimate_gyro_bias(
     """
     options = options or RestDetectionOptions()
     eroded, mean, size = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
-    rest = np.zeros(trial.n_samples, dtype=bool)
-    rest[: eroded.size * size] = np.repeat(eroded, size)
+    rest = _sample_mask(eroded, size, trial.n_samples)
     rest_s = eroded.sum() * size / trial.sampling_rate_hz
     if rest_s < options.min_rest_s:
         logger.info(
