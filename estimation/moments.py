@@ -356,8 +356,14 @@ def grid_costs(moments: Moments, j1_grid: np.ndarray, j2_grid: np.ndarray) -> np
     only1 += np.einsum("ij,jk,ik->i", j1_grid, a[:3, :3], j1_grid)
     only2 = 2.0 * q2 @ g[0, 7:13] + np.einsum("ij,jk,ik->i", q2, g[7:13, 7:13], q2)
     only2 += np.einsum("ij,jk,ik->i", j2_grid, a[3:, 3:], j2_grid)
-    cross = 2.0 * (q1 @ g[1:7, 7:13] @ q2.T) + 2.0 * (j1_grid @ a[:3, 3:] @ j2_grid.T)
-    return only1[:, None] + only2[None, :] + cross
+    # Both cross terms as one product of [q1, j1] (M1, 9) with [q2, j2] (M2, 9), added to in place.
+    coupling = np.zeros((9, 9))
+    coupling[:6, :6] = 2.0 * g[1:7, 7:13]
+    coupling[6:, 6:] = 2.0 * a[:3, 3:]
+    out = np.hstack([q1, j1_grid]) @ coupling @ np.hstack([q2, j2_grid]).T
+    out += only1[:, None]
+    out += only2[None, :]
+    return out
 
 
 def fibonacci_sphere(n_points: int, *, hemisphere: bool = False) -> np.ndarray:

@@ -6,7 +6,7 @@ import logging
 
 import numpy as np
 
-from estimation.geometry import vector_angle_deg
+from estimation.geometry import normalize, vector_angle_deg
 from estimation.lifted import acc_kernel_solution, lifted_gyro_solution
 from estimation.moments import Moments, grid_costs
 from estimation.nlp import NLPSolution
@@ -27,6 +27,30 @@ MAX_LIFTED_RANK1_RATIO = 0.2
 def pair_distance_deg(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
     """Distance between two axis pairs up to a common sign flip, degrees (sign pairing matters)."""
     return min(max(vector_angle_deg(a[0], s * b[0]), vector_angle_deg(a[1], s * b[1])) for s in (1.0, -1.0))
+
+
+def distinct_pairs(
+    a1: np.ndarray, a2: np.ndarray, b1: np.ndarray, b2: np.ndarray, threshold_deg: float = DISTINCT_DEG
+) -> np.ndarray:
+    """Whether each pair ``(a1[m], a2[m])`` is farther than ``threshold_deg`` from each ``(b1[p], b2[p])``.
+
+    :func:`pair_distance_deg` ``> threshold_deg`` for all M x P combinations at once, from cosines: the
+    pairs differ unless both axes lie within the threshold, either with the same signs or both flipped.
+
+    Parameters
+    ----------
+    a1, a2 : ndarray, shape (M, 3)
+    b1, b2 : ndarray, shape (P, 3)
+        Axes (normalised internally).
+
+    Returns
+    -------
+    ndarray of bool, shape (M, P)
+    """
+    a1, a2, b1, b2 = (normalize(np.atleast_2d(v)) for v in (a1, a2, b1, b2))
+    cos1, cos2 = a1 @ b1.T, a2 @ b2.T
+    limit = np.cos(np.radians(threshold_deg))
+    return (np.minimum(cos1, cos2) < limit) & (np.maximum(cos1, cos2) > -limit)
 
 
 def start_values(
@@ -59,16 +83,26 @@ def start_values(
     need_grid = lifted_rank < 10 or rank1_ratio > MAX_LIFTED_RANK1_RATIO or not opts.use_gyroscope
     if need_grid:
         costs = grid_costs(moments, grid1, grid2)
-        order = np.argsort(costs, axis=None)
-        added = 0
-        for flat in order[: 50 * MAX_GRID_STARTS]:
-            i, k = np.unravel_index(flat, costs.shape)
-            candidate = (grid1[i], grid2[k])
-            if all(pair_distance_deg(candidate, s) > DISTINCT_DEG for s in starts):
-                starts.append(candidate)
-                added += 1
-                if added == MAX_GRID_STARTS:
+        flat = costs.ravel()
+        best = np.arange(flat.size)
+        if flat.size > 50 * MAX_GRID_STARTS:
+            best = np.argpartition(flat, 50 * MAX_GRID_STARTS - 1)[: 50 * MAX_GRID_STARTS]
+        rows, cols = np.unravel_index(best[np.argsort(flat[best], kind="stable")], costs.shape)
+        c1, c2 = grid1[rows], grid2[cols]
+        # The best grid points in order of cost, each kept if distinct from every start kept before.
+        fresh = np.ones(rows.size, dtype=bool)
+        if starts:
+            fresh = distinct_pairs(c1, c2, np.array([s[0] for s in starts]), np.array([s[1] for s in starts]))
+            fresh = fresh.all(axis=1)
+        apart = distinct_pairs(c1, c2, c1, c2)
+        kept: list[int] = []
+        for m in np.flatnonzero(fresh):
+            if apart[m, kept].all():
+                kept.append(int(m))
+                if len(kept) == MAX_GRID_STARTS:
                     break
+        starts.extend((grid1[rows[m]], grid2[cols[m]]) for m in kept)
+        added = len(kept)
         logger.debug(
             "lifted rank %d, rank-one ratio %.3g: %d grid starts added", lifted_rank, rank1_ratio, added
         )
