@@ -75,6 +75,9 @@ __all__ = [
 
 logger = logging.getLogger(__name__)
 
+#: Relative cost gain per step below which the fit of the other sign pairing stops.
+PAIRING_FTOL = 1e-4
+
 
 def _check_axis(name: str, value: Any) -> np.ndarray:
     try:
@@ -223,8 +226,14 @@ def orientation_crosscheck(
         )
 
     # The other sign pairing (j1, -j2): heading first (exact for a horizontal axis), then all.
-    alt = _fit(rot1, rot2, basis, fit.j1, -fit.j2, fit.delta + np.pi, penalty, fit_axes=False, max_nfev=200)
-    alt = _fit(rot1, rot2, basis, alt.j1, alt.j2, alt.delta, penalty, max_nfev=200)
+    # Its residual only decides whether the pairing is resolved (a ratio test), so its fit stops once a
+    # step gains less than PAIRING_FTOL of the cost: the wrong pairing often ends in a long, nearly flat
+    # valley of the heading knots where the tight tolerance takes the whole budget for a 0.2 % change.
+    alt = _fit(
+        rot1, rot2, basis, fit.j1, -fit.j2, fit.delta + np.pi, penalty, fit_axes=False, max_nfev=200,
+        ftol=PAIRING_FTOL,
+    )  # fmt: skip
+    alt = _fit(rot1, rot2, basis, alt.j1, alt.j2, alt.delta, penalty, max_nfev=200, ftol=PAIRING_FTOL)
     alt_deg = _angle_of_misalignment(alt.rms_rad)
     pairing_resolved = alt_deg >= options.pairing_ratio * residual_deg and (
         alt_deg - residual_deg >= options.pairing_min_deg

@@ -12,7 +12,6 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from estimation.crosscheck_options import OrientationOptions
 from estimation.exceptions import HingeAxisError
@@ -60,8 +59,16 @@ class _HeadingModel:
 
 def _rotate_z(u: np.ndarray, angle_rad: np.ndarray) -> np.ndarray:
     """Rotate each row of ``u`` (n, 3) about z by its angle (n,)."""
-    c, s = np.cos(angle_rad), np.sin(angle_rad)
-    return np.column_stack([c * u[:, 0] - s * u[:, 1], s * u[:, 0] + c * u[:, 1], u[:, 2]])
+    return _rotate_z_cs(u, np.cos(angle_rad), np.sin(angle_rad))
+
+
+def _rotate_z_cs(u: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """:func:`_rotate_z` from the cosines and sines of the angles."""
+    out = np.empty_like(u)
+    out[:, 0] = cos * u[:, 0] - sin * u[:, 1]
+    out[:, 1] = sin * u[:, 0] + cos * u[:, 1]
+    out[:, 2] = u[:, 2]
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,6 +85,75 @@ def _misalignment(rot1, rot2, basis, j1, j2, delta) -> np.ndarray:
     return rot1 @ j1 - _rotate_z(rot2 @ j2, basis @ delta)
 
 
+#: Convergence tolerances of :func:`_levenberg_marquardt` (those of ``scipy.optimize.least_squares``).
+_FTOL = _XTOL = _GTOL = 1e-8
+
+#: Default budget of residual evaluations of one fit.
+_DEFAULT_MAX_NFEV = 400
+
+
+def _hat_structure(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each row of a hat basis (n, K) as its left knot ``k`` (< K - 1) and the weights of knots k, k + 1.
+
+    Rows of :meth:`_HeadingModel.basis` have at most two neighbouring non-zeros.
+    """
+    n_knots = basis.shape[1]
+    rows = np.arange(basis.shape[0])
+    left = np.minimum(np.argmax(basis > 0.0, axis=1), n_knots - 2)
+    return left, basis[rows, left], basis[rows, left + 1]
+
+
+def _levenberg_marquardt(
+    residual_and_jacobian, x0: np.ndarray, max_nfev: int, ftol: float = _FTOL
+) -> tuple[np.ndarray, int]:
+    """Minimise ``|r(x)|^2`` by Levenberg-Marquardt on the normal equations; returns (x, evaluations).
+
+    Marquardt's damping with Moré's scaling (the largest diagonal of ``J'J`` seen so far), steps
+    accepted when they lower the cost, and the stopping rules of MINPACK's ``lmder`` as
+    ``scipy.optimize.least_squares`` states them (relative cost reduction, relative step, scaled
+    gradient). The fits here have a few dozen unknowns and thousands of residuals, so ``J'J`` is
+    tiny and forming it is several times faster than a QR of ``J``.
+
+    ``residual_and_jacobian(x, need_jacobian)`` returns ``(r, J'J, J'r)`` (the last two None
+    unless asked for).
+    """
+    x = np.array(x0, dtype=np.float64)
+    r, jtj, jtr = residual_and_jacobian(x, True)
+    cost = float(r @ r)
+    nfev = 1
+    scale = np.maximum(np.diag(jtj).copy(), np.finfo(float).tiny)
+    damping = 1e-3 * float(scale.max())
+    while nfev < max_nfev:
+        gradient_norm = float(np.max(np.abs(jtr) / np.sqrt(scale))) / max(math.sqrt(cost), np.finfo(float).tiny)
+        if gradient_norm <= _GTOL:
+            break
+        try:
+            step = np.linalg.solve(jtj + damping * np.diag(scale), -jtr)
+        except np.linalg.LinAlgError:
+            damping *= 10.0
+            continue
+        trial = x + step
+        r_new, _, _ = residual_and_jacobian(trial, False)
+        nfev += 1
+        cost_new = float(r_new @ r_new)
+        predicted = -float(step @ (2.0 * jtr + jtj @ step))
+        step_small = float(np.linalg.norm(step)) <= _XTOL * (_XTOL + float(np.linalg.norm(x)))
+        if cost_new < cost:
+            gain = (cost - cost_new) / predicted if predicted > 0.0 else 0.0
+            reduction_small = cost - cost_new <= ftol * cost and predicted <= ftol * cost
+            x, cost = trial, cost_new
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3) if gain > 0.0 else 2.0
+            if reduction_small or step_small:
+                break
+            r, jtj, jtr = residual_and_jacobian(x, True)
+            scale = np.maximum(scale, np.diag(jtj))
+        else:
+            if step_small or predicted <= ftol * cost:
+                break
+            damping *= 4.0
+    return x, nfev
+
+
 def _fit(
     rot1: np.ndarray,
     rot2: np.ndarray,
@@ -89,52 +165,78 @@ def _fit(
     *,
     fit_axes: bool = True,
     max_nfev: int | None = None,
+    ftol: float = _FTOL,
 ) -> _HingeFit:
-    """Levenberg-Marquardt on ``R1 j1 - Rz(delta) R2 j2`` (axes in tangent coordinates at the start)."""
+    """Levenberg-Marquardt on ``R1 j1 - Rz(delta) R2 j2`` (axes in tangent coordinates at the start).
+
+    ``ftol``: stop when an accepted step lowers the cost by at most this fraction (and the linear model
+    predicts no more).
+    """
     n, n_knots = basis.shape
     t1, t2 = tangent_basis(j1), tangent_basis(j2)
     offset = 4 if fit_axes else 0
     diff = penalty * np.diff(np.eye(n_knots), n=2, axis=0)  # (n_knots - 2, n_knots); empty for 2 knots
-    pen = np.zeros((diff.shape[0], offset + n_knots))
-    pen[:, offset:] = diff
+    penalty_normal = diff.T @ diff
 
     def unpack(x):
         if fit_axes:
             return j1 + t1 @ x[0:2], j2 + t2 @ x[2:4], x[4:]
         return j1, j2, x
 
-    def fun(x):
-        v1, v2, d = unpack(x)
-        r = _misalignment(rot1, rot2, basis, normalize(v1), normalize(v2), d).ravel()
-        return np.concatenate([r, diff @ d])
+    flat1, flat2 = rot1.reshape(3 * n, 3), rot2.reshape(3 * n, 3)
+    left, w_left, w_right = _hat_structure(basis)
+    right = left + 1
 
-    def jac(x):
+    def residual_and_jacobian(x, need_jacobian):
         v1, v2, d = unpack(x)
         k1, k2 = normalize(v1), normalize(v2)
         angle = basis @ d
-        u2 = _rotate_z(rot2 @ k2, angle)
-        blocks = []
+        cos, sin = np.cos(angle), np.sin(angle)
+        u2 = _rotate_z_cs((flat2 @ k2).reshape(n, 3), cos, sin)
+        r = (flat1 @ k1).reshape(n, 3) - u2
+        pen = diff @ d
+        out = np.concatenate([r.ravel(), pen])
+        if not need_jacobian:
+            return out, None, None
+        # The Jacobian in blocks, never formed: d r_t / d delta_k = g_t basis_tk with g_t = -e_z x u2_t
+        # = (u2_y, -u2_x, 0), and for the axes d r_t / d a_1 = R1_t N1, d r_t / d a_2 = -Rz_t R2_t N2
+        # (N_i: the tangent map). basis' diag(c) basis is tridiagonal (two hats per sample).
+        gx, gy = u2[:, 1], -u2[:, 0]
+        c = gx * gx + gy * gy
+        jtj = np.zeros((offset + n_knots, offset + n_knots))
+        jtr = np.empty(offset + n_knots)
+        heading = jtj[offset:, offset:]
+        heading[...] = penalty_normal
+        diagonal = np.bincount(left, w_left * w_left * c, n_knots) + np.bincount(right, w_right * w_right * c, n_knots)
+        heading[np.diag_indices(n_knots)] += diagonal
+        upper = np.bincount(left, w_left * w_right * c, n_knots)[:-1]
+        heading[np.arange(n_knots - 1), np.arange(1, n_knots)] += upper
+        heading[np.arange(1, n_knots), np.arange(n_knots - 1)] += upper
+        jtr[offset:] = basis.T @ (gx * r[:, 0] + gy * r[:, 1]) + diff.T @ pen
         if fit_axes:
             n1 = (np.eye(3) - np.outer(k1, k1)) @ t1 / np.linalg.norm(v1)
             n2 = (np.eye(3) - np.outer(k2, k2)) @ t2 / np.linalg.norm(v2)
-            blocks.append(rot1 @ n1)
-            r2n2 = rot2 @ n2
-            blocks.append(-np.stack([_rotate_z(r2n2[:, :, i], angle) for i in range(2)], axis=2))
-        ez_cross_u2 = np.column_stack([-u2[:, 1], u2[:, 0], np.zeros(n)])
-        blocks.append(-ez_cross_u2[:, :, None] * basis[:, None, :])
-        jmat = np.concatenate(blocks, axis=2).reshape(3 * n, -1)
-        return np.vstack([jmat, pen])
+            a = np.empty((n, 3, 4))
+            a[:, :, :2] = (flat1 @ n1).reshape(n, 3, 2)
+            r2n2 = (flat2 @ n2).reshape(n, 3, 2)
+            a[:, 0, 2:] = sin[:, None] * r2n2[:, 1] - cos[:, None] * r2n2[:, 0]
+            a[:, 1, 2:] = -sin[:, None] * r2n2[:, 0] - cos[:, None] * r2n2[:, 1]
+            a[:, 2, 2:] = -r2n2[:, 2]
+            a_flat = a.reshape(3 * n, 4)
+            jtj[:4, :4] = a_flat.T @ a_flat
+            jtj[4:, :4] = basis.T @ (a[:, 0] * gx[:, None] + a[:, 1] * gy[:, None])
+            jtj[:4, 4:] = jtj[4:, :4].T
+            jtr[:4] = a_flat.T @ r.ravel()
+        return out, jtj, jtr
 
     x0 = np.concatenate([np.zeros(4), delta]) if fit_axes else np.array(delta, dtype=np.float64)
-    kwargs = {} if max_nfev is None else {"max_nfev": max_nfev}
-    res = least_squares(fun, x0, jac=jac, method="lm", **kwargs)
-    v1, v2, d = unpack(res.x)
+    budget = _DEFAULT_MAX_NFEV if max_nfev is None else max_nfev
+    x, nfev = _levenberg_marquardt(residual_and_jacobian, x0, budget, ftol)
+    v1, v2, d = unpack(x)
     k1, k2 = normalize(v1), normalize(v2)
     r = _misalignment(rot1, rot2, basis, k1, k2, d)
     cost = float(np.einsum("ij,ij->", r, r))
-    return _HingeFit(
-        j1=k1, j2=k2, delta=np.array(d), cost=cost, rms_rad=math.sqrt(cost / n), nfev=int(res.nfev)
-    )
+    return _HingeFit(j1=k1, j2=k2, delta=np.array(d), cost=cost, rms_rad=math.sqrt(cost / n), nfev=nfev)
 
 
 def _heading_scan(rot1: np.ndarray, rot2: np.ndarray) -> list[tuple[float, np.ndarray, np.ndarray]]:
