@@ -7,6 +7,8 @@ Arrays of vectors have shape (N, 3); arrays of matrices (N, 3, 3).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -29,6 +31,12 @@ def normalize(v: np.ndarray) -> np.ndarray:
         If any vector has zero (or non-finite) norm.
     """
     v = np.asarray(v, dtype=np.float64)
+    if v.shape == (3,):
+        # One vector: the same arithmetic without the array machinery (several times faster).
+        norm = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        if not (math.isfinite(norm) and norm):
+            raise ValueError(f"cannot normalise a zero or non-finite vector; got {v!r}")
+        return v / norm
     norm = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
     if not (np.isfinite(norm).all() and norm.all()):
         raise ValueError(f"cannot normalise a zero or non-finite vector; got {v!r}")
@@ -200,6 +208,10 @@ def vector_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of 3-vectors along the last axis (``np.cross`` without its generality, much faster)."""
+    if a.shape == b.shape == (3,):
+        a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+        b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
@@ -230,6 +242,14 @@ def tangent_basis(j: np.ndarray) -> np.ndarray:
         Columns ``u, v`` with ``u'j = v'j = u'v = 0`` and ``|u| = |v| = 1``; ``(u, v, j)`` is right-handed.
     """
     j = normalize(j)
+    if j.shape == (3,):
+        # One vector: the same choice of reference axis (the first smallest |component|) and the same
+        # arithmetic without the array machinery.
+        size = np.abs(j)
+        k = 0 if size[0] <= size[1] and size[0] <= size[2] else (1 if size[1] <= size[2] else 2)
+        u = normalize(cross(j, _IDENTITY[k]))
+        v = cross(j, u)
+        return np.array([[u[0], v[0]], [u[1], v[1]], [u[2], v[2]]])
     ref = _IDENTITY[np.argmin(np.abs(j), axis=-1)]
     u = normalize(cross(j, ref))
     v = cross(j, u)
