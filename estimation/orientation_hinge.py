@@ -16,6 +16,7 @@ import numpy as np
 from estimation.crosscheck_options import OrientationOptions
 from estimation.exceptions import HingeAxisError
 from estimation.geometry import normalize, tangent_basis
+from estimation.least_squares import levenberg_marquardt
 from estimation.sensor_orientations import SensorOrientations, _check_orientation_options
 
 #: Most samples in a fit (long trials are thinned further than ``fit_rate_hz``): bounds memory and time.
@@ -85,11 +86,11 @@ def _misalignment(rot1, rot2, basis, j1, j2, delta) -> np.ndarray:
     return rot1 @ j1 - _rotate_z(rot2 @ j2, basis @ delta)
 
 
-#: Convergence tolerances of :func:`_levenberg_marquardt` (those of ``scipy.optimize.least_squares``).
-_FTOL = _XTOL = _GTOL = 1e-8
-
 #: Default budget of residual evaluations of one fit.
 _DEFAULT_MAX_NFEV = 400
+
+#: Relative cost gain per step below which a fit has converged (``scipy.optimize.least_squares``'s).
+_FTOL = 1e-8
 
 
 def _hat_structure(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -103,91 +104,29 @@ def _hat_structure(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return left, basis[rows, left], basis[rows, left + 1]
 
 
-def _levenberg_marquardt(
-    residual_and_jacobian, x0: np.ndarray, max_nfev: int, ftol: float = _FTOL
-) -> tuple[np.ndarray, int]:
-    """Minimise ``|r(x)|^2`` by Levenberg-Marquardt on the normal equations; returns (x, evaluations).
+def _hinge_residual(rot1, rot2, basis, j1, j2, penalty, *, fit_axes=True):
+    """The fit's residual ``[R1 k1 - Rz(delta) R2 k2 (flattened), penalty D2 delta]``, normal equations.
 
-    Marquardt's damping with Moré's scaling (the largest diagonal of ``J'J`` seen so far), steps
-    accepted when they lower the cost, and the stopping rules of MINPACK's ``lmder`` as
-    ``scipy.optimize.least_squares`` states them (relative cost reduction, relative step, scaled
-    gradient). The fits here have a few dozen unknowns and thousands of residuals, so ``J'J`` is
-    tiny and forming it is several times faster than a QR of ``J``.
-
-    ``residual_and_jacobian(x, need_jacobian)`` returns ``(r, J'J, J'r)`` (the last two None
-    unless asked for).
-    """
-    x = np.array(x0, dtype=np.float64)
-    r, jtj, jtr = residual_and_jacobian(x, True)
-    cost = float(r @ r)
-    nfev = 1
-    scale = np.maximum(np.diag(jtj).copy(), np.finfo(float).tiny)
-    damping = 1e-3 * float(scale.max())
-    while nfev < max_nfev:
-        gradient_norm = float(np.max(np.abs(jtr) / np.sqrt(scale))) / max(math.sqrt(cost), np.finfo(float).tiny)
-        if gradient_norm <= _GTOL:
-            break
-        try:
-            step = np.linalg.solve(jtj + damping * np.diag(scale), -jtr)
-        except np.linalg.LinAlgError:
-            damping *= 10.0
-            continue
-        trial = x + step
-        r_new, _, _ = residual_and_jacobian(trial, False)
-        nfev += 1
-        cost_new = float(r_new @ r_new)
-        predicted = -float(step @ (2.0 * jtr + jtj @ step))
-        step_small = float(np.linalg.norm(step)) <= _XTOL * (_XTOL + float(np.linalg.norm(x)))
-        if cost_new < cost:
-            gain = (cost - cost_new) / predicted if predicted > 0.0 else 0.0
-            reduction_small = cost - cost_new <= ftol * cost and predicted <= ftol * cost
-            x, cost = trial, cost_new
-            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3) if gain > 0.0 else 2.0
-            if reduction_small or step_small:
-                break
-            r, jtj, jtr = residual_and_jacobian(x, True)
-            scale = np.maximum(scale, np.diag(jtj))
-        else:
-            if step_small or predicted <= ftol * cost:
-                break
-            damping *= 4.0
-    return x, nfev
-
-
-def _fit(
-    rot1: np.ndarray,
-    rot2: np.ndarray,
-    basis: np.ndarray,
-    j1: np.ndarray,
-    j2: np.ndarray,
-    delta: np.ndarray,
-    penalty: float,
-    *,
-    fit_axes: bool = True,
-    max_nfev: int | None = None,
-    ftol: float = _FTOL,
-) -> _HingeFit:
-    """Levenberg-Marquardt on ``R1 j1 - Rz(delta) R2 j2`` (axes in tangent coordinates at the start).
-
-    ``ftol``: stop when an accepted step lowers the cost by at most this fraction (and the linear model
-    predicts no more).
+    The unknowns are ``x = [a1, a2, delta]`` (``k_i = normalise(j_i + T_i a_i)`` with the tangent bases
+    ``T_i`` at the start) or only ``delta`` without ``fit_axes``. Returns ``(unpack, model)``:
+    ``unpack(x) -> (v1, v2, delta)`` (unnormalised axes) and ``model(x, need_normal)`` as
+    :func:`estimation.least_squares.levenberg_marquardt` calls it.
     """
     n, n_knots = basis.shape
     t1, t2 = tangent_basis(j1), tangent_basis(j2)
     offset = 4 if fit_axes else 0
     diff = penalty * np.diff(np.eye(n_knots), n=2, axis=0)  # (n_knots - 2, n_knots); empty for 2 knots
     penalty_normal = diff.T @ diff
+    flat1, flat2 = rot1.reshape(3 * n, 3), rot2.reshape(3 * n, 3)
+    left, w_left, w_right = _hat_structure(basis)
+    right = left + 1
 
     def unpack(x):
         if fit_axes:
             return j1 + t1 @ x[0:2], j2 + t2 @ x[2:4], x[4:]
         return j1, j2, x
 
-    flat1, flat2 = rot1.reshape(3 * n, 3), rot2.reshape(3 * n, 3)
-    left, w_left, w_right = _hat_structure(basis)
-    right = left + 1
-
-    def residual_and_jacobian(x, need_jacobian):
+    def model(x, need_normal):
         v1, v2, d = unpack(x)
         k1, k2 = normalize(v1), normalize(v2)
         angle = basis @ d
@@ -196,7 +135,7 @@ def _fit(
         r = (flat1 @ k1).reshape(n, 3) - u2
         pen = diff @ d
         out = np.concatenate([r.ravel(), pen])
-        if not need_jacobian:
+        if not need_normal:
             return out, None, None
         # The Jacobian in blocks, never formed: d r_t / d delta_k = g_t basis_tk with g_t = -e_z x u2_t
         # = (u2_y, -u2_x, 0), and for the axes d r_t / d a_1 = R1_t N1, d r_t / d a_2 = -Rz_t R2_t N2
@@ -207,8 +146,8 @@ def _fit(
         jtr = np.empty(offset + n_knots)
         heading = jtj[offset:, offset:]
         heading[...] = penalty_normal
-        diagonal = np.bincount(left, w_left * w_left * c, n_knots) + np.bincount(right, w_right * w_right * c, n_knots)
-        heading[np.diag_indices(n_knots)] += diagonal
+        heading[np.diag_indices(n_knots)] += np.bincount(left, w_left * w_left * c, n_knots)
+        heading[np.diag_indices(n_knots)] += np.bincount(right, w_right * w_right * c, n_knots)
         upper = np.bincount(left, w_left * w_right * c, n_knots)[:-1]
         heading[np.arange(n_knots - 1), np.arange(1, n_knots)] += upper
         heading[np.arange(1, n_knots), np.arange(n_knots - 1)] += upper
@@ -229,9 +168,32 @@ def _fit(
             jtr[:4] = a_flat.T @ r.ravel()
         return out, jtj, jtr
 
+    return unpack, model
+
+
+def _fit(
+    rot1: np.ndarray,
+    rot2: np.ndarray,
+    basis: np.ndarray,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    delta: np.ndarray,
+    penalty: float,
+    *,
+    fit_axes: bool = True,
+    max_nfev: int | None = None,
+    ftol: float = _FTOL,
+) -> _HingeFit:
+    """Levenberg-Marquardt on ``R1 j1 - Rz(delta) R2 j2`` (axes in tangent coordinates at the start).
+
+    ``ftol``: stop when an accepted step lowers the cost by at most this fraction (and the linear model
+    predicts no more).
+    """
+    n = basis.shape[0]
+    unpack, model = _hinge_residual(rot1, rot2, basis, j1, j2, penalty, fit_axes=fit_axes)
     x0 = np.concatenate([np.zeros(4), delta]) if fit_axes else np.array(delta, dtype=np.float64)
     budget = _DEFAULT_MAX_NFEV if max_nfev is None else max_nfev
-    x, nfev = _levenberg_marquardt(residual_and_jacobian, x0, budget, ftol)
+    x, nfev = levenberg_marquardt(model, x0, max_nfev=budget, ftol=ftol)
     v1, v2, d = unpack(x)
     k1, k2 = normalize(v1), normalize(v2)
     r = _misalignment(rot1, rot2, basis, k1, k2, d)
