@@ -37,6 +37,7 @@ from design.cli_support import (
     format_comparison,
     format_vector,
     landscape_grid_deg,
+    non_negative_float,
     non_negative_int,
     one_line,
     positive_float,
@@ -326,6 +327,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         "--acc-noise-m-s2", type=positive_float, metavar="F",
         help=f"accelerometer noise std per sample and axis, m/s^2 ({_DEFAULT_NOISE.acc_noise_m_s2:g})",
     )  # fmt: skip
+    est.add_argument(
+        "--gyr-bias-std-rad-s", type=non_negative_float, metavar="F",
+        help="std per axis of a gyroscope bias left in the data when no rest phase is found, rad/s; "
+        f"its effect enters the reported std ({_DEFAULT_NOISE.gyr_bias_rad_s:g}; 0: leave it out)",
+    )  # fmt: skip
     est.add_argument("--robust-loss", choices=_ROBUST_LOSSES, default="none", help="robust loss (none)")
 
 
@@ -445,7 +451,11 @@ def _run_simulate(args: argparse.Namespace) -> int:
 
 
 def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
-    given = {"gyr_noise_rad_s": args.gyr_noise_rad_s, "acc_noise_m_s2": args.acc_noise_m_s2}
+    given = {
+        "gyr_noise_rad_s": args.gyr_noise_rad_s,
+        "acc_noise_m_s2": args.acc_noise_m_s2,
+        "gyr_bias_rad_s": args.gyr_bias_std_rad_s,
+    }
     noise = {name: value for name, value in given.items() if value is not None}
     return EstimationOptions(
         noise=NoiseModel(**noise),

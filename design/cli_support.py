@@ -89,6 +89,14 @@ def positive_float(text: str) -> float:
     return value
 
 
+def non_negative_float(text: str) -> float:
+    """Argparse type: a finite number >= 0."""
+    value = finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0; got {text!r}")
+    return value
+
+
 def positive_int(text: str) -> int:
     """Argparse type: an integer >= 1 (a count)."""
     try:

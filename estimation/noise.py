@@ -44,11 +44,17 @@ class NoiseModel:
     gyr_relative_error : float, default 0.0
         Relative gyroscope error (scale factor, misalignment, non-rigid mounting), dimensionless; adds
         ``(2 e |P w|^2)^2`` to the gyroscope residual variance of each sensor.
+    gyr_bias_rad_s : float, default 0.02
+        Standard deviation per axis of a gyroscope bias left in the data when none could be removed
+        (bias removal on, but no rest phase found), rad/s; 0.02 rad/s (about 1 deg/s) is a typical
+        consumer MEMS turn-on bias. The axes' response to such a bias is added to the reported
+        standard deviations (:mod:`estimation.bias_sensitivity`); 0 leaves them out.
 
     Notes
     -----
-    The model leaves out gyroscope bias (removed separately from rest phases), accelerometer bias,
-    soft-tissue motion and timing errors.
+    The residual weights leave out gyroscope bias (removed separately from rest phases; what is left of
+    it enters the reported standard deviations), accelerometer bias, soft-tissue motion and timing
+    errors.
     """
 
     gyr_noise_rad_s: float = 0.005
@@ -56,6 +62,7 @@ class NoiseModel:
     lever_arm_m: float = 0.25
     acc_bias_m_s2: float = 0.1
     gyr_relative_error: float = 0.0
+    gyr_bias_rad_s: float = 0.02
 
     @property
     def max_acc_offset_m_s2(self) -> float:
@@ -68,6 +75,7 @@ class NoiseModel:
         _check_positive("NoiseModel", "lever_arm_m", self.lever_arm_m, allow_zero=True)
         _check_positive("NoiseModel", "acc_bias_m_s2", self.acc_bias_m_s2, allow_zero=True)
         _check_positive("NoiseModel", "gyr_relative_error", self.gyr_relative_error, allow_zero=True)
+        _check_positive("NoiseModel", "gyr_bias_rad_s", self.gyr_bias_rad_s, allow_zero=True)
 
 
 def gyro_variance_from_perpendicular(perp1: np.ndarray, perp2: np.ndarray, noise: NoiseModel) -> np.ndarray:

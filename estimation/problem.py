@@ -31,6 +31,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from estimation.bias_sensitivity import bias_axis_std_deg, bias_sensitivity
 from estimation.crosscheck import orientation_crosscheck
 from estimation.evaluation import AxisEvaluation
 from estimation.exceptions import HingeAxisError, SolverError
@@ -71,7 +72,7 @@ from estimation.verdict import (
     decide,
     probe_flatness,
 )
-from estimation.weighting import exact_cost, robust_weights, sample_weights, weighted_moments
+from estimation.weighting import SampleWeights, exact_cost, robust_weights, sample_weights, weighted_moments
 
 __all__ = ["AxisEvaluation", "HingeAxisProblem", "identify"]
 
@@ -106,6 +107,40 @@ def _hinge_model_violated(data: PreparedTrial, opts: EstimationOptions, reduced_
     n = max(data.n_effective - 4.0, 1.0)
     excess = max(CHI_SQUARE_EXCESS_FLOOR, CHI_SQUARE_EXCESS_SIGMAS * np.sqrt(2.0 / n))
     return reduced_chi_square > 1.0 + excess
+
+
+def _residual_bias_std(data: PreparedTrial, opts: EstimationOptions) -> float:
+    """Standard deviation per axis of the gyroscope bias left in the prepared data, rad/s.
+
+    The rest-phase mean carries the white noise of its samples (``s / sqrt(n_rest)``); with no rest
+    phase found the bias stays whole (``NoiseModel.gyr_bias_rad_s``); given biases count as exact.
+    """
+    if data.bias_source == "rest":
+        n_rest = max(data.rest_s * data.sampling_rate_hz * data.decimation, 1.0)
+        return opts.noise.gyr_noise_rad_s / float(np.sqrt(n_rest))
+    if data.bias_source == "none" and opts.remove_gyro_bias:
+        return opts.noise.gyr_bias_rad_s
+    return 0.0
+
+
+def _no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.ndarray | None) -> str:
+    """The reason that says the gyroscope biases could not be removed, and what that costs."""
+    rest = opts.rest_detection
+    text = (
+        f"no rest phase of at least {rest.min_rest_s:g} s with both segments still was found "
+        f"({data.rest_s:.1f} s): the gyroscope biases were not removed"
+    )
+    if bias_axis is not None:
+        text += (
+            f"; a bias of {opts.noise.gyr_bias_rad_s:g} rad/s per axis (NoiseModel.gyr_bias_rad_s) would "
+            f"move the axes by about {bias_axis[0]:.2g} deg (j1) and {bias_axis[1]:.2g} deg (j2), "
+            "which the standard deviations include"
+        )
+    logger.warning("%s", text)
+    return text + (
+        ". Record at least 2 s of rest at the start and end, or pass the biases "
+        "(EstimationOptions.gyr1_bias_rad_s, gyr2_bias_rad_s)"
+    )
 
 
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:
@@ -251,7 +286,7 @@ class HingeAxisProblem:
             thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
         )
         estimate = self._result(
-            trial, data, moments, best, alternative, solves, lifted_rank, cost_at, motion, started
+            trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion, started
         )
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
@@ -500,6 +535,7 @@ class HingeAxisProblem:
         trial: Trial,
         data: PreparedTrial,
         moments: Moments,
+        weights: SampleWeights,
         best: NLPSolution,
         alternative: NLPSolution,
         solves: list[NLPSolution],
@@ -539,6 +575,16 @@ class HingeAxisProblem:
             rank_rtol=opts.rank_rtol,
         )
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
+        bias_std, bias_axis = _residual_bias_std(data, opts), None
+        if stds is not None and bias_std > 0.0 and opts.use_gyroscope:
+            # What is left of the gyroscope biases moves the axes too (estimation.bias_sensitivity).
+            effective = np.asarray(evidence.effective_eigenvalues)
+            fisher_inverse = (info.eigenvectors / effective) @ info.eigenvectors.T
+            sensitivity = bias_sensitivity(data.features, weights.gyro, j1, j2, info.basis)
+            bias_axis = bias_axis_std_deg(sensitivity, fisher_inverse, bias_std)
+            stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
+        if data.bias_source == "none" and opts.remove_gyro_bias:
+            reasons = (*reasons, _no_rest_reason(data, opts, bias_axis))
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
         _, r_acc = data.features.residuals(j1, j2)
@@ -606,6 +652,8 @@ class HingeAxisProblem:
             acc_offset_m_s2=sign * best.offset_m_s2,
             lowpass_hz=data.lowpass_hz,
             gyr_model_error=data.noise.gyr_relative_error,
+            gyr_bias_std_rad_s=bias_std,
+            bias_axis_std_deg=None if bias_axis is None else (float(bias_axis[0]), float(bias_axis[1])),
             n_samples=trial.n_samples,
             n_samples_used=n,
             crosscheck=crosscheck,

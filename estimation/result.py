@@ -66,8 +66,10 @@ class AxisEstimate:
     acc_rms_m_s2 : float
         RMS of the accelerometer constraint ``j1'a1 - j2'a2``, m/s^2.
     j1_std_deg, j2_std_deg : float or None
-        Cramer-Rao standard deviation of each axis' angle error, degrees; None when not identifiable.
-        After a fusion with the cross-check (``fusion.applied``), the combined standard deviation.
+        Cramer-Rao standard deviation of each axis' angle error, degrees, with the part due to the
+        gyroscope bias left in the data added in quadrature (``bias_axis_std_deg``); None when not
+        identifiable. After a fusion with the cross-check (``fusion.applied``), the combined standard
+        deviation.
     fisher : ndarray, shape (4, 4)
         Tangent-space information at the solution, rad^-2.
     iterations : int
@@ -90,6 +92,13 @@ class AxisEstimate:
     gyr_model_error : float
         Relative gyroscope model error in the weights (the noise model's, or the larger estimate from
         the residuals), dimensionless.
+    gyr_bias_std_rad_s : float
+        Standard deviation per axis of the gyroscope bias left in the data, rad/s: the noise of the
+        rest-phase mean (``gyr_noise_rad_s / sqrt(n_rest)``), ``NoiseModel.gyr_bias_rad_s`` when no rest
+        phase was found, 0 for given biases.
+    bias_axis_std_deg : (float, float) or None
+        The part of ``j1_std_deg``, ``j2_std_deg`` that this bias uncertainty causes, degrees
+        (:mod:`estimation.bias_sensitivity`); None when not identifiable or no bias is uncertain.
     n_samples : int
         Samples in the trial.
     n_samples_used : int
@@ -106,7 +115,8 @@ class AxisEstimate:
     axes_source : str
         ``"axis_only"``, or ``"joint_position"`` when ``j1``, ``j2`` and their standard deviations come
         from the joint model (:func:`estimation.joint_position.adopt_joint_axes`); ``fisher`` and the
-        verdict are always the axis-only model's. : HingeQuality or None
+        verdict are always the axis-only model's.
+    hinge_quality : HingeQuality or None
         How hinge-like the joint behaves (:func:`estimation.hinge_quality.hinge_quality`); None unless
         ``EstimationOptions(crosscheck=True)``.
     fusion : AxisFusion or None
@@ -141,6 +151,8 @@ class AxisEstimate:
     acc_offset_m_s2: float
     lowpass_hz: float | None
     gyr_model_error: float
+    gyr_bias_std_rad_s: float
+    bias_axis_std_deg: tuple[float, float] | None
     n_samples: int
     n_samples_used: int
     solver_stats: dict = dataclasses.field(repr=False)
@@ -159,7 +171,11 @@ class AxisEstimate:
         ]
         if self.j1_std_deg is not None and self.j2_std_deg is not None:
             kind = "Combined" if self.fusion is not None and self.fusion.applied else "Cramer-Rao"
-            lines.append(f"  {kind} std: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg")
+            line = f"  {kind} std: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg"
+            if self.bias_axis_std_deg is not None:
+                b1, b2 = self.bias_axis_std_deg
+                line += f" (gyroscope bias left in the data: {b1:.2g} / {b2:.2g} deg)"
+            lines.append(line)
         else:
             lines.append("  Cramer-Rao std: not available (axes not identifiable)")
         verdict_words = {
@@ -239,6 +255,8 @@ class AxisEstimate:
             "acc_offset_m_s2": self.acc_offset_m_s2,
             "lowpass_hz": self.lowpass_hz,
             "gyr_model_error": self.gyr_model_error,
+            "gyr_bias_std_rad_s": self.gyr_bias_std_rad_s,
+            "bias_axis_std_deg": None if self.bias_axis_std_deg is None else list(self.bias_axis_std_deg),
             "n_samples": self.n_samples,
             "n_samples_used": self.n_samples_used,
             "solver_stats": stats,

@@ -36,6 +36,7 @@ from estimation import (
     read_trial,
     read_truth,
     truth_path,
+    write_trial,
 )
 from estimation.trial import GRAVITY_M_S2
 
@@ -266,6 +267,32 @@ def test_solve_estimation_flags_reach_the_options(capsys, trial_csv, tmp_path):
     np.testing.assert_allclose(content["j1"], api.j1, rtol=0, atol=1e-12)
     assert content["j1"][0] < 0.0  # the hint sets the global sign
     assert content["bias_source"] == "none"
+
+
+def test_solve_gyr_bias_std_reaches_the_noise_model(capsys, trial_csv, tmp_path):
+    """A trial cut to its moving part has no rest: the assumed bias std enters the reported std."""
+    trial = read_trial(trial_csv)
+    moving = tmp_path / "moving.csv"
+    cut = trial.n_samples // 3
+    signals = {name: getattr(trial, name)[cut:-cut] for name in ("acc1", "gyr1", "acc2", "gyr2")}
+    part = trial.replace(**signals, time_s=trial.time_s[cut:-cut])
+    write_trial(part, moving)
+    stds = {}
+    for value in ("0.01", "0"):
+        out_json = tmp_path / f"estimate_{value}.json"
+        code, out, _ = run(
+            capsys, "solve", str(moving), "--json", str(out_json), "--gyr-bias-std-rad-s", value
+        )
+        assert code == 0
+        content = json.loads(out_json.read_text(encoding="utf-8"))
+        assert content["bias_source"] == "none" and content["gyr_bias_std_rad_s"] == float(value)
+        assert "biases were not removed" in out
+        stds[value] = content
+    assert stds["0"]["bias_axis_std_deg"] is None
+    assert all(b > 0.0 for b in stds["0.01"]["bias_axis_std_deg"])
+    assert stds["0.01"]["j1_std_deg"] > stds["0"]["j1_std_deg"]
+    code, _, err = run(capsys, "solve", str(moving), "--gyr-bias-std-rad-s", "-1")
+    assert code != 0 and "expected a number >= 0" in err
 
 
 def write_foreign_csv(source: Path, target: Path) -> dict[str, str]:

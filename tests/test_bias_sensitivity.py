@@ -1,0 +1,115 @@
+"""The axes' response to a gyroscope bias left in the data, and its part in the reported uncertainty."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from design.motions import make_motion
+from design.simulator import SensorModel, simulate
+from estimation import EstimationOptions, HingeAxisProblem, NoiseModel
+from estimation.bias_sensitivity import bias_sensitivity
+from estimation.geometry import axis_angle_deg, tangent_basis
+from estimation.moments import Features
+
+
+def _no_rest_trial(seed: int, duration_s: float = 20.0):
+    motion = make_motion("random_3d", duration_s=duration_s, rest_s=0.0, seed=seed)
+    return simulate(motion, sensor=SensorModel(), seed=seed, noise_free=True)
+
+
+def _gyro_gradient(gyr1, gyr2, acc1, acc2, weight, j1, j2):
+    """Euclidean gradient of sum W r^2 in [j1, j2] at rates gyr1, gyr2 (N, 3), by central differences."""
+    features = Features.from_signals(gyr1, gyr2, acc1, acc2)
+
+    def cost(x):
+        r, _ = features.residuals(x[:3], x[3:])
+        return float(weight @ (r * r))
+
+    x0, h = np.concatenate([j1, j2]), 1e-6
+    return np.array([(cost(x0 + h * e) - cost(x0 - h * e)) / (2 * h) for e in np.eye(6)])
+
+
+def test_mixed_derivative_matches_finite_differences():
+    """M = T' d(grad)/db from the closed form equals central differences of the gradient in the bias."""
+    sim = _no_rest_trial(3)
+    t = sim.trial
+    rng = np.random.default_rng(0)
+    # Noisy rates, so the residual term r d^2r/dx db is exercised too, and axes off the truth.
+    gyr1 = t.gyr1[::10] + 0.01 * rng.standard_normal((t.n_samples // 10 + 1, 3))[: t.gyr1[::10].shape[0]]
+    gyr2 = t.gyr2[::10] + 0.01 * rng.standard_normal(gyr1.shape)
+    acc1, acc2 = t.acc1[::10], t.acc2[::10]
+    weight = rng.uniform(0.5, 2.0, gyr1.shape[0])
+    j1 = sim.truth.j1 + np.array([0.02, -0.01, 0.03])
+    j2 = sim.truth.j2 + np.array([-0.03, 0.02, 0.01])
+    j1, j2 = j1 / np.linalg.norm(j1), j2 / np.linalg.norm(j2)
+    basis = np.zeros((6, 4))
+    basis[:3, :2], basis[3:, 2:] = tangent_basis(j1), tangent_basis(j2)
+    closed = bias_sensitivity(Features.from_signals(gyr1, gyr2, acc1, acc2), weight, j1, j2, basis)
+    h = 1e-5
+    numeric = np.empty((6, 6))
+    for k in range(6):
+        shift = np.zeros(6)
+        shift[k] = h
+        plus = _gyro_gradient(gyr1 - shift[:3], gyr2 - shift[3:], acc1, acc2, weight, j1, j2)
+        minus = _gyro_gradient(gyr1 + shift[:3], gyr2 + shift[3:], acc1, acc2, weight, j1, j2)
+        numeric[:, k] = (plus - minus) / (2 * h)
+    np.testing.assert_allclose(closed, basis.T @ numeric, rtol=1e-4, atol=1e-6 * np.abs(closed).max())
+
+
+def test_reported_std_covers_random_biases_left_in_the_data():
+    """No rest phase, white noise and a random bias of std sigma per axis: errors match the reported std.
+
+    24 trials (20 s random motion); the bias dominates the error (its reported part is about 90 % of
+    the std). The RMS angle error pooled over both axes estimates the RMS reported std with a relative
+    standard error of about 1 / sqrt(2 * 2 * 24) ~ 0.1 (two tangent components per axis); the band is
+    3 of them.
+    """
+    sigma = 0.005
+    # The constraint estimate alone (a fusion with the cross-check would replace its std).
+    problem = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=sigma), fusion="never"))
+    errors, reported, bias_part = [], [], []
+    for k in range(24):
+        motion = make_motion("random_3d", duration_s=20.0, rest_s=0.0, seed=100 + k)
+        sim = simulate(motion, sensor=SensorModel(), seed=100 + k)
+        rng = np.random.default_rng(k)
+        b1, b2 = sigma * rng.standard_normal(3), sigma * rng.standard_normal(3)
+        estimate = problem.solve(sim.trial.replace(gyr1=sim.trial.gyr1 + b1, gyr2=sim.trial.gyr2 + b2))
+        assert estimate.bias_source == "none" and estimate.gyr_bias_std_rad_s == sigma
+        assert any("biases were not removed" in reason for reason in estimate.reasons)
+        errors.append([axis_angle_deg(estimate.j1, sim.truth.j1), axis_angle_deg(estimate.j2, sim.truth.j2)])
+        reported.append([estimate.j1_std_deg, estimate.j2_std_deg])
+        bias_part.append(estimate.bias_axis_std_deg)
+    errors, reported, bias_part = np.array(errors), np.array(reported), np.array(bias_part)
+    assert np.all(bias_part < reported)
+    assert np.sqrt(np.mean(bias_part**2)) > 0.8 * np.sqrt(np.mean(reported**2))
+    ratio = np.sqrt(np.mean(errors**2)) / np.sqrt(np.mean(reported**2))
+    assert 0.7 < ratio < 1.3, ratio
+    # Without the bias term the std would be several times too small.
+    crlb_only = np.sqrt(np.maximum(reported**2 - bias_part**2, 0.0))
+    assert np.sqrt(np.mean(errors**2)) > 2.0 * np.sqrt(np.mean(crlb_only**2))
+
+
+def test_rest_phase_leaves_a_small_bias_part():
+    """With rest phases the bias is removed; what its noise leaves is small next to the Cramer-Rao std."""
+    motion = make_motion("random_3d", duration_s=30.0, rest_s=5.0, seed=2)
+    sim = simulate(motion, sensor=SensorModel.typical_mems(), seed=2)
+    estimate = HingeAxisProblem().solve(sim.trial)
+    assert estimate.bias_source == "rest"
+    n_rest = estimate.rest_s * sim.trial.sampling_rate_hz
+    assert estimate.gyr_bias_std_rad_s == pytest.approx(0.005 / np.sqrt(n_rest))
+    stds = (estimate.j1_std_deg, estimate.j2_std_deg)
+    assert all(0.0 < b < 0.5 * s for b, s in zip(estimate.bias_axis_std_deg, stds, strict=True))
+    assert not any("biases were not removed" in reason for reason in estimate.reasons)
+
+
+def test_given_biases_count_as_exact_and_zero_prior_turns_the_term_off():
+    sim = _no_rest_trial(4, duration_s=15.0)
+    given = HingeAxisProblem(EstimationOptions(gyr1_bias_rad_s=(0, 0, 0), gyr2_bias_rad_s=(0, 0, 0)))
+    estimate = given.solve(sim.trial)
+    assert estimate.bias_source == "given"
+    assert estimate.gyr_bias_std_rad_s == 0.0 and estimate.bias_axis_std_deg is None
+    off = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=0.0))).solve(sim.trial)
+    assert off.bias_axis_std_deg is None
+    assert any("biases were not removed" in reason for reason in off.reasons)  # still said
+    assert off.to_dict()["gyr_bias_std_rad_s"] == 0.0
