@@ -39,13 +39,14 @@ from estimation.crosscheck_options import (
 )
 from estimation.crosscheck_result import CrossCheck, _message, _unavailable
 from estimation.exceptions import HingeAxisError
-from estimation.geometry import axis_angle_deg, tangent_basis
+from estimation.geometry import axis_angle_deg, normalize, tangent_basis
 from estimation.orientation_hinge import (
     MAX_FIT_SAMPLES,
     MAX_HEADING_KNOTS,
     OrientationHinge,
     _angle_of_misalignment,
     _fit,
+    _hinge_residual,
     _HingeFit,
     _thin_indices,
     fit_orientation_hinge,
@@ -99,6 +100,28 @@ def _check_std(name: str, value: Any) -> float | None:
 
 
 # --------------------------------------------------------------------------------------------------
+def _one_step_start(rot1, rot2, basis, fit: _HingeFit, penalty: float):
+    """Start of a leave-one-block-out fit: one Gauss-Newton step from the full fit on the kept samples.
+
+    The full fit's gradient vanishes, so the kept samples' gradient is minus the left-out block's: the
+    step is the linear (infinitesimal-jackknife) estimate of the block's influence, and the
+    Levenberg-Marquardt refit from it needs a few evaluations instead of eight. Kept only if it lowers
+    the cost. Returns ``(rot1, rot2, basis, j1, j2, delta)`` for :func:`_fit`.
+    """
+    unpack, model = _hinge_residual(rot1, rot2, basis, fit.j1, fit.j2, penalty)
+    x0 = np.concatenate([np.zeros(4), fit.delta])
+    r0, jtj, jtr = model(x0, True)
+    try:
+        x = x0 + np.linalg.solve(jtj, -jtr)
+    except np.linalg.LinAlgError:
+        return rot1, rot2, basis, fit.j1, fit.j2, fit.delta
+    r, _, _ = model(x, False)
+    if not float(r @ r) < float(r0 @ r0):
+        return rot1, rot2, basis, fit.j1, fit.j2, fit.delta
+    v1, v2, delta = unpack(x)
+    return rot1, rot2, basis, normalize(v1), normalize(v2), delta
+
+
 def _jackknife(
     rot1, rot2, basis, fit: _HingeFit, penalty: float, n_blocks: int
 ) -> tuple[float, float, np.ndarray, np.ndarray, np.ndarray]:
@@ -115,7 +138,7 @@ def _jackknife(
     for k in range(n_blocks):
         keep = np.ones(n, dtype=bool)
         keep[edges[k] : edges[k + 1]] = False
-        sub = _fit(rot1[keep], rot2[keep], basis[keep], fit.j1, fit.j2, fit.delta, penalty, max_nfev=200)
+        sub = _fit(*_one_step_start(rot1[keep], rot2[keep], basis[keep], fit, penalty), penalty, max_nfev=200)
         sub1[k], sub2[k] = sub.j1, sub.j2
         devs[k, :2] = t1.T @ sub.j1
         devs[k, 2:] = t2.T @ sub.j2

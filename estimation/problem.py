@@ -582,7 +582,6 @@ class HingeAxisProblem:
             fisher_inverse = (info.eigenvectors / effective) @ info.eigenvectors.T
             sensitivity = bias_sensitivity(data.features, weights.gyro, j1, j2, info.basis)
             bias_axis = bias_axis_std_deg(sensitivity, fisher_inverse, bias_std)
-            stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
         if data.bias_source == "none" and opts.remove_gyro_bias:
             reasons = (*reasons, _no_rest_reason(data, opts, bias_axis))
         p1, p2 = data.features.rate_components(j1, j2)
@@ -608,12 +607,20 @@ class HingeAxisProblem:
             std1, std2 = (None, None) if stds is None else stds
             biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
             crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
+        # The cross-check and the fusion compare statistical spreads (Cramer-Rao and jackknife); the
+        # bias part is systematic, shared by every block, and enters the reported std afterwards.
+        share = (0.0, 0.0)
         if fuse:
             fusion = self._fuse(trial, data, j1, j2, offset, stds, crosscheck)
             if fusion.applied:
                 j1, j2, stds = fusion.j1, fusion.j2, (fusion.j1_std_deg, fusion.j2_std_deg)
+                share = fusion.crosscheck_share
                 if max(fusion.heterogeneity_deg) > 0.0:
                     reasons = (*reasons, fusion.message)
+        if bias_axis is not None:
+            # The cross-check's share of a fused estimate does not move with the constraint's bias.
+            bias_axis = bias_axis * (1.0 - np.asarray(share))
+            stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
         if opts.crosscheck:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             fused = fusion is not None and fusion.applied

@@ -98,7 +98,8 @@ class AxisEstimate:
         phase was found, 0 for given biases.
     bias_axis_std_deg : (float, float) or None
         The part of ``j1_std_deg``, ``j2_std_deg`` that this bias uncertainty causes, degrees
-        (:mod:`estimation.bias_sensitivity`); None when not identifiable or no bias is uncertain.
+        (:mod:`estimation.bias_sensitivity`; after a fusion, times the constraint estimate's share
+        ``1 - fusion.crosscheck_share``); None when not identifiable or no bias is uncertain.
     n_samples : int
         Samples in the trial.
     n_samples_used : int

@@ -113,3 +113,17 @@ def test_given_biases_count_as_exact_and_zero_prior_turns_the_term_off():
     assert off.bias_axis_std_deg is None
     assert any("biases were not removed" in reason for reason in off.reasons)  # still said
     assert off.to_dict()["gyr_bias_std_rad_s"] == 0.0
+
+
+def test_fused_estimate_keeps_the_constraint_share_of_the_bias_part():
+    """Foam mounts, no rest: the estimate is combined with the cross-check, whose VQF orientations
+    estimate their own biases; only the constraint estimate's share of the bias part remains."""
+    motion = make_motion("random_3d", duration_s=30.0, rest_s=0.0, seed=2)
+    sim = simulate(motion, sensor=SensorModel(), seed=2, mount="foam")
+    fused = HingeAxisProblem().solve(sim.trial)
+    alone = HingeAxisProblem(EstimationOptions(fusion="never")).solve(sim.trial)
+    assert fused.fusion is not None and fused.fusion.applied
+    share = np.asarray(fused.fusion.crosscheck_share)
+    np.testing.assert_allclose(fused.bias_axis_std_deg, np.asarray(alone.bias_axis_std_deg) * (1.0 - share))
+    combined = np.hypot([fused.fusion.j1_std_deg, fused.fusion.j2_std_deg], fused.bias_axis_std_deg)
+    np.testing.assert_allclose([fused.j1_std_deg, fused.j2_std_deg], combined)
