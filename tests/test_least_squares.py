@@ -37,30 +37,27 @@ def test_linear_least_squares_reaches_the_closed_form():
     assert nfev < 20
 
 
-def test_rosenbrock_converges_to_its_minimum():
+def _rosenbrock(p):
     """r = (10 (y - x^2), 1 - x): the curved valley with its only zero at (1, 1)."""
+    return np.array([10.0 * (p[1] - p[0] ** 2), 1.0 - p[0]])
 
-    def fun(p):
-        return np.array([10.0 * (p[1] - p[0] ** 2), 1.0 - p[0]])
 
-    def jac(p):
-        return np.array([[-20.0 * p[0], 10.0], [-1.0, 0.0]])
+def _rosenbrock_jacobian(p):
+    return np.array([[-20.0 * p[0], 10.0], [-1.0, 0.0]])
 
-    x, nfev = levenberg_marquardt(_dense_model(fun, jac), np.array([-1.2, 1.0]), max_nfev=200)
+
+def test_rosenbrock_converges_to_its_minimum():
+    model = _dense_model(_rosenbrock, _rosenbrock_jacobian)
+    x, nfev = levenberg_marquardt(model, np.array([-1.2, 1.0]), max_nfev=200)
     np.testing.assert_allclose(x, [1.0, 1.0], atol=1e-8)
     assert nfev < 200
 
 
 def test_budget_is_respected():
-    def fun(p):
-        return np.array([10.0 * (p[1] - p[0] ** 2), 1.0 - p[0]])
-
-    def jac(p):
-        return np.array([[-20.0 * p[0], 10.0], [-1.0, 0.0]])
-
-    x, nfev = levenberg_marquardt(_dense_model(fun, jac), np.array([-1.2, 1.0]), max_nfev=3)
+    start = np.array([-1.2, 1.0])
+    x, nfev = levenberg_marquardt(_dense_model(_rosenbrock, _rosenbrock_jacobian), start, max_nfev=3)
     assert nfev == 3
-    assert np.sum(fun(x) ** 2) < np.sum(fun(np.array([-1.2, 1.0])) ** 2)  # every taken step descends
+    assert np.sum(_rosenbrock(x) ** 2) < np.sum(_rosenbrock(start) ** 2)  # every taken step descends
 
 
 def _orientation_problem(seed: int = 2, drift_deg: float = 30.0):
