@@ -55,14 +55,15 @@ def bias_sensitivity(
 
 
 def bias_axis_std_deg(
-    sensitivity: np.ndarray, fisher_inverse: np.ndarray, bias_std_rad_s: float
+    sensitivity: np.ndarray, fisher_inverse: np.ndarray, bias_std_rad_s: float | np.ndarray
 ) -> np.ndarray:
     """Standard deviation of each axis' angle error caused by the bias uncertainty, degrees, shape (2,).
 
     ``d theta = -(2 F)^-1 M db`` with ``F`` the Fisher information (``fisher_inverse`` = ``F^-1``,
     4 x 4, rad^2), ``M`` from :func:`bias_sensitivity` and independent bias errors of std
-    ``bias_std_rad_s`` on each of the six gyroscope axes.
+    ``bias_std_rad_s`` (one value for all, or one per gyroscope axis ``[gyr1, gyr2]``, shape (6,)).
     """
     response = 0.5 * fisher_inverse @ sensitivity  # d theta / d b, rad per rad/s
-    cov = bias_std_rad_s**2 * response @ response.T
+    variance = np.broadcast_to(np.asarray(bias_std_rad_s, dtype=np.float64) ** 2, (6,))
+    cov = (response * variance) @ response.T
     return np.degrees(np.sqrt([max(np.trace(cov[:2, :2]), 0.0), max(np.trace(cov[2:, 2:]), 0.0)]))

@@ -16,7 +16,7 @@ from estimation.exceptions import HingeAxisError
 from estimation.moments import Features
 from estimation.noise import NoiseModel, acc_residual_variance, estimate_relative_error
 from estimation.options import EstimationOptions
-from estimation.preprocessing import angular_acceleration, despike, estimate_gyro_bias
+from estimation.preprocessing import RestBias, angular_acceleration, despike, rest_gyro_bias
 from estimation.spectral import band_limit
 from estimation.trial import Trial
 
@@ -34,7 +34,9 @@ class PreparedTrial:
     """One trial prepared for the solver: features, accelerometer variances and the removed biases.
 
     Built by :func:`prepare_trial`; ``noise`` is the noise model of the kept (filtered) samples and
-    ``decimation`` how many raw samples each kept sample stands for.
+    ``decimation`` how many raw samples each kept sample stands for. ``bias_std_rad_s`` and
+    ``bias_change_rad_s`` come from :class:`GyroBias` (the uncertainty of the bias left in the data, and
+    the change of a bias interpolated between rest phases), per gyroscope axis ``[gyr1, gyr2]``.
     """
 
     features: Features
@@ -52,6 +54,8 @@ class PreparedTrial:
     dgyr2: np.ndarray | None = None
     step: int = 1
     derivative_noise_gain_s2: float = 0.0
+    bias_std_rad_s: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
+    bias_change_rad_s: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
 
     @property
     def weight_scale(self) -> float:
@@ -83,21 +87,54 @@ class PreparedTrial:
         )
 
 
-def gyro_biases(
-    trial: Trial, opts: EstimationOptions
-) -> tuple[np.ndarray | None, np.ndarray | None, str, float]:
-    """Gyroscope biases to remove (given, from rest phases, or none), their source and the rest time, s."""
+@dataclasses.dataclass(frozen=True)
+class GyroBias:
+    """The gyroscope biases a trial's preparation removes, and how well they are known.
+
+    Attributes
+    ----------
+    bias1, bias2 : ndarray, shape (3,), or None
+        Removed biases (the pooled rest-phase mean when the bias drifted), rad/s; None: none removed.
+    source : str
+        ``"rest"``, ``"given"`` or ``"none"``.
+    rest_s : float
+        Rest time found, s.
+    std_rad_s : ndarray, shape (6,)
+        Standard deviation of the bias left in the data per gyroscope axis ``[gyr1, gyr2]``, rad/s:
+        the noise of the rest means (``s / sqrt(n_rest)``; ``s / sqrt(n_smallest phase)`` when
+        interpolated), ``NoiseModel.gyr_bias_rad_s`` when removal is on but no rest phase was found,
+        0 for given biases or removal off.
+    rest_bias : RestBias or None
+        The rest phases behind a ``"rest"`` bias.
+    """
+
+    bias1: np.ndarray | None
+    bias2: np.ndarray | None
+    source: str
+    rest_s: float
+    std_rad_s: np.ndarray
+    rest_bias: RestBias | None = None
+
+    @property
+    def change_rad_s(self) -> np.ndarray:
+        """Change of the removed bias from the first to the last rest phase (6,), rad/s (0: constant)."""
+        return np.zeros(6) if self.rest_bias is None else self.rest_bias.change_rad_s
+
+
+def gyro_biases(trial: Trial, opts: EstimationOptions) -> GyroBias:
+    """Gyroscope biases to remove: given, from rest phases (interpolated when they drift), or none."""
     if opts.gyr1_bias_rad_s is not None or opts.gyr2_bias_rad_s is not None:
         b1 = np.asarray(opts.gyr1_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
         b2 = np.asarray(opts.gyr2_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
-        return b1, b2, "given", 0.0
+        return GyroBias(b1, b2, "given", 0.0, np.zeros(6))
     if not opts.remove_gyro_bias:
-        return None, None, "none", 0.0
-    b1, b2, rest = estimate_gyro_bias(trial, opts.rest_detection)
-    rest_s = float(rest.sum() / trial.sampling_rate_hz)
-    if b1 is None:
-        return None, None, "none", rest_s
-    return b1, b2, "rest", rest_s
+        return GyroBias(None, None, "none", 0.0, np.zeros(6))
+    found = rest_gyro_bias(trial, opts.rest_detection)
+    if found.bias1 is None:
+        return GyroBias(None, None, "none", found.rest_s, np.full(6, opts.noise.gyr_bias_rad_s))
+    samples = float(found.phase_samples.min() if found.drifting else found.phase_samples.sum())
+    std = np.full(6, opts.noise.gyr_noise_rad_s / np.sqrt(samples))
+    return GyroBias(found.bias1, found.bias2, "rest", found.rest_s, std, found)
 
 
 def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
@@ -108,7 +145,8 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
     HingeAxisError
         If a given cutoff does not lie below the trial's Nyquist frequency.
     """
-    bias1, bias2, bias_source, rest_s = gyro_biases(trial, opts)
+    gyro_bias = gyro_biases(trial, opts)
+    bias1, bias2 = gyro_bias.bias1, gyro_bias.bias2
     rate = trial.sampling_rate_hz
     cutoff = opts.lowpass_hz
     if cutoff is not None and not isinstance(cutoff, str) and cutoff >= 0.5 * rate:
@@ -146,8 +184,15 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
         cutoff = None
         stacked = np.array(stacked)
     # Despiking, the low-pass and differentiation commute with removing a constant bias, so it is
-    # removed from the (fewer) samples that are kept.
-    if bias1 is not None:
+    # removed from the (fewer) samples that are kept; a bias drifting linearly between rest phases
+    # passes the zero-phase low-pass unchanged too, and its slope leaves the spectral derivative.
+    drifting = gyro_bias.rest_bias is not None and gyro_bias.rest_bias.drifting
+    if drifting:
+        kept_time = np.asarray(trial.time_s)[::step][: stacked.shape[0]]
+        stacked[:, :6] -= gyro_bias.rest_bias.bias_at(kept_time)
+        if band is not None:
+            dgyr = dgyr - gyro_bias.rest_bias.bias_rate_at(kept_time)
+    elif bias1 is not None:
         stacked[:, :6] -= np.concatenate([bias1, bias2])
     gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
     if band is None:
@@ -166,8 +211,8 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
         acc_variance,
         bias1,
         bias2,
-        bias_source,
-        rest_s,
+        gyro_bias.source,
+        gyro_bias.rest_s,
         noise,
         cutoff,
         fraction,
@@ -176,6 +221,8 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
         dgyr1=dgyr1,
         dgyr2=dgyr2,
         derivative_noise_gain_s2=derivative_gain,
+        bias_std_rad_s=gyro_bias.std_rad_s,
+        bias_change_rad_s=gyro_bias.change_rad_s,
     )
 
 

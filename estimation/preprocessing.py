@@ -7,6 +7,7 @@ import logging
 
 import numpy as np
 from scipy.ndimage import binary_erosion
+from scipy.stats import chi2
 
 from estimation.exceptions import OptionsError
 from estimation.trial import GRAVITY_M_S2, Trial
@@ -65,8 +66,8 @@ def _rest_blocks(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Rest windows of stacked signals ``[gyr1, gyr2, acc1, acc2]`` (N, 12).
 
-    Returns the eroded rest mask per window (n_windows,), the per-window means (n_windows, 12) and the
-    window length in samples.
+    Returns the eroded rest mask per window (n_windows,), the per-window means (n_windows, 12), the
+    window length in samples and the per-window variances (n_windows, 12).
     """
     size = max(3, int(round(options.window_s * sampling_rate_hz)))
     n_blocks = stacked.shape[0] // size
@@ -90,7 +91,7 @@ def _rest_blocks(
             rest_blocks[1:] &= ~turned
             rest_blocks[:-1] &= ~turned
     eroded = binary_erosion(rest_blocks, structure=np.ones(3, dtype=bool), border_value=1)
-    return eroded, mean, size
+    return eroded, mean, size, variance
 
 
 def _sample_mask(windows: np.ndarray, size: int, n_samples: int) -> np.ndarray:
@@ -119,7 +120,7 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     ndarray of bool, shape (N,)
     """
     options = options or RestDetectionOptions()
-    eroded, _, size = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
+    eroded, _, size, _ = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
     rest = _sample_mask(eroded, size, trial.n_samples)
     return rest
 
@@ -142,19 +143,124 @@ def estimate_gyro_bias(
     rest : ndarray of bool, shape (N,)
         The rest mask used.
     """
+    bias = rest_gyro_bias(trial, options)
+    return bias.bias1, bias.bias2, bias.rest
+
+
+#: A change of the bias between rest phases counts only at this false-alarm probability (over 6 axes).
+DRIFT_FALSE_ALARM = 1e-3
+
+
+@dataclasses.dataclass(frozen=True)
+class RestBias:
+    """Gyroscope biases from the rest phases, and whether they changed between phases.
+
+    Attributes
+    ----------
+    bias1, bias2 : ndarray, shape (3,), or None
+        Mean reading of each gyroscope over all rest samples, rad/s (None: too little rest).
+    rest : ndarray of bool, shape (N,)
+        The rest mask.
+    rest_s : float
+        Rest time, s.
+    phase_time_s : ndarray, shape (P,)
+        Mid-time of each rest phase (a run of eroded rest windows), s.
+    phase_mean : ndarray, shape (P, 6)
+        Mean reading of each phase, ``[gyr1, gyr2]``, rad/s.
+    phase_samples : ndarray, shape (P,)
+        Samples in each phase.
+    noise_var : ndarray, shape (6,)
+        Variance of one rest sample per gyroscope axis (the windows' own variances), rad^2/s^2.
+    drifting : bool
+        The phase means differ beyond their noise: on some axis ``Q = sum_p n_p (m_p - m)^2 / s^2``
+        exceeds the chi-square quantile with ``P - 1`` degrees of freedom at
+        ``DRIFT_FALSE_ALARM / 6``.
+    """
+
+    bias1: np.ndarray | None
+    bias2: np.ndarray | None
+    rest: np.ndarray
+    rest_s: float
+    phase_time_s: np.ndarray
+    phase_mean: np.ndarray
+    phase_samples: np.ndarray
+    noise_var: np.ndarray
+    drifting: bool
+
+    def bias_at(self, time_s: np.ndarray) -> np.ndarray:
+        """The bias to remove at the given times, (K, 6) rad/s.
+
+        Piecewise linear through the phase means when ``drifting`` (constant before the first and after
+        the last phase), else the pooled mean.
+        """
+        time_s = np.asarray(time_s, dtype=np.float64)
+        if not self.drifting:
+            return np.broadcast_to(np.concatenate([self.bias1, self.bias2]), (time_s.size, 6))
+        return np.column_stack([np.interp(time_s, self.phase_time_s, m) for m in self.phase_mean.T])
+
+    def bias_rate_at(self, time_s: np.ndarray) -> np.ndarray:
+        """Time derivative of :meth:`bias_at`, (K, 6) rad/s^2 (zeros unless ``drifting``)."""
+        time_s = np.asarray(time_s, dtype=np.float64)
+        out = np.zeros((time_s.size, 6))
+        if self.drifting:
+            slopes = np.diff(self.phase_mean, axis=0) / np.diff(self.phase_time_s)[:, None]
+            segment = np.searchsorted(self.phase_time_s, time_s, side="right") - 1
+            inside = (segment >= 0) & (segment < slopes.shape[0])
+            out[inside] = slopes[segment[inside]]
+        return out
+
+    @property
+    def change_rad_s(self) -> np.ndarray:
+        """Last phase mean minus the first, ``[gyr1, gyr2]`` (6,), rad/s (zeros unless ``drifting``)."""
+        if not self.drifting:
+            return np.zeros(6)
+        return self.phase_mean[-1] - self.phase_mean[0]
+
+
+def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) -> RestBias:
+    """Gyroscope biases from the rest phases, with a test for a change between separate phases.
+
+    Each rest phase (a run of eroded rest windows) gives its own mean reading ``m_p`` from ``n_p``
+    samples; the pooled bias is ``m = sum n_p m_p / sum n_p``. Under a constant bias
+    ``Q = sum_p n_p (m_p - m)^2 / s^2`` is chi-square with ``P - 1`` degrees of freedom (``s^2`` the
+    mean within-window variance); a ``Q`` beyond its quantile at ``DRIFT_FALSE_ALARM / 6`` on any axis
+    marks the bias as drifting, and :meth:`RestBias.bias_at` then interpolates it linearly between the
+    phases.
+    """
     options = options or RestDetectionOptions()
-    eroded, mean, size = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
+    eroded, mean, size, variance = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
     rest = _sample_mask(eroded, size, trial.n_samples)
-    rest_s = eroded.sum() * size / trial.sampling_rate_hz
+    rest_s = float(eroded.sum() * size / trial.sampling_rate_hz)
+    empty = np.zeros(0)
     if rest_s < options.min_rest_s:
         logger.info(
             "%.2f s of rest found (< %.2f s): gyroscope bias not estimated", rest_s, options.min_rest_s
         )
-        return None, None, rest
+        return RestBias(None, None, rest, rest_s, empty, np.zeros((0, 6)), empty, np.zeros(6), False)
     # Every rest window has the same length: the mean over rest samples is the mean of window means.
     bias = mean[eroded, :6].mean(axis=0)
-    logger.info("gyroscope bias from %.2f s of rest: %s, %s rad/s", rest_s, bias[:3], bias[3:])
-    return bias[:3], bias[3:], rest
+    onsets = np.diff(np.concatenate([[0], eroded.astype(np.int8)])) == 1
+    phase = np.cumsum(onsets)[eroded] - 1
+    n_phases = int(onsets.sum())
+    windows = np.bincount(phase, minlength=n_phases).astype(float)
+    phase_mean = np.stack([np.bincount(phase, mean[eroded, k], n_phases) for k in range(6)], axis=1)
+    phase_mean /= windows[:, None]
+    centre = (np.flatnonzero(eroded) + 0.5) * size  # window centres in samples
+    phase_time = np.interp(
+        np.bincount(phase, centre, n_phases) / windows, np.arange(trial.n_samples), trial.time_s
+    )
+    noise_var = np.maximum(variance[eroded, :6].mean(axis=0), np.finfo(float).tiny)
+    drifting = False
+    if n_phases > 1:
+        q = (windows * size) @ (phase_mean - bias) ** 2 / noise_var
+        drifting = bool(np.any(q > chi2.isf(DRIFT_FALSE_ALARM / 6.0, n_phases - 1)))
+    logger.info(
+        "gyroscope bias from %.2f s of rest in %d phase(s)%s: %s, %s rad/s",
+        rest_s, n_phases, " (drifting: interpolated between phases)" if drifting else "", bias[:3], bias[3:],
+    )  # fmt: skip
+    return RestBias(
+        bias[:3], bias[3:], rest, rest_s, phase_time, phase_mean, windows * size, noise_var, drifting
+    )
 
 
 def angular_acceleration(gyr: np.ndarray, sampling_rate_hz: float) -> np.ndarray:

@@ -109,18 +109,18 @@ def _hinge_model_violated(data: PreparedTrial, opts: EstimationOptions, reduced_
     return reduced_chi_square > 1.0 + excess
 
 
-def _residual_bias_std(data: PreparedTrial, opts: EstimationOptions) -> float:
-    """Standard deviation per axis of the gyroscope bias left in the prepared data, rad/s.
-
-    The rest-phase mean carries the white noise of its samples (``s / sqrt(n_rest)``); with no rest
-    phase found the bias stays whole (``NoiseModel.gyr_bias_rad_s``); given biases count as exact.
-    """
-    if data.bias_source == "rest":
-        n_rest = max(data.rest_s * data.sampling_rate_hz * data.decimation, 1.0)
-        return opts.noise.gyr_noise_rad_s / float(np.sqrt(n_rest))
-    if data.bias_source == "none" and opts.remove_gyro_bias:
-        return opts.noise.gyr_bias_rad_s
-    return 0.0
+def _drift_reason(data: PreparedTrial) -> str | None:
+    """The reason that says the rest phases' biases disagreed and were interpolated, if they were."""
+    change = data.bias_change_rad_s
+    if data.bias_source != "rest" or not np.any(change != 0.0):
+        return None
+    text = (
+        f"the gyroscope biases changed between the rest phases (by up to {np.max(np.abs(change[:3])):.2g} "
+        f"rad/s for IMU 1 and {np.max(np.abs(change[3:])):.2g} rad/s for IMU 2, beyond their noise): they "
+        "were interpolated linearly in time between the phases"
+    )
+    logger.info("%s", text)
+    return text + "; let the sensors warm up before recording if the change is large"
 
 
 def _no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.ndarray | None) -> str:
@@ -575,8 +575,8 @@ class HingeAxisProblem:
             rank_rtol=opts.rank_rtol,
         )
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
-        bias_std, bias_axis = _residual_bias_std(data, opts), None
-        if stds is not None and bias_std > 0.0 and opts.use_gyroscope:
+        bias_std, bias_axis = data.bias_std_rad_s, None
+        if stds is not None and np.any(bias_std > 0.0) and opts.use_gyroscope:
             # What is left of the gyroscope biases moves the axes too (estimation.bias_sensitivity).
             effective = np.asarray(evidence.effective_eigenvalues)
             fisher_inverse = (info.eigenvectors / effective) @ info.eigenvectors.T
@@ -584,6 +584,9 @@ class HingeAxisProblem:
             bias_axis = bias_axis_std_deg(sensitivity, fisher_inverse, bias_std)
         if data.bias_source == "none" and opts.remove_gyro_bias:
             reasons = (*reasons, _no_rest_reason(data, opts, bias_axis))
+        drift_reason = _drift_reason(data)
+        if drift_reason is not None:
+            reasons = (*reasons, drift_reason)
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
         _, r_acc = data.features.residuals(j1, j2)
@@ -659,7 +662,8 @@ class HingeAxisProblem:
             acc_offset_m_s2=sign * best.offset_m_s2,
             lowpass_hz=data.lowpass_hz,
             gyr_model_error=data.noise.gyr_relative_error,
-            gyr_bias_std_rad_s=bias_std,
+            gyr_bias_std_rad_s=float(np.sqrt(np.mean(bias_std**2))),
+            gyr_bias_change_rad_s=data.bias_change_rad_s.copy() if np.any(data.bias_change_rad_s) else None,
             bias_axis_std_deg=None if bias_axis is None else (float(bias_axis[0]), float(bias_axis[1])),
             n_samples=trial.n_samples,
             n_samples_used=n,

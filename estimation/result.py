@@ -96,6 +96,10 @@ class AxisEstimate:
         Standard deviation per axis of the gyroscope bias left in the data, rad/s: the noise of the
         rest-phase mean (``gyr_noise_rad_s / sqrt(n_rest)``), ``NoiseModel.gyr_bias_rad_s`` when no rest
         phase was found, 0 for given biases.
+    gyr_bias_change_rad_s : ndarray, shape (6,), or None
+        When the rest phases showed the biases changing (``[gyr1, gyr2]``, last phase minus first,
+        rad/s): the removed bias was interpolated linearly in time between the phases, and
+        ``gyr1_bias_rad_s``, ``gyr2_bias_rad_s`` are its rest-time means. None for a constant bias.
     bias_axis_std_deg : (float, float) or None
         The part of ``j1_std_deg``, ``j2_std_deg`` that this bias uncertainty causes, degrees
         (:mod:`estimation.bias_sensitivity`; after a fusion, times the constraint estimate's share
@@ -154,6 +158,7 @@ class AxisEstimate:
     gyr_model_error: float
     gyr_bias_std_rad_s: float
     bias_axis_std_deg: tuple[float, float] | None
+    gyr_bias_change_rad_s: np.ndarray | None
     n_samples: int
     n_samples_used: int
     solver_stats: dict = dataclasses.field(repr=False)
@@ -206,6 +211,12 @@ class AxisEstimate:
                 f"{np.array2string(self.gyr1_bias_rad_s, precision=4)}, "
                 f"{np.array2string(self.gyr2_bias_rad_s, precision=4)} rad/s"
             )
+            if self.gyr_bias_change_rad_s is not None:
+                change = self.gyr_bias_change_rad_s
+                first, second = (np.array2string(c, precision=4) for c in (change[:3], change[3:]))
+                lines.append(
+                    f"    drifting, interpolated between the rest phases; change {first}, {second} rad/s"
+                )
         else:
             lines.append("  Gyroscope bias: none removed")
         if self.crosscheck is not None:
@@ -258,6 +269,7 @@ class AxisEstimate:
             "gyr_model_error": self.gyr_model_error,
             "gyr_bias_std_rad_s": self.gyr_bias_std_rad_s,
             "bias_axis_std_deg": None if self.bias_axis_std_deg is None else list(self.bias_axis_std_deg),
+            "gyr_bias_change_rad_s": _vec(self.gyr_bias_change_rad_s),
             "n_samples": self.n_samples,
             "n_samples_used": self.n_samples_used,
             "solver_stats": stats,

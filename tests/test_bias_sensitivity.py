@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from design.motions import make_motion
-from design.simulator import SensorModel, simulate
+from design.simulator import SensorModel, simulate, simulate_named
 from estimation import EstimationOptions, HingeAxisProblem, NoiseModel
 from estimation.bias_sensitivity import bias_sensitivity
 from estimation.geometry import axis_angle_deg, tangent_basis
@@ -127,3 +127,28 @@ def test_fused_estimate_keeps_the_constraint_share_of_the_bias_part():
     np.testing.assert_allclose(fused.bias_axis_std_deg, np.asarray(alone.bias_axis_std_deg) * (1.0 - share))
     combined = np.hypot([fused.fusion.j1_std_deg, fused.fusion.j2_std_deg], fused.bias_axis_std_deg)
     np.testing.assert_allclose([fused.j1_std_deg, fused.j2_std_deg], combined)
+
+
+def test_a_drifting_bias_is_interpolated_and_leaves_the_axes_where_a_constant_one_does():
+    """Biases ramping by about 0.01 rad/s over the trial: without interpolation random_3d errs 0.3 deg
+    (6x its error with constant biases); interpolated between the rest phases the axes stay within a
+    fraction of their std of the constant-bias estimate."""
+    sim = simulate_named("random_3d", seed=3, sensor=SensorModel.typical_mems())
+    t = sim.trial
+    ramp = ((t.time_s - t.time_s[0]) / (t.time_s[-1] - t.time_s[0]))[:, None]
+    change1, change2 = np.array([0.008, -0.01, 0.006]), np.array([-0.009, 0.004, 0.01])
+    drifting = t.replace(gyr1=t.gyr1 + ramp * change1, gyr2=t.gyr2 + ramp * change2)
+    problem = HingeAxisProblem()
+    constant, drifted = problem.solve(t), problem.solve(drifting)
+    assert constant.gyr_bias_change_rad_s is None
+    assert drifted.gyr_bias_change_rad_s is not None
+    assert any("changed between the rest phases" in reason for reason in drifted.reasons)
+    assert "drifting, interpolated" in drifted.summary()
+    for a, b, std in (
+        (constant.j1, drifted.j1, drifted.j1_std_deg),
+        (constant.j2, drifted.j2, drifted.j2_std_deg),
+    ):
+        assert axis_angle_deg(a, b) < 0.25 * std
+    assert max(axis_angle_deg(drifted.j1, sim.truth.j1), axis_angle_deg(drifted.j2, sim.truth.j2)) < 3 * max(
+        drifted.j1_std_deg, drifted.j2_std_deg
+    )

@@ -17,6 +17,7 @@ from estimation.preprocessing import (
     despike_once,
     detect_rest,
     estimate_gyro_bias,
+    rest_gyro_bias,
 )
 from estimation.spectral import (
     AUTO_CUTOFF_BAND_HZ,
@@ -201,6 +202,47 @@ def test_bias_is_the_mean_rate_over_the_rest_samples():
     np.testing.assert_allclose(bias2, trial.gyr2[rest].mean(axis=0), atol=1e-15)
     # ... and close to the simulated bias (0.005 rad/s noise averaged over the rest samples)
     np.testing.assert_allclose(bias1, sim.truth.gyr1_bias_rad_s, atol=1e-3)
+
+
+def _drifting(sim, change1, change2):
+    """The trial with gyroscope biases ramping linearly by change1, change2 (rad/s) over its length."""
+    t = sim.trial
+    ramp = ((t.time_s - t.time_s[0]) / (t.time_s[-1] - t.time_s[0]))[:, None]
+    return t.replace(gyr1=t.gyr1 + ramp * change1, gyr2=t.gyr2 + ramp * change2)
+
+
+def test_constant_biases_are_not_called_drifting():
+    """The chi-square test at a 1e-3 false-alarm rate: none of 12 constant-bias trials is flagged."""
+    for seed in range(12):
+        sim = simulate_named("random_3d", seed=seed, sensor=SensorModel.typical_mems())
+        found = rest_gyro_bias(sim.trial)
+        assert found.phase_time_s.size == 2  # rest before and after the motion
+        assert not found.drifting
+        np.testing.assert_array_equal(found.change_rad_s, 0.0)
+        np.testing.assert_array_equal(
+            found.bias_at(sim.trial.time_s[:5]), np.tile(np.r_[found.bias1, found.bias2], (5, 1))
+        )
+
+
+def test_a_linear_drift_is_found_and_interpolated_between_the_rest_phases():
+    sim = simulate_named("sequential_tilted", seed=1, sensor=SensorModel.typical_mems())
+    change1, change2 = np.array([0.004, -0.002, 0.001]), np.array([0.0, 0.003, -0.005])
+    trial = _drifting(sim, change1, change2)
+    found = rest_gyro_bias(trial)
+    assert found.drifting
+    t = trial.time_s
+    u = (found.phase_time_s - t[0]) / (t[-1] - t[0])  # ramp coordinate of the phase mid-times
+    true_change = (u[-1] - u[0]) * np.concatenate([change1, change2])
+    # Phase means of about 900 samples of 0.005 rad/s noise: std 1.7e-4 rad/s; 4.5 of them.
+    np.testing.assert_allclose(found.change_rad_s, true_change, atol=8e-4)
+    middle = np.array([0.5 * (t[0] + t[-1])])
+    truth_middle = np.concatenate(
+        [sim.truth.gyr1_bias_rad_s + 0.5 * change1, sim.truth.gyr2_bias_rad_s + 0.5 * change2]
+    )
+    np.testing.assert_allclose(found.bias_at(middle)[0], truth_middle, atol=8e-4)
+    rate = np.concatenate([change1, change2]) / (t[-1] - t[0])
+    np.testing.assert_allclose(found.bias_rate_at(middle)[0], rate, atol=8e-4 / (t[-1] - t[0]) * 2)
+    np.testing.assert_array_equal(found.bias_rate_at(np.array([t[0]]))[0], 0.0)  # before the first phase
 
 
 def test_automatic_cutoff_from_the_first_bins_and_the_total_equals_the_full_spectrum():
