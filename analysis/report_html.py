@@ -249,6 +249,9 @@ def _overview(c: _Cells, figures: Mapping[str, bytes]) -> str:
         ("gyroscope bias source", "estimate/bias_source", "rest, given, or none", _TEXT),
         ("gyroscope bias, IMU 1", "estimate/gyr1_bias_rad_s", "rad/s, removed"),
         ("gyroscope bias, IMU 2", "estimate/gyr2_bias_rad_s", "rad/s, removed"),
+        ("gyroscope bias drift", "estimate/gyr_bias_change_rad_s",
+         "rad/s, IMU 1 then IMU 2, first to last rest phase (interpolated between them)"),
+        ("axis std from the bias left", "estimate/bias_axis_std_deg", "deg, j1 and j2 (part of the std)"),
         ("peak rate, IMU 1", "trial/peak_rate1_rad_s", "rad/s (bias removed)"),
         ("peak rate, IMU 2", "trial/peak_rate2_rad_s", "rad/s (bias removed)"),
         *((f"metadata: {_esc(name)}", f"trial/metadata/{name}", "", _TEXT)

@@ -476,3 +476,20 @@ def test_joint_position_and_fusion_tables_show_the_estimates_values():
     assert cells["estimate/joint_position/information/message"] == position.information.message
     assert cells["estimate/fusion/message"] == estimate.fusion.message
     assert cells["estimate/fusion/applied"] == ("ok" if estimate.fusion.applied else "!!")
+
+
+def test_a_drifting_gyroscope_bias_is_removed_as_the_estimator_removed_it():
+    """The report's unfiltered residuals use the interpolated bias, and its overview shows the drift."""
+    sim = simulate_named("random_3d", seed=3, sensor=SensorModel.typical_mems())
+    trial = sim.trial
+    ramp = ((trial.time_s - trial.time_s[0]) / (trial.time_s[-1] - trial.time_s[0]))[:, None]
+    drifting = trial.replace(gyr1=trial.gyr1 + ramp * np.array([0.008, -0.01, 0.006]))
+    steady = build_report(trial, landscape=False, sensitivity=False)
+    drifted = build_report(drifting, landscape=False, sensitivity=False)
+    assert drifted.estimate.gyr_bias_change_rad_s is not None
+    rms = [float(np.sqrt(np.mean(r.residuals.gyro_raw_rad_s**2))) for r in (steady, drifted)]
+    # The constant pooled bias would leave up to 0.005 rad/s of drift in the residual of 0.006 rad/s.
+    assert rms[1] == pytest.approx(rms[0], rel=0.02)
+    page = drifted.to_html()
+    assert re.search(r'data-key="estimate/gyr_bias_change_rad_s">\[0\.00', page)
+    assert 'data-key="estimate/gyr_bias_change_rad_s">n/a' in steady.to_html()
