@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import casadi as ca
@@ -82,6 +82,24 @@ class NLPSolution:
     stats: dict
 
 
+def _block_objective(w: ca.SX, p: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Objective and norm constraints of one copy of the decision variables ``w = [j1, j2, offset]``."""
+    x, offset = w[:6], w[6]
+    bounds = np.concatenate([[0], np.cumsum(_SIZES)])
+    g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, kappa, scale = (
+        p[int(bounds[i]) : int(bounds[i + 1])] for i in range(len(_SIZES))
+    )
+    g_mat = ca.reshape(g_mat, LIFTED_SIZE, LIFTED_SIZE)
+    a_mat = ca.reshape(a_mat, 6, 6)
+    dz = ca.vertcat(1, _monomials(x[:3]), _monomials(x[3:])) - z0
+    dy = x - y0
+    gyro = c_g + 2.0 * ca.dot(b_g, dz) + ca.dot(dz, ca.mtimes(g_mat, dz)) - ca.dot(kappa, dz)
+    acc = c_a + 2.0 * ca.dot(b_a, dy) + ca.dot(dy, ca.mtimes(a_mat, dy))
+    acc = acc - 2.0 * offset * ca.dot(s_a, x) + offset**2 * w_a
+    constraints = ca.vertcat(ca.dot(x[:3], x[:3]) - 1.0, ca.dot(x[3:], x[3:]) - 1.0)
+    return scale * (gyro + acc), constraints
+
+
 class AxisNLP:
     """The hinge-axis NLP, built once.
 
@@ -92,25 +110,23 @@ class AxisNLP:
         the ``ipopt.`` prefix).
     coarse : bool, default False
         Merge :data:`COARSE_IPOPT_OPTIONS` too (before ``ipopt_options``), for first polishes.
+    copies : int, default 1
+        Independent copies of the decision variables in one NLP, objective the sum of theirs: one IPOPT
+        call polishes that many starts (:meth:`solve_many`). The KKT system is block diagonal, so every
+        copy ends at a local minimum of its own; IPOPT's fixed cost per call (about 1 ms, several times
+        a cheap iteration) is paid once.
     """
 
-    def __init__(self, ipopt_options: Mapping[str, Any] | None = None, *, coarse: bool = False) -> None:
-        w = ca.SX.sym("w", 7)
-        x, offset = w[:6], w[6]
+    def __init__(
+        self, ipopt_options: Mapping[str, Any] | None = None, *, coarse: bool = False, copies: int = 1
+    ) -> None:
+        if not (isinstance(copies, int) and copies >= 1):
+            raise OptionsError(f"copies must be an integer >= 1; got {copies!r}")
+        w = ca.SX.sym("w", 7 * copies)
         p = ca.SX.sym("p", N_PARAMETERS)
-        bounds = np.concatenate([[0], np.cumsum(_SIZES)])
-        g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, kappa, scale = (
-            p[int(bounds[i]) : int(bounds[i + 1])] for i in range(len(_SIZES))
-        )
-        g_mat = ca.reshape(g_mat, LIFTED_SIZE, LIFTED_SIZE)
-        a_mat = ca.reshape(a_mat, 6, 6)
-        dz = ca.vertcat(1, _monomials(x[:3]), _monomials(x[3:])) - z0
-        dy = x - y0
-        gyro = c_g + 2.0 * ca.dot(b_g, dz) + ca.dot(dz, ca.mtimes(g_mat, dz)) - ca.dot(kappa, dz)
-        acc = c_a + 2.0 * ca.dot(b_a, dy) + ca.dot(dy, ca.mtimes(a_mat, dy))
-        acc = acc - 2.0 * offset * ca.dot(s_a, x) + offset**2 * w_a
-        objective = scale * (gyro + acc)
-        constraints = ca.vertcat(ca.dot(x[:3], x[:3]) - 1.0, ca.dot(x[3:], x[3:]) - 1.0)
+        parts = [_block_objective(w[7 * k : 7 * k + 7], p) for k in range(copies)]
+        objective = sum((f for f, _ in parts[1:]), parts[0][0])
+        constraints = ca.vertcat(*(g for _, g in parts))
         merged = dict(DEFAULT_IPOPT_OPTIONS)
         if coarse:
             merged.update(COARSE_IPOPT_OPTIONS)
@@ -123,6 +139,7 @@ class AxisNLP:
         except RuntimeError as exc:
             raise OptionsError(f"IPOPT rejected the options {dict(ipopt_options or {})}: {exc}") from None
         self.ipopt_options: Mapping[str, Any] = merged
+        self.copies = copies
 
     def solve(
         self, moments: Moments, j1: np.ndarray, j2: np.ndarray, *, max_offset_m_s2: float = 0.0
@@ -138,27 +155,68 @@ class AxisNLP:
         max_offset_m_s2 : float, default 0
             Bound on the free constant offset of the accelerometer residual, m/s^2.
         """
-        c0 = moments.best_offset(j1, j2, max_offset_m_s2)
-        scale = 1.0 / max(float(moments.n_samples), abs(moments.corrected_cost(j1, j2, c0)))
+        return self.solve_many(moments, [(j1, j2)], max_offset_m_s2=max_offset_m_s2)[0]
+
+    def solve_many(
+        self,
+        moments: Moments,
+        starts: Sequence[tuple[np.ndarray, np.ndarray]],
+        *,
+        max_offset_m_s2: float = 0.0,
+    ) -> list[NLPSolution]:
+        """Polish up to ``copies`` starts in one IPOPT call; one solution per start.
+
+        Unused copies repeat the first start. The solutions share IPOPT's status, iteration count and
+        statistics. The objective is scaled by ``1 / max(N, largest |start objective|)``.
+
+        Raises
+        ------
+        OptionsError
+            If there are no starts or more than ``copies``.
+        """
+        if not 1 <= len(starts) <= self.copies:
+            raise OptionsError(f"solve_many takes 1 to {self.copies} starts; got {len(starts)}")
+        offsets = [moments.best_offset(j1, j2, max_offset_m_s2) for j1, j2 in starts]
+        pairs = list(zip(starts, offsets, strict=True))
+        start_objective = max(abs(moments.corrected_cost(j1, j2, c)) for (j1, j2), c in pairs)
+        scale = 1.0 / max(float(moments.n_samples), start_objective)
         params = np.concatenate([moments.parameter_vector(), [scale]])
-        x0 = np.concatenate([j1, j2, [c0]])
-        lbx = np.concatenate([np.full(6, -np.inf), [-max_offset_m_s2]])
-        ubx = np.concatenate([np.full(6, np.inf), [max_offset_m_s2]])
+        padded = pairs + [pairs[0]] * (self.copies - len(starts))
+        x0 = np.concatenate([np.concatenate([j1, j2, [c]]) for (j1, j2), c in padded])
+        lbx = np.tile(np.concatenate([np.full(6, -np.inf), [-max_offset_m_s2]]), self.copies)
+        ubx = np.tile(np.concatenate([np.full(6, np.inf), [max_offset_m_s2]]), self.copies)
         try:
             sol = self._solver(x0=x0, p=params, lbg=0.0, ubg=0.0, lbx=lbx, ubx=ubx)
         except RuntimeError as exc:
             logger.warning("IPOPT raised: %s", exc)
-            cost = moments.cost(j1, j2, c0)
-            corrected = moments.corrected_cost(j1, j2, c0)
-            return NLPSolution(j1, j2, c0, cost, corrected, False, f"exception: {exc}", 0, {})
+            return [
+                NLPSolution(
+                    j1,
+                    j2,
+                    c,
+                    moments.cost(j1, j2, c),
+                    moments.corrected_cost(j1, j2, c),
+                    False,
+                    f"exception: {exc}",
+                    0,
+                    {},
+                )  # fmt: skip
+                for (j1, j2), c in pairs
+            ]
         stats = dict(self._solver.stats())
         x = np.asarray(sol["x"]).ravel()
-        j1_out = x[:3] / np.linalg.norm(x[:3])
-        j2_out = x[3:6] / np.linalg.norm(x[3:6])
-        offset = float(np.clip(x[6], -max_offset_m_s2, max_offset_m_s2))
         status = str(stats.get("return_status", "unknown"))
         success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
         iterations = int(stats.get("iter_count", 0))
-        cost = moments.cost(j1_out, j2_out, offset)
-        corrected = moments.corrected_cost(j1_out, j2_out, offset)
-        return NLPSolution(j1_out, j2_out, offset, cost, corrected, success, status, iterations, stats)
+        out = []
+        for k in range(len(starts)):
+            block = x[7 * k : 7 * k + 7]
+            j1_out = block[:3] / np.linalg.norm(block[:3])
+            j2_out = block[3:6] / np.linalg.norm(block[3:6])
+            offset = float(np.clip(block[6], -max_offset_m_s2, max_offset_m_s2))
+            cost = moments.cost(j1_out, j2_out, offset)
+            corrected = moments.corrected_cost(j1_out, j2_out, offset)
+            out.append(
+                NLPSolution(j1_out, j2_out, offset, cost, corrected, success, status, iterations, stats)
+            )
+        return out

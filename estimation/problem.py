@@ -58,6 +58,7 @@ from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
 from estimation.result import AxisEstimate, SignCandidate
 from estimation.starts import (
     DISTINCT_DEG,
+    MAX_STARTS,
     pair_distance_deg,
     single_trusted_start,
     start_solution,
@@ -181,6 +182,7 @@ class HingeAxisProblem:
             raise HingeAxisError(f"options must be an EstimationOptions; got {type(options).__name__}")
         self.options = options
         self._coarse_nlp = AxisNLP(options.ipopt_options, coarse=True)
+        self._batch_nlp = AxisNLP(options.ipopt_options, coarse=True, copies=MAX_STARTS)
         self._nlp = AxisNLP(options.ipopt_options)
         self._max_offset = options.noise.max_acc_offset_m_s2 if options.use_accelerometer else 0.0
         self._prepared: weakref.WeakKeyDictionary[Trial, PreparedTrial] = weakref.WeakKeyDictionary()
@@ -188,7 +190,6 @@ class HingeAxisProblem:
         self._grid1 = fibonacci_sphere(options.grid_points, hemisphere=True)
         self._grid2 = fibonacci_sphere(2 * options.grid_points)
 
-    # ------------------------------------------------------------------ preprocessing
     # ------------------------------------------------------------------ starts
     def _polish(
         self, moments: Moments, start: tuple[np.ndarray, np.ndarray], log: list, *, coarse: bool = False
@@ -196,6 +197,27 @@ class HingeAxisProblem:
         nlp = self._coarse_nlp if coarse else self._nlp
         sol = nlp.solve(moments, start[0], start[1], max_offset_m_s2=self._max_offset)
         log.append(sol)
+        return self._not_worse(moments, start, sol)
+
+    def _polish_starts(
+        self, moments: Moments, starts: list[tuple[np.ndarray, np.ndarray]], log: list
+    ) -> list[NLPSolution]:
+        """Coarse polish of every start in one batched IPOPT call (``AxisNLP.solve_many``).
+
+        If the batch does not succeed (one copy's trouble stops them all), each start is polished on
+        its own.
+        """
+        batch = self._batch_nlp.solve_many(moments, starts, max_offset_m_s2=self._max_offset)
+        if not batch[0].success:
+            logger.debug("batched start polish ended with %s: polishing each start", batch[0].status)
+            return [self._polish(moments, s, log, coarse=True) for s in starts]
+        log.append(batch[0])
+        return [self._not_worse(moments, s, sol) for s, sol in zip(starts, batch, strict=True)]
+
+    def _not_worse(
+        self, moments: Moments, start: tuple[np.ndarray, np.ndarray], sol: NLPSolution
+    ) -> NLPSolution:
+        """``sol``, or the start itself where that has the lower objective."""
         offset = moments.best_offset(start[0], start[1], self._max_offset)
         start_objective = moments.corrected_cost(start[0], start[1], offset)
         if start_objective < sol.corrected_cost:
@@ -262,7 +284,7 @@ class HingeAxisProblem:
             # (a coarse polish under the axis-free weights would only move it within the same basin).
             best = start_solution(start_moments, starts[0], self._max_offset)
         else:
-            polished = [self._polish(start_moments, s, solves, coarse=True) for s in starts]
+            polished = self._polish_starts(start_moments, starts, solves)
             finite = [p for p in polished if np.isfinite(p.cost)]
             if not finite:
                 raise SolverError(

@@ -20,6 +20,9 @@ DISTINCT_DEG = 15.0
 #: Most grid points polished in addition to the closed-form starts.
 MAX_GRID_STARTS = 3
 
+#: Most starts :func:`start_values` returns: the lifted solution, the accelerometer kernel, the grid.
+MAX_STARTS = 2 + MAX_GRID_STARTS
+
 #: The lifted solution is trusted as a start only if its matrices are this close to rank one.
 MAX_LIFTED_RANK1_RATIO = 0.2
 

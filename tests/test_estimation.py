@@ -20,6 +20,7 @@ from estimation import (
 )
 from estimation.geometry import axis_angle_deg, random_rotation
 from estimation.moments import Features, accumulate_moments
+from estimation.nlp import AxisNLP
 from estimation.noise import gyro_residual_variance
 from estimation.residuals import acc_residual, gyro_residual, gyro_residual_norm
 from estimation.symbolic import (
@@ -342,6 +343,30 @@ def test_bad_ipopt_option_gives_clear_error():
     sim = simulate_named("random_3d", seed=12, duration_s=5.0, rest_s=1.0)
     with pytest.raises((OptionsError, HingeAxisError), match="IPOPT|ipopt"):
         identify(sim.trial, EstimationOptions(ipopt_options={"no_such_option": 3}))
+
+
+def test_batched_polish_ends_where_each_start_ends_alone():
+    """AxisNLP(copies=K).solve_many: the block-diagonal KKT system gives each start its own minimum."""
+    sim = simulate_named("sequential_tilted", seed=2, sensor=SensorModel.typical_mems())
+    t = sim.trial
+    features = Features.from_signals(t.gyr1[::10], t.gyr2[::10], t.acc1[::10], t.acc2[::10])
+    n = features.n_samples
+    moments = accumulate_moments(features, np.full(n, 1e3), np.full(n, 1e2), gyr_noise_var=2.5e-5)
+    rng = np.random.default_rng(4)
+    starts = [tuple(v / np.linalg.norm(v) for v in rng.standard_normal((2, 3))) for _ in range(4)]
+    tight = {"acceptable_iter": 0}  # no early stop at an "acceptable" point: both run to tol 1e-9
+    single, batch = AxisNLP(tight), AxisNLP(tight, copies=5)
+    together = batch.solve_many(moments, starts, max_offset_m_s2=0.2)
+    assert len(together) == 4 and all(sol.success for sol in together)
+    for start, joint in zip(starts, together, strict=True):
+        alone = single.solve(moments, *start, max_offset_m_s2=0.2)
+        # both stop at tol 1e-9 on the scaled KKT error: the minima agree to well below a microradian
+        assert axis_angle_deg(alone.j1, joint.j1) < 1e-4 and axis_angle_deg(alone.j2, joint.j2) < 1e-4
+        assert joint.corrected_cost == pytest.approx(alone.corrected_cost, rel=1e-9)
+    with pytest.raises(OptionsError, match="1 to 5 starts"):
+        batch.solve_many(moments, starts * 2)
+    with pytest.raises(OptionsError, match="copies"):
+        AxisNLP(copies=0)
 
 
 def test_gyroscope_only_estimate_is_up_to_sign():
