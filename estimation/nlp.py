@@ -9,8 +9,10 @@ and an IPOPT iteration costs the same for 10^3 or 10^6 samples.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
+import threading
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -220,3 +222,33 @@ class AxisNLP:
                 NLPSolution(j1_out, j2_out, offset, cost, corrected, success, status, iterations, stats)
             )
         return out
+
+
+#: Solvers :func:`shared_nlp` keeps per thread (least recently used first out).
+SHARED_NLPS_PER_THREAD = 8
+
+_shared = threading.local()
+
+
+def shared_nlp(
+    ipopt_options: Mapping[str, Any] | None = None, *, coarse: bool = False, copies: int = 1
+) -> AxisNLP:
+    """An :class:`AxisNLP` built once per thread for these settings and reused by every caller.
+
+    Building the NLP (CasADi's derivatives, IPOPT's set-up) takes 10-35 ms, more than a whole solve of
+    a typical trial, so :class:`estimation.HingeAxisProblem` instances, and with them ``identify``,
+    share solvers. The cache is per thread: a CasADi/IPOPT solver must not run in two threads at once.
+    """
+    cache = getattr(_shared, "nlps", None)
+    if cache is None:
+        cache = _shared.nlps = collections.OrderedDict()
+    key = (repr(sorted(dict(ipopt_options or {}).items())), bool(coarse), copies)
+    nlp = cache.get(key)
+    if nlp is None:
+        nlp = AxisNLP(ipopt_options, coarse=coarse, copies=copies)
+        cache[key] = nlp
+        if len(cache) > SHARED_NLPS_PER_THREAD:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return nlp

@@ -52,7 +52,7 @@ from estimation.joint_position import (
     solve_joint_position,
 )
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
-from estimation.nlp import AxisNLP, NLPSolution
+from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
 from estimation.result import AxisEstimate, SignCandidate
@@ -181,14 +181,24 @@ class HingeAxisProblem:
         if not isinstance(options, EstimationOptions):
             raise HingeAxisError(f"options must be an EstimationOptions; got {type(options).__name__}")
         self.options = options
-        self._coarse_nlp = AxisNLP(options.ipopt_options, coarse=True)
-        self._batch_nlp = AxisNLP(options.ipopt_options, coarse=True, copies=MAX_STARTS)
-        self._nlp = AxisNLP(options.ipopt_options)
+        # The solvers are built once per thread and shared by every problem with the same IPOPT options
+        # (estimation.nlp.shared_nlp); building them here checks the options, and a solve in another
+        # thread uses that thread's own.
+        shared_nlp(options.ipopt_options, coarse=True)
+        shared_nlp(options.ipopt_options)
         self._max_offset = options.noise.max_acc_offset_m_s2 if options.use_accelerometer else 0.0
         self._prepared: weakref.WeakKeyDictionary[Trial, PreparedTrial] = weakref.WeakKeyDictionary()
         self._joint_nlp: JointPositionNLP | None = None
         self._grid1 = fibonacci_sphere(options.grid_points, hemisphere=True)
         self._grid2 = fibonacci_sphere(2 * options.grid_points)
+
+    @property
+    def _nlp(self) -> AxisNLP:
+        return shared_nlp(self.options.ipopt_options)
+
+    @property
+    def _coarse_nlp(self) -> AxisNLP:
+        return shared_nlp(self.options.ipopt_options, coarse=True)
 
     # ------------------------------------------------------------------ starts
     def _polish(
@@ -207,7 +217,8 @@ class HingeAxisProblem:
         If the batch does not succeed (one copy's trouble stops them all), each start is polished on
         its own.
         """
-        batch = self._batch_nlp.solve_many(moments, starts, max_offset_m_s2=self._max_offset)
+        batch_nlp = shared_nlp(self.options.ipopt_options, coarse=True, copies=MAX_STARTS)
+        batch = batch_nlp.solve_many(moments, starts, max_offset_m_s2=self._max_offset)
         if not batch[0].success:
             logger.debug("batched start polish ended with %s: polishing each start", batch[0].status)
             return [self._polish(moments, s, log, coarse=True) for s in starts]

@@ -525,3 +525,31 @@ def test_newton_predicted_convergence_matches_reweighting_to_the_end(name):
     tolerance = 0.1 * min(estimate.j1_std_deg, estimate.j2_std_deg)
     assert axis_angle_deg(estimate.j1, j1) < tolerance
     assert axis_angle_deg(estimate.j2, j2) < tolerance
+
+
+def test_solvers_are_built_once_per_thread_and_shared_by_problems(monkeypatch):
+    import threading
+
+    import estimation.nlp as nlp_module
+
+    built = []
+    original = nlp_module.AxisNLP.__init__
+
+    def counting(self, *args, **kwargs):
+        built.append(kwargs.get("copies", 1))
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(nlp_module.AxisNLP, "__init__", counting)
+    options = EstimationOptions(ipopt_options={"tol": 2e-9})  # settings no other test uses
+    trial = simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems()).trial
+    first = HingeAxisProblem(options).solve(trial)
+    assert sorted(built) == [1, 1, 5]  # fine and coarse polish, and the batched start polish
+    again = HingeAxisProblem(options).solve(trial.replace())
+    assert sorted(built) == [1, 1, 5]  # nothing rebuilt by a second problem or a second solve
+    np.testing.assert_array_equal(first.j1, again.j1)
+    results = []
+    worker = threading.Thread(target=lambda: results.append(HingeAxisProblem(options).solve(trial)))
+    worker.start()
+    worker.join()
+    assert sorted(built) == [1, 1, 1, 1, 5, 5]  # the other thread built its own solvers
+    np.testing.assert_array_equal(results[0].j1, first.j1)
