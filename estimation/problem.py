@@ -110,6 +110,10 @@ def _hinge_model_violated(data: PreparedTrial, opts: EstimationOptions, reduced_
     return reduced_chi_square > 1.0 + excess
 
 
+#: A relative gyroscope model error above this explains a "not identifiable" verdict in the reasons.
+LARGE_MODEL_ERROR = 0.2
+
+
 def _drift_reason(data: PreparedTrial) -> str | None:
     """The reason that says the rest phases' biases disagreed and were interpolated, if they were."""
     change = data.bias_change_rad_s
@@ -635,6 +639,15 @@ class HingeAxisProblem:
             logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
         if verdict == NOT_IDENTIFIABLE:
             logger.warning("hinge axes not identifiable: %s", reasons[0])
+            error = data.noise.gyr_relative_error
+            if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
+                reasons = (
+                    *reasons,
+                    f"the gyroscopes disagree with an exact hinge by about {100 * error:.0f} % of the rates "
+                    "(relative model error estimated from the residuals), which flattens the fit: the "
+                    "sensors move on their segments (soft mounting) or the joint is not a hinge; fix the "
+                    "sensors more rigidly, or check the joint",
+                )
         crosscheck, quality, fusion = None, None, None
         fuse = verdict != NOT_IDENTIFIABLE and (
             opts.fusion == "always" or (opts.fusion == "auto" and _hinge_model_violated(data, opts, reduced))

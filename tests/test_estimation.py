@@ -553,3 +553,16 @@ def test_solvers_are_built_once_per_thread_and_shared_by_problems(monkeypatch):
     worker.join()
     assert sorted(built) == [1, 1, 1, 1, 5, 5]  # the other thread built its own solvers
     np.testing.assert_array_equal(results[0].j1, first.j1)
+
+
+def test_a_flat_fit_from_a_large_model_error_says_so():
+    """Foam mounts on a sequential motion: a 65 % relative gyroscope model error flattens the fit; the
+    'not identifiable' verdict then names the mounting, which a fixed joint's verdict does not."""
+    foam = identify(
+        simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems(), mount="foam").trial
+    )
+    assert foam.identifiability == "not_identifiable" and foam.gyr_model_error > 0.2
+    assert any("disagree with an exact hinge" in reason for reason in foam.reasons)
+    fixed = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems()).trial)
+    assert fixed.identifiability == "not_identifiable"
+    assert not any("disagree with an exact hinge" in reason for reason in fixed.reasons)
