@@ -339,7 +339,11 @@ class HingeAxisProblem:
             axes = {}
             if position.axes_adopted:
                 std = position.information.axis_std_deg
-                axes = {"j1": position.j1, "j2": position.j2, "j1_std_deg": std[0], "j2_std_deg": std[1]}
+                if estimate.bias_axis_std_deg is not None:
+                    # The joint model uses the same rates: the bias left in them moves its axes alike.
+                    std = np.hypot(std, estimate.bias_axis_std_deg)
+                axes = {"j1": position.j1, "j2": position.j2}
+                axes.update(j1_std_deg=float(std[0]), j2_std_deg=float(std[1]))
                 axes["axes_source"] = "joint_position"
             estimate = dataclasses.replace(
                 estimate, joint_position=position, wall_time_s=time.perf_counter() - started, **axes

@@ -139,7 +139,10 @@ def test_fast_motion_identifies_the_centre_in_all_perpendicular_directions():
     # The joint axes' bound is below the axis-only one: the accelerometer adds information.
     assert estimate.axes_source == "joint_position"
     assert position.axes_adopted
-    assert estimate.j1_std_deg == pytest.approx(info.axis_std_deg[0])
+    # the joint model's Cramer-Rao std, with the part the gyroscope bias left in the rates adds
+    bias = estimate.bias_axis_std_deg
+    assert 0.0 < bias[0] < 0.5 * info.axis_std_deg[0]
+    assert estimate.j1_std_deg == pytest.approx(np.hypot(info.axis_std_deg[0], bias[0]))
     np.testing.assert_allclose(estimate.j1, position.j1)
     # The exact model's residual: noise-model scale (about 0.02 m/s^2), far below the slow model's.
     assert position.exact_rms_m_s2 < 0.05 < position.slow_rms_m_s2
