@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.debiased import debiased_gyros
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
 from estimation.exceptions import HingeAxisError
 from estimation.joint_information import POSITION_IDENTIFIED
@@ -218,8 +219,7 @@ def motion_content(trial: Trial, estimate: AxisEstimate, noise: NoiseModel | Non
     """
     noise = noise or NoiseModel()
     rate = trial.sampling_rate_hz
-    gyr1 = trial.gyr1 - (0.0 if estimate.gyr1_bias_rad_s is None else estimate.gyr1_bias_rad_s)
-    gyr2 = trial.gyr2 - (0.0 if estimate.gyr2_bias_rad_s is None else estimate.gyr2_bias_rad_s)
+    gyr1, gyr2 = debiased_gyros(trial, estimate)
     n1 = np.linalg.norm(gyr1, axis=1)
     n2 = np.linalg.norm(gyr2, axis=1)
     moving1, moving2 = n1 > MOVING_RATE_RAD_S, n2 > MOVING_RATE_RAD_S

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport, fisher_information
 from analysis.identifiability import identifiability
 from analysis.landscape import Landscape, error_landscape
@@ -28,7 +29,7 @@ from analysis.report_plots import (
     residuals_figure,
     signals_figure,
 )
-from analysis.report_residuals import ReportResiduals, _debiased_gyros, report_residuals
+from analysis.report_residuals import ReportResiduals, report_residuals
 from analysis.report_result import Report
 from analysis.report_truth import truth_errors
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
@@ -174,7 +175,7 @@ def build_report(
 
     land = None
     if landscape:
-        gyr1, gyr2 = _debiased_gyros(trial, estimate, problem.options.rest_detection)
+        gyr1, gyr2 = debiased_gyros(trial, estimate, problem.options.rest_detection)
         true_axes = {} if errors is None else {"j1": errors.truth_j1, "j2": errors.truth_j2}
         land = error_landscape(
             trial.replace(gyr1=gyr1, gyr2=gyr2), grid_deg=landscape_grid_deg, decimate=landscape_decimate,

@@ -10,9 +10,9 @@ from typing import Any
 
 import numpy as np
 
+from analysis.debiased import debiased_gyros
 from estimation import AxisEstimate, HingeAxisProblem, Trial
 from estimation.exceptions import HingeAxisError
-from estimation.preprocessing import RestDetectionOptions, rest_gyro_bias
 from estimation.residuals import acc_residual, gyro_residual_norm
 
 
@@ -105,7 +105,7 @@ def report_residuals(
             f"the estimator fits {f.n_samples} of {trial.n_samples} samples at "
             f"{evaluation.sampling_rate_hz:g} Hz, which is not every {step}-th sample"
         )
-    gyr1, gyr2 = _debiased_gyros(trial, estimate, problem.options.rest_detection)
+    gyr1, gyr2 = debiased_gyros(trial, estimate, problem.options.rest_detection)
     return ReportResiduals(
         time_s=time_s,
         fitted_time_s=fitted_time_s,
@@ -116,20 +116,3 @@ def report_residuals(
         acc_offset_m_s2=float(evaluation.acc_offset_m_s2),
         lowpass_hz=estimate.lowpass_hz,
     )
-
-
-def _debiased_gyros(
-    trial: Trial, estimate: AxisEstimate, rest_detection: RestDetectionOptions | None = None
-) -> tuple[np.ndarray, np.ndarray]:
-    """The trial's rates minus the biases the estimate removed, (N, 3) each, rad/s.
-
-    A bias the estimator interpolated between drifting rest phases (``gyr_bias_change_rad_s``) is
-    found again from the rest phases with ``rest_detection`` (the estimator's options; default ones
-    when omitted).
-    """
-    if estimate.gyr_bias_change_rad_s is not None:
-        bias = rest_gyro_bias(trial, rest_detection).bias_at(trial.time_s)
-        return trial.gyr1 - bias[:, :3], trial.gyr2 - bias[:, 3:]
-    gyr1 = trial.gyr1 if estimate.gyr1_bias_rad_s is None else trial.gyr1 - estimate.gyr1_bias_rad_s
-    gyr2 = trial.gyr2 if estimate.gyr2_bias_rad_s is None else trial.gyr2 - estimate.gyr2_bias_rad_s
-    return gyr1, gyr2

@@ -14,12 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport
 from analysis.identifiability import IdentifiabilityReport
 from analysis.landscape import Landscape
 from analysis.report_html import render_html
 from analysis.report_plots import rest_runs
-from analysis.report_residuals import ReportResiduals, _debiased_gyros
+from analysis.report_residuals import ReportResiduals
 from analysis.report_truth import TruthErrors
 from estimation import AxisEstimate, Trial
 
@@ -105,7 +106,7 @@ class Report:
     def _trial_dict(self) -> dict[str, Any]:
         trial, rate = self.trial, self.trial.sampling_rate_hz
         time_s = trial.time_s - trial.time_s[0]
-        gyr1, gyr2 = _debiased_gyros(trial, self.estimate)
+        gyr1, gyr2 = debiased_gyros(trial, self.estimate)
         return {
             "n_samples": trial.n_samples,
             "sampling_rate_hz": rate,
