@@ -41,8 +41,8 @@ class SensorModel:
     """Error model of the two IMUs (both sensors share it).
 
     Each signal is ``clean + bias + noise``, then clipped to the range. The bias of each sensor axis
-    is constant during a trial: ``fixed + N(0, std^2)``, the random part drawn from the simulation
-    seed.
+    is ``fixed + N(0, std^2)``, the random part drawn from the simulation seed, constant during a trial
+    unless a gyroscope drift is set (``gyr_bias_drift_std_rad_s2``).
 
     Parameters
     ----------
@@ -54,6 +54,9 @@ class SensorModel:
         Standard deviation of the white accelerometer noise per sample and axis, m/s^2.
     gyr_bias_std_rad_s : float, default 0
         Standard deviation of the random constant gyroscope bias per axis, rad/s.
+    gyr_bias_drift_std_rad_s2 : float, default 0
+        Standard deviation of a random linear drift of each gyroscope bias axis, rad/s per second (a
+        MEMS gyroscope warming up): the bias is ``b0 + rate * t`` with ``rate`` drawn from the seed.
     acc_bias_std_m_s2 : float, default 0
         Standard deviation of the random constant accelerometer bias per axis, m/s^2.
     gyr1_bias_rad_s, gyr2_bias_rad_s : (float, float, float), default (0, 0, 0)
@@ -77,6 +80,7 @@ class SensorModel:
     acc_noise_m_s2: float = 0.03
     gyr_bias_std_rad_s: float = 0.0
     acc_bias_std_m_s2: float = 0.0
+    gyr_bias_drift_std_rad_s2: float = 0.0
     gyr1_bias_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gyr2_bias_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     acc1_bias_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -103,6 +107,7 @@ class SensorModel:
             "acc_noise_m_s2",
             "gyr_bias_std_rad_s",
             "acc_bias_std_m_s2",
+            "gyr_bias_drift_std_rad_s2",
         ):
             object.__setattr__(self, name, _non_negative(owner, name, getattr(self, name)))
         for name in ("gyr1_bias_rad_s", "gyr2_bias_rad_s", "acc1_bias_m_s2", "acc2_bias_m_s2"):
@@ -144,6 +149,7 @@ class SensorModel:
             acc_noise_m_s2=0.0,
             gyr_bias_std_rad_s=0.0,
             acc_bias_std_m_s2=0.0,
+            gyr_bias_drift_std_rad_s2=0.0,
             gyr1_bias_rad_s=zero,
             gyr2_bias_rad_s=zero,
             acc1_bias_m_s2=zero,

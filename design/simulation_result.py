@@ -34,7 +34,10 @@ class GroundTruth:
     o1, o2 : ndarray, shape (3,)
         Joint centre in the frames of IMU 1 and IMU 2, m (``-M_i' r_i``).
     gyr1_bias_rad_s, gyr2_bias_rad_s, acc1_bias_m_s2, acc2_bias_m_s2 : ndarray, shape (3,)
-        The constant biases that were added (sensor frames).
+        The biases that were added (sensor frames); for the gyroscopes their value at ``t = 0``.
+    gyr1_bias_drift_rad_s2, gyr2_bias_drift_rad_s2 : ndarray, shape (3,)
+        Linear drift of the gyroscope biases, rad/s per second (zeros without
+        ``SensorModel.gyr_bias_drift_std_rad_s2``): the bias at time ``t`` is ``bias + drift * t``.
     clean : CleanSignals
         Noise-free signals and kinematics (``clean.R1``, ``clean.joint_angle_rad``, ``clean.dgyr1``,
         ...).
@@ -69,6 +72,8 @@ class GroundTruth:
     gyr2_bias_rad_s: np.ndarray
     acc1_bias_m_s2: np.ndarray
     acc2_bias_m_s2: np.ndarray
+    gyr1_bias_drift_rad_s2: np.ndarray
+    gyr2_bias_drift_rad_s2: np.ndarray
     clean: CleanSignals
     rest_mask: np.ndarray
     saturated1: np.ndarray
@@ -145,6 +150,8 @@ class GroundTruth:
             "gyr2_bias_rad_s": self.gyr2_bias_rad_s.tolist(),
             "acc1_bias_m_s2": self.acc1_bias_m_s2.tolist(),
             "acc2_bias_m_s2": self.acc2_bias_m_s2.tolist(),
+            "gyr1_bias_drift_rad_s2": self.gyr1_bias_drift_rad_s2.tolist(),
+            "gyr2_bias_drift_rad_s2": self.gyr2_bias_drift_rad_s2.tolist(),
             "n_saturated_rows": int(self.saturated_rows.size),
         }
         for key in ("mount1", "mount2", "joint"):

@@ -16,7 +16,8 @@ and the joint-centre acceleration ``p''``:
 - truth: ``j_i = M_i' j`` (matched signs) and ``o_i = -M_i' r_i`` (the joint centre in
   sensor-i frame).
 
-Then constant biases, white noise and optional saturation are added (:class:`SensorModel`).
+Then biases (constant, or with a linear gyroscope drift), white noise and optional saturation are
+added (:class:`SensorModel`).
 """
 
 from __future__ import annotations
@@ -144,9 +145,10 @@ def simulate(
         sensor = sensor.without_errors()
     mounts = resolve_mounts(mount)
     joint = check_joint(joint)
-    # Children 0-3 are the original streams; 4 and 5 (mount 1, mount 2) were added after them,
-    # which leaves 0-3 unchanged (SeedSequence children depend only on the seed and their index).
-    children = np.random.SeedSequence(seed).spawn(6)
+    # Children 0-3 are the original streams; 4 and 5 (mount 1, mount 2) and 6 (bias drift) were added
+    # after them, which leaves 0-3 unchanged (SeedSequence children depend only on the seed and their
+    # index).
+    children = np.random.SeedSequence(seed).spawn(7)
     rng_m1, rng_m2, rng_bias, rng_noise = (np.random.default_rng(child) for child in children[:4])
     if mounting1 is None:
         mounting1 = random_mounting(rng_m1, segment=1)
@@ -177,6 +179,11 @@ def simulate(
         "acc1": np.array(sensor.acc1_bias_m_s2) + sensor.acc_bias_std_m_s2 * bias_draw[2],
         "acc2": np.array(sensor.acc2_bias_m_s2) + sensor.acc_bias_std_m_s2 * bias_draw[3],
     }
+    drift_draw = np.random.default_rng(children[6]).standard_normal((2, 3))
+    drifts = {
+        "gyr1": sensor.gyr_bias_drift_std_rad_s2 * drift_draw[0],
+        "gyr2": sensor.gyr_bias_drift_std_rad_s2 * drift_draw[1],
+    }
     noise_std = {"gyr": sensor.gyr_noise_rad_s, "acc": sensor.acc_noise_m_s2}
     limits = {"gyr": sensor.gyr_range_rad_s, "acc": sensor.acc_range_m_s2}
     measured: dict[str, np.ndarray] = {}
@@ -184,6 +191,8 @@ def simulate(
     for name in ("gyr1", "acc1", "gyr2", "acc2"):
         kind, i = name[:3], int(name[3])
         signal = getattr(clean, name) + biases[name]
+        if name in drifts and sensor.gyr_bias_drift_std_rad_s2 > 0.0:
+            signal = signal + time_s[:, None] * drifts[name]
         if noise_std[kind] > 0.0:
             signal = signal + noise_std[kind] * rng_noise.standard_normal((n, 3))
         measured[name], clipped = _saturate(signal, limits[kind])
@@ -201,6 +210,8 @@ def simulate(
         gyr2_bias_rad_s=_readonly(biases["gyr2"]),
         acc1_bias_m_s2=_readonly(biases["acc1"]),
         acc2_bias_m_s2=_readonly(biases["acc2"]),
+        gyr1_bias_drift_rad_s2=_readonly(drifts["gyr1"]),
+        gyr2_bias_drift_rad_s2=_readonly(drifts["gyr2"]),
         clean=clean,
         rest_mask=_readonly(motion.rest_mask(time_s)),
         saturated1=_readonly(saturated[1]),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from estimation import EstimationOptions, HingeAxisProblem, NoiseModel
 from estimation.bias_sensitivity import bias_sensitivity
 from estimation.geometry import axis_angle_deg, tangent_basis
 from estimation.moments import Features
+from estimation.preprocessing import rest_gyro_bias
 
 
 def _no_rest_trial(seed: int, duration_s: float = 20.0):
@@ -152,3 +155,18 @@ def test_a_drifting_bias_is_interpolated_and_leaves_the_axes_where_a_constant_on
     assert max(axis_angle_deg(drifted.j1, sim.truth.j1), axis_angle_deg(drifted.j2, sim.truth.j2)) < 3 * max(
         drifted.j1_std_deg, drifted.j2_std_deg
     )
+
+
+def test_the_simulator_s_drifting_bias_is_found_and_interpolated():
+    """A warm-up drift of 1e-4 rad/s per second (0.008 rad/s over the 80 s trial), simulated."""
+    sensor = dataclasses.replace(SensorModel.typical_mems(), gyr_bias_drift_std_rad_s2=1e-4)
+    sim = simulate_named("random_3d", seed=5, sensor=sensor)
+    estimate = HingeAxisProblem().solve(sim.trial)
+    change = estimate.gyr_bias_change_rad_s
+    assert change is not None
+    found = rest_gyro_bias(sim.trial)
+    span = found.phase_time_s[-1] - found.phase_time_s[0]
+    truth = span * np.concatenate([sim.truth.gyr1_bias_drift_rad_s2, sim.truth.gyr2_bias_drift_rad_s2])
+    np.testing.assert_allclose(change, truth, atol=6e-4)  # phase means of ~900 samples: 1.7e-4 each
+    error = max(axis_angle_deg(estimate.j1, sim.truth.j1), axis_angle_deg(estimate.j2, sim.truth.j2))
+    assert error < 3 * max(estimate.j1_std_deg, estimate.j2_std_deg)

@@ -390,6 +390,25 @@ def test_fixed_biases_are_added_in_the_sensor_frame() -> None:
     np.testing.assert_array_equal(sim.trial.gyr2, sim.truth.clean.gyr2)
 
 
+def test_gyroscope_bias_drift_is_linear_in_time_and_leaves_the_other_streams_alone() -> None:
+    motion = make_motion("random_3d", duration_s=20.0, rest_s=5.0, seed=2)
+    steady = SensorModel(gyr_noise_rad_s=0.0, acc_noise_m_s2=0.0, gyr_bias_std_rad_s=0.02)
+    drifting = dataclasses.replace(steady, gyr_bias_drift_std_rad_s2=1e-4)
+    a, b = simulate(motion, sensor=steady, seed=4), simulate(motion, sensor=drifting, seed=4)
+    t = b.trial.time_s[:, None]
+    assert np.all(b.truth.gyr1_bias_drift_rad_s2 != 0.0) and np.all(b.truth.gyr2_bias_drift_rad_s2 != 0.0)
+    np.testing.assert_array_equal(a.truth.gyr1_bias_drift_rad_s2, 0.0)
+    # the same constant biases, mountings and clean signals; the gyroscopes gain exactly b_drift * t
+    np.testing.assert_array_equal(a.truth.gyr1_bias_rad_s, b.truth.gyr1_bias_rad_s)
+    np.testing.assert_allclose(b.trial.gyr1 - a.trial.gyr1, t * b.truth.gyr1_bias_drift_rad_s2, atol=1e-15)
+    np.testing.assert_allclose(b.trial.gyr2 - a.trial.gyr2, t * b.truth.gyr2_bias_drift_rad_s2, atol=1e-15)
+    np.testing.assert_array_equal(b.trial.acc1, a.trial.acc1)
+    assert b.truth.to_dict()["gyr1_bias_drift_rad_s2"] == list(b.truth.gyr1_bias_drift_rad_s2)
+    np.testing.assert_array_equal(drifting.without_errors().gyr_bias_drift_std_rad_s2, 0.0)
+    with pytest.raises(OptionsError, match="gyr_bias_drift_std_rad_s2"):
+        SensorModel(gyr_bias_drift_std_rad_s2=-1.0)
+
+
 def test_saturation_clips_and_records_rows() -> None:
     sensor = SensorModel(gyr_noise_rad_s=0.0, acc_noise_m_s2=0.0, gyr_range_rad_s=1.0, acc_range_m_s2=9.0)
     sim = simulate(make_motion("horizontal_plane_sequential", seed=0), sensor=sensor, seed=0)
