@@ -246,7 +246,7 @@ def _overview(c: _Cells, figures: Mapping[str, bytes]) -> str:
         ("sampling rate", "trial/sampling_rate_hz", "Hz"),
         ("duration", "trial/duration_s", "s"),
         ("rest detected", "trial/rest_s", f"s, in {len(phases)} phase(s) (grey in Figure 1)"),
-        ("gyroscope bias source", "estimate/bias_source", "rest, given, or none", _TEXT),
+        ("gyroscope bias source", "estimate/bias_source", "rest, sensor_rest, given, or none", _TEXT),
         ("gyroscope bias, IMU 1", "estimate/gyr1_bias_rad_s", "rad/s, removed"),
         ("gyroscope bias, IMU 2", "estimate/gyr2_bias_rad_s", "rad/s, removed"),
         ("gyroscope bias drift", "estimate/gyr_bias_change_rad_s",

@@ -181,7 +181,7 @@ class _Runner:
             verdict=est.identifiability,
             pairing_right=bool(float(est.j1 @ truth.j1) * float(est.j2 @ truth.j2) > 0.0),
             rest_s=float(est.rest_s),
-            bias_removed=est.bias_source == "rest",
+            bias_removed=est.bias_source in ("rest", "sensor_rest"),
             success=bool(est.success),
         )
 

@@ -96,16 +96,17 @@ class GyroBias:
     bias1, bias2 : ndarray, shape (3,), or None
         Removed biases (the pooled rest-phase mean when the bias drifted), rad/s; None: none removed.
     source : str
-        ``"rest"``, ``"given"`` or ``"none"``.
+        ``"rest"`` (common rest phases), ``"sensor_rest"`` (each sensor's own still time, when the two
+        were never still together), ``"given"`` or ``"none"``.
     rest_s : float
-        Rest time found, s.
+        Rest time found, s (for ``"sensor_rest"`` the shorter of the two sensors' still times).
     std_rad_s : ndarray, shape (6,)
         Standard deviation of the bias left in the data per gyroscope axis ``[gyr1, gyr2]``, rad/s:
         the noise of the rest means (``s / sqrt(n_rest)``; ``s / sqrt(n_smallest phase)`` when
         interpolated), ``NoiseModel.gyr_bias_rad_s`` when removal is on but no rest phase was found,
         0 for given biases or removal off.
     rest_bias : RestBias or None
-        The rest phases behind a ``"rest"`` bias.
+        The rest phases behind a ``"rest"`` or ``"sensor_rest"`` bias.
     """
 
     bias1: np.ndarray | None
@@ -132,8 +133,14 @@ def gyro_biases(trial: Trial, opts: EstimationOptions) -> GyroBias:
     found = rest_gyro_bias(trial, opts.rest_detection)
     if found.bias1 is None:
         return GyroBias(None, None, "none", found.rest_s, np.full(6, opts.noise.gyr_bias_rad_s))
+    s = opts.noise.gyr_noise_rad_s
+    if found.sensor_rest_samples is not None:
+        n1, n2 = found.sensor_rest_samples
+        std = np.repeat([s / np.sqrt(n1), s / np.sqrt(n2)], 3)
+        still_s = float(min(n1, n2) / trial.sampling_rate_hz)
+        return GyroBias(found.bias1, found.bias2, "sensor_rest", still_s, std, found)
     samples = float(found.phase_samples.min() if found.drifting else found.phase_samples.sum())
-    std = np.full(6, opts.noise.gyr_noise_rad_s / np.sqrt(samples))
+    std = np.full(6, s / np.sqrt(samples))
     return GyroBias(found.bias1, found.bias2, "rest", found.rest_s, std, found)
 
 

@@ -63,11 +63,12 @@ class RestDetectionOptions:
 
 def _rest_blocks(
     stacked: np.ndarray, sampling_rate_hz: float, options: RestDetectionOptions
-) -> tuple[np.ndarray, np.ndarray, int]:
+) -> tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray]:
     """Rest windows of stacked signals ``[gyr1, gyr2, acc1, acc2]`` (N, 12).
 
-    Returns the eroded rest mask per window (n_windows,), the per-window means (n_windows, 12), the
-    window length in samples and the per-window variances (n_windows, 12).
+    Returns the eroded mask of windows where both sensors are still (n_windows,), the per-window means
+    (n_windows, 12), the window length in samples, the per-window variances (n_windows, 12), and the
+    eroded masks of the windows where each sensor on its own is still (n_windows, 2).
     """
     size = max(3, int(round(options.window_s * sampling_rate_hz)))
     n_blocks = stacked.shape[0] // size
@@ -79,19 +80,22 @@ def _rest_blocks(
     variance = np.maximum(mean_sq - mean * mean, 0.0)
     spread = np.sqrt(variance.reshape(n_blocks, 4, 3).sum(axis=2))
     norms = np.sqrt(np.einsum("bsa,bsa->bs", mean.reshape(n_blocks, 4, 3), mean.reshape(n_blocks, 4, 3)))
-    rest_blocks = np.all(spread[:, :2] < options.max_gyr_std_rad_s, axis=1)
-    rest_blocks &= np.all(spread[:, 2:] < options.max_acc_std_m_s2, axis=1)
-    rest_blocks &= np.all(norms[:, :2] < options.max_rate_rad_s, axis=1)
-    rest_blocks &= np.all(np.abs(norms[:, 2:] - GRAVITY_M_S2) < options.max_gravity_error_m_s2, axis=1)
+    # Each sensor on its own: its rates and specific force steady, rates small, |a| near g, no tilt.
+    still = spread[:, :2] < options.max_gyr_std_rad_s
+    still &= spread[:, 2:] < options.max_acc_std_m_s2
+    still &= norms[:, :2] < options.max_rate_rad_s
+    still &= np.abs(norms[:, 2:] - GRAVITY_M_S2) < options.max_gravity_error_m_s2
     if n_blocks > 1:
         for k in (2, 3):
             direction = mean[:, 3 * k : 3 * k + 3] / np.maximum(norms[:, k], np.finfo(float).tiny)[:, None]
             cosine = np.clip(np.einsum("ij,ij->i", direction[1:], direction[:-1]), -1.0, 1.0)
             turned = np.degrees(np.arccos(cosine)) > options.max_tilt_change_deg
-            rest_blocks[1:] &= ~turned
-            rest_blocks[:-1] &= ~turned
-    eroded = binary_erosion(rest_blocks, structure=np.ones(3, dtype=bool), border_value=1)
-    return eroded, mean, size, variance
+            still[1:, k - 2] &= ~turned
+            still[:-1, k - 2] &= ~turned
+    structure = np.ones(3, dtype=bool)
+    eroded = binary_erosion(still[:, 0] & still[:, 1], structure=structure, border_value=1)
+    each = np.column_stack([binary_erosion(still[:, i], structure=structure, border_value=1) for i in (0, 1)])
+    return eroded, mean, size, variance, each
 
 
 def _sample_mask(windows: np.ndarray, size: int, n_samples: int) -> np.ndarray:
@@ -120,7 +124,7 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     ndarray of bool, shape (N,)
     """
     options = options or RestDetectionOptions()
-    eroded, _, size, _ = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
+    eroded, _, size, _, _ = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
     rest = _sample_mask(eroded, size, trial.n_samples)
     return rest
 
@@ -138,8 +142,9 @@ def estimate_gyro_bias(
     Returns
     -------
     bias1, bias2 : ndarray, shape (3,), or None
-        Mean gyroscope reading of each sensor over the rest samples (:func:`detect_rest`); ``None`` when
-        the trial holds less than ``options.min_rest_s`` of rest.
+        Mean gyroscope reading of each sensor over the rest samples (:func:`detect_rest`), or, without
+        ``options.min_rest_s`` of them, over the windows where that sensor on its own is still
+        (:func:`rest_gyro_bias`); ``None`` when neither gives enough.
     rest : ndarray of bool, shape (N,)
         The rest mask used.
     """
@@ -175,6 +180,10 @@ class RestBias:
         The phase means differ beyond their noise: on some axis ``Q = sum_p n_p (m_p - m)^2 / s^2``
         exceeds the chi-square quantile with ``P - 1`` degrees of freedom at
         ``DRIFT_FALSE_ALARM / 6``.
+    sensor_rest_samples : ndarray, shape (2,), or None
+        Set when no phase had both sensors still and each bias comes from the (eroded) windows where
+        its own sensor was still, as in sequential motions: the samples behind each bias. None
+        otherwise (the biases come from the common rest phases).
     """
 
     bias1: np.ndarray | None
@@ -186,6 +195,7 @@ class RestBias:
     phase_samples: np.ndarray
     noise_var: np.ndarray
     drifting: bool
+    sensor_rest_samples: np.ndarray | None = None
 
     def bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The bias to remove at the given times, (K, 6) rad/s.
@@ -220,6 +230,11 @@ class RestBias:
 def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) -> RestBias:
     """Gyroscope biases from the rest phases, with a test for a change between separate phases.
 
+    Rest phases have both sensors still. Without ``min_rest_s`` of them, each gyroscope's bias comes
+    from the windows where its own sensor is still (the same thresholds, that sensor's signals only),
+    if each sensor has ``min_rest_s`` of those (``RestBias.sensor_rest_samples``): in a sequential
+    motion one segment is held still while the other moves.
+
     Each rest phase (a run of eroded rest windows) gives its own mean reading ``m_p`` from ``n_p``
     samples; the pooled bias is ``m = sum n_p m_p / sum n_p``. Under a constant bias
     ``Q = sum_p n_p (m_p - m)^2 / s^2`` is chi-square with ``P - 1`` degrees of freedom (``s^2`` the
@@ -228,11 +243,25 @@ def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) ->
     phases.
     """
     options = options or RestDetectionOptions()
-    eroded, mean, size, variance = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
+    eroded, mean, size, variance, each = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
     rest = _sample_mask(eroded, size, trial.n_samples)
     rest_s = float(eroded.sum() * size / trial.sampling_rate_hz)
     empty = np.zeros(0)
     if rest_s < options.min_rest_s:
+        # No phase with both still: each gyroscope's bias from the windows where its own sensor is
+        # still (sequential motions: one segment held while the other moves), if each has enough.
+        sensor_s = each.sum(axis=0) * size / trial.sampling_rate_hz
+        if np.all(sensor_s >= options.min_rest_s):
+            bias1, bias2 = mean[each[:, 0], 0:3].mean(axis=0), mean[each[:, 1], 3:6].mean(axis=0)
+            logger.info(
+                "no common rest; gyroscope biases from each sensor's own still time (%.2f s, %.2f s): "
+                "%s, %s rad/s", sensor_s[0], sensor_s[1], bias1, bias2,
+            )  # fmt: skip
+            samples = (each.sum(axis=0) * size).astype(float)
+            return RestBias(
+                bias1, bias2, rest, rest_s, empty, np.zeros((0, 6)), empty, np.zeros(6), False,
+                sensor_rest_samples=samples,
+            )  # fmt: skip
         logger.info(
             "%.2f s of rest found (< %.2f s): gyroscope bias not estimated", rest_s, options.min_rest_s
         )

@@ -625,6 +625,12 @@ class HingeAxisProblem:
             bias_axis = bias_axis_std_deg(sensitivity, fisher_inverse, bias_std)
         if data.bias_source == "none" and opts.remove_gyro_bias:
             reasons = (*reasons, _no_rest_reason(data, opts, bias_axis))
+        if data.bias_source == "sensor_rest":
+            reasons = (
+                *reasons,
+                "the two segments were never still together: each gyroscope's bias was estimated from "
+                f"the time its own sensor was still (at least {data.rest_s:.1f} s)",
+            )
         drift_reason = _drift_reason(data)
         if drift_reason is not None:
             reasons = (*reasons, drift_reason)

@@ -81,9 +81,12 @@ class AxisEstimate:
     gyr1_bias_rad_s, gyr2_bias_rad_s : ndarray, shape (3,), or None
         Gyroscope biases that were removed (None: none removed).
     bias_source : str
-        ``"rest"`` (estimated from rest phases), ``"given"``, or ``"none"``.
+        ``"rest"`` (estimated from rest phases with both sensors still), ``"sensor_rest"`` (each
+        gyroscope from its own sensor's still time, when the two were never still together, as in
+        sequential motions), ``"given"``, or ``"none"``.
     rest_s : float
-        Duration of the detected rest phases, s.
+        Duration of the detected rest phases, s (for ``"sensor_rest"`` the shorter of the two sensors'
+        still times).
     acc_offset_m_s2 : float
         Constant offset of the accelerometer residual absorbed as a bounded nuisance parameter
         (accelerometer biases projected on the axis), m/s^2.

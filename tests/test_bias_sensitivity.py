@@ -170,3 +170,29 @@ def test_the_simulator_s_drifting_bias_is_found_and_interpolated():
     np.testing.assert_allclose(change, truth, atol=6e-4)  # phase means of ~900 samples: 1.7e-4 each
     error = max(axis_angle_deg(estimate.j1, sim.truth.j1), axis_angle_deg(estimate.j2, sim.truth.j2))
     assert error < 3 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+
+
+def test_sequential_motion_without_rest_takes_each_bias_from_its_own_still_sensor():
+    """No phase with both segments still, but each segment is held while the other moves: each
+    gyroscope's bias comes from its own still windows, and the axes are as good as with rest."""
+    motion = make_motion("sequential_tilted", duration_s=40.0, rest_s=0.0, seed=1)
+    sim = simulate(motion, sensor=SensorModel.typical_mems(), seed=1)
+    estimate = HingeAxisProblem().solve(sim.trial)
+    assert estimate.bias_source == "sensor_rest" and estimate.rest_s > 10.0
+    # ~1700 still samples of 0.005 rad/s noise per sensor: std 1.2e-4 rad/s; 5 of them
+    np.testing.assert_allclose(estimate.gyr1_bias_rad_s, sim.truth.gyr1_bias_rad_s, atol=6e-4)
+    np.testing.assert_allclose(estimate.gyr2_bias_rad_s, sim.truth.gyr2_bias_rad_s, atol=6e-4)
+    assert any("never still together" in reason for reason in estimate.reasons)
+    assert not any("biases were not removed" in reason for reason in estimate.reasons)
+    for axis, truth, std in (
+        (estimate.j1, sim.truth.j1, estimate.j1_std_deg),
+        (estimate.j2, sim.truth.j2, estimate.j2_std_deg),
+    ):
+        assert axis_angle_deg(axis, truth) < 3.0 * std < 0.3  # without the biases removed: 0.4-2.4 deg
+    # random motion: both sensors always move, no bias can be estimated
+    moving = simulate(
+        make_motion("random_3d", duration_s=40.0, rest_s=0.0, seed=1),
+        sensor=SensorModel.typical_mems(),
+        seed=1,
+    )
+    assert HingeAxisProblem().solve(moving.trial).bias_source == "none"
