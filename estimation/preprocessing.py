@@ -7,7 +7,7 @@ import logging
 
 import numpy as np
 from scipy.ndimage import binary_erosion
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from estimation.exceptions import OptionsError
 from estimation.trial import GRAVITY_M_S2, Trial
@@ -275,14 +275,16 @@ def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) ->
     phase_mean = np.stack([np.bincount(phase, mean[eroded, k], n_phases) for k in range(6)], axis=1)
     phase_mean /= windows[:, None]
     centre = (np.flatnonzero(eroded) + 0.5) * size  # window centres in samples
-    phase_time = np.interp(
-        np.bincount(phase, centre, n_phases) / windows, np.arange(trial.n_samples), trial.time_s
-    )
+    # Mid-times: the time stamps linearly interpolated at the fractional sample index of each centre.
+    index = np.bincount(phase, centre, n_phases) / windows
+    below = np.minimum(index.astype(np.intp), trial.n_samples - 2)
+    time_s = trial.time_s
+    phase_time = time_s[below] + (index - below) * (time_s[below + 1] - time_s[below])
     noise_var = np.maximum(variance[eroded, :6].mean(axis=0), np.finfo(float).tiny)
     drifting = False
     if n_phases > 1:
         q = (windows * size) @ (phase_mean - bias) ** 2 / noise_var
-        drifting = bool(np.any(q > chi2.isf(DRIFT_FALSE_ALARM / 6.0, n_phases - 1)))
+        drifting = bool(np.any(q > chdtri(n_phases - 1, DRIFT_FALSE_ALARM / 6.0)))
     logger.info(
         "gyroscope bias from %.2f s of rest in %d phase(s)%s: %s, %s rad/s",
         rest_s, n_phases, " (drifting: interpolated between phases)" if drifting else "", bias[:3], bias[3:],
