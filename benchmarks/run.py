@@ -14,6 +14,8 @@ Sections (see benchmarks/README.md):
 2. Time per solve versus the number of samples N (random_3d at 100 Hz).
 3. Monte Carlo accuracy versus the Cramer-Rao bound the estimator reports (noise only, zero lever arms).
 4. One line comparing the measurements with the targets.
+5. Gyroscope bias without clean rest phases (a sequential motion without rest, random motion with a
+   drifting bias, random motion without rest): errors, reported std and their ratio, against qmt.
 
 qmt (``pip install '.[benchmarks]'``) is only called, never copied. It removes no gyroscope bias, so
 it is run twice in section 1: on the raw trial ("qmt raw") and on gyroscopes from which the same
@@ -445,6 +447,51 @@ def section_crlb(problem, n_seeds, issues):
     return results["pooled"]
 
 
+# ---------------------------------------------------------------------- section 5
+#: Section 5 scenarios: name, motion, seconds of motion, seconds of rest, gyroscope drift std (rad/s^2).
+BIAS_SCENARIOS = (
+    ("sequential, no rest phase", "sequential_tilted", 40.0, 0.0, 0.0),
+    ("random_3d, bias drifting", "random_3d", 60.0, 10.0, 1e-4),
+    ("random_3d, no rest phase", "random_3d", 40.0, 0.0, 0.0),
+)
+
+
+def section_bias(problem, seeds):
+    print(
+        f"\n== 5. Gyroscope bias without clean rest phases: typical_mems errors, seeds 0..{len(seeds) - 1} =="
+    )
+    print(
+        "RMS axis error (deg, both sensors); std = RMS reported std; z = RMS of error/std (1 when the std "
+        "is honest); bias = hingeaxis' bias_source; qmt gets the gyroscopes minus estimate_gyro_bias "
+        "(as in section 1)"
+    )
+    header = f"{'scenario':<28} {'bias':<12} {'hingeaxis':>9} {'std':>7} {'z':>6} | {'qmt':>8}"
+    print(header)
+    for label, motion_name, duration_s, rest_s, drift in BIAS_SCENARIOS:
+        progress(f"[5] {label}")
+        sensor = dataclasses.replace(SensorModel.typical_mems(), gyr_bias_drift_std_rad_s2=drift)
+        errors, stds, z, qmt_errors, sources = [], [], [], [], []
+        for seed in seeds:
+            motion = make_motion(motion_name, duration_s=duration_s, rest_s=rest_s, seed=seed)
+            sim = simulate(motion, sensor=sensor, seed=seed)
+            est, _ = solve_hingeaxis(problem, sim.trial)
+            sources.append(est.bias_source)
+            pair = (axis_angle_deg(est.j1, sim.truth.j1), axis_angle_deg(est.j2, sim.truth.j2))
+            errors.extend(pair)
+            if est.j1_std_deg is not None and est.j2_std_deg is not None:
+                stds.extend((est.j1_std_deg, est.j2_std_deg))
+                z.extend((pair[0] / est.j1_std_deg, pair[1] / est.j2_std_deg))
+            if qmt is not None:
+                j1, j2, _ = solve_qmt(qmt_inputs(sim.trial, remove_bias=True))
+                qmt_errors.extend((axis_angle_deg(j1, sim.truth.j1), axis_angle_deg(j2, sim.truth.j2)))
+        source = max(set(sources), key=sources.count)
+        qmt_text = f"{rms(qmt_errors):>8.3f}" if qmt_errors else f"{'n/a':>8}"
+        print(
+            f"{label:<28} {source:<12} {rms(errors):>9.3f} {rms(stds) if stds else math.nan:>7.3f} "
+            f"{rms(z) if z else math.nan:>6.2f} | {qmt_text}"
+        )
+
+
 # ---------------------------------------------------------------------- main
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -521,6 +568,7 @@ def main(argv=None) -> int:
         + ", ".join(f"{name} {verdict}" for name, verdict in checks)
         + (f" (RMS ratio vs qmt on raw biased gyroscopes: {w_raw:.3f})" if qmt is not None else "")
     )
+    section_bias(problem, list(range(seeds)))
     print(f"\nCases for the estimator's authors ({len(issues)}):")
     for issue in issues or ["none"]:
         print(f"  - {issue}")
