@@ -24,7 +24,12 @@ from estimation.moments import Features
 
 
 def bias_sensitivity(
-    features: Features, gyro_weight: np.ndarray, j1: np.ndarray, j2: np.ndarray, basis: np.ndarray
+    features: Features,
+    gyro_weight: np.ndarray,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    basis: np.ndarray,
+    gyro_residual: np.ndarray | None = None,
 ) -> np.ndarray:
     """Mixed derivative ``M = T' d(grad)/d[b1, b2]`` of the gyroscope objective, shape (4, 6), rad^-1 s.
 
@@ -38,9 +43,11 @@ def bias_sensitivity(
         The axes (unit).
     basis : ndarray, shape (6, 4)
         Tangent basis ``diag(T1, T2)`` of the Fisher information.
+    gyro_residual : ndarray, shape (N,), optional
+        ``features.residuals(j1, j2)[0]`` when the caller has it already (rad^2/s^2).
     """
     w1, w2 = features.gyr1, features.gyr2  # (3, N)
-    r, _ = features.residuals(j1, j2)
+    r = features.residuals(j1, j2)[0] if gyro_residual is None else gyro_residual
     c1, c2 = j1 @ w1, j2 @ w2
     dr_dx = np.concatenate([-2.0 * c1 * w1, 2.0 * c2 * w2])  # (6, N)
     dr_db = np.concatenate([-2.0 * (w1 - np.outer(j1, c1)), 2.0 * (w2 - np.outer(j2, c2))])  # (6, N)

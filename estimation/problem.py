@@ -71,6 +71,7 @@ from estimation.verdict import (
     UP_TO_SIGN,
     axis_std_deg,
     decide,
+    effective_inverse,
     probe_flatness,
 )
 from estimation.weighting import SampleWeights, exact_cost, robust_weights, sample_weights, weighted_moments
@@ -616,13 +617,12 @@ class HingeAxisProblem:
             rank_rtol=opts.rank_rtol,
         )
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
+        r_gyro, r_acc = data.features.residuals(j1, j2)
         bias_std, bias_axis = data.bias_std_rad_s, None
         if stds is not None and np.any(bias_std > 0.0) and opts.use_gyroscope:
             # What is left of the gyroscope biases moves the axes too (estimation.bias_sensitivity).
-            effective = np.asarray(evidence.effective_eigenvalues)
-            fisher_inverse = (info.eigenvectors / effective) @ info.eigenvectors.T
-            sensitivity = bias_sensitivity(data.features, weights.gyro, j1, j2, info.basis)
-            bias_axis = bias_axis_std_deg(sensitivity, fisher_inverse, bias_std)
+            sensitivity = bias_sensitivity(data.features, weights.gyro, j1, j2, info.basis, r_gyro)
+            bias_axis = bias_axis_std_deg(sensitivity, effective_inverse(info, evidence), bias_std)
         if data.bias_source == "none" and opts.remove_gyro_bias:
             reasons = (*reasons, _no_rest_reason(data, opts, bias_axis))
         if data.bias_source == "sensor_rest":
@@ -636,7 +636,6 @@ class HingeAxisProblem:
             reasons = (*reasons, drift_reason)
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
-        _, r_acc = data.features.residuals(j1, j2)
         acc_rms = float(np.sqrt(np.mean(r_acc**2)))
         success = best.success and alternative.success
         message = {

@@ -308,17 +308,24 @@ def decide(
     return UNIQUE, evidence, reasons
 
 
-def axis_std_deg(info: TangentInformation, evidence: Evidence) -> tuple[float, float] | None:
-    """Cramer-Rao standard deviations of the angle errors of j1 and j2, degrees.
-
-    Built from the effective eigenvalues and scaled by the reduced chi-square when that exceeds 1;
-    None if any direction is flat.
-    """
+def effective_inverse(info: TangentInformation, evidence: Evidence) -> np.ndarray | None:
+    """Inverse of the information with its effective eigenvalues (4 x 4, rad^2); None if one is flat."""
     effective = np.asarray(evidence.effective_eigenvalues)
     if np.any(effective <= 0.0):
         return None
-    vecs = info.eigenvectors
-    cov = (vecs / effective) @ vecs.T * max(1.0, evidence.reduced_chi_square)
+    return (info.eigenvectors / effective) @ info.eigenvectors.T
+
+
+def axis_std_deg(info: TangentInformation, evidence: Evidence) -> tuple[float, float] | None:
+    """Cramer-Rao standard deviations of the angle errors of j1 and j2, degrees.
+
+    Built from the effective eigenvalues (:func:`effective_inverse`) and scaled by the reduced
+    chi-square when that exceeds 1; None if any direction is flat.
+    """
+    inverse = effective_inverse(info, evidence)
+    if inverse is None:
+        return None
+    cov = inverse * max(1.0, evidence.reduced_chi_square)
     return (
         float(np.degrees(np.sqrt(np.trace(cov[:2, :2])))),
         float(np.degrees(np.sqrt(np.trace(cov[2:, 2:])))),
