@@ -175,7 +175,7 @@ def build_report(
 
     land = None
     if landscape:
-        gyr1, gyr2 = debiased_gyros(trial, estimate, problem.options.rest_detection)
+        gyr1, gyr2 = debiased_gyros(trial, estimate)
         true_axes = {} if errors is None else {"j1": errors.truth_j1, "j2": errors.truth_j2}
         land = error_landscape(
             trial.replace(gyr1=gyr1, gyr2=gyr2), grid_deg=landscape_grid_deg, decimate=landscape_decimate,

@@ -105,7 +105,7 @@ def report_residuals(
             f"the estimator fits {f.n_samples} of {trial.n_samples} samples at "
             f"{evaluation.sampling_rate_hz:g} Hz, which is not every {step}-th sample"
         )
-    gyr1, gyr2 = debiased_gyros(trial, estimate, problem.options.rest_detection)
+    gyr1, gyr2 = debiased_gyros(trial, estimate)
     return ReportResiduals(
         time_s=time_s,
         fitted_time_s=fitted_time_s,

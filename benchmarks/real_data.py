@@ -13,7 +13,8 @@ reference can be trusted). hingeaxis runs with DEFAULT settings (``estimation.re
 same gyroscopes with the rest-phase bias removed when a rest phase is detected
 (``estimation.preprocessing.estimate_gyro_bias``, as ``benchmarks/run.py`` does). Printed per file:
 sign-agnostic axis error per sensor (deg), the tolerance, pass/fail (both errors within it),
-hingeaxis' verdict and the wall time of each method. A missing directory is reported and skipped.
+hingeaxis' verdict, each of its errors over its reported std (err/std; the reference's own error is
+in the numerator too) and the wall time of each method. A missing directory is reported and skipped.
 
 Part 2, simulator presets: ``rigid``, ``foam`` and ``skin`` mounts (``design.mounting``) on a few
 motions and seeds, with ``SensorModel.typical_mems()`` errors, against the simulator's truth (the
@@ -79,15 +80,24 @@ DEFAULT_SEEDS = 3
 
 @dataclasses.dataclass
 class Outcome:
-    """One method on one trial: errors per sensor (deg), wall time (s), verdict."""
+    """One method on one trial: errors per sensor (deg), wall time (s), verdict, reported stds (deg)."""
 
     err1: float
     err2: float
     seconds: float
     verdict: str = ""
+    std1: float | None = None
+    std2: float | None = None
 
     def passed(self, tolerance_deg: float) -> bool:
         return self.err1 <= tolerance_deg and self.err2 <= tolerance_deg
+
+    @property
+    def z(self) -> list[float]:
+        """Each error over its reported std (empty without stds)."""
+        if self.std1 is None or self.std2 is None:
+            return []
+        return [self.err1 / self.std1, self.err2 / self.std2]
 
 
 def progress(message: str) -> None:
@@ -106,7 +116,12 @@ def run_hingeaxis(trial, j1_ref: np.ndarray, j2_ref: np.ndarray) -> Outcome:
     est = identify(trial)
     elapsed = time.perf_counter() - started
     return Outcome(
-        axis_angle_deg(est.j1, j1_ref), axis_angle_deg(est.j2, j2_ref), elapsed, est.identifiability
+        axis_angle_deg(est.j1, j1_ref),
+        axis_angle_deg(est.j2, j2_ref),
+        elapsed,
+        est.identifiability,
+        est.j1_std_deg,
+        est.j2_std_deg,
     )
 
 
@@ -159,11 +174,12 @@ def section_real(data: pathlib.Path) -> None:
         "jointAxisEstHingeOlsson defaults, gyroscopes bias-corrected from rest phases if any."
     )
     header = f"{'recording':<36} {'N':>5} {'Hz':>5} {'tol':>4} | "
-    header += f"{'hingeaxis j1/j2':>15} {'':>4} {'verdict':<16} {'ms':>6}"
+    header += f"{'hingeaxis j1/j2':>15} {'':>4} {'verdict':<16} {'err/std':>11} {'ms':>6}"
     if qmt is not None:
         header += f" | {'qmt j1/j2':>13} {'':>4} {'ms':>6}"
     print(header)
     ha_pass = q_pass = 0
+    ha_z: list[float] = []
     ha_err: list[float] = []
     q_err: list[float] = []
     for csv, ref in files:
@@ -174,10 +190,12 @@ def section_real(data: pathlib.Path) -> None:
         ha = run_hingeaxis(trial, j1_ref, j2_ref)
         ha_pass += ha.passed(tol)
         ha_err += [ha.err1, ha.err2]
+        ha_z += ha.z
+        z_text = "/".join(f"{z:.1f}" for z in ha.z) or "n/a"
         line = (
             f"{csv.stem:<36} {trial.n_samples:>5} {trial.sampling_rate_hz:>5g} {tol:>4g} | "
             f"{ha.err1:>7.2f}/{ha.err2:<7.2f} {mark(ha.passed(tol)):>4} {ha.verdict:<16} "
-            f"{1e3 * ha.seconds:>6.0f}"
+            f"{z_text:>11} {1e3 * ha.seconds:>6.0f}"
         )
         q = run_qmt(trial, j1_ref, j2_ref)
         if q is not None:
@@ -186,7 +204,7 @@ def section_real(data: pathlib.Path) -> None:
             line += f" | {q.err1:>6.2f}/{q.err2:<6.2f} {mark(q.passed(tol)):>4} {1e3 * q.seconds:>6.0f}"
         print(line, flush=True)
     text = f"within tolerance: hingeaxis {ha_pass}/{len(files)}"
-    text += f" (RMS error {rms(ha_err):.2f} deg)"
+    text += f" (RMS error {rms(ha_err):.2f} deg; RMS error/std {rms(ha_z):.2f})"
     if qmt is not None:
         text += f", qmt {q_pass}/{len(files)} (RMS error {rms(q_err):.2f} deg)"
     print(text)
@@ -200,15 +218,17 @@ def section_presets(seeds: list[int], motions: tuple[str, ...]) -> None:
     )
     print(
         "RMS and max over seeds of the axis error (deg, both sensors); pass = both errors within tol; "
-        "verdicts u/s/n = unique/up_to_sign/not_identifiable; ms = median."
+        "verdicts u/s/n = unique/up_to_sign/not_identifiable; err/std = RMS of each error over its "
+        "reported std; ms = median."
     )
     header = f"{'preset':<6} {'motion':<18} {'tol':>4} | "
-    header += f"{'hingeaxis rms/max':>17} {'pass':>5} {'u/s/n':<7} {'ms':>5}"
+    header += f"{'hingeaxis rms/max':>17} {'pass':>5} {'u/s/n':<7} {'err/std':>7} {'ms':>5}"
     if qmt is not None:
         header += f" | {'qmt rms/max':>13} {'pass':>5} {'ms':>5}"
     print(header)
     for preset, tol in PRESETS:
         pooled_ha: list[float] = []
+        pooled_z: list[float] = []
         pooled_q: list[float] = []
         for name in motions:
             ha_runs, q_runs = [], []
@@ -220,12 +240,14 @@ def section_presets(seeds: list[int], motions: tuple[str, ...]) -> None:
                 if q is not None:
                     q_runs.append(q)
             errs = [e for r in ha_runs for e in (r.err1, r.err2)]
+            z = [v for r in ha_runs for v in r.z]
             pooled_ha += errs
+            pooled_z += z
             verdicts = [r.verdict for r in ha_runs]
             counts = "/".join(str(verdicts.count(v)) for v in ("unique", "up_to_sign", "not_identifiable"))
             line = (
                 f"{preset:<6} {name:<18} {tol:>4g} | {rms(errs):>8.2f}/{max(errs):<8.2f} "
-                f"{sum(r.passed(tol) for r in ha_runs):>2}/{len(ha_runs):<2} {counts:<7} "
+                f"{sum(r.passed(tol) for r in ha_runs):>2}/{len(ha_runs):<2} {counts:<7} {rms(z):>7.2f} "
                 f"{1e3 * statistics.median(r.seconds for r in ha_runs):>5.0f}"
             )
             if q_runs:
@@ -236,7 +258,7 @@ def section_presets(seeds: list[int], motions: tuple[str, ...]) -> None:
                     f"{len(q_runs):<2} {1e3 * statistics.median(r.seconds for r in q_runs):>5.0f}"
                 )
             print(line, flush=True)
-        text = f"{preset}: pooled RMS hingeaxis {rms(pooled_ha):.2f} deg"
+        text = f"{preset}: pooled RMS hingeaxis {rms(pooled_ha):.2f} deg (RMS error/std {rms(pooled_z):.2f})"
         if pooled_q:
             text += f", qmt {rms(pooled_q):.2f} deg"
         print(text)

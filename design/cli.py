@@ -316,6 +316,10 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="skip the orientation-based cross-check and the hinge-quality figures (faster)",
     )  # fmt: skip
     est.add_argument(
+        "--no-axis-wander", action="store_true",
+        help="leave the axis wander (soft mounts, joints not exact hinges) out of the reported std",
+    )  # fmt: skip
+    est.add_argument(
         "--joint-position", action="store_true",
         help="also estimate the joint centre (o1, o2) with the exact accelerometer constraint",
     )  # fmt: skip
@@ -463,6 +467,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         robust_loss=args.robust_loss,
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
         crosscheck=not getattr(args, "no_crosscheck", False),
+        axis_wander=not getattr(args, "no_axis_wander", False),
         joint_position=getattr(args, "joint_position", False),
     )
 

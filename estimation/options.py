@@ -110,6 +110,13 @@ class EstimationOptions:
         estimate untouched. ``"always"``
         combines whenever the cross-check is available, ``"never"`` never. The combination and both
         inputs are reported in ``AxisEstimate.fusion``.
+    axis_wander : bool, default True
+        When the residuals show the hinge model violated (the condition under which ``"auto"`` fusion
+        runs the cross-check), add the orientation cross-check's hinge residual, the RMS angle between
+        the axis as the two sensors see it over the trial, to each axis standard deviation as a
+        systematic part (``AxisEstimate.axis_wander_deg``): a sensor moving on its mount changes the
+        axis in its frame slowly, an error no block of the trial averages out. The cross-check is then
+        computed even with ``fusion="never"``. Data that fit the hinge model are untouched.
     joint_position : bool, default False
         Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
         the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as
@@ -146,6 +153,7 @@ class EstimationOptions:
     grid_points: int = 400
     crosscheck: bool = False
     fusion: str = "auto"
+    axis_wander: bool = True
     joint_position: bool = False
     joint_position_max_std_m: float = 0.01
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
@@ -174,6 +182,7 @@ class EstimationOptions:
             "remove_gyro_bias",
             "estimate_model_error",
             "crosscheck",
+            "axis_wander",
             "joint_position",
         ):
             if not isinstance(getattr(self, name), bool):

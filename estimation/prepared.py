@@ -36,7 +36,9 @@ class PreparedTrial:
     Built by :func:`prepare_trial`; ``noise`` is the noise model of the kept (filtered) samples and
     ``decimation`` how many raw samples each kept sample stands for. ``bias_std_rad_s`` and
     ``bias_change_rad_s`` come from :class:`GyroBias` (the uncertainty of the bias left in the data, and
-    the change of a bias interpolated between rest phases), per gyroscope axis ``[gyr1, gyr2]``.
+    the change of a bias interpolated between rest phases), per gyroscope axis ``[gyr1, gyr2]``;
+    ``bias_knot_time_s`` (P,) and ``bias_knot_rad_s`` (P, 6) are that interpolation's knots (the rest
+    phases' mid-times and mean readings; None for a constant bias).
     """
 
     features: Features
@@ -56,6 +58,8 @@ class PreparedTrial:
     derivative_noise_gain_s2: float = 0.0
     bias_std_rad_s: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
     bias_change_rad_s: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
+    bias_knot_time_s: np.ndarray | None = None
+    bias_knot_rad_s: np.ndarray | None = None
 
     @property
     def weight_scale(self) -> float:
@@ -230,6 +234,8 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
         derivative_noise_gain_s2=derivative_gain,
         bias_std_rad_s=gyro_bias.std_rad_s,
         bias_change_rad_s=gyro_bias.change_rad_s,
+        bias_knot_time_s=gyro_bias.rest_bias.phase_time_s.copy() if drifting else None,
+        bias_knot_rad_s=gyro_bias.rest_bias.phase_mean.copy() if drifting else None,
     )
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import logging
+import math
 import time
 import weakref
 from collections.abc import Callable
@@ -127,6 +128,22 @@ def _drift_reason(data: PreparedTrial) -> str | None:
     )
     logger.info("%s", text)
     return text + "; let the sensors warm up before recording if the change is large"
+
+
+#: The orientation cross-check's hinge residual on exact hinges with rigid mounts, deg: what the 6D
+#: orientation filters' errors leave (0.04-0.24 deg on the simulated paper motions with typical MEMS
+#: errors, 8 seeds each). Only the residual beyond it counts as axis wander.
+EXACT_HINGE_RESIDUAL_DEG = 0.3
+
+
+def _wander_reason(wander_deg: float, residual_deg: float) -> str:
+    """The reason that says the axis wanders in the sensor frames and the std includes it."""
+    return (
+        f"the hinge axis as the two sensors see it differs by {residual_deg:.2f} deg RMS over the trial "
+        "(orientation cross-check residual): the sensors move on their mounts or the joint is not an "
+        "exact hinge, and no block of the trial averages such a slow change out; the standard "
+        f"deviations include {wander_deg:.2f} deg for it (axis_wander_deg)"
+    )
 
 
 def _no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.ndarray | None) -> str:
@@ -343,6 +360,8 @@ class HingeAxisProblem:
                 if estimate.bias_axis_std_deg is not None:
                     # The joint model uses the same rates: the bias left in them moves its axes alike.
                     std = np.hypot(std, estimate.bias_axis_std_deg)
+                if estimate.axis_wander_deg is not None:
+                    std = np.hypot(std, estimate.axis_wander_deg)
                 axes = {"j1": position.j1, "j2": position.j2}
                 axes.update(j1_std_deg=float(std[0]), j2_std_deg=float(std[1]))
                 axes["axes_source"] = "joint_position"
@@ -658,10 +677,11 @@ class HingeAxisProblem:
                     "sensors more rigidly, or check the joint",
                 )
         crosscheck, quality, fusion = None, None, None
+        violated = verdict != NOT_IDENTIFIABLE and _hinge_model_violated(data, opts, reduced)
         fuse = verdict != NOT_IDENTIFIABLE and (
-            opts.fusion == "always" or (opts.fusion == "auto" and _hinge_model_violated(data, opts, reduced))
+            opts.fusion == "always" or (opts.fusion == "auto" and violated)
         )
-        if opts.crosscheck or fuse:
+        if opts.crosscheck or fuse or (violated and opts.axis_wander):
             std1, std2 = (None, None) if stds is None else stds
             biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
             crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
@@ -679,6 +699,15 @@ class HingeAxisProblem:
             # The cross-check's share of a fused estimate does not move with the constraint's bias.
             bias_axis = bias_axis * (1.0 - np.asarray(share))
             stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
+        wander = None
+        if violated and opts.axis_wander and crosscheck.available:
+            # What the orientation filters' own errors leave on an exact rigid hinge is not wander.
+            excess = crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2
+            if excess > 0.0:
+                # Shared by both estimators and by every block of the trial: added after the fusion.
+                wander = math.sqrt(excess)
+                stds = (float(np.hypot(stds[0], wander)), float(np.hypot(stds[1], wander)))
+                reasons = (*reasons, _wander_reason(wander, crosscheck.residual_rms_deg))
         if opts.crosscheck:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             fused = fusion is not None and fusion.applied
@@ -719,7 +748,10 @@ class HingeAxisProblem:
             gyr_model_error=data.noise.gyr_relative_error,
             gyr_bias_std_rad_s=float(np.sqrt(np.mean(bias_std**2))),
             gyr_bias_change_rad_s=data.bias_change_rad_s.copy() if np.any(data.bias_change_rad_s) else None,
+            gyr_bias_knot_time_s=data.bias_knot_time_s,
+            gyr_bias_knot_rad_s=data.bias_knot_rad_s,
             bias_axis_std_deg=None if bias_axis is None else (float(bias_axis[0]), float(bias_axis[1])),
+            axis_wander_deg=wander,
             n_samples=trial.n_samples,
             n_samples_used=n,
             crosscheck=crosscheck,

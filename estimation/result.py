@@ -35,6 +35,10 @@ def _vec(v: np.ndarray | None) -> list[float] | None:
     return None if v is None else [float(x) for x in v]
 
 
+def _rows(v: np.ndarray | None) -> list[list[float]] | None:
+    return None if v is None else [_vec(row) for row in v]
+
+
 @dataclasses.dataclass(frozen=True)
 class AxisEstimate:
     """Estimated hinge axes with the verdict, its evidence, fit quality and solver report.
@@ -67,9 +71,10 @@ class AxisEstimate:
         RMS of the accelerometer constraint ``j1'a1 - j2'a2``, m/s^2.
     j1_std_deg, j2_std_deg : float or None
         Cramer-Rao standard deviation of each axis' angle error, degrees, with the part due to the
-        gyroscope bias left in the data added in quadrature (``bias_axis_std_deg``); None when not
-        identifiable. After a fusion with the cross-check (``fusion.applied``), the combined standard
-        deviation.
+        gyroscope bias left in the data (``bias_axis_std_deg``) and, when the hinge model is violated,
+        the axis wander (``axis_wander_deg``) added in quadrature; None when not identifiable. After a
+        fusion with the cross-check (``fusion.applied``), the combined standard deviation in place of
+        the Cramer-Rao one.
     fisher : ndarray, shape (4, 4)
         Tangent-space information at the solution, rad^-2.
     iterations : int
@@ -103,10 +108,20 @@ class AxisEstimate:
         When the rest phases showed the biases changing (``[gyr1, gyr2]``, last phase minus first,
         rad/s): the removed bias was interpolated linearly in time between the phases, and
         ``gyr1_bias_rad_s``, ``gyr2_bias_rad_s`` are its rest-time means. None for a constant bias.
+    gyr_bias_knot_time_s : ndarray, shape (P,), or None
+        For an interpolated bias: the mid-times of the rest phases, s, on the trial's clock
+        (``Trial.time_s``); None for a constant bias. :meth:`gyr_bias_at` evaluates the bias.
+    gyr_bias_knot_rad_s : ndarray, shape (P, 6), or None
+        For an interpolated bias: each rest phase's mean reading ``[gyr1, gyr2]``, rad/s; None otherwise.
     bias_axis_std_deg : (float, float) or None
         The part of ``j1_std_deg``, ``j2_std_deg`` that this bias uncertainty causes, degrees
         (:mod:`estimation.bias_sensitivity`; after a fusion, times the constraint estimate's share
         ``1 - fusion.crosscheck_share``); None when not identifiable or no bias is uncertain.
+    axis_wander_deg : float or None
+        The systematic part of ``j1_std_deg`` and ``j2_std_deg`` for an axis that wanders in the sensor
+        frames (soft mounts, a joint that is not an exact hinge), degrees: the orientation cross-check's
+        hinge residual, added in quadrature when the residuals showed the hinge model violated
+        (``EstimationOptions.axis_wander``); None when not added.
     n_samples : int
         Samples in the trial.
     n_samples_used : int
@@ -161,7 +176,10 @@ class AxisEstimate:
     gyr_model_error: float
     gyr_bias_std_rad_s: float
     bias_axis_std_deg: tuple[float, float] | None
+    axis_wander_deg: float | None
     gyr_bias_change_rad_s: np.ndarray | None
+    gyr_bias_knot_time_s: np.ndarray | None
+    gyr_bias_knot_rad_s: np.ndarray | None
     n_samples: int
     n_samples_used: int
     solver_stats: dict = dataclasses.field(repr=False)
@@ -171,6 +189,31 @@ class AxisEstimate:
     axes_source: str = "axis_only"
     fusion: Any = None
 
+    def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
+        """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
+
+        Parameters
+        ----------
+        time_s : array_like, shape (K,)
+            Times on the trial's clock (``Trial.time_s``), s.
+
+        Returns
+        -------
+        ndarray, shape (K, 6)
+            Linear between the rest phases' knots for an interpolated bias (constant before the first
+            and after the last), the constant removed bias otherwise, zeros when none was removed.
+        """
+        time_s = np.asarray(time_s, dtype=np.float64).reshape(-1)
+        if self.gyr_bias_knot_time_s is not None and self.gyr_bias_knot_rad_s is not None:
+            knots, values = self.gyr_bias_knot_time_s, self.gyr_bias_knot_rad_s
+            return np.column_stack([np.interp(time_s, knots, values[:, k]) for k in range(6)])
+        out = np.zeros((time_s.size, 6))
+        if self.gyr1_bias_rad_s is not None:
+            out[:, :3] = self.gyr1_bias_rad_s
+        if self.gyr2_bias_rad_s is not None:
+            out[:, 3:] = self.gyr2_bias_rad_s
+        return out
+
     def summary(self) -> str:
         """A short human-readable report."""
         lines = [
@@ -179,11 +222,19 @@ class AxisEstimate:
             f"  j2 (IMU 2 frame): [{self.j2[0]: .6f}, {self.j2[1]: .6f}, {self.j2[2]: .6f}]",
         ]
         if self.j1_std_deg is not None and self.j2_std_deg is not None:
-            kind = "Combined" if self.fusion is not None and self.fusion.applied else "Cramer-Rao"
-            line = f"  {kind} std: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg"
+            if self.fusion is not None and self.fusion.applied:
+                kind = "Combined std"
+            else:
+                kind = "Cramer-Rao std" if self.axis_wander_deg is None else "Std"
+            line = f"  {kind}: j1 {self.j1_std_deg:.3g} deg, j2 {self.j2_std_deg:.3g} deg"
+            parts = []
             if self.bias_axis_std_deg is not None:
                 b1, b2 = self.bias_axis_std_deg
-                line += f" (gyroscope bias left in the data: {b1:.2g} / {b2:.2g} deg)"
+                parts.append(f"gyroscope bias left in the data: {b1:.2g} / {b2:.2g} deg")
+            if self.axis_wander_deg is not None:
+                parts.append(f"axis wander: {self.axis_wander_deg:.2g} deg")
+            if parts:
+                line += f" ({'; '.join(parts)})"
             lines.append(line)
         else:
             lines.append("  Cramer-Rao std: not available (axes not identifiable)")
@@ -272,7 +323,10 @@ class AxisEstimate:
             "gyr_model_error": self.gyr_model_error,
             "gyr_bias_std_rad_s": self.gyr_bias_std_rad_s,
             "bias_axis_std_deg": None if self.bias_axis_std_deg is None else list(self.bias_axis_std_deg),
+            "axis_wander_deg": self.axis_wander_deg,
             "gyr_bias_change_rad_s": _vec(self.gyr_bias_change_rad_s),
+            "gyr_bias_knot_time_s": _vec(self.gyr_bias_knot_time_s),
+            "gyr_bias_knot_rad_s": _rows(self.gyr_bias_knot_rad_s),
             "n_samples": self.n_samples,
             "n_samples_used": self.n_samples_used,
             "solver_stats": stats,

@@ -7,13 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
+from analysis.debiased import debiased_gyros
 from design.motions import make_motion
 from design.simulator import SensorModel, simulate, simulate_named
 from estimation import EstimationOptions, HingeAxisProblem, NoiseModel
 from estimation.bias_sensitivity import bias_sensitivity
 from estimation.geometry import axis_angle_deg, tangent_basis
 from estimation.moments import Features
-from estimation.preprocessing import rest_gyro_bias
+from estimation.preprocessing import RestDetectionOptions, rest_gyro_bias
 
 
 def _no_rest_trial(seed: int, duration_s: float = 20.0):
@@ -71,7 +72,7 @@ def test_reported_std_covers_random_biases_left_in_the_data():
     sigma = 0.005
     # The constraint estimate alone (a fusion with the cross-check would replace its std).
     problem = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=sigma), fusion="never"))
-    errors, reported, bias_part = [], [], []
+    errors, reported, bias_part, wander = [], [], [], []
     for k in range(24):
         motion = make_motion("random_3d", duration_s=20.0, rest_s=0.0, seed=100 + k)
         sim = simulate(motion, sensor=SensorModel(), seed=100 + k)
@@ -83,13 +84,15 @@ def test_reported_std_covers_random_biases_left_in_the_data():
         errors.append([axis_angle_deg(estimate.j1, sim.truth.j1), axis_angle_deg(estimate.j2, sim.truth.j2)])
         reported.append([estimate.j1_std_deg, estimate.j2_std_deg])
         bias_part.append(estimate.bias_axis_std_deg)
+        wander.append(estimate.axis_wander_deg or 0.0)
     errors, reported, bias_part = np.array(errors), np.array(reported), np.array(bias_part)
     assert np.all(bias_part < reported)
     assert np.sqrt(np.mean(bias_part**2)) > 0.8 * np.sqrt(np.mean(reported**2))
     ratio = np.sqrt(np.mean(errors**2)) / np.sqrt(np.mean(reported**2))
     assert 0.7 < ratio < 1.3, ratio
-    # Without the bias term the std would be several times too small.
-    crlb_only = np.sqrt(np.maximum(reported**2 - bias_part**2, 0.0))
+    # Without the bias term the std would be several times too small (the axis wander, added where the
+    # orientation cross-check's residual exceeds an exact hinge's, is not part of the bound either).
+    crlb_only = np.sqrt(np.maximum(reported**2 - bias_part**2 - np.square(wander)[:, None], 0.0))
     assert np.sqrt(np.mean(errors**2)) > 2.0 * np.sqrt(np.mean(crlb_only**2))
 
 
@@ -128,7 +131,10 @@ def test_fused_estimate_keeps_the_constraint_share_of_the_bias_part():
     assert fused.fusion is not None and fused.fusion.applied
     share = np.asarray(fused.fusion.crosscheck_share)
     np.testing.assert_allclose(fused.bias_axis_std_deg, np.asarray(alone.bias_axis_std_deg) * (1.0 - share))
+    # The foam's axis wander is shared by both estimators and added after the combination.
+    assert fused.axis_wander_deg is not None
     combined = np.hypot([fused.fusion.j1_std_deg, fused.fusion.j2_std_deg], fused.bias_axis_std_deg)
+    combined = np.hypot(combined, fused.axis_wander_deg)
     np.testing.assert_allclose([fused.j1_std_deg, fused.j2_std_deg], combined)
 
 
@@ -170,6 +176,42 @@ def test_the_simulator_s_drifting_bias_is_found_and_interpolated():
     np.testing.assert_allclose(change, truth, atol=6e-4)  # phase means of ~900 samples: 1.7e-4 each
     error = max(axis_angle_deg(estimate.j1, sim.truth.j1), axis_angle_deg(estimate.j2, sim.truth.j2))
     assert error < 3 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+
+
+def test_the_estimate_reports_the_interpolated_bias_it_removed():
+    """``gyr_bias_at`` follows the simulator's linear drift between the rest phases, is the constant
+    removed bias without drift, and the report's debiased rates use it, whatever rest options ran."""
+    sensor = dataclasses.replace(SensorModel.typical_mems(), gyr_bias_drift_std_rad_s2=1e-4)
+    sim = simulate_named("random_3d", seed=5, sensor=sensor)
+    options = EstimationOptions(rest_detection=RestDetectionOptions(window_s=0.4))
+    estimate = HingeAxisProblem(options).solve(sim.trial)
+    knots = estimate.gyr_bias_knot_time_s
+    assert knots is not None and estimate.gyr_bias_knot_rad_s.shape == (knots.size, 6)
+    t = sim.trial.time_s
+    inside = (t >= knots[0]) & (t <= knots[-1])
+    truth = np.hstack(
+        [
+            sim.truth.gyr1_bias_rad_s + np.outer(t - t[0], sim.truth.gyr1_bias_drift_rad_s2),
+            sim.truth.gyr2_bias_rad_s + np.outer(t - t[0], sim.truth.gyr2_bias_drift_rad_s2),
+        ]
+    )
+    # Phase means of ~900 samples of 0.005 rad/s noise: 1.7e-4 rad/s each; 5 of them.
+    np.testing.assert_allclose(estimate.gyr_bias_at(t[inside]), truth[inside], atol=9e-4)
+    gyr1, gyr2 = debiased_gyros(sim.trial, estimate)
+    bias = estimate.gyr_bias_at(t)
+    np.testing.assert_array_equal(gyr1, sim.trial.gyr1 - bias[:, :3])
+    np.testing.assert_array_equal(gyr2, sim.trial.gyr2 - bias[:, 3:])
+    assert estimate.to_dict()["gyr_bias_knot_rad_s"] == estimate.gyr_bias_knot_rad_s.tolist()
+    steady = HingeAxisProblem().solve(
+        simulate_named("random_3d", seed=5, sensor=SensorModel.typical_mems()).trial
+    )
+    assert steady.gyr_bias_knot_time_s is None
+    np.testing.assert_array_equal(
+        steady.gyr_bias_at(t[:4]),
+        np.tile(np.concatenate([steady.gyr1_bias_rad_s, steady.gyr2_bias_rad_s]), (4, 1)),
+    )
+    off = HingeAxisProblem(EstimationOptions(remove_gyro_bias=False)).solve(sim.trial)
+    np.testing.assert_array_equal(off.gyr_bias_at(t[:4]), np.zeros((4, 6)))
 
 
 def test_sequential_motion_without_rest_takes_each_bias_from_its_own_still_sensor():

@@ -295,6 +295,24 @@ def test_solve_gyr_bias_std_reaches_the_noise_model(capsys, trial_csv, tmp_path)
     assert code != 0 and "expected a number >= 0" in err
 
 
+def test_solve_reports_the_axis_wander_of_soft_mounts_and_can_leave_it_out(capsys, tmp_path):
+    sim = simulate_named("sequential_tilted", seed=1, sensor=SensorModel.typical_mems(), mount="skin")
+    path = tmp_path / "skin.csv"
+    write_trial(sim.trial, path)
+    content = {}
+    for flags in ((), ("--no-axis-wander",)):
+        out_json = tmp_path / f"estimate{len(flags)}.json"
+        code, out, _ = run(capsys, "solve", str(path), "--json", str(out_json), *flags)
+        assert code == 0
+        content[flags] = json.loads(out_json.read_text(encoding="utf-8"))
+        assert ("axis wander" in out) == (not flags)
+    with_wander, without = content[()], content[("--no-axis-wander",)]
+    assert without["axis_wander_deg"] is None and with_wander["axis_wander_deg"] > 0.3
+    assert with_wander["j1_std_deg"] == pytest.approx(
+        float(np.hypot(without["j1_std_deg"], with_wander["axis_wander_deg"]))
+    )
+
+
 def write_foreign_csv(source: Path, target: Path) -> dict[str, str]:
     """Rewrite a trial in deg/s, g and ms with other column names; return the column map."""
     trial = read_trial(source)

@@ -183,7 +183,7 @@ def test_a_fit_far_worse_than_the_noise_triggers_the_combination():
     sim = simulate_named(
         "sequential_tilted", seed=4, sensor=SensorModel.typical_mems(), joint=ApproximateHinge()
     )
-    plain = identify(sim.trial, EstimationOptions(fusion="never"))
+    plain = identify(sim.trial, EstimationOptions(fusion="never", axis_wander=False))
     auto = identify(sim.trial)
     assert plain.gyr_model_error == 0.0 and plain.evidence.reduced_chi_square > 10.0
     plain_error = axis_angle_deg(plain.j1, sim.truth.j1)
