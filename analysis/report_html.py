@@ -227,8 +227,9 @@ def _verdict(c: _Cells) -> str:
     rows = c.quantities("estimate", [
         ("j1 (IMU 1 frame)", "j1", "unit axis", ".6f"),
         ("j2 (IMU 2 frame)", "j2", "unit axis, same physical direction as j1", ".6f"),
-        ("std of j1", "j1_std_deg", "deg, Cramer-Rao (n/a when not identifiable)"),
+        ("std of j1", "j1_std_deg", "deg, Cramer-Rao with the systematic parts (n/a when not identifiable)"),
         ("std of j2", "j2_std_deg", "deg"),
+        ("axis wander", "axis_wander_deg", "deg, part of both stds (soft mounts; n/a: hinge model held)"),
     ])  # fmt: skip
     return (
         f'<section id="verdict" class="verdict v-{_esc(verdict)}">'
@@ -282,8 +283,11 @@ def _estimate(c: _Cells) -> str:
     rows = c.quantities(e, [
         ("j1 (IMU 1 frame)", "j1", "", ".6f"),
         ("j2 (IMU 2 frame)", "j2", "", ".6f"),
-        ("Cramer-Rao std of j1", "j1_std_deg", "deg (scaled by the reduced chi-square)"),
-        ("Cramer-Rao std of j2", "j2_std_deg", "deg"),
+        ("std of j1", "j1_std_deg",
+         "deg: Cramer-Rao (scaled by the reduced chi-square) or combined, with the bias left and the axis "
+         "wander in quadrature"),
+        ("std of j2", "j2_std_deg", "deg"),
+        ("axis wander", "axis_wander_deg", "deg, the cross-check's hinge residual beyond an exact hinge's"),
         ("cost", "cost", "chi-square units"),
         ("reduced chi-square", "evidence/reduced_chi_square", "about 1 when the noise model fits"),
         ("gyroscope residual RMS", "gyr_rms_rad_s", "rad/s"),

@@ -478,6 +478,18 @@ def test_joint_position_and_fusion_tables_show_the_estimates_values():
     assert cells["estimate/fusion/applied"] == ("ok" if estimate.fusion.applied else "!!")
 
 
+def test_the_report_shows_the_axis_wander_of_soft_mounts():
+    sim = simulate_named("sequential_tilted", seed=1, sensor=SensorModel.typical_mems(), mount="skin")
+    report = build_report(sim.trial, landscape=False, sensitivity=False)
+    wander = report.estimate.axis_wander_deg
+    assert wander is not None
+    page = _ReportParser()
+    page.feed(report.to_html())
+    cells = dict(page.cells)
+    assert float(cells["estimate/axis_wander_deg"]) == pytest.approx(wander, rel=1e-2)  # as printed
+    assert report.to_dict()["estimate"]["axis_wander_deg"] == wander
+
+
 def test_a_drifting_gyroscope_bias_is_removed_as_the_estimator_removed_it():
     """The report's unfiltered residuals use the interpolated bias, and its overview shows the drift."""
     sim = simulate_named("random_3d", seed=3, sensor=SensorModel.typical_mems())
