@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 
 import numpy as np
 from scipy.ndimage import binary_erosion
@@ -28,7 +29,7 @@ class RestDetectionOptions:
     Parameters
     ----------
     window_s : float, default 0.5
-        Window length, s.
+        Window length, s; windows start every half window.
     max_gyr_std_rad_s : float, default 0.03
         Largest gyroscope standard deviation in the window, rad/s.
     max_acc_std_m_s2 : float, default 0.2
@@ -42,6 +43,10 @@ class RestDetectionOptions:
         a slow rotation (which a constant rate would pass for a bias) turns gravity in the sensor frame.
     min_rest_s : float, default 1.0
         Least total rest time needed to estimate a bias, s.
+    min_interior_phase_s : float, default 1.0
+        Least rest time of a phase between two motions (one that touches neither end of the trial), s;
+        a shorter pause is often a slow common rotation that passes every threshold (a rotation about
+        the vertical turns no specific force). Phases at the trial's ends count from one window.
     """
 
     window_s: float = 0.5
@@ -51,6 +56,7 @@ class RestDetectionOptions:
     max_gravity_error_m_s2: float = 0.5
     max_tilt_change_deg: float = 0.25
     min_rest_s: float = 1.0
+    min_interior_phase_s: float = 1.0
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
@@ -61,58 +67,106 @@ class RestDetectionOptions:
                 )
 
 
-def _rest_blocks(
-    stacked: np.ndarray, sampling_rate_hz: float, options: RestDetectionOptions
-) -> tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray]:
-    """Rest windows of stacked signals ``[gyr1, gyr2, acc1, acc2]`` (N, 12).
+@dataclasses.dataclass(frozen=True)
+class _RestGrid:
+    """Rest flags of a trial on a grid of half windows (``hop`` samples each).
 
-    Returns the eroded mask of windows where both sensors are still (n_windows,), the per-window means
-    (n_windows, 12), the window length in samples, the per-window variances (n_windows, 12), and the
-    eroded masks of the windows where each sensor on its own is still (n_windows, 2).
+    Windows of ``2 hop`` samples start at every half window: window ``k`` covers half windows ``k`` and
+    ``k + 1``. ``kept`` (n_windows,) marks the windows where both sensors are still after the tilt guard
+    and the erosion, ``each`` (n_windows, 2) those where each sensor on its own is; ``half_mean``
+    (n_half, 12) holds the mean of every half window and ``variance`` (n_windows, 12) every window's
+    own variance.
     """
-    size = max(3, int(round(options.window_s * sampling_rate_hz)))
-    n_blocks = stacked.shape[0] // size
-    blocks = stacked[: n_blocks * size].reshape(n_blocks, size, 12)
-    # Window means as a batched product with a row of 1/size (several times faster than a reduction
-    # over the middle axis), mean squares by einsum.
-    mean = (np.full((1, size), 1.0 / size) @ blocks)[:, 0, :]
-    mean_sq = np.einsum("bkc,bkc->bc", blocks, blocks) / size
-    variance = np.maximum(mean_sq - mean * mean, 0.0)
-    spread = np.sqrt(variance.reshape(n_blocks, 4, 3).sum(axis=2))
-    norms = np.sqrt(np.einsum("bsa,bsa->bs", mean.reshape(n_blocks, 4, 3), mean.reshape(n_blocks, 4, 3)))
+
+    hop: int
+    kept: np.ndarray
+    each: np.ndarray
+    half_mean: np.ndarray
+    variance: np.ndarray
+
+    def half_flags(self, windows: np.ndarray) -> np.ndarray:
+        """Half windows covered by any of the flagged windows (n_half,)."""
+        flags = np.zeros(self.half_mean.shape[0], dtype=bool)
+        flags[:-1] |= windows
+        flags[1:] |= windows
+        return flags
+
+    def sample_mask(self, windows: np.ndarray, n_samples: int) -> np.ndarray:
+        """Per-sample mask of the flagged windows; samples after the last whole half window are False."""
+        mask = np.zeros(n_samples, dtype=bool)
+        flags = self.half_flags(windows)
+        mask[: flags.size * self.hop] = np.repeat(flags, self.hop)
+        return mask
+
+
+def _rest_grid(stacked: np.ndarray, sampling_rate_hz: float, options: RestDetectionOptions) -> _RestGrid:
+    """Rest windows of stacked signals ``[gyr1, gyr2, acc1, acc2]`` (N, 12), every half window.
+
+    Each window of ``window_s`` is tested on the thresholds; the tilt guard compares each window's mean
+    specific-force direction with that of the window one window length later (the next one that does
+    not overlap it) and clears both and the one between when it turned; the erosion then clears every
+    window whose neighbour half a window earlier or later is not still. Rest samples (the union of the
+    windows left) thus stop half a window to three quarters of one before a detected motion.
+    """
+    hop = max(2, int(round(0.5 * options.window_s * sampling_rate_hz)))
+    n_half = stacked.shape[0] // hop
+    if n_half < 2:
+        empty = np.zeros(0, dtype=bool)
+        return _RestGrid(hop, empty, np.zeros((0, 2), dtype=bool), np.zeros((n_half, 12)), np.zeros((0, 12)))
+    halves = stacked[: n_half * hop].reshape(n_half, hop, 12)
+    # Half-window sums as a batched product with a row of ones (several times faster than a reduction
+    # over the middle axis), sums of squares by einsum; a window is two neighbouring halves.
+    sums = (np.ones((1, hop)) @ halves)[:, 0, :]
+    squares = np.einsum("bkc,bkc->bc", halves, halves)
+    size = 2 * hop
+    mean = (sums[:-1] + sums[1:]) / size
+    variance = np.maximum((squares[:-1] + squares[1:]) / size - mean * mean, 0.0)
+    n_windows = mean.shape[0]
+    spread = np.sqrt(variance.reshape(n_windows, 4, 3).sum(axis=2))
+    norms = np.sqrt(np.einsum("bsa,bsa->bs", mean.reshape(n_windows, 4, 3), mean.reshape(n_windows, 4, 3)))
     # Each sensor on its own: its rates and specific force steady, rates small, |a| near g, no tilt.
     still = spread[:, :2] < options.max_gyr_std_rad_s
     still &= spread[:, 2:] < options.max_acc_std_m_s2
     still &= norms[:, :2] < options.max_rate_rad_s
     still &= np.abs(norms[:, 2:] - GRAVITY_M_S2) < options.max_gravity_error_m_s2
-    if n_blocks > 1:
+    if n_windows > 2:
         for k in (2, 3):
             direction = mean[:, 3 * k : 3 * k + 3] / np.maximum(norms[:, k], np.finfo(float).tiny)[:, None]
-            cosine = np.clip(np.einsum("ij,ij->i", direction[1:], direction[:-1]), -1.0, 1.0)
+            cosine = np.clip(np.einsum("ij,ij->i", direction[2:], direction[:-2]), -1.0, 1.0)
             turned = np.degrees(np.arccos(cosine)) > options.max_tilt_change_deg
-            still[1:, k - 2] &= ~turned
-            still[:-1, k - 2] &= ~turned
-    structure = np.ones(3, dtype=bool)
-    eroded = binary_erosion(still[:, 0] & still[:, 1], structure=structure, border_value=1)
-    each = np.column_stack([binary_erosion(still[:, i], structure=structure, border_value=1) for i in (0, 1)])
-    return eroded, mean, size, variance, each
+            for shift in (0, 1, 2):
+                still[shift : n_windows - 2 + shift, k - 2] &= ~turned
+    # A run of r windows covers r + 1 half windows.
+    shortest = int(math.ceil(options.min_interior_phase_s * sampling_rate_hz / hop)) - 1
+
+    def eroded(flags: np.ndarray) -> np.ndarray:
+        return _long_runs(binary_erosion(flags, structure=np.ones(3, dtype=bool), border_value=1), shortest)
+
+    kept = eroded(still[:, 0] & still[:, 1])
+    each = np.column_stack([eroded(still[:, 0]), eroded(still[:, 1])])
+    return _RestGrid(hop, kept, each, sums / hop, variance)
 
 
-def _sample_mask(windows: np.ndarray, size: int, n_samples: int) -> np.ndarray:
-    """Per-window flags as a per-sample mask; samples after the last whole window are False."""
-    mask = np.zeros(n_samples, dtype=bool)
-    mask[: windows.size * size] = np.repeat(windows, size)
-    return mask
+def _long_runs(flags: np.ndarray, shortest: int) -> np.ndarray:
+    """``flags`` without the runs of fewer than ``shortest`` windows that touch neither end."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], flags.astype(np.int8), [0]])))
+    out = flags.copy()
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        if stop - start < shortest and start > 0 and stop < flags.size:
+            out[start:stop] = False
+    return out
 
 
 def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np.ndarray:
     """Boolean mask (shape (N,)) of the samples where both sensors are at rest.
 
-    The trial is cut into consecutive windows of ``window_s``; a window is at rest when both sensors
-    meet every threshold of :class:`RestDetectionOptions` in it, and its samples count as rest only if
-    the windows before and after it are at rest too (one window of erosion at both ends of each rest
-    phase, so that the onset and end of motion do not enter the bias estimate). Samples after the last
-    whole window are not at rest.
+    Windows of ``window_s`` start every half window; a window is at rest when both sensors meet every
+    threshold of :class:`RestDetectionOptions` in it and its mean specific-force direction matches that
+    of the windows one window length before and after it; it counts only if the windows half a window
+    before and after it are at rest too (erosion, so that the onset and end of motion do not enter the
+    bias estimate). The rest samples are those of the windows left: they stop half a window to three
+    quarters of one before a detected motion, so a rest of twice ``window_s`` keeps about half its
+    samples. Samples after the last whole half window are not at rest.
 
     Parameters
     ----------
@@ -124,9 +178,8 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     ndarray of bool, shape (N,)
     """
     options = options or RestDetectionOptions()
-    eroded, _, size, _, _ = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
-    rest = _sample_mask(eroded, size, trial.n_samples)
-    return rest
+    grid = _rest_grid(trial.stacked_signals, trial.sampling_rate_hz, options)
+    return grid.sample_mask(grid.kept, trial.n_samples)
 
 
 def estimate_gyro_bias(
@@ -243,21 +296,24 @@ def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) ->
     phases.
     """
     options = options or RestDetectionOptions()
-    eroded, mean, size, variance, each = _rest_blocks(trial.stacked_signals, trial.sampling_rate_hz, options)
-    rest = _sample_mask(eroded, size, trial.n_samples)
-    rest_s = float(eroded.sum() * size / trial.sampling_rate_hz)
+    grid = _rest_grid(trial.stacked_signals, trial.sampling_rate_hz, options)
+    hop, rate = grid.hop, trial.sampling_rate_hz
+    rest = grid.sample_mask(grid.kept, trial.n_samples)
+    halves = grid.half_flags(grid.kept)
+    rest_s = float(halves.sum() * hop / rate)
     empty = np.zeros(0)
     if rest_s < options.min_rest_s:
         # No phase with both still: each gyroscope's bias from the windows where its own sensor is
         # still (sequential motions: one segment held while the other moves), if each has enough.
-        sensor_s = each.sum(axis=0) * size / trial.sampling_rate_hz
-        if np.all(sensor_s >= options.min_rest_s):
-            bias1, bias2 = mean[each[:, 0], 0:3].mean(axis=0), mean[each[:, 1], 3:6].mean(axis=0)
+        own = [grid.half_flags(grid.each[:, i]) for i in (0, 1)]
+        samples = np.array([flags.sum() * hop for flags in own], dtype=float)
+        if np.all(samples / rate >= options.min_rest_s):
+            bias1 = grid.half_mean[own[0], 0:3].mean(axis=0)
+            bias2 = grid.half_mean[own[1], 3:6].mean(axis=0)
             logger.info(
                 "no common rest; gyroscope biases from each sensor's own still time (%.2f s, %.2f s): "
-                "%s, %s rad/s", sensor_s[0], sensor_s[1], bias1, bias2,
+                "%s, %s rad/s", samples[0] / rate, samples[1] / rate, bias1, bias2,
             )  # fmt: skip
-            samples = (each.sum(axis=0) * size).astype(float)
             return RestBias(
                 bias1, bias2, rest, rest_s, empty, np.zeros((0, 6)), empty, np.zeros(6), False,
                 sensor_rest_samples=samples,
@@ -266,31 +322,32 @@ def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) ->
             "%.2f s of rest found (< %.2f s): gyroscope bias not estimated", rest_s, options.min_rest_s
         )
         return RestBias(None, None, rest, rest_s, empty, np.zeros((0, 6)), empty, np.zeros(6), False)
-    # Every rest window has the same length: the mean over rest samples is the mean of window means.
-    bias = mean[eroded, :6].mean(axis=0)
-    onsets = np.diff(np.concatenate([[0], eroded.astype(np.int8)])) == 1
-    phase = np.cumsum(onsets)[eroded] - 1
+    # Every half window has the same length: the mean over rest samples is the mean of their means.
+    mean = grid.half_mean[:, :6]
+    bias = mean[halves].mean(axis=0)
+    onsets = np.diff(np.concatenate([[0], halves.astype(np.int8)])) == 1
+    phase = np.cumsum(onsets)[halves] - 1
     n_phases = int(onsets.sum())
-    windows = np.bincount(phase, minlength=n_phases).astype(float)
-    phase_mean = np.stack([np.bincount(phase, mean[eroded, k], n_phases) for k in range(6)], axis=1)
-    phase_mean /= windows[:, None]
-    centre = (np.flatnonzero(eroded) + 0.5) * size  # window centres in samples
+    counts = np.bincount(phase, minlength=n_phases).astype(float)
+    phase_mean = np.stack([np.bincount(phase, mean[halves, k], n_phases) for k in range(6)], axis=1)
+    phase_mean /= counts[:, None]
+    centre = (np.flatnonzero(halves) + 0.5) * hop  # half-window centres in samples
     # Mid-times: the time stamps linearly interpolated at the fractional sample index of each centre.
-    index = np.bincount(phase, centre, n_phases) / windows
+    index = np.bincount(phase, centre, n_phases) / counts
     below = np.minimum(index.astype(np.intp), trial.n_samples - 2)
     time_s = trial.time_s
     phase_time = time_s[below] + (index - below) * (time_s[below + 1] - time_s[below])
-    noise_var = np.maximum(variance[eroded, :6].mean(axis=0), np.finfo(float).tiny)
+    noise_var = np.maximum(grid.variance[grid.kept, :6].mean(axis=0), np.finfo(float).tiny)
     drifting = False
     if n_phases > 1:
-        q = (windows * size) @ (phase_mean - bias) ** 2 / noise_var
+        q = (counts * hop) @ (phase_mean - bias) ** 2 / noise_var
         drifting = bool(np.any(q > chdtri(n_phases - 1, DRIFT_FALSE_ALARM / 6.0)))
     logger.info(
         "gyroscope bias from %.2f s of rest in %d phase(s)%s: %s, %s rad/s",
         rest_s, n_phases, " (drifting: interpolated between phases)" if drifting else "", bias[:3], bias[3:],
     )  # fmt: skip
     return RestBias(
-        bias[:3], bias[3:], rest, rest_s, phase_time, phase_mean, windows * size, noise_var, drifting
+        bias[:3], bias[3:], rest, rest_s, phase_time, phase_mean, counts * hop, noise_var, drifting
     )
 
 

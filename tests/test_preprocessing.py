@@ -9,10 +9,15 @@ import pytest
 from scipy.signal import butter, sosfiltfilt
 
 from design import SensorModel, simulate_named
+from design.motions import make_motion
+from design.simulator import simulate
+from estimation import HingeAxisProblem, Trial
 from estimation.exceptions import OptionsError
+from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import (
     DESPIKE_THRESHOLD,
     DESPIKE_WINDOW_S,
+    RestDetectionOptions,
     despike,
     despike_once,
     detect_rest,
@@ -202,6 +207,59 @@ def test_bias_is_the_mean_rate_over_the_rest_samples():
     np.testing.assert_allclose(bias2, trial.gyr2[rest].mean(axis=0), atol=1e-15)
     # ... and close to the simulated bias (0.005 rad/s noise averaged over the rest samples)
     np.testing.assert_allclose(bias1, sim.truth.gyr1_bias_rad_s, atol=1e-3)
+
+
+def _step_trial(onset: int, n: int = 600) -> Trial:
+    """Still sensors (noise only) until sample ``onset``, then both turning at 1 rad/s about gravity."""
+    rng = np.random.default_rng(onset)
+    gyr = 0.005 * rng.standard_normal((n, 3))
+    gyr[onset:, 2] += 1.0  # about the vertical: the specific force does not turn (no tilt guard)
+    acc = np.array([0.0, 0.0, 9.81]) + 0.03 * rng.standard_normal((n, 3))
+    return Trial(acc1=acc, gyr1=gyr, acc2=acc.copy(), gyr2=gyr.copy(), sampling_rate_hz=RATE_HZ)
+
+
+@pytest.mark.parametrize("onset", [300, 310, 324])
+def test_rest_stops_a_quarter_to_half_a_window_before_a_motion(onset):
+    """Windows of 0.5 s every 0.25 s, eroded by one step: the last rest sample lies 0.25-0.5 s before
+    the motion (the old non-overlapping windows lost 0.5-1 s there)."""
+    rest = detect_rest(_step_trial(onset))
+    last = int(np.flatnonzero(rest).max())
+    hop = 25  # half of a 0.5 s window at 100 Hz
+    assert hop < onset - last <= 2 * hop
+    assert rest[: last + 1].all() and not rest[last + 1 :].any()
+
+
+def test_one_second_rests_at_the_ends_of_a_short_trial_give_the_bias():
+    """A 10 s calibration with 1 s of rest at each end: the rest is found, the biases come out within
+    the noise of 100 rest samples, and the axes are as good as with known biases. Before the
+    overlapping windows the tilt guard and the erosion took 1-1.5 s at each end, nothing was left,
+    and the biased trial gave errors of 3-60 deg."""
+    problem = HingeAxisProblem()
+    for seed in (1000, 1003):
+        motion = make_motion("random_3d", duration_s=7.992, rest_s=0.999, seed=seed)
+        sim = simulate(motion, sensor=SensorModel.typical_mems(RATE_HZ), seed=seed)
+        found = rest_gyro_bias(sim.trial)
+        assert found.rest_s >= 1.0 and found.phase_time_s.size == 2
+        # 0.005 rad/s noise over 100 samples: 5e-4 rad/s; 4 of them
+        np.testing.assert_allclose(found.bias1, sim.truth.gyr1_bias_rad_s, atol=2e-3)
+        np.testing.assert_allclose(found.bias2, sim.truth.gyr2_bias_rad_s, atol=2e-3)
+        estimate = problem.solve(sim.trial)
+        assert estimate.bias_source == "rest" and estimate.identifiability == "unique"
+        errors = [axis_angle_deg(estimate.j1, sim.truth.j1), axis_angle_deg(estimate.j2, sim.truth.j2)]
+        assert max(errors) < 3.0 * min(estimate.j1_std_deg, estimate.j2_std_deg)
+
+
+def test_a_short_pause_between_motions_is_no_rest_phase():
+    """sequential_tilted seed 1 turns both segments together at up to 0.01 rad/s for 1.3 s between its
+    two phases: still by every threshold (a slow turn about the vertical tilts nothing), it would
+    enter the bias as a 0.5 s phase off by 0.006 rad/s. Interior phases need min_interior_phase_s."""
+    sim = simulate_named("sequential_tilted", seed=1, sensor=SensorModel.typical_mems())
+    found = rest_gyro_bias(sim.trial)
+    assert found.phase_time_s.size == 2 and not found.drifting
+    lenient = rest_gyro_bias(sim.trial, RestDetectionOptions(min_interior_phase_s=0.25))
+    assert lenient.phase_time_s.size == 3
+    middle = lenient.phase_mean[1] - np.concatenate([sim.truth.gyr1_bias_rad_s, sim.truth.gyr2_bias_rad_s])
+    assert np.abs(middle).max() > 5e-3  # far beyond the 7e-4 rad/s noise of its 50 samples
 
 
 def _drifting(sim, change1, change2):
