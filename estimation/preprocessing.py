@@ -43,10 +43,12 @@ class RestDetectionOptions:
         a slow rotation (which a constant rate would pass for a bias) turns gravity in the sensor frame.
     min_rest_s : float, default 1.0
         Least total rest time needed to estimate a bias, s.
-    min_interior_phase_s : float, default 1.0
+    min_interior_phase_s : float, default 1.5
         Least rest time of a phase between two motions (one that touches neither end of the trial), s;
         a shorter pause is often a slow common rotation that passes every threshold (a rotation about
-        the vertical turns no specific force). Phases at the trial's ends count from one window.
+        the vertical turns no specific force): on simulated sequential motions 13 of 15 interior
+        phases of 0.5-1 s were off by 5-200 times their noise, while holds of 1.5 s and longer were
+        clean but one. Phases at the trial's ends count from one window.
     """
 
     window_s: float = 0.5
@@ -56,7 +58,7 @@ class RestDetectionOptions:
     max_gravity_error_m_s2: float = 0.5
     max_tilt_change_deg: float = 0.25
     min_rest_s: float = 1.0
-    min_interior_phase_s: float = 1.0
+    min_interior_phase_s: float = 1.5
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):

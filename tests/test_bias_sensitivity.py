@@ -214,11 +214,14 @@ def test_the_estimate_reports_the_interpolated_bias_it_removed():
     np.testing.assert_array_equal(off.gyr_bias_at(t[:4]), np.zeros((4, 6)))
 
 
-def test_sequential_motion_without_rest_takes_each_bias_from_its_own_still_sensor():
+@pytest.mark.parametrize("seed", [0, 1])
+def test_sequential_motion_without_rest_takes_each_bias_from_its_own_still_sensor(seed):
     """No phase with both segments still, but each segment is held while the other moves: each
-    gyroscope's bias comes from its own still windows, and the axes are as good as with rest."""
-    motion = make_motion("sequential_tilted", duration_s=40.0, rest_s=0.0, seed=1)
-    sim = simulate(motion, sensor=SensorModel.typical_mems(), seed=1)
+    gyroscope's bias comes from its own still windows, and the axes are as good as with rest. Seed 0
+    pauses for about 2 s between its phases while both segments turn slowly together; that pause must
+    not pass for a common rest phase (it would be 0.0026 rad/s off)."""
+    motion = make_motion("sequential_tilted", duration_s=40.0, rest_s=0.0, seed=seed)
+    sim = simulate(motion, sensor=SensorModel.typical_mems(), seed=seed)
     estimate = HingeAxisProblem().solve(sim.trial)
     assert estimate.bias_source == "sensor_rest" and estimate.rest_s > 10.0
     # ~1700 still samples of 0.005 rad/s noise per sensor: std 1.2e-4 rad/s; 5 of them
