@@ -136,6 +136,24 @@ def _drift_reason(data: PreparedTrial) -> str | None:
 EXACT_HINGE_RESIDUAL_DEG = 0.3
 
 
+#: With the hinge model violated, a joint that bent by less than this (the orientation cross-check's
+#: 2.5-97.5 percentile range of the joint angle), degrees, is not identified: the relative rotation
+#: the gyroscopes see is then mostly the sensors moving on their mounts (R1). Simulated fixed joints
+#: with foam or skin mounts "bend" by 4.5-9.1 deg this way (28 trials), every paper motion on them by
+#: 22 deg or more, the development recordings by 120-140 deg.
+MIN_JOINT_ANGLE_RANGE_DEG = 15.0
+
+
+def _small_bend_reason(bend_deg: float) -> str:
+    """The reason that says the joint hardly bent, and what the gyroscopes saw instead."""
+    return (
+        f"the joint bent by only {bend_deg:.1f} deg (2.5-97.5 percentile range of the joint angle from the "
+        f"orientation cross-check; at least {MIN_JOINT_ANGLE_RANGE_DEG:g} deg needed) while the residuals "
+        "show the hinge model violated: the relative rotation the gyroscopes see is the sensors moving on "
+        "their mounts, not the joint (THEORY R1); bend the joint through a larger range"
+    )
+
+
 def _wander_reason(wander_deg: float, residual_deg: float) -> str:
     """The reason that says the axis wanders in the sensor frames and the std includes it."""
     return (
@@ -336,7 +354,7 @@ class HingeAxisProblem:
         alternative = self._alternative(moments, best, solves)
         if alternative.cost < best.cost:
             best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
-        cost_at = exact_cost(thin, weights, opts, self._max_offset)
+        cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(best.j1, best.j2))
         motion = relative_motion(
             thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
         )
@@ -636,6 +654,20 @@ class HingeAxisProblem:
             rank_rtol=opts.rank_rtol,
         )
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
+        crosscheck, quality, fusion = None, None, None
+        violated = verdict != NOT_IDENTIFIABLE and _hinge_model_violated(data, opts, reduced)
+        fuse = verdict != NOT_IDENTIFIABLE and (
+            opts.fusion == "always" or (opts.fusion == "auto" and violated)
+        )
+        biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
+        if opts.crosscheck or fuse or (violated and opts.axis_wander):
+            std1, std2 = (None, None) if stds is None else stds
+            crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
+        bend = None if crosscheck is None else crosscheck.joint_angle_range_deg
+        if violated and bend is not None and bend < MIN_JOINT_ANGLE_RANGE_DEG:
+            # What looked like a hinge is the sensors moving on their mounts (THEORY R1).
+            verdict, stds, fuse = NOT_IDENTIFIABLE, None, False
+            reasons = (_small_bend_reason(bend),)
         r_gyro, r_acc = data.features.residuals(j1, j2)
         bias_std, bias_axis = data.bias_std_rad_s, None
         if stds is not None and np.any(bias_std > 0.0) and opts.use_gyroscope:
@@ -676,15 +708,6 @@ class HingeAxisProblem:
                     "sensors move on their segments (soft mounting) or the joint is not a hinge; fix the "
                     "sensors more rigidly, or check the joint",
                 )
-        crosscheck, quality, fusion = None, None, None
-        violated = verdict != NOT_IDENTIFIABLE and _hinge_model_violated(data, opts, reduced)
-        fuse = verdict != NOT_IDENTIFIABLE and (
-            opts.fusion == "always" or (opts.fusion == "auto" and violated)
-        )
-        if opts.crosscheck or fuse or (violated and opts.axis_wander):
-            std1, std2 = (None, None) if stds is None else stds
-            biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
-            crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
         # The cross-check and the fusion compare statistical spreads (Cramer-Rao and jackknife); the
         # bias part is systematic, shared by every block, and enters the reported std afterwards.
         share = (0.0, 0.0)
@@ -700,7 +723,7 @@ class HingeAxisProblem:
             bias_axis = bias_axis * (1.0 - np.asarray(share))
             stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
         wander = None
-        if violated and opts.axis_wander and crosscheck.available:
+        if violated and opts.axis_wander and crosscheck.available and stds is not None:
             # What the orientation filters' own errors leave on an exact rigid hinge is not wander.
             excess = crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2
             if excess > 0.0:

@@ -93,7 +93,11 @@ def weighted_moments(
 
 
 def exact_cost(
-    data: PreparedTrial, weights: SampleWeights, opts: EstimationOptions, max_offset: float
+    data: PreparedTrial,
+    weights: SampleWeights,
+    opts: EstimationOptions,
+    max_offset: float,
+    at: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """The objective with the gyroscope variances evaluated at the axes themselves.
 
@@ -101,9 +105,22 @@ def exact_cost(
     the robust factors of ``weights`` (from all samples) and the accelerometer offset profiled within
     ``max_offset`` (m/s^2); the returned function takes K axis pairs of shape (K, 3) and returns the K
     costs.
+
+    With ``at`` (the estimate's axes) the relative-model-error part of the variance,
+    ``(2 e)^2 (|P1 w1|^4 + |P2 w2|^4)``, stays that of the estimate: the model error is a property of the
+    data, measured there. Re-evaluated at a distant axis pair it would grow with the perpendicular rates
+    as fast as the squared residual does, and every axis would fit about equally well.
     """
     features = data.features
     step = data.step
+    noise = data.noise
+    frozen = 0.0
+    if at is not None and noise.gyr_relative_error > 0.0:
+        s2 = noise.gyr_noise_rad_s**2
+        perp1, perp2 = features.rate_components(*at)
+        true1, true2 = np.maximum(perp1 - 2.0 * s2, 0.0), np.maximum(perp2 - 2.0 * s2, 0.0)
+        frozen = (2.0 * noise.gyr_relative_error) ** 2 * (true1**2 + true2**2)
+        noise = dataclasses.replace(noise, gyr_relative_error=0.0)
     robust_gyro = weights.robust_gyro[::step]
     robust_acc = weights.robust_acc[::step]
     acc_w = robust_acc / data.acc_variance if opts.use_accelerometer else np.zeros(features.n_samples)
@@ -116,7 +133,7 @@ def exact_cost(
         r_acc *= r_acc
         total = r_acc @ acc_w
         if opts.use_gyroscope:
-            var = gyro_variance_from_perpendicular(*features.rate_components(j1, j2), data.noise)
+            var = gyro_variance_from_perpendicular(*features.rate_components(j1, j2), noise) + frozen
             r_gyro *= r_gyro
             r_gyro /= var
             total += r_gyro @ robust_gyro

@@ -22,6 +22,7 @@ from estimation.geometry import axis_angle_deg, random_rotation
 from estimation.moments import Features, accumulate_moments
 from estimation.nlp import AxisNLP
 from estimation.noise import gyro_residual_variance
+from estimation.problem import MIN_JOINT_ANGLE_RANGE_DEG
 from estimation.residuals import acc_residual, gyro_residual, gyro_residual_norm
 from estimation.symbolic import (
     acc_residual_function,
@@ -555,14 +556,26 @@ def test_solvers_are_built_once_per_thread_and_shared_by_problems(monkeypatch):
     np.testing.assert_array_equal(results[0].j1, first.j1)
 
 
-def test_a_flat_fit_from_a_large_model_error_says_so():
-    """Foam mounts on a sequential motion: a 65 % relative gyroscope model error flattens the fit; the
-    'not identifiable' verdict then names the mounting, which a fixed joint's verdict does not."""
-    foam = identify(
-        simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems(), mount="foam").trial
-    )
-    assert foam.identifiability == "not_identifiable" and foam.gyr_model_error > 0.2
-    assert any("disagree with an exact hinge" in reason for reason in foam.reasons)
-    fixed = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems()).trial)
-    assert fixed.identifiability == "not_identifiable"
-    assert not any("disagree with an exact hinge" in reason for reason in fixed.reasons)
+def test_a_large_model_error_does_not_flatten_the_fit():
+    """Foam mounts on a sequential motion with a 60 % relative gyroscope model error. The verdict's
+    probes keep the model-error part of the variance at the estimate: re-evaluated 30 deg away it grew
+    with the perpendicular rates as fast as the squared residual, every axis fitted about equally, and
+    the verdict was a spurious 'not identifiable' (errors 2.0 / 0.9 deg)."""
+    sim = simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems(), mount="foam")
+    foam = identify(sim.trial)
+    assert foam.identifiability == "unique" and foam.gyr_model_error > 0.2
+    assert axis_angle_deg(foam.j1, sim.truth.j1) < 3.0 * foam.j1_std_deg
+    assert axis_angle_deg(foam.j2, sim.truth.j2) < 3.0 * foam.j2_std_deg
+
+
+@pytest.mark.parametrize("mount", ["foam", "skin"])
+def test_a_fixed_joint_on_soft_mounts_is_not_identifiable(mount):
+    """The mounts' wobble about the segments' long axes looks like a hinge to the gyroscopes (a
+    'unique' axis 77-89 deg off, std 0.3-0.9 deg); the joint angle bends by only 4.5-9 deg."""
+    estimate = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems(), mount=mount).trial)
+    assert estimate.identifiability == "not_identifiable" and estimate.j1_std_deg is None
+    assert estimate.crosscheck.joint_angle_range_deg < MIN_JOINT_ANGLE_RANGE_DEG
+    assert "the joint bent by only" in estimate.reasons[0]
+    rigid = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems()).trial)
+    assert rigid.identifiability == "not_identifiable"
+    assert not any("bent by only" in reason for reason in rigid.reasons)
