@@ -51,6 +51,7 @@ from design.cli_support import (
 )
 from design.designer import Proposal, propose
 from design.evaluation import Evaluation, evaluate
+from design.mounting import MOUNT_PRESETS
 from design.primitives import JointNames, Limits
 from design.protocol import Protocol, plot_protocol
 from design.simulator import SensorModel, random_mounting, simulate
@@ -183,6 +184,9 @@ def _add_design_parser(commands: argparse._SubParsersAction, parents: list[argpa
                         help="longest protocol considered, s (300)")  # fmt: skip
     target.add_argument("--quantile", type=_quantile, metavar="Q",
                         help="judge this quantile over the mountings instead of the worst case")  # fmt: skip
+    target.add_argument("--mount", choices=tuple(MOUNT_PRESETS), default="rigid",
+                        help="how the IMUs will be attached: rigid, foam or skin (rigid); on soft "
+                        "mounts the predictions include the axis wander")  # fmt: skip
     search = p.add_argument_group("search and evaluation")
     search.add_argument("--mountings", type=positive_int, default=8, metavar="N",
                         help="random sensor mountings per prediction (8)")  # fmt: skip
@@ -325,7 +329,9 @@ def design_page_html(
         f'<img alt="expected angles, rates and accelerations" src="data:image/png;base64,'
         f'{base64.b64encode(png).decode("ascii")}">',
         "<h2>Predicted accuracy</h2>",
-        f"<p>Cramer-Rao standard deviation over {proposal.settings.n_mountings} random sensor mountings "
+        f"<p>{'Cramer-Rao' if proposal.settings.rigid else 'Cramer-Rao and axis-wander'} standard "
+        f"deviation over {proposal.settings.n_mountings} random sensor mountings"
+        f"{proposal.settings.mount_words} "
         f"({over}): {_std_text(proposal.predicted_std_deg)}; verdict unique for "
         f"{proposal.verdicts.count('unique')} of {len(proposal.verdicts)} mountings.</p>",
     ]
@@ -370,7 +376,8 @@ def run_design(args: argparse.Namespace) -> int:
     _say(
         f"Designing a protocol for the {joint.joint}: target {args.target_deg:g} deg, limits "
         f"{limits.max_rate_rad_s:g} rad/s and {limits.max_acc_m_s2:g} m/s^2 at {limits.lever_arm_m:g} m, "
-        f"{args.mountings} mountings per prediction ..."
+        f"{args.mountings} mountings per prediction"
+        f"{'' if args.mount == 'rigid' else f', the IMUs on {args.mount} mounts'} ..."
     )
     proposal = propose(
         args.target_deg,
@@ -381,6 +388,7 @@ def run_design(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_duration_s=args.max_duration_s,
         n_jobs=args.jobs,
+        mount=args.mount,
     )
     _say(proposal.summary())
     evaluation = None
@@ -392,6 +400,7 @@ def run_design(args: argparse.Namespace) -> int:
             seed=args.seed + 1,
             target_deg=args.target_deg,
             n_jobs=args.jobs,
+            mount=args.mount,
         )
         _say(evaluation.summary())
     protocol = proposal.protocol

@@ -128,6 +128,7 @@ class _Predictor:
                 mounting2=draw.mounting2,
                 sensor=self.settings.sensor,
                 seed=draw.seed,
+                mount=self.settings.mounts,
             )
             least = min(least, float(detect_rest(sim.trial, rest_opts).sum() / sim.trial.sampling_rate_hz))
             if least < self.rest_needed:

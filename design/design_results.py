@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from design.evaluation import default_sensor
+from design.mounting import MOUNT_PRESETS, MountModel, mount_phrase, resolve_mounts
 from design.primitives import JointNames, Pose
 from design.protocol import Protocol
 from design.simulator import SensorModel
@@ -44,10 +45,25 @@ class DesignSettings:
     max_duration_s: float = 300.0
     start: Pose = Pose()
     joint: JointNames = JointNames()
+    mounts: tuple[MountModel, MountModel] = (MOUNT_PRESETS["rigid"], MOUNT_PRESETS["rigid"])
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready values."""
-        return dataclasses.asdict(self)
+        """JSON-ready values (each mount as :meth:`design.mounting.MountModel.to_dict`)."""
+        out = dataclasses.asdict(self)
+        out["mounts"] = [m.to_dict() for m in self.mounts]
+        return out
+
+    @property
+    def rigid(self) -> bool:
+        """Both sensors rigidly mounted (no wobble, no translation)."""
+        return all(m.is_rigid for m in self.mounts)
+
+    @property
+    def mount_words(self) -> str:
+        """``""`` for rigid mounts, else ``" with the IMUs on skin mounts"`` (each named if they differ)."""
+        if self.rigid:
+            return ""
+        return " with " + (mount_phrase((self.mounts[0].name, self.mounts[1].name)) or "soft mounts")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -354,6 +370,7 @@ def _settings(
     max_duration_s: Any,
     min_rest_s: Any,
     start: Any,
+    mount: Any = "rigid",
 ) -> DesignSettings:
     noise = _instance("noise", NoiseModel() if noise is None else noise, NoiseModel)
     if quantile is not None:
@@ -371,4 +388,5 @@ def _settings(
         max_duration_s=_real("max_duration_s", max_duration_s, low=0.0),
         start=_instance("start", Pose() if start is None else start, Pose),
         joint=_instance("joint", JointNames() if joint is None else joint, JointNames),
+        mounts=resolve_mounts(mount),
     )

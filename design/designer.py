@@ -64,6 +64,7 @@ from design.design_search import (
     _Search,
 )
 from design.evaluation import TrialPool, resolve_jobs
+from design.mounting import MountSpec
 from design.primitives import FIT_MARGIN, JointNames, Limits, Pose
 from design.protocol import Protocol
 from design.simulator import DEFAULT_LEVER_ARM_M, SensorModel
@@ -118,6 +119,7 @@ def propose(
     min_rest_s: float = 1.5,
     start: Pose | None = None,
     n_jobs: int | None = 1,
+    mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
 ) -> Proposal:
     """Find the shortest protocol that identifies the hinge axes uniquely to ``target_deg``.
 
@@ -154,6 +156,11 @@ def propose(
         Start pose of the protocol (default ``Pose()``: hinge horizontal, joint bent 90 deg).
     n_jobs : int, optional, default 1
         Worker processes for the predictions; None means ``os.cpu_count()``.
+    mount : str, MountModel or pair of them, default "rigid"
+        How the sensors will be attached (:mod:`design.mounting`: ``"rigid"``, ``"foam"``, ``"skin"``, a
+        :class:`~design.mounting.MountModel`, or one per IMU). On soft mounts the predictions simulate
+        the mount's motion and the estimator's std includes the axis wander, which no protocol averages
+        out: a target below it is reported as not achievable.
 
     Returns
     -------
@@ -181,12 +188,13 @@ def propose(
     """
     started = time.perf_counter()
     settings = _settings(
-        target_deg, noise, joint, quantile, n_mountings, sensor, seed, max_duration_s, min_rest_s, start
-    )
+        target_deg, noise, joint, quantile, n_mountings, sensor, seed, max_duration_s, min_rest_s, start,
+        mount,
+    )  # fmt: skip
     limits = _instance("limits", limits, Limits)
     workers = min(resolve_jobs(n_jobs), settings.n_mountings)
     options = EstimationOptions(noise=settings.noise)
-    with TrialPool(options, settings.sensor, workers) as pool:
+    with TrialPool(options, settings.sensor, workers, settings.mounts) as pool:
         predictor = _Predictor(settings, limits, pool)
         search = _Search(predictor)
         variants = [(name, a) for name in ("planar", "sequential") for a in AMPLITUDES_DEG]
@@ -243,12 +251,13 @@ def _message(
     structure: str,
 ) -> str:
     over = "worst case" if settings.quantile is None else f"{100 * settings.quantile:g} % quantile"
-    where = f"over {settings.n_mountings} random mountings"
+    where = f"over {settings.n_mountings} random mountings{settings.mount_words}"
+    kind = "Cramer-Rao std" if settings.rigid else "std (Cramer-Rao and axis wander)"
     a, b = prediction.predicted_std_deg
     if feasible:
         return (
             f"the shortest protocol found ({structure}, {protocol.duration_s:.1f} s) identifies the axes "
-            f"uniquely for every mounting with a predicted Cramer-Rao std ({over} {where}) of j1 {a:.3g} "
+            f"uniquely for every mounting with a predicted {kind} ({over} {where}) of j1 {a:.3g} "
             f"deg and j2 {b:.3g} deg, within the target of {settings.target_deg:g} deg"
         )
     bounds = (
@@ -258,8 +267,13 @@ def _message(
     if prediction.worst_std_deg is not None and prediction.unique and prediction.rest_ok:
         return (
             f"the target of {settings.target_deg:g} deg cannot be met within {bounds}: the best achievable "
-            f"predicted std ({over} {where}) is {prediction.worst_std_deg:.3g} deg (j1 {a:.3g}, j2 {b:.3g} "
-            f"deg) with the {protocol.duration_s:.1f} s {structure} protocol returned"
+            f"predicted {kind} ({over} {where}) is {prediction.worst_std_deg:.3g} deg (j1 {a:.3g}, j2 "
+            f"{b:.3g} deg) with the {protocol.duration_s:.1f} s {structure} protocol returned"
+            + (
+                ""
+                if settings.rigid
+                else "; the axis wander of the mounts does not average out: mount the IMUs more rigidly"
+            )
         )
     text = (
         f"no candidate protocol identifies the axes uniquely within {bounds} "
@@ -286,6 +300,7 @@ def predict(
     seed: int = 0,
     min_rest_s: float = 1.5,
     n_jobs: int | None = 1,
+    mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
 ) -> Prediction:
     """Predict a protocol exactly as :func:`propose` judges its candidates.
 
@@ -294,7 +309,7 @@ def predict(
     protocol : Protocol or Motion
         A protocol (its mountings at ``protocol.limits.lever_arm_m``) or a motion such as the paper's
         (:func:`design.motions.make_motion`; mountings at 0.15 m).
-    target_deg, noise, quantile, n_mountings, sensor, seed, min_rest_s, n_jobs
+    target_deg, noise, quantile, n_mountings, sensor, seed, min_rest_s, n_jobs, mount
         As for :func:`propose` (same seed: same mountings, biases and noise).
 
     Returns
@@ -303,10 +318,13 @@ def predict(
     """
     if not isinstance(protocol, (Protocol, Motion)):
         raise OptionsError(f"protocol must be a Protocol or a Motion; got {type(protocol).__name__}")
-    settings = _settings(target_deg, noise, None, quantile, n_mountings, sensor, seed, 1.0, min_rest_s, None)
+    settings = _settings(
+        target_deg, noise, None, quantile, n_mountings, sensor, seed, 1.0, min_rest_s, None, mount
+    )
     limits = protocol.limits if isinstance(protocol, Protocol) else Limits(lever_arm_m=DEFAULT_LEVER_ARM_M)
     options = EstimationOptions(noise=settings.noise)
-    with TrialPool(options, settings.sensor, min(resolve_jobs(n_jobs), settings.n_mountings)) as pool:
+    workers = min(resolve_jobs(n_jobs), settings.n_mountings)
+    with TrialPool(options, settings.sensor, workers, settings.mounts) as pool:
         return _Predictor(settings, limits, pool).predict(protocol)
 
 
@@ -331,7 +349,7 @@ def is_minimal(proposal: Proposal, *, n_jobs: int | None = 1) -> tuple[bool, tup
     proposal = _instance("proposal", proposal, Proposal)
     s = proposal.settings
     options = EstimationOptions(noise=s.noise)
-    with TrialPool(options, s.sensor, min(resolve_jobs(n_jobs), s.n_mountings)) as pool:
+    with TrialPool(options, s.sensor, min(resolve_jobs(n_jobs), s.n_mountings), s.mounts) as pool:
         predictor = _Predictor(s, proposal.protocol.limits, pool)
         checks = tuple(
             _removal_check(predictor, proposal.protocol, k) for k in range(len(proposal.protocol.primitives))

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from design.mounting import MountModel, MountSpec, mount_phrase, resolve_mounts
 from design.protocol import Protocol
 from design.simulator import DEFAULT_LEVER_ARM_M, Mounting, SensorModel, random_mounting, simulate
 from design.trajectory import Motion
@@ -158,14 +159,22 @@ class TrialOutcome:
 class _Runner:
     """Simulates and solves recordings with one reused problem."""
 
-    def __init__(self, options: EstimationOptions, sensor: SensorModel) -> None:
+    def __init__(
+        self, options: EstimationOptions, sensor: SensorModel, mounts: tuple[MountModel, MountModel]
+    ) -> None:
         self.problem = HingeAxisProblem(options)
         self.sensor = sensor
+        self.mounts = mounts
 
     def run(self, subject: Protocol | Motion, draw: TrialDraw) -> TrialOutcome:
         motion = subject.to_motion(seed=draw.seed) if isinstance(subject, Protocol) else subject
         sim = simulate(
-            motion, mounting1=draw.mounting1, mounting2=draw.mounting2, sensor=self.sensor, seed=draw.seed
+            motion,
+            mounting1=draw.mounting1,
+            mounting2=draw.mounting2,
+            sensor=self.sensor,
+            seed=draw.seed,
+            mount=self.mounts,
         )
         try:
             est = self.problem.solve(sim.trial)
@@ -189,11 +198,13 @@ class _Runner:
 _WORKER: _Runner | None = None
 
 
-def _init_worker(options: EstimationOptions, sensor: SensorModel) -> None:
+def _init_worker(
+    options: EstimationOptions, sensor: SensorModel, mounts: tuple[MountModel, MountModel]
+) -> None:
     global _WORKER
     # The parent aggregates verdicts; per-trial warnings would only reach the workers' stderr.
     logging.getLogger("estimation").setLevel(logging.ERROR)
-    _WORKER = _Runner(options, sensor)
+    _WORKER = _Runner(options, sensor, mounts)
 
 
 def _run_in_worker(subject: Protocol | Motion, draw: TrialDraw) -> TrialOutcome:
@@ -226,11 +237,20 @@ class TrialPool:
     n_jobs : int, default 1
         Worker processes; 1 runs in this process (so do tasks whose subject is a Motion, which does
         not pickle). Use as a context manager to shut the pool down.
+    mount : str, MountModel or pair of them, default "rigid"
+        How the sensors are attached in the simulations (:func:`design.mounting.resolve_mounts`).
     """
 
-    def __init__(self, options: EstimationOptions, sensor: SensorModel, n_jobs: int = 1) -> None:
+    def __init__(
+        self,
+        options: EstimationOptions,
+        sensor: SensorModel,
+        n_jobs: int = 1,
+        mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
+    ) -> None:
         self.options = options
         self.sensor = sensor
+        self.mounts = resolve_mounts(mount)
         self.n_jobs = int(n_jobs)
         self._local: _Runner | None = None
         self._pool: ProcessPoolExecutor | None = None
@@ -258,7 +278,7 @@ class TrialPool:
         local = self.n_jobs == 1 or len(tasks) == 1 or not all(isinstance(t[0], Protocol) for t in tasks)
         if local:
             if self._local is None:
-                self._local = _Runner(self.options, self.sensor)
+                self._local = _Runner(self.options, self.sensor, self.mounts)
             with _quiet_estimator():
                 for k, (subject, draw) in enumerate(tasks):
                     results[k] = self._local.run(subject, draw)
@@ -270,7 +290,7 @@ class TrialPool:
                     max_workers=self.n_jobs,
                     mp_context=multiprocessing.get_context(MP_START_METHOD),
                     initializer=_init_worker,
-                    initargs=(self.options, self.sensor),
+                    initargs=(self.options, self.sensor, self.mounts),
                 )
             futures = [self._pool.submit(_run_in_worker, subject, draw) for subject, draw in tasks]
             for k, future in enumerate(futures):
@@ -338,6 +358,8 @@ class Evaluation:
         Time the evaluation took, s.
     n_jobs : int
         Processes used.
+    mounts : (str, str)
+        Names of the simulated mounts of IMU 1 and IMU 2 (``"rigid"`` unless asked otherwise).
     """
 
     name: str
@@ -356,6 +378,7 @@ class Evaluation:
     rms_predicted_std_deg: tuple[float | None, float | None]
     wall_time_s: float
     n_jobs: int
+    mounts: tuple[str, str] = ("rigid", "rigid")
 
     @property
     def unique_fraction(self) -> float:
@@ -379,11 +402,13 @@ class Evaluation:
         s1, s2 = self.rms_predicted_std_deg
         lines = [
             f"Monte Carlo evaluation of {self.name!r} ({self.duration_s:.1f} s per recording): {n} trials, "
-            f"seed {self.seed}, {self.n_jobs} process(es), {self.wall_time_s:.1f} s",
+            f"seed {self.seed}, {self.n_jobs} process(es), {self.wall_time_s:.1f} s"
+            f"{', ' + mount_phrase(self.mounts) if self.mounts != ('rigid', 'rigid') else ''}",
             f"  verdicts: {verdicts}; sign pairing right in {int(self.pairing_right.sum())} of {n}",
             f"  angle error (sign-agnostic): 95th percentile j1 {_fmt(e1)} deg, j2 {_fmt(e2)} deg; "
             f"RMS j1 {_fmt(r1)} deg, j2 {_fmt(r2)} deg",
-            f"  predicted (Cramer-Rao) std: RMS j1 {_fmt(s1)} deg, j2 {_fmt(s2)} deg",
+            f"  predicted std (Cramer-Rao{'' if self.mounts == ('rigid', 'rigid') else ' and axis wander'}): "
+            f"RMS j1 {_fmt(s1)} deg, j2 {_fmt(s2)} deg",
         ]
         if self.target_deg is not None and self.fraction_within_target is not None:
             met = "meets" if self.target_met else "does NOT meet"
@@ -408,6 +433,7 @@ class Evaluation:
 
         return {
             "name": self.name,
+            "mounts": list(self.mounts),
             "duration_s": self.duration_s,
             "n_trials": self.n_trials,
             "seed": self.seed,
@@ -466,6 +492,7 @@ def evaluate(
     target_deg: float | None = None,
     n_jobs: int | None = None,
     progress: Callable[[int, int], Any] | None = None,
+    mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
 ) -> Evaluation:
     """Monte Carlo accuracy of a protocol: simulate random recordings, identify, compare with the truth.
 
@@ -497,6 +524,10 @@ def evaluate(
     progress : callable, optional
         Called as ``progress(done, total)`` after each trial (in this process); INFO log records
         follow the progress every ~10 %.
+    mount : str, MountModel or pair of them, default "rigid"
+        How the sensors are attached (:mod:`design.mounting`: ``"rigid"``, ``"foam"``, ``"skin"``, a
+        :class:`~design.mounting.MountModel`, or one per IMU); the errors are against the nominal
+        mounting, and on soft mounts the estimator's std includes its axis wander.
 
     Returns
     -------
@@ -528,6 +559,7 @@ def evaluate(
         raise OptionsError(f"sensor must be a SensorModel; got {type(sensor).__name__}")
     if progress is not None and not callable(progress):
         raise OptionsError(f"progress must be None or a callable progress(done, total); got {progress!r}")
+    mounts = resolve_mounts(mount)
     if isinstance(protocol, Protocol):
         lever, name, duration = protocol.limits.lever_arm_m, protocol.name, protocol.duration_s
     else:
@@ -553,9 +585,11 @@ def evaluate(
             )
 
     options = EstimationOptions(noise=noise)
-    with TrialPool(options, sensor, workers) as pool:
+    with TrialPool(options, sensor, workers, mounts) as pool:
         outcomes = pool.run([(protocol, d) for d in draws], done)
-    return _summarise(outcomes, name, duration, seed, target_deg, time.perf_counter() - started, workers)
+    elapsed = time.perf_counter() - started
+    evaluation = _summarise(outcomes, name, duration, seed, target_deg, elapsed, workers)
+    return dataclasses.replace(evaluation, mounts=(mounts[0].name, mounts[1].name))
 
 
 def _summarise(

@@ -356,6 +356,19 @@ MOUNT_PRESETS: Mapping[str, MountModel] = MappingProxyType(
 MountSpec = str | MountModel
 
 
+def mount_phrase(names: tuple[str, str]) -> str:
+    """Words for two mounts by name.
+
+    ``""`` when both are rigid, else ``"the IMUs on skin mounts"`` or ``"IMU 1 on rigid, IMU 2 on skin
+    mounts"``.
+    """
+    if names == ("rigid", "rigid"):
+        return ""
+    if names[0] == names[1]:
+        return f"the IMUs on {names[0]} mounts"
+    return f"IMU 1 on {names[0]}, IMU 2 on {names[1]} mounts"
+
+
 def mount_preset(name: str) -> MountModel:
     """Return the preset ``name`` (one of ``MOUNT_PRESETS``).
 

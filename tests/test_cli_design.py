@@ -147,6 +147,22 @@ def test_infeasible_design_exits_3_with_the_best_achievable(
     assert (out_dir / "protocol.json").is_file() and not (out_dir / "evaluation.json").exists()
 
 
+def test_design_for_skin_mounts(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    out_dir = tmp_path / "skin"
+    code, out, err = run(
+        capsys, "design", "--mount", "skin", "--target-deg", "0.2", "--mountings", "1",
+        "--max-duration-s", "15", "--evaluate-trials", "0", "--out", str(out_dir),
+    )  # fmt: skip
+    assert code == cli_design.DESIGN_NOT_MET
+    assert "skin mounts" in out and "axis wander" in err
+    design = json.loads((out_dir / "design.json").read_text(encoding="utf-8"))
+    assert [m["name"] for m in design["settings"]["mounts"]] == ["skin", "skin"]
+    assert "axis-wander standard deviation" in (out_dir / "protocol.html").read_text(encoding="utf-8")
+    with pytest.raises(SystemExit) as excinfo:
+        build_parser().parse_args(["design", "--mount", "velcro", "--out", str(tmp_path / "x")])
+    assert excinfo.value.code == 2 and "velcro" in capsys.readouterr().err
+
+
 def test_bad_option_values_are_parser_errors(capsys: pytest.CaptureFixture[str]) -> None:
     for argv in (["design", "--out", "x", "--quantile", "2"], ["design", "--out", "x", "--target-deg", "-1"],
                  ["design"]):  # fmt: skip

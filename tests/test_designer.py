@@ -104,6 +104,29 @@ def test_removing_any_step_breaks_a_guarantee(proposal: Proposal) -> None:
     assert [c.breaks for c in proposal.minimality] == [c.breaks for c in checks]
 
 
+def test_soft_mounts_raise_the_prediction_to_the_axis_wander(proposal: Proposal) -> None:
+    """The same protocol and mountings with skin mounts: the simulated mount motion and the estimator's
+    axis wander (a degree or so) replace a Cramer-Rao std of about 0.1 deg; the Monte Carlo errors
+    against the nominal mount grow alike."""
+    skin = predict(proposal.protocol, 1.0, mount="skin")
+    assert skin.unique
+    rigid_worst, skin_worst = max(proposal.predicted_std_deg), max(skin.predicted_std_deg)
+    assert skin_worst > 0.5 > 3.0 * rigid_worst  # rigid: 0.09-0.13 deg
+    soft = evaluate(proposal.protocol, n_trials=6, seed=3, n_jobs=1, mount="skin")
+    assert soft.mounts == ("skin", "skin") and "skin mounts" in soft.summary()
+    assert soft.to_dict()["mounts"] == ["skin", "skin"]
+    assert min(soft.rms_error_deg) > 0.5 > 3.0 * max(proposal.predicted_std_deg)
+
+
+def test_a_target_below_the_axis_wander_is_not_achievable() -> None:
+    tight = propose(0.2, n_mountings=1, max_duration_s=15.0, mount="skin")
+    assert not tight.feasible
+    assert "axis wander" in tight.message and "more rigidly" in tight.message
+    assert [m["name"] for m in tight.to_dict()["settings"]["mounts"]] == ["skin", "skin"]
+    with pytest.raises(OptionsError, match="unknown mount"):
+        propose(1.0, n_mountings=1, mount="velcro")
+
+
 def test_without_its_rest_the_gyroscope_bias_breaks_the_accuracy(proposal: Proposal) -> None:
     """The Cramer-Rao bound leaves bias out; with typical MEMS biases the rest is what keeps 1 deg."""
     protocol = proposal.protocol
