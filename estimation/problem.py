@@ -56,6 +56,16 @@ from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
+from estimation.reasons import (
+    EXACT_HINGE_RESIDUAL_DEG,
+    LARGE_MODEL_ERROR,
+    MIN_JOINT_ANGLE_RANGE_DEG,
+    drift_reason,
+    large_model_error_reason,
+    no_rest_reason,
+    small_bend_reason,
+    wander_reason,
+)
 from estimation.result import AxisEstimate, SignCandidate
 from estimation.starts import (
     DISTINCT_DEG,
@@ -110,78 +120,6 @@ def _hinge_model_violated(data: PreparedTrial, opts: EstimationOptions, reduced_
     n = max(data.n_effective - 4.0, 1.0)
     excess = max(CHI_SQUARE_EXCESS_FLOOR, CHI_SQUARE_EXCESS_SIGMAS * np.sqrt(2.0 / n))
     return reduced_chi_square > 1.0 + excess
-
-
-#: A relative gyroscope model error above this explains a "not identifiable" verdict in the reasons.
-LARGE_MODEL_ERROR = 0.2
-
-
-def _drift_reason(data: PreparedTrial) -> str | None:
-    """The reason that says the rest phases' biases disagreed and were interpolated, if they were."""
-    change = data.bias_change_rad_s
-    if data.bias_source != "rest" or not np.any(change != 0.0):
-        return None
-    text = (
-        f"the gyroscope biases changed between the rest phases (by up to {np.max(np.abs(change[:3])):.2g} "
-        f"rad/s for IMU 1 and {np.max(np.abs(change[3:])):.2g} rad/s for IMU 2, beyond their noise): they "
-        "were interpolated linearly in time between the phases"
-    )
-    logger.info("%s", text)
-    return text + "; let the sensors warm up before recording if the change is large"
-
-
-#: The orientation cross-check's hinge residual on exact hinges with rigid mounts, deg: what the 6D
-#: orientation filters' errors leave (0.04-0.24 deg on the simulated paper motions with typical MEMS
-#: errors, 8 seeds each). Only the residual beyond it counts as axis wander.
-EXACT_HINGE_RESIDUAL_DEG = 0.3
-
-
-#: With the hinge model violated, a joint that bent by less than this (the orientation cross-check's
-#: 2.5-97.5 percentile range of the joint angle), degrees, is not identified: the relative rotation
-#: the gyroscopes see is then mostly the sensors moving on their mounts (R1). Simulated fixed joints
-#: with foam or skin mounts "bend" by 4.5-9.1 deg this way (28 trials), every paper motion on them by
-#: 22 deg or more, the development recordings by 120-140 deg.
-MIN_JOINT_ANGLE_RANGE_DEG = 15.0
-
-
-def _small_bend_reason(bend_deg: float) -> str:
-    """The reason that says the joint hardly bent, and what the gyroscopes saw instead."""
-    return (
-        f"the joint bent by only {bend_deg:.1f} deg (2.5-97.5 percentile range of the joint angle from the "
-        f"orientation cross-check; at least {MIN_JOINT_ANGLE_RANGE_DEG:g} deg needed) while the residuals "
-        "show the hinge model violated: the relative rotation the gyroscopes see is the sensors moving on "
-        "their mounts, not the joint (THEORY R1); bend the joint through a larger range"
-    )
-
-
-def _wander_reason(wander_deg: float, residual_deg: float) -> str:
-    """The reason that says the axis wanders in the sensor frames and the std includes it."""
-    return (
-        f"the hinge axis as the two sensors see it differs by {residual_deg:.2f} deg RMS over the trial "
-        "(orientation cross-check residual): the sensors move on their mounts or the joint is not an "
-        "exact hinge, and no block of the trial averages such a slow change out; the standard "
-        f"deviations include {wander_deg:.2f} deg for it (axis_wander_deg)"
-    )
-
-
-def _no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.ndarray | None) -> str:
-    """The reason that says the gyroscope biases could not be removed, and what that costs."""
-    rest = opts.rest_detection
-    text = (
-        f"no rest phase of at least {rest.min_rest_s:g} s with both segments still was found "
-        f"({data.rest_s:.1f} s): the gyroscope biases were not removed"
-    )
-    if bias_axis is not None:
-        text += (
-            f"; a bias of {opts.noise.gyr_bias_rad_s:g} rad/s per axis (NoiseModel.gyr_bias_rad_s) would "
-            f"move the axes by about {bias_axis[0]:.2g} deg (j1) and {bias_axis[1]:.2g} deg (j2), "
-            "which the standard deviations include"
-        )
-    logger.warning("%s", text)
-    return text + (
-        ". Record at least 2 s of rest at the start and end, or pass the biases "
-        "(EstimationOptions.gyr1_bias_rad_s, gyr2_bias_rad_s)"
-    )
 
 
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:
@@ -667,7 +605,7 @@ class HingeAxisProblem:
         if violated and bend is not None and bend < MIN_JOINT_ANGLE_RANGE_DEG:
             # What looked like a hinge is the sensors moving on their mounts (THEORY R1).
             verdict, stds, fuse = NOT_IDENTIFIABLE, None, False
-            reasons = (_small_bend_reason(bend),)
+            reasons = (small_bend_reason(bend),)
         r_gyro, r_acc = data.features.residuals(j1, j2)
         bias_std, bias_axis = data.bias_std_rad_s, None
         if stds is not None and np.any(bias_std > 0.0) and opts.use_gyroscope:
@@ -675,16 +613,16 @@ class HingeAxisProblem:
             sensitivity = bias_sensitivity(data.features, weights.gyro, j1, j2, info.basis, r_gyro)
             bias_axis = bias_axis_std_deg(sensitivity, effective_inverse(info, evidence), bias_std)
         if data.bias_source == "none" and opts.remove_gyro_bias:
-            reasons = (*reasons, _no_rest_reason(data, opts, bias_axis))
+            reasons = (*reasons, no_rest_reason(data, opts, bias_axis))
         if data.bias_source == "sensor_rest":
             reasons = (
                 *reasons,
                 "the two segments were never still together: each gyroscope's bias was estimated from "
                 f"the time its own sensor was still (at least {data.rest_s:.1f} s)",
             )
-        drift_reason = _drift_reason(data)
-        if drift_reason is not None:
-            reasons = (*reasons, drift_reason)
+        drift = drift_reason(data)
+        if drift is not None:
+            reasons = (*reasons, drift)
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
         acc_rms = float(np.sqrt(np.mean(r_acc**2)))
@@ -701,13 +639,7 @@ class HingeAxisProblem:
             logger.warning("hinge axes not identifiable: %s", reasons[0])
             error = data.noise.gyr_relative_error
             if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
-                reasons = (
-                    *reasons,
-                    f"the gyroscopes disagree with an exact hinge by about {100 * error:.0f} % of the rates "
-                    "(relative model error estimated from the residuals), which flattens the fit: the "
-                    "sensors move on their segments (soft mounting) or the joint is not a hinge; fix the "
-                    "sensors more rigidly, or check the joint",
-                )
+                reasons = (*reasons, large_model_error_reason(error))
         # The cross-check and the fusion compare statistical spreads (Cramer-Rao and jackknife); the
         # bias part is systematic, shared by every block, and enters the reported std afterwards.
         share = (0.0, 0.0)
@@ -730,7 +662,7 @@ class HingeAxisProblem:
                 # Shared by both estimators and by every block of the trial: added after the fusion.
                 wander = math.sqrt(excess)
                 stds = (float(np.hypot(stds[0], wander)), float(np.hypot(stds[1], wander)))
-                reasons = (*reasons, _wander_reason(wander, crosscheck.residual_rms_deg))
+                reasons = (*reasons, wander_reason(wander, crosscheck.residual_rms_deg))
         if opts.crosscheck:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             fused = fusion is not None and fusion.applied

@@ -17,7 +17,7 @@ from design.simulator import SensorModel, simulate_named
 from estimation import EstimationOptions, HingeAxisProblem
 from estimation.exceptions import OptionsError
 from estimation.geometry import axis_angle_deg
-from estimation.problem import EXACT_HINGE_RESIDUAL_DEG
+from estimation.reasons import EXACT_HINGE_RESIDUAL_DEG
 
 
 def _errors_over_std(estimate, truth) -> list[float]:

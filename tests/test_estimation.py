@@ -22,7 +22,7 @@ from estimation.geometry import axis_angle_deg, random_rotation
 from estimation.moments import Features, accumulate_moments
 from estimation.nlp import AxisNLP
 from estimation.noise import gyro_residual_variance
-from estimation.problem import MIN_JOINT_ANGLE_RANGE_DEG
+from estimation.reasons import MIN_JOINT_ANGLE_RANGE_DEG
 from estimation.residuals import acc_residual, gyro_residual, gyro_residual_norm
 from estimation.symbolic import (
     acc_residual_function,

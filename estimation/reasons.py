@@ -1,0 +1,97 @@
+"""The reasons an estimate gives in words, and the thresholds behind the ones that change its std or verdict.
+
+Used by :mod:`estimation.problem`; each function returns one entry of ``AxisEstimate.reasons``.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from estimation.options import EstimationOptions
+from estimation.prepared import PreparedTrial
+
+logger = logging.getLogger("estimation.problem")
+
+
+#: A relative gyroscope model error above this explains a "not identifiable" verdict in the reasons.
+LARGE_MODEL_ERROR = 0.2
+
+
+def large_model_error_reason(error: float) -> str:
+    """The reason that says a large relative gyroscope model error flattened the fit."""
+    return (
+        f"the gyroscopes disagree with an exact hinge by about {100 * error:.0f} % of the rates "
+        "(relative model error estimated from the residuals), which flattens the fit: the "
+        "sensors move on their segments (soft mounting) or the joint is not a hinge; fix the "
+        "sensors more rigidly, or check the joint"
+    )
+
+
+def drift_reason(data: PreparedTrial) -> str | None:
+    """The reason that says the rest phases' biases disagreed and were interpolated, if they were."""
+    change = data.bias_change_rad_s
+    if data.bias_source != "rest" or not np.any(change != 0.0):
+        return None
+    text = (
+        f"the gyroscope biases changed between the rest phases (by up to {np.max(np.abs(change[:3])):.2g} "
+        f"rad/s for IMU 1 and {np.max(np.abs(change[3:])):.2g} rad/s for IMU 2, beyond their noise): they "
+        "were interpolated linearly in time between the phases"
+    )
+    logger.info("%s", text)
+    return text + "; let the sensors warm up before recording if the change is large"
+
+
+#: The orientation cross-check's hinge residual on exact hinges with rigid mounts, deg: what the 6D
+#: orientation filters' errors leave (0.04-0.24 deg on the simulated paper motions with typical MEMS
+#: errors, 8 seeds each). Only the residual beyond it counts as axis wander.
+EXACT_HINGE_RESIDUAL_DEG = 0.3
+
+
+#: With the hinge model violated, a joint that bent by less than this (the orientation cross-check's
+#: 2.5-97.5 percentile range of the joint angle), degrees, is not identified: the relative rotation
+#: the gyroscopes see is then mostly the sensors moving on their mounts (R1). Simulated fixed joints
+#: with foam or skin mounts "bend" by 4.5-9.1 deg this way (28 trials), every paper motion on them by
+#: 22 deg or more, the development recordings by 120-140 deg.
+MIN_JOINT_ANGLE_RANGE_DEG = 15.0
+
+
+def small_bend_reason(bend_deg: float) -> str:
+    """The reason that says the joint hardly bent, and what the gyroscopes saw instead."""
+    return (
+        f"the joint bent by only {bend_deg:.1f} deg (2.5-97.5 percentile range of the joint angle from the "
+        f"orientation cross-check; at least {MIN_JOINT_ANGLE_RANGE_DEG:g} deg needed) while the residuals "
+        "show the hinge model violated: the relative rotation the gyroscopes see is the sensors moving on "
+        "their mounts, not the joint (THEORY R1); bend the joint through a larger range"
+    )
+
+
+def wander_reason(wander_deg: float, residual_deg: float) -> str:
+    """The reason that says the axis wanders in the sensor frames and the std includes it."""
+    return (
+        f"the hinge axis as the two sensors see it differs by {residual_deg:.2f} deg RMS over the trial "
+        "(orientation cross-check residual): the sensors move on their mounts or the joint is not an "
+        "exact hinge, and no block of the trial averages such a slow change out; the standard "
+        f"deviations include {wander_deg:.2f} deg for it (axis_wander_deg)"
+    )
+
+
+def no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.ndarray | None) -> str:
+    """The reason that says the gyroscope biases could not be removed, and what that costs."""
+    rest = opts.rest_detection
+    text = (
+        f"no rest phase of at least {rest.min_rest_s:g} s with both segments still was found "
+        f"({data.rest_s:.1f} s): the gyroscope biases were not removed"
+    )
+    if bias_axis is not None:
+        text += (
+            f"; a bias of {opts.noise.gyr_bias_rad_s:g} rad/s per axis (NoiseModel.gyr_bias_rad_s) would "
+            f"move the axes by about {bias_axis[0]:.2g} deg (j1) and {bias_axis[1]:.2g} deg (j2), "
+            "which the standard deviations include"
+        )
+    logger.warning("%s", text)
+    return text + (
+        ". Record at least 2 s of rest at the start and end, or pass the biases "
+        "(EstimationOptions.gyr1_bias_rad_s, gyr2_bias_rad_s)"
+    )
