@@ -64,6 +64,7 @@ from estimation.reasons import (
     large_model_error_reason,
     no_rest_reason,
     small_bend_reason,
+    too_uncertain_reason,
     wander_reason,
 )
 from estimation.result import AxisEstimate, SignCandidate
@@ -626,20 +627,6 @@ class HingeAxisProblem:
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
         acc_rms = float(np.sqrt(np.mean(r_acc**2)))
-        success = best.success and alternative.success
-        message = {
-            UNIQUE: "hinge axes identified uniquely",
-            UP_TO_SIGN: "hinge axes identified up to the sign pairing; the other pairing is in `alternative`",
-            NOT_IDENTIFIABLE: "the motion does not identify the hinge axes; see `reasons`",
-        }[verdict]
-        if not success:
-            message = f"IPOPT did not converge ({best.status}); the estimate may be inaccurate. " + message
-            logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
-        if verdict == NOT_IDENTIFIABLE:
-            logger.warning("hinge axes not identifiable: %s", reasons[0])
-            error = data.noise.gyr_relative_error
-            if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
-                reasons = (*reasons, large_model_error_reason(error))
         # The cross-check and the fusion compare statistical spreads (Cramer-Rao and jackknife); the
         # bias part is systematic, shared by every block, and enters the reported std afterwards.
         share = (0.0, 0.0)
@@ -663,6 +650,24 @@ class HingeAxisProblem:
                 wander = math.sqrt(excess)
                 stds = (float(np.hypot(stds[0], wander)), float(np.hypot(stds[1], wander)))
                 reasons = (*reasons, wander_reason(wander, crosscheck.residual_rms_deg))
+        if stds is not None and max(stds) > opts.max_std_deg:
+            # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
+            reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])
+            verdict, stds, bias_axis, wander = NOT_IDENTIFIABLE, None, None, None
+        success = best.success and alternative.success
+        message = {
+            UNIQUE: "hinge axes identified uniquely",
+            UP_TO_SIGN: "hinge axes identified up to the sign pairing; the other pairing is in `alternative`",
+            NOT_IDENTIFIABLE: "the motion does not identify the hinge axes; see `reasons`",
+        }[verdict]
+        if not success:
+            message = f"IPOPT did not converge ({best.status}); the estimate may be inaccurate. " + message
+            logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
+        if verdict == NOT_IDENTIFIABLE:
+            logger.warning("hinge axes not identifiable: %s", reasons[0])
+            error = data.noise.gyr_relative_error
+            if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
+                reasons = (*reasons, large_model_error_reason(error))
         if opts.crosscheck:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             fused = fusion is not None and fusion.applied

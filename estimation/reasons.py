@@ -95,3 +95,12 @@ def no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.n
         ". Record at least 2 s of rest at the start and end, or pass the biases "
         "(EstimationOptions.gyr1_bias_rad_s, gyr2_bias_rad_s)"
     )
+
+
+def too_uncertain_reason(stds_deg: tuple[float, float], max_std_deg: float) -> str:
+    """The reason that says the axes, with every part of their std counted, are not determined."""
+    return (
+        f"the axes are known to only {stds_deg[0]:.3g} deg (j1) and {stds_deg[1]:.3g} deg (j2) once the "
+        "gyroscope bias left in the data, the combination with the cross-check and the axis wander are "
+        f"counted, more than max_std_deg={max_std_deg:g} deg allows for an identified axis"
+    )

@@ -121,6 +121,19 @@ def test_given_biases_count_as_exact_and_zero_prior_turns_the_term_off():
     assert off.to_dict()["gyr_bias_std_rad_s"] == 0.0
 
 
+def test_an_axis_the_unremoved_bias_leaves_undetermined_is_not_identified():
+    """The verdict's curvature test covers the Cramer-Rao part only; once the bias left in the data
+    makes the std exceed max_std_deg, "unique" would promise what the data cannot give."""
+    sim = _no_rest_trial(4, duration_s=15.0)
+    small = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=0.002))).solve(sim.trial)
+    assert small.identifiability == "unique" and max(small.j1_std_deg, small.j2_std_deg) < 10.0
+    large = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=0.5))).solve(sim.trial)
+    assert large.identifiability == "not_identifiable"
+    assert large.j1_std_deg is None and large.bias_axis_std_deg is None
+    assert large.reasons[0].startswith("the axes are known to only")
+    assert any("biases were not removed" in reason for reason in large.reasons)
+
+
 def test_fused_estimate_keeps_the_constraint_share_of_the_bias_part():
     """Foam mounts, no rest: the estimate is combined with the cross-check, whose VQF orientations
     estimate their own biases; only the constraint estimate's share of the bias part remains."""
