@@ -65,6 +65,7 @@ from estimation.reasons import (
     no_rest_reason,
     small_bend_reason,
     too_uncertain_reason,
+    unmeasured_wander_reason,
     wander_reason,
 )
 from estimation.result import AxisEstimate, SignCandidate
@@ -642,14 +643,19 @@ class HingeAxisProblem:
             bias_axis = bias_axis * (1.0 - np.asarray(share))
             stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
         wander = None
-        if violated and opts.axis_wander and crosscheck.available and stds is not None:
-            # What the orientation filters' own errors leave on an exact rigid hinge is not wander.
-            excess = crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2
-            if excess > 0.0:
+        if violated and opts.axis_wander and stds is not None:
+            # The hinge fit's residual measures the wander even where its jackknife is too wide for a
+            # cross-check of the axes; without a fit at all the std cannot include it, which is said.
+            residual = crosscheck.residual_rms_deg
+            if residual is None:
+                unmeasured = unmeasured_wander_reason(data.noise.gyr_relative_error, crosscheck.reason)
+                reasons = (*reasons, unmeasured)
+            elif residual > EXACT_HINGE_RESIDUAL_DEG:
                 # Shared by both estimators and by every block of the trial: added after the fusion.
-                wander = math.sqrt(excess)
+                # What the orientation filters' own errors leave on an exact rigid hinge is not wander.
+                wander = math.sqrt(residual**2 - EXACT_HINGE_RESIDUAL_DEG**2)
                 stds = (float(np.hypot(stds[0], wander)), float(np.hypot(stds[1], wander)))
-                reasons = (*reasons, wander_reason(wander, crosscheck.residual_rms_deg))
+                reasons = (*reasons, wander_reason(wander, residual))
         if stds is not None and max(stds) > opts.max_std_deg:
             # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
             reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])

@@ -104,3 +104,12 @@ def too_uncertain_reason(stds_deg: tuple[float, float], max_std_deg: float) -> s
         "gyroscope bias left in the data, the combination with the cross-check and the axis wander are "
         f"counted, more than max_std_deg={max_std_deg:g} deg allows for an identified axis"
     )
+
+
+def unmeasured_wander_reason(model_error: float, why: str) -> str:
+    """The reason that says the hinge model is violated but the axis wander could not be measured."""
+    return (
+        f"the residuals show the hinge model violated (relative gyroscope model error {model_error:.2g}), "
+        f"but the orientation cross-check could not fit a hinge to measure how far the axis wanders ({why}); "
+        "the standard deviations leave that out and may be too small"
+    )

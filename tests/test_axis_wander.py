@@ -13,7 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from design.simulator import SensorModel, simulate_named
+from design.motions import make_motion
+from design.simulator import SensorModel, simulate, simulate_named
 from estimation import EstimationOptions, HingeAxisProblem
 from estimation.exceptions import OptionsError
 from estimation.geometry import axis_angle_deg
@@ -71,6 +72,20 @@ def test_the_wander_needs_no_fusion():
         math.sqrt(never.crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)
     )
     assert never.j1_std_deg >= never.axis_wander_deg
+
+
+def test_the_hinge_residual_counts_where_the_cross_check_is_too_uncertain():
+    """A 14 s sequential calibration on skin: the cross-check's jackknife (11 deg for j2) is too wide to
+    check the axes, but its hinge fit still measures the wander; without it the errors of 1.4 / 3.7 deg
+    had stds of 1.1 / 0.24 deg."""
+    motion = make_motion("sequential_tilted", seed=1, duration_s=14.0, rest_s=1.0)
+    sim = simulate(motion, sensor=SensorModel.typical_mems(), seed=1, mount="skin")
+    estimate = HingeAxisProblem().solve(sim.trial)
+    assert not estimate.crosscheck.available and estimate.axis_wander_deg is not None
+    assert estimate.axis_wander_deg == pytest.approx(
+        math.sqrt(estimate.crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)
+    )
+    assert max(_errors_over_std(estimate, sim.truth)) < 3.0
 
 
 def test_rigid_mounts_on_an_exact_hinge_are_untouched():
