@@ -461,7 +461,7 @@ def check_trial(
         add.add(
             Rest(max(3.0, need + 2.0 * opts.rest_detection.window_s)),
             f"only {est.rest_s:.1f} s of rest found (at least {need:g} s needed): the gyroscope bias stays "
-            "in the data, which the accuracy bounds leave out",
+            "in the data and limits the accuracy (the reported std includes its assumed size)",
             "rest",
         )
     std = (est.j1_std_deg, est.j2_std_deg)
