@@ -297,11 +297,17 @@ class Proposal:
             f"Proposed protocol ({p.duration_s:.1f} s, {self.structure}): "
             + ("meets the target" if self.feasible else "does NOT meet the target"),
             f"  {self.message}",
-            f"  predicted Cramer-Rao std ({over} over {s.n_mountings} mountings): {std}; target "
-            f"{s.target_deg:g} deg; verdict unique for {self.verdicts.count(UNIQUE)} of {len(self.verdicts)} "
-            "mountings",
-            "  steps:",
+            f"  predicted {'Cramer-Rao' if s.rigid else 'Cramer-Rao and axis-wander'} std ({over} over "
+            f"{s.n_mountings} mountings{s.mount_words}): {std}; target {s.target_deg:g} deg; verdict unique "
+            f"for {self.verdicts.count(UNIQUE)} of {len(self.verdicts)} mountings",
         ]
+        if not s.rigid:
+            lines.append(
+                "  (on soft mounts the std leaves out the part of the mounts' deflection that stays constant "
+                "over a recording; on short protocols the Monte Carlo errors against the nominal mount can "
+                "be about twice as large)"
+            )
+        lines.append("  steps:")
         for k, (step, (t0, t1)) in enumerate(zip(p.primitives, p.step_times_s(), strict=True), start=1):
             lines.append(f"    {k}. {step.label(p.names)} ({t1 - t0:.2f} s)")
         if self.minimality:

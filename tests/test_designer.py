@@ -73,6 +73,7 @@ def test_summary_and_json(proposal: Proposal) -> None:
     text = proposal.summary()
     for fragment in ("meets the target", "steps:", "minimality", "candidates:", "predictions in"):
         assert fragment in text, fragment
+    assert "predicted Cramer-Rao std" in text and "stays constant" not in text  # rigid mounts
     data = json.loads(json.dumps(proposal.to_dict(), allow_nan=False))
     assert data["feasible"] is True and data["minimal"] is True
     assert Protocol.from_dict(data["protocol"]) == proposal.protocol
@@ -123,6 +124,7 @@ def test_a_target_below_the_axis_wander_is_not_achievable() -> None:
     assert not tight.feasible
     assert "axis wander" in tight.message and "more rigidly" in tight.message
     assert [m["name"] for m in tight.to_dict()["settings"]["mounts"]] == ["skin", "skin"]
+    assert "axis-wander std" in tight.summary() and "stays constant" in tight.summary()
     with pytest.raises(OptionsError, match="unknown mount"):
         propose(1.0, n_mountings=1, mount="velcro")
 
