@@ -107,8 +107,9 @@ def _rest_grid(stacked: np.ndarray, sampling_rate_hz: float, options: RestDetect
     Each window of ``window_s`` is tested on the thresholds; the tilt guard compares each window's mean
     specific-force direction with that of the window one window length later (the next one that does
     not overlap it) and clears both and the one between when it turned; the erosion then clears every
-    window whose neighbour half a window earlier or later is not still. Rest samples (the union of the
-    windows left) thus stop half a window to three quarters of one before a detected motion.
+    window whose neighbour half a window earlier or later is not still, and drops the phases between
+    two motions shorter than ``min_interior_phase_s``. Rest samples (the union of the windows left)
+    thus stop a quarter to half a window before a detected motion (more where it tilts the sensors).
     """
     hop = max(2, int(round(0.5 * options.window_s * sampling_rate_hz)))
     n_half = stacked.shape[0] // hop
@@ -166,9 +167,11 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     threshold of :class:`RestDetectionOptions` in it and its mean specific-force direction matches that
     of the windows one window length before and after it; it counts only if the windows half a window
     before and after it are at rest too (erosion, so that the onset and end of motion do not enter the
-    bias estimate). The rest samples are those of the windows left: they stop half a window to three
-    quarters of one before a detected motion, so a rest of twice ``window_s`` keeps about half its
-    samples. Samples after the last whole half window are not at rest.
+    bias estimate). The rest samples are those of the windows left: they stop a quarter to half a
+    window before a detected motion (more where the motion tilts the sensors), so a rest of twice
+    ``window_s`` at an end of the trial keeps about half its samples. A phase between two motions
+    counts only with ``min_interior_phase_s`` of rest. Samples after the last whole half window are
+    not at rest.
 
     Parameters
     ----------

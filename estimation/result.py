@@ -120,8 +120,9 @@ class AxisEstimate:
     axis_wander_deg : float or None
         The systematic part of ``j1_std_deg`` and ``j2_std_deg`` for an axis that wanders in the sensor
         frames (soft mounts, a joint that is not an exact hinge), degrees: the orientation cross-check's
-        hinge residual, added in quadrature when the residuals showed the hinge model violated
-        (``EstimationOptions.axis_wander``); None when not added.
+        hinge residual beyond what an exact rigid hinge leaves
+        (:data:`estimation.reasons.EXACT_HINGE_RESIDUAL_DEG`), added in quadrature when the residuals
+        showed the hinge model violated (``EstimationOptions.axis_wander``); None when not added.
     n_samples : int
         Samples in the trial.
     n_samples_used : int
