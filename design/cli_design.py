@@ -51,6 +51,7 @@ from design.cli_support import (
 )
 from design.designer import Proposal, propose
 from design.evaluation import Evaluation, evaluate
+from design.joints import ApproximateHinge
 from design.mounting import MOUNT_PRESETS
 from design.primitives import JointNames, Limits
 from design.protocol import Protocol, plot_protocol
@@ -433,11 +434,11 @@ def simulate_protocol(args: argparse.Namespace) -> int:
     """Handle ``hingeaxis simulate --protocol FILE --out TRIAL [--seed S] [--noise-free] [--overwrite]``.
 
     Needs ``args.protocol`` (Path), ``args.out`` (Path or None), ``args.seed`` (int),
-    ``args.overwrite`` (bool); reads ``args.noise_free`` and rejects a ``args.motion``, ``args.list``,
-    ``args.duration_s`` or ``args.rest_s`` that is set (if those attributes exist). The mountings
-    (lever arms at the protocol's ``Limits.lever_arm_m``), heading, biases and noise are drawn from the
-    seed; the sensors are ``SensorModel.typical_mems()``. Writes the trial (CSV or NPZ by suffix) and its
-    truth sidecar ``NAME.truth.json``.
+    ``args.overwrite`` (bool); reads ``args.noise_free``, ``args.mount`` and ``args.approximate_hinge``
+    (if those attributes exist) and rejects a ``args.motion``, ``args.list``, ``args.duration_s`` or
+    ``args.rest_s`` that is set. The mountings (lever arms at the protocol's ``Limits.lever_arm_m``),
+    heading, biases and noise are drawn from the seed; the sensors are ``SensorModel.typical_mems()``.
+    Writes the trial (CSV or NPZ by suffix) and its truth sidecar ``NAME.truth.json``.
     """
     for name, flag in (("motion", "MOTION"), ("list", "--list"), ("duration_s", "--duration-s"),
                        ("rest_s", "--rest-s")):  # fmt: skip
@@ -462,6 +463,8 @@ def simulate_protocol(args: argparse.Namespace) -> int:
         sensor=SensorModel.typical_mems(),
         seed=seed,
         noise_free=noise_free,
+        mount=getattr(args, "mount", "rigid"),
+        joint=ApproximateHinge() if getattr(args, "approximate_hinge", False) else None,
     )
     trial, truth = simulation.trial, simulation.truth
     written, truth_file = write_trial_and_truth(trial, truth, args.out, args.overwrite)
@@ -473,6 +476,11 @@ def simulate_protocol(args: argparse.Namespace) -> int:
     sensors = "typical MEMS (white noise, random constant biases)"
     if noise_free:
         sensors = "ideal (noise-free, no bias)"
+    mount = getattr(args, "mount", "rigid")
+    if mount != "rigid":
+        sensors += f"; both IMUs on {mount} mounts"
+    if getattr(args, "approximate_hinge", False):
+        sensors += "; an approximate (knee-like) hinge"
     _say(f"  sensors: {sensors}")
     _say(f"wrote {truth_file}: j1 {format_vector(truth.j1)}, j2 {format_vector(truth.j2)} (matched signs)")
     return EXIT_OK

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from design import cli_design
+from design.cli import main
 from design.protocol import Protocol
 from design.simulator import SensorModel, simulate_named
 from estimation import read_trial, read_truth, truth_path, write_trial
@@ -188,6 +189,21 @@ def test_simulate_protocol_writes_trial_and_truth(
     again = tmp_path / "again.npz"
     run(capsys, "simulate", "--protocol", str(designed / "protocol.json"), "--seed", "5", "--out", str(again))
     assert (read_trial(again).gyr1 == trial.gyr1).all()
+
+
+def test_simulate_protocol_takes_the_mount(
+    capsys: pytest.CaptureFixture[str], designed: Path, tmp_path: Path
+) -> None:
+    """--mount and --approximate-hinge reach the simulation (they were ignored with --protocol)."""
+    trial_file = tmp_path / "skin.npz"
+    code = main(["simulate", "--protocol", str(designed / "protocol.json"), "--seed", "5",
+                 "--mount", "skin", "--approximate-hinge", "--out", str(trial_file)])  # fmt: skip
+    out, err = capsys.readouterr()
+    assert code == 0 and err == ""
+    assert "skin mounts" in out and "approximate" in out
+    truth = read_truth(truth_path(trial_file))
+    assert truth["mount1"]["model"]["name"] == "skin" and truth["mount2"]["model"]["name"] == "skin"
+    assert truth["joint"] is not None
 
 
 @pytest.mark.parametrize(
