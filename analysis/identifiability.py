@@ -18,6 +18,7 @@ from analysis.debiased import debiased_gyros
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
 from estimation.exceptions import HingeAxisError
 from estimation.joint_information import POSITION_IDENTIFIED
+from estimation.reasons import MIN_JOINT_ANGLE_RANGE_DEG
 from estimation.trial import GRAVITY_M_S2
 from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN
 
@@ -272,7 +273,19 @@ def motion_content(trial: Trial, estimate: AxisEstimate, noise: NoiseModel | Non
 def _findings(content: MotionContent, estimate: AxisEstimate) -> tuple[Finding, ...]:
     ev = estimate.evidence
     out = []
-    if content.relative_rate_rad_s < ev.min_relative_rate_rad_s:
+    check = estimate.crosscheck
+    bend = None if check is None else check.joint_angle_range_deg
+    if estimate.identifiability == NOT_IDENTIFIABLE and bend is not None and bend < MIN_JOINT_ANGLE_RANGE_DEG:
+        out.append(
+            Finding(
+                "R1_relative_motion",
+                False,
+                f"the joint bent by only {bend:.1f} deg: the relative rotation the gyroscopes see (peak "
+                f"{content.relative_rate_rad_s:.3g} rad/s) is the sensors moving on their mounts (R1)",
+                "bend and stretch the joint through a large range (tens of degrees) several times",
+            )
+        )
+    elif content.relative_rate_rad_s < ev.min_relative_rate_rad_s:
         out.append(
             Finding(
                 "R1_relative_motion",

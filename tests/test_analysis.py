@@ -177,6 +177,15 @@ def test_verdicts_reasons_and_advice_on_paper_motions(problem, name, verdict, fa
         assert report.advice
 
 
+def test_a_fixed_joint_on_foam_mounts_is_told_to_bend(problem):
+    """The mounts' wobble passes the relative-rate test; the finding names the small bend instead."""
+    sim = simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems(), mount="foam")
+    report = identifiability(sim.trial, problem=problem)
+    assert report.verdict == "not_identifiable"
+    r1 = {f.code: f for f in report.findings}["R1_relative_motion"]
+    assert not r1.ok and "bent by only" in r1.message and "mounts" in r1.message and r1.advice
+
+
 def test_report_uses_the_given_estimate(problem):
     sim = simulate_named("vertical_plane", seed=4)
     estimate = problem.solve(sim.trial)
