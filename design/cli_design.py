@@ -52,7 +52,7 @@ from design.cli_support import (
 from design.designer import Proposal, propose
 from design.evaluation import Evaluation, evaluate
 from design.joints import ApproximateHinge
-from design.mounting import MOUNT_PRESETS
+from design.mounting import MOUNT_PRESETS, mount_phrase
 from design.primitives import JointNames, Limits
 from design.protocol import Protocol, plot_protocol
 from design.simulator import SensorModel, random_mounting, simulate
@@ -378,7 +378,7 @@ def run_design(args: argparse.Namespace) -> int:
         f"Designing a protocol for the {joint.joint}: target {args.target_deg:g} deg, limits "
         f"{limits.max_rate_rad_s:g} rad/s and {limits.max_acc_m_s2:g} m/s^2 at {limits.lever_arm_m:g} m, "
         f"{args.mountings} mountings per prediction"
-        f"{'' if args.mount == 'rigid' else f', the IMUs on {args.mount} mounts'} ..."
+        f"{', ' + mount_phrase((args.mount, args.mount)) if args.mount != 'rigid' else ''} ..."
     )
     proposal = propose(
         args.target_deg,
@@ -478,7 +478,7 @@ def simulate_protocol(args: argparse.Namespace) -> int:
         sensors = "ideal (noise-free, no bias)"
     mount = getattr(args, "mount", "rigid")
     if mount != "rigid":
-        sensors += f"; both IMUs on {mount} mounts"
+        sensors += f"; {mount_phrase((mount, mount))}"
     if getattr(args, "approximate_hinge", False):
         sensors += "; an approximate (knee-like) hinge"
     _say(f"  sensors: {sensors}")

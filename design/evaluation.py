@@ -403,11 +403,11 @@ class Evaluation:
         lines = [
             f"Monte Carlo evaluation of {self.name!r} ({self.duration_s:.1f} s per recording): {n} trials, "
             f"seed {self.seed}, {self.n_jobs} process(es), {self.wall_time_s:.1f} s"
-            f"{', ' + mount_phrase(self.mounts) if self.mounts != ('rigid', 'rigid') else ''}",
+            f"{', ' + mount_phrase(self.mounts) if mount_phrase(self.mounts) else ''}",
             f"  verdicts: {verdicts}; sign pairing right in {int(self.pairing_right.sum())} of {n}",
             f"  angle error (sign-agnostic): 95th percentile j1 {_fmt(e1)} deg, j2 {_fmt(e2)} deg; "
             f"RMS j1 {_fmt(r1)} deg, j2 {_fmt(r2)} deg",
-            f"  predicted std (Cramer-Rao{'' if self.mounts == ('rigid', 'rigid') else ' and axis wander'}): "
+            f"  predicted std (Cramer-Rao{' and axis wander' if mount_phrase(self.mounts) else ''}): "
             f"RMS j1 {_fmt(s1)} deg, j2 {_fmt(s2)} deg",
         ]
         if self.target_deg is not None and self.fraction_within_target is not None:

@@ -93,11 +93,13 @@ class _RestGrid:
         flags[1:] |= windows
         return flags
 
-    def sample_mask(self, windows: np.ndarray, n_samples: int) -> np.ndarray:
-        """Per-sample mask of the flagged windows; samples after the last whole half window are False."""
+    def sample_mask(self, halves: np.ndarray, n_samples: int) -> np.ndarray:
+        """Per-sample mask of flagged half windows (from :meth:`half_flags`).
+
+        Samples after the last whole half window are False.
+        """
         mask = np.zeros(n_samples, dtype=bool)
-        flags = self.half_flags(windows)
-        mask[: flags.size * self.hop] = np.repeat(flags, self.hop)
+        mask[: halves.size * self.hop] = np.repeat(halves, self.hop)
         return mask
 
 
@@ -184,7 +186,7 @@ def detect_rest(trial: Trial, options: RestDetectionOptions | None = None) -> np
     """
     options = options or RestDetectionOptions()
     grid = _rest_grid(trial.stacked_signals, trial.sampling_rate_hz, options)
-    return grid.sample_mask(grid.kept, trial.n_samples)
+    return grid.sample_mask(grid.half_flags(grid.kept), trial.n_samples)
 
 
 def estimate_gyro_bias(
@@ -303,8 +305,8 @@ def rest_gyro_bias(trial: Trial, options: RestDetectionOptions | None = None) ->
     options = options or RestDetectionOptions()
     grid = _rest_grid(trial.stacked_signals, trial.sampling_rate_hz, options)
     hop, rate = grid.hop, trial.sampling_rate_hz
-    rest = grid.sample_mask(grid.kept, trial.n_samples)
     halves = grid.half_flags(grid.kept)
+    rest = grid.sample_mask(halves, trial.n_samples)
     rest_s = float(halves.sum() * hop / rate)
     empty = np.zeros(0)
     if rest_s < options.min_rest_s:
