@@ -23,9 +23,7 @@ Algorithm (THEORY.md sections 3 and 6; docs/estimation.md):
 from __future__ import annotations
 
 import dataclasses
-import functools
 import logging
-import math
 import time
 import weakref
 from collections.abc import Callable
@@ -41,23 +39,13 @@ from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
 from estimation.information import objective_derivatives, profile_relaxation, tangent_information
-from estimation.joint_position import (
-    EXACT_MODEL_FLOOR_M_S2,
-    ExactNoise,
-    JointPosition,
-    JointPositionNLP,
-    adopt_joint_axes,
-    derivative_noise_variance,
-    exact_features,
-    smoothed_angular_acceleration,
-    solve_joint_position,
-)
+from estimation.joint_position import JointPosition, JointPositionNLP
+from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
 from estimation.reasons import (
-    EXACT_HINGE_RESIDUAL_DEG,
     LARGE_MODEL_ERROR,
     MIN_JOINT_ANGLE_RANGE_DEG,
     drift_reason,
@@ -65,8 +53,6 @@ from estimation.reasons import (
     no_rest_reason,
     small_bend_reason,
     too_uncertain_reason,
-    unmeasured_wander_reason,
-    wander_reason,
 )
 from estimation.result import AxisEstimate, SignCandidate
 from estimation.starts import (
@@ -78,6 +64,7 @@ from estimation.starts import (
     start_values,
 )
 from estimation.trial import Trial
+from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
     UNIQUE,
@@ -87,7 +74,7 @@ from estimation.verdict import (
     effective_inverse,
     probe_flatness,
 )
-from estimation.weighting import SampleWeights, exact_cost, robust_weights, sample_weights, weighted_moments
+from estimation.weighting import SampleWeights, exact_cost, sample_weights, weighted_moments
 
 __all__ = ["AxisEvaluation", "HingeAxisProblem", "identify"]
 
@@ -98,30 +85,6 @@ START_SAMPLES = 4096
 
 #: Reweighting stops once the axes move by less than this fraction of their standard deviation.
 REWEIGHTING_STD_FRACTION = 0.02
-
-
-#: The fit is worse than the noise model allows when the reduced chi-square exceeds one by this many
-#: of its standard deviations ``sqrt(2 / n)`` (and by at least ``CHI_SQUARE_EXCESS_FLOOR``).
-CHI_SQUARE_EXCESS_SIGMAS = 8.0
-
-#: ... the least excess that counts, whatever the number of samples.
-CHI_SQUARE_EXCESS_FLOOR = 0.5
-
-
-def _hinge_model_violated(data: PreparedTrial, opts: EstimationOptions, reduced_chi_square: float) -> bool:
-    """Whether the residuals show the hinge model violated, beyond the sensors' noise.
-
-    Either the relative gyroscope model error estimated from the residuals changed the weights, or the
-    fit is significantly worse than the noise model allows: a reduced chi-square above
-    ``1 + max(CHI_SQUARE_EXCESS_FLOOR, CHI_SQUARE_EXCESS_SIGMAS sqrt(2 / n_effective))``. The second
-    catches violations the relative error cannot describe, e.g. a joint whose small off-axis rotations
-    follow the flexion angle, seen mostly where a segment rotates about the axis itself.
-    """
-    if data.noise.gyr_relative_error > opts.noise.gyr_relative_error:
-        return True
-    n = max(data.n_effective - 4.0, 1.0)
-    excess = max(CHI_SQUARE_EXCESS_FLOOR, CHI_SQUARE_EXCESS_SIGMAS * np.sqrt(2.0 / n))
-    return reduced_chi_square > 1.0 + excess
 
 
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:
@@ -432,45 +395,8 @@ class HingeAxisProblem:
             if estimate.j1_std_deg is not None and estimate.j2_std_deg is not None:
                 axis_only_std = (estimate.j1_std_deg, estimate.j2_std_deg)
         data = self._data_at(trial, j1, j2)
-        weights = sample_weights(data, (j1, j2), self.options)
-        moments = weighted_moments(data, weights, (j1, j2))
-        f = data.features
-        gyr1, gyr2 = f.gyr1.T, f.gyr2.T
-        raw_rate = data.sampling_rate_hz * data.decimation
-        dgyr1, dgyr2 = data.dgyr1, data.dgyr2
-        if data.lowpass_hz is None:
-            dgyr_variance = derivative_noise_variance(opts.noise.gyr_noise_rad_s, raw_rate)
-        else:
-            dgyr_variance = opts.noise.gyr_noise_rad_s**2 * data.derivative_noise_gain_s2
-        smoothed = None
-        if data.lowpass_hz is None:
-            smoothed = smoothed_angular_acceleration(gyr1, gyr2, raw_rate, opts.noise.gyr_noise_rad_s)
-        if smoothed is not None:
-            dgyr1, dgyr2, dgyr_variance = smoothed
-        features = exact_features(f.acc[:3].T, gyr1, dgyr1, -f.acc[3:].T, gyr2, dgyr2)
-        noise = ExactNoise(
-            acc_variance_m2_s4=data.noise.acc_noise_m_s2**2,
-            gyr_variance_rad2_s2=data.noise.gyr_noise_rad_s**2,
-            dgyr_variance_rad2_s4=dgyr_variance,
-            gyr_relative_error=data.noise.gyr_relative_error,
-            weight_scale=data.weight_scale,
-        )
-        robust = None
-        if opts.robust_loss != "none":
-            robust = functools.partial(robust_weights, loss=opts.robust_loss, scale=opts.robust_scale)
-        gyro_params = (
-            moments.gyro, moments.gyro_center, moments.gyro_linear, moments.gyro_offset,
-            moments.gyro_correction,
-        )  # fmt: skip
-        position = solve_joint_position(
-            self._joint_nlp, gyro_params, features, (gyr1, dgyr1, gyr2, dgyr2), noise, j1, j2,
-            self._max_offset, f.n_samples, max_std_m=opts.joint_position_max_std_m, robust=robust,
-        )  # fmt: skip
-        adopted, reason = adopt_joint_axes(position, axis_only_std)
-        if position.model_floor_m_s2 > EXACT_MODEL_FLOOR_M_S2:
-            logger.debug("exact-model floor estimated at %.3g m/s^2", position.model_floor_m_s2)
-        return dataclasses.replace(
-            position, axis_only_std_deg=axis_only_std, axes_adopted=adopted, axes_reason=reason
+        return fit_joint_position(
+            self._joint_nlp, data, opts, j1, j2, axis_only_std=axis_only_std, max_offset_m_s2=self._max_offset
         )
 
     def evaluate(self, trial: Trial, j1: np.ndarray, j2: np.ndarray) -> AxisEvaluation:
@@ -595,7 +521,7 @@ class HingeAxisProblem:
         )
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
         crosscheck, quality, fusion = None, None, None
-        violated = verdict != NOT_IDENTIFIABLE and _hinge_model_violated(data, opts, reduced)
+        violated = verdict != NOT_IDENTIFIABLE and hinge_model_violated(data, opts, reduced)
         fuse = verdict != NOT_IDENTIFIABLE and (
             opts.fusion == "always" or (opts.fusion == "auto" and violated)
         )
@@ -639,23 +565,17 @@ class HingeAxisProblem:
                 if max(fusion.heterogeneity_deg) > 0.0:
                     reasons = (*reasons, fusion.message)
         if bias_axis is not None:
-            # The cross-check's share of a fused estimate does not move with the constraint's bias.
-            bias_axis = bias_axis * (1.0 - np.asarray(share))
-            stds = (float(np.hypot(stds[0], bias_axis[0])), float(np.hypot(stds[1], bias_axis[1])))
+            stds, bias_axis = with_bias_part(stds, bias_axis, share)
         wander = None
         if violated and opts.axis_wander and stds is not None:
             # The hinge fit's residual measures the wander even where its jackknife is too wide for a
-            # cross-check of the axes; without a fit at all the std cannot include it, which is said.
-            residual = crosscheck.residual_rms_deg
-            if residual is None:
-                unmeasured = unmeasured_wander_reason(data.noise.gyr_relative_error, crosscheck.reason)
-                reasons = (*reasons, unmeasured)
-            elif residual > EXACT_HINGE_RESIDUAL_DEG:
-                # Shared by both estimators and by every block of the trial: added after the fusion.
-                # What the orientation filters' own errors leave on an exact rigid hinge is not wander.
-                wander = math.sqrt(residual**2 - EXACT_HINGE_RESIDUAL_DEG**2)
-                stds = (float(np.hypot(stds[0], wander)), float(np.hypot(stds[1], wander)))
-                reasons = (*reasons, wander_reason(wander, residual))
+            # cross-check of the axes (estimation.uncertainty); shared by both estimators and by every
+            # block of the trial, it is added after the fusion.
+            stds, wander, reason = with_axis_wander(
+                stds, crosscheck.residual_rms_deg, data.noise.gyr_relative_error, crosscheck.reason
+            )
+            if reason is not None:
+                reasons = (*reasons, reason)
         if stds is not None and max(stds) > opts.max_std_deg:
             # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
             reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])
