@@ -77,7 +77,7 @@ class FisherReport:
         ``F_sum = sum_w F_w`` (the information before the accelerometer-offset correction), so the
         shares sum to one; NaN when ``F_sum`` is singular.
     window_s : float
-        Window length, s.
+        Window length, s: the requested length rounded to whole samples of the (decimated) trial.
     noise : NoiseModel
         The noise model behind the weights.
     """
@@ -130,7 +130,7 @@ class FisherReport:
         cond = "inf" if self.condition_number is None else f"{self.condition_number:.3g}"
         top = np.argsort(np.nan_to_num(self.window_share, nan=0.0))[::-1][:3]
         busiest = ", ".join(
-            f"{self.window_start_s[k]:.0f}-{self.window_start_s[k] + self.window_s:.0f} s "
+            f"{self.window_start_s[k]:.1f}-{self.window_start_s[k] + self.window_s:.1f} s "
             f"({100 * self.window_share[k]:.0f} %)"
             for k in top
             if np.isfinite(self.window_share[k])
@@ -243,7 +243,8 @@ def fisher_information(
     options : EstimationOptions, optional
         Preprocessing and weighting as in the estimator (gyroscope bias removal, down-weighting).
     window_s : float, default 1.0
-        Window length of the information over time, s.
+        Window length of the information over time, s; rounded to whole samples of the trial after
+        the estimator's decimation (the report's ``window_s`` holds the length used).
     problem : HingeAxisProblem, optional
         A problem to reuse (its options win over ``options`` and ``noise``).
 
@@ -300,7 +301,7 @@ def fisher_information(
         least_informed_std_deg=float(np.degrees(1.0 / np.sqrt(smallest))) if smallest > 0 else None,
         window_start_s=starts / rate,
         window_share=share,
-        window_s=float(window_s),
+        window_s=size / rate,
         noise=problem.options.noise,
     )
 

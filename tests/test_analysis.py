@@ -110,6 +110,21 @@ def test_report_fields_and_json(problem):
     assert np.linalg.norm(report.least_informed_direction) == pytest.approx(1.0)
 
 
+def test_windows_report_the_length_they_have_after_decimation(problem):
+    """Windows hold whole samples of the decimated trial: 0.3 s at 25 Hz is 7.5 samples, the windows
+    hold 8 (0.32 s), and the report says so; the start times step by that length and the summary
+    names the busiest windows apart."""
+    sim = simulate_named("sequential_tilted", seed=2, duration_s=20.0, rest_s=3.0)
+    report = fisher_information(sim.trial, sim.truth.j1, sim.truth.j2, window_s=0.3, problem=problem)
+    rate = problem.evaluate(sim.trial, sim.truth.j1, sim.truth.j2).sampling_rate_hz
+    assert rate == pytest.approx(25.0)
+    assert report.window_s == pytest.approx(8 / 25.0, rel=1e-12)
+    np.testing.assert_allclose(np.diff(report.window_start_s), report.window_s, rtol=1e-12)
+    busiest = report.summary().split("most informative windows:")[1].split(",")
+    spans = [part.split("(")[0].strip() for part in busiest]
+    assert len(spans) == 3 and len(set(spans)) == 3
+
+
 def test_fixed_joint_information_is_singular(problem):
     sim = simulate_named("fixed", seed=1, sensor=SensorModel.noise_free())
     report = fisher_information(sim.trial, sim.truth.j1, sim.truth.j2, problem=problem)
