@@ -4,7 +4,7 @@ The response is that of a Butterworth filter of order ``LOWPASS_ORDER`` run forw
 ``|H(f)|^2 = 1 / (1 + (f / fc)^(2 LOWPASS_ORDER))``, applied in the frequency domain: the signal is
 extended at both ends by point reflection (as ``scipy.signal.filtfilt`` pads), a straight line through
 the ends of the extension is removed so that its periodic continuation is continuous, and one real FFT
-of all columns serves three purposes:
+of each column serves three purposes:
 
 - the automatic cutoff, from the angular-rate power spectrum (:func:`automatic_cutoff_hz`);
 - the low-pass itself, evaluated directly at every ``step``-th sample by an inverse FFT of the kept
@@ -13,6 +13,10 @@ of all columns serves three purposes:
 
 With white noise of variance ``s^2`` at the input, each output sample carries ``noise_fraction s^2``
 (:attr:`BandLimited.noise_fraction`, summed over the kept band, exact for this filter).
+
+The columns are extended and transformed four at a time and only the bins below the largest new
+Nyquist frequency the cutoff allows are kept: the working set stays in cache and the memory is a
+fraction of the full spectra's (the values are those of one transform of all columns).
 """
 
 from __future__ import annotations
@@ -195,27 +199,29 @@ def band_limit(
     step_max = decimation_step(lowest, rate, margin)
     pad = step_max * math.ceil(PAD_PERIODS * rate / lowest / step_max)
     length = step_max * sp_fft.next_fast_len(math.ceil((n + 2 * pad) / step_max), real=True)
-    extended = _reflected_columns(x, pad, length)
-    spectrum = sp_fft.rfft(extended, axis=1)
-    # The straight line through the ends of the extension, removed in the frequency domain, makes the
-    # periodic continuation continuous: its transform is start L delta_k + rise ramp_k.
-    start, rise = extended[:, 0].copy(), extended[:, -1] - extended[:, 0]
-    freqs = np.arange(spectrum.shape[1]) * (rate / length)
-    ramp = _ramp_transform(length, spectrum.shape[1])
+    bins = length // 2 + 1
+    freqs = np.arange(bins) * (rate / length)
+    ramp = _ramp_transform(length, bins)
+    top = 0
     if auto:
         # Only the bins below the highest 90 % frequency that matters are summed one by one; the total
         # comes from the time domain (Parseval).
         highest = AUTO_CUTOFF_BAND_HZ[1] / AUTO_CUTOFF_FACTOR
-        top = min(spectrum.shape[1], int(np.searchsorted(freqs, highest)) + 2)
+        top = min(bins, int(np.searchsorted(freqs, highest)) + 2)
+    # Kept: the bins below the new Nyquist frequency of the smallest step the cutoff can ask for (all
+    # of them where the sample floor could force step 1), and the bins the cutoff choice sums.
+    fastest = AUTO_CUTOFF_BAND_HZ[1] if auto else float(cutoff_hz)
+    step_min = _common_step(decimation_step(fastest, rate, margin), length, pad)
+    keep = bins if -(-n // step_max) < min_samples else min(bins, max((length // step_min) // 2 + 1, top))
+    low, start, rise, total = _low_bins(x, pad, length, keep, auto_columns if auto else 0, ramp[-1])
+    if auto:
         rows = slice(0, auto_columns)
-        power = _detrended_power(spectrum[rows, :top], rise[rows], ramp[:top])
-        total = _detrended_total_power(extended[rows], spectrum[rows], start[rows], rise[rows], ramp)
+        power = _detrended_power(low[rows, :top], rise[rows], ramp[:top])
         cutoff = automatic_cutoff_hz(power, freqs[:top], rate, total=total)
         if cutoff is None:
             return None
     else:
         cutoff = float(cutoff_hz)
-    del extended
     step = _common_step(decimation_step(cutoff, rate, margin), length, pad)
     if -(-n // step) < min_samples:
         step = 1
@@ -224,7 +230,7 @@ def band_limit(
     gain = squared_response(freqs[:kept], cutoff)
     if out_length % 2 == 0:
         gain[-1] = 0.0  # the new Nyquist bin cannot hold a complex value
-    band = spectrum[:, :kept] - rise[:, None] * ramp[:kept]
+    band = low[:, :kept] - rise[:, None] * ramp[:kept]
     band[:, 0] -= length * start
     band *= gain
     scale = out_length / length
@@ -256,6 +262,41 @@ def band_limit(
 
 #: Rows per chunk when transposing into the transform's layout (stays in cache).
 _CHUNK_ROWS = 2048
+
+#: Columns transformed together: their extension and spectrum stay in cache, and four is a whole
+#: number of the FFT's SIMD batches (the values equal those of one transform of all columns).
+_GROUP_COLUMNS = 4
+
+
+def _low_bins(
+    x: np.ndarray, pad: int, length: int, keep: int, auto_columns: int, ramp_nyquist: complex
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float | None]:
+    """The first ``keep`` bins of the real FFT of every extended column, transformed a few at a time.
+
+    Returns the bins (C, keep), each extension's first value and its rise to the last (C,) and, for
+    the first ``auto_columns`` columns, their detrended power summed over all bins but DC
+    (:func:`_detrended_row_power`; None without such columns). ``ramp_nyquist``: the last bin of
+    :func:`_ramp_transform`.
+    """
+    n_columns = x.shape[1]
+    low = np.empty((n_columns, keep), dtype=np.complex128)
+    start, rise = np.empty(n_columns), np.empty(n_columns)
+    totals = []
+    for first in range(0, n_columns, _GROUP_COLUMNS):
+        columns = slice(first, min(first + _GROUP_COLUMNS, n_columns))
+        extended = _reflected_columns(x[:, columns], pad, length)
+        spectrum = sp_fft.rfft(extended, axis=1)
+        low[columns] = spectrum[:, :keep]
+        start[columns] = extended[:, 0]
+        rise[columns] = extended[:, -1] - extended[:, 0]
+        rows = slice(0, max(0, min(auto_columns - first, extended.shape[0])))
+        if rows.stop > 0:
+            totals.append(
+                _detrended_row_power(extended[rows], spectrum[rows, -1], start[columns][rows],
+                                     rise[columns][rows], ramp_nyquist)
+            )  # fmt: skip
+    total = float(0.5 * np.concatenate(totals).sum()) if totals else None
+    return low, start, rise, total
 
 
 def _reflected_columns(x: np.ndarray, pad: int, length: int) -> np.ndarray:
@@ -304,13 +345,14 @@ def _detrended_power(spectrum: np.ndarray, rise: np.ndarray, ramp: np.ndarray) -
     return power
 
 
-def _detrended_total_power(
-    extended: np.ndarray, spectrum: np.ndarray, start: np.ndarray, rise: np.ndarray, ramp: np.ndarray
-) -> float:
-    """Sum over all bins but DC of :func:`_detrended_power`, from the time domain (Parseval).
+def _detrended_row_power(
+    extended: np.ndarray, nyquist: np.ndarray, start: np.ndarray, rise: np.ndarray, ramp_nyquist: complex
+) -> np.ndarray:
+    """Twice the sum over all bins but DC of :func:`_detrended_power`, per row, from the time domain.
 
     ``d_i = x_i - start - rise u_i`` with ``u_i = i / (L - 1)``: the bins ``1 .. L/2`` of the real
-    transform hold ``(L sum d^2 - |D_0|^2 + |D_{L/2}|^2) / 2`` (the Nyquist term only for even L).
+    transform hold ``(L sum d^2 - |D_0|^2 + |D_{L/2}|^2) / 2`` (Parseval; the Nyquist term only for
+    even L), from the rows ``extended`` (R, L) and their Nyquist bins ``nyquist`` (R,).
     """
     length = extended.shape[1]
     u = np.arange(length) / (length - 1)
@@ -325,9 +367,9 @@ def _detrended_total_power(
     dc = sum_x - length * start - rise * sum_u
     total = length * sum_dd - dc**2
     if length % 2 == 0:
-        nyquist = spectrum[:, -1] - rise * ramp[-1]
-        total += nyquist.real**2 + nyquist.imag**2
-    return float(0.5 * total.sum())
+        detrended = nyquist - rise * ramp_nyquist
+        total += detrended.real**2 + detrended.imag**2
+    return total
 
 
 def _common_step(wanted: int, length: int, pad: int) -> int:
