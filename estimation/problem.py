@@ -53,6 +53,7 @@ from estimation.reasons import (
     no_rest_reason,
     small_bend_reason,
     too_uncertain_reason,
+    unit_hint_reason,
 )
 from estimation.result import AxisEstimate, SignCandidate
 from estimation.starts import (
@@ -594,6 +595,11 @@ class HingeAxisProblem:
             error = data.noise.gyr_relative_error
             if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
                 reasons = (*reasons, large_model_error_reason(error))
+            f = data.features
+            peak = max(float(np.percentile(np.linalg.norm(g, axis=0), 99.0)) for g in (f.gyr1, f.gyr2))
+            hint = unit_hint_reason(peak)
+            if hint is not None:
+                reasons = (*reasons, hint)
         if opts.crosscheck:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             fused = fusion is not None and fusion.applied

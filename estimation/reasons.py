@@ -29,6 +29,46 @@ def large_model_error_reason(error: float) -> str:
     )
 
 
+#: A "not identifiable" trial whose gyroscopes never exceed this 99th-percentile rate (rad/s, about
+#: 29 deg/s, after the low-pass) hardly moved at all: its reasons ask to check the units (rad/s read as
+#: deg/s are 57 times too small; time stamps in s read as ms move the motion above the low-pass) ...
+SLOW_RATE_HINT_RAD_S = 0.5
+
+#: ... and one whose gyroscopes exceed this (rad/s, about 860 deg/s) moved faster than calibration
+#: motions of people do: deg/s read as rad/s below the loader's deg/s test (MAX_PLAUSIBLE_RATE_RAD_S).
+FAST_RATE_HINT_RAD_S = 15.0
+
+
+def unit_hint_reason(peak_rate_rad_s: float) -> str | None:
+    """The reason that asks to check the units of a "not identifiable" trial, if its rates are odd.
+
+    Parameters
+    ----------
+    peak_rate_rad_s : float
+        The larger of the two gyroscopes' 99th-percentile rate magnitudes, rad/s.
+
+    Returns
+    -------
+    str or None
+        None when the rates are those of an ordinary calibration motion.
+    """
+    if peak_rate_rad_s < SLOW_RATE_HINT_RAD_S:
+        return (
+            f"the gyroscopes hardly turned (99th-percentile rate {peak_rate_rad_s:.3g} rad/s): if the "
+            "segments did move, check the units: rates in rad/s read as deg/s come out 57 times too "
+            "small (a --gyr-unit deg/s, or gyr_unit='deg/s', that does not belong), and time stamps in s "
+            "read as ms make the motion look a thousand times faster, so the low-pass removes it "
+            "(--time-unit ms, time_unit='ms')"
+        )
+    if peak_rate_rad_s > FAST_RATE_HINT_RAD_S:
+        return (
+            f"the gyroscopes turned at up to {peak_rate_rad_s:.3g} rad/s (99th percentile), faster than "
+            "calibration motions of people reach: if the gyroscopes report deg/s, convert them "
+            "(CLI --gyr-unit deg/s; read_trial(..., gyr_unit='deg/s'))"
+        )
+    return None
+
+
 def drift_reason(data: PreparedTrial) -> str | None:
     """The reason that says the rest phases' biases disagreed and were interpolated, if they were."""
     change = data.bias_change_rad_s
