@@ -152,7 +152,11 @@ def error_landscape(
     Parameters
     ----------
     trial : Trial
-        The two IMUs' data (rad/s, m/s^2), used as given (crop or de-bias it beforehand).
+        The two IMUs' data (rad/s, m/s^2), used as given: crop it and remove the gyroscope biases
+        beforehand (e.g. with :func:`analysis.debiased.debiased_gyros` and an estimate, as
+        :func:`analysis.build_report` does). The paper's map has no bias term: a fixed joint with the
+        0.01-0.02 rad/s biases of a typical MEMS gyroscope left in can read as a single minimum (2 of 8
+        simulated seeds did; all 8 read flat once de-biased).
     grid_deg : float, default 10
         Grid step of all four spherical angles in deg; must divide 180. The paper's 10 deg gives
         18 x 18 x 18 x 36 = 209,952 axis pairs.

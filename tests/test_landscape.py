@@ -15,6 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from analysis.debiased import debiased_gyros  # noqa: E402
 from analysis.landscape import (  # noqa: E402
     FLAT,
     SIGN_PAIRING,
@@ -24,8 +25,8 @@ from analysis.landscape import (  # noqa: E402
     error_landscape,
 )
 from analysis.landscape_plot import LandscapeArtists, display_phi2, plot_landscape  # noqa: E402
-from design.simulator import simulate_named  # noqa: E402
-from estimation import OptionsError, Trial  # noqa: E402
+from design.simulator import SensorModel, simulate_named  # noqa: E402
+from estimation import OptionsError, Trial, identify  # noqa: E402
 from estimation.geometry import axis_angle_deg, spherical_to_unit  # noqa: E402
 from estimation.residuals import acc_residual, gyro_residual_norm  # noqa: E402
 
@@ -56,6 +57,20 @@ def test_fixed_joint_is_flat(paper):
     assert land.verdict_hint == FLAT
     assert land.minima == ()
     assert land.flatness < land.flat_threshold
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fixed_joint_with_mems_biases_is_flat_once_de_biased(seed):
+    """A typical MEMS gyroscope's biases (0.01-0.02 rad/s) break the rigid-body symmetry the flat map
+    rests on: these two seeds read as a single minimum with the biases left in. Removed as the report
+    removes them (the estimator's rest-phase biases), the map is flat."""
+    sim = simulate_named("fixed", seed=seed, sensor=SensorModel.typical_mems())
+    estimate = identify(sim.trial)
+    gyr1, gyr2 = debiased_gyros(sim.trial, estimate)
+    raw = error_landscape(sim.trial, grid_deg=GRID_DEG)
+    land = error_landscape(sim.trial.replace(gyr1=gyr1, gyr2=gyr2), grid_deg=GRID_DEG)
+    assert raw.flatness > land.flatness
+    assert land.verdict_hint == FLAT
 
 
 def test_vertical_plane_has_two_minima_half_a_turn_apart_in_phi2(paper):
