@@ -25,19 +25,57 @@ from estimation.problem import AxisEvaluation
 
 
 def d_criterion(fisher: np.ndarray) -> float:
-    """D-criterion ``log det F`` (larger is better); ``-inf`` for a singular matrix."""
+    """D-criterion ``log det F`` (larger is better); ``-inf`` for a singular matrix.
+
+    Parameters
+    ----------
+    fisher : ndarray, shape (K, K)
+        Symmetric Fisher information matrix, e.g. the 4 x 4 tangent-space matrix of
+        :class:`FisherReport` (rad^-2).
+
+    Returns
+    -------
+    float
+        ``log det F`` (of a 4 x 4 matrix in rad^-2: the log of rad^-8); ``-inf`` unless the
+        determinant is positive.
+    """
     sign, logdet = np.linalg.slogdet(fisher)
     return float(logdet) if sign > 0 else float("-inf")
 
 
 def a_criterion(fisher: np.ndarray) -> float:
-    """A-criterion ``trace F^-1`` in rad^2 (smaller is better); ``inf`` for a singular matrix."""
+    """A-criterion ``trace F^-1`` in rad^2 (smaller is better); ``inf`` for a singular matrix.
+
+    Parameters
+    ----------
+    fisher : ndarray, shape (K, K)
+        Symmetric Fisher information matrix, e.g. the 4 x 4 tangent-space matrix of
+        :class:`FisherReport` (rad^-2).
+
+    Returns
+    -------
+    float
+        ``trace F^-1``, rad^2 (the sum of the Cramer-Rao variances); ``inf`` when the smallest
+        eigenvalue is not positive.
+    """
     evals = np.linalg.eigvalsh(fisher)
     return float(np.sum(1.0 / evals)) if evals[0] > 0 else float("inf")
 
 
 def e_criterion(fisher: np.ndarray) -> float:
-    """E-criterion: the smallest eigenvalue of ``F`` in rad^-2 (larger is better)."""
+    """E-criterion: the smallest eigenvalue of ``F`` in rad^-2 (larger is better).
+
+    Parameters
+    ----------
+    fisher : ndarray, shape (K, K)
+        Symmetric Fisher information matrix, e.g. the 4 x 4 tangent-space matrix of
+        :class:`FisherReport` (rad^-2).
+
+    Returns
+    -------
+    float
+        The smallest eigenvalue, rad^-2 (0 or below for a singular matrix).
+    """
     return float(np.linalg.eigvalsh(fisher)[0])
 
 
@@ -181,6 +219,21 @@ def window_information(evaluation: AxisEvaluation, window_samples: int) -> np.nd
     residual ``e``: ``g = [T1'a1, -T2'a2]``, ``H = diag(-(j1'a1) I, (j2'a2) I)``. The windows sum exactly to
     the information of :meth:`estimation.HingeAxisProblem.evaluate` before its accelerometer-offset
     Schur complement. Window ``k`` holds samples ``k * window_samples`` up to the next window.
+
+    Parameters
+    ----------
+    evaluation : AxisEvaluation
+        The objective at the axes, from :meth:`estimation.HingeAxisProblem.evaluate` (its samples,
+        weights, residuals and tangent basis).
+    window_samples : int
+        Samples per window, >= 1 (of the evaluated, possibly decimated, trial: divide by its
+        sampling rate for seconds). The last window holds the remaining samples and may be shorter.
+
+    Returns
+    -------
+    ndarray, shape (W, 4, 4)
+        One information matrix per window, rad^-2, in the tangent coordinates of
+        ``evaluation.information.basis``; ``W = ceil(N / window_samples)``.
     """
     f = evaluation.features
     n = f.n_samples

@@ -319,7 +319,26 @@ class SensitivityReport:
     sizes: PerturbationSizes
 
     def derivative(self, name: str) -> Derivative:
-        """The table row called ``name`` (e.g. ``"gyr1_bias_x"``, ``"delay"``)."""
+        """The table row called ``name`` (e.g. ``"gyr1_bias_x"``, ``"delay"``).
+
+        Parameters
+        ----------
+        name : str
+            A row name: ``"gyr1_bias_x"`` ... ``"gyr2_bias_z"`` (a gyroscope bias, rad/s),
+            ``"acc1_bias_x"`` ... ``"acc2_bias_z"`` (an accelerometer bias, m/s^2) or ``"delay"`` (a
+            timing offset of IMU 2, ms).
+
+        Returns
+        -------
+        Derivative
+            The axes' angle change per unit of that perturbation, degrees per unit.
+
+        Raises
+        ------
+        KeyError
+            If there is no such row (the message lists the rows; there are none when the Hessian is
+            not positive definite).
+        """
         for row in self.derivatives:
             if row.name == name:
                 return row

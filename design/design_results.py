@@ -33,7 +33,38 @@ __all__ = ["Candidate", "DesignSettings", "Prediction", "Proposal", "RemovalChec
 
 @dataclasses.dataclass(frozen=True)
 class DesignSettings:
-    """How predictions are made and judged (see :func:`propose` for the meaning of each field)."""
+    """How predictions are made and judged (see :func:`propose` for the meaning of each field).
+
+    :func:`~design.designer.propose` and :func:`~design.designer.predict` build it from their
+    arguments and check them (the class itself does not); :attr:`Proposal.settings` records it.
+
+    Parameters
+    ----------
+    target_deg : float, default 1.0
+        Largest admissible predicted standard deviation of each axis, degrees (a 1-sigma bound).
+    quantile : float or None, default None
+        Judge this quantile (in (0, 1]) of the standard deviation over the mountings; None: the
+        worst case.
+    n_mountings : int, default 8
+        Random sensor mountings per prediction.
+    seed : int, default 0
+        Seed of the mountings, biases and noise of the predictions.
+    noise : NoiseModel, default NoiseModel()
+        The estimator's noise model (and the simulated sensors' white-noise levels).
+    sensor : SensorModel, default default_sensor()
+        Sensor errors of the simulated recordings: ``SensorModel.typical_mems()`` with the noise
+        levels of ``NoiseModel()`` (rad/s, m/s^2).
+    min_rest_s : float, default 1.5
+        Least rest the estimator must detect in every predicted recording, s; 0 drops the requirement.
+    max_duration_s : float, default 300
+        Longest protocol considered, s.
+    start : Pose, default Pose()
+        Start pose of the protocol (degrees; hinge horizontal, joint bent 90 deg).
+    joint : JointNames, default JointNames()
+        Words for the instructions.
+    mounts : tuple of 2 MountModel, default both rigid
+        How IMU 1 and IMU 2 are attached (:mod:`design.mounting`).
+    """
 
     target_deg: float = 1.0
     quantile: float | None = None
@@ -111,7 +142,19 @@ class Prediction:
         return None if a is None or b is None else max(a, b)
 
     def failures(self, target_deg: float) -> tuple[str, ...]:
-        """Which requirements fail, in words."""
+        """Which requirements fail, in words.
+
+        Parameters
+        ----------
+        target_deg : float
+            The accuracy target the predicted standard deviations are compared with, degrees.
+
+        Returns
+        -------
+        tuple of str
+            One phrase per failed requirement (verdict not unique, too little rest, no bound or a
+            bound above ``target_deg``); empty when all hold.
+        """
         out = []
         if not self.unique:
             counts = {v: self.verdicts.count(v) for v in dict.fromkeys(self.verdicts) if v != UNIQUE}

@@ -111,7 +111,17 @@ class StaticPoses(Primitive):
         return out
 
     def moves(self, start: Pose) -> tuple[Move, ...]:
-        """One move per pose (rest ``hold_s`` after it) and the return to ``start``."""
+        """One move per pose (rest ``hold_s`` after it) and the return to ``start``.
+
+        Parameters
+        ----------
+        start : Pose
+            Pose the primitive starts from (angles in degrees); the poses are offsets from it.
+
+        Returns
+        -------
+        tuple of Move
+        """
         levels = self._levels(start)
         levels.append(levels[0])
         moves = []
@@ -122,11 +132,33 @@ class StaticPoses(Primitive):
         return tuple(moves)
 
     def label(self, names: JointNames | None = None) -> str:
-        """Short name."""
+        """Short name.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint (not used: the label names no segment).
+
+        Returns
+        -------
+        str
+        """
         return f"{self.n_poses} still poses"
 
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
-        """Plain-language step."""
+        """Plain-language step.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` by default.
+        start : Pose, optional
+            Pose the primitive starts from (the poses are offsets from it); ``Pose()`` by default.
+
+        Returns
+        -------
+        str
+        """
         n = names or JointNames()
         start = Pose() if start is None else start
         move = _seconds(self.seconds_per_move)

@@ -50,11 +50,40 @@ class HingeJoint:
         return "hinge"
 
     def segment2(self, state: MotionState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``R2``, ``w2``, ``dw2`` of segment 2 (:meth:`MotionState.segment2`)."""
+        """``R2``, ``w2``, ``dw2`` of segment 2 (:meth:`MotionState.segment2`).
+
+        Parameters
+        ----------
+        state : MotionState
+            Kinematics of segment 1 and the joint angle at N times (from
+            :meth:`design.trajectory.Motion.evaluate`; rad, rad/s, rad/s^2).
+
+        Returns
+        -------
+        R2 : ndarray, shape (N, 3, 3)
+            Orientation of segment 2 (segment-2 frame to world).
+        w2, dw2 : ndarray, shape (N, 3)
+            Angular rate (rad/s) and angular acceleration (rad/s^2) of segment 2 in segment-2
+            coordinates.
+        """
         return state.segment2()
 
     def relative_motion(self, state: MotionState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``A = Rot(j, alpha)`` (N, 3, 3), its body rate and acceleration (segment-2 coordinates)."""
+        """``A = Rot(j, alpha)`` (N, 3, 3), its body rate and acceleration (segment-2 coordinates).
+
+        Parameters
+        ----------
+        state : MotionState
+            Kinematics of segment 1 and the joint angle at N times (from
+            :meth:`design.trajectory.Motion.evaluate`; rad, rad/s, rad/s^2).
+
+        Returns
+        -------
+        A : ndarray, shape (N, 3, 3)
+            Relative orientation, segment-2 to segment-1 coordinates (``R2 = R1 A``).
+        rate, acc : ndarray, shape (N, 3)
+            Its body angular rate (rad/s) and angular acceleration (rad/s^2), segment-2 coordinates.
+        """
         j = state.joint_axis
         rate = state.alpha_dot[:, None] * j[None, :]
         return axis_angle_matrix(j, state.alpha), rate, state.alpha_ddot[:, None] * j[None, :]
@@ -102,6 +131,16 @@ class ApproximateHinge:
         """Rows ``j`` (flexion), ``b = a x j`` (ab/adduction), ``a`` (axial), unit vectors.
 
         ``a`` is segment 2's x axis made perpendicular to ``j`` (its y axis if ``j`` is along x).
+
+        Parameters
+        ----------
+        joint_axis : array_like, shape (3,)
+            The flexion axis ``j`` in segment coordinates (normalised here; must be non-zero).
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+            The rows ``j``, ``b``, ``a``: an orthonormal, right-handed basis.
         """
         j = np.asarray(joint_axis, dtype=np.float64)
         j = j / np.linalg.norm(j)
@@ -111,7 +150,21 @@ class ApproximateHinge:
         return np.stack([j, np.cross(a, j), a])
 
     def relative_motion(self, state: MotionState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``A(t)`` (N, 3, 3), its body rate (rad/s) and acceleration (rad/s^2), segment-2 coordinates."""
+        """``A(t)`` (N, 3, 3), its body rate (rad/s) and acceleration (rad/s^2), segment-2 coordinates.
+
+        Parameters
+        ----------
+        state : MotionState
+            Kinematics of segment 1 and the joint angle at N times (from
+            :meth:`design.trajectory.Motion.evaluate`; rad, rad/s, rad/s^2).
+
+        Returns
+        -------
+        A : ndarray, shape (N, 3, 3)
+            Relative orientation, segment-2 to segment-1 coordinates (``R2 = R1 A``).
+        rate, acc : ndarray, shape (N, 3)
+            Its body angular rate (rad/s) and angular acceleration (rad/s^2), segment-2 coordinates.
+        """
         axes = self.axes(state.joint_axis)
         k = np.pi / 180.0
         offset = state.alpha - self.reference_angle_rad
@@ -121,7 +174,22 @@ class ApproximateHinge:
         return product_kinematics(axes, angles)
 
     def segment2(self, state: MotionState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``R2 = R1 A``, ``w2`` (rad/s) and ``dw2`` (rad/s^2) in segment-2 coordinates."""
+        """``R2 = R1 A``, ``w2`` (rad/s) and ``dw2`` (rad/s^2) in segment-2 coordinates.
+
+        Parameters
+        ----------
+        state : MotionState
+            Kinematics of segment 1 and the joint angle at N times (from
+            :meth:`design.trajectory.Motion.evaluate`; rad, rad/s, rad/s^2).
+
+        Returns
+        -------
+        R2 : ndarray, shape (N, 3, 3)
+            Orientation of segment 2 (segment-2 frame to world).
+        w2, dw2 : ndarray, shape (N, 3)
+            Angular rate (rad/s) and angular acceleration (rad/s^2) of segment 2 in segment-2
+            coordinates.
+        """
         return compose_motion(state.R1, state.omega1_b, state.domega1_b, *self.relative_motion(state))
 
     def to_dict(self) -> dict[str, Any]:

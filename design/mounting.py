@@ -372,6 +372,17 @@ def mount_phrase(names: tuple[str, str]) -> str:
 def mount_preset(name: str) -> MountModel:
     """Return the preset ``name`` (one of ``MOUNT_PRESETS``).
 
+    Parameters
+    ----------
+    name : str
+        ``"rigid"`` (no mount motion), ``"foam"`` (a wobbling soft mount) or ``"skin"`` (a
+        soft-tissue artefact).
+
+    Returns
+    -------
+    MountModel
+        The preset (shared, frozen).
+
     Raises
     ------
     OptionsError

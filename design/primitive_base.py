@@ -54,7 +54,18 @@ class Primitive(abc.ABC):
     # -- what the primitive does ------------------------------------------------------------------
     @abc.abstractmethod
     def moves(self, start: Pose) -> tuple[Move, ...]:
-        """The shaped steps of the channels from ``start`` (see :class:`design.shaping.Move`)."""
+        """The shaped steps of the channels from ``start`` (see :class:`design.shaping.Move`).
+
+        Parameters
+        ----------
+        start : Pose
+            Pose the primitive starts from (angles in degrees; see :class:`~design.primitive_params.Pose`).
+
+        Returns
+        -------
+        tuple of Move
+            The steps in order; their ``duration_s`` add up to :attr:`duration_s`.
+        """
 
     @property
     def duration_s(self) -> float:
@@ -62,18 +73,51 @@ class Primitive(abc.ABC):
         return float(sum(move.duration_s for move in self.moves(Pose())))
 
     def end_pose(self, start: Pose | None = None) -> Pose:
-        """The pose after the primitive, from ``start`` (default ``Pose()``)."""
+        """The pose after the primitive, from ``start`` (default ``Pose()``).
+
+        Parameters
+        ----------
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Returns
+        -------
+        Pose
+        """
         start = Pose() if start is None else start
         net = sum((move.net for move in self.moves(start)), np.zeros(3))
         return Pose.from_channels(tuple(np.asarray(start.channels()) + net))
 
     @abc.abstractmethod
     def label(self, names: JointNames | None = None) -> str:
-        """A few words naming the primitive (for tables and plots)."""
+        """A few words naming the primitive (for tables and plots).
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` ("segment 1", "segment 2", "joint")
+            by default.
+
+        Returns
+        -------
+        str
+        """
 
     @abc.abstractmethod
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
-        """One step of plain-language instructions (no numbering)."""
+        """One step of plain-language instructions (no numbering).
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` by default.
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Returns
+        -------
+        str
+        """
 
     def to_motion(self, start: Pose | None = None, *, seed: int = 0) -> Motion:
         """The primitive alone as a :class:`~design.trajectory.Motion` starting from ``start``.
@@ -98,7 +142,19 @@ class Primitive(abc.ABC):
         )
 
     def channels(self, start: Pose | None = None) -> tuple[ShapedSignal, ShapedSignal, ShapedSignal]:
-        """Shaped (tilt, theta1, theta2) trajectories in rad from ``t = 0`` (cached per start pose)."""
+        """Shaped (tilt, theta1, theta2) trajectories in rad from ``t = 0`` (cached per start pose).
+
+        Parameters
+        ----------
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Returns
+        -------
+        tuple of 3 ShapedSignal
+            The channels of :data:`design.shaping.CHANNELS`, rad (with rates in rad/s and
+            accelerations in rad/s^2), over ``[0, duration_s]`` s.
+        """
         return _channels(self, Pose() if start is None else start)
 
     # -- limits -----------------------------------------------------------------------------------
@@ -108,6 +164,17 @@ class Primitive(abc.ABC):
         Measured once (cached) at the time parameter ``REFERENCE_TIME_S`` and scaled exactly: a
         primitive is a function of ``t / T``, so its rates scale with ``1 / T`` and its
         accelerations with ``1 / T^2``.
+
+        Parameters
+        ----------
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Returns
+        -------
+        PrimitiveProfile
+            Duration (s), peak rates (rad/s), peak angular acceleration (rad/s^2) and peak linear
+            acceleration per metre of lever arm (1/s^2).
         """
         start = Pose() if start is None else start
         if self.time_field is None:
@@ -128,11 +195,36 @@ class Primitive(abc.ABC):
         return self._with_time(REFERENCE_TIME_S)
 
     def peak_rate_rad_s(self, start: Pose | None = None) -> float:
-        """Largest angular rate of either segment, rad/s."""
+        """Largest angular rate of either segment, rad/s.
+
+        Parameters
+        ----------
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Returns
+        -------
+        float
+            ``profile(start).peak_rate_rad_s``, rad/s.
+        """
         return self.profile(start).peak_rate_rad_s
 
     def peak_acceleration_m_s2(self, lever_arm_m: float = 0.15, start: Pose | None = None) -> float:
-        """Largest linear acceleration of a sensor ``lever_arm_m`` (m) from the joint centre, m/s^2."""
+        """Largest linear acceleration of a sensor ``lever_arm_m`` (m) from the joint centre, m/s^2.
+
+        Parameters
+        ----------
+        lever_arm_m : float, default 0.15
+            Distance of the sensor from the (fixed) joint centre, m; the acceleration is taken in the
+            worst direction and without gravity.
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Returns
+        -------
+        float
+            Peak acceleration, m/s^2.
+        """
         return self.profile(start).peak_acc_m_s2(lever_arm_m)
 
     def _required_scale(self, limits: Limits, start: Pose | None) -> float:
@@ -146,6 +238,18 @@ class Primitive(abc.ABC):
         """Raise :class:`OptionsError` if the primitive exceeds ``limits``.
 
         The message names the parameter to change, the peak and the limit, and the value that fits.
+
+        Parameters
+        ----------
+        limits : Limits
+            Rate (rad/s) and acceleration (m/s^2 at ``lever_arm_m``, m) bounds.
+        start : Pose, optional
+            Pose the primitive starts from; ``Pose()`` (hinge horizontal, joint bent 90 deg) by default.
+
+        Raises
+        ------
+        OptionsError
+            If ``limits`` is not a :class:`~design.primitive_params.Limits`, or a peak exceeds it.
         """
         if not isinstance(limits, Limits):
             raise OptionsError(f"limits must be a Limits; got {type(limits).__name__}")

@@ -112,7 +112,18 @@ class Pose:
 
     @classmethod
     def from_channels(cls, channels: tuple[float, float, float]) -> Pose:
-        """The pose of channel values (rad); the inclination is wrapped into [-90, 90] degrees."""
+        """The pose of channel values (rad); the inclination is wrapped into [-90, 90] degrees.
+
+        Parameters
+        ----------
+        channels : tuple of 3 float
+            The channel values ``(tilt, theta1, theta2)``, rad (see :data:`design.shaping.CHANNELS`);
+            the inverse of :meth:`channels`.
+
+        Returns
+        -------
+        Pose
+        """
         tilt, theta1, theta2 = (float(c) for c in channels)
         elevation = math.degrees(math.asin(max(-1.0, min(1.0, math.cos(tilt)))))
         return cls(
@@ -122,7 +133,19 @@ class Pose:
 
 @dataclasses.dataclass(frozen=True)
 class JointNames:
-    """Words for the instructions: the two segments and the joint ("upper arm", "forearm", "elbow")."""
+    """Words for the instructions: the two segments and the joint ("upper arm", "forearm", "elbow").
+
+    Parameters
+    ----------
+    segment1 : str, default "segment 1"
+        Name of segment 1 (the segment IMU 1 is on), e.g. "upper arm".
+    segment2 : str, default "segment 2"
+        Name of segment 2 (the segment IMU 2 is on), e.g. "forearm".
+    joint : str, default "joint"
+        Name of the hinge joint, e.g. "elbow".
+
+    Each must be a non-empty string (surrounding whitespace is stripped); otherwise ``OptionsError``.
+    """
 
     segment1: str = "segment 1"
     segment2: str = "segment 2"

@@ -86,15 +86,47 @@ class Rest(Primitive):
         object.__setattr__(self, "duration_s", _positive("Rest", "duration_s", self.duration_s))
 
     def moves(self, start: Pose) -> tuple[Move, ...]:
-        """One move without steps."""
+        """One move without steps.
+
+        Parameters
+        ----------
+        start : Pose
+            Pose the primitive starts from (not used: the steps are the same from any pose).
+
+        Returns
+        -------
+        tuple of Move
+        """
         return (Move((), self.duration_s, self.duration_s),)
 
     def label(self, names: JointNames | None = None) -> str:
-        """Short name."""
+        """Short name.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint (not used: the label names no segment).
+
+        Returns
+        -------
+        str
+        """
         return "rest"
 
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
-        """Plain-language step."""
+        """Plain-language step.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` by default.
+        start : Pose, optional
+            Pose the primitive starts from (not used: the instruction does not depend on it).
+
+        Returns
+        -------
+        str
+        """
         n = names or JointNames()
         return (
             f"Rest: keep both the {n.segment1} and the {n.segment2} completely still for "
@@ -143,7 +175,17 @@ class SequentialRotation(Primitive):
         object.__setattr__(self, "seconds_per_way", _positive(owner, "seconds_per_way", self.seconds_per_way))
 
     def moves(self, start: Pose) -> tuple[Move, ...]:
-        """``2 repetitions`` steps of the moving segment's channel (segment 1 turns the other way)."""
+        """``2 repetitions`` steps of the moving segment's channel (segment 1 turns the other way).
+
+        Parameters
+        ----------
+        start : Pose
+            Pose the primitive starts from (not used: the steps are the same from any pose).
+
+        Returns
+        -------
+        tuple of Move
+        """
         amp = math.radians(self.amplitude_deg)
         step = (0.0, -amp, 0.0) if self.moving_segment == 1 else (0.0, 0.0, amp)
         back = tuple(-v for v in step)
@@ -151,12 +193,34 @@ class SequentialRotation(Primitive):
         return (Move(increments, self.seconds_per_way, self.seconds_per_way),)
 
     def label(self, names: JointNames | None = None) -> str:
-        """Short name."""
+        """Short name.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments; ``JointNames()`` by default (the label names the moving segment).
+
+        Returns
+        -------
+        str
+        """
         n = names or JointNames()
         return f"move {n.segment1 if self.moving_segment == 1 else n.segment2} only"
 
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
-        """Plain-language step."""
+        """Plain-language step.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` by default.
+        start : Pose, optional
+            Pose the primitive starts from (not used: the instruction does not depend on it).
+
+        Returns
+        -------
+        str
+        """
         n = names or JointNames()
         moving, still = (n.segment1, n.segment2) if self.moving_segment == 1 else (n.segment2, n.segment1)
         way = _seconds(self.seconds_per_way)
@@ -234,7 +298,17 @@ class SimultaneousPlanar(Primitive):
         return tuple(out)
 
     def moves(self, start: Pose) -> tuple[Move, ...]:
-        """Out and back per swing on both hinge channels."""
+        """Out and back per swing on both hinge channels.
+
+        Parameters
+        ----------
+        start : Pose
+            Pose the primitive starts from (not used: the steps are the same from any pose).
+
+        Returns
+        -------
+        tuple of Move
+        """
         increments: list[tuple[float, float, float]] = []
         for a1, a2 in self.swings_deg():
             step = (0.0, math.radians(a1), math.radians(a2))
@@ -242,11 +316,33 @@ class SimultaneousPlanar(Primitive):
         return (Move(tuple(increments), self.seconds_per_way, self.seconds_per_way),)
 
     def label(self, names: JointNames | None = None) -> str:
-        """Short name."""
+        """Short name.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint (not used: the label names no segment).
+
+        Returns
+        -------
+        str
+        """
         return "move both at once"
 
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
-        """Plain-language step."""
+        """Plain-language step.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` by default.
+        start : Pose, optional
+            Pose the primitive starts from (not used: the instruction does not depend on it).
+
+        Returns
+        -------
+        str
+        """
         n = names or JointNames()
         way = _seconds(self.seconds_per_way)
         cycle = min(len(self.rate_ratios), self.repetitions)
@@ -298,16 +394,50 @@ class AxisTilt(Primitive):
         object.__setattr__(self, "seconds", _positive(owner, "seconds", self.seconds))
 
     def moves(self, start: Pose) -> tuple[Move, ...]:
-        """One step of the tilt channel (tilt = 90 deg - inclination)."""
+        """One step of the tilt channel (tilt = 90 deg - inclination).
+
+        Parameters
+        ----------
+        start : Pose
+            Pose the primitive starts from (angles in degrees); the tilt goes from
+            ``start.inclination_deg`` to ``inclination_deg``.
+
+        Returns
+        -------
+        tuple of Move
+        """
         change = math.radians(self.inclination_deg - start.inclination_deg)
         return (Move(((-change, 0.0, 0.0),), self.seconds, self.seconds),)
 
     def label(self, names: JointNames | None = None) -> str:
-        """Short name."""
+        """Short name.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint (not used: the label names no segment).
+
+        Returns
+        -------
+        str
+        """
         return f"tilt axis to {self.inclination_deg:g}°"
 
     def instruction(self, names: JointNames | None = None, start: Pose | None = None) -> str:
-        """Plain-language step."""
+        """Plain-language step.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Words for the segments and the joint; ``JointNames()`` by default.
+        start : Pose, optional
+            Pose the primitive starts from (the instruction names its inclination); ``Pose()`` by
+            default.
+
+        Returns
+        -------
+        str
+        """
         n = names or JointNames()
         start = Pose() if start is None else start
         time = _seconds(self.seconds)

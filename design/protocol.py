@@ -178,7 +178,18 @@ class Protocol:
         return max(p.peak_rate_rad_s for p in self.profiles())
 
     def peak_acceleration_m_s2(self, lever_arm_m: float | None = None) -> float:
-        """Largest worst-case sensor acceleration at ``lever_arm_m`` (default: the limits'), m/s^2."""
+        """Largest worst-case sensor acceleration at ``lever_arm_m`` (default: the limits'), m/s^2.
+
+        Parameters
+        ----------
+        lever_arm_m : float, optional
+            Distance of the sensor from the joint centre, m; ``self.limits.lever_arm_m`` by default.
+
+        Returns
+        -------
+        float
+            The largest peak over the steps (each from its start pose), m/s^2, without gravity.
+        """
         lever = self.limits.lever_arm_m if lever_arm_m is None else lever_arm_m
         return max(p.peak_acc_m_s2(lever) for p in self.profiles())
 
@@ -242,6 +253,25 @@ class Protocol:
         """Build a protocol from :meth:`to_dict` output; unknown keys raise, naming the key.
 
         Omitted entries other than ``"primitives"`` take their defaults.
+
+        Parameters
+        ----------
+        data : Mapping
+            The keys of :meth:`to_dict`: ``"format"`` (``"hingeaxis-protocol"`` if given),
+            ``"version"``, ``"name"``, ``"description"``, ``"names"`` (a :class:`JointNames` as a
+            mapping), ``"start"`` (a :class:`Pose`, degrees), ``"limits"`` (a :class:`Limits`: rad/s,
+            m/s^2, m) and the required ``"primitives"`` (a list of :meth:`Primitive.to_dict` mappings).
+
+        Returns
+        -------
+        Protocol
+            Checked against its limits on construction.
+
+        Raises
+        ------
+        OptionsError
+            For an unknown or missing key, a wrong format or version, an invalid value, or a step
+            that exceeds the limits.
         """
         if not isinstance(data, Mapping):
             raise OptionsError(f"a protocol must be an object; got {type(data).__name__}")
@@ -270,12 +300,34 @@ class Protocol:
         return cls(steps, **kwargs)
 
     def to_json(self, indent: int | None = 2) -> str:
-        """JSON text of :meth:`to_dict` (floats in shortest round-trip form)."""
+        """JSON text of :meth:`to_dict` (floats in shortest round-trip form).
+
+        Parameters
+        ----------
+        indent : int or None, default 2
+            Indentation of the JSON text (as for :func:`json.dumps`); None writes a single line.
+
+        Returns
+        -------
+        str
+        """
         return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False)
 
     @classmethod
     def from_json(cls, text: str) -> Protocol:
-        """Parse :meth:`to_json` output; malformed JSON raises :class:`OptionsError`."""
+        """Parse :meth:`to_json` output; malformed JSON raises :class:`OptionsError`.
+
+        Parameters
+        ----------
+        text : str
+            JSON text of a protocol (as written by :meth:`to_json`, e.g. ``protocol.json`` from
+            ``hingeaxis design``).
+
+        Returns
+        -------
+        Protocol
+            As :meth:`from_dict` builds it (same errors).
+        """
         try:
             data = json.loads(text)
         except (TypeError, json.JSONDecodeError) as exc:
@@ -303,7 +355,18 @@ class Protocol:
         return "\n".join(lines)
 
     def to_markdown(self, names: JointNames | None = None) -> str:
-        """A Markdown page: summary, a table of the steps with their peaks, the instructions."""
+        """A Markdown page: summary, a table of the steps with their peaks, the instructions.
+
+        Parameters
+        ----------
+        names : JointNames, optional
+            Overrides :attr:`names` in the table and the instructions.
+
+        Returns
+        -------
+        str
+            The page; peak rates in rad/s, peak accelerations in m/s^2 at ``limits.lever_arm_m``.
+        """
         n = self.names if names is None else names
         lim = self.limits
         rows = [
@@ -329,10 +392,23 @@ class Protocol:
 
 
 def example_protocol(names: JointNames | None = None, limits: Limits | None = None) -> Protocol:
-    """Rest, segment 1 alone, segment 2 alone, axis tilt to 45 deg, rest (about 43 s).
+    """Rest, segment 1 alone, segment 2 alone, axis tilt to 45 deg, rest (47 s with the default limits).
 
     From the default start (hinge horizontal) the sequential steps pin both axes up to sign (THEORY
-    R3) and the tilt makes the accelerometer resolve the sign pairing, so the axes are unique.
+    R3) and the tilt makes the accelerometer resolve the sign pairing, so the axes are unique. The
+    steps are fitted to ``limits`` (:meth:`Protocol.fitted`): with the default limits they keep their
+    default times (10 s rests, 10.5 s per rotation, a 6 s tilt), tighter limits stretch them.
+
+    Parameters
+    ----------
+    names : JointNames, optional
+        Words for the instructions; ``JointNames()`` by default.
+    limits : Limits, optional
+        Rate (rad/s) and acceleration (m/s^2 at ``lever_arm_m``, m) bounds; ``Limits()`` by default.
+
+    Returns
+    -------
+    Protocol
     """
     return Protocol.fitted(
         (

@@ -122,7 +122,17 @@ class SensorModel:
 
     @classmethod
     def noise_free(cls, sampling_rate_hz: float = 100.0) -> SensorModel:
-        """Ideal sensors: no noise, no bias, no saturation."""
+        """Ideal sensors: no noise, no bias, no saturation.
+
+        Parameters
+        ----------
+        sampling_rate_hz : float, default 100
+            Sampling rate of both IMUs, Hz.
+
+        Returns
+        -------
+        SensorModel
+        """
         return cls(sampling_rate_hz=sampling_rate_hz, gyr_noise_rad_s=0.0, acc_noise_m_s2=0.0)
 
     @classmethod
@@ -131,6 +141,15 @@ class SensorModel:
 
         Noise 0.005 rad/s and 0.03 m/s^2 per sample, random constant biases of std 0.02 rad/s and
         0.05 m/s^2 per axis, ranges of 2000 deg/s (34.9 rad/s) and 16 g (156.96 m/s^2).
+
+        Parameters
+        ----------
+        sampling_rate_hz : float, default 100
+            Sampling rate of both IMUs, Hz.
+
+        Returns
+        -------
+        SensorModel
         """
         return cls(
             sampling_rate_hz=sampling_rate_hz,

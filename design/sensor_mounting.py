@@ -56,7 +56,19 @@ class Mounting:
         object.__setattr__(self, "lever_arm_m", r)
 
     def axis_in_sensor(self, axis_segment: np.ndarray) -> np.ndarray:
-        """Return ``M' v``: a vector given in segment coordinates, in the sensor frame."""
+        """Return ``M' v``: a vector given in segment coordinates, in the sensor frame.
+
+        Parameters
+        ----------
+        axis_segment : array_like, shape (3,)
+            The vector ``v`` in segment coordinates, e.g. the hinge axis ``JOINT_AXIS_SEGMENT`` (any
+            unit; a unit vector stays a unit vector).
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            The same vector in the sensor frame.
+        """
         return self.rotation.T @ np.asarray(axis_segment, dtype=np.float64)
 
     @property

@@ -83,7 +83,18 @@ class ShapedSignal(ScalarSignal):
         return float(self.time_s[-1])
 
     def evaluate(self, t: np.ndarray | float) -> Derivatives:
-        """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`."""
+        """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`.
+
+        Parameters
+        ----------
+        t : float or ndarray, shape (N,)
+            Times in s; outside ``[start_s, stop_s]`` the end values hold with zero derivatives.
+
+        Returns
+        -------
+        value, first, second : ndarray, shape (N,)
+            In the signal's unit, per s and per s^2.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
         nodes = self.time_s
         k = np.clip(np.searchsorted(nodes, t, side="right") - 1, 0, nodes.size - 2)
@@ -129,18 +140,58 @@ class ShapedSignal(ScalarSignal):
         With ``start_value`` the values become ``(value - value[0]) + start_value``: equal nodes stay
         equal (so still stretches stay exactly still) and the first node is exactly ``start_value``,
         which lets :meth:`concatenate` join pieces computed separately without a rounding step.
+
+        Parameters
+        ----------
+        offset_s : float
+            Delay added to every node time, s.
+        start_value : float, optional
+            Value of the first node, in the signal's unit; by default the values are kept.
+
+        Returns
+        -------
+        ShapedSignal
         """
         value = self.value if start_value is None else (self.value - self.value[0]) + float(start_value)
         return ShapedSignal(self.time_s + float(offset_s), value, self.first, self.second)
 
     @classmethod
     def constant(cls, value: float, start_s: float, stop_s: float) -> ShapedSignal:
-        """A signal holding ``value`` on ``[start_s, stop_s]`` (two nodes, exact zeros)."""
+        """A signal holding ``value`` on ``[start_s, stop_s]`` (two nodes, exact zeros).
+
+        Parameters
+        ----------
+        value : float
+            The constant value, in the signal's unit (rad for the hinge channels).
+        start_s, stop_s : float
+            First and last node time, s, ``start_s < stop_s``.
+
+        Returns
+        -------
+        ShapedSignal
+        """
         return cls(np.array([start_s, stop_s]), np.full(2, float(value)), np.zeros(2), np.zeros(2))
 
     @classmethod
     def concatenate(cls, pieces: Sequence[ShapedSignal]) -> ShapedSignal:
-        """Join signals end to start (each must start at the previous one's stop time and value)."""
+        """Join signals end to start (each must start at the previous one's stop time and value).
+
+        Parameters
+        ----------
+        pieces : sequence of ShapedSignal
+            At least one signal; piece ``k`` must start where piece ``k - 1`` stops, in time (s) and
+            value, to 1e-9.
+
+        Returns
+        -------
+        ShapedSignal
+            The shared nodes appear once.
+
+        Raises
+        ------
+        OptionsError
+            For no pieces, or a piece that does not continue the previous one.
+        """
         if not pieces:
             raise OptionsError("ShapedSignal.concatenate needs at least one piece")
         parts = [pieces[0]]

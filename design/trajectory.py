@@ -611,7 +611,18 @@ class Motion:
         return (0.0, float(self.rest_s)), (float(end), self.total_duration_s)
 
     def rest_mask(self, t: np.ndarray) -> np.ndarray:
-        """Return a mask of the times ``t`` (s) in a rest interval (none if ``rest_s == 0``)."""
+        """Return a mask of the times ``t`` (s) in a rest interval (none if ``rest_s == 0``).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in s, any shape.
+
+        Returns
+        -------
+        ndarray of bool, same shape as ``t``
+            True where ``t`` lies in one of the closed :attr:`rest_intervals_s`.
+        """
         t = np.asarray(t, dtype=np.float64)
         if self.rest_s <= 0.0:
             return np.zeros(t.shape, dtype=bool)
@@ -619,7 +630,19 @@ class Motion:
         return ((t >= a0) & (t <= a1)) | ((t >= b0) & (t <= b1))
 
     def evaluate(self, t: np.ndarray | float) -> MotionState:
-        """Evaluate the exact kinematics at the times ``t`` (s); see :class:`MotionState`."""
+        """Evaluate the exact kinematics at the times ``t`` (s); see :class:`MotionState`.
+
+        Parameters
+        ----------
+        t : float or ndarray, shape (N,)
+            Times in s (from the start of the leading rest).
+
+        Returns
+        -------
+        MotionState
+            Segment-1 orientation, angular velocity (rad/s) and acceleration (rad/s^2), joint angle
+            (rad) and its derivatives, joint-centre position (m) and its derivatives, at the N times.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
         rot, omega, domega = self.rotation.evaluate(t)
         alpha, alpha_dot, alpha_ddot = self.joint_angle.evaluate(t)

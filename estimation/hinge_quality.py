@@ -155,9 +155,14 @@ class HingeQuality:
     n_slow_samples : int
         Slow moving samples used for the accelerometer ratio.
     gyr1_bias_rad_s, gyr2_bias_rad_s : ndarray, shape (3,)
-        Biases removed from the rates, rad/s (given, or VQF's median estimate).
-    bias_source : str
-        ``"given"`` or ``"vqf"``.
+        Biases removed from the rates, rad/s (given, estimated from the rest phases, or VQF's
+        median estimate).
+    bias_source : {"given", "rest", "vqf"}
+        Where the biases come from: ``"given"`` when both were passed to :func:`hinge_quality`;
+        ``"rest"`` when they were omitted and estimated from the trial's rest phases
+        (:func:`estimation.preprocessing.estimate_gyro_bias`, via
+        :func:`estimation.sensor_orientations.resolve_gyro_biases`); ``"vqf"`` when they were omitted
+        and the trial has too little rest, so the median of VQF's own bias estimate is removed.
     noise : NoiseModel
         The noise model of the ratios.
     wall_time_s : float

@@ -99,7 +99,20 @@ class JointInformation:
     message: str
 
     def perpendicular_std_m(self, sensor: int) -> float | None:
-        """Root of the trace of ``o_i``'s perpendicular covariance (sensor 1 or 2), m; None if unknown."""
+        """Root of the trace of ``o_i``'s perpendicular covariance (sensor 1 or 2), m; None if unknown.
+
+        Parameters
+        ----------
+        sensor : int
+            1 for the joint centre ``o1`` in the frame of IMU 1, 2 for ``o2`` in the frame of IMU 2 (any
+            value other than 1 reads IMU 2).
+
+        Returns
+        -------
+        float or None
+            ``sqrt(sum(o_i_std_m**2))``, m; None when a perpendicular direction has no information
+            (a NaN in ``o1_std_m`` / ``o2_std_m``).
+        """
         stds = self.o1_std_m if sensor == 1 else self.o2_std_m
         if not np.all(np.isfinite(stds)):
             return None

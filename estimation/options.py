@@ -229,6 +229,19 @@ class EstimationOptions:
     def from_dict(cls, values: Mapping[str, Any]) -> EstimationOptions:
         """Build options from a mapping (e.g. parsed JSON); ``noise`` and ``rest_detection`` may be dicts.
 
+        Parameters
+        ----------
+        values : Mapping
+            Field names of :class:`EstimationOptions` to values, in the fields' units (e.g.
+            ``min_relative_rate_rad_s`` in rad/s), as :meth:`to_dict` writes them; omitted fields take
+            their defaults. ``noise`` and ``rest_detection`` may be a :class:`NoiseModel` /
+            :class:`RestDetectionOptions` or a mapping of their fields.
+
+        Returns
+        -------
+        EstimationOptions
+            Validated like a directly constructed one.
+
         Raises
         ------
         OptionsError

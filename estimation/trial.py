@@ -267,7 +267,27 @@ class Trial:
         return float(self.time_s[-1] - self.time_s[0])
 
     def segment(self, start: int, stop: int) -> Trial:
-        """Return the samples ``start:stop`` as a new trial (0-based, stop exclusive)."""
+        """Return the samples ``start:stop`` as a new trial (0-based, stop exclusive).
+
+        Parameters
+        ----------
+        start : int
+            Index of the first sample kept, ``0 <= start < stop``.
+        stop : int
+            Index one past the last sample kept, ``stop <= n_samples``.
+
+        Returns
+        -------
+        Trial
+            Same sampling rate (Hz) and metadata; its ``time_s`` (s) are the original time stamps of
+            those samples (not shifted to start at 0). Units are not checked again.
+
+        Raises
+        ------
+        TrialError
+            For indices outside ``0 <= start < stop <= n_samples``, or fewer than ``MIN_SAMPLES``
+            samples.
+        """
         if not (0 <= start < stop <= self.n_samples):
             raise TrialError(f"segment needs 0 <= start < stop <= {self.n_samples}; got {start}, {stop}")
         sl = slice(start, stop)
@@ -296,7 +316,25 @@ class Trial:
         )
 
     def replace(self, **changes: Any) -> Trial:
-        """Return a copy with some fields replaced (validated like a new trial, units unchecked)."""
+        """Return a copy with some fields replaced (validated like a new trial, units unchecked).
+
+        Parameters
+        ----------
+        **changes : array_like, float or mapping
+            New values by field name: ``acc1``, ``acc2`` (m/s^2) and ``gyr1``, ``gyr2`` (rad/s), each
+            of shape (N, 3); ``sampling_rate_hz`` (Hz); ``time_s`` (shape (N,), s); ``metadata``. A new
+            ``sampling_rate_hz`` without a new ``time_s`` resets the time stamps to
+            ``arange(N) / sampling_rate_hz``.
+
+        Returns
+        -------
+        Trial
+
+        Raises
+        ------
+        TrialError
+            For an unknown field name, or values a new :class:`Trial` would reject.
+        """
         fields = {name: getattr(self, name) for name in (*SIGNAL_NAMES, "sampling_rate_hz", "time_s")}
         fields["metadata"] = dict(self.metadata)
         unknown = set(changes) - set(fields)
