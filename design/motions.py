@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from design.seeding import check_seed
 from design.trajectory import (
     E_X,
     E_Y,
@@ -652,13 +653,14 @@ def make_motion(
     Raises
     ------
     OptionsError
-        For an unknown name (the message lists the valid ones) or invalid times.
+        For an unknown name (the message lists the valid ones), invalid times or a seed that is not an
+        integer >= 0.
     """
     try:
         generator = MOTIONS[name]
     except (KeyError, TypeError):
         raise OptionsError(f"unknown motion {name!r}; valid motions are: {', '.join(MOTIONS)}") from None
-    kwargs: dict[str, Any] = {"seed": seed}
+    kwargs: dict[str, Any] = {"seed": check_seed(seed, f"make_motion({name!r})")}
     if duration_s is not None:
         kwargs["duration_s"] = duration_s
     if rest_s is not None:

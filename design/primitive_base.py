@@ -19,6 +19,7 @@ import numpy as np
 
 from design.primitive_params import JointNames, Limits, Pose
 from design.primitive_profile import PrimitiveProfile, _channels, _reference_profile, measure_profile
+from design.seeding import check_seed
 from design.shaping import Move, ShapedSignal, hinge_motion
 from design.trajectory import Motion
 from estimation.exceptions import OptionsError
@@ -131,6 +132,7 @@ class Primitive(abc.ABC):
         """
         start = Pose() if start is None else start
         channels = self.channels(start)
+        seed = check_seed(seed, f"{type(self).__name__}.to_motion")
         heading = np.random.default_rng(seed).uniform(-np.pi, np.pi)
         return hinge_motion(
             channels,

@@ -30,6 +30,7 @@ from design.primitives import (
     acceleration_per_lever_arm,
     primitive_from_dict,
 )
+from design.seeding import check_seed
 from design.shaping import ShapedSignal, hinge_motion
 from design.trajectory import Motion
 from estimation.exceptions import OptionsError
@@ -223,6 +224,7 @@ class Protocol:
             rest = min(first.duration_s, last.duration_s)
             if total - 2.0 * rest <= 0.0:
                 rest = 0.0
+        seed = check_seed(seed, "Protocol.to_motion")
         heading = float(np.random.default_rng(seed).uniform(-np.pi, np.pi))
         return hinge_motion(
             channels,  # type: ignore[arg-type]

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from design.seeding import check_generator
 from design.sensor_model import _non_negative, _vector3
 from estimation.exceptions import OptionsError
 from estimation.geometry import random_rotation
@@ -106,6 +107,7 @@ def random_mounting(
         Standard deviation of the random offset per axis, m (>= 0; 0 puts the sensor on the segment
         line).
     """
+    check_generator(rng, "random_mounting")
     if segment not in (1, 2):
         raise OptionsError(f"segment must be 1 or 2; got {segment!r}")
     length = _non_negative("random_mounting", "lever_arm_m", lever_arm_m)

@@ -32,6 +32,7 @@ from design.joints import ApproximateHinge, HingeJoint, check_joint
 from design.motions import Motion, make_motion
 from design.mounting import MountSpec, resolve_mounts
 from design.realism import MountTruth, realistic_forward_model
+from design.seeding import check_seed
 from design.sensor_model import SensorModel
 from design.sensor_mounting import (
     DEFAULT_LEVER_ARM_M,
@@ -148,6 +149,7 @@ def simulate(
     # Children 0-3 are the original streams; 4 and 5 (mount 1, mount 2) and 6 (bias drift) were added
     # after them, which leaves 0-3 unchanged (SeedSequence children depend only on the seed and their
     # index).
+    seed = check_seed(seed, "simulate")
     children = np.random.SeedSequence(seed).spawn(7)
     rng_m1, rng_m2, rng_bias, rng_noise = (np.random.default_rng(child) for child in children[:4])
     if mounting1 is None:
