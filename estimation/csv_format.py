@@ -12,6 +12,7 @@ import logging
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,14 @@ from estimation.csv_columns import (
 from estimation.exceptions import TrialError, TrialFormatError
 from estimation.format_io import _build_trial, _check_trial, _open_for_writing
 from estimation.format_units import _converters
-from estimation.trial import MAX_SAMPLING_RATE_HZ, MIN_SAMPLES, MIN_SAMPLING_RATE_HZ, Trial
+from estimation.plausibility import check_uniform_sampling
+from estimation.trial import (
+    MAX_SAMPLING_RATE_HZ,
+    MIN_SAMPLES,
+    MIN_SAMPLING_RATE_HZ,
+    SAMPLING_RATE_TOLERANCE,
+    Trial,
+)
 
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
@@ -63,6 +71,15 @@ def read_csv(
     ignored column holds text) is the file scanned row by row, to read it or to report the first
     problem by line and column.
 
+    The ``t`` column must increase strictly and sample uniformly, since the estimator takes the
+    samples as equally spaced (:func:`~estimation.plausibility.check_uniform_sampling`). With ``h``
+    the median step: a step up to 1.5 h is timing jitter; a step of 1.5 h to 2.5 h is one dropped
+    sample, logged as a warning on the ``estimation.formats`` logger (naming its line) and
+    accepted; a longer step is a gap, and any 100 consecutive steps whose mean differs from ``h`` by
+    more than 5 % are a change of the sampling rate (or more than 5 dropped samples in 100): both
+    raise :class:`~estimation.exceptions.TrialError` naming the line where it starts, with the fix
+    (split the file there, or resample it to one rate).
+
     Parameters
     ----------
     path : str or path-like
@@ -79,10 +96,13 @@ def read_csv(
     sampling_rate_hz : float, optional
         Sampling rate in Hz. When omitted it is ``1 / median(diff(t))`` (after the time unit
         conversion), rounded to 10 significant digits. When given together with a ``t`` column,
-        the two must agree (checked by :class:`~estimation.trial.Trial`); without a ``t`` column the
-        time stamps are ``arange(N) / sampling_rate_hz``.
+        the two must agree within ``SAMPLING_RATE_TOLERANCE`` (1 %; jitter hardly moves the median
+        step); without a ``t`` column the time stamps are ``arange(N) / sampling_rate_hz``.
     check_units : bool, default True
-        Run the unit sanity checks of :class:`~estimation.trial.Trial` on the converted data.
+        Run the plausibility checks on the converted data: no signal column constant over the whole
+        file (:func:`~estimation.plausibility.check_constant_signals`: a frozen or disconnected
+        sensor), then the unit checks of :class:`~estimation.trial.Trial` (deg/s, g, mg, an
+        accelerometer converted twice or reading zero).
 
     Returns
     -------
@@ -96,11 +116,13 @@ def read_csv(
         columns; a cell that is not a number or a row with too few or too many fields (the message
         names the file, the 1-based line number and the column).
     TrialError
-        Non-finite values or time stamps that do not increase (naming file, line and column), an
-        inferred sampling rate outside [1, 100000] Hz, or any other rejection by
-        :class:`~estimation.trial.Trial` (prefixed with the file name).
+        Non-finite values, time stamps that do not increase, a gap or a change of the sampling rate
+        (naming file, line and column), an inferred sampling rate outside [1, 100000] Hz, a given
+        ``sampling_rate_hz`` that disagrees with ``t`` (naming both rates), a constant signal column,
+        or any other rejection by :class:`~estimation.trial.Trial` (prefixed with the file name).
     UnitError
-        Data that look like deg/s or g after the requested conversion.
+        Data that look like deg/s, g or mg, or a median specific force outside 0.5 g to 3 g, after
+        the requested conversion.
     FileNotFoundError
         If ``path`` does not exist.
 
@@ -146,9 +168,18 @@ def read_csv(
         _check_increasing(path, header, header_line, wanted, time_s)
         if sampling_rate_hz is None:
             sampling_rate_hz = _infer_rate(path, time_s, time_unit)
+        else:
+            _check_given_rate(path, time_s, time_unit, sampling_rate_hz)
+        check_uniform_sampling(
+            time_s,
+            source=str(path),
+            column=_column_label("t", header[wanted["t"]]),
+            lines=lambda: _scan_csv(path, header, header_line, wanted)[1],
+        )
     return _build_trial(
         path,
         check_units,
+        column_labels={ours: _column_label(ours, header[index]) for ours, index in wanted.items()},
         **signals,
         sampling_rate_hz=sampling_rate_hz,
         time_s=time_s,
@@ -312,6 +343,43 @@ def _check_increasing(
         f"time stamps must increase strictly; {float(time_s[k + 1])!r} s follows "
         f"{float(time_s[k])!r} s "
         f"on line {lines[k]} ({bad.size} such step(s) in total)"
+    )
+
+
+def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_rate_hz: Any) -> None:
+    """Require a given sampling rate to agree with the time stamps within ``SAMPLING_RATE_TOLERANCE``.
+
+    The message depends on what was given: time stamps that look like ms read as s (or s read as
+    ms), or a rate that disagrees with correctly read time stamps. A rate that is not a positive
+    number is left to :class:`~estimation.trial.Trial` to reject.
+    """
+    try:
+        rate = float(sampling_rate_hz)
+    except (TypeError, ValueError):
+        return
+    if isinstance(sampling_rate_hz, (bool, str, bytes)) or not (np.isfinite(rate) and rate > 0.0):
+        return
+    step_s = float(np.median(np.diff(time_s)))
+    ratio = step_s * rate  # 1 when they agree
+    if abs(ratio - 1.0) <= SAMPLING_RATE_TOLERANCE:
+        return
+    given = f"sampling_rate_hz={rate:g} Hz (a step of {1.0 / rate:.6g} s)"
+    if time_unit == "s" and abs(ratio / 1000.0 - 1.0) <= 0.1:
+        raise TrialError(
+            f"{path}: the t column looks like milliseconds: its median step is {step_s:.6g}, 1000 times "
+            f"the step of {given}; load the file with time_unit='ms'"
+        )
+    if time_unit == "ms" and abs(ratio * 1000.0 - 1.0) <= 0.1:
+        raise TrialError(
+            f"{path}: the t column looks like seconds: read as ms its median step is {step_s:.6g} s, "
+            f"1/1000 of the step of {given}; load the file without time_unit='ms'"
+        )
+    read_as = " (t read in ms)" if time_unit == "ms" else ""
+    raise TrialError(
+        f"{path}: {given} disagrees with the t column: its median step of {step_s:.6g} s{read_as} "
+        f"means {1.0 / step_s:.6g} Hz, {abs(ratio - 1.0):.1%} off (at most "
+        f"{SAMPLING_RATE_TOLERANCE:.0%} is timing jitter); omit sampling_rate_hz to use the rate of "
+        "the time stamps, or correct it"
     )
 
 

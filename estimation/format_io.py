@@ -1,5 +1,8 @@
 """What the file formats share: a Trial built with the file named in its errors, safe writing, JSON.
 
+:func:`_build_trial` also runs the recording checks of :mod:`estimation.plausibility` that a Trial
+built from arrays skips (a column frozen over the whole file).
+
 :func:`_open_for_writing` never replaces a file unless asked and removes a partly written one;
 :func:`_to_json` stores metadata (or a ground truth) as a JSON object, naming the first key that
 cannot be stored.
@@ -15,16 +18,29 @@ from pathlib import Path
 from typing import IO, Any
 
 from estimation.exceptions import TrialError, TrialFormatError
-from estimation.trial import Trial
+from estimation.plausibility import check_constant_signals
+from estimation.trial import SIGNAL_NAMES, Trial, check_signal_units
 
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
 
 
-def _build_trial(path: Path, check_units: bool, **fields: Any) -> Trial:
-    """Construct a Trial, prefixing any validation error with the file name (keeping its type)."""
+def _build_trial(
+    path: Path, check_units: bool, column_labels: Mapping[str, str] | None = None, **fields: Any
+) -> Trial:
+    """Construct a Trial, prefixing any validation error with the file name (keeping its type).
+
+    With ``check_units`` a file must also pass :func:`~estimation.plausibility.check_constant_signals`
+    (no column frozen over the whole recording), checked before the unit checks of
+    :func:`~estimation.trial.check_signal_units` so that an all-zero sensor is called frozen;
+    ``column_labels`` names the columns in its message.
+    """
     try:
-        return Trial(**fields, check_units=check_units)
+        trial = Trial(**fields, check_units=False)
+        if check_units:
+            check_constant_signals({name: getattr(trial, name) for name in SIGNAL_NAMES}, column_labels)
+            check_signal_units(trial.acc1, trial.gyr1, trial.acc2, trial.gyr2)
+        return trial
     except TrialError as exc:
         raise type(exc)(f"{path}: {exc}") from None
 

@@ -14,7 +14,9 @@ Two formats are supported, chosen by the file suffix:
 Unit conversions happen only when asked for (``gyr_unit="deg/s"``, ``acc_unit="g"``,
 ``time_unit="ms"``); data are never converted silently. The unit sanity checks of
 :class:`~estimation.trial.Trial` still run after the conversion, so a deg/s file read as rad/s
-raises :class:`~estimation.exceptions.UnitError`.
+raises :class:`~estimation.exceptions.UnitError`. Files are also checked as recordings
+(:mod:`estimation.plausibility`): no signal column may be constant over the whole file, and the
+time stamps must sample uniformly (a single dropped sample is only logged).
 
 This module reads and writes by suffix (:func:`read_trial`, :func:`write_trial`) and re-exports the
 formats' public names from the modules that hold them: :mod:`estimation.csv_format` and
@@ -88,9 +90,13 @@ def read_trial(
         Unit of the time stamps in the file; "ms" is divided by 1000.
     sampling_rate_hz : float, optional
         CSV only: sampling rate in Hz. Required when the file has no ``t`` column; otherwise
-        inferred from the median time step when omitted (NPZ files store it).
+        inferred from the median time step when omitted, or checked against it (within 1 %) when
+        given (NPZ files store it).
     check_units : bool, default True
-        Run the unit sanity checks of :class:`~estimation.trial.Trial` on the converted data.
+        Run the plausibility checks on the converted data: no signal column constant over the whole
+        file (a frozen or disconnected sensor), then the unit checks of
+        :class:`~estimation.trial.Trial` (deg/s, g, mg, converted twice, an accelerometer reading
+        zero).
 
     Returns
     -------
@@ -103,10 +109,12 @@ def read_trial(
         An unsupported suffix, an unknown unit or ``column_map`` key, CSV-only options for an NPZ
         file, or a file that cannot be parsed (the message names the file, line and column).
     TrialError
-        Valid syntax but invalid data (non-finite values, time stamps that do not increase, too few
-        samples, an implausible sampling rate); the message names the file.
+        Valid syntax but invalid data (non-finite values, time stamps that do not increase or have a
+        gap or a change of rate, too few samples, an implausible sampling rate or one that disagrees
+        with the time stamps, a constant signal column); the message names the file (and the line).
     UnitError
-        Data that look like deg/s or g after the requested conversion.
+        Data that look like deg/s, g or mg, or a median specific force outside 0.5 g to 3 g, after
+        the requested conversion.
     FileNotFoundError
         If ``path`` does not exist.
 
@@ -139,9 +147,10 @@ def read_trial(
         if value is not None
     ]
     if csv_only:
+        stores = {"column_map": "array names", "sampling_rate_hz": "sampling rate"}
         raise TrialFormatError(
-            f"{path}: {' and '.join(csv_only)} apply to .csv files only; an .npz file stores its "
-            "array names and sampling rate"
+            f"{path}: {' and '.join(csv_only)} {'apply' if len(csv_only) > 1 else 'applies'} to .csv "
+            f"files only; an .npz file stores its {' and '.join(stores[name] for name in csv_only)}"
         )
     return read_npz(
         path,

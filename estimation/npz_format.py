@@ -17,6 +17,7 @@ import numpy as np
 from estimation.exceptions import TrialFormatError
 from estimation.format_io import _build_trial, _check_trial, _open_for_writing, _to_json
 from estimation.format_units import _converters
+from estimation.plausibility import check_uniform_sampling
 from estimation.trial import Trial
 
 # The file formats log under the name of the public module that documents them, where users filter it.
@@ -41,7 +42,9 @@ def read_npz(
 
     The archive must hold every key of :data:`NPZ_KEYS`; other keys are ignored. It is opened with
     ``allow_pickle=False``, so object arrays are rejected. Files written by :func:`write_npz` are in
-    SI units; the unit options exist to read archives made elsewhere.
+    SI units; the unit options exist to read archives made elsewhere. ``time_s`` must sample
+    uniformly by the rule of :func:`~estimation.plausibility.check_uniform_sampling` (a single
+    dropped sample is logged as a warning; a gap or a change of rate raises, naming the 0-based row).
 
     Parameters
     ----------
@@ -54,7 +57,9 @@ def read_npz(
     time_unit : {"s", "ms"}, default "s"
         Unit of ``time_s`` in the file.
     check_units : bool, default True
-        Run the unit sanity checks of :class:`~estimation.trial.Trial` on the converted data.
+        Run the plausibility checks on the converted data: no signal column constant over the whole
+        file (a frozen or disconnected sensor), then the unit checks of
+        :class:`~estimation.trial.Trial`.
 
     Returns
     -------
@@ -65,13 +70,16 @@ def read_npz(
     Raises
     ------
     TrialFormatError
-        An unknown unit; a file that is not an NPZ archive; a missing key (named), an object
-        array, a ``sampling_rate_hz`` that is not a numeric scalar, or ``metadata_json`` that is
-        not a JSON object.
+        An unknown unit; a file that is not a NumPy .npz archive (e.g. a text file with the suffix
+        .npz); a missing key (named, with the shapes of the arrays found), an object array, a
+        ``sampling_rate_hz`` that is not a numeric scalar, or ``metadata_json`` that is not a JSON
+        object.
     TrialError
-        Invalid arrays (rejected by :class:`~estimation.trial.Trial`; the message names the file).
+        Invalid arrays (rejected by :class:`~estimation.trial.Trial`; the message names the file), a
+        constant signal column, or a gap or change of rate in ``time_s``.
     UnitError
-        Data that look like deg/s or g after the requested conversion.
+        Data that look like deg/s, g or mg, or a median specific force outside 0.5 g to 3 g, after
+        the requested conversion.
     FileNotFoundError
         If ``path`` does not exist.
 
@@ -102,7 +110,7 @@ def read_npz(
             f"{path}: metadata_json must hold a JSON object; got {type(metadata).__name__}"
         )
     metadata["source_file"] = str(path)
-    return _build_trial(
+    trial = _build_trial(
         path,
         check_units,
         acc1=acc_to_si(arrays["acc1"]),
@@ -113,6 +121,8 @@ def read_npz(
         time_s=time_to_si(arrays["time_s"]),
         metadata=metadata,
     )
+    check_uniform_sampling(trial.time_s, source=str(path), column="time_s")
+    return trial
 
 
 def write_npz(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
@@ -168,31 +178,101 @@ def write_npz(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = F
     return path
 
 
+#: How each key of :data:`NPZ_KEYS` should look (written ``key=shape``, as in ``np.savez(key=...)``).
+_EXPECTED = {
+    "acc1": "(N, 3) float",
+    "gyr1": "(N, 3) float",
+    "acc2": "(N, 3) float",
+    "gyr2": "(N, 3) float",
+    "time_s": "(N,) float",
+    "sampling_rate_hz": "() float (Hz)",
+    "metadata_json": "() str (JSON)",
+}
+
+#: First bytes of a zip archive (an .npz file; the second is an empty archive) and of a .npy file.
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+_NPY_MAGIC = b"\x93NUMPY"
+
+
+def _check_magic(path: Path, head: bytes) -> None:
+    """Reject a file (its first bytes ``head``) that is neither a zip archive nor a .npy file.
+
+    Without this NumPy would try to unpickle it and report pickled data for any unknown file.
+    """
+    if head.startswith((*_ZIP_MAGIC, _NPY_MAGIC)):
+        return
+    what = "an .npz file is a zip archive of .npy arrays, as written by write_npz or numpy.savez"
+    if not head:
+        raise TrialFormatError(f"{path}: the file is empty, not a NumPy .npz archive ({what})")
+    # The last 3 bytes read may cut a multi-byte character short.
+    text = head.decode("utf-8", errors="replace").rstrip("\ufffd")
+    if "\ufffd" not in text and all(c.isprintable() or c in "\r\n\t" for c in text):
+        first = text.strip().splitlines()[0][:60] if text.strip() else text[:60]
+        raise TrialFormatError(
+            f"{path}: not a NumPy .npz archive but a text file (it starts with {first!r}); {what}. A CSV "
+            "file needs the suffix .csv"
+        )
+    raise TrialFormatError(
+        f"{path}: not a NumPy .npz archive (it starts with the bytes {head[:8]!r}); {what}"
+    )
+
+
+def _describe_key(archive: np.lib.npyio.NpzFile, key: str) -> str:
+    """``key=shape dtype`` of an array in the archive, read from its .npy header only."""
+    try:
+        with archive.zip.open(f"{key}.npy") as member:
+            version = np.lib.format.read_magic(member)
+            read_header = {
+                (1, 0): np.lib.format.read_array_header_1_0,
+                (2, 0): np.lib.format.read_array_header_2_0,
+            }[version]
+            shape, _, dtype = read_header(member)
+    except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile):
+        return f"{key}=?"
+    return f"{key}={shape} {dtype}"
+
+
 def _load_npz(path: Path) -> dict[str, np.ndarray]:
     """Load the :data:`NPZ_KEYS` arrays of an archive, with clear errors."""
     try:
-        archive = np.load(path, allow_pickle=False)
+        handle = open(path, "rb")
     except FileNotFoundError:
         raise
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+    except OSError as exc:
         raise TrialFormatError(f"{path}: not a readable .npz archive ({exc})") from None
-    if not isinstance(archive, np.lib.npyio.NpzFile):
-        raise TrialFormatError(f"{path}: holds a single .npy array, not an .npz archive of named arrays")
-    with archive:
-        found = list(archive.files)
-        missing = [key for key in NPZ_KEYS if key not in found]
-        if missing:
-            raise TrialFormatError(
-                f"{path}: missing key(s) {', '.join(map(repr, missing))}; the archive holds "
-                f"{', '.join(map(repr, found)) or 'no arrays'}"
-            )
-        extra = [key for key in found if key not in NPZ_KEYS]
-        if extra:
-            logger.debug("%s: ignoring key(s) %s", path, ", ".join(map(repr, extra)))
-        arrays = {}
-        for key in NPZ_KEYS:
-            try:
-                arrays[key] = archive[key]
-            except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-                raise TrialFormatError(f"{path}: cannot read key {key!r}: {exc}") from None
+    # The file is opened here, not by np.load, so that it is closed when the archive is broken.
+    with handle:
+        _check_magic(path, handle.read(256))
+        handle.seek(0)
+        try:
+            archive = np.load(handle, allow_pickle=False)
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            raise TrialFormatError(f"{path}: not a readable .npz archive ({exc})") from None
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise TrialFormatError(f"{path}: holds a single .npy array, not an .npz archive of named arrays")
+        with archive:
+            return _read_keys(path, archive)
+
+
+def _read_keys(path: Path, archive: np.lib.npyio.NpzFile) -> dict[str, np.ndarray]:
+    """The :data:`NPZ_KEYS` arrays of an open archive; a missing key or an unreadable array raises."""
+    found = list(archive.files)
+    missing = [key for key in NPZ_KEYS if key not in found]
+    if missing:
+        # Keys are written key=shape (as in np.savez), which also keeps the command line from
+        # reading a key such as sampling_rate_hz as the option of the same name.
+        holds = ", ".join(_describe_key(archive, key) for key in found) or "no arrays"
+        raise TrialFormatError(
+            f"{path}: missing key(s) {', '.join(f'{key}={_EXPECTED[key]}' for key in missing)}; "
+            f"the archive holds {holds} (write_npz writes all of NPZ_KEYS)"
+        )
+    extra = [key for key in found if key not in NPZ_KEYS]
+    if extra:
+        logger.debug("%s: ignoring key(s) %s", path, ", ".join(map(repr, extra)))
+    arrays = {}
+    for key in NPZ_KEYS:
+        try:
+            arrays[key] = archive[key]
+        except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+            raise TrialFormatError(f"{path}: cannot read key {key!r}: {exc}") from None
     return arrays

@@ -33,6 +33,16 @@ MAX_PLAUSIBLE_RATE_RAD_S = 35.0
 #: An accelerometer whose median norm lies in this band (m/s^2) is almost surely in units of g.
 G_UNIT_BAND_M_S2 = (0.5, 2.0)
 
+#: Plausible median norm of an accelerometer's specific force over a trial, m/s^2: 0.5 g to 3 g.
+#: At rest the norm is g; motion moves the median little (real recordings: 9.7-9.9 m/s^2, the
+#: simulator's fast motion 10.2-11.7 m/s^2). Outside the band the data are in mg (~1000), were
+#: converted from g twice (~96), come from a disconnected sensor (~0), or are in some other unit.
+PLAUSIBLE_ACC_NORM_M_S2 = (0.5 * GRAVITY_M_S2, 3.0 * GRAVITY_M_S2)
+
+#: Largest relative difference between a given sampling rate and the rate of the time stamps
+#: (1 / their median step): 1 %. Timing jitter hardly moves the median of many steps.
+SAMPLING_RATE_TOLERANCE = 0.01
+
 SIGNAL_NAMES = ("acc1", "gyr1", "acc2", "gyr2")
 
 #: Column order of :attr:`Trial.stacked_signals`: the two rates, then the two specific forces.
@@ -78,8 +88,10 @@ def check_signal_units(acc1: np.ndarray, gyr1: np.ndarray, acc2: np.ndarray, gyr
     Raises
     ------
     UnitError
-        If a gyroscope's 99th-percentile rate exceeds ``MAX_PLAUSIBLE_RATE_RAD_S`` (deg/s data)
-        or an accelerometer's median norm lies in ``G_UNIT_BAND_M_S2`` (data in g).
+        If a gyroscope's 99th-percentile rate exceeds ``MAX_PLAUSIBLE_RATE_RAD_S`` (deg/s data),
+        an accelerometer's median norm lies in ``G_UNIT_BAND_M_S2`` (data in g) or outside
+        ``PLAUSIBLE_ACC_NORM_M_S2`` (the message names the likely cause: mg, converted from g twice,
+        a disconnected sensor).
     """
     for name, gyr in (("gyr1", gyr1), ("gyr2", gyr2)):
         rate = np.percentile(np.linalg.norm(gyr, axis=1), 99.0)
@@ -99,6 +111,41 @@ def check_signal_units(acc1: np.ndarray, gyr1: np.ndarray, acc2: np.ndarray, gyr
                 f"(gravity is {GRAVITY_M_S2} m/s^2). Multiply by {GRAVITY_M_S2} or load the file "
                 f"with acc_unit='g'; pass check_units=False if this is intended."
             )
+        low, high = PLAUSIBLE_ACC_NORM_M_S2
+        if not low <= norm <= high:
+            raise UnitError(_implausible_acc_message(name, norm))
+
+
+def _implausible_acc_message(name: str, norm: float) -> str:
+    """Why a median specific-force norm (m/s^2) outside ``PLAUSIBLE_ACC_NORM_M_S2`` is wrong, and the fix."""
+    low, high = PLAUSIBLE_ACC_NORM_M_S2
+    band = (
+        f"a trial's median lies within [{low:.3g}, {high:.3g}] m/s^2, around gravity ({GRAVITY_M_S2} m/s^2)"
+    )
+    bypass = "pass check_units=False if this is intended."
+    if norm < G_UNIT_BAND_M_S2[0]:
+        return (
+            f"{name} is close to zero: its median norm is {norm:.3g} m/s^2, but gravity alone gives "
+            f"{GRAVITY_M_S2} m/s^2: is the sensor disconnected, or are its columns empty? Check the "
+            f"sensor and the export; {bypass}"
+        )
+    if low <= norm * GRAVITY_M_S2 / 1000.0 <= high:
+        return (
+            f"{name} looks like it is in mg (milli-g), not m/s^2: its median norm is {norm:.1f}, about "
+            f"{norm / 1000.0:.3g} g ({band}). Divide its columns by 1000 and load the file with "
+            f"acc_unit='g' (or multiply them by {GRAVITY_M_S2 / 1000.0:g}); {bypass}"
+        )
+    if low <= norm / GRAVITY_M_S2 <= high:
+        return (
+            f"{name} looks converted from g to m/s^2 twice: its median norm is {norm:.1f} m/s^2, about "
+            f"{norm / GRAVITY_M_S2:.3g} times gravity ({band}). Data already in m/s^2 must not be "
+            f"loaded with acc_unit='g' (nor multiplied by {GRAVITY_M_S2}): load the file without it; "
+            f"{bypass}"
+        )
+    return (
+        f"{name} has an implausible median norm of {norm:.4g} m/s^2 ({band}). Check the unit and the "
+        f"scale of its columns (acc_unit must name the file's unit: m/s^2 or g); {bypass}"
+    )
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -122,16 +169,19 @@ class Trial:
     metadata : mapping, optional
         Free-form information (file name, subject, joint); stored read-only.
     check_units : bool, default True
-        Reject data that look like deg/s or g (see :func:`check_signal_units`). Nothing is ever converted.
+        Reject data that look like deg/s, g or mg, or an implausible specific force (see
+        :func:`check_signal_units`). Nothing is ever converted.
 
     Raises
     ------
     TrialError
         Wrong shapes (a transpose is never guessed), unequal lengths, non-finite values (the rows are
         named), fewer than ``MIN_SAMPLES`` samples, an implausible sampling rate, or time stamps that do
-        not increase strictly or disagree with the sampling rate.
+        not increase strictly or disagree with the sampling rate (by more than
+        ``SAMPLING_RATE_TOLERANCE``, 1 %).
     UnitError
-        Data that look like deg/s or units of g.
+        Data that look like deg/s or units of g, or a median specific force outside
+        ``PLAUSIBLE_ACC_NORM_M_S2``.
 
     Examples
     --------
@@ -239,11 +289,22 @@ class Trial:
                     f"time_s must increase strictly; it does not after row(s) {_format_rows(bad)} (0-based)"
                 )
             median_step = float(np.median(steps))
-            if abs(median_step * rate - 1.0) > 0.1:
+            if abs(median_step * rate - 1.0) > SAMPLING_RATE_TOLERANCE:
+                if abs(median_step * rate / 1000.0 - 1.0) <= 0.1:
+                    hint = (
+                        "time_s looks like milliseconds: time stamps must be in seconds, so divide "
+                        "them by 1000 (load files with time_unit='ms')"
+                    )
+                else:
+                    hint = (
+                        f"the time stamps mean {1.0 / median_step:.6g} Hz, "
+                        f"{abs(median_step * rate - 1.0):.1%} off the given rate (at most "
+                        f"{SAMPLING_RATE_TOLERANCE:.0%} is timing jitter): pass the rate of the time "
+                        "stamps, or time stamps in s that agree with the rate"
+                    )
                 raise TrialError(
                     f"time_s has a median step of {median_step:.6g} s but sampling_rate_hz={rate:g} "
-                    f"implies {1.0 / rate:.6g} s; time stamps must be in seconds (load files with "
-                    "time_unit='ms' for milliseconds) and agree with the sampling rate"
+                    f"implies {1.0 / rate:.6g} s; {hint}"
                 )
         time.flags.writeable = False
         return time

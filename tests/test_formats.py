@@ -373,17 +373,66 @@ def test_inferred_sampling_rate(tmp_path, rate_hz):
         assert back.sampling_rate_hz == rate_hz  # rounded to 10 significant digits
 
 
-def test_inferred_rate_uses_the_median_step(tmp_path, trial):
-    table = table_of(trial)
-    table[60:, 0] += 0.5  # one gap of 0.5 s does not change the median step
-    path = write_table(tmp_path / "gap.csv", list(CSV_COLUMNS), table)
-    assert read_csv(path).sampling_rate_hz == RATE_HZ
+def test_inferred_rate_uses_the_median_step(tmp_path, trial, caplog):
+    table = np.delete(table_of(trial), 60, axis=0)  # one dropped sample does not change the median step
+    path = write_table(tmp_path / "dropped.csv", list(CSV_COLUMNS), table)
+    with caplog.at_level(logging.WARNING, logger="estimation.formats"):
+        assert read_csv(path).sampling_rate_hz == RATE_HZ
+    assert "1 single dropped sample(s)" in caplog.text
 
 
 def test_given_rate_must_agree_with_the_time_stamps(csv_file):
     assert read_csv(csv_file, sampling_rate_hz=RATE_HZ).sampling_rate_hz == RATE_HZ
-    with pytest.raises(TrialError, match=f"{re.escape(str(csv_file))}: time_s has a median step"):
+    message = (
+        f"{csv_file}: sampling_rate_hz=50 Hz (a step of 0.02 s) disagrees with the t column: its median "
+        "step of 0.01 s means 100 Hz"
+    )
+    with pytest.raises(TrialError, match=re.escape(message)) as info:
         read_csv(csv_file, sampling_rate_hz=50.0)
+    assert "omit sampling_rate_hz to use the rate of the time stamps" in str(info.value)
+
+
+@pytest.mark.parametrize("rate_hz, accepted", [(100.9, True), (99.1, True), (101.2, False), (98.8, False)])
+def test_given_rate_may_differ_from_the_time_stamps_by_one_percent(csv_file, rate_hz, accepted):
+    if accepted:
+        assert read_csv(csv_file, sampling_rate_hz=rate_hz).sampling_rate_hz == rate_hz
+    else:
+        with pytest.raises(TrialError, match=f"sampling_rate_hz={rate_hz:g} Hz .* means 100 Hz"):
+            read_csv(csv_file, sampling_rate_hz=rate_hz)
+
+
+def test_rate_message_depends_on_the_time_unit_given(tmp_path, trial):
+    """A 100 Hz file with t in ms: the message names the real problem for what was passed."""
+    table = table_of(trial)
+    table[:, 0] = np.arange(trial.n_samples) * 10.0  # ms
+    path = write_table(tmp_path / "ms.csv", list(CSV_COLUMNS), table)
+    # time_unit='ms' given, the rate wrong: the rate is the problem, not the unit
+    with pytest.raises(TrialError, match=r"sampling_rate_hz=40 Hz .* disagrees with the t column") as info:
+        read_csv(path, time_unit="ms", sampling_rate_hz=40.0)
+    message = str(info.value)
+    assert "(t read in ms) means 100 Hz" in message
+    assert "must be in seconds" not in message and "time_unit='ms'" not in message
+    # the rate right but time_unit='ms' missing: the unit is the problem
+    with pytest.raises(TrialError, match="the t column looks like milliseconds") as info:
+        read_csv(path, sampling_rate_hz=RATE_HZ)
+    assert "load the file with time_unit='ms'" in str(info.value)
+    # stamps in s read with time_unit='ms'
+    seconds = write_table(tmp_path / "s.csv", list(CSV_COLUMNS), table_of(trial))
+    with pytest.raises(TrialError, match="the t column looks like seconds") as info:
+        read_csv(seconds, time_unit="ms", sampling_rate_hz=RATE_HZ)
+    assert "without time_unit='ms'" in str(info.value)
+    assert read_csv(path, time_unit="ms", sampling_rate_hz=RATE_HZ).sampling_rate_hz == RATE_HZ
+
+
+def test_rate_message_reads_right_on_the_command_line(tmp_path, trial):
+    from design.cli_support import one_line
+
+    table = table_of(trial)
+    table[:, 0] = np.arange(trial.n_samples) * 10.0
+    path = write_table(tmp_path / "ms.csv", list(CSV_COLUMNS), table)
+    with pytest.raises(TrialError) as info:
+        read_csv(path, time_unit="ms", sampling_rate_hz=40.0)
+    assert "omit --sampling-rate-hz to use the rate of the time stamps" in one_line(str(info.value))
 
 
 def test_no_time_column_with_a_sampling_rate(tmp_path, trial):
@@ -674,12 +723,25 @@ def npz_arrays(trial: Trial) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("key", NPZ_KEYS)
 def test_npz_missing_key(tmp_path, trial, key):
+    from design.cli_support import one_line
+
     arrays = npz_arrays(trial)
     del arrays[key]
     path = tmp_path / "partial.npz"
     np.savez(path, **arrays)
-    with pytest.raises(TrialFormatError, match=rf"partial\.npz: missing key\(s\) '{key}'; the archive holds"):
+    with pytest.raises(TrialFormatError, match=rf"partial\.npz: missing key\(s\) {key}=\(") as info:
         read_trial(path)
+    message = str(info.value)
+    held = {
+        "acc1": "acc1=(120, 3) float64", "time_s": "time_s=(120,) float64",
+        "sampling_rate_hz": "sampling_rate_hz=() float64", "metadata_json": "metadata_json=() <U2",
+    }  # fmt: skip
+    for other, text in held.items():
+        if other != key:
+            assert text in message, (text, message)
+    # The key names survive the command line's rewording of option names into flags.
+    assert "--sampling-rate-hz" not in one_line(message)
+    assert "sampling_rate_hz=()" in one_line(message)
 
 
 def test_npz_extra_keys_are_ignored(tmp_path, trial):
@@ -725,12 +787,22 @@ def test_npz_invalid_arrays_are_reported_with_the_file(tmp_path, trial):
         read_npz(path)
 
 
-@pytest.mark.parametrize("content", [b"this is not a zip archive", b""])
-def test_npz_not_an_archive(tmp_path, content):
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (b"this is not a zip archive", "not a NumPy .npz archive but a text file (it starts with 'this is"),
+        (REAL_DATA_HEADER.encode() + b"\n0,1,2\n", "not a NumPy .npz archive but a text file"),
+        (b"", "the file is empty, not a NumPy .npz archive"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00", "not a NumPy .npz archive (it starts with the bytes b'\\x89PNG"),
+        (b"PK\x03\x04 truncated zip", "not a readable .npz archive"),
+    ],
+)
+def test_npz_not_an_archive(tmp_path, content, message):
     path = tmp_path / "junk.npz"
     path.write_bytes(content)
-    with pytest.raises(TrialFormatError, match=r"junk\.npz: not a readable \.npz archive"):
+    with pytest.raises(TrialFormatError, match=re.escape(f"junk.npz: {message}")) as info:
         read_trial(path)
+    assert "pickle" not in str(info.value)  # NumPy's fallback for unknown files is not the problem
 
 
 def test_npz_holding_a_single_npy_array(tmp_path):
@@ -751,10 +823,26 @@ def test_npz_units_are_converted_on_request(tmp_path, trial):
         read_trial(path)
 
 
-@pytest.mark.parametrize("option", [{"column_map": {"t": "time"}}, {"sampling_rate_hz": 100.0}])
-def test_csv_only_options_are_refused_for_npz(tmp_path, trial, option):
+@pytest.mark.parametrize(
+    "option, message",
+    [
+        (
+            {"column_map": {"t": "time"}},
+            "column_map applies to .csv files only; an .npz file stores its array names",
+        ),
+        (
+            {"sampling_rate_hz": 100.0},
+            "sampling_rate_hz applies to .csv files only; an .npz file stores its sampling",
+        ),
+        (
+            {"column_map": {"t": "time"}, "sampling_rate_hz": 100.0},
+            "column_map and sampling_rate_hz apply to .csv files only",
+        ),
+    ],
+)
+def test_csv_only_options_are_refused_for_npz(tmp_path, trial, option, message):
     path = write_npz(trial, tmp_path / "t.npz")
-    with pytest.raises(TrialFormatError, match="apply to .csv files only"):
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
         read_trial(path, **option)
 
 

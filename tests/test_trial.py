@@ -13,12 +13,12 @@ import pytest
 
 from estimation.exceptions import HingeAxisError, TrialError, UnitError
 from estimation.trial import (
-    G_UNIT_BAND_M_S2,
     GRAVITY_M_S2,
     MAX_PLAUSIBLE_RATE_RAD_S,
     MAX_SAMPLING_RATE_HZ,
     MIN_SAMPLES,
     MIN_SAMPLING_RATE_HZ,
+    PLAUSIBLE_ACC_NORM_M_S2,
     SIGNAL_NAMES,
     Trial,
     check_signal_units,
@@ -215,9 +215,19 @@ def test_time_stamps_disagreeing_with_rate_are_rejected():
         make_trial(30, sampling_rate_hz=200.0, time_s=np.arange(30) / RATE_HZ)
 
 
-def test_time_stamps_within_ten_percent_of_rate_are_accepted():
-    trial = make_trial(30, sampling_rate_hz=105.0, time_s=np.arange(30) / RATE_HZ)
-    assert trial.sampling_rate_hz == 105.0
+def test_time_stamps_within_one_percent_of_rate_are_accepted():
+    trial = make_trial(30, sampling_rate_hz=100.9, time_s=np.arange(30) / RATE_HZ)
+    assert trial.sampling_rate_hz == 100.9
+
+
+@pytest.mark.parametrize("rate", [101.5, 98.5, 105.0, 109.0])
+def test_time_stamps_more_than_one_percent_off_the_rate_are_rejected_naming_both_rates(rate):
+    with pytest.raises(TrialError, match=f"sampling_rate_hz={rate:g} implies") as info:
+        make_trial(30, sampling_rate_hz=rate, time_s=np.arange(30) / RATE_HZ)
+    message = str(info.value)
+    assert "the time stamps mean 100 Hz" in message
+    assert "at most 1% is timing jitter" in message
+    assert "time_unit='ms'" not in message  # these stamps are in s; only the rate is wrong
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf])
@@ -289,10 +299,66 @@ def test_unit_thresholds_are_borderline_safe():
     signals = make_signals(n)
     # Rates just below the threshold (99th percentile) are accepted as rad/s.
     signals["gyr1"] = np.tile([0.0, 0.0, 0.99 * MAX_PLAUSIBLE_RATE_RAD_S], (n, 1))
-    # Accelerometer norms just outside the g band are accepted as m/s^2.
-    signals["acc1"] = np.tile([0.0, 0.0, 1.01 * G_UNIT_BAND_M_S2[1]], (n, 1))
-    signals["acc2"] = np.tile([0.0, 0.0, 0.99 * G_UNIT_BAND_M_S2[0]], (n, 1))
+    # Accelerometer norms just inside the plausible band are accepted as m/s^2.
+    low, high = PLAUSIBLE_ACC_NORM_M_S2
+    signals["acc1"] = np.tile([0.0, 0.0, 1.01 * low], (n, 1))
+    signals["acc2"] = np.tile([0.0, 0.0, 0.99 * high], (n, 1))
     Trial(**signals, sampling_rate_hz=RATE_HZ)
+    # Just outside it they are not, on either side.
+    for name, norm in (("acc1", 0.99 * low), ("acc2", 1.01 * high)):
+        changed = dict(signals)
+        changed[name] = np.tile([0.0, 0.0, norm], (n, 1))
+        with pytest.raises(UnitError, match=f"{name} has an implausible median norm of {norm:.4g} m/s\\^2"):
+            Trial(**changed, sampling_rate_hz=RATE_HZ)
+
+
+def _scaled_acc(name: str, factor: float) -> dict[str, np.ndarray]:
+    signals = make_signals(200)
+    signals[name] = signals[name] * factor
+    return signals
+
+
+@pytest.mark.parametrize("name", ["acc1", "acc2"])
+def test_accelerometer_in_mg_raises_unit_error_with_the_fix(name):
+    signals = _scaled_acc(name, 1000.0 / GRAVITY_M_S2)  # m/s^2 -> mg: median norm ~1000
+    with pytest.raises(UnitError, match=f"{name} looks like it is in mg \\(milli-g\\), not m/s\\^2") as info:
+        Trial(**signals, sampling_rate_hz=RATE_HZ)
+    message = str(info.value)
+    assert re.search(r"its median norm is 99\d\.\d|its median norm is 100\d\.\d", message), message
+    assert "Divide its columns by 1000 and load the file with acc_unit='g'" in message
+    assert "check_units=False" in message
+
+
+@pytest.mark.parametrize("name", ["acc1", "acc2"])
+def test_accelerometer_converted_from_g_twice_raises_unit_error(name):
+    signals = _scaled_acc(name, GRAVITY_M_S2)  # m/s^2 data multiplied by 9.81 again: ~96 m/s^2
+    with pytest.raises(UnitError, match=f"{name} looks converted from g to m/s\\^2 twice") as info:
+        Trial(**signals, sampling_rate_hz=RATE_HZ)
+    message = str(info.value)
+    assert "must not be loaded with acc_unit='g'" in message
+    assert re.search(r"median norm is 9\d\.\d m/s\^2", message), message
+
+
+@pytest.mark.parametrize("name", ["acc1", "acc2"])
+def test_accelerometer_reading_zero_raises_unit_error(name):
+    signals = _scaled_acc(name, 0.0)
+    with pytest.raises(UnitError, match=f"{name} is close to zero: its median norm is 0 m/s\\^2") as info:
+        Trial(**signals, sampling_rate_hz=RATE_HZ)
+    assert "is the sensor disconnected" in str(info.value)
+
+
+@pytest.mark.parametrize("factor", [0.3, 3.5, 4.0, 35.0])
+def test_accelerometer_in_an_unknown_scale_raises_unit_error(factor):
+    signals = _scaled_acc("acc2", factor)  # ~2.9, ~34, ~39, ~343 m/s^2: none is a known unit
+    with pytest.raises(UnitError, match=r"acc2 has an implausible median norm of") as info:
+        Trial(**signals, sampling_rate_hz=RATE_HZ)
+    assert "acc_unit must name the file's unit" in str(info.value)
+
+
+def test_check_units_false_accepts_any_accelerometer_scale():
+    signals = _scaled_acc("acc1", 1000.0 / GRAVITY_M_S2)
+    trial = Trial(**signals, sampling_rate_hz=RATE_HZ, check_units=False)
+    np.testing.assert_array_equal(trial.acc1, signals["acc1"])
 
 
 def test_check_signal_units_directly():
