@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import time
+import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -27,7 +28,7 @@ from analysis.sensitivity_inputs import (
 )
 from analysis.sensitivity_results import BootstrapResult
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
-from estimation.exceptions import SolverError
+from estimation.exceptions import ConvergenceWarning, SolverError, estimate_warnings_ignored
 from estimation.geometry import axis_angle_deg
 
 # The bootstrap logs under the name of the public module that documents it, where users filter it.
@@ -73,7 +74,8 @@ class _Replicator:
             acc1=t.acc1[idx], gyr1=t.gyr1[idx], acc2=t.acc2[idx], gyr2=t.gyr2[idx], time_s=None
         )
         try:
-            estimate = self.problem.solve(replicate)
+            with estimate_warnings_ignored():
+                estimate = self.problem.solve(replicate)
         except SolverError as exc:
             logger.debug("bootstrap replicate failed: %s", exc)
             return None
@@ -175,8 +177,10 @@ def _bootstrap(
 ) -> BootstrapResult:
     started = time.perf_counter()
     # The replicates' estimator differs from the estimate's (no bias estimation, no low-pass): their
-    # spread is measured around its own full-data estimate, and the shift between the two is reported.
-    reference = problem.solve(trial)
+    # spread is measured around its own full-data estimate, and the shift between the two is reported
+    # (its verdict is the estimate's, whose warnings the caller has had).
+    with estimate_warnings_ignored():
+        reference = problem.solve(trial)
     shift = (axis_angle_deg(reference.j1, estimate.j1), axis_angle_deg(reference.j2, estimate.j2))
     children = np.random.SeedSequence(seed).spawn(n_bootstrap)
     results: list[Any] = [None] * n_bootstrap
@@ -234,9 +238,11 @@ def _bootstrap(
         not_converged += 0 if success else 1
     failed = int(np.sum(~np.isfinite(dev1)))
     if failed:
-        logger.warning("block bootstrap: %d of %d replicates failed to solve", failed, n_bootstrap)
+        message = f"block bootstrap: {failed} of {n_bootstrap} replicates failed to solve"
+        warnings.warn(message, ConvergenceWarning, stacklevel=2)
     if not_converged:
-        logger.warning("block bootstrap: IPOPT did not converge on %d replicates", not_converged)
+        message = f"block bootstrap: IPOPT did not converge on {not_converged} replicates"
+        warnings.warn(message, ConvergenceWarning, stacklevel=2)
 
     def stats(dev: np.ndarray) -> tuple[float, tuple[float, float]]:
         ok = dev[np.isfinite(dev)]

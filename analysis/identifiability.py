@@ -16,7 +16,7 @@ import numpy as np
 
 from analysis.debiased import debiased_gyros
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
-from estimation.exceptions import HingeAxisError
+from estimation.exceptions import HingeAxisError, estimate_warnings_ignored
 from estimation.joint_information import POSITION_IDENTIFIED
 from estimation.reasons import MIN_JOINT_ANGLE_RANGE_DEG
 from estimation.trial import GRAVITY_M_S2
@@ -445,14 +445,18 @@ def identifiability(
     Returns
     -------
     IdentifiabilityReport
-        Its ``verdict`` equals ``estimate.identifiability`` by construction.
+        Its ``verdict`` equals ``estimate.identifiability`` by construction. The estimate it computes
+        gives no warnings (:mod:`estimation.exceptions`): the report states the verdict and why.
     """
     if not isinstance(trial, Trial):
         raise HingeAxisError(f"identifiability() needs an estimation.Trial; got {type(trial).__name__}")
     if problem is None:
         problem = HingeAxisProblem(options)
     if estimate is None:
-        estimate = problem.solve(trial)
+        # The verdict and its reasons are the report's subject: the estimator's warnings about them
+        # would only repeat it.
+        with estimate_warnings_ignored():
+            estimate = problem.solve(trial)
     if not isinstance(estimate, AxisEstimate):
         raise HingeAxisError(f"estimate must be an AxisEstimate; got {type(estimate).__name__}")
     content = motion_content(trial, estimate, problem.options.noise)

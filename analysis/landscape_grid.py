@@ -8,11 +8,13 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import warnings
 
 import numpy as np
 from scipy.spatial.distance import cdist
 
 from analysis.landscape_thresholds import NEIGHBOUR_RADIUS_STEPS
+from estimation.exceptions import ExcitationWarning
 
 logger = logging.getLogger("analysis.landscape")
 
@@ -74,7 +76,8 @@ def _grid_error(
         if scale > 0.0:
             e_tilde += cdist(x, y, metric="cityblock") / scale
         else:
-            logger.warning("the %s residual is zero on the whole grid; it is left out", name)
+            message = f"the {name} residual is zero on the whole grid; it is left out"
+            warnings.warn(message, ExcitationWarning, stacklevel=3)
     e_tilde_max = float(e_tilde.max())
     e = e_tilde / e_tilde_max if e_tilde_max > 0.0 else e_tilde
     return e, h1_scale, h2_scale, e_tilde_max

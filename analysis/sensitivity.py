@@ -26,6 +26,7 @@ linearisation), :mod:`analysis.sensitivity_results` (the result objects) and :mo
 from __future__ import annotations
 
 import logging
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -60,6 +61,7 @@ from analysis.sensitivity_results import (
     SensitivityReport,
 )
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
+from estimation.exceptions import ExcitationWarning
 
 logger = logging.getLogger(__name__)
 
@@ -210,10 +212,11 @@ def sensitivity(
             _row(lin, "delay", "ms", lambda x: delayed_trial(debiased, x), sizes.delay_s, 1e-3, verify)
         )
     else:
-        logger.warning(
-            "the Hessian at the estimate is not positive definite (eigenvalues %s): no derivatives",
-            lin.eigenvalues,
+        message = (
+            f"the Hessian at the estimate is not positive definite (eigenvalues {lin.eigenvalues}): "
+            "no derivatives"
         )
+        warnings.warn(message, ExcitationWarning, stacklevel=2)
     noise = _noise_sensitivity(debiased, lin.j1, lin.j2, frozen_options, sizes.noise_fraction)
 
     bootstrap = None

@@ -17,6 +17,7 @@ import numpy as np
 from analysis.fisher import fisher_information
 from analysis.sensitivity_results import BiasJacobian, Derivative, NoiseSensitivity
 from estimation import EstimationOptions, HingeAxisProblem, Trial
+from estimation.exceptions import estimate_warnings_ignored
 from estimation.information import objective_derivatives
 from estimation.problem import AxisEvaluation
 
@@ -138,7 +139,8 @@ class _Linearisation:
         t1, t2 = self.basis[:3, :2], self.basis[3:, 2:]
         logs = []
         for h in (step, -step):
-            solved = self.problem.solve(make(h))
+            with estimate_warnings_ignored():
+                solved = self.problem.solve(make(h))
             logs.append(np.concatenate([_log_map(self.j1, t1, solved.j1), _log_map(self.j2, t2, solved.j2)]))
         return (logs[0] - logs[1]) / (2.0 * step)
 

@@ -21,6 +21,7 @@ import multiprocessing
 import numbers
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -32,7 +33,7 @@ from design.protocol import Protocol
 from design.simulator import DEFAULT_LEVER_ARM_M, Mounting, SensorModel, random_mounting, simulate
 from design.trajectory import Motion
 from estimation import EstimationOptions, HingeAxisProblem, NoiseModel, SolverError
-from estimation.exceptions import OptionsError
+from estimation.exceptions import ConvergenceWarning, OptionsError, estimate_warnings_ignored
 from estimation.geometry import axis_angle_deg
 from estimation.verdict import UNIQUE
 
@@ -177,7 +178,8 @@ class _Runner:
             mount=self.mounts,
         )
         try:
-            est = self.problem.solve(sim.trial)
+            with estimate_warnings_ignored():
+                est = self.problem.solve(sim.trial)
         except SolverError as exc:
             logger.debug("trial with seed %d failed: %s", draw.seed, exc)
             nan = (math.nan, math.nan)
@@ -570,7 +572,8 @@ def evaluate(
     ]
     started = time.perf_counter()
     log_every = max(1, n_trials // 10)
-    logger.info("evaluating %r: %d trials on %d process(es)", name, n_trials, workers)
+    logger.info("evaluation: %r, %d simulated recordings on %d process(es) ...", name, n_trials, workers,
+                extra={"progress": True})  # fmt: skip
 
     def done(k: int) -> None:
         if progress is not None:
@@ -582,6 +585,7 @@ def evaluate(
                 n_trials,
                 100.0 * k / n_trials,
                 time.perf_counter() - started,
+                extra={"progress": True},
             )
 
     options = EstimationOptions(noise=noise)
@@ -609,7 +613,8 @@ def _summarise(
         within = float(ok.mean())
     failed = sum(o.verdict == FAILED for o in outcomes)
     if failed:
-        logger.warning("evaluation: %d of %d trials failed to solve", failed, len(outcomes))
+        message = f"evaluation: {failed} of {len(outcomes)} trials failed to solve"
+        warnings.warn(message, ConvergenceWarning, stacklevel=3)
     return Evaluation(
         name=name,
         duration_s=float(duration_s),

@@ -2,6 +2,8 @@
 
 from estimation.crosscheck import CrossCheck, CrossCheckOptions, OrientationOptions, orientation_crosscheck
 from estimation.exceptions import (
+    ConvergenceWarning,
+    DataWarning,
     ExcitationWarning,
     HingeAxisError,
     HingeAxisWarning,
@@ -52,6 +54,8 @@ __all__ = [
     "OrientationOptions",
     "EstimationOptions",
     "Evidence",
+    "ConvergenceWarning",
+    "DataWarning",
     "ExcitationWarning",
     "HingeAxisError",
     "HingeAxisProblem",

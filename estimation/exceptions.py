@@ -7,6 +7,10 @@ Every error a user can cause is a subclass of :class:`HingeAxisError`, which is 
 
 from __future__ import annotations
 
+import contextlib
+import warnings
+from collections.abc import Iterator
+
 
 class HingeAxisError(ValueError):
     """Base class of every input error raised by hingeaxis."""
@@ -42,3 +46,25 @@ class ExcitationWarning(HingeAxisWarning):
 
 class ModelWarning(HingeAxisWarning):
     """The data violate an assumption of the hinge model (rigid mounting, slow motion, hinge)."""
+
+
+class DataWarning(HingeAxisWarning):
+    """The data lack something the estimate relies on (e.g. rest phases for the gyroscope biases)."""
+
+
+class ConvergenceWarning(HingeAxisWarning):
+    """A numerical solver stopped before meeting its tolerance; the result may be inaccurate."""
+
+
+@contextlib.contextmanager
+def estimate_warnings_ignored() -> Iterator[None]:
+    """Ignore the warnings each estimate gives, where the caller records every estimate's verdict itself.
+
+    For loops over many internal solves (bootstrap replicates, Monte Carlo trials, re-solves), which
+    summarise the verdicts and convergence in their own results. Not thread-safe (it changes the
+    process's warning filters); the library's parallel loops use processes.
+    """
+    with warnings.catch_warnings():
+        for category in (ExcitationWarning, ModelWarning, DataWarning, ConvergenceWarning):
+            warnings.simplefilter("ignore", category)
+        yield

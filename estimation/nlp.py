@@ -190,7 +190,7 @@ class AxisNLP:
         try:
             sol = self._solver(x0=x0, p=params, lbg=0.0, ubg=0.0, lbx=lbx, ubx=ubx)
         except RuntimeError as exc:
-            logger.warning("IPOPT raised: %s", exc)
+            logger.info("IPOPT raised: %s", exc)
             return [
                 NLPSolution(
                     j1,

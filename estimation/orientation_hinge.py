@@ -17,7 +17,7 @@ from estimation.crosscheck_options import OrientationOptions
 from estimation.exceptions import HingeAxisError
 from estimation.geometry import normalize, tangent_basis
 from estimation.least_squares import levenberg_marquardt
-from estimation.sensor_orientations import SensorOrientations, _check_orientation_options
+from estimation.sensor_orientations import SensorOrientations, _check_orientation_options, options_key
 
 #: Most samples in a fit (long trials are thinned further than ``fit_rate_hz``): bounds memory and time.
 MAX_FIT_SAMPLES = 4000
@@ -302,6 +302,14 @@ def fit_orientation_hinge(
             f"{type(orientations).__name__}"
         )
     options = _check_orientation_options(options)
+    key = options_key(options)
+    if key not in orientations._fits:
+        orientations._fits[key] = _fit_hinge(orientations, options)
+    return orientations._fits[key]
+
+
+def _fit_hinge(orientations: SensorOrientations, options: OrientationOptions) -> OrientationHinge:
+    """:func:`fit_orientation_hinge` once per orientations and options."""
     thin = _thin_indices(orientations.time_s, options.fit_rate_hz)
     rot1, rot2 = orientations.rot1[thin], orientations.rot2[thin]
     model = _HeadingModel(orientations.time_s, options.heading_knot_s)

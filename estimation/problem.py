@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+import warnings
 import weakref
 from collections.abc import Callable
 
@@ -33,7 +34,14 @@ import numpy as np
 from estimation.bias_sensitivity import bias_axis_std_deg, bias_sensitivity
 from estimation.crosscheck import orientation_crosscheck
 from estimation.evaluation import AxisEvaluation
-from estimation.exceptions import HingeAxisError, SolverError
+from estimation.exceptions import (
+    ConvergenceWarning,
+    DataWarning,
+    ExcitationWarning,
+    HingeAxisError,
+    ModelWarning,
+    SolverError,
+)
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
@@ -56,6 +64,7 @@ from estimation.reasons import (
     unit_hint_reason,
 )
 from estimation.result import AxisEstimate, SignCandidate
+from estimation.sensor_orientations import shared_fusion
 from estimation.starts import (
     DISTINCT_DEG,
     MAX_STARTS,
@@ -86,6 +95,12 @@ START_SAMPLES = 4096
 
 #: Reweighting stops once the axes move by less than this fraction of their standard deviation.
 REWEIGHTING_STD_FRACTION = 0.02
+
+
+def _warn(message: str, category: type[Warning]) -> None:
+    """Warn the caller of :meth:`HingeAxisProblem.solve` (from ``_result``) and log the message."""
+    logger.info("%s: %s", category.__name__, message)
+    warnings.warn(message, category, stacklevel=4)
 
 
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:
@@ -262,9 +277,11 @@ class HingeAxisProblem:
         motion = relative_motion(
             thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
         )
-        estimate = self._result(
-            trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion, started
-        )
+        with shared_fusion():  # the cross-check and the hinge quality share one sensor fusion
+            estimate = self._result(
+                trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion,
+                started,
+            )  # fmt: skip
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
             if position.axes_adopted and estimate.fusion is not None and estimate.fusion.applied:
@@ -543,6 +560,7 @@ class HingeAxisProblem:
             bias_axis = bias_axis_std_deg(sensitivity, effective_inverse(info, evidence), bias_std)
         if data.bias_source == "none" and opts.remove_gyro_bias:
             reasons = (*reasons, no_rest_reason(data, opts, bias_axis))
+            _warn(reasons[-1], DataWarning)
         if data.bias_source == "sensor_rest":
             reasons = (
                 *reasons,
@@ -589,9 +607,9 @@ class HingeAxisProblem:
         }[verdict]
         if not success:
             message = f"IPOPT did not converge ({best.status}); the estimate may be inaccurate. " + message
-            logger.warning("IPOPT did not converge: %s / %s", best.status, alternative.status)
+            _warn(f"IPOPT did not converge ({best.status} / {alternative.status})", ConvergenceWarning)
         if verdict == NOT_IDENTIFIABLE:
-            logger.warning("hinge axes not identifiable: %s", reasons[0])
+            _warn(f"hinge axes not identifiable: {reasons[0]}", ExcitationWarning)
             error = data.noise.gyr_relative_error
             if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
                 reasons = (*reasons, large_model_error_reason(error))
@@ -604,7 +622,7 @@ class HingeAxisProblem:
             quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
             fused = fusion is not None and fusion.applied
             if crosscheck.available and crosscheck.agrees is False and not fused:
-                logger.warning("orientation cross-check disagrees: %s", crosscheck.message)
+                _warn(crosscheck.message, ModelWarning)
                 reasons = (*reasons, crosscheck.message)
             if quality.verdict in (APPROXIMATE, NOT_HINGE):
                 reasons = (

@@ -130,10 +130,13 @@ def no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.n
             f"move the axes by about {bias_axis[0]:.2g} deg (j1) and {bias_axis[1]:.2g} deg (j2), "
             "which the standard deviations include"
         )
-    logger.warning("%s", text)
+    # the rest to record: what the detector needs plus what its windows trim (as design.checking asks)
+    record_s = max(3.0, rest.min_rest_s + 2.0 * rest.window_s)
     return text + (
-        ". Record at least 2 s of rest at the start and end, or pass the biases "
-        "(EstimationOptions.gyr1_bias_rad_s, gyr2_bias_rad_s)"
+        f". Record {record_s:g} s of rest (both segments still) at the start and at the end: the bias "
+        f"estimate needs at least {rest.min_rest_s:g} s of detected rest, and the detector drops the "
+        f"edges of each still phase (its {rest.window_s:g} s windows must lie wholly in the rest). Or pass "
+        "the known biases (EstimationOptions.gyr1_bias_rad_s and gyr2_bias_rad_s, rad/s)"
     )
 
 

@@ -5,7 +5,10 @@ Split from :mod:`estimation.crosscheck`, which uses them; import them from there
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -92,6 +95,38 @@ class SensorOrientations:
     vqf_bias1_rad_s: np.ndarray
     vqf_bias2_rad_s: np.ndarray
     time_s: np.ndarray
+    _fits: dict = dataclasses.field(default_factory=dict, repr=False)
+
+
+#: Orientations fused inside :func:`shared_fusion`, by trial, biases and options.
+_FUSED: contextvars.ContextVar[dict[tuple, SensorOrientations] | None] = contextvars.ContextVar(
+    "hingeaxis_fused_orientations", default=None
+)
+
+
+@contextlib.contextmanager
+def shared_fusion() -> Iterator[None]:
+    """Within the block, fuse each trial once per biases and options, and fit each hinge once.
+
+    The orientation cross-check and the hinge quality of one estimate fuse the same trial with the
+    same settings and fit the same hinge; :meth:`estimation.HingeAxisProblem.solve` runs both inside
+    this block. The orientations (two (N, 3, 3) arrays per trial) are dropped when it ends.
+    """
+    token = _FUSED.set({})
+    try:
+        yield
+    finally:
+        _FUSED.reset(token)
+
+
+def options_key(options: OrientationOptions) -> tuple:
+    """A hashable key of the orientation options (their ``vqf_params`` mapping included)."""
+    return tuple((f.name, repr(getattr(options, f.name))) for f in dataclasses.fields(options))
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
 
 
 def sensor_orientations(
@@ -118,6 +153,19 @@ def sensor_orientations(
     options = _check_orientation_options(options)
     bias1 = _check_bias("gyr1_bias_rad_s", gyr1_bias_rad_s)
     bias2 = _check_bias("gyr2_bias_rad_s", gyr2_bias_rad_s)
+    fused = _FUSED.get()
+    if fused is None:
+        return _fuse(trial, bias1, bias2, options)
+    key = (id(trial), *(None if b is None else b.tobytes() for b in (bias1, bias2)), options_key(options))
+    if key not in fused:
+        fused[key] = _fuse(trial, bias1, bias2, options)
+    return fused[key]
+
+
+def _fuse(
+    trial: Trial, bias1: np.ndarray | None, bias2: np.ndarray | None, options: OrientationOptions
+) -> SensorOrientations:
+    """VQF on both IMUs (:func:`sensor_orientations` without its cache); read-only arrays."""
     vqf = _import_vqf()
     period_s = 1.0 / trial.sampling_rate_hz
     rots, rates, biases = [], [], []
@@ -134,10 +182,10 @@ def sensor_orientations(
         rates.append(rate)
         biases.append(np.median(out["bias"], axis=0))
     return SensorOrientations(
-        rot1=rots[0],
-        rot2=rots[1],
-        gyr1=rates[0],
-        gyr2=rates[1],
+        rot1=_read_only(rots[0]),
+        rot2=_read_only(rots[1]),
+        gyr1=_read_only(rates[0]),
+        gyr2=_read_only(rates[1]),
         vqf_bias1_rad_s=biases[0],
         vqf_bias2_rad_s=biases[1],
         time_s=np.asarray(trial.time_s),

@@ -15,7 +15,7 @@ import pytest
 
 from design.motions import make_motion
 from design.simulator import SensorModel, simulate, simulate_named
-from estimation import EstimationOptions, HingeAxisProblem
+from estimation import DataWarning, EstimationOptions, HingeAxisProblem
 from estimation.exceptions import OptionsError
 from estimation.geometry import axis_angle_deg
 from estimation.reasons import EXACT_HINGE_RESIDUAL_DEG
@@ -80,7 +80,8 @@ def test_the_hinge_residual_counts_where_the_cross_check_is_too_uncertain():
     had stds of 1.1 / 0.24 deg."""
     motion = make_motion("sequential_tilted", seed=1, duration_s=14.0, rest_s=1.0)
     sim = simulate(motion, sensor=SensorModel.typical_mems(), seed=1, mount="skin")
-    estimate = HingeAxisProblem().solve(sim.trial)
+    with pytest.warns(DataWarning, match="biases were not removed"):  # 1 s rests erode away
+        estimate = HingeAxisProblem().solve(sim.trial)
     assert not estimate.crosscheck.available and estimate.axis_wander_deg is not None
     assert estimate.axis_wander_deg == pytest.approx(
         math.sqrt(estimate.crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)

@@ -10,11 +10,15 @@ import pytest
 from analysis.debiased import debiased_gyros
 from design.motions import make_motion
 from design.simulator import SensorModel, simulate, simulate_named
-from estimation import EstimationOptions, HingeAxisProblem, NoiseModel
+from estimation import DataWarning, EstimationOptions, ExcitationWarning, HingeAxisProblem, NoiseModel
 from estimation.bias_sensitivity import bias_sensitivity
 from estimation.geometry import axis_angle_deg, tangent_basis
 from estimation.moments import Features
 from estimation.preprocessing import RestDetectionOptions, rest_gyro_bias
+
+# Most trials here have no usable rest phase on purpose; the DataWarning the estimator gives for that
+# is expected (test_a_trial_without_rest_warns_once checks it).
+pytestmark = pytest.mark.filterwarnings("ignore::estimation.exceptions.DataWarning")
 
 
 def _no_rest_trial(seed: int, duration_s: float = 20.0):
@@ -109,6 +113,18 @@ def test_rest_phase_leaves_a_small_bias_part():
     assert not any("biases were not removed" in reason for reason in estimate.reasons)
 
 
+@pytest.mark.filterwarnings("error::estimation.exceptions.DataWarning")
+def test_a_trial_without_rest_warns_once():
+    """The reason about the biases that were not removed is also a DataWarning (filterable); given
+    biases need no rest and give none."""
+    sim = _no_rest_trial(4, duration_s=15.0)
+    with pytest.warns(DataWarning, match="the gyroscope biases were not removed") as record:
+        estimate = HingeAxisProblem().solve(sim.trial)
+    assert len(record) == 1 and str(record[0].message) in estimate.reasons
+    given = HingeAxisProblem(EstimationOptions(gyr1_bias_rad_s=(0, 0, 0), gyr2_bias_rad_s=(0, 0, 0)))
+    given.solve(sim.trial)  # an error here would be a DataWarning raised although biases were given
+
+
 def test_given_biases_count_as_exact_and_zero_prior_turns_the_term_off():
     sim = _no_rest_trial(4, duration_s=15.0)
     given = HingeAxisProblem(EstimationOptions(gyr1_bias_rad_s=(0, 0, 0), gyr2_bias_rad_s=(0, 0, 0)))
@@ -127,7 +143,8 @@ def test_an_axis_the_unremoved_bias_leaves_undetermined_is_not_identified():
     sim = _no_rest_trial(4, duration_s=15.0)
     small = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=0.002))).solve(sim.trial)
     assert small.identifiability == "unique" and max(small.j1_std_deg, small.j2_std_deg) < 10.0
-    large = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=0.5))).solve(sim.trial)
+    with pytest.warns(ExcitationWarning, match="known to only"):
+        large = HingeAxisProblem(EstimationOptions(noise=NoiseModel(gyr_bias_rad_s=0.5))).solve(sim.trial)
     assert large.identifiability == "not_identifiable"
     assert large.j1_std_deg is None and large.bias_axis_std_deg is None
     assert large.reasons[0].startswith("the axes are known to only")

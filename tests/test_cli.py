@@ -29,6 +29,7 @@ from design.simulator import SensorModel, simulate_named
 from estimation import (
     CSV_COLUMNS,
     EstimationOptions,
+    ExcitationWarning,
     HingeAxisError,
     NoiseModel,
     SolverError,
@@ -48,6 +49,11 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     code = main(list(argv))
     captured = capsys.readouterr()
     return code, captured.out, captured.err
+
+
+def assert_only_progress(err: str, stage: str) -> None:
+    """stderr holds progress lines of ``stage`` only: no warning, no error (they are shown by default)."""
+    assert all(line.startswith(f"hingeaxis: {stage}: ") for line in err.splitlines()), err
 
 
 def assert_one_line_error(err: str, *fragments: str) -> None:
@@ -262,7 +268,10 @@ def test_solve_estimation_flags_reach_the_options(capsys, trial_csv, tmp_path):
         robust_loss="huber",
         j1_hint=(-1.0, 0.0, 0.0),
     )
-    api = identify(read_trial(trial_csv), options)
+    # With these noise options this short trial leaves one direction known to 10.4 deg, beyond
+    # max_std_deg: not identifiable, said by a warning (the CLI printed it on stderr).
+    with pytest.warns(ExcitationWarning, match="barely informs"):
+        api = identify(read_trial(trial_csv), options)
     content = json.loads(out_json.read_text(encoding="utf-8"))
     np.testing.assert_allclose(content["j1"], api.j1, rtol=0, atol=1e-12)
     assert content["j1"][0] < 0.0  # the hint sets the global sign
@@ -376,7 +385,7 @@ def test_solve_missing_column(capsys, trial_csv, tmp_path):
         (["solve", "good.csv", "--column-map", '["t"]'], "must be a JSON object"),
         (["solve", "good.csv", "--column-map", "nofile.json"], "neither inline JSON"),
         (["solve", "good.csv", "--column-map", '{"gyr9_x": "a"}'], "gyr9_x"),
-        (["solve", "good.csv", "--j1-hint", "0", "0", "0"], "j1_hint"),
+        (["solve", "good.csv", "--j1-hint", "0", "0", "0"], "--j1-hint must be a non-zero vector"),
         (["solve", "good.npz", "--sampling-rate-hz", "100"], ".csv files only"),
     ],
 )
@@ -467,7 +476,8 @@ def report_images(path: Path) -> dict[str, bytes]:
 def test_report_writes_html_and_json_with_the_truth_errors(capsys, trial_csv, tmp_path):
     out = tmp_path / "knee_report"
     code, stdout, err = run(capsys, "report", str(trial_csv), "--out", str(out), "--bootstrap", "8")
-    assert code == 0 and err == ""
+    assert code == 0
+    assert_only_progress(err, "report")
     assert f"wrote {out / 'report.html'}" in stdout and f"wrote {out / 'report.json'}" in stdout
     api = identify(read_trial(trial_csv))
     words = {"unique": "unique", "up_to_sign": "unique up to the sign pairing", "not_identifiable": "NOT"}
@@ -501,7 +511,7 @@ def test_report_refuses_to_overwrite_without_flag(capsys, trial_csv, tmp_path):
     assert code == 2 and stdout == ""  # refused before reading or solving anything
     assert_one_line_error(err, "report.html already exists", "--overwrite")
     assert ((out / "report.json").read_bytes(), (out / "report.json").stat().st_mtime_ns) == before
-    code, _, err = run(capsys, *argv, "--overwrite")
+    code, _, err = run(capsys, *argv, "--overwrite", "-q")
     assert code == 0 and err == ""
     assert (out / "report.json").stat().st_mtime_ns > before[1]
 
@@ -518,7 +528,8 @@ def test_solve_report_writes_the_same_report(capsys, trial_csv, tmp_path):
     argv = ["solve", str(trial_csv), "--json", str(out_json), "--report", str(out), "--no-sensitivity",
             "--grid-deg", "15"]  # fmt: skip
     code, stdout, err = run(capsys, *argv)
-    assert code == 0 and err == ""
+    assert code == 0
+    assert_only_progress(err, "report")
     assert "Residual RMS" in stdout and f"wrote {out / 'report.html'}" in stdout
     estimate = json.loads(out_json.read_text(encoding="utf-8"))
     content = json.loads((out / "report.json").read_text(encoding="utf-8"))

@@ -238,3 +238,37 @@ def test_estimate_reasons_mention_a_joint_that_is_not_hinge_like():
     data = est.to_dict()
     assert data["hinge_quality"]["verdict"] == est.hinge_quality.verdict
     assert "Hinge quality" in est.summary()
+
+
+# ------------------------------------------------------------------------------------------------
+# one sensor fusion per estimate
+
+
+def test_the_crosscheck_and_the_hinge_quality_share_one_fusion_and_one_fit():
+    """Inside shared_fusion a trial is fused once per biases and options and its hinge fitted once;
+    outside, every call fuses afresh. The estimate's cross-check and hinge quality equal those computed
+    on their own."""
+    from estimation import EstimationOptions, HingeAxisProblem, hinge_quality, orientation_crosscheck
+    from estimation.orientation_hinge import fit_orientation_hinge
+    from estimation.sensor_orientations import sensor_orientations, shared_fusion
+
+    trial = _sim("sequential_tilted", seed=1, mems=True).trial
+    assert sensor_orientations(trial) is not sensor_orientations(trial)
+    with shared_fusion():
+        first = sensor_orientations(trial)
+        assert sensor_orientations(trial) is first
+        zero = {"gyr1_bias_rad_s": np.zeros(3), "gyr2_bias_rad_s": np.zeros(3)}
+        assert sensor_orientations(trial, **zero) is not first
+        assert fit_orientation_hinge(first) is fit_orientation_hinge(first)
+        assert not first.rot1.flags.writeable
+    estimate = HingeAxisProblem(EstimationOptions(crosscheck=True)).solve(trial)
+    biases = {"gyr1_bias_rad_s": estimate.gyr1_bias_rad_s, "gyr2_bias_rad_s": estimate.gyr2_bias_rad_s}
+    alone = orientation_crosscheck(
+        trial, estimate.j1, estimate.j2, j1_std_deg=estimate.j1_std_deg, j2_std_deg=estimate.j2_std_deg,
+        **biases,
+    )  # fmt: skip
+    np.testing.assert_array_equal(alone.j1, estimate.crosscheck.j1)
+    assert alone.residual_rms_deg == estimate.crosscheck.residual_rms_deg
+    quality = hinge_quality(trial, estimate.j1, estimate.j2, **biases)
+    assert quality.off_axis_percent == estimate.hinge_quality.off_axis_percent
+    assert quality.alignment_rms_deg == estimate.hinge_quality.alignment_rms_deg

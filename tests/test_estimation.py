@@ -10,7 +10,9 @@ import pytest
 from design.motions import make_motion
 from design.simulator import Mounting, SensorModel, simulate, simulate_named
 from estimation import (
+    ConvergenceWarning,
     EstimationOptions,
+    ExcitationWarning,
     HingeAxisError,
     HingeAxisProblem,
     NoiseModel,
@@ -151,6 +153,9 @@ def test_gyro_variance_matches_monte_carlo():
 # --------------------------------------------------------------------------- recovery and verdicts
 
 
+# On noise-free data the kink's quartic minimum can stop IPOPT at its iteration limit right next to the
+# exact point (success False, a ConvergenceWarning); the axes themselves are checked to 1e-6 rad.
+@pytest.mark.filterwarnings("ignore::estimation.exceptions.ConvergenceWarning")
 @pytest.mark.parametrize("name", IDENTIFIABLE)
 def test_noise_free_recovery(noise_free_problem, name):
     sim = _zero_lever_simulation(name, seed=2, noise_free=True)
@@ -162,6 +167,7 @@ def test_noise_free_recovery(noise_free_problem, name):
     assert np.sign(est.j1 @ sim.truth.j1) == np.sign(est.j2 @ sim.truth.j2)
 
 
+@pytest.mark.filterwarnings("ignore::estimation.exceptions.ConvergenceWarning")  # as just above
 def test_noise_free_vertical_plane_is_exact_up_to_sign(noise_free_problem):
     sim = _zero_lever_simulation("vertical_plane", seed=2, noise_free=True)
     est = noise_free_problem.solve(sim.trial)
@@ -188,7 +194,11 @@ def test_noise_free_vertical_plane_is_exact_up_to_sign(noise_free_problem):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_verdicts_on_paper_motions_with_realistic_sensors(problem, name, verdict, seed):
     sim = simulate_named(name, seed=seed, sensor=SensorModel.typical_mems())
-    est = problem.solve(sim.trial)
+    if verdict == "not_identifiable":
+        with pytest.warns(ExcitationWarning, match="hinge axes not identifiable: the segments did not move"):
+            est = problem.solve(sim.trial)
+    else:
+        est = problem.solve(sim.trial)
     assert est.identifiability == verdict, est.summary()
     if verdict == "unique":
         assert np.sign(est.j1 @ sim.truth.j1) == np.sign(est.j2 @ sim.truth.j2)
@@ -334,7 +344,8 @@ def test_solve_rejects_non_trial(problem):
 
 def test_solver_failure_is_reported_not_raised():
     sim = simulate_named("random_3d", seed=12, duration_s=10.0, rest_s=1.0)
-    est = identify(sim.trial, EstimationOptions(ipopt_options={"max_iter": 1}))
+    with pytest.warns(ConvergenceWarning, match="IPOPT did not converge"):
+        est = identify(sim.trial, EstimationOptions(ipopt_options={"max_iter": 1}))
     assert est.success is False
     assert "did not converge" in est.message
     assert "Maximum" in est.status or "Iterations" in est.status
@@ -387,6 +398,9 @@ def _spiked_trial(seed: int):
     return sim, trial.replace(gyr2=gyr2)
 
 
+# The spiked trials have 1 s of rest at each end, which erodes below the detector's 1 s: the
+# estimator's DataWarning about the biases it could not remove is expected.
+@pytest.mark.filterwarnings("ignore::estimation.exceptions.DataWarning")
 def test_robust_loss_resists_outliers():
     sim, spoiled = _spiked_trial(14)
     plain = identify(spoiled, EstimationOptions(lowpass_hz=None))
@@ -395,6 +409,7 @@ def test_robust_loss_resists_outliers():
     assert axis_angle_deg(robust.j1, sim.truth.j1) < 0.3
 
 
+@pytest.mark.filterwarnings("ignore::estimation.exceptions.DataWarning")  # as just above
 def test_default_preprocessing_removes_spikes():
     sim, spoiled = _spiked_trial(14)
     clean = identify(sim.trial)
@@ -490,7 +505,8 @@ def test_simultaneous_motion_at_a_constant_rate_ratio_is_not_claimed_unique():
         parameters={},
     )
     sim = simulate(motion, sensor=SensorModel(), seed=1)
-    est = identify(sim.trial, EstimationOptions(use_accelerometer=False))
+    with pytest.warns(ExcitationWarning, match="flat"):
+        est = identify(sim.trial, EstimationOptions(use_accelerometer=False))
     assert est.identifiability == "not_identifiable"
 
 
@@ -572,10 +588,13 @@ def test_a_large_model_error_does_not_flatten_the_fit():
 def test_a_fixed_joint_on_soft_mounts_is_not_identifiable(mount):
     """The mounts' wobble about the segments' long axes looks like a hinge to the gyroscopes (a
     'unique' axis 77-89 deg off, std 0.3-0.9 deg); the joint angle bends by only 4.5-9 deg."""
-    estimate = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems(), mount=mount).trial)
+    sim = simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems(), mount=mount)
+    with pytest.warns(ExcitationWarning, match="the joint bent by only"):
+        estimate = identify(sim.trial)
     assert estimate.identifiability == "not_identifiable" and estimate.j1_std_deg is None
     assert estimate.crosscheck.joint_angle_range_deg < MIN_JOINT_ANGLE_RANGE_DEG
     assert "the joint bent by only" in estimate.reasons[0]
-    rigid = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems()).trial)
+    with pytest.warns(ExcitationWarning, match="did not move"):
+        rigid = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems()).trial)
     assert rigid.identifiability == "not_identifiable"
     assert not any("bent by only" in reason for reason in rigid.reasons)

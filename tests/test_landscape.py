@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import logging
 import math
 
 import matplotlib
@@ -26,7 +25,7 @@ from analysis.landscape import (  # noqa: E402
 )
 from analysis.landscape_plot import LandscapeArtists, display_phi2, plot_landscape  # noqa: E402
 from design.simulator import SensorModel, simulate_named  # noqa: E402
-from estimation import OptionsError, Trial, identify  # noqa: E402
+from estimation import ExcitationWarning, OptionsError, Trial, identify  # noqa: E402
 from estimation.geometry import axis_angle_deg, spherical_to_unit  # noqa: E402
 from estimation.residuals import acc_residual, gyro_residual_norm  # noqa: E402
 
@@ -65,7 +64,8 @@ def test_fixed_joint_with_mems_biases_is_flat_once_de_biased(seed):
     rests on: these two seeds read as a single minimum with the biases left in. Removed as the report
     removes them (the estimator's rest-phase biases), the map is flat."""
     sim = simulate_named("fixed", seed=seed, sensor=SensorModel.typical_mems())
-    estimate = identify(sim.trial)
+    with pytest.warns(ExcitationWarning, match="did not move"):
+        estimate = identify(sim.trial)
     gyr1, gyr2 = debiased_gyros(sim.trial, estimate)
     raw = error_landscape(sim.trial, grid_deg=GRID_DEG)
     land = error_landscape(sim.trial.replace(gyr1=gyr1, gyr2=gyr2), grid_deg=GRID_DEG)
@@ -189,16 +189,15 @@ def test_e_true_matches_the_formula():
     assert land.e_true == pytest.approx(e_tilde / land.e_tilde_max, rel=1e-12)
 
 
-def test_no_rotation_leaves_the_gyroscope_term_out(caplog):
+def test_no_rotation_leaves_the_gyroscope_term_out():
     rng = np.random.default_rng(0)
     n = 200
     acc1 = np.tile([0.0, 0.0, 9.81], (n, 1)) + 0.01 * rng.standard_normal((n, 3))
     acc2 = np.tile([0.0, 9.81, 0.0], (n, 1)) + 0.01 * rng.standard_normal((n, 3))
     zeros = np.zeros((n, 3))
     trial = Trial(acc1=acc1, gyr1=zeros, acc2=acc2, gyr2=zeros, sampling_rate_hz=100.0)
-    with caplog.at_level(logging.WARNING, logger="analysis.landscape"):
+    with pytest.warns(ExcitationWarning, match="gyroscope residual is zero"):
         land = error_landscape(trial, grid_deg=30)
-    assert "gyroscope residual is zero" in caplog.text
     assert land.gyro_scale_rad_s == 0.0
     assert np.isfinite(land.e).all() and land.e.max() == pytest.approx(1.0)
 

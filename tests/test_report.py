@@ -44,7 +44,7 @@ from analysis.report_plots import (
     rest_runs,
 )
 from design.simulator import SensorModel, simulate_named
-from estimation import EstimationOptions, HingeAxisError, HingeAxisProblem
+from estimation import EstimationOptions, ExcitationWarning, HingeAxisError, HingeAxisProblem
 from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import detect_rest
 
@@ -346,7 +346,8 @@ def test_arguments_are_validated(simulation, kwargs, fragment):
 
 def test_fixed_motion_reports_not_identifiable_with_advice(tmp_path, caplog):
     sim = simulate_named("fixed", seed=1, duration_s=10.0, rest_s=2.0, sensor=SensorModel.typical_mems())
-    with caplog.at_level(logging.INFO, logger="analysis"):
+    # The estimate is not identifiable, and so the sensitivity has no derivatives: both warn.
+    with caplog.at_level(logging.INFO, logger="analysis"), pytest.warns(ExcitationWarning) as record:
         paths = write_report(sim.trial, tmp_path, truth=sim.truth.to_dict(), n_bootstrap=4)
     assert any(r.name == "analysis.report" and r.getMessage().startswith("report:") for r in caplog.records)
     content = json.loads(paths.json.read_text(encoding="utf-8"))
@@ -371,10 +372,8 @@ def test_fixed_motion_reports_not_identifiable_with_advice(tmp_path, caplog):
     assert "!!" in marks
     assert "these errors say nothing about the method" in text
     # the bootstrap's per-replicate warnings are summarised, not repeated
-    solver_warnings = [
-        r for r in caplog.records if r.name == "estimation.problem" and r.levelno == logging.WARNING
-    ]
-    assert len(solver_warnings) == 1
+    messages = [str(w.message) for w in record]
+    assert sum(m.startswith("hinge axes not identifiable") for m in messages) == 1, messages
 
 
 # --------------------------------------------------------------------------------------------------

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from design.simulator import SensorModel, simulate_named
-from estimation import NOT_IDENTIFIABLE, UNIQUE, HingeAxisProblem
+from estimation import NOT_IDENTIFIABLE, UNIQUE, DataWarning, ExcitationWarning, HingeAxisProblem
 from estimation.reasons import FAST_RATE_HINT_RAD_S, SLOW_RATE_HINT_RAD_S, unit_hint_reason
 
 
@@ -35,7 +35,8 @@ def _unit_hints(estimate) -> list[str]:
 
 def test_rad_s_read_as_deg_s_asks_to_check_the_gyroscope_unit(problem, trial):
     wrong = trial.replace(gyr1=np.deg2rad(trial.gyr1), gyr2=np.deg2rad(trial.gyr2))
-    estimate = problem.solve(wrong)
+    with pytest.warns(ExcitationWarning, match="did not move"):
+        estimate = problem.solve(wrong)
     assert estimate.identifiability == NOT_IDENTIFIABLE
     assert "did not move" in estimate.reasons[0]
     (hint,) = _unit_hints(estimate)
@@ -45,7 +46,9 @@ def test_rad_s_read_as_deg_s_asks_to_check_the_gyroscope_unit(problem, trial):
 def test_slow_deg_s_read_as_rad_s_asks_to_convert(problem, trial):
     scale = 30.0 / _peak(trial)  # the rates of a motion peaking at 30 deg/s, read as rad/s
     wrong = trial.replace(gyr1=trial.gyr1 * scale, gyr2=trial.gyr2 * scale)
-    estimate = problem.solve(wrong)
+    # No rest is found at 57 times the rates (and the fit falls apart): both are said.
+    with pytest.warns(DataWarning), pytest.warns(ExcitationWarning):
+        estimate = problem.solve(wrong)
     assert estimate.identifiability == NOT_IDENTIFIABLE
     (hint,) = _unit_hints(estimate)
     assert "if the gyroscopes report deg/s" in hint
@@ -57,7 +60,8 @@ def test_ordinary_rates_give_no_hint(problem, trial):
     assert estimate.identifiability == UNIQUE
     assert _unit_hints(estimate) == []
     fixed = simulate_named("fixed", seed=1, sensor=SensorModel.typical_mems()).trial
-    stiff = problem.solve(fixed)  # a fixed joint moved as a whole: not identifiable, units fine
+    with pytest.warns(ExcitationWarning):  # a fixed joint moved as a whole: not identifiable, units fine
+        stiff = problem.solve(fixed)
     assert stiff.identifiability == NOT_IDENTIFIABLE
     assert _unit_hints(stiff) == []
 
