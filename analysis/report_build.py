@@ -50,15 +50,40 @@ def _sensitivity_function() -> Callable[..., Any] | None:
     return getattr(module, "sensitivity", None)
 
 
-class _Steps:
-    """Log each long step with its duration."""
+#: ``extra`` of the INFO records that tell the progress (the command line shows them by default).
+_PROGRESS = {"progress": True}
 
-    def __init__(self) -> None:
+
+class _Steps:
+    """Log each long step: a progress record as it starts (``report: ... (2/4) ...``), its duration after."""
+
+    def __init__(self, total: int) -> None:
+        self.started = time.perf_counter()
+        self.total = total
+        self.count = 0
+
+    def start(self, what: str) -> None:
+        self.count += 1
+        logger.info("report: %s (%d/%d) ...", what, self.count, self.total, extra=_PROGRESS)
         self.started = time.perf_counter()
 
     def __call__(self, what: str) -> None:
         logger.info("report: %s (%.2f s)", what, time.perf_counter() - self.started)
         self.started = time.perf_counter()
+
+
+def _bootstrap_progress(n: int) -> Callable[[int, int], None]:
+    """``progress(done, total)`` of the bootstrap: a progress record every tenth of the replicates."""
+    every = max(1, n // 10)
+    started = time.perf_counter()
+
+    def progress(done: int, total: int) -> None:
+        if done % every == 0 or done == total:
+            elapsed = time.perf_counter() - started
+            logger.info("report: sensitivity: %d of %d bootstrap replicates (%.0f s)", done, total, elapsed,
+                        extra=_PROGRESS)  # fmt: skip
+
+    return progress
 
 
 class _DropWarnings(logging.Filter):
@@ -160,11 +185,14 @@ def build_report(
     if n_bootstrap is not None and (isinstance(n_bootstrap, bool) or not isinstance(n_bootstrap, int)
                                     or n_bootstrap < 1):  # fmt: skip
         raise HingeAxisError(f"n_bootstrap must be a positive integer or None; got {n_bootstrap!r}")
-    step = _Steps()
+    function = _sensitivity_function() if sensitivity else None
+    step = _Steps(2 + (estimate is None) + landscape + (function is not None))
     problem = problem or HingeAxisProblem(EstimationOptions(crosscheck=True))
     if estimate is None:
+        step.start("estimating the hinge axes")
         estimate = problem.solve(trial)
         step(f"solved: {estimate.identifiability}")
+    step.start("identifiability, Fisher information and residuals")
     errors = None if truth is None else truth_errors(estimate, truth)
     ident = identifiability(trial, estimate, problem=problem)
     fisher = fisher_information(trial, estimate.j1, estimate.j2, problem=problem)
@@ -177,6 +205,7 @@ def build_report(
     if landscape:
         gyr1, gyr2 = debiased_gyros(trial, estimate)
         true_axes = {} if errors is None else {"j1": errors.truth_j1, "j2": errors.truth_j2}
+        step.start(f"error landscape on a {landscape_grid_deg:g} deg grid")
         land = error_landscape(
             trial.replace(gyr1=gyr1, gyr2=gyr2), grid_deg=landscape_grid_deg, decimate=landscape_decimate,
             **true_axes,
@@ -186,18 +215,19 @@ def build_report(
         skipped["landscape"] = "not requested"
 
     sens = None
-    function = _sensitivity_function() if sensitivity else None
     if not sensitivity:
         skipped["sensitivity"] = "not requested"
     elif function is None:
         skipped["sensitivity"] = "analysis.sensitivity is not available in this installation"
     else:
         n = DEFAULT_N_BOOTSTRAP if n_bootstrap is None else n_bootstrap
-        logger.info("report: sensitivity analysis with %d bootstrap resamples ...", n)
+        step.start(f"sensitivity analysis with {n} bootstrap resamples")
         with _quiet_replicates():
-            sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs)
+            sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs,
+                            progress=_bootstrap_progress(n))  # fmt: skip
         step("sensitivity analysis")
 
+    step.start("drawing the figures")
     figures = _draw_figures(trial, estimate, fisher, land, residuals, rest_mask)
     step(f"{len(figures)} figures drawn")
     return Report(

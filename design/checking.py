@@ -457,11 +457,15 @@ def check_trial(
         _accuracy(report, float(target_deg), add)
     opts = problem.options
     if opts.remove_gyro_bias and est.bias_source == "none":
-        need = opts.rest_detection.min_rest_s
+        need, window = opts.rest_detection.min_rest_s, opts.rest_detection.window_s
+        # the rest to record: what the detector needs plus what its windows trim (as estimation.reasons says)
+        record = max(3.0, need + 2.0 * window)
         add.add(
-            Rest(max(3.0, need + 2.0 * opts.rest_detection.window_s)),
-            f"only {est.rest_s:.1f} s of rest found (at least {need:g} s needed): the gyroscope bias stays "
-            "in the data and limits the accuracy (the reported std includes its assumed size)",
+            Rest(record),
+            f"only {est.rest_s:.1f} s of rest found, less than the {need:g} s of detected rest the bias "
+            "estimate needs: the gyroscope bias stays in the data and limits the accuracy (the reported "
+            f"std includes its assumed size); record {record:g} s of rest, because the detector drops the "
+            f"edges of each still phase (its {window:g} s windows must lie wholly in the rest)",
             "rest",
         )
     std = (est.j1_std_deg, est.j2_std_deg)

@@ -8,10 +8,14 @@ Examples::
     hingeaxis solve knee.csv --json knee.estimate.json
     hingeaxis report knee.csv --out knee_report
 
-Exit codes: 0 success; 1 solver failure (or a failed demo check); 2 usage or input error. Errors are
-one line on stderr, ``hingeaxis: error: ...``, never a traceback. The library logs through
-:mod:`logging`; warnings are shown on stderr, ``-v`` adds INFO messages and ``-vv`` DEBUG. This module
-is the only one that prints. See ``docs/cli.md``.
+Exit codes: 0 success; 1 solver failure (or a failed demo check); 2 usage or input error; 3 (design,
+check) the request is not met; 130 interrupted; 141 stdout closed early (``hingeaxis solve F | head``:
+the output files are written first, the rest of the printed output is dropped). Errors are one line on
+stderr, ``hingeaxis: error: ...``, never a traceback. The library logs through :mod:`logging`; the
+command shows its warnings and its progress records (INFO records marked ``extra={"progress": True}``)
+on stderr, ``-q`` hides the progress, ``-v`` adds every INFO message and ``-vv`` DEBUG. Results go to
+stdout, printed after the files are written. This module is the only one that prints. See
+``docs/cli.md``.
 """
 
 from __future__ import annotations
@@ -19,7 +23,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.metadata
+import io
 import logging
+import os
 import sys
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -31,11 +37,14 @@ import numpy as np
 from analysis.report import HTML_NAME, JSON_NAME, write_report
 from design import cli_design
 from design.cli_support import (
+    add_bias_arguments,
     compare_with_truth,
     ensure_writable,
     finite_float,
+    flag_wording,
     format_comparison,
     format_vector,
+    known_biases,
     landscape_grid_deg,
     non_negative_float,
     non_negative_int,
@@ -48,8 +57,8 @@ from design.cli_support import (
     write_trial_and_truth,
 )
 from design.joints import ApproximateHinge
-from design.motions import list_motions
-from design.simulator import SensorModel, simulate_named
+from design.motions import list_motions, make_motion
+from design.simulator import SensorModel, simulate, simulate_named
 from estimation import (
     NOT_IDENTIFIABLE,
     UNIQUE,
@@ -77,6 +86,26 @@ EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 #: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
 
+#: Exit code when stdout is closed before the output is printed (``| head``): 128 + SIGPIPE, what a shell
+#: reports for a program killed by a broken pipe. The output files are written before any printing.
+EXIT_BROKEN_PIPE = 141
+
+#: ``simulate`` refuses recordings longer than this many samples (13.9 h at 100 Hz, about 1.2 GB as CSV).
+MAX_SIMULATE_SAMPLES = 5_000_000
+
+#: ``simulate`` shows its progress from this many samples on (about a second of work; shorter ones are
+#: done before a progress line would help).
+SIMULATE_PROGRESS_SAMPLES = 100_000
+
+#: Approximate bytes per sample of a trial file (13 columns), to say how large a file will be.
+_BYTES_PER_SAMPLE = {".csv": 245, ".npz": 105}
+
+#: Marker of the library's progress records: ``logger.info(..., extra=PROGRESS)``; shown unless -q.
+PROGRESS = {"progress": True}
+
+#: Logger of the command line's own progress records (a child of ``design``, shown like the library's).
+logger = logging.getLogger(__name__)
+
 #: The demo's calibration motion: sequential single-segment rotations about a tilted axis (THEORY R3).
 DEMO_MOTION = "sequential_tilted"
 
@@ -85,6 +114,9 @@ DEMO_MAX_ERROR_DEG = 1.0
 
 #: Bootstrap replicates of the report's sensitivity analysis (a few seconds on a minute of data).
 REPORT_BOOTSTRAP = 50
+
+#: Defaults of the report-contents flags (the parser leaves them None to see which were given).
+_REPORT_DEFAULTS = {"grid_deg": 10.0, "bootstrap": REPORT_BOOTSTRAP, "jobs": 1, "seed": 0}
 
 #: Top-level packages whose loggers the CLI shows on stderr.
 _LIBRARY_LOGGERS = ("estimation", "analysis", "design")
@@ -120,24 +152,62 @@ def _warn(message: str) -> None:
     print(f"{PROG}: warning: {message}", file=sys.stderr)
 
 
+def _is_progress(record: logging.LogRecord) -> bool:
+    return getattr(record, "progress", False) is True
+
+
 class _LogFormatter(logging.Formatter):
-    """``hingeaxis: warning: message``; below WARNING the logger name is shown too."""
+    """``hingeaxis: warning: message``; below WARNING the logger name is shown too.
+
+    Progress records read ``hingeaxis: report: sensitivity analysis (3/4) ...``; the library's names of
+    options are worded as the flags of ``command`` (:func:`design.cli_support.flag_wording`).
+    """
+
+    def __init__(self, command: str | None = None) -> None:
+        super().__init__()
+        self.command = command
 
     def format(self, record: logging.LogRecord) -> str:
-        level = record.levelname.lower()
-        where = "" if record.levelno >= logging.WARNING else f"{record.name}: "
-        text = f"{PROG}: {level}: {where}{record.getMessage()}"
+        message = flag_wording(record.getMessage(), self.command)
+        if _is_progress(record) and record.levelno < logging.WARNING:
+            text = f"{PROG}: {message}"
+        else:
+            level = record.levelname.lower()
+            where = "" if record.levelno >= logging.WARNING else f"{record.name}: "
+            text = f"{PROG}: {level}: {where}{message}"
         if record.exc_info:
             text += "\n" + self.formatException(record.exc_info)
         return text
 
 
+class _ShownRecords(logging.Filter):
+    """Without -v: warnings and errors, plus the progress records unless -q."""
+
+    def __init__(self, progress: bool) -> None:
+        super().__init__()
+        self.progress = progress
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno >= logging.WARNING or (self.progress and _is_progress(record))
+
+
 @contextlib.contextmanager
-def _library_logging(verbosity: int) -> Iterator[None]:
-    """Show the library's log records on stderr while a command runs: WARNING, -v INFO, -vv DEBUG."""
-    level = logging.WARNING if verbosity <= 0 else logging.INFO if verbosity == 1 else logging.DEBUG
+def _library_logging(verbosity: int, quiet: bool = False, command: str | None = None) -> Iterator[None]:
+    """Show the library's log records on stderr while a command runs.
+
+    By default WARNING and above plus the progress records (INFO records with ``extra=PROGRESS``);
+    ``quiet`` hides the progress; verbosity 1 (-v) shows every INFO record, 2 (-vv) DEBUG.
+    """
+    if verbosity >= 2:
+        level = logging.DEBUG
+    elif verbosity == 1 or not quiet:
+        level = logging.INFO
+    else:
+        level = logging.WARNING
     handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(_LogFormatter())
+    handler.setFormatter(_LogFormatter(command))
+    if verbosity <= 0:
+        handler.addFilter(_ShownRecords(progress=not quiet))
     saved = []
     for name in _LIBRARY_LOGGERS:
         logger = logging.getLogger(name)
@@ -153,7 +223,7 @@ def _library_logging(verbosity: int) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def _library_warnings() -> Iterator[None]:
+def _library_warnings(command: str | None = None) -> Iterator[None]:
     """Show each hingeaxis warning once per place as ``hingeaxis: warning: ... (Category)`` on stderr."""
     with warnings.catch_warnings():
         warnings.simplefilter("default", HingeAxisWarning)
@@ -161,7 +231,7 @@ def _library_warnings() -> Iterator[None]:
 
         def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
             if issubclass(category, HingeAxisWarning):
-                _warn(f"{one_line(message)} ({category.__name__})")
+                _warn(f"{one_line(message, command)} ({category.__name__})")
             else:
                 default_show(message, category, filename, lineno, file, line)
 
@@ -188,6 +258,10 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="count", default=0, dest="verbose_sub",
         help="show the library's log messages: -v INFO, -vv DEBUG",
     )  # fmt: skip
+    verbosity.add_argument(
+        "-q", "--quiet", action="store_true", dest="quiet_sub",
+        help="no progress lines on stderr (warnings and errors are still shown)",
+    )  # fmt: skip
     parser = _ArgumentParser(
         prog=PROG,
         description=(
@@ -204,8 +278,11 @@ def build_parser() -> argparse.ArgumentParser:
             "  hingeaxis design --target-deg 1 --out protocol_dir\n"
             "  hingeaxis simulate --protocol protocol_dir/protocol.json --seed 3 --out take.csv\n"
             "  hingeaxis check take.csv --protocol protocol_dir/protocol.json\n\n"
+            "Results go to stdout (written files first, then the printed output); progress, warnings and\n"
+            "errors to stderr (-q hides the progress).\n\n"
             "exit codes: 0 success, 1 solver failure, 2 usage or input error, 3 (check) excitation\n"
-            "insufficient or (design) target not met"
+            "insufficient or (design) target not met, 130 interrupted, 141 stdout closed early (e.g.\n"
+            "piped into head; the output files are written, the rest of the printed output is dropped)"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -213,6 +290,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "-v", "--verbose", action="count", default=0,
         help="show the library's log messages: -v INFO, -vv DEBUG",
+    )  # fmt: skip
+    parser.add_argument(
+        "-q", "--quiet", action="store_true",
+        help="no progress lines on stderr (warnings and errors are still shown)",
     )  # fmt: skip
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     _add_simulate_parser(commands, verbosity)
@@ -239,7 +320,10 @@ def _add_simulate_parser(commands: argparse._SubParsersAction, verbosity: argpar
     p.add_argument("--list", action="store_true", help="list the named motions with their descriptions")
     p.add_argument("--out", type=Path, metavar="FILE", help="trial file to write: NAME.csv or NAME.npz")
     p.add_argument("--seed", type=non_negative_int, default=0, help="seed of everything random (default 0)")
-    p.add_argument("--duration-s", type=finite_float, metavar="T", help="moving part, s (motion default)")
+    p.add_argument(
+        "--duration-s", type=finite_float, metavar="T",
+        help=f"moving part, s (motion default); at most {MAX_SIMULATE_SAMPLES} samples in all are simulated",
+    )  # fmt: skip
     p.add_argument("--rest-s", type=finite_float, metavar="T", help="rest before and after, s (default 10)")
     p.add_argument("--noise-free", action="store_true", help="ideal sensors: no noise, no bias")
     p.add_argument(
@@ -278,7 +362,7 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
         help=f"also write the analysis report ({HTML_NAME}, {JSON_NAME}) into DIR (see 'hingeaxis report')",
     )  # fmt: skip
     out.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    _add_report_arguments(p.add_argument_group("report contents (with --report)"))
+    _add_report_arguments(p.add_argument_group("report contents (only with --report)"))
     p.set_defaults(run=_run_solve)
 
 
@@ -337,27 +421,74 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         f"its effect enters the reported std ({_DEFAULT_NOISE.gyr_bias_rad_s:g}; 0: leave it out)",
     )  # fmt: skip
     est.add_argument("--robust-loss", choices=_ROBUST_LOSSES, default="none", help="robust loss (none)")
+    add_bias_arguments(est)
 
 
 def _add_report_arguments(group: argparse._ArgumentGroup) -> None:
+    """The report-contents flags; the valued ones default to None (see :data:`_REPORT_DEFAULTS`)."""
+    d = _REPORT_DEFAULTS
     group.add_argument("--no-landscape", action="store_true", help="leave out the error landscape")
     group.add_argument(
-        "--grid-deg", type=landscape_grid_deg, default=10.0, metavar="DEG",
-        help="grid step of the error landscape, deg; must divide 180 (10)",
+        "--grid-deg", type=landscape_grid_deg, metavar="DEG",
+        help=f"grid step of the error landscape, deg; must divide 180 ({d['grid_deg']:g})",
     )  # fmt: skip
     group.add_argument(
         "--no-sensitivity", action="store_true", help="leave out the sensitivity analysis and its bootstrap"
     )
     group.add_argument(
-        "--bootstrap", type=positive_int, default=REPORT_BOOTSTRAP, metavar="N",
-        help=f"bootstrap replicates of the sensitivity analysis ({REPORT_BOOTSTRAP})",
+        "--bootstrap", type=positive_int, metavar="N",
+        help=f"bootstrap replicates of the sensitivity analysis ({d['bootstrap']})",
     )  # fmt: skip
     group.add_argument(
-        "--jobs", type=positive_int, default=1, metavar="N", help="processes for the bootstrap (1)"
+        "--jobs", type=positive_int, metavar="N", help=f"processes for the bootstrap ({d['jobs']})"
     )
     group.add_argument(
-        "--seed", type=non_negative_int, default=0, metavar="S", help="seed of the bootstrap (0)"
-    )
+        "--seed", type=non_negative_int, metavar="S",
+        help=f"seed of the bootstrap ({d['seed']}); the estimate itself uses no random numbers",
+    )  # fmt: skip
+
+
+#: Report-contents flags: (flag, attribute), in the order of ``--help``.
+_REPORT_FLAGS = (
+    ("--no-landscape", "no_landscape"),
+    ("--grid-deg", "grid_deg"),
+    ("--no-sensitivity", "no_sensitivity"),
+    ("--bootstrap", "bootstrap"),
+    ("--jobs", "jobs"),
+    ("--seed", "seed"),
+)
+
+
+def _given(args: argparse.Namespace, attribute: str) -> bool:
+    value = getattr(args, attribute)
+    return value is not None and value is not False
+
+
+def _check_report_flags(args: argparse.Namespace, with_report: bool) -> None:
+    """Reject report-contents flags that would be ignored: without a report, or with their part left out."""
+    if not with_report:
+        given = [flag for flag, attribute in _REPORT_FLAGS if _given(args, attribute)]
+        if given:
+            raise UsageError(
+                f"{', '.join(given)} only {'applies' if len(given) == 1 else 'apply'} to the report: add "
+                "--report DIR to write one, or leave them out"
+            )
+        return
+    ignored = []
+    if args.no_landscape and _given(args, "grid_deg"):
+        ignored.append("--grid-deg has no effect with --no-landscape")
+    if args.no_sensitivity:
+        given = [flag for flag in ("--bootstrap", "--jobs", "--seed") if _given(args, flag[2:])]
+        if given:
+            ignored.append(f"{', '.join(given)} {'has' if len(given) == 1 else 'have'} no effect with "
+                           "--no-sensitivity (they set up its bootstrap)")  # fmt: skip
+    if ignored:
+        raise UsageError("; ".join(ignored) + ": leave out one of them")
+
+
+def _report_setting(args: argparse.Namespace, attribute: str):  # type: ignore[no-untyped-def]
+    value = getattr(args, attribute)
+    return _REPORT_DEFAULTS[attribute] if value is None else value
 
 
 def _add_report_parser(commands: argparse._SubParsersAction, verbosity: argparse.ArgumentParser) -> None:
@@ -432,17 +563,28 @@ def _run_simulate(args: argparse.Namespace) -> int:
     sidecar = truth_path(args.out)
     ensure_writable([args.out, sidecar], args.overwrite)
     sensor = SensorModel.typical_mems()
-    simulation = simulate_named(
-        args.motion,
-        seed=args.seed,
-        duration_s=args.duration_s,
-        rest_s=args.rest_s,
-        noise_free=args.noise_free,
+    # what simulate_named does, with the size checked before the (long) simulation
+    motion = make_motion(args.motion, duration_s=args.duration_s, rest_s=args.rest_s, seed=args.seed)
+    n_samples = _simulation_size(args, motion.total_duration_s, sensor.sampling_rate_hz)
+    suffix = args.out.suffix.lower()
+    show = PROGRESS if n_samples >= SIMULATE_PROGRESS_SAMPLES else None
+    logger.info(
+        "simulate: %r, %d samples (%s at %g Hz) ...",
+        args.motion, n_samples, _hours(motion.total_duration_s), sensor.sampling_rate_hz, extra=show,
+    )  # fmt: skip
+    simulation = simulate(
+        motion,
         sensor=sensor,
+        seed=args.seed,
+        noise_free=args.noise_free,
         mount=args.mount,
         joint=ApproximateHinge() if args.approximate_hinge else None,
     )
     trial, truth = simulation.trial, simulation.truth
+    logger.info(
+        "simulate: writing %s (about %s) ...", args.out, _size_words(n_samples * _BYTES_PER_SAMPLE[suffix]),
+        extra=show,
+    )  # fmt: skip
     written, truth_file = write_trial_and_truth(trial, truth, args.out, args.overwrite)
     print(
         f"wrote {written}: motion {args.motion!r}, seed {args.seed}, {trial.n_samples} samples at "
@@ -454,6 +596,31 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _hours(seconds: float) -> str:
+    return f"{seconds:g} s" if seconds < 3600.0 else f"{seconds / 3600.0:.1f} h"
+
+
+def _size_words(n_bytes: float) -> str:
+    for unit, size in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n_bytes >= size:
+            return f"{n_bytes / size:.1f} {unit}"
+    return f"{n_bytes:.0f} bytes"
+
+
+def _simulation_size(args: argparse.Namespace, total_s: float, rate_hz: float) -> int:
+    """Samples of the recording ``simulate`` would write; a usage error above :data:`MAX_SIMULATE_SAMPLES`."""
+    n_samples = int(round(total_s * rate_hz)) + 1
+    if n_samples > MAX_SIMULATE_SAMPLES:
+        size = _size_words(n_samples * _BYTES_PER_SAMPLE[args.out.suffix.lower()])
+        longest = _hours((MAX_SIMULATE_SAMPLES - 1) / rate_hz)
+        raise UsageError(
+            f"that recording would be {_hours(total_s)} long, {n_samples} samples at {rate_hz:g} Hz (a file "
+            f"of about {size}); simulate writes at most {MAX_SIMULATE_SAMPLES} samples ({longest}): "
+            "shorten --duration-s or --rest-s"
+        )
+    return n_samples
+
+
 def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
     given = {
         "gyr_noise_rad_s": args.gyr_noise_rad_s,
@@ -463,6 +630,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
     noise = {name: value for name, value in given.items() if value is not None}
     return EstimationOptions(
         noise=NoiseModel(**noise),
+        **known_biases(args),
         remove_gyro_bias=not args.no_bias_removal,
         robust_loss=args.robust_loss,
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
@@ -509,15 +677,8 @@ def _print_truth_comparison(path: Path, estimate: AxisEstimate, truth: dict | No
     print(format_comparison(title, estimate.j1, estimate.j2, comparison, estimate.identifiability))
 
 
-def _read_trial_file(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    """Read ``args.file`` with the flags of the "reading the file" group and print one line about it."""
-    trial = read_trial_from_args(args)
-    print(trial_line(args.file, trial))
-    return trial
-
-
 def _write_report(args: argparse.Namespace, directory: Path, trial, estimate: AxisEstimate,  # type: ignore[no-untyped-def]
-                  options: EstimationOptions, truth: dict | None) -> None:  # fmt: skip
+                  options: EstimationOptions, truth: dict | None) -> list[Path]:  # fmt: skip
     """Write the report of ``estimate`` into ``directory`` with the flags of the report group."""
     paths = write_report(
         trial,
@@ -527,30 +688,48 @@ def _write_report(args: argparse.Namespace, directory: Path, trial, estimate: Ax
         truth=truth,
         landscape=not args.no_landscape,
         sensitivity=not args.no_sensitivity,
-        n_bootstrap=args.bootstrap,
-        seed=args.seed,
-        n_jobs=args.jobs,
-        landscape_grid_deg=args.grid_deg,
+        n_bootstrap=_report_setting(args, "bootstrap"),
+        seed=_report_setting(args, "seed"),
+        n_jobs=_report_setting(args, "jobs"),
+        landscape_grid_deg=_report_setting(args, "grid_deg"),
         title=f"Hinge-axis report: {args.file.name}",
         overwrite=args.overwrite,
     )
-    print(f"wrote {paths.html}")
-    print(f"wrote {paths.json}")
+    return [paths.html, paths.json]
+
+
+def _estimate(args: argparse.Namespace, options: EstimationOptions, report: bool):  # type: ignore[no-untyped-def]
+    """Read ``args.file`` (flags of the "reading the file" group) and estimate the axes.
+
+    Before a report (the long part) a progress record says so; a bare estimate takes seconds.
+    """
+    trial = read_trial_from_args(args)
+    if report:
+        logger.info(
+            "report: estimating the hinge axes (%d samples, %.0f s of data) ...", trial.n_samples,
+            trial.duration_s, extra=PROGRESS,
+        )  # fmt: skip
+    return trial, identify(trial, options)
 
 
 def _run_solve(args: argparse.Namespace) -> int:
+    _check_report_flags(args, with_report=args.report is not None)
     ensure_writable(_solve_outputs(args), args.overwrite)
     options = _estimation_options(args)
-    trial = _read_trial_file(args)
-    estimate = identify(trial, options)
-    print(estimate.summary())
+    trial, estimate = _estimate(args, options, report=args.report is not None)
     truth = _read_truth_sidecar(args.file)
-    _print_truth_comparison(args.file, estimate, truth)
-    # Outputs of the estimate, one per option of the "output" group (each listed in _solve_outputs).
+    # The outputs of the "output" group (each listed in _solve_outputs), written before any printing so
+    # that a closed stdout (| head) cannot lose them.
+    written = []
     if args.json is not None:
-        print(f"wrote {write_json(estimate.to_dict(), args.json, args.overwrite)}")
+        written.append(write_json(estimate.to_dict(), args.json, args.overwrite))
     if args.report is not None:
-        _write_report(args, args.report, trial, estimate, options, truth)
+        written += _write_report(args, args.report, trial, estimate, options, truth)
+    print(trial_line(args.file, trial))
+    print(flag_wording(estimate.summary(), "solve"))
+    _print_truth_comparison(args.file, estimate, truth)
+    for path in written:
+        print(f"wrote {path}")
     if not estimate.success:
         _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
         return EXIT_FAILURE
@@ -558,22 +737,25 @@ def _run_solve(args: argparse.Namespace) -> int:
 
 
 def _run_report(args: argparse.Namespace) -> int:
+    _check_report_flags(args, with_report=True)
     ensure_writable(_report_outputs(args.out, "--out"), args.overwrite)
     options = _estimation_options(args)
-    trial = _read_trial_file(args)
-    estimate = identify(trial, options)
+    trial, estimate = _estimate(args, options, report=True)
+    truth = _read_truth_sidecar(args.file)
+    written = _write_report(args, args.out, trial, estimate, options, truth)
     words = {
         UNIQUE: "unique",
         UP_TO_SIGN: "unique up to the sign pairing (j1, j2) vs (j1, -j2)",
         NOT_IDENTIFIABLE: "NOT identifiable from this motion",
     }[estimate.identifiability]
+    print(trial_line(args.file, trial))
     print(f"Identifiability: {words}")
     print(f"  j1 (IMU 1 frame): {format_vector(estimate.j1)}")
     print(f"  j2 (IMU 2 frame): {format_vector(estimate.j2)}")
-    truth = _read_truth_sidecar(args.file)
     _print_truth_comparison(args.file, estimate, truth)
     print()
-    _write_report(args, args.out, trial, estimate, options, truth)
+    for path in written:
+        print(f"wrote {path}")
     if not estimate.success:
         _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
         return EXIT_FAILURE
@@ -642,7 +824,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         The exit code: 0 success, 1 solver failure (or a failed demo check), 2 usage or input error,
-        130 when interrupted. Errors are printed to stderr as one line ``hingeaxis: error: ...``.
+        3 (design, check) the request is not met, 130 when interrupted, 141 when stdout was closed
+        early. Errors are printed to stderr as one line ``hingeaxis: error: ...``.
     """
     parser = build_parser()
     try:
@@ -656,18 +839,42 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(f"a command is required: simulate, solve, report, demo, design or check (see '{PROG} --help')")
         return EXIT_USAGE
     run: Callable[[argparse.Namespace], int] = args.run
-    with _library_logging(args.verbose + args.verbose_sub), _library_warnings():
+    verbosity, quiet = args.verbose + args.verbose_sub, args.quiet or args.quiet_sub
+    if quiet and verbosity:
+        _error(f"-q/--quiet and -v/--verbose contradict each other; give one of them (see '{PROG} --help')")
+        return EXIT_USAGE
+    command = args.command
+    with _library_logging(verbosity, quiet, command), _library_warnings(command):
         try:
-            return run(args)
+            code = run(args)
+            sys.stdout.flush()  # a closed stdout shows here, not at the interpreter's exit
+            return code
+        except BrokenPipeError:
+            return _stdout_closed()
         except SolverError as exc:
-            _error(f"solver failed: {one_line(exc)}")
+            _error(f"solver failed: {one_line(exc, command)}")
             return EXIT_FAILURE
         except (UsageError, HingeAxisError, OSError) as exc:
-            _error(one_line(exc))
+            _error(one_line(exc, command))
             return EXIT_USAGE
         except KeyboardInterrupt:
             _error("interrupted")
             return EXIT_INTERRUPTED
+
+
+def _stdout_closed() -> int:
+    """The reader of stdout went away (``hingeaxis demo | head -2``): stop quietly with exit code 141.
+
+    stdout is pointed at the null device, so that flushing what is still buffered at the interpreter's
+    exit does not fail again ("Exception ignored ... BrokenPipeError").
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+        pass  # stdout without a file descriptor (in-process use): nothing is flushed at exit
+    return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":

@@ -9,7 +9,10 @@ Examples::
 Exit codes: 0 success (design: the target is met; check: the excitation is sufficient), 1 solver
 failure, 2 usage or input error (one line ``hingeaxis: error: ...`` on stderr, no traceback), 3 the
 request is not met (design: the target cannot be met within the limits, the best achievable protocol
-is written anyway; check: the recording lacks excitation, the primitives to add are printed).
+is written anyway, or the Monte Carlo check does not confirm the prediction; check: the recording
+lacks excitation, the primitives to add are printed). Exit 3 is an answer, printed on stdout (the
+last line of ``design`` says ``Result: ...``), not an error. Files are written before anything is
+printed, so a closed stdout cannot lose them.
 
 Wiring into :mod:`design.cli` (the handlers catch their own errors, so they also work alone)::
 
@@ -38,8 +41,12 @@ import numpy as np
 
 from design.checking import check_trial
 from design.cli_support import (
+    add_bias_arguments,
     ensure_writable,
+    flag_wording,
     format_vector,
+    known_biases,
+    non_negative_float,
     non_negative_int,
     one_line,
     positive_float,
@@ -50,7 +57,7 @@ from design.cli_support import (
     write_trial_and_truth,
 )
 from design.designer import Proposal, propose
-from design.evaluation import Evaluation, evaluate
+from design.evaluation import TARGET_FRACTION, Evaluation, evaluate
 from design.joints import ApproximateHinge
 from design.mounting import MOUNT_PRESETS, mount_phrase
 from design.primitives import JointNames, Limits
@@ -110,13 +117,16 @@ def _guarded(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse
 
     @functools.wraps(handler)
     def run(args: argparse.Namespace) -> int:
+        command = getattr(args, "command", None)
         try:
             return handler(args)
+        except BrokenPipeError:
+            raise  # stdout closed (| head): design.cli ends quietly
         except SolverError as exc:
-            _error(f"solver failed: {one_line(exc)}")
+            _error(f"solver failed: {one_line(exc, command)}")
             return EXIT_FAILURE
         except (HingeAxisError, OSError) as exc:
-            _error(one_line(exc))
+            _error(one_line(exc, command))
             return EXIT_USAGE
 
     return run
@@ -168,8 +178,10 @@ def _add_design_parser(commands: argparse._SubParsersAction, parents: list[argpa
             "random sensor mountings is within the target, then check it by Monte Carlo. Writes "
             "DIR/protocol.json, DIR/instructions.md, DIR/protocol.html (instructions, expected signals, "
             "predicted and simulated accuracy; self-contained), DIR/design.json (every candidate) and "
-            "DIR/evaluation.json. Exit 3 if the target cannot be met (the best achievable protocol is "
-            "written). See docs/design.md."
+            "DIR/evaluation.json, then prints the prediction, the Monte Carlo check and, last, the result "
+            "('Result: ...'). Exit 3 if the target cannot be met (the best achievable protocol is written) "
+            "or the Monte Carlo check does not confirm the prediction. The search and the check show their "
+            "progress on stderr (-q hides it). See docs/design.md."
         ),
     )
     target = p.add_argument_group("target and limits")
@@ -240,6 +252,10 @@ def _add_check_parser(commands: argparse._SubParsersAction, parents: list[argpar
                      help="gyroscope noise std per sample and axis, rad/s")  # fmt: skip
     est.add_argument("--acc-noise-m-s2", type=positive_float, metavar="F",
                      help="accelerometer noise std per sample and axis, m/s^2")  # fmt: skip
+    est.add_argument("--gyr-bias-std-rad-s", type=non_negative_float, metavar="F",
+                     help="std per axis of a gyroscope bias left in the data when no rest phase is "
+                     "found, rad/s")  # fmt: skip
+    add_bias_arguments(est)
     p.set_defaults(run=run_check)
 
 
@@ -309,7 +325,8 @@ def design_page_html(
     png = _figure_png(p) if png is None else png
     steps = p.instructions().split("\n")
     lim = p.limits
-    verdict = "good" if proposal.feasible else "bad"
+    met = design_met(proposal, evaluation)
+    verdict = "good" if met else "bad"
     q = proposal.settings.quantile
     message = proposal.message[:1].upper() + proposal.message[1:]
     over = "worst case" if q is None else f"{q:g} quantile"
@@ -318,8 +335,7 @@ def design_page_html(
         '<html lang="en"><head><meta charset="utf-8">',
         f"<title>Calibration protocol: {e(p.name)}</title><style>{_CSS}</style></head><body>",
         f"<h1>Calibration protocol for the {e(p.names.joint)} ({p.duration_s:.1f} s)</h1>",
-        f'<p class="{verdict}"><b>{"Meets" if proposal.feasible else "Does not meet"} the target of '
-        f"{proposal.settings.target_deg:g} deg.</b> {e(message)}.</p>",
+        f'<p class="{verdict}"><b>{e(_outcome(proposal, evaluation, page=True))}</b> {e(message)}.</p>',
         f"<p>Limits: angular rate {lim.max_rate_rad_s:g} rad/s, sensor acceleration {lim.max_acc_m_s2:g} "
         f"m/s<sup>2</sup> at {lim.lever_arm_m:g} m from the {e(p.names.joint)}.</p>",
         "<h2>Instructions</h2>",
@@ -354,6 +370,61 @@ def design_page_html(
 
 
 # --------------------------------------------------------------------------------------------------
+# what is known when: the prediction first, then the Monte Carlo check
+
+
+def design_met(proposal: Proposal, evaluation: Evaluation | None) -> bool:
+    """The design meets its target: predicted to, and (when evaluated) confirmed by Monte Carlo."""
+    return proposal.feasible and (evaluation is None or bool(evaluation.target_met))
+
+
+def _headline(proposal: Proposal, evaluated: bool) -> str:
+    """First line of the proposal: what the prediction says (the Monte Carlo check is not in it yet)."""
+    p = proposal.protocol
+    if not proposal.feasible:
+        said = "predicted NOT to meet the target (the best achievable within the limits)"
+    elif evaluated:
+        said = "predicted to meet the target; the Monte Carlo check below decides"
+    else:
+        said = "predicted to meet the target (not checked by Monte Carlo)"
+    return f"Proposed protocol ({p.duration_s:.1f} s, {proposal.structure}): {said}"
+
+
+def _outcome(proposal: Proposal, evaluation: Evaluation | None, page: bool = False) -> str:
+    """The final answer: the prediction and, when run, the Monte Carlo check (``Result: ...``)."""
+    target = f"{proposal.settings.target_deg:g} deg"
+    protocol = f"the protocol ({proposal.protocol.duration_s:.1f} s)"
+    checked = ""
+    if evaluation is not None and evaluation.fraction_within_target is not None:
+        share = f"{100.0 * evaluation.fraction_within_target:.1f} %"
+        checked = f"{share} of {evaluation.n_trials} simulated recordings within it"
+    if not proposal.feasible:
+        text = (
+            f"the target of {target} is NOT met: no protocol within the limits and --max-duration-s is "
+            f"predicted to meet it; the best achievable one is written"
+            + (f" (its Monte Carlo check: {checked})" if checked else "")
+            + ("" if page else " (why, and what to change, is said above)")
+        )
+    elif evaluation is None:
+        text = f"{protocol} is predicted to meet the target of {target}; not checked by Monte Carlo"
+        if not page:
+            text += " (--evaluate-trials 0)"
+    elif evaluation.target_met:
+        text = (
+            f"{protocol} meets the target of {target}: predicted, and confirmed by the Monte Carlo check "
+            f"({checked}, every verdict unique)"
+        )
+    else:
+        needs = f"{100.0 * TARGET_FRACTION:g} % and every verdict unique needed"
+        text = (
+            f"{protocol} does NOT meet the target of {target}: it is predicted to, but the Monte Carlo "
+            f"check does not confirm it ({checked}; {needs}); design with a margin (a smaller "
+            "--target-deg) or with more --mountings"
+        )
+    return text[:1].upper() + text[1:] + "." if page else f"Result: {text}."
+
+
+# --------------------------------------------------------------------------------------------------
 # handlers
 
 
@@ -374,12 +445,6 @@ def run_design(args: argparse.Namespace) -> int:
     ensure_writable(paths.values(), args.overwrite)
     limits = Limits(args.max_rate_rad_s, args.max_acc_m_s2, args.lever_arm_m)
     joint = _joint_names(args)
-    _say(
-        f"Designing a protocol for the {joint.joint}: target {args.target_deg:g} deg, limits "
-        f"{limits.max_rate_rad_s:g} rad/s and {limits.max_acc_m_s2:g} m/s^2 at {limits.lever_arm_m:g} m, "
-        f"{args.mountings} mountings per prediction"
-        f"{', ' + mount_phrase((args.mount, args.mount)) if args.mount != 'rigid' else ''} ..."
-    )
     proposal = propose(
         args.target_deg,
         limits,
@@ -391,10 +456,8 @@ def run_design(args: argparse.Namespace) -> int:
         n_jobs=args.jobs,
         mount=args.mount,
     )
-    _say(proposal.summary())
     evaluation = None
     if args.evaluate_trials > 0:
-        _say(f"\nEvaluating by Monte Carlo ({args.evaluate_trials} trials) ...")
         evaluation = evaluate(
             proposal.protocol,
             args.evaluate_trials,
@@ -403,7 +466,6 @@ def run_design(args: argparse.Namespace) -> int:
             n_jobs=args.jobs,
             mount=args.mount,
         )
-        _say(evaluation.summary())
     protocol = proposal.protocol
     written = [
         _write_text(paths["protocol.json"], protocol.to_json() + "\n", args.overwrite),
@@ -414,19 +476,24 @@ def run_design(args: argparse.Namespace) -> int:
         written.append(write_json(evaluation.to_dict(), paths["evaluation.json"], args.overwrite))
     html_text = design_page_html(proposal, evaluation)
     written.append(_write_text(paths["protocol.html"], html_text, args.overwrite))
+    # stdout, once the files are written: the request, the prediction, the check, the files, the result
+    _say(
+        f"Protocol design for the {joint.joint}: target {args.target_deg:g} deg, limits "
+        f"{limits.max_rate_rad_s:g} rad/s and {limits.max_acc_m_s2:g} m/s^2 at {limits.lever_arm_m:g} m, "
+        f"{args.mountings} mountings per prediction"
+        f"{', ' + mount_phrase((args.mount, args.mount)) if args.mount != 'rigid' else ''}"
+    )
+    summary = proposal.summary().split("\n", 1)
+    _say(_headline(proposal, evaluation is not None))
+    _say(flag_wording(summary[1] if len(summary) > 1 else "", "design"))
+    if evaluation is not None:
+        _say()
+        _say(evaluation.summary())
     _say()
     for path in written:
         _say(f"wrote {path}")
-    if not proposal.feasible:
-        _error(f"the target cannot be met: {proposal.message}")
-        return DESIGN_NOT_MET
-    if evaluation is not None and not evaluation.target_met:
-        _error(
-            "the Monte Carlo evaluation does not confirm the target (fewer than 95 % of the trials within "
-            "it, or a verdict not unique); try a smaller --target-deg or more --mountings"
-        )
-        return DESIGN_NOT_MET
-    return EXIT_OK
+    _say(_outcome(proposal, evaluation))
+    return EXIT_OK if design_met(proposal, evaluation) else DESIGN_NOT_MET
 
 
 @_guarded
@@ -493,12 +560,17 @@ def run_check(args: argparse.Namespace) -> int:
         ensure_writable([args.json], args.overwrite)
     protocol = None if args.protocol is None else _read_protocol(args.protocol)
     trial = read_trial_from_args(args)
-    _say(trial_line(args.file, trial))
-    given = {"gyr_noise_rad_s": args.gyr_noise_rad_s, "acc_noise_m_s2": args.acc_noise_m_s2}
+    given = {
+        "gyr_noise_rad_s": args.gyr_noise_rad_s,
+        "acc_noise_m_s2": args.acc_noise_m_s2,
+        "gyr_bias_rad_s": args.gyr_bias_std_rad_s,
+    }
     noise = NoiseModel(**{k: v for k, v in given.items() if v is not None})
-    problem = HingeAxisProblem(EstimationOptions(noise=noise))
+    problem = HingeAxisProblem(EstimationOptions(noise=noise, **known_biases(args)))
     result = check_trial(trial, protocol, problem=problem, target_deg=args.target_deg)
-    _say(result.summary())
-    if args.json is not None:
-        _say(f"wrote {write_json(result.to_dict(), args.json, args.overwrite)}")
+    written = None if args.json is None else write_json(result.to_dict(), args.json, args.overwrite)
+    _say(trial_line(args.file, trial))
+    _say(flag_wording(result.summary(), "check"))
+    if written is not None:
+        _say(f"wrote {written}")
     return EXIT_OK if result.sufficient else CHECK_INSUFFICIENT

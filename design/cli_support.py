@@ -7,7 +7,9 @@ terminal.
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -23,12 +25,16 @@ from estimation.geometry import axis_angle_deg
 from estimation.verdict import UP_TO_SIGN
 
 __all__ = [
+    "COMMAND_FLAGS",
     "TruthComparison",
+    "add_bias_arguments",
     "compare_with_truth",
     "ensure_writable",
     "finite_float",
+    "flag_wording",
     "format_comparison",
     "format_vector",
+    "known_biases",
     "landscape_grid_deg",
     "non_negative_int",
     "one_line",
@@ -49,9 +55,102 @@ _FLAG_WORDING: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"overwrite\s*=\s*True"), "--overwrite"),
     (re.compile(r"(?<![\w.])sampling_rate_hz(?![\w=])"), "--sampling-rate-hz"),
     (re.compile(r"(?<![\w.])column_map(?=\s*=)\s*="), "--column-map "),
+    (re.compile(r"(?<![\w.])column_map(?![\w\[=])"), "--column-map"),
     (re.compile(r"(?<![\w.])duration_s\s*="), "--duration-s "),
     (re.compile(r"(?<![\w.])rest_s\s*="), "--rest-s "),
 )
+
+#: ``column_map={'t': ...}`` in a library message: shown as the JSON the shell needs, in single quotes.
+_COLUMN_MAP_LITERAL = re.compile(r"(?<![\w.])column_map\s*=\s*(\{[^{}]*\})")
+
+#: Objects whose field names prefix a field in library messages (``EstimationOptions.j1_hint``).
+_OWNERS = r"(?:(?:EstimationOptions|NoiseModel|Limits|noise)\.)?"
+
+_NOISE_FLAGS = {
+    "gyr_noise_rad_s": "--gyr-noise-rad-s",
+    "acc_noise_m_s2": "--acc-noise-m-s2",
+    "gyr1_bias_rad_s": "--gyr1-bias-rad-s",
+    "gyr2_bias_rad_s": "--gyr2-bias-rad-s",
+}
+_ESTIMATION_FLAGS = {
+    **_NOISE_FLAGS,
+    "j1_hint": "--j1-hint",
+    "robust_loss": "--robust-loss",
+    "n_bootstrap": "--bootstrap",
+    "landscape_grid_deg": "--grid-deg",
+    "n_jobs": "--jobs",
+}
+
+#: Per command: library field names (of the options, arguments and settings it fills) -> its flags.
+#: Only fields the command has a flag for are reworded, so a message never names a flag that the
+#: command does not take.
+COMMAND_FLAGS: dict[str, dict[str, str]] = {
+    "simulate": {"duration_s": "--duration-s", "rest_s": "--rest-s"},
+    "solve": _ESTIMATION_FLAGS,
+    "report": _ESTIMATION_FLAGS,
+    "check": {**_NOISE_FLAGS, "target_deg": "--target-deg"},
+    "design": {
+        "target_deg": "--target-deg",
+        "max_duration_s": "--max-duration-s",
+        "max_rate_rad_s": "--max-rate-rad-s",
+        "max_acc_m_s2": "--max-acc-m-s2",
+        "lever_arm_m": "--lever-arm-m",
+        "quantile": "--quantile",
+        "n_mountings": "--mountings",
+        "n_trials": "--evaluate-trials",
+        "n_jobs": "--jobs",
+    },
+}
+
+#: ``NoiseModel.gyr_bias_rad_s`` is ``--gyr-bias-std-rad-s`` (the flag names the std it is).
+_BIAS_STD = (re.compile(r"(?<![\w.])(?:NoiseModel|noise)\.gyr_bias_rad_s\b"), "--gyr-bias-std-rad-s")
+
+
+@functools.cache
+def _command_wording(command: str) -> tuple[tuple[re.Pattern[str], str], ...]:
+    """Patterns that replace ``field=value``, ``Owner.field`` and ``field`` by the command's flag."""
+    patterns = []
+    if command in ("solve", "report", "check"):
+        patterns.append(_BIAS_STD)
+    for field, flag in COMMAND_FLAGS.get(command, {}).items():
+        patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=(?!=)\s*"), flag + " "))
+        patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}(?![\w\[(])"), flag))
+    return tuple(patterns)
+
+
+def _column_map_json(match: re.Match[str]) -> str:
+    """``column_map={'t': ...}`` -> ``--column-map '{"t": "NAME"}'`` (valid JSON, quoted for the shell)."""
+    try:
+        value = ast.literal_eval(match.group(1))
+    except (ValueError, SyntaxError):
+        return f"--column-map {match.group(1)}"
+    if not isinstance(value, dict):
+        return f"--column-map {match.group(1)}"
+    mapping = {str(k): "NAME" if v is Ellipsis else str(v) for k, v in value.items()}
+    return f"--column-map '{json.dumps(mapping)}'"
+
+
+def flag_wording(text: str, command: str | None = None) -> str:
+    """``text`` with the library's names of options replaced by the command-line flags.
+
+    Parameters
+    ----------
+    text : str
+        A message of the library (an error, a warning, a reason of an estimate).
+    command : str, optional
+        The command that runs (``"solve"``, ``"design"``, ...): also reword the fields that command
+        has a flag for (:data:`COMMAND_FLAGS`), e.g. ``EstimationOptions.j1_hint`` -> ``--j1-hint``
+        for ``solve``. Without it only the flags every reading command has are reworded.
+
+    Returns
+    -------
+    str
+        The text for a command-line user; line breaks are kept.
+    """
+    text = _COLUMN_MAP_LITERAL.sub(_column_map_json, text)
+    for pattern, flag in (*_command_wording(command or ""), *_FLAG_WORDING):
+        text = pattern.sub(flag, text)
+    return text
 
 
 # --------------------------------------------------------------------------------------------------
@@ -168,19 +267,18 @@ def parse_column_map(text: str) -> dict[str, str]:
 # --------------------------------------------------------------------------------------------------
 
 
-def one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException, command: str | None = None) -> str:
     """The message of an exception as one line, worded for command-line users.
 
     OS errors show their reason and file (``No such file or directory: 'knee.csv'``); library
-    wording of options (``gyr_unit='deg/s'``, ``overwrite=True``) is replaced by the equivalent flag.
+    wording of options (``gyr_unit='deg/s'``, ``overwrite=True``, with ``command`` also the fields
+    that command has flags for) is replaced by the equivalent flag (:func:`flag_wording`).
     """
     if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
         text = f"{exc.strerror}: {os.fsdecode(exc.filename)!r}"
     else:
         text = str(exc) or type(exc).__name__
-    for pattern, flag in _FLAG_WORDING:
-        text = pattern.sub(flag, text)
-    return " ".join(text.split())
+    return " ".join(flag_wording(text, command).split())
 
 
 # --------------------------------------------------------------------------------------------------
@@ -304,6 +402,42 @@ def format_comparison(
         pairing += "; the verdict says the data do not resolve the pairing"
     lines.append(f"  sign pairing: {pairing}")
     return "\n".join(lines)
+
+
+def add_bias_arguments(group: argparse._ArgumentGroup) -> None:
+    """Add ``--gyr1-bias-rad-s X Y Z`` and ``--gyr2-bias-rad-s X Y Z`` (read by :func:`known_biases`)."""
+    for imu in (1, 2):
+        group.add_argument(
+            f"--gyr{imu}-bias-rad-s", type=finite_float, nargs=3, metavar=("X", "Y", "Z"),
+            help=f"known gyroscope bias of IMU {imu}, rad/s (IMU-{imu} frame), subtracted instead of "
+            "estimated from rest phases; give both IMUs' biases",
+        )  # fmt: skip
+
+
+def known_biases(args: argparse.Namespace) -> dict[str, tuple[float, float, float]]:
+    """The ``EstimationOptions`` fields of ``--gyr1-bias-rad-s`` and ``--gyr2-bias-rad-s`` ({} without them).
+
+    Raises
+    ------
+    HingeAxisError
+        If only one of the two is given (the other IMU's bias would silently be taken as zero), or
+        together with ``--no-bias-removal``.
+    """
+    b1, b2 = getattr(args, "gyr1_bias_rad_s", None), getattr(args, "gyr2_bias_rad_s", None)
+    if b1 is None and b2 is None:
+        return {}
+    if b1 is None or b2 is None:
+        given, missing = ("--gyr1-bias-rad-s", "--gyr2-bias-rad-s")[:: 1 if b2 is None else -1]
+        raise HingeAxisError(
+            f"{given} needs {missing} too: known biases replace the estimated ones for both IMUs (pass "
+            f"{missing} 0 0 0 for a sensor without bias)"
+        )
+    if getattr(args, "no_bias_removal", False):
+        raise HingeAxisError(
+            "--no-bias-removal contradicts --gyr1-bias-rad-s/--gyr2-bias-rad-s (known biases are always "
+            "subtracted); leave out one of them"
+        )
+    return {"gyr1_bias_rad_s": tuple(b1), "gyr2_bias_rad_s": tuple(b2)}
 
 
 def read_trial_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]

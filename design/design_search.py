@@ -8,6 +8,7 @@ drops steps of the winner whose removal keeps every requirement (:func:`_removal
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Any
 
@@ -16,6 +17,11 @@ from design.design_results import Candidate, Prediction, RemovalCheck
 from design.protocol import Protocol
 
 __all__ = ["FIRST_EXPONENT", "LEVEL_MARGIN", "MAX_LEVEL", "MAX_LEVEL_STEPS", "REST_LADDER_S", "REST_LAYOUTS"]
+
+logger = logging.getLogger("design.designer")
+
+#: ``extra`` of the INFO records that tell the progress (the command line shows them by default).
+_PROGRESS = {"progress": True}
 
 #: Rest durations tried, s.
 REST_LADDER_S = (1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.5, 10.0)
@@ -68,6 +74,8 @@ class _Search:
         self.rows.append(row)
         if feasible and (self.best is None or row.duration_s < self.best.duration_s):
             self.best = row
+        if prediction is not None:
+            _log_candidate(len(self.rows), row, self.settings.target_deg)
         return row
 
     def _rest_plan(self, structure: str, amplitude: float | None) -> tuple[str, float]:
@@ -163,6 +171,8 @@ class _Search:
             order = sorted(range(len(steps)), key=lambda k: -steps[k].duration_s)
             checks: dict[int, RemovalCheck] = {}
             for k in order:
+                logger.info("design: minimality: predicting the protocol without step %d of %d (%s) ...",
+                            k + 1, len(steps), steps[k].label(protocol.names), extra=_PROGRESS)  # fmt: skip
                 check = _removal_check(self.pred, protocol, k)
                 checks[k] = check
                 if not check.breaks and check.prediction is not None:
@@ -177,6 +187,18 @@ class _Search:
                     break
             else:
                 return protocol, prediction, tuple(checks[k] for k in range(len(steps)))
+
+
+def _log_candidate(number: int, row: Candidate, target_deg: float) -> None:
+    """A progress record for a predicted candidate: what it is, its predicted std, what it misses."""
+    prediction = row.prediction
+    assert prediction is not None
+    a, b = prediction.predicted_std_deg
+    std = "n/a" if a is None or b is None else f"j1 {a:.3g} / j2 {b:.3g} deg"
+    amplitude = "" if row.amplitude_deg is None else f" {row.amplitude_deg:g} deg"
+    verdict = "ok" if row.feasible else f"not ok ({'; '.join(prediction.failures(target_deg))})"
+    logger.info("design: candidate %d (%s%s, level %d, %.1f s): std %s, %s", number, row.structure,
+                amplitude, row.level, row.duration_s, std, verdict, extra=_PROGRESS)  # fmt: skip
 
 
 def _accuracy_limited(prediction: Prediction) -> bool:

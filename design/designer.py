@@ -193,6 +193,10 @@ def propose(
     )  # fmt: skip
     limits = _instance("limits", limits, Limits)
     workers = min(resolve_jobs(n_jobs), settings.n_mountings)
+    logger.info(
+        "design: searching for the shortest protocol with a std within %g deg (%d mountings per "
+        "prediction) ...", settings.target_deg, settings.n_mountings, extra={"progress": True},
+    )  # fmt: skip
     options = EstimationOptions(noise=settings.noise)
     with TrialPool(options, settings.sensor, workers, settings.mounts) as pool:
         predictor = _Predictor(settings, limits, pool)
@@ -215,6 +219,13 @@ def propose(
         count = predictor.count
     message = _message(settings, limits, options, protocol, prediction, feasible, structure)
     logger.info("design: %s", message)
+    a, b = prediction.predicted_std_deg  # type: ignore[union-attr]
+    logger.info(
+        "design: %s: %s protocol of %.1f s, predicted std j1 %s / j2 %s deg (target %g deg), %d predictions",
+        "found" if feasible else "target not reachable, best achievable", structure, protocol.duration_s,
+        "n/a" if a is None else f"{a:.3g}", "n/a" if b is None else f"{b:.3g}", settings.target_deg, count,
+        extra={"progress": True},
+    )  # fmt: skip
     return Proposal(
         protocol=protocol,  # type: ignore[arg-type]
         feasible=feasible,

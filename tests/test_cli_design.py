@@ -116,8 +116,10 @@ def test_design_html_is_self_contained(designed: Path) -> None:
 def test_design_prints_the_answer(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     code, out, err = run(capsys, *DESIGN, "--out", str(tmp_path / "d"))
     assert code == 0 and err == ""
-    for fragment in ("meets the target", "Monte Carlo evaluation", "wrote ", "protocol.html"):
+    for fragment in ("predicted to meet the target", "Monte Carlo evaluation", "wrote ", "protocol.html"):
         assert fragment in out, fragment
+    assert out.strip().splitlines()[-1].startswith("Result: the protocol (")
+    assert "meets the target of 1 deg: predicted, and confirmed by the Monte Carlo check" in out
 
 
 def test_design_refuses_to_overwrite(capsys: pytest.CaptureFixture[str], designed: Path) -> None:
@@ -143,8 +145,10 @@ def test_infeasible_design_exits_3_with_the_best_achievable(
         "--evaluate-trials", "0", "--out", str(out_dir),
     )  # fmt: skip
     assert code == cli_design.DESIGN_NOT_MET
-    assert_one_line_error(err, "cannot be met", "best achievable")
-    assert "does NOT meet the target" in out
+    assert err == ""  # not meeting the target is an answer on stdout, not an error
+    assert "predicted NOT to meet the target" in out and "cannot be met within the limits" in out
+    last = out.strip().splitlines()[-1]
+    assert last.startswith("Result: the target of 0.001 deg is NOT met") and "best achievable" in last
     assert (out_dir / "protocol.json").is_file() and not (out_dir / "evaluation.json").exists()
 
 
@@ -155,7 +159,7 @@ def test_design_for_skin_mounts(capsys: pytest.CaptureFixture[str], tmp_path: Pa
         "--max-duration-s", "15", "--evaluate-trials", "0", "--out", str(out_dir),
     )  # fmt: skip
     assert code == cli_design.DESIGN_NOT_MET
-    assert "skin mounts" in out and "axis wander" in err
+    assert "skin mounts" in out and "the axis wander of the mounts does not average out" in out
     design = json.loads((out_dir / "design.json").read_text(encoding="utf-8"))
     assert [m["name"] for m in design["settings"]["mounts"]] == ["skin", "skin"]
     assert "axis-wander standard deviation" in (out_dir / "protocol.html").read_text(encoding="utf-8")
