@@ -1,4 +1,4 @@
-"""Fisher information and Cramer-Rao bounds of the hinge axes (THEORY.md section 6).
+"""Fisher information and Cramer-Rao bounds of the hinge axes (docs/theory.md section 6).
 
 The information lives on the tangent space of the two unit spheres: each axis is perturbed as
 ``j_i + T_i d_i`` with two orthonormal vectors ``T_i`` perpendicular to it, so the matrix is 4 x 4 in
@@ -309,7 +309,7 @@ def fisher_information(
     -----
     The information is the observed one, half the Riemannian Hessian of the weighted objective
     (:func:`estimation.information.tangent_information`): for generic motion it equals ``J'WJ`` of
-    THEORY.md section 6, and it stays meaningful where the squared gyroscope residual's Jacobian
+    docs/theory.md section 6, and it stays meaningful where the squared gyroscope residual's Jacobian
     vanishes (one segment rotating alone about the hinge).
     """
     if not (np.isfinite(window_s) and window_s > 0):

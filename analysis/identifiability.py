@@ -1,4 +1,4 @@
-"""Identifiability with reasons and advice: what the motion contained (THEORY.md section 4, R1-R4).
+"""Identifiability with reasons and advice: what the motion contained (docs/theory.md section 4, R1-R4).
 
 The verdict itself is the estimator's (:func:`estimation.verdict.decide`, reached inside
 :meth:`estimation.HingeAxisProblem.solve`), so the report and :class:`estimation.AxisEstimate` can

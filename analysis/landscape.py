@@ -1,12 +1,12 @@
-"""The paper's error landscape over a grid of candidate axes (THEORY.md section 5, its Figures 3-5).
+"""The paper's error landscape over a grid of candidate axes (docs/theory.md section 5, its Figures 3-5).
 
 :func:`error_landscape` evaluates the normalised error ``e(j1, j2)`` of the two kinematic constraints
-(THEORY.md section 2) on a regular grid of the four spherical angles of ``j1`` (a hemisphere) and
+(docs/theory.md section 2) on a regular grid of the four spherical angles of ``j1`` (a hemisphere) and
 ``j2`` (the full sphere), reduces it to ``e_min(t2, p2) = min over (t1, p1) of e`` and reads the
 reduced map the way the paper does: flat (not identifiable), two minima a half turn apart in ``p2``
 (unique up to sign pairing) or one distinct minimum (unique).
 
-Formulas (THEORY.md section 5), with ``j = [cos t, sin t sin p, sin t cos p]``::
+Formulas (docs/theory.md section 5), with ``j = [cos t, sin t sin p, sin t cos p]``::
 
     h1(t_k) = |w1(t_k) x j1| - |w2(t_k) x j2|                    gyroscope, rad/s
     h2(t_k) = j1' a1(t_k) - j2' a2(t_k)                          accelerometer, m/s^2
@@ -16,7 +16,7 @@ Formulas (THEORY.md section 5), with ``j = [cos t, sin t sin p, sin t cos p]``::
 
 **Normalisation** (the choice this module makes, see ``docs/landscape.md``): ``H1`` and ``H2`` are
 the maxima of ``|h1|`` and ``|h2|`` over the samples *and* over the whole grid of axis pairs, so they
-are two constants per trial. THEORY writes ``max_k |h1|``, which could also be read per axis pair;
+are two constants per trial. The paper writes ``max_k |h1|``, which could also be read per axis pair;
 that reading makes ``e~`` invariant to the size of the residuals (a pair whose residuals are pure
 noise scores the same as a pair whose residuals are large but equally spread), destroys the minimum
 at the true axis and, in our simulations, puts the global minimum of the paper's sequential
@@ -147,7 +147,7 @@ def error_landscape(
     j1: np.ndarray | None = None,
     j2: np.ndarray | None = None,
 ) -> Landscape:
-    """Compute the paper's error landscape of a trial (THEORY.md section 5).
+    """Compute the paper's error landscape of a trial (docs/theory.md section 5).
 
     Parameters
     ----------
@@ -199,7 +199,7 @@ def error_landscape(
     (within ``MERGE_RADIUS_STEPS`` grid steps up to the global sign) or dropped. Two remaining
     minima with the same ``j1`` and antipodal ``j2`` (``-j2`` has the angles
     ``(pi - theta2, phi2 + pi)``, a half turn away in ``phi2``) are the sign pairing
-    ``(j1, j2)``, ``(j1, -j2)`` of THEORY R4.
+    ``(j1, j2)``, ``(j1, -j2)`` of docs/theory.md, R4.
 
     Examples
     --------

@@ -1,7 +1,7 @@
 """Plot of the reduced error landscape ``e_min(theta2, phi2)``, like the paper's Figures 3-5.
 
 Computing lives in :mod:`analysis.landscape`; this module only draws. Matplotlib is imported inside
-the function, so importing :mod:`analysis` never needs a display (THEORY.md section 5).
+the function, so importing :mod:`analysis` never needs a display (docs/theory.md section 5).
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ def _freeze_arrays(obj: object) -> None:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class LandscapeMinimum:
-    """One minimum of the reduced error ``e_min`` (THEORY.md section 5).
+    """One minimum of the reduced error ``e_min`` (docs/theory.md section 5).
 
     Attributes
     ----------
@@ -86,7 +86,7 @@ class LandscapeMinimum:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Landscape:
-    """The error landscape of one trial (THEORY.md section 5). Built by :func:`error_landscape`.
+    """The error landscape of one trial (docs/theory.md section 5). Built by :func:`error_landscape`.
 
     Attributes
     ----------

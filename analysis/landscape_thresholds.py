@@ -24,7 +24,7 @@ MERGE_RADIUS_STEPS = 2.0
 #: Flatness is the area-weighted ``FLATNESS_QUANTILE`` quantile of ``e_min`` minus its minimum.
 FLATNESS_QUANTILE = 0.25
 #: A map is flat when its flatness is below this value times ``grid_deg`` (deg^-1; 0.03 at 10 deg).
-#: The grid sets the floor: during rigid-body motion (THEORY R1) every ``j2`` has an exact partner
+#: The grid sets the floor: during rigid-body motion (docs/theory.md, R1) every ``j2`` has an exact partner
 #: ``j1`` that lies between grid points, so ``e_min`` there is as large as the distance to the nearest
 #: grid ``j1`` makes it, which is proportional to the grid step.
 FLAT_THRESHOLD_PER_DEG = 0.003

@@ -396,7 +396,7 @@ def _findings(c: _Cells) -> str:
         )
     return (
         '<section id="findings"><h2>3. Identifiability: findings and advice</h2>'
-        "<p>The paper's conditions (THEORY.md R1-R4) checked on this motion; <b>!!</b> marks what "
+        "<p>The paper's conditions (docs/theory.md, R1-R4) checked on this motion; <b>!!</b> marks what "
         f"needs attention.</p>{_table(rows, ('', 'check', 'finding', 'advice'))}</section>"
     )
 

@@ -1,7 +1,7 @@
 """Check a recorded trial: does it hold the excitation the hinge axes need, and if not, what to add.
 
 :func:`check_trial` solves the trial, reads the identifiability findings of
-:func:`analysis.identifiability` (THEORY section 4) and maps each failing one to the motion primitive
+:func:`analysis.identifiability` (docs/theory.md section 4) and maps each failing one to the motion primitive
 that supplies it:
 
 =============================================  ==============================================

@@ -106,7 +106,8 @@ PROGRESS = {"progress": True}
 #: Logger of the command line's own progress records (a child of ``design``, shown like the library's).
 logger = logging.getLogger(__name__)
 
-#: The demo's calibration motion: sequential single-segment rotations about a tilted axis (THEORY R3).
+#: The demo's calibration motion: sequential single-segment rotations about a tilted axis
+#: (docs/theory.md, R3).
 DEMO_MOTION = "sequential_tilted"
 
 #: The demo fails its self-check if either axis is off by more than this, degrees (it is ~0.02 deg).

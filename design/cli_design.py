@@ -173,8 +173,8 @@ def _add_design_parser(commands: argparse._SubParsersAction, parents: list[argpa
         parents=parents,
         help="design the shortest calibration protocol that meets an accuracy target",
         description=(
-            "Search motion protocols that identify the hinge axes uniquely (THEORY R2-R4 with rest for "
-            "the gyroscope bias) for the shortest one whose predicted Cramer-Rao standard deviation over "
+            "Search motion protocols that identify the hinge axes uniquely (docs/theory.md, R2-R4, with rest "
+            "for the gyroscope bias) for the shortest one whose predicted Cramer-Rao standard deviation over "
             "random sensor mountings is within the target, then check it by Monte Carlo. Writes "
             "DIR/protocol.json, DIR/instructions.md, DIR/protocol.html (instructions, expected signals, "
             "predicted and simulated accuracy; self-contained), DIR/design.json (every candidate) and "

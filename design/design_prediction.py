@@ -36,7 +36,7 @@ __all__ = ["DESIGN_STREAM", "MIN_TILT_DEG", "STRUCTURES", "TILT_DEG"]
 # The designer's predictions log under the name of the public module that documents them.
 logger = logging.getLogger("design.designer")
 
-#: Candidate structures and what guarantees their uniqueness (THEORY section 4).
+#: Candidate structures and what guarantees their uniqueness (docs/theory.md section 4).
 STRUCTURES = {
     "sequential": "segment 1 alone, segment 2 alone, tilt the hinge (R3, sign pairing from the tilt)",
     "planar": "both segments at once with a varying rate ratio, tilt the hinge (R4, sign from the tilt)",

@@ -1,6 +1,6 @@
 """The protocol designer: the shortest protocol that identifies the hinge axes to a target accuracy.
 
-:func:`propose` searches a small set of candidate structures that THEORY section 4 guarantees to be
+:func:`propose` searches a small set of candidate structures that docs/theory.md section 4 guarantees to be
 unique (each with rest for the gyroscope bias):
 
 ============== ================================================================ =================
@@ -295,7 +295,8 @@ def _message(
     if FIT_MARGIN * limits.max_rate_rad_s < least_rate:
         text += (
             f"; the rate limit {limits.max_rate_rad_s:g} rad/s keeps the joint below the estimator's least "
-            f"relative rate of {least_rate:g} rad/s (EstimationOptions.min_relative_rate_rad_s, THEORY R1)"
+            f"relative rate of {least_rate:g} rad/s (EstimationOptions.min_relative_rate_rad_s; "
+            "docs/theory.md, R1)"
         )
     return text
 

@@ -1,4 +1,4 @@
-"""The :class:`StaticPoses` primitive: slow moves through held poses (THEORY R2), and its pose table."""
+"""The :class:`StaticPoses` primitive: slow moves through held poses (docs/theory.md, R2); its pose table."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ _POSE_TABLE = (
 
 @dataclasses.dataclass(frozen=True)
 class StaticPoses(Primitive):
-    """Slow moves through ``n_poses`` held poses, then back to the start (THEORY R2).
+    """Slow moves through ``n_poses`` held poses, then back to the start (docs/theory.md, R2).
 
     The poses differ in the tilt of both segments together (about a horizontal line perpendicular to
     the hinge), the rotation of both segments about the hinge and the joint angle: a fixed table

@@ -122,14 +122,15 @@ def _rot(axis: tuple[float, float, float], angle_rad: float) -> np.ndarray:
 
 _DESCRIPTIONS = {
     "fixed": "joint angle constant, segment 1 rotates about several axes: both segments move "
-    "as one rigid body (THEORY R1: not identifiable)",
+    "as one rigid body (docs/theory.md, R1: not identifiable)",
     "vertical_plane": "simultaneous swing of both segments in a vertical plane, axis horizontal, "
-    "varying rate ratio (THEORY R4: unique up to sign pairing)",
+    "varying rate ratio (docs/theory.md, R4: unique up to sign pairing)",
     "horizontal_plane_sequential": "axis vertical; segment 1 alone, then segment 2 alone, "
-    "repeated (THEORY R3, paper's third experiment: unique)",
+    "repeated (docs/theory.md, R3, paper's third experiment: unique)",
     "sequential_tilted": "sequential single-segment rotations, axis tilted ~35 deg from vertical, "
-    "tilt changing between phases (THEORY R3: unique)",
-    "static_poses": "slow transitions between 8 well-separated static poses (THEORY R2: rank 5, unique)",
+    "tilt changing between phases (docs/theory.md, R3: unique)",
+    "static_poses": "slow transitions between 8 well-separated static poses "
+    "(docs/theory.md, R2: rank 5, unique)",
     "random_3d": "rich random 3D rotation of segment 1 plus joint-angle motion and small "
     "translation (unique)",
     "fast": "fast random 3D motion, rates up to 9 rad/s: the accelerometer constraint h2 breaks "
@@ -147,7 +148,7 @@ def fixed(
 ) -> Motion:
     """Rigid-body motion: segment 1 rotates about three axes, the joint angle stays constant.
 
-    Illustrates THEORY R1: the segments do not move relative to each other, so the axis is not
+    Illustrates docs/theory.md, R1: the segments do not move relative to each other, so the axis is not
     identifiable.
 
     Parameters
@@ -201,7 +202,7 @@ def vertical_plane(
 
     Segment 1 swings about the (horizontal) hinge axis while the joint angle changes at the same
     time; the two use different random frequencies, so the rate ratio ``|w1| / |w2|`` varies.
-    Illustrates THEORY R4 (and the paper's second experiment): unique up to sign pairing, since
+    Illustrates docs/theory.md, R4 (and the paper's second experiment): unique up to sign pairing, since
     ``j'a = 0``.
 
     Parameters
@@ -315,7 +316,7 @@ def horizontal_plane_sequential(
 
     The moving part is ``2 n_repeats`` phases separated by still pauses: in even phases only segment
     1 rotates about the axis (the joint angle changes so that segment 2 stays still, ``alpha =
-    -theta1``), in odd phases only segment 2 rotates (segment 1 still). Illustrates THEORY R3 and
+    -theta1``), in odd phases only segment 2 rotates (segment 1 still). Illustrates docs/theory.md, R3 and
     the paper's third experiment: unique, since the axis is not horizontal.
 
     Parameters
@@ -360,7 +361,7 @@ def sequential_tilted(
     Like :func:`horizontal_plane_sequential`, but the axis is tilted by ``tilt_deg`` about a
     horizontal direction; during each pause the tilt changes smoothly (both segments rotate
     together) to ``tilt_deg + U(-1, 1) tilt_variation_deg``. The accelerometer sees the axis (``j'a
-    != 0``), so the solution is unique (THEORY R3).
+    != 0``), so the solution is unique (docs/theory.md, R3).
 
     Parameters
     ----------
@@ -420,7 +421,7 @@ def static_poses(
     Segment 1 tilts about two horizontal axes and the joint angle changes between holds (septic
     transitions, each as long as the rate bound requires; the remaining time is split evenly into
     holds). The first pose is held during the rest before, the last during the rest after.
-    Illustrates THEORY R2: the accelerometer rows of the holds have rank 5, so the axes are unique.
+    Illustrates docs/theory.md, R2: the accelerometer rows of the holds have rank 5, so the axes are unique.
 
     Parameters
     ----------
@@ -587,7 +588,7 @@ def fast(
 
     Built like :func:`random_3d` with higher frequencies and rates. With large lever arms the
     sensors' tangential and centripetal accelerations break the slow-motion accelerometer constraint
-    h2, while the exact constraint with the joint positions ``o_i`` still holds (THEORY section 2).
+    h2, while the exact constraint with the joint positions ``o_i`` still holds (docs/theory.md section 2).
 
     Parameters
     ----------

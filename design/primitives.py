@@ -2,7 +2,7 @@
 
 Each primitive is a frozen dataclass that moves the hinge set-up from a :class:`Pose` through a few
 shaped steps (:mod:`design.shaping`) and ends exactly at rest. Which identifiability result of
-THEORY section 4 it provides:
+docs/theory.md section 4 it provides:
 
 ========================  ============================================================  ========
 primitive                 what moves                                                    result
@@ -72,7 +72,7 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True)
 class Rest(Primitive):
-    """Both segments completely still (gyroscope bias, gravity; THEORY R1: no information alone).
+    """Both segments completely still (gyroscope bias, gravity; docs/theory.md, R1: no information alone).
 
     Parameters
     ----------
@@ -136,7 +136,7 @@ class Rest(Primitive):
 
 @dataclasses.dataclass(frozen=True)
 class SequentialRotation(Primitive):
-    """One segment rotates about the hinge while the other is held still (THEORY R3).
+    """One segment rotates about the hinge while the other is held still (docs/theory.md, R3).
 
     The joint bends by ``amplitude_deg`` and stretches back ``repetitions`` times, ``seconds_per_way``
     each way, then the moving segment rests for one more ``seconds_per_way``. The still segment's
@@ -239,7 +239,7 @@ class SequentialRotation(Primitive):
 
 @dataclasses.dataclass(frozen=True)
 class SimultaneousPlanar(Primitive):
-    """Both segments rotate about the hinge at once, with a rate ratio that varies (THEORY R4).
+    """Both segments rotate about the hinge at once, with a rate ratio that varies (docs/theory.md, R4).
 
     Swing ``k`` moves segment 1 and segment 2 out and back; the ratio of their swings (and of their
     rates, ``|w1| / |w2|``) is ``rate_ratios[k % len(rate_ratios)]``, the larger of the two swinging
@@ -284,7 +284,7 @@ class SimultaneousPlanar(Primitive):
         if len(used) < 2:
             raise OptionsError(
                 f"{owner}.rate_ratios must give at least two different ratios over the repetitions "
-                f"(a constant ratio leaves the axis unidentifiable, THEORY R4); got {raw!r}"
+                f"(a constant ratio leaves the axis unidentifiable, docs/theory.md, R4); got {raw!r}"
             )
         object.__setattr__(self, "rate_ratios", ratios)
 
@@ -370,7 +370,7 @@ class AxisTilt(Primitive):
 
     The joint angle stays fixed (the segments move as one rigid body); the move takes ``seconds`` and
     is followed by ``seconds`` of rest. A hinge that is not horizontal makes the accelerometer see the
-    axis (``j'a != 0``), which resolves the sign pairing left by horizontal-axis motions (THEORY R3,
+    axis (``j'a != 0``), which resolves the sign pairing left by horizontal-axis motions (docs/theory.md, R3,
     R4).
 
     Parameters

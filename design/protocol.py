@@ -396,10 +396,11 @@ class Protocol:
 def example_protocol(names: JointNames | None = None, limits: Limits | None = None) -> Protocol:
     """Rest, segment 1 alone, segment 2 alone, axis tilt to 45 deg, rest (47 s with the default limits).
 
-    From the default start (hinge horizontal) the sequential steps pin both axes up to sign (THEORY
-    R3) and the tilt makes the accelerometer resolve the sign pairing, so the axes are unique. The
-    steps are fitted to ``limits`` (:meth:`Protocol.fitted`): with the default limits they keep their
-    default times (10 s rests, 10.5 s per rotation, a 6 s tilt), tighter limits stretch them.
+    From the default start (hinge horizontal) the sequential steps pin both axes up to sign
+    (docs/theory.md, R3) and the tilt makes the accelerometer resolve the sign pairing, so the axes
+    are unique. The steps are fitted to ``limits`` (:meth:`Protocol.fitted`): with the default limits
+    they keep their default times (10 s rests, 10.5 s per rotation, a 6 s tilt), tighter limits
+    stretch them.
 
     Parameters
     ----------

@@ -241,7 +241,7 @@ def orientation_crosscheck(
         return _unavailable(
             f"the joint bent by only {angle_range:.1f} deg (2.5-97.5 percentile range of the fitted joint "
             f"angle; at least {options.min_joint_angle_range_deg:g} deg needed): every axis fits a joint "
-            "that does not bend (THEORY R1)",
+            "that does not bend (docs/theory.md, R1)",
             options.k_sigma,
             n_used,
             start,

@@ -121,7 +121,7 @@ class CrossCheckOptions:
         A cross-check less certain than this (either axis, degrees) is reported as not available.
     min_joint_angle_range_deg : float, default 10.0
         Least range of the fitted joint angle (2.5 to 97.5 percentile), degrees: with less bending
-        every axis fits (THEORY R1) and the cross-check is not available.
+        every axis fits (docs/theory.md, R1) and the cross-check is not available.
     pairing_ratio : float, default 3.0
         The sign pairing counts as resolved when the other pairing ``(j1, -j2)``, refitted, leaves a
         residual RMS at least ``pairing_ratio`` times the chosen one's ...

@@ -1,4 +1,4 @@
-"""Did the segments move relative to each other at all? (THEORY.md result R1)."""
+"""Did the segments move relative to each other at all? (docs/theory.md, result R1)."""
 
 from __future__ import annotations
 

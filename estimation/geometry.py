@@ -257,7 +257,7 @@ def tangent_basis(j: np.ndarray) -> np.ndarray:
 
 
 def spherical_to_unit(theta_rad: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:
-    """The paper's spherical coordinates ``j = [cos t, sin t sin p, sin t cos p]`` (THEORY.md section 5).
+    """The paper's spherical coordinates ``j = [cos t, sin t sin p, sin t cos p]`` (docs/theory.md section 5).
 
     Parameters
     ----------

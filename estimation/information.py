@@ -1,4 +1,4 @@
-"""Fisher information of the axes on the tangent space of the two unit spheres (THEORY.md section 6).
+"""Fisher information of the axes on the tangent space of the two unit spheres (docs/theory.md section 6).
 
 Each axis ``j_i`` is perturbed as ``j_i + T_i d_i`` with ``T_i`` two orthonormal vectors perpendicular
 to it (:func:`estimation.geometry.tangent_basis`), so the information is a 4 x 4 matrix in
@@ -160,7 +160,7 @@ def tangent_information(
 
     The objective is ``-2 log L`` of the residual model (weights ``1 / variance``), so the observed
     information is half its Riemannian Hessian (:func:`riemannian_hessian`). For generic motion this
-    equals the Gauss-Newton matrix ``J'WJ`` of THEORY.md section 6; unlike ``J'WJ`` it stays correct
+    equals the Gauss-Newton matrix ``J'WJ`` of docs/theory.md section 6; unlike ``J'WJ`` it stays correct
     where the true axis lies at the kink of the gyroscope constraint (one segment rotating alone about
     the hinge, planar motion), where the squared residual's Jacobian vanishes and its information is
     carried by the curvature.

@@ -1,7 +1,7 @@
 """Fisher information of axes and joint position under the exact accelerometer constraint.
 
 The parameter is ``x = [j1, j2, o1, o2, c]`` (13 numbers) on the manifold cut out by
-``|j1| = |j2| = 1`` and the gauge ``j1'o1 + j2'o2 = 0`` (THEORY.md section 2, exact constraint, with the
+``|j1| = |j2| = 1`` and the gauge ``j1'o1 + j2'o2 = 0`` (docs/theory.md section 2, exact constraint, with the
 sign of :mod:`estimation.joint_position`). Its tangent space is spanned by ten coordinates:
 
 * ``d1, d2`` (rad): each axis turns along its two tangent directions ``T_i`` (as in

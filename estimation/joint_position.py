@@ -1,4 +1,4 @@
-"""Joint position with the exact accelerometer constraint (THEORY.md section 2, third bullet).
+"""Joint position with the exact accelerometer constraint (docs/theory.md section 2, third bullet).
 
 With ``o_i`` the joint centre relative to sensor i, in the frame of sensor i (m), the specific force of
 the joint centre seen from sensor i is ``a_i + K_i o_i`` with ``K_i = [dw_i/dt]x + [w_i]x^2`` (tangential
@@ -7,8 +7,8 @@ speed::
 
     e = j1'(a1 + K1 o1) - j2'(a2 + K2 o2) - c = 0.
 
-(THEORY.md writes the correction with a minus sign; that form holds for the sensor position relative
-to the joint, ``-o_i``.) The residual is linear in ``u = [j1, j2, vec(j1 o1'), vec(j2 o2')]`` because
+(docs/theory.md, section 2, has this form; with a minus sign it holds for the sensor position
+relative to the joint, ``-o_i``.) The residual is linear in ``u = [j1, j2, vec(j1 o1'), vec(j2 o2')]`` because
 ``j'K o = vec(K) . vec(j o')``, so with fixed weights its weighted sum of squares is again a fixed-size
 moment form (24 x 24), and one CasADi NLP in ``(j1, j2, o1, o2, c)`` serves every trial. The point is
 determined only up to a shift along the axis (``o_i + t j_i`` for a common ``t``); the gauge

@@ -1,6 +1,6 @@
 """Closed-form start values: the lifted gyroscope solve and the accelerometer kernel.
 
-THEORY.md section 6: the squared gyroscope residual is linear in ``X_i = j_i j_i'``; a least-squares
+docs/theory.md section 6: the squared gyroscope residual is linear in ``X_i = j_i j_i'``; a least-squares
 solve for the two symmetric matrices under ``trace X_i = 1`` and their top eigenvectors give j1 and j2
 up to sign with no initial guess. The rank of that linear system is itself an identifiability test.
 """
@@ -101,7 +101,7 @@ def lifted_gyro_solution(moments: Moments, *, rank_rtol: float = 1e-6) -> Lifted
 
 
 def acc_kernel_solution(moments: Moments) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """Axes from the accelerometer system alone (THEORY.md result R2).
+    """Axes from the accelerometer system alone (docs/theory.md, result R2).
 
     The smallest eigenvector of the 6 x 6 accelerometer moment matrix spans ker(A) when the slow-motion
     rank condition holds; its halves, normalised, are j1 and j2 with matched signs.

@@ -1,4 +1,4 @@
-"""Sufficient statistics of the weighted hinge objective (THEORY.md section 6, lifting and moments).
+"""Sufficient statistics of the weighted hinge objective (docs/theory.md section 6, lifting and moments).
 
 For unit axes, ``(w'j)^2 = f(w)'q(j)`` with the scaled quadratic monomials
 ``q(j) = [x^2, y^2, z^2, sqrt2 xy, sqrt2 xz, sqrt2 yz]`` and the matching data features ``f(w)``
@@ -327,7 +327,7 @@ def accumulate_moments(
 
 
 def _gyro_correction(weighted_feature_sum: np.ndarray, gyr_noise_var: float) -> np.ndarray:
-    """``4 s^2 d(|P1 w1|^2 + |P2 w2|^2)/dz`` summed with the weights (THEORY.md section 6, weighting).
+    """``4 s^2 d(|P1 w1|^2 + |P2 w2|^2)/dz`` summed with the weights (docs/theory.md section 6, weighting).
 
     ``|P1 w1|^2 = |w1|^2 - f(w1)'q(j1)`` and rows 1-6 of ``g_k`` hold ``-f(w1)``; rows 7-12 hold ``+f(w2)``.
     """

@@ -1,4 +1,4 @@
-"""The CasADi NLP of the hinge axes, solved with IPOPT (THEORY.md section 3).
+"""The CasADi NLP of the hinge axes, solved with IPOPT (docs/theory.md section 3).
 
 Decision variables ``x = [j1, j2]`` in R^6 (Cartesian), equality constraints ``j1'j1 = j2'j2 = 1``,
 objective ``s (z(x)'G z(x) + x'A x - kappa'z(x))`` (the corrected least-squares cost of

@@ -1,4 +1,4 @@
-"""The sensor noise model and the residual variances it implies (THEORY.md sections 2 and 6).
+"""The sensor noise model and the residual variances it implies (docs/theory.md sections 2 and 6).
 
 Every residual weight in hingeaxis is ``1 / variance`` with the variance propagated from this model,
 so the objective is a chi-square-like sum: about one unit per sample at the truth.
@@ -84,7 +84,7 @@ def gyro_variance_from_perpendicular(perp1: np.ndarray, perp2: np.ndarray, noise
     ``r = |w1|^2 - (w1'j1)^2 - |w2|^2 + (w2'j2)^2`` has derivative ``2 P_i w_i`` with respect to
     ``w_i`` (``P_i = I - j_i j_i'``), so to first order ``var r = 4 s^2 (|P1 w1|^2 + |P2 w2|^2)``;
     the quadratic noise term ``|P_i n_i|^2`` adds ``4 s^4`` per sensor, which keeps the variance positive
-    where the rates are parallel to the axes (THEORY.md section 6, weighting).
+    where the rates are parallel to the axes (docs/theory.md section 6, weighting).
 
     ``perp1``, ``perp2`` are computed from measured rates, whose noise adds ``2 s^2`` to each on
     average (``E |P (w + n)|^2 = |P w|^2 + 2 s^2``); the first-order term uses ``max(perp - 2 s^2, 0)``,
@@ -137,7 +137,7 @@ def acc_residual_variance(
     White noise contributes ``2 s_a^2``; the unmodelled acceleration of each sensor contributes the
     square of a bound on its magnitude: ``(|a_i| - g)^2`` (what the norm reveals) plus
     ``L^2 (|dw_i/dt| + |w_i|^2)^2`` (tangential and centripetal terms at lever arm L). Samples where the
-    sensors accelerate are thereby down-weighted (Olsson et al. 2019; THEORY.md section 6).
+    sensors accelerate are thereby down-weighted (Olsson et al. 2019; docs/theory.md section 6).
 
     Parameters
     ----------

@@ -79,7 +79,7 @@ class EstimationOptions:
         Identifiability threshold: if the least-informed direction's Cramer-Rao standard deviation
         exceeds this (degrees), the axes are reported ``"not_identifiable"``.
     min_relative_rate_rad_s : float, default 0.1
-        The segments count as moving relative to each other (THEORY.md R1) only if the peak relative
+        The segments count as moving relative to each other (docs/theory.md, R1) only if the peak relative
         rate left after fitting one constant rotation between the gyroscopes exceeds this, rad/s.
     rank_rtol : float, default 1e-6
         Relative eigenvalue tolerance of the numerical ranks (lifted system, information matrix).

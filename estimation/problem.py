@@ -1,6 +1,6 @@
 """The hinge-axis problem: built once, solved for any number of trials.
 
-Algorithm (THEORY.md sections 3 and 6; docs/estimation.md):
+Algorithm (docs/theory.md sections 3 and 6; docs/estimation.md):
 
 1. Prepare the trial (:mod:`estimation.prepared`): gyroscope biases from rest phases (or as given),
    despiking, the zero-phase low-pass with decimation, per-sample features and accelerometer variances.
@@ -549,7 +549,7 @@ class HingeAxisProblem:
             crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
         bend = None if crosscheck is None else crosscheck.joint_angle_range_deg
         if violated and bend is not None and bend < MIN_JOINT_ANGLE_RANGE_DEG:
-            # What looked like a hinge is the sensors moving on their mounts (THEORY R1).
+            # What looked like a hinge is the sensors moving on their mounts (docs/theory.md, R1).
             verdict, stds, fuse = NOT_IDENTIFIABLE, None, False
             reasons = (small_bend_reason(bend),)
         r_gyro, r_acc = data.features.residuals(j1, j2)

@@ -103,7 +103,7 @@ def small_bend_reason(bend_deg: float) -> str:
         f"the joint bent by only {bend_deg:.1f} deg (2.5-97.5 percentile range of the joint angle from the "
         f"orientation cross-check; at least {MIN_JOINT_ANGLE_RANGE_DEG:g} deg needed) while the residuals "
         "show the hinge model violated: the relative rotation the gyroscopes see is the sensors moving on "
-        "their mounts, not the joint (THEORY R1); bend the joint through a larger range"
+        "their mounts, not the joint (docs/theory.md, R1); bend the joint through a larger range"
     )
 
 

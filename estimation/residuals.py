@@ -1,4 +1,4 @@
-"""NumPy reference implementations of the kinematic hinge constraints (THEORY.md section 2).
+"""NumPy reference implementations of the kinematic hinge constraints (docs/theory.md section 2).
 
 These are the ground truth against which the CasADi functions and the moment-matrix form of the
 objective are tested. All take (N, 3) arrays in SI units and unit axes of shape (3,), and return
@@ -11,7 +11,7 @@ import numpy as np
 
 
 def gyro_residual_norm(gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
-    """Gyroscope constraint in its original form ``h1 = |w1 x j1| - |w2 x j2|`` (THEORY.md section 2).
+    """Gyroscope constraint in its original form ``h1 = |w1 x j1| - |w2 x j2|`` (docs/theory.md section 2).
 
     Parameters
     ----------
@@ -29,7 +29,7 @@ def gyro_residual_norm(gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: n
 
 
 def gyro_residual(gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
-    """Squared gyroscope constraint ``|w1|^2 - (w1'j1)^2 - |w2|^2 + (w2'j2)^2`` (THEORY.md section 2).
+    """Squared gyroscope constraint ``|w1|^2 - (w1'j1)^2 - |w2|^2 + (w2'j2)^2`` (docs/theory.md section 2).
 
     For unit axes it equals ``|w1 x j1|^2 - |w2 x j2|^2``: a smooth polynomial of degree 2 in each axis.
 
@@ -51,7 +51,7 @@ def gyro_residual(gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.nda
 
 
 def acc_residual(acc1: np.ndarray, acc2: np.ndarray, j1: np.ndarray, j2: np.ndarray) -> np.ndarray:
-    """Accelerometer constraint ``h2 = j1'a1 - j2'a2`` (THEORY.md section 2, slow motion).
+    """Accelerometer constraint ``h2 = j1'a1 - j2'a2`` (docs/theory.md section 2, slow motion).
 
     Parameters
     ----------

@@ -50,7 +50,7 @@ class AxisEstimate:
     j2 : ndarray, shape (3,)
         Unit axis in the frame of IMU 2, pointing along the same physical direction as j1.
     identifiability : {"unique", "up_to_sign", "not_identifiable"}
-        What the data determine (THEORY.md section 3).
+        What the data determine (docs/theory.md section 3).
     evidence : Evidence
         Numbers behind the verdict.
     reasons : tuple of str

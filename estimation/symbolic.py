@@ -1,4 +1,4 @@
-"""CasADi functions of the per-sample residuals (THEORY.md section 2), mirroring :mod:`estimation.residuals`.
+"""CasADi functions of the per-sample residuals (docs/theory.md section 2), as :mod:`estimation.residuals`.
 
 The NLP itself uses the equivalent moment form (:mod:`estimation.moments`); these functions serve the
 per-sample Jacobians of the analysis and the tests that tie the two forms together. Each function takes

@@ -1,4 +1,4 @@
-"""The identifiability verdict from the problem's own information at the solution (THEORY.md R1-R4).
+"""The identifiability verdict from the problem's own information at the solution (docs/theory.md, R1-R4).
 
 One function decides; both :class:`estimation.AxisEstimate` and the analysis report call it, so the
 two can never disagree.
@@ -264,7 +264,8 @@ def decide(
         reasons = (
             f"the segments did not move relative to each other: after fitting one constant rotation between "
             f"the gyroscopes the peak relative rate is {relative_rate_rad_s:.3g} rad/s, below "
-            f"{min_relative_rate_rad_s:g} rad/s (THEORY R1): every axis fits a joint that does not bend",
+            f"{min_relative_rate_rad_s:g} rad/s (docs/theory.md, R1): every axis fits a joint that does not "
+            "bend",
         )
         return NOT_IDENTIFIABLE, evidence, reasons
     if rank < 4:

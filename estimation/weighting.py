@@ -1,4 +1,4 @@
-"""Per-sample weights of the two residuals and the objectives built from them (THEORY.md section 6).
+"""Per-sample weights of the two residuals and the objectives built from them (docs/theory.md section 6).
 
 Weights are ``1 / variance`` from the noise model (the gyroscope variance evaluated at the axes),
 times robust IRLS factors, times the prepared trial's ``weight_scale``.

@@ -135,7 +135,7 @@ def test_no_rest_asks_for_a_rest(problem: HingeAxisProblem) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class _ConstantRatio(SimultaneousPlanar):
-    """A planar swing with one rate ratio (SimultaneousPlanar refuses it: THEORY R4)."""
+    """A planar swing with one rate ratio (SimultaneousPlanar refuses it: docs/theory.md, R4)."""
 
     def __post_init__(self) -> None:
         pass

@@ -134,7 +134,7 @@ def test_wrong_sign_pairing_is_reported():
 
 
 def test_horizontal_axis_leaves_the_pairing_unresolved():
-    """Motion in a vertical plane (axis horizontal, THEORY R4): (j1, j2) and (j1, -j2) fit equally."""
+    """A vertical-plane motion (axis horizontal, docs/theory.md, R4): (j1, j2) and (j1, -j2) fit equally."""
     sim = _sim("vertical_plane")
     check = _check_truth("vertical_plane")
     assert check.available and check.pairing_resolved is False and check.pairing_agrees is None

@@ -486,7 +486,7 @@ def test_accelerometer_offset_follows_the_global_sign(problem):
 
 
 def test_simultaneous_motion_at_a_constant_rate_ratio_is_not_claimed_unique():
-    """THEORY R4: a constant |w1|/|w2| leaves a cone of equally good axes (gyroscope only)."""
+    """docs/theory.md, R4: a constant |w1|/|w2| leaves a cone of equally good axes (gyroscope only)."""
     from design.motions import _random_sum, _rate_scale, _rot, _window
     from design.trajectory import E_X, E_Z, Motion, RotationProduct
 

@@ -1,4 +1,4 @@
-"""The paper's error landscape (THEORY.md section 5): readings, exactness, validation, plotting."""
+"""The paper's error landscape (docs/theory.md section 5): readings, exactness, validation, plotting."""
 
 from __future__ import annotations
 
@@ -141,7 +141,7 @@ def test_truth_is_moved_into_the_j1_hemisphere():
 
 
 # ------------------------------------------------------------------------------------------------
-# exactness: the vectorised computation against a plain loop over THEORY section 5
+# exactness: the vectorised computation against a plain loop over docs/theory.md section 5
 
 
 def _reference(trial: Trial, grid_deg: float, decimate: int) -> tuple[np.ndarray, float, float]:

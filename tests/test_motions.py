@@ -232,7 +232,7 @@ def test_vertical_plane_keeps_axis_horizontal_and_rates_parallel(motions) -> Non
     assert np.max(np.abs((state.R1 @ j)[:, 2])) < 1e-12
     assert np.max(np.linalg.norm(np.cross(state.omega1_b, j), axis=1)) < 1e-12
     assert np.max(np.linalg.norm(np.cross(omega2, j), axis=1)) < 1e-12
-    # the rate ratio varies (a constant ratio would leave infinitely many solutions, THEORY R4)
+    # the rate ratio varies (a constant ratio would leave infinitely many solutions, docs/theory.md, R4)
     both = (np.abs(state.omega1_b @ j) > 0.2) & (np.abs(omega2 @ j) > 0.2)
     ratio = (state.omega1_b @ j)[both] / (omega2 @ j)[both]
     assert np.ptp(ratio) > 1.0
@@ -281,7 +281,7 @@ def test_static_poses_hold_well_separated_poses_of_rank_5(motions) -> None:
     separation = np.degrees(np.arccos(cosines[np.triu_indices(len(mid), 1)]))
     assert np.min(separation) > 15.0
     sv = np.linalg.svd(np.hstack([gravity1, -gravity2]), compute_uv=False)
-    assert sv[4] / sv[0] > 0.05  # THEORY R2: rank 5 ...
+    assert sv[4] / sv[0] > 0.05  # docs/theory.md, R2: rank 5 ...
     assert sv[5] / sv[0] < 1e-12  # ... with the true axis pair in the kernel
 
 

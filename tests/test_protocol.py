@@ -185,7 +185,7 @@ def test_instructions_are_numbered_plain_steps_with_the_names() -> None:
     assert "hold the forearm still" in numbered[1]
     assert "45°" in numbered[3]
     assert lines[0].startswith("Start position:") and lines[-1].startswith("Total time: about")
-    for word in ("j1", "THEORY", "rad", "identif"):
+    for word in ("j1", "THEORY", "theory", "rad", "identif"):
         assert word not in text
     generic = Protocol(protocol.primitives).instructions()
     assert "segment 1" in generic and "segment 2" in generic and "the joint" in generic

@@ -59,7 +59,7 @@ def large_lever_mountings(seed: int) -> tuple[Mounting, Mounting]:
 
 
 def lever_term(gyr: np.ndarray, dgyr: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """dw x q + w x (w x q) in sensor coordinates (the G_i q of THEORY section 2)."""
+    """dw x q + w x (w x q) in sensor coordinates (the G_i q of docs/theory.md section 2)."""
     return np.cross(dgyr, point) + np.cross(gyr, np.cross(gyr, point))
 
 
@@ -268,7 +268,7 @@ def test_fast_motion_with_lever_arms_breaks_h2_exactly_as_predicted() -> None:
 def test_exact_accelerometer_constraint_with_joint_positions_holds_on_fast_motion() -> None:
     # The joint centre sits at o_i (sensor-i frame) relative to sensor i, so its specific force in
     # sensor-i coordinates is a_i + G_i o_i; both sensors see the same point, so the projections on
-    # the axis agree. (THEORY section 2 writes a_i - G_i o_i: that form holds with o_i replaced by the
+    # the axis agree. (docs/theory.md section 2 writes a_i - G_i o_i: that form holds with o_i replaced by the
     # sensor position relative to the joint, M_i' r_i = -o_i; checked below.)
     m1, m2 = large_lever_mountings(7)
     sim = simulate(make_motion("fast", seed=7), mounting1=m1, mounting2=m2, noise_free=True, seed=7)
@@ -282,7 +282,7 @@ def test_exact_accelerometer_constraint_with_joint_positions_holds_on_fast_motio
         return joint1 @ truth.j1 - joint2 @ truth.j2
 
     assert np.max(np.abs(violation(truth.o1, truth.o2))) < 1e-9
-    # THEORY's sign convention: a_i - G_i q_i with q_i = M_i' r_i = -o_i
+    # The sign convention of docs/theory.md, section 2: a_i - G_i q_i with q_i = M_i' r_i = -o_i
     np.testing.assert_allclose(truth.lever_arm1_sensor_m, -truth.o1, atol=1e-15)
     theory = (trial.acc1 - lever_term(g1, dg1, truth.lever_arm1_sensor_m)) @ truth.j1 - (
         trial.acc2 - lever_term(g2, dg2, truth.lever_arm2_sensor_m)

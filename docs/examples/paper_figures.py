@@ -1,9 +1,9 @@
-"""The paper's three error landscapes (Nowka, Kok, Seel, ECC 2019, Figures 3-5; THEORY.md section 5).
+"""The paper's three error landscapes (Nowka, Kok, Seel, ECC 2019, Figures 3-5; docs/theory.md section 5).
 
 Simulates the three experiments at 100 Hz with realistic sensor noise (40 s of motion with 10 s of
 rest before and after, angular rates below 2 rad/s, accelerations below 2 m/s^2):
 
-1. fixed joint: both segments move as one rigid body (THEORY R1) -> flat map;
+1. fixed joint: both segments move as one rigid body (docs/theory.md, R1) -> flat map;
 2. simultaneous motion in a vertical plane, axis horizontal (R4) -> two minima, j2 and -j2, a half
    turn apart in phi2;
 3. sequential motion in a horizontal plane, axis vertical (R3) -> one distinct minimum at the truth.
