@@ -37,6 +37,7 @@ import platform
 import statistics
 import sys
 import time
+import warnings
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -63,7 +64,7 @@ sys.path.insert(0, str(ROOT))
 import estimation  # noqa: E402, F401
 from design.motions import MOTIONS  # noqa: E402
 from design.simulator import SensorModel, simulate_named  # noqa: E402
-from estimation import identify, read_trial  # noqa: E402
+from estimation import HingeAxisWarning, identify, read_trial  # noqa: E402
 from estimation.geometry import axis_angle_deg  # noqa: E402
 from estimation.preprocessing import estimate_gyro_bias  # noqa: E402
 
@@ -283,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
         help=f"motions of the preset part (default {' '.join(PRESET_MOTIONS)})",
     )
     parser.add_argument("--no-presets", action="store_true", help="skip the simulator part")
-    parser.add_argument("--verbose", action="store_true", help="show the estimator's log warnings")
+    parser.add_argument("--verbose", action="store_true", help="show the estimator's warnings")
     parser.add_argument(
         "--blas-threads", type=int, default=1, help="BLAS threads (default 1; 0 leaves the environment)"
     )
@@ -295,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown motion(s) {', '.join(unknown)}; valid: {', '.join(MOTIONS)}")
     if not args.verbose:
         logging.getLogger("estimation").setLevel(logging.ERROR)
+        warnings.simplefilter("ignore", HingeAxisWarning)
     started = time.perf_counter()
     threads = {os.environ.get(v) for v in BLAS_THREAD_VARIABLES}
     print(

@@ -43,6 +43,7 @@ import platform
 import statistics
 import sys
 import time
+import warnings
 
 BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
@@ -72,7 +73,7 @@ except ImportError:  # running from a checkout that is not installed
 
 from design.motions import make_motion  # noqa: E402
 from design.simulator import Mounting, SensorModel, simulate, simulate_named  # noqa: E402
-from estimation import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, HingeAxisProblem, Trial  # noqa: E402
+from estimation import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, HingeAxisProblem, HingeAxisWarning, Trial  # noqa: E402
 from estimation.geometry import axis_angle_deg, random_rotation  # noqa: E402
 from estimation.preprocessing import estimate_gyro_bias  # noqa: E402
 
@@ -505,7 +506,7 @@ def main(argv=None) -> int:
         help="Monte Carlo seeds in section 3 (default 400; 20 with --quick)",
     )
     parser.add_argument("--quick", action="store_true", help="fewer seeds and repeats (under 2 minutes)")
-    parser.add_argument("--verbose", action="store_true", help="show the estimator's log warnings")
+    parser.add_argument("--verbose", action="store_true", help="show the estimator's warnings")
     parser.add_argument(
         "--blas-threads",
         type=int,
@@ -522,6 +523,7 @@ def main(argv=None) -> int:
         # Expected warnings (e.g. 'not identifiable' on the fixed motion) would drown the tables;
         # non-convergence is still counted from AxisEstimate.success.
         logging.getLogger("estimation").setLevel(logging.ERROR)
+        warnings.simplefilter("ignore", HingeAxisWarning)
 
     started = time.perf_counter()
     print(
