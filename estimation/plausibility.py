@@ -20,11 +20,12 @@ time stamps) are legitimate there.
 from __future__ import annotations
 
 import logging
+import warnings
 from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from estimation.exceptions import TrialError
+from estimation.exceptions import DataWarning, TrialError
 
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
@@ -147,9 +148,9 @@ def check_uniform_sampling(
     The rule, with ``h`` the median step and ``r = step / h`` each step's ratio to it:
 
     - ``r <= 1.5`` (:data:`REGULAR_STEP_RATIO`): timing jitter, accepted;
-    - ``1.5 < r <= 2.5`` (:data:`GAP_STEP_RATIO`): one dropped sample; logged as a warning (naming
-      where) and accepted: the samples are then treated as uniformly spaced, so the samples after
-      it are one step ``h`` early;
+    - ``1.5 < r <= 2.5`` (:data:`GAP_STEP_RATIO`): one dropped sample; a
+      :class:`~estimation.DataWarning` names where, and the file is accepted: the samples are then
+      treated as uniformly spaced, so the samples after it are one step ``h`` early;
     - ``r > 2.5``: a gap of two or more missing samples: :class:`TrialError`;
     - over any :data:`RATE_WINDOW_STEPS` (100) consecutive steps the mean step must lie within
       :data:`RATE_WINDOW_TOLERANCE` (5 %) of ``h``: otherwise the sampling rate changes there, or
@@ -275,14 +276,10 @@ def _warn_dropped(
         shown = ", ".join(str(number(int(k))) for k in dropped[:5])
         more = f" and {dropped.size - 5} more" if dropped.size > 5 else ""
         kind = "lines" if by_line else "rows"
-        logger.warning(
-            "%s: %d single dropped sample(s): the time stamps skip one step of %.6g s before %s %s%s; "
-            "the samples are treated as uniformly spaced, so each dropped sample shifts the later ones "
-            "by one step",
-            source,
-            dropped.size,
-            step,
-            kind,
-            shown,
-            more,
+        message = (
+            f"{source}: {dropped.size} single dropped sample(s): the time stamps skip one step of "
+            f"{step:.6g} s before {kind} {shown}{more}; the samples are treated as uniformly spaced, so "
+            "each dropped sample shifts the later ones by one step"
         )
+        logger.info("%s", message)
+        warnings.warn(message, DataWarning, stacklevel=5)

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from estimation import csv_format
-from estimation.exceptions import TrialError, TrialFormatError, UnitError
+from estimation.exceptions import DataWarning, TrialError, TrialFormatError, UnitError
 from estimation.formats import (
     CSV_COLUMNS,
     NPZ_KEYS,
@@ -373,12 +373,11 @@ def test_inferred_sampling_rate(tmp_path, rate_hz):
         assert back.sampling_rate_hz == rate_hz  # rounded to 10 significant digits
 
 
-def test_inferred_rate_uses_the_median_step(tmp_path, trial, caplog):
+def test_inferred_rate_uses_the_median_step(tmp_path, trial):
     table = np.delete(table_of(trial), 60, axis=0)  # one dropped sample does not change the median step
     path = write_table(tmp_path / "dropped.csv", list(CSV_COLUMNS), table)
-    with caplog.at_level(logging.WARNING, logger="estimation.formats"):
+    with pytest.warns(DataWarning, match="1 single dropped sample"):
         assert read_csv(path).sampling_rate_hz == RATE_HZ
-    assert "1 single dropped sample(s)" in caplog.text
 
 
 def test_given_rate_must_agree_with_the_time_stamps(csv_file):

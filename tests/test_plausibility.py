@@ -17,7 +17,7 @@ from design.cli_support import one_line
 from design.motions import MOTIONS
 from design.sensor_model import SensorModel
 from design.simulator import simulate_named
-from estimation import read_csv, read_npz, read_trial, write_trial
+from estimation import DataWarning, read_csv, read_npz, read_trial, write_trial
 from estimation.csv_columns import CSV_COLUMNS
 from estimation.exceptions import TrialError, UnitError
 from estimation.plausibility import (
@@ -219,25 +219,23 @@ def test_jitter_of_forty_percent_of_a_step_passes_silently(tmp_path, trial, capl
     assert caplog.records == []
 
 
-def test_single_dropped_sample_is_logged_with_its_line_and_accepted(tmp_path, trial, caplog):
+def test_single_dropped_sample_warns_with_its_line_and_is_accepted(tmp_path, trial):
     table = np.delete(table_of(trial), 700, axis=0)  # data row 700 (line 702) is lost
     path = write_table(tmp_path / "dropped.csv", table)
-    with caplog.at_level(logging.WARNING, logger="estimation.formats"):
+    with pytest.warns(DataWarning) as record:
         back = read_csv(path)
     assert back.sampling_rate_hz == RATE_HZ
     assert back.n_samples == trial.n_samples - 1
-    (record,) = caplog.records
-    assert record.levelno == logging.WARNING
-    assert "1 single dropped sample(s)" in record.getMessage()
-    assert "before lines 702;" in record.getMessage()  # the sample after the skipped one
+    (warning,) = record
+    assert "1 single dropped sample(s)" in str(warning.message)
+    assert "before lines 702;" in str(warning.message)  # the sample after the skipped one
 
 
-def test_five_dropped_samples_in_a_hundred_are_accepted_six_are_not(tmp_path, trial, caplog):
+def test_five_dropped_samples_in_a_hundred_are_accepted_six_are_not(tmp_path, trial):
     rows = np.arange(400, 400 + 6 * 16, 16)  # 6 isolated dropped samples within 100 steps
     table = table_of(trial)
-    with caplog.at_level(logging.WARNING, logger="estimation.formats"):
+    with pytest.warns(DataWarning, match="5 single dropped sample"):
         assert read_csv(write_table(tmp_path / "five.csv", np.delete(table, rows[:5], axis=0))).n_samples
-    assert "5 single dropped sample(s)" in caplog.text
     with pytest.raises(
         TrialError, match=r"samples are missing: 6 of the 100 steps from line \d+ to line \d+"
     ):
@@ -295,12 +293,11 @@ def test_gap_in_an_npz_file_names_the_row(tmp_path, trial):
         read_npz(path)
 
 
-def test_dropped_sample_in_an_npz_file_warns_with_the_row(tmp_path, trial, caplog):
+def test_dropped_sample_in_an_npz_file_warns_with_the_row(tmp_path, trial):
     table = np.delete(table_of(trial), 700, axis=0)
     path = npz_from(trial, table, tmp_path / "dropped.npz")
-    with caplog.at_level(logging.WARNING, logger="estimation.formats"):
+    with pytest.warns(DataWarning, match="before rows 700;"):
         read_npz(path)
-    assert "before rows 700;" in caplog.text
 
 
 def test_file_without_time_column_is_uniform_by_construction(tmp_path, trial):
@@ -330,7 +327,8 @@ def test_a_step_within_the_jitter_band_is_regular(ratio, caplog):
 def test_a_step_of_about_two_is_one_dropped_sample(ratio):
     t = _stamps()
     t[200:] += (ratio - 1.0) * 0.01
-    np.testing.assert_array_equal(check_uniform_sampling(t, source="x", column="t"), [200])
+    with pytest.warns(DataWarning, match="1 single dropped sample"):
+        np.testing.assert_array_equal(check_uniform_sampling(t, source="x", column="t"), [200])
 
 
 def test_a_step_above_the_gap_ratio_is_a_gap():
@@ -360,4 +358,5 @@ def test_short_files_skip_the_window_test():
     t = _stamps(RATE_WINDOW_STEPS - 10)
     t[30:] += 0.01  # one dropped sample in 89 steps
     t[60:] += 0.01  # and another
-    np.testing.assert_array_equal(check_uniform_sampling(t, source="x", column="t"), [30, 60])
+    with pytest.warns(DataWarning, match="2 single dropped sample"):
+        np.testing.assert_array_equal(check_uniform_sampling(t, source="x", column="t"), [30, 60])
