@@ -365,7 +365,7 @@ def hinge_quality(
     # (a) relative angular velocity in the frame of IMU 2, w_rel = w2 - R21 w1, with R21 from the
     # hinge that best fits the relative orientation (so a wrong axis does not distort R21)
     hinge = fit_orientation_hinge(orient, options.orientation)
-    w_rel = gyr2 - np.einsum("nij,nj->ni", hinge.relative_rotation(orient), gyr1)
+    w_rel = gyr2 - hinge.relative_rates(orient, gyr1)
     along = w_rel @ j2
     perp = w_rel - along[:, None] * j2
     s2 = noise.gyr_noise_rad_s**2

@@ -270,6 +270,15 @@ class OrientationHinge:
         rz_t[:, 0, 0], rz_t[:, 0, 1], rz_t[:, 1, 0], rz_t[:, 1, 1], rz_t[:, 2, 2] = c, s, -s, c, 1.0
         return np.einsum("nji,njk,nkl->nil", orientations.rot2, rz_t, orientations.rot1)
 
+    def relative_rates(self, orientations: SensorOrientations, gyr1: np.ndarray) -> np.ndarray:
+        """``R21(t) w1(t)``: rates of IMU 1 (N, 3), rad/s, in IMU-2 coordinates.
+
+        The same as ``einsum("nij,nj->ni", relative_rotation(orientations), gyr1)``, one rotation at a
+        time (``R2' (Rz(-delta) (R1 w1))``): no (N, 3, 3) arrays besides the orientations themselves.
+        """
+        world = np.einsum("nij,nj->ni", orientations.rot1, gyr1)
+        return np.einsum("nji,nj->ni", orientations.rot2, _rotate_z(world, -self.heading_rad))
+
     def alignment_rms_deg(self, orientations: SensorOrientations, j1: np.ndarray, j2: np.ndarray) -> float:
         """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg."""
         chord = orientations.rot1 @ j1 - _rotate_z(orientations.rot2 @ j2, self.heading_rad)

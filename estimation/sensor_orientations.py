@@ -170,7 +170,7 @@ def _fuse(
     period_s = 1.0 / trial.sampling_rate_hz
     rots, rates, biases = [], [], []
     for gyr, acc, bias in ((trial.gyr1, trial.acc1, bias1), (trial.gyr2, trial.acc2, bias2)):
-        rate = np.array(gyr, dtype=np.float64) - (0.0 if bias is None else bias)
+        rate = np.array(gyr, dtype=np.float64) if bias is None else gyr - bias
         out = vqf.offlineVQF(
             np.ascontiguousarray(rate),
             np.ascontiguousarray(acc, dtype=np.float64),
@@ -181,6 +181,7 @@ def _fuse(
         rots.append(quat_to_matrix(out["quat6D"]))
         rates.append(rate)
         biases.append(np.median(out["bias"], axis=0))
+        del out  # VQF's other outputs (several (N, 3) and (N, 4) arrays) go before the next IMU's
     return SensorOrientations(
         rot1=_read_only(rots[0]),
         rot2=_read_only(rots[1]),
