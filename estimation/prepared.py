@@ -139,7 +139,8 @@ def gyro_biases(trial: Trial, opts: EstimationOptions) -> GyroBias:
         return GyroBias(None, None, "none", found.rest_s, np.full(6, opts.noise.gyr_bias_rad_s))
     s = opts.noise.gyr_noise_rad_s
     if found.sensor_rest_samples is not None:
-        n1, n2 = found.sensor_rest_samples
+        # A drifting bias is only as good as the smallest still phase it is interpolated from.
+        n1, n2 = found.sensor_phase_samples if found.drifting else found.sensor_rest_samples
         std = np.repeat([s / np.sqrt(n1), s / np.sqrt(n2)], 3)
         still_s = float(min(n1, n2) / trial.sampling_rate_hz)
         return GyroBias(found.bias1, found.bias2, "sensor_rest", still_s, std, found)

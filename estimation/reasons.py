@@ -72,10 +72,11 @@ def unit_hint_reason(peak_rate_rad_s: float) -> str | None:
 def drift_reason(data: PreparedTrial) -> str | None:
     """The reason that says the rest phases' biases disagreed and were interpolated, if they were."""
     change = data.bias_change_rad_s
-    if data.bias_source != "rest" or not np.any(change != 0.0):
+    if data.bias_source not in ("rest", "sensor_rest") or not np.any(change != 0.0):
         return None
+    phases = "rest phases" if data.bias_source == "rest" else "phases where each sensor was still"
     text = (
-        f"the gyroscope biases changed between the rest phases (by up to {np.max(np.abs(change[:3])):.2g} "
+        f"the gyroscope biases changed between the {phases} (by up to {np.max(np.abs(change[:3])):.2g} "
         f"rad/s for IMU 1 and {np.max(np.abs(change[3:])):.2g} rad/s for IMU 2, beyond their noise): they "
         "were interpolated linearly in time between the phases"
     )
