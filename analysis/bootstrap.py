@@ -11,7 +11,6 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import time
-import warnings
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -28,7 +27,7 @@ from analysis.sensitivity_inputs import (
 )
 from analysis.sensitivity_results import BootstrapResult
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
-from estimation.exceptions import ConvergenceWarning, SolverError, estimate_warnings_ignored
+from estimation.exceptions import ConvergenceWarning, SolverError, estimate_warnings_ignored, warn
 from estimation.geometry import axis_angle_deg
 
 # The bootstrap logs under the name of the public module that documents it, where users filter it.
@@ -239,10 +238,10 @@ def _bootstrap(
     failed = int(np.sum(~np.isfinite(dev1)))
     if failed:
         message = f"block bootstrap: {failed} of {n_bootstrap} replicates failed to solve"
-        warnings.warn(message, ConvergenceWarning, stacklevel=2)
+        warn(message, ConvergenceWarning)
     if not_converged:
         message = f"block bootstrap: IPOPT did not converge on {not_converged} replicates"
-        warnings.warn(message, ConvergenceWarning, stacklevel=2)
+        warn(message, ConvergenceWarning)
 
     def stats(dev: np.ndarray) -> tuple[float, tuple[float, float]]:
         ok = dev[np.isfinite(dev)]

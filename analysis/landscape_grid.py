@@ -8,13 +8,12 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import warnings
 
 import numpy as np
 from scipy.spatial.distance import cdist
 
 from analysis.landscape_thresholds import NEIGHBOUR_RADIUS_STEPS
-from estimation.exceptions import ExcitationWarning
+from estimation.exceptions import ExcitationWarning, warn
 
 logger = logging.getLogger("analysis.landscape")
 
@@ -77,7 +76,7 @@ def _grid_error(
             e_tilde += cdist(x, y, metric="cityblock") / scale
         else:
             message = f"the {name} residual is zero on the whole grid; it is left out"
-            warnings.warn(message, ExcitationWarning, stacklevel=3)
+            warn(message, ExcitationWarning)
     e_tilde_max = float(e_tilde.max())
     e = e_tilde / e_tilde_max if e_tilde_max > 0.0 else e_tilde
     return e, h1_scale, h2_scale, e_tilde_max

@@ -26,7 +26,6 @@ linearisation), :mod:`analysis.sensitivity_results` (the result objects) and :mo
 from __future__ import annotations
 
 import logging
-import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -61,7 +60,7 @@ from analysis.sensitivity_results import (
     SensitivityReport,
 )
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
-from estimation.exceptions import ExcitationWarning
+from estimation.exceptions import ExcitationWarning, warn
 
 logger = logging.getLogger(__name__)
 
@@ -216,7 +215,7 @@ def sensitivity(
             f"the Hessian at the estimate is not positive definite (eigenvalues {lin.eigenvalues}): "
             "no derivatives"
         )
-        warnings.warn(message, ExcitationWarning, stacklevel=2)
+        warn(message, ExcitationWarning)
     noise = _noise_sensitivity(debiased, lin.j1, lin.j2, frozen_options, sizes.noise_fraction)
 
     bootstrap = None

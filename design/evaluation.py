@@ -21,7 +21,6 @@ import multiprocessing
 import numbers
 import os
 import time
-import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
@@ -33,7 +32,7 @@ from design.protocol import Protocol
 from design.simulator import DEFAULT_LEVER_ARM_M, Mounting, SensorModel, random_mounting, simulate
 from design.trajectory import Motion
 from estimation import EstimationOptions, HingeAxisProblem, NoiseModel, SolverError
-from estimation.exceptions import ConvergenceWarning, OptionsError, estimate_warnings_ignored
+from estimation.exceptions import ConvergenceWarning, OptionsError, estimate_warnings_ignored, warn
 from estimation.geometry import axis_angle_deg
 from estimation.verdict import UNIQUE
 
@@ -614,7 +613,7 @@ def _summarise(
     failed = sum(o.verdict == FAILED for o in outcomes)
     if failed:
         message = f"evaluation: {failed} of {len(outcomes)} trials failed to solve"
-        warnings.warn(message, ConvergenceWarning, stacklevel=3)
+        warn(message, ConvergenceWarning)
     return Evaluation(
         name=name,
         duration_s=float(duration_s),

@@ -8,6 +8,8 @@ Every error a user can cause is a subclass of :class:`HingeAxisError`, which is 
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 import warnings
 from collections.abc import Iterator
 
@@ -54,6 +56,26 @@ class DataWarning(HingeAxisWarning):
 
 class ConvergenceWarning(HingeAxisWarning):
     """A numerical solver stopped before meeting its tolerance; the result may be inaccurate."""
+
+
+#: Source directories of the three packages: a warning is attributed to the first frame outside them.
+_PACKAGE_DIRS = tuple(
+    os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), name) + os.sep
+    for name in ("estimation", "analysis", "design")
+)
+
+
+def warn(message: str, category: type[Warning]) -> None:
+    """``warnings.warn`` attributed to the user's line: the first caller outside hingeaxis's packages.
+
+    A fixed ``stacklevel`` names a line inside the library whenever the call comes through another of
+    its functions (``identify`` -> ``solve``); the filters' ``module`` and the shown location then
+    refer to the caller's own code, as they should.
+    """
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIRS):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, category, stacklevel=level + 1)
 
 
 @contextlib.contextmanager

@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import warnings
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from estimation.exceptions import ConvergenceWarning, SolverError
+from estimation.exceptions import ConvergenceWarning, SolverError, warn
 from estimation.geometry import axis_angle_deg, skew
 from estimation.joint_information import (
     POSITION_NOT_IDENTIFIABLE,
@@ -478,7 +477,7 @@ def solve_joint_position(
     exact = lifted_exact(j1, j2, o1, o2) @ features - offset
     slow = np.concatenate([j1, j2]) @ features[:6] - offset
     if not success:
-        warnings.warn(f"joint-position NLP did not converge: {status}", ConvergenceWarning, stacklevel=3)
+        warn(f"joint-position NLP did not converge: {status}", ConvergenceWarning)
     return JointPosition(
         j1=j1, j2=j2, o1_m=o1, o2_m=o2, o1_std_m=info.perpendicular_std_m(1),
         o2_std_m=info.perpendicular_std_m(2), acc_offset_m_s2=offset,

@@ -20,12 +20,11 @@ time stamps) are legitimate there.
 from __future__ import annotations
 
 import logging
-import warnings
 from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from estimation.exceptions import DataWarning, TrialError
+from estimation.exceptions import DataWarning, TrialError, warn
 
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
@@ -282,4 +281,4 @@ def _warn_dropped(
             "each dropped sample shifts the later ones by one step"
         )
         logger.info("%s", message)
-        warnings.warn(message, DataWarning, stacklevel=5)
+        warn(message, DataWarning)

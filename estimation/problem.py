@@ -25,7 +25,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-import warnings
 import weakref
 from collections.abc import Callable
 
@@ -41,6 +40,7 @@ from estimation.exceptions import (
     HingeAxisError,
     ModelWarning,
     SolverError,
+    warn,
 )
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
@@ -100,7 +100,7 @@ REWEIGHTING_STD_FRACTION = 0.02
 def _warn(message: str, category: type[Warning]) -> None:
     """Warn the caller of :meth:`HingeAxisProblem.solve` (from ``_result``) and log the message."""
     logger.info("%s: %s", category.__name__, message)
-    warnings.warn(message, category, stacklevel=4)
+    warn(message, category)
 
 
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:

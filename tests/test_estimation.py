@@ -598,3 +598,15 @@ def test_a_fixed_joint_on_soft_mounts_is_not_identifiable(mount):
         rigid = identify(simulate_named("fixed", seed=0, sensor=SensorModel.typical_mems()).trial)
     assert rigid.identifiability == "not_identifiable"
     assert not any("bent by only" in reason for reason in rigid.reasons)
+
+
+def test_a_warning_names_the_caller_s_line_not_the_library_s():
+    """identify -> solve -> the verdict: the warning is attributed to the first frame outside the
+    packages, so filters by module and the shown location refer to the user's code."""
+    sim = simulate_named("fixed", seed=1, sensor=SensorModel.typical_mems())
+    with pytest.warns(ExcitationWarning) as record:
+        identify(sim.trial)
+    assert [w.filename for w in record] == [__file__]
+    with pytest.warns(ExcitationWarning) as record:
+        HingeAxisProblem().solve(sim.trial)
+    assert [w.filename for w in record] == [__file__]
