@@ -86,9 +86,6 @@ _WORKER: _Replicator | None = None
 
 def _init_worker(trial: Trial, options: EstimationOptions, block_samples: int) -> None:
     global _WORKER
-    # The parent aggregates the replicates' verdicts and convergence; per-replicate warnings of the
-    # estimator would only reach the workers' stderr.
-    logging.getLogger("estimation").setLevel(logging.ERROR)
     _WORKER = _Replicator(trial, HingeAxisProblem(options), block_samples)
 
 

@@ -5,13 +5,12 @@ Split from :mod:`analysis.report`; import :func:`build_report` from there. Logs 
 
 from __future__ import annotations
 
-import contextlib
 import datetime
 import importlib
 import importlib.util
 import logging
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
 
@@ -84,34 +83,6 @@ def _bootstrap_progress(n: int) -> Callable[[int, int], None]:
                         extra=_PROGRESS)  # fmt: skip
 
     return progress
-
-
-class _DropWarnings(logging.Filter):
-    """Drop WARNING records (and count them); let errors through."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.dropped = 0
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        if record.levelno == logging.WARNING:
-            self.dropped += 1
-            return False
-        return True
-
-
-@contextlib.contextmanager
-def _quiet_replicates() -> Iterator[None]:
-    """Silence the estimator's per-solve warnings during the bootstrap (its verdicts are tabulated)."""
-    solver_logger = logging.getLogger("estimation.problem")
-    drop = _DropWarnings()
-    solver_logger.addFilter(drop)
-    try:
-        yield
-    finally:
-        solver_logger.removeFilter(drop)
-        if drop.dropped:
-            logger.info("report: %d estimator warnings of bootstrap replicates not shown", drop.dropped)
 
 
 def _check_flag(name: str, value: Any) -> None:
@@ -222,9 +193,9 @@ def build_report(
     else:
         n = DEFAULT_N_BOOTSTRAP if n_bootstrap is None else n_bootstrap
         step.start(f"sensitivity analysis with {n} bootstrap resamples")
-        with _quiet_replicates():
-            sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs,
-                            progress=_bootstrap_progress(n))  # fmt: skip
+        # The bootstrap's replicates give no warnings of their own (their verdicts are tabulated).
+        sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs,
+                        progress=_bootstrap_progress(n))  # fmt: skip
         step("sensitivity analysis")
 
     step.start("drawing the figures")

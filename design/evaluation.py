@@ -13,7 +13,6 @@ is the same for any number of worker processes.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import logging
 import math
@@ -21,7 +20,7 @@ import multiprocessing
 import numbers
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
@@ -203,8 +202,6 @@ def _init_worker(
     options: EstimationOptions, sensor: SensorModel, mounts: tuple[MountModel, MountModel]
 ) -> None:
     global _WORKER
-    # The parent aggregates verdicts; per-trial warnings would only reach the workers' stderr.
-    logging.getLogger("estimation").setLevel(logging.ERROR)
     _WORKER = _Runner(options, sensor, mounts)
 
 
@@ -212,18 +209,6 @@ def _run_in_worker(subject: Protocol | Motion, draw: TrialDraw) -> TrialOutcome:
     if _WORKER is None:
         raise RuntimeError("trial worker used before its initializer ran")
     return _WORKER.run(subject, draw)
-
-
-@contextlib.contextmanager
-def _quiet_estimator() -> Iterator[None]:
-    """Silence the estimator's per-trial warnings (e.g. "not identifiable") while trials run here."""
-    log = logging.getLogger("estimation")
-    previous = log.level
-    log.setLevel(max(logging.ERROR, previous))
-    try:
-        yield
-    finally:
-        log.setLevel(previous)
 
 
 class TrialPool:
@@ -280,11 +265,10 @@ class TrialPool:
         if local:
             if self._local is None:
                 self._local = _Runner(self.options, self.sensor, self.mounts)
-            with _quiet_estimator():
-                for k, (subject, draw) in enumerate(tasks):
-                    results[k] = self._local.run(subject, draw)
-                    if done is not None:
-                        done(k + 1)
+            for k, (subject, draw) in enumerate(tasks):
+                results[k] = self._local.run(subject, draw)
+                if done is not None:
+                    done(k + 1)
         else:
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(
