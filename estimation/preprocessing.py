@@ -351,9 +351,7 @@ def _phases(
     ``mean`` holds every half window's mean (n_half, C); the mid-time is the time stamps linearly
     interpolated at the fractional sample index of the phase's mean half-window centre.
     """
-    onsets = np.diff(np.concatenate([[0], halves.astype(np.int8)])) == 1
-    phase = np.cumsum(onsets)[halves] - 1
-    n_phases = int(onsets.sum())
+    phase, n_phases = _phase_labels(halves)
     counts = np.bincount(phase, minlength=n_phases).astype(float)
     columns = range(mean.shape[1])
     phase_mean = np.stack([np.bincount(phase, mean[halves, k], n_phases) for k in columns], axis=1)
@@ -363,6 +361,12 @@ def _phases(
     below = np.minimum(index.astype(np.intp), time_s.size - 2)
     phase_time = time_s[below] + (index - below) * (time_s[below + 1] - time_s[below])
     return phase_mean, counts * hop, phase_time
+
+
+def _phase_labels(halves: np.ndarray) -> tuple[np.ndarray, int]:
+    """The phase (run of flagged half windows) of each flagged half window, 0-based, and their number."""
+    onsets = np.diff(np.concatenate([[0], halves.astype(np.int8)])) == 1
+    return np.cumsum(onsets)[halves] - 1, int(onsets.sum())
 
 
 def _drifting(
@@ -381,8 +385,7 @@ def _within_phase_variance(halves: np.ndarray, mean: np.ndarray, phase_mean: np.
 
     Pooled over the phases with ``n_halves - P`` degrees of freedom (at least one).
     """
-    onsets = np.diff(np.concatenate([[0], halves.astype(np.int8)])) == 1
-    phase = np.cumsum(onsets)[halves] - 1
+    phase, _ = _phase_labels(halves)
     residual = mean[halves] - phase_mean[phase]
     dof = max(residual.shape[0] - phase_mean.shape[0], 1)
     return np.maximum((residual * residual).sum(axis=0) / dof, _TINY)

@@ -98,7 +98,7 @@ REWEIGHTING_STD_FRACTION = 0.02
 
 
 def _warn(message: str, category: type[Warning]) -> None:
-    """Warn the caller of :meth:`HingeAxisProblem.solve` (from ``_result``) and log the message."""
+    """Log the message at INFO and warn (:func:`estimation.exceptions.warn`: at the caller's line)."""
     logger.info("%s: %s", category.__name__, message)
     warn(message, category)
 

@@ -15,8 +15,9 @@ With white noise of variance ``s^2`` at the input, each output sample carries ``
 (:attr:`BandLimited.noise_fraction`, summed over the kept band, exact for this filter).
 
 The columns are extended and transformed four at a time and only the bins below the largest new
-Nyquist frequency the cutoff allows are kept: the working set stays in cache and the memory is a
-fraction of the full spectra's (the values are those of one transform of all columns).
+Nyquist frequency the cutoff allows are kept, so the full spectra of all columns never exist at once
+(the values are those of one transform of all columns). Keeping only those bins is what made the 64k
+solve about 2 ms faster; the grouping is for memory (groups of 2 to 12 columns took the same time).
 """
 
 from __future__ import annotations
@@ -263,7 +264,8 @@ def band_limit(
 #: Rows per chunk when transposing into the transform's layout (stays in cache).
 _CHUNK_ROWS = 2048
 
-#: Columns transformed together: their extension and spectrum stay in cache, and four is a whole
+#: Columns transformed together: only one group's extension and full spectrum exist at a time (a
+#: 10^6-sample trial's solve needs 70 MB on top of the trial instead of 117 MB); four is a whole
 #: number of the FFT's SIMD batches (the values equal those of one transform of all columns).
 _GROUP_COLUMNS = 4
 
