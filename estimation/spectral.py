@@ -14,10 +14,10 @@ of each column serves three purposes:
 With white noise of variance ``s^2`` at the input, each output sample carries ``noise_fraction s^2``
 (:attr:`BandLimited.noise_fraction`, summed over the kept band, exact for this filter).
 
-The columns are extended and transformed four at a time and only the bins below the largest new
-Nyquist frequency the cutoff allows are kept, so the full spectra of all columns never exist at once
-(the values are those of one transform of all columns). Keeping only those bins is what made the 64k
-solve about 2 ms faster; the grouping is for memory (groups of 2 to 12 columns took the same time).
+The forward transform runs in single precision on the extended columns shifted to start at zero
+(:data:`_TRANSFORM_DTYPE` says what that costs in accuracy: about 2.4e-8 of each column's range), and
+only the bins below the largest new Nyquist frequency the cutoff allows are kept, in double
+precision, for the rest.
 """
 
 from __future__ import annotations
@@ -214,7 +214,7 @@ def band_limit(
     fastest = AUTO_CUTOFF_BAND_HZ[1] if auto else float(cutoff_hz)
     step_min = _common_step(decimation_step(fastest, rate, margin), length, pad)
     keep = bins if -(-n // step_max) < min_samples else min(bins, max((length // step_min) // 2 + 1, top))
-    low, start, rise, total = _low_bins(x, pad, length, keep, auto_columns if auto else 0, ramp[-1])
+    low, start, rise, offset, total = _low_bins(x, pad, length, keep, auto_columns if auto else 0, ramp[-1])
     if auto:
         rows = slice(0, auto_columns)
         power = _detrended_power(low[rows, :top], rise[rows], ramp[:top])
@@ -238,7 +238,7 @@ def band_limit(
     first, count = pad // step, -(-n // step)
     times = (np.arange(count) * step + pad) / (length - 1)
     filtered = sp_fft.irfft(band, n=out_length, axis=1)[:, first : first + count].T * scale
-    filtered += start + times[:, None] * rise
+    filtered += offset + start + times[:, None] * rise
     derivatives = np.empty((count, 0))
     if derivative_columns:
         omega = 2.0j * np.pi * freqs[:kept]
@@ -261,65 +261,66 @@ def band_limit(
     )
 
 
-#: Rows per chunk when transposing into the transform's layout (stays in cache).
-_CHUNK_ROWS = 2048
-
-#: Columns transformed together: only one group's extension and full spectrum exist at a time (a
-#: 10^6-sample trial's solve needs 70 MB on top of the trial instead of 117 MB); four is a whole
-#: number of the FFT's SIMD batches (the values equal those of one transform of all columns).
-_GROUP_COLUMNS = 4
+#: Precision of the forward transform. Each extension's first value is subtracted in double
+#: precision first (so gravity and the biases do not take up the mantissa), and what single precision
+#: adds to the filtered samples is about 2.4e-8 of each column's largest deviation from its first
+#: value, RMS (measured against double precision on simulated 64k trials; 1e-7 for the derivatives):
+#: 1e-5 of a MEMS gyroscope's noise, and 1 % of a navigation-grade gyroscope's 1e-5 rad/s per sample
+#: only at rates of 4 rad/s. The transform runs along the columns of the (samples, columns) layout,
+#: vectorised across them, without a transposed copy: 12 x 64,800 points take 3.1 ms here (filling
+#: the extension included), against 4.8 ms for the transposed copy and the double-precision
+#: transform before.
+_TRANSFORM_DTYPE = np.float32
 
 
 def _low_bins(
     x: np.ndarray, pad: int, length: int, keep: int, auto_columns: int, ramp_nyquist: complex
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float | None]:
-    """The first ``keep`` bins of the real FFT of every extended column, transformed a few at a time.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float | None]:
+    """The first ``keep`` bins of the real FFT of every extended column.
 
-    Returns the bins (C, keep), each extension's first value and its rise to the last (C,) and, for
-    the first ``auto_columns`` columns, their detrended power summed over all bins but DC
-    (:func:`_detrended_row_power`; None without such columns). ``ramp_nyquist``: the last bin of
-    :func:`_ramp_transform`.
+    Returns the bins (C, keep); each extension's first value in the transformed (shifted) columns
+    (about zero) and its rise to the last value (C,); the shift, the first value of each original
+    extension (C,) (:func:`_reflected_columns`); and, for the first ``auto_columns`` columns, their
+    detrended power summed over all bins but DC (:func:`_detrended_power_total`; None without such
+    columns). ``ramp_nyquist``: the last bin of :func:`_ramp_transform`.
     """
-    n_columns = x.shape[1]
-    low = np.empty((n_columns, keep), dtype=np.complex128)
-    start, rise = np.empty(n_columns), np.empty(n_columns)
-    totals = []
-    for first in range(0, n_columns, _GROUP_COLUMNS):
-        columns = slice(first, min(first + _GROUP_COLUMNS, n_columns))
-        extended = _reflected_columns(x[:, columns], pad, length)
-        spectrum = sp_fft.rfft(extended, axis=1)
-        low[columns] = spectrum[:, :keep]
-        start[columns] = extended[:, 0]
-        rise[columns] = extended[:, -1] - extended[:, 0]
-        rows = slice(0, max(0, min(auto_columns - first, extended.shape[0])))
-        if rows.stop > 0:
-            totals.append(
-                _detrended_row_power(extended[rows], spectrum[rows, -1], start[columns][rows],
-                                     rise[columns][rows], ramp_nyquist)
-            )  # fmt: skip
-    total = float(0.5 * np.concatenate(totals).sum()) if totals else None
-    return low, start, rise, total
+    extended, offset = _reflected_columns(x, pad, length)
+    spectrum = sp_fft.rfft(extended, axis=0)
+    low = spectrum[:keep].T.astype(np.complex128)
+    start = extended[0].astype(np.float64)
+    rise = extended[-1] - start
+    total = None
+    if auto_columns:
+        rows = slice(0, auto_columns)
+        total = _detrended_power_total(
+            extended[:, rows], spectrum[-1, rows], start[rows], rise[rows], ramp_nyquist
+        )
+    return low, start, rise, offset, total
 
 
-def _reflected_columns(x: np.ndarray, pad: int, length: int) -> np.ndarray:
-    """The columns of ``x`` (N, C) as rows of length ``length``, extended by point reflection.
+def _reflected_columns(x: np.ndarray, pad: int, length: int) -> tuple[np.ndarray, np.ndarray]:
+    """The columns of ``x`` (N, C) extended by point reflection to ``length`` rows, shifted to start at 0.
 
     ``pad`` samples before the data and ``length - N - pad`` after it, reflected about the end samples
     (``2 x_0 - x_k``) as ``scipy.signal.filtfilt`` pads; repeated reflection where the data are shorter
-    than the extension. Transposed in cache-sized chunks, so the transform runs along contiguous rows.
+    than the extension. Each column's first extended value ``offset`` (C,) is subtracted in double
+    precision before the columns are stored as ``_TRANSFORM_DTYPE`` (so gravity and the biases do not
+    take up the single-precision mantissa); point reflection commutes with removing a constant.
+    Returns the extension (length, C) and ``offset``.
     """
     n = x.shape[0]
     tail = length - n - pad
     if pad >= n or tail >= n:
-        return np.ascontiguousarray(np.pad(x, ((pad, tail), (0, 0)), mode="reflect", reflect_type="odd").T)
-    out = np.empty((x.shape[1], length))
-    for start in range(0, n, _CHUNK_ROWS):
-        stop = min(start + _CHUNK_ROWS, n)
-        out[:, pad + start : pad + stop] = x[start:stop].T
+        extended = np.pad(x, ((pad, tail), (0, 0)), mode="reflect", reflect_type="odd")
+        offset = extended[0].copy()
+        return np.subtract(extended, offset, dtype=_TRANSFORM_DTYPE), offset
+    offset = 2.0 * x[0] - x[pad]
+    out = np.empty((length, x.shape[1]), dtype=_TRANSFORM_DTYPE)
+    np.subtract(x, offset, out=out[pad : pad + n], casting="same_kind")
     first, last = pad, pad + n - 1
-    out[:, :pad] = 2.0 * out[:, first : first + 1] - out[:, first + pad : first : -1]
-    out[:, last + 1 :] = 2.0 * out[:, last : last + 1] - out[:, last - 1 : last - 1 - tail : -1]
-    return out
+    out[:pad] = 2.0 * out[first] - out[first + pad : first : -1]
+    out[last + 1 :] = 2.0 * out[last] - out[last - 1 : last - 1 - tail : -1]
+    return out, offset
 
 
 def _ramp_transform(length: int, bins: int) -> np.ndarray:
@@ -347,20 +348,21 @@ def _detrended_power(spectrum: np.ndarray, rise: np.ndarray, ramp: np.ndarray) -
     return power
 
 
-def _detrended_row_power(
+def _detrended_power_total(
     extended: np.ndarray, nyquist: np.ndarray, start: np.ndarray, rise: np.ndarray, ramp_nyquist: complex
-) -> np.ndarray:
-    """Twice the sum over all bins but DC of :func:`_detrended_power`, per row, from the time domain.
+) -> float:
+    """The sum over all bins but DC of :func:`_detrended_power`, from the time domain.
 
     ``d_i = x_i - start - rise u_i`` with ``u_i = i / (L - 1)``: the bins ``1 .. L/2`` of the real
-    transform hold ``(L sum d^2 - |D_0|^2 + |D_{L/2}|^2) / 2`` (Parseval; the Nyquist term only for
-    even L), from the rows ``extended`` (R, L) and their Nyquist bins ``nyquist`` (R,).
+    transform of each column hold ``(L sum d^2 - |D_0|^2 + |D_{L/2}|^2) / 2`` (Parseval; the Nyquist
+    term only for even L), from the columns ``extended`` (L, R) and their Nyquist bins ``nyquist``
+    (R,). The sums run in the extension's single precision (relative error about 1e-5 here): the
+    total only places the 90 % point of the automatic cutoff.
     """
-    length = extended.shape[1]
-    u = np.arange(length) / (length - 1)
-    sum_x = extended.sum(axis=1)
-    sum_ux = extended @ u
-    sum_xx = np.einsum("ck,ck->c", extended, extended)
+    length = extended.shape[0]
+    u = np.arange(length, dtype=extended.dtype) / extended.dtype.type(length - 1)
+    sum_x, sum_ux = (np.stack([np.ones_like(u), u]) @ extended).astype(np.float64)
+    sum_xx = np.einsum("kc,kc->c", extended, extended).astype(np.float64)
     sum_u, sum_uu = 0.5 * length, length * (2.0 * length - 1.0) / (6.0 * (length - 1.0))
     sum_dd = (
         sum_xx - 2.0 * start * sum_x - 2.0 * rise * sum_ux + length * start**2
@@ -371,7 +373,7 @@ def _detrended_row_power(
     if length % 2 == 0:
         detrended = nyquist - rise * ramp_nyquist
         total += detrended.real**2 + detrended.imag**2
-    return total
+    return float(0.5 * total.sum())
 
 
 def _common_step(wanted: int, length: int, pad: int) -> int:

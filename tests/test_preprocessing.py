@@ -74,16 +74,24 @@ def test_matches_scipy_forwards_backwards_butterworth_in_the_interior():
 
 
 def test_straight_lines_pass_exactly_with_their_slopes():
-    """A zero-phase filter with unit DC gain passes a ramp unchanged, ends included (the ramp handling)."""
+    """A zero-phase filter with unit DC gain passes a ramp unchanged, ends included (the ramp handling).
+
+    Exactly up to the single-precision transform: its rounding is about 6e-8 of each column's range
+    (0.6 and 15 here), so 1e-6 of the range bounds the values with room, and that times the
+    differentiation's largest gain 2 pi fc bounds the slopes; a constant is exact (the first value is
+    removed in double precision).
+    """
     n = 3001
     t = np.arange(n) / RATE_HZ
     x = np.column_stack([0.3 + 0.02 * t, -1.0 - 0.5 * t, np.full(n, 9.81)])
     band = band_limit(x, RATE_HZ, 4.0, derivative_columns=2)
     t_out = t[:: band.step]
-    np.testing.assert_allclose(band.signals[:, 0], 0.3 + 0.02 * t_out, atol=1e-9)
-    np.testing.assert_allclose(band.signals[:, 1], -1.0 - 0.5 * t_out, atol=1e-9)
-    np.testing.assert_allclose(band.signals[:, 2], 9.81, atol=1e-9)
-    np.testing.assert_allclose(band.derivatives, [[0.02, -0.5]] * t_out.size, atol=1e-9)
+    np.testing.assert_allclose(band.signals[:, 0], 0.3 + 0.02 * t_out, rtol=0, atol=1e-6 * 0.6)
+    np.testing.assert_allclose(band.signals[:, 1], -1.0 - 0.5 * t_out, rtol=0, atol=1e-6 * 15.0)
+    np.testing.assert_allclose(band.signals[:, 2], 9.81, rtol=0, atol=1e-12)
+    gain = 2.0 * np.pi * 4.0
+    np.testing.assert_allclose(band.derivatives[:, 0], 0.02, rtol=0, atol=1e-6 * 0.6 * gain)
+    np.testing.assert_allclose(band.derivatives[:, 1], -0.5, rtol=0, atol=1e-6 * 15.0 * gain)
 
 
 def test_derivatives_of_the_band_limited_signal():
