@@ -38,9 +38,10 @@ DEFAULT_IPOPT_OPTIONS: Mapping[str, Any] = {
     "hessian_approximation": "exact",
 }
 
-#: Parameter layout: G (13 x 13), A (6 x 6), z0 (13), b_g (13), c_g, y0 (6), b_a (6), c_a, s (6), W,
-#: the errors-in-variables correction (13), scale.
-_SIZES = (LIFTED_SIZE * LIFTED_SIZE, 36, LIFTED_SIZE, LIFTED_SIZE, 1, 6, 6, 1, 6, 1, LIFTED_SIZE, 1)
+#: Parameter layout (:meth:`estimation.moments.Moments.parameter_vector`): G (13 x 13), A (6 x 6),
+#: z0 (13), b_g (13), c_g, y0 (6), b_a (6), c_a, s (6), W, the errors-in-variables correction (13);
+#: then one objective scale per copy of the decision variables.
+_SIZES = (LIFTED_SIZE * LIFTED_SIZE, 36, LIFTED_SIZE, LIFTED_SIZE, 1, 6, 6, 1, 6, 1, LIFTED_SIZE)
 N_PARAMETERS = sum(_SIZES)
 
 
@@ -84,11 +85,11 @@ class NLPSolution:
     stats: dict
 
 
-def _block_objective(w: ca.SX, p: ca.SX) -> tuple[ca.SX, ca.SX]:
+def _block_objective(w: ca.SX, p: ca.SX, scale: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Objective and norm constraints of one copy of the decision variables ``w = [j1, j2, offset]``."""
     x, offset = w[:6], w[6]
     bounds = np.concatenate([[0], np.cumsum(_SIZES)])
-    g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, kappa, scale = (
+    g_mat, a_mat, z0, b_g, c_g, y0, b_a, c_a, s_a, w_a, kappa = (
         p[int(bounds[i]) : int(bounds[i + 1])] for i in range(len(_SIZES))
     )
     g_mat = ca.reshape(g_mat, LIFTED_SIZE, LIFTED_SIZE)
@@ -116,7 +117,8 @@ class AxisNLP:
         Independent copies of the decision variables in one NLP, objective the sum of theirs: one IPOPT
         call polishes that many starts (:meth:`solve_many`). The KKT system is block diagonal, so every
         copy ends at a local minimum of its own; IPOPT's fixed cost per call (about 1 ms, several times
-        a cheap iteration) is paid once.
+        a cheap iteration) is paid once. Each copy has its own objective scale, the one it would have
+        alone, so IPOPT's tolerances mean the same for each copy as in a solve of its own.
     """
 
     def __init__(
@@ -125,8 +127,11 @@ class AxisNLP:
         if not (isinstance(copies, int) and copies >= 1):
             raise OptionsError(f"copies must be an integer >= 1; got {copies!r}")
         w = ca.SX.sym("w", 7 * copies)
-        p = ca.SX.sym("p", N_PARAMETERS)
-        parts = [_block_objective(w[7 * k : 7 * k + 7], p) for k in range(copies)]
+        p = ca.SX.sym("p", N_PARAMETERS + copies)
+        parts = [
+            _block_objective(w[7 * k : 7 * k + 7], p[:N_PARAMETERS], p[N_PARAMETERS + k])
+            for k in range(copies)
+        ]
         objective = sum((f for f, _ in parts[1:]), parts[0][0])
         constraints = ca.vertcat(*(g for _, g in parts))
         merged = dict(DEFAULT_IPOPT_OPTIONS)
@@ -169,7 +174,7 @@ class AxisNLP:
         """Polish up to ``copies`` starts in one IPOPT call; one solution per start.
 
         Unused copies repeat the first start. The solutions share IPOPT's status, iteration count and
-        statistics. The objective is scaled by ``1 / max(N, largest |start objective|)``.
+        statistics. Each copy's objective is scaled by ``1 / max(N, |its start objective|)``.
 
         Raises
         ------
@@ -180,10 +185,14 @@ class AxisNLP:
             raise OptionsError(f"solve_many takes 1 to {self.copies} starts; got {len(starts)}")
         offsets = [moments.best_offset(j1, j2, max_offset_m_s2) for j1, j2 in starts]
         pairs = list(zip(starts, offsets, strict=True))
-        start_objective = max(abs(moments.corrected_cost(j1, j2, c)) for (j1, j2), c in pairs)
-        scale = 1.0 / max(float(moments.n_samples), start_objective)
-        params = np.concatenate([moments.parameter_vector(), [scale]])
         padded = pairs + [pairs[0]] * (self.copies - len(starts))
+        scales = [
+            1.0 / max(float(moments.n_samples), abs(moments.corrected_cost(j1, j2, c)))
+            for (j1, j2), c in pairs
+        ]
+        params = np.concatenate(
+            [moments.parameter_vector(), scales, [scales[0]] * (self.copies - len(starts))]
+        )
         x0 = np.concatenate([np.concatenate([j1, j2, [c]]) for (j1, j2), c in padded])
         lbx = np.tile(np.concatenate([np.full(6, -np.inf), [-max_offset_m_s2]]), self.copies)
         ubx = np.tile(np.concatenate([np.full(6, np.inf), [max_offset_m_s2]]), self.copies)

@@ -145,6 +145,7 @@ class HingeAxisProblem:
         # thread uses that thread's own.
         shared_nlp(options.ipopt_options, coarse=True)
         shared_nlp(options.ipopt_options)
+        shared_nlp(options.ipopt_options, copies=2)
         self._max_offset = options.noise.max_acc_offset_m_s2 if options.use_accelerometer else 0.0
         self._prepared: weakref.WeakKeyDictionary[Trial, PreparedTrial] = weakref.WeakKeyDictionary()
         self._joint_nlp: JointPositionNLP | None = None
@@ -167,6 +168,24 @@ class HingeAxisProblem:
         sol = nlp.solve(moments, start[0], start[1], max_offset_m_s2=self._max_offset)
         log.append(sol)
         return self._not_worse(moments, start, sol)
+
+    def _polish_with_flip(
+        self, moments: Moments, start: tuple[np.ndarray, np.ndarray], log: list
+    ) -> tuple[NLPSolution, tuple[tuple[np.ndarray, np.ndarray], NLPSolution] | None]:
+        """Polish ``start`` and its other sign pairing ``(j1, -j2)`` together, in one IPOPT call.
+
+        Returns the polished start and ``(flip, polished flip)``, both on these moments, for
+        :meth:`_alternative`. If the batch does not succeed, the start is polished on its own and the
+        flip is None (the alternative is then polished later).
+        """
+        flip = (start[0], -start[1])
+        nlp = shared_nlp(self.options.ipopt_options, copies=2)
+        sol, flipped = nlp.solve_many(moments, [start, flip], max_offset_m_s2=self._max_offset)
+        if not sol.success:
+            logger.debug("polish with the flipped pairing ended with %s: polishing alone", sol.status)
+            return self._polish(moments, start, log), None
+        log.append(sol)
+        return self._not_worse(moments, start, sol), (flip, self._not_worse(moments, flip, flipped))
 
     def _polish_starts(
         self, moments: Moments, starts: list[tuple[np.ndarray, np.ndarray]], log: list
@@ -261,7 +280,7 @@ class HingeAxisProblem:
                     f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
                 )
             best = min(finite, key=lambda p: p.cost)
-        best, moments, weights = self._reweight(data, best, solves, polish_first=not solves)
+        best, moments, weights, flipped = self._reweight(data, best, solves, polish_first=not solves)
         if opts.estimate_model_error and opts.use_gyroscope:
             # The model error is estimated at the converged (and, with a robust loss, outlier-resistant)
             # solution; only if it is significant does a second round of reweighting run.
@@ -269,8 +288,8 @@ class HingeAxisProblem:
             if with_error is not data:
                 data = with_error
                 thin = data.thinned(START_SAMPLES)
-                best, moments, weights = self._reweight(data, best, solves)
-        alternative = self._alternative(moments, best, solves)
+                best, moments, weights, flipped = self._reweight(data, best, solves)
+        alternative = self._alternative(moments, best, solves, flipped)
         if alternative.cost < best.cost:
             best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
         cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(best.j1, best.j2))
@@ -311,24 +330,29 @@ class HingeAxisProblem:
 
     def _reweight(
         self, data: PreparedTrial, best: NLPSolution, solves: list[NLPSolution], *, polish_first: bool = False
-    ) -> tuple[NLPSolution, Moments, tuple]:
+    ) -> tuple[NLPSolution, Moments, tuple, tuple | None]:
         """Reweighting passes on all samples until the axes stop moving; returns the last state.
 
         Before each IPOPT polish, one Newton step on the reweighted objective predicts how far the polish
         would move the axes; when that is below the tolerance the axes have converged and the polish is
         skipped (the returned moments then carry the weights of the returned axes). With
         ``polish_first`` the first polish always runs (``best`` is a start, not a solution).
+
+        Each polish runs together with the other sign pairing of its start
+        (:meth:`_polish_with_flip`); the last state includes the flip of the polish that gave the
+        returned axes (None when no polish ran), polished on the same moments as they were.
         """
         opts = self.options
         weights = sample_weights(data, (best.j1, best.j2), opts)
         moments = None
+        flipped = None
         for iteration in range(max(1, opts.max_reweighting_iterations)):
             moments = weighted_moments(data, weights, (best.j1, best.j2))
             predicted = None if polish_first and iteration == 0 else self._predicted_move(moments, best)
             if predicted is not None and predicted[0] < predicted[1]:
                 logger.debug("reweighting converged: Newton step %.3g deg", predicted[0])
                 break
-            new = self._polish(moments, (best.j1, best.j2), solves)
+            new, flipped = self._polish_with_flip(moments, (best.j1, best.j2), solves)
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
             weights = sample_weights(data, (best.j1, best.j2), opts)
@@ -341,7 +365,7 @@ class HingeAxisProblem:
                 "reweighting stopped after %d passes before meeting its tolerance",
                 opts.max_reweighting_iterations,
             )
-        return best, moments, weights
+        return best, moments, weights, flipped
 
     def _reweighting_tolerance(self, stds: tuple[float, float] | None) -> float:
         """Axes moving less than this (degrees) have converged: the option, or 2 % of the smaller std."""
@@ -472,17 +496,28 @@ class HingeAxisProblem:
             data = with_model_error(data, j1, j2)
         return data
 
-    def _alternative(self, moments: Moments, best: NLPSolution, solves: list[NLPSolution]) -> NLPSolution:
+    def _alternative(
+        self,
+        moments: Moments,
+        best: NLPSolution,
+        solves: list[NLPSolution],
+        flipped: tuple[tuple[np.ndarray, np.ndarray], NLPSolution] | None = None,
+    ) -> NLPSolution:
         """The other sign pairing: (j1, -j2) polished, or left where it is if the polish runs back to best.
 
         The gyroscope cost is blind to the pairing, so the flip has the same gyroscope cost; a polish that
         slides back into the chosen solution means the flip has no basin of its own, and its cost at the
-        flip itself measures how clearly the accelerometer rejects it.
+        flip itself measures how clearly the accelerometer rejects it. ``flipped``: the flip and its
+        polish from the reweighting polish that gave ``best`` (:meth:`_polish_with_flip`), which then
+        need no IPOPT call of their own.
         """
-        flip = (best.j1, -best.j2)
-        polished = self._polish(moments, flip, solves)
+        flip, polished = flipped if flipped is not None else (None, None)
+        if polished is None:
+            flip = (best.j1, -best.j2)
+            polished = self._polish(moments, flip, solves)
         if pair_distance_deg((polished.j1, polished.j2), flip) < DISTINCT_DEG:
             return polished
+        flip = (best.j1, -best.j2)
         offset = moments.best_offset(*flip, self._max_offset)
         return dataclasses.replace(
             polished,

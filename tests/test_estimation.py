@@ -256,8 +256,10 @@ def test_rotating_a_sensor_frame_rotates_its_axis(problem):
     rotated = trial.replace(acc2=trial.acc2 @ rotation.T, gyr2=trial.gyr2 @ rotation.T)
     est = problem.solve(trial)
     est_rot = problem.solve(rotated)
-    assert axis_angle_deg(est_rot.j2, rotation @ est.j2) < 1e-6
-    assert axis_angle_deg(est_rot.j1, est.j1) < 1e-6
+    # Equal up to the low-pass's single-precision transform, whose rounding (about 6e-8 of each
+    # signal's range) differs between the two frames: a few 1e-6 deg, against stds of about 0.05 deg.
+    assert axis_angle_deg(est_rot.j2, rotation @ est.j2) < 1e-5
+    assert axis_angle_deg(est_rot.j1, est.j1) < 1e-5
 
 
 def test_sign_flips_leave_gyro_cost_unchanged():
@@ -379,6 +381,27 @@ def test_batched_polish_ends_where_each_start_ends_alone():
         batch.solve_many(moments, starts * 2)
     with pytest.raises(OptionsError, match="copies"):
         AxisNLP(copies=0)
+
+
+def test_other_sign_pairing_is_the_minimum_a_polish_of_its_own_finds():
+    """The flip polished together with the reweighting polish (one IPOPT call) is where a separate
+    IPOPT polish of it on the estimate's own moments ends. The two moment sets' weights differ by one
+    reweighting step, which moves the minimum by up to 8e-4 deg and 0.04 chi-square units on seeds
+    0-3: hence 3e-3 deg and 0.1 units, far inside the spread of the sign-pairing test (2 sqrt(N_eff),
+    hundreds of units here) and the axes' stds (about 0.05 deg).
+    """
+    problem = HingeAxisProblem()
+    trial = simulate_named("vertical_plane", seed=1, sensor=SensorModel.typical_mems()).trial
+    est = problem.solve(trial)
+    assert est.identifiability == "up_to_sign" and est.alternative is not None
+    evaluation = problem.evaluate(trial, est.j1, est.j2)
+    max_offset = problem.options.noise.max_acc_offset_m_s2
+    alone = AxisNLP().solve(
+        evaluation.moments, est.alternative.j1, est.alternative.j2, max_offset_m_s2=max_offset
+    )
+    assert axis_angle_deg(alone.j1, est.alternative.j1) < 3e-3
+    assert axis_angle_deg(alone.j2, est.alternative.j2) < 3e-3
+    assert alone.cost == pytest.approx(est.alternative.cost, abs=0.1)
 
 
 def test_gyroscope_only_estimate_is_up_to_sign():
@@ -560,15 +583,16 @@ def test_solvers_are_built_once_per_thread_and_shared_by_problems(monkeypatch):
     options = EstimationOptions(ipopt_options={"tol": 2e-9})  # settings no other test uses
     trial = simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems()).trial
     first = HingeAxisProblem(options).solve(trial)
-    assert sorted(built) == [1, 1, 5]  # fine and coarse polish, and the batched start polish
+    # fine and coarse polish, the polish with the flipped pairing, and the batched start polish
+    assert sorted(built) == [1, 1, 2, 5]
     again = HingeAxisProblem(options).solve(trial.replace())
-    assert sorted(built) == [1, 1, 5]  # nothing rebuilt by a second problem or a second solve
+    assert sorted(built) == [1, 1, 2, 5]  # nothing rebuilt by a second problem or a second solve
     np.testing.assert_array_equal(first.j1, again.j1)
     results = []
     worker = threading.Thread(target=lambda: results.append(HingeAxisProblem(options).solve(trial)))
     worker.start()
     worker.join()
-    assert sorted(built) == [1, 1, 1, 1, 5, 5]  # the other thread built its own solvers
+    assert sorted(built) == [1, 1, 1, 1, 2, 2, 5, 5]  # the other thread built its own solvers
     np.testing.assert_array_equal(results[0].j1, first.j1)
 
 
