@@ -66,7 +66,11 @@ def _as_signal(name: str, value: Any) -> np.ndarray:
 
 
 def _bad_rows(array: np.ndarray) -> np.ndarray:
-    return np.flatnonzero(~np.isfinite(array).all(axis=1))
+    """Rows of ``array`` (N, 3) holding NaN or inf (0-based); one flat test first, rows only if needed."""
+    finite = np.isfinite(array)
+    if finite.all():
+        return np.empty(0, dtype=np.intp)
+    return np.flatnonzero(~finite.all(axis=1))
 
 
 def _format_rows(rows: np.ndarray, limit: int = 8) -> str:
