@@ -227,7 +227,7 @@ def orientation_crosscheck(
         )
     hinge = fit_orientation_hinge(orientations, orient)
     fit, basis, penalty = hinge._lsq, hinge._basis, orient.heading_penalty
-    rot1, rot2 = orientations.rot1[hinge._thin], orientations.rot2[hinge._thin]
+    rot1, rot2 = orientations.rotations(hinge._thin)
     residual_deg = hinge.residual_rms_deg
     angle_range = hinge.joint_angle_range_deg
     drift_deg = math.degrees(float(hinge.heading_rad.max() - hinge.heading_rad.min()))

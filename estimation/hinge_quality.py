@@ -254,6 +254,21 @@ def rice_variance(m: np.ndarray, sigma: float) -> np.ndarray:
     return np.where(m > 20.0 * sigma, s2, np.maximum(var, 0.0))
 
 
+def _relative_rate_ms(rates12: np.ndarray, gyr2: np.ndarray, j2: np.ndarray, noise: NoiseModel):
+    """Mean squares of ``w_rel = w2 - R21 w1`` across ``j2`` and in all, white noise removed, rad^2/s^2.
+
+    A function of its own so that its (N, 3) temporaries go before (b) and (c) start.
+    """
+    w_rel = gyr2 - rates12
+    del rates12
+    along = w_rel @ j2
+    perp = w_rel - along[:, None] * j2
+    s2 = noise.gyr_noise_rad_s**2
+    perp_ms = max(float(np.mean(np.einsum("ij,ij->i", perp, perp))) - 4.0 * s2, 0.0)
+    total_ms = max(float(np.mean(np.einsum("ij,ij->i", w_rel, w_rel))) - 6.0 * s2, 0.0)
+    return perp_ms, total_ms
+
+
 def _perp_norm(w: np.ndarray, j: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(np.einsum("ij,ij->i", w, w) - (w @ j) ** 2, 0.0))
 
@@ -365,12 +380,7 @@ def hinge_quality(
     # (a) relative angular velocity in the frame of IMU 2, w_rel = w2 - R21 w1, with R21 from the
     # hinge that best fits the relative orientation (so a wrong axis does not distort R21)
     hinge = fit_orientation_hinge(orient, options.orientation)
-    w_rel = gyr2 - hinge.relative_rates(orient, gyr1)
-    along = w_rel @ j2
-    perp = w_rel - along[:, None] * j2
-    s2 = noise.gyr_noise_rad_s**2
-    perp_ms = max(float(np.mean(np.einsum("ij,ij->i", perp, perp))) - 4.0 * s2, 0.0)
-    total_ms = max(float(np.mean(np.einsum("ij,ij->i", w_rel, w_rel))) - 6.0 * s2, 0.0)
+    perp_ms, total_ms = _relative_rate_ms(hinge.relative_rates(orient, gyr1), gyr2, j2, noise)
     relative_rms = math.sqrt(total_ms)
     off_axis = None
     if relative_rms >= options.min_relative_rms_rad_s:

@@ -264,25 +264,38 @@ class OrientationHinge:
     _basis: np.ndarray = dataclasses.field(repr=False)
 
     def relative_rotation(self, orientations: SensorOrientations) -> np.ndarray:
-        """``R21(t) = R2' Rz(-delta) R1``: maps IMU-1 coordinates to IMU-2 coordinates, shape (N, 3, 3)."""
-        c, s = np.cos(self.heading_rad), np.sin(self.heading_rad)
-        rz_t = np.zeros((c.size, 3, 3))
-        rz_t[:, 0, 0], rz_t[:, 0, 1], rz_t[:, 1, 0], rz_t[:, 1, 1], rz_t[:, 2, 2] = c, s, -s, c, 1.0
-        return np.einsum("nji,njk,nkl->nil", orientations.rot2, rz_t, orientations.rot1)
+        """``R21(t) = R2' Rz(-delta) R1``: maps IMU-1 coordinates to IMU-2 coordinates, shape (N, 3, 3).
+
+        Built a block of samples at a time (:meth:`SensorOrientations.rotation_chunks`): the result is
+        the only (N, 3, 3) array.
+        """
+        out = np.empty((self.heading_rad.size, 3, 3))
+        for block, rot1, rot2 in orientations.rotation_chunks():
+            c, s = np.cos(self.heading_rad[block]), np.sin(self.heading_rad[block])
+            rz_t = np.zeros((c.size, 3, 3))
+            rz_t[:, 0, 0], rz_t[:, 0, 1], rz_t[:, 1, 0], rz_t[:, 1, 1], rz_t[:, 2, 2] = c, s, -s, c, 1.0
+            out[block] = np.einsum("nji,njk,nkl->nil", rot2, rz_t, rot1)
+        return out
 
     def relative_rates(self, orientations: SensorOrientations, gyr1: np.ndarray) -> np.ndarray:
         """``R21(t) w1(t)``: rates of IMU 1 (N, 3), rad/s, in IMU-2 coordinates.
 
         The same as ``einsum("nij,nj->ni", relative_rotation(orientations), gyr1)``, one rotation at a
-        time (``R2' (Rz(-delta) (R1 w1))``): no (N, 3, 3) arrays besides the orientations themselves.
+        time (``R2' (Rz(-delta) (R1 w1))``) and a block of samples at a time: no (N, 3, 3) arrays.
         """
-        world = np.einsum("nij,nj->ni", orientations.rot1, gyr1)
-        return np.einsum("nji,nj->ni", orientations.rot2, _rotate_z(world, -self.heading_rad))
+        out = np.empty((self.heading_rad.size, 3))
+        for block, rot1, rot2 in orientations.rotation_chunks():
+            world = np.einsum("nij,nj->ni", rot1, gyr1[block])
+            out[block] = np.einsum("nji,nj->ni", rot2, _rotate_z(world, -self.heading_rad[block]))
+        return out
 
     def alignment_rms_deg(self, orientations: SensorOrientations, j1: np.ndarray, j2: np.ndarray) -> float:
         """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg."""
-        chord = orientations.rot1 @ j1 - _rotate_z(orientations.rot2 @ j2, self.heading_rad)
-        return _angle_of_misalignment(math.sqrt(float(np.mean(np.einsum("ij,ij->i", chord, chord)))))
+        squared = np.empty(self.heading_rad.size)  # squared chord per sample, one block at a time
+        for block, rot1, rot2 in orientations.rotation_chunks():
+            chord = rot1 @ j1 - _rotate_z(rot2 @ j2, self.heading_rad[block])
+            squared[block] = np.einsum("ij,ij->i", chord, chord)
+        return _angle_of_misalignment(math.sqrt(float(np.mean(squared))))
 
 
 def fit_orientation_hinge(
@@ -320,7 +333,7 @@ def fit_orientation_hinge(
 def _fit_hinge(orientations: SensorOrientations, options: OrientationOptions) -> OrientationHinge:
     """:func:`fit_orientation_hinge` once per orientations and options."""
     thin = _thin_indices(orientations.time_s, options.fit_rate_hz)
-    rot1, rot2 = orientations.rot1[thin], orientations.rot2[thin]
+    rot1, rot2 = orientations.rotations(thin)
     model = _HeadingModel(orientations.time_s, options.heading_knot_s)
     basis = model.basis(orientations.time_s[thin])
     fit = _global_fit(rot1, rot2, basis, options.heading_penalty)

@@ -1,6 +1,10 @@
 """The 6D sensor-fusion orientations of both IMUs (VQF) and the gyroscope biases removed before it.
 
-Split from :mod:`estimation.crosscheck`, which uses them; import them from there.
+Split from :mod:`estimation.crosscheck`, which uses them; import them from there. The orientations are
+kept as VQF's quaternions, (N, 4) per IMU (32 MB at 10^6 samples); rotation matrices are built for the
+samples a computation needs (:meth:`SensorOrientations.rotations`) or a block of samples at a time
+(:meth:`SensorOrientations.rotation_chunks`), never for the whole trial unless asked for
+(:attr:`SensorOrientations.rot1`).
 """
 
 from __future__ import annotations
@@ -72,30 +76,84 @@ def resolve_gyro_biases(
     return rest1, rest2, "rest"
 
 
+#: Samples per block of :meth:`SensorOrientations.rotation_chunks` (the two blocks of rotation matrices
+#: take 9.4 MB). A power of two: the blocks start at multiples of any SIMD width, so element-wise NumPy
+#: functions (``cos``, ``sin``) give the numbers of the whole array, bit for bit.
+CHUNK_SAMPLES = 2**16
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class SensorOrientations:
     """6D orientations of both IMUs from VQF (rotation sensor frame -> that sensor's earth frame).
 
     Attributes
     ----------
-    rot1, rot2 : ndarray, shape (N, 3, 3)
-        ``R_i(t)`` maps S_i coordinates to E_i coordinates; E_i is z-up with an arbitrary, drifting heading.
+    quat1, quat2 : ndarray, shape (N, 4)
+        ``R_i(t)`` as scalar-first quaternions ``[w, x, y, z]`` as VQF returns them (unit up to
+        rounding; :func:`estimation.geometry.quat_to_matrix` normalises). ``R_i`` maps S_i coordinates
+        to E_i coordinates; E_i is z-up with an arbitrary, drifting heading.
     gyr1, gyr2 : ndarray, shape (N, 3)
         The rates given to VQF (given biases removed), rad/s.
     vqf_bias1_rad_s, vqf_bias2_rad_s : ndarray, shape (3,)
         Median of VQF's own gyroscope-bias estimate over the trial (on top of any removed bias), rad/s.
     time_s : ndarray, shape (N,)
         Time stamps, s.
+
+    Notes
+    -----
+    The rotation matrices are not stored: :attr:`rot1` and :attr:`rot2` build all N of them on every
+    access (72 MB each at 10^6 samples); :meth:`rotations` builds those of some samples and
+    :meth:`rotation_chunks` a block at a time.
     """
 
-    rot1: np.ndarray
-    rot2: np.ndarray
+    quat1: np.ndarray
+    quat2: np.ndarray
     gyr1: np.ndarray
     gyr2: np.ndarray
     vqf_bias1_rad_s: np.ndarray
     vqf_bias2_rad_s: np.ndarray
     time_s: np.ndarray
     _fits: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    @property
+    def rot1(self) -> np.ndarray:
+        """``R_1(t)``, read-only, shape (N, 3, 3), built from :attr:`quat1` on each access (costly)."""
+        return _read_only(quat_to_matrix(self.quat1))
+
+    @property
+    def rot2(self) -> np.ndarray:
+        """``R_2(t)``, read-only, shape (N, 3, 3), built from :attr:`quat2` on each access (costly)."""
+        return _read_only(quat_to_matrix(self.quat2))
+
+    def rotations(self, index: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``R_1`` and ``R_2`` at some samples, each of shape (n, 3, 3).
+
+        Parameters
+        ----------
+        index : array_like of int, or slice
+            The samples, as for indexing ``quat1``.
+
+        Returns
+        -------
+        rot1, rot2 : ndarray, shape (n, 3, 3)
+            Equal, bit for bit, to ``self.rot1[index]`` and ``self.rot2[index]``.
+        """
+        return quat_to_matrix(self.quat1[index]), quat_to_matrix(self.quat2[index])
+
+    def rotation_chunks(self) -> Iterator[tuple[slice, np.ndarray, np.ndarray]]:
+        """``(samples, R_1, R_2)`` for consecutive blocks of :data:`CHUNK_SAMPLES` samples.
+
+        Yields
+        ------
+        samples : slice
+            The block's samples.
+        rot1, rot2 : ndarray, shape (n, 3, 3)
+            :meth:`rotations` of the block.
+        """
+        n = self.quat1.shape[0]
+        for start in range(0, n, CHUNK_SAMPLES):
+            block = slice(start, min(start + CHUNK_SAMPLES, n))
+            yield (block, *self.rotations(block))
 
 
 #: Orientations fused inside :func:`shared_fusion`, by trial, biases and options.
@@ -110,7 +168,8 @@ def shared_fusion() -> Iterator[None]:
 
     The orientation cross-check and the hinge quality of one estimate fuse the same trial with the
     same settings and fit the same hinge; :meth:`estimation.HingeAxisProblem.solve` runs both inside
-    this block. The orientations (two (N, 3, 3) arrays per trial) are dropped when it ends.
+    this block. The orientations (two (N, 4) quaternion and two (N, 3) rate arrays per trial, 112 MB at
+    10^6 samples) are dropped when it ends.
     """
     token = _FUSED.set({})
     try:
@@ -162,31 +221,38 @@ def sensor_orientations(
     return fused[key]
 
 
+def _rates(gyr: np.ndarray, bias: np.ndarray | None) -> np.ndarray:
+    """The rates given to VQF: ``gyr`` less the bias, C-contiguous, rad/s."""
+    return np.array(gyr, dtype=np.float64) if bias is None else gyr - bias
+
+
 def _fuse(
     trial: Trial, bias1: np.ndarray | None, bias2: np.ndarray | None, options: OrientationOptions
 ) -> SensorOrientations:
-    """VQF on both IMUs (:func:`sensor_orientations` without its cache); read-only arrays."""
+    """VQF on both IMUs (:func:`sensor_orientations` without its cache); read-only arrays.
+
+    ``offlineVQF`` needs about 200 MB of its own on 10^6 samples; while it runs on IMU 2 only IMU 1's
+    quaternions are kept (its rates are computed again afterwards, the same numbers).
+    """
     vqf = _import_vqf()
     period_s = 1.0 / trial.sampling_rate_hz
-    rots, rates, biases = [], [], []
+    quats, biases = [], []
     for gyr, acc, bias in ((trial.gyr1, trial.acc1, bias1), (trial.gyr2, trial.acc2, bias2)):
-        rate = np.array(gyr, dtype=np.float64) if bias is None else gyr - bias
         out = vqf.offlineVQF(
-            np.ascontiguousarray(rate),
+            np.ascontiguousarray(_rates(gyr, bias)),
             np.ascontiguousarray(acc, dtype=np.float64),
             None,
             period_s,
             dict(options.vqf_params),
         )
-        rots.append(quat_to_matrix(out["quat6D"]))
-        rates.append(rate)
+        quats.append(out["quat6D"])
         biases.append(np.median(out["bias"], axis=0))
-        del out  # VQF's other outputs (several (N, 3) and (N, 4) arrays) go before the next IMU's
+        del out  # VQF's other outputs (several (N, 3) and (N,) arrays) go before the next IMU's
     return SensorOrientations(
-        rot1=_read_only(rots[0]),
-        rot2=_read_only(rots[1]),
-        gyr1=_read_only(rates[0]),
-        gyr2=_read_only(rates[1]),
+        quat1=_read_only(quats[0]),
+        quat2=_read_only(quats[1]),
+        gyr1=_read_only(_rates(trial.gyr1, bias1)),
+        gyr2=_read_only(_rates(trial.gyr2, bias2)),
         vqf_bias1_rad_s=biases[0],
         vqf_bias2_rad_s=biases[1],
         time_s=np.asarray(trial.time_s),

@@ -19,7 +19,13 @@ from estimation.crosscheck import (
     orientation_crosscheck,
     resolve_gyro_biases,
 )
-from estimation.geometry import axis_angle_deg, axis_angle_matrix, tangent_basis, vector_angle_deg
+from estimation.geometry import (
+    axis_angle_deg,
+    axis_angle_matrix,
+    matrix_to_quat,
+    tangent_basis,
+    vector_angle_deg,
+)
 
 
 @functools.cache
@@ -47,8 +53,8 @@ def test_noise_free_orientations_with_drifting_heading_give_the_exact_hinge():
     rot1 = truth.clean.R1 @ truth.mounting1.rotation
     rot2 = axis_angle_matrix(np.array([0.0, 0.0, 1.0]), drift) @ truth.clean.R2 @ truth.mounting2.rotation
     orientations = SensorOrientations(
-        rot1=rot1,
-        rot2=rot2,
+        quat1=matrix_to_quat(rot1),
+        quat2=matrix_to_quat(rot2),
         gyr1=np.array(sim.trial.gyr1),
         gyr2=np.array(sim.trial.gyr2),
         vqf_bias1_rad_s=np.zeros(3),
@@ -260,7 +266,7 @@ def test_the_crosscheck_and_the_hinge_quality_share_one_fusion_and_one_fit():
         zero = {"gyr1_bias_rad_s": np.zeros(3), "gyr2_bias_rad_s": np.zeros(3)}
         assert sensor_orientations(trial, **zero) is not first
         assert fit_orientation_hinge(first) is fit_orientation_hinge(first)
-        assert not first.rot1.flags.writeable
+        assert not first.quat1.flags.writeable and not first.rot1.flags.writeable
     estimate = HingeAxisProblem(EstimationOptions(crosscheck=True)).solve(trial)
     biases = {"gyr1_bias_rad_s": estimate.gyr1_bias_rad_s, "gyr2_bias_rad_s": estimate.gyr2_bias_rad_s}
     alone = orientation_crosscheck(
