@@ -123,7 +123,7 @@ _REPORT_DEFAULTS = {"grid_deg": 10.0, "bootstrap": REPORT_BOOTSTRAP, "jobs": 1, 
 _LIBRARY_LOGGERS = ("estimation", "analysis", "design")
 
 _GYR_UNITS = ("rad/s", "deg/s")
-_ACC_UNITS = ("m/s^2", "g")
+_ACC_UNITS = ("m/s^2", "g", "mg")
 _TIME_UNITS = ("s", "ms")
 _ROBUST_LOSSES = ("none", "huber", "cauchy")
 _DEFAULT_NOISE = NoiseModel()

@@ -95,7 +95,7 @@ DESIGN_NOT_MET = CHECK_INSUFFICIENT = 3
 DESIGN_FILES = ("protocol.json", "instructions.md", "protocol.html", "design.json", "evaluation.json")
 
 _GYR_UNITS = ("rad/s", "deg/s")
-_ACC_UNITS = ("m/s^2", "g")
+_ACC_UNITS = ("m/s^2", "g", "mg")
 _TIME_UNITS = ("s", "ms")
 
 

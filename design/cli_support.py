@@ -50,6 +50,7 @@ __all__ = [
 _FLAG_WORDING: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"gyr_unit\s*=\s*'deg/s'"), "--gyr-unit deg/s"),
     (re.compile(r"acc_unit\s*=\s*'g'"), "--acc-unit g"),
+    (re.compile(r"acc_unit\s*=\s*'mg'"), "--acc-unit mg"),
     (re.compile(r"time_unit\s*=\s*'ms'"), "--time-unit ms"),
     (re.compile(r"check_units\s*=\s*False"), "--no-unit-check"),
     (re.compile(r"overwrite\s*=\s*True"), "--overwrite"),

@@ -89,7 +89,7 @@ def read_csv(
         (values), e.g. ``{"t": "time", "gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their names.
     gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
         Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``.
-    acc_unit : {"m/s^2", "g"}, default "m/s^2"
+    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
         Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2).
     time_unit : {"s", "ms"}, default "s"
         Unit of the ``t`` column; ms is divided by 1000.

@@ -23,6 +23,10 @@ def _g_to_m_s2(x: np.ndarray) -> np.ndarray:
     return x * GRAVITY_M_S2
 
 
+def _mg_to_m_s2(x: np.ndarray) -> np.ndarray:
+    return x * (GRAVITY_M_S2 / 1000.0)
+
+
 def _ms_to_s(x: np.ndarray) -> np.ndarray:
     return x / 1000.0
 
@@ -31,7 +35,7 @@ def _ms_to_s(x: np.ndarray) -> np.ndarray:
 _UNIT_CONVERSIONS: Mapping[str, Mapping[str, Callable[[np.ndarray], np.ndarray]]] = MappingProxyType(
     {
         "gyr_unit": MappingProxyType({"rad/s": _identity, "deg/s": np.deg2rad}),
-        "acc_unit": MappingProxyType({"m/s^2": _identity, "g": _g_to_m_s2}),
+        "acc_unit": MappingProxyType({"m/s^2": _identity, "g": _g_to_m_s2, "mg": _mg_to_m_s2}),
         "time_unit": MappingProxyType({"s": _identity, "ms": _ms_to_s}),
     }
 )

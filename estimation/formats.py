@@ -84,8 +84,9 @@ def read_trial(
         ``{"gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their own names.
     gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
         Unit of the angular rates in the file; converted to rad/s with ``np.deg2rad``.
-    acc_unit : {"m/s^2", "g"}, default "m/s^2"
-        Unit of the specific force in the file; "g" is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2).
+    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
+        Unit of the specific force in the file; "g" is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2),
+        "mg" (milli-g) by ``GRAVITY_M_S2 / 1000``.
     time_unit : {"s", "ms"}, default "s"
         Unit of the time stamps in the file; "ms" is divided by 1000.
     sampling_rate_hz : float, optional

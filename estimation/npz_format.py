@@ -52,7 +52,7 @@ def read_npz(
         The NPZ file (any suffix).
     gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
         Unit of ``gyr1`` and ``gyr2`` in the file.
-    acc_unit : {"m/s^2", "g"}, default "m/s^2"
+    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
         Unit of ``acc1`` and ``acc2`` in the file.
     time_unit : {"s", "ms"}, default "s"
         Unit of ``time_s`` in the file.

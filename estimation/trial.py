@@ -136,8 +136,8 @@ def _implausible_acc_message(name: str, norm: float) -> str:
     if low <= norm * GRAVITY_M_S2 / 1000.0 <= high:
         return (
             f"{name} looks like it is in mg (milli-g), not m/s^2: its median norm is {norm:.1f}, about "
-            f"{norm / 1000.0:.3g} g ({band}). Divide its columns by 1000 and load the file with "
-            f"acc_unit='g' (or multiply them by {GRAVITY_M_S2 / 1000.0:g}); {bypass}"
+            f"{norm / 1000.0:.3g} g ({band}). Load the file with acc_unit='mg' (or multiply the "
+            f"columns by {GRAVITY_M_S2 / 1000.0:g}); {bypass}"
         )
     if low <= norm / GRAVITY_M_S2 <= high:
         return (

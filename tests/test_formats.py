@@ -322,6 +322,16 @@ def test_accelerometer_in_g_is_converted_exactly(tmp_path, trial):
     np.testing.assert_array_equal(back.gyr1, trial.gyr1)
 
 
+def test_accelerometer_in_mg_is_converted_exactly(tmp_path, trial):
+    table = table_of(trial)
+    table[:, 1:4] *= 1000.0 / GRAVITY_M_S2
+    table[:, 7:10] *= 1000.0 / GRAVITY_M_S2
+    path = write_table(tmp_path / "mg.csv", list(CSV_COLUMNS), table)
+    back = read_csv(path, acc_unit="mg")
+    np.testing.assert_array_equal(back.acc1, table[:, 1:4] * (GRAVITY_M_S2 / 1000.0))
+    np.testing.assert_array_equal(back.acc2, table[:, 7:10] * (GRAVITY_M_S2 / 1000.0))
+
+
 def test_accelerometer_in_g_without_the_option_raises_unit_error(tmp_path, trial):
     table = table_of(trial)
     table[:, 7:10] /= GRAVITY_M_S2
@@ -355,7 +365,7 @@ def test_time_in_ms_without_the_option_is_rejected_with_a_hint(tmp_path, trial):
 
 @pytest.mark.parametrize(
     "option, valid",
-    [("gyr_unit", "'rad/s', 'deg/s'"), ("acc_unit", "'m/s^2', 'g'"), ("time_unit", "'s', 'ms'")],
+    [("gyr_unit", "'rad/s', 'deg/s'"), ("acc_unit", "'m/s^2', 'g', 'mg'"), ("time_unit", "'s', 'ms'")],
 )
 @pytest.mark.parametrize("suffix", SUPPORTED_SUFFIXES)
 def test_unknown_unit_lists_the_valid_ones(tmp_path, option, valid, suffix):

@@ -106,7 +106,9 @@ def test_accelerometer_in_mg_is_rejected_with_the_fix(tmp_path, trial):
     path = write_table(tmp_path / "mg.csv", table)
     with pytest.raises(UnitError, match=re.escape(f"{path}: acc1 looks like it is in mg")) as info:
         read_csv(path)
-    assert "load the file with --acc-unit g" in one_line(str(info.value))
+    assert "Load the file with --acc-unit mg" in one_line(str(info.value))
+    back = read_csv(path, acc_unit="mg")  # the suggested fix reads the same specific force
+    np.testing.assert_allclose(back.acc1, trial.acc1, rtol=1e-15, atol=1e-15)
 
 
 def test_acc_unit_g_on_a_file_in_m_s2_is_rejected(tmp_path, trial):

@@ -325,7 +325,7 @@ def test_accelerometer_in_mg_raises_unit_error_with_the_fix(name):
         Trial(**signals, sampling_rate_hz=RATE_HZ)
     message = str(info.value)
     assert re.search(r"its median norm is 99\d\.\d|its median norm is 100\d\.\d", message), message
-    assert "Divide its columns by 1000 and load the file with acc_unit='g'" in message
+    assert "Load the file with acc_unit='mg'" in message
     assert "check_units=False" in message
 
 
