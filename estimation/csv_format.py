@@ -164,7 +164,7 @@ def read_csv(
     }
     time_s = None
     if "t" in column:
-        time_s = time_to_si(column["t"])
+        time_s = np.ascontiguousarray(time_to_si(column["t"]))  # a copy: no view keeps `values` alive
         _check_increasing(path, header, header_line, wanted, time_s)
         if sampling_rate_hz is None:
             sampling_rate_hz = _infer_rate(path, time_s, time_unit)
@@ -176,6 +176,7 @@ def read_csv(
             column=_column_label("t", header[wanted["t"]]),
             lines=lambda: _scan_csv(path, header, header_line, wanted)[1],
         )
+    del values, column  # the signals and times are copies: the parsed table goes before the Trial's own
     return _build_trial(
         path,
         check_units,
@@ -250,7 +251,8 @@ def _parse_csv_values(path: Path, header: list[str], header_line: int, wanted: d
         logger.debug("%s: fast parse failed (%s); scanning row by row", path, exc)
     else:
         if table.shape[1] == len(header):
-            return table[:, indices]
+            # The file's own column order needs no copy (at 10^6 rows the table alone is 104 MB).
+            return table if indices == list(range(table.shape[1])) else table[:, indices]
         logger.debug("%s: rows have %d fields, header %d; scanning", path, table.shape[1], len(header))
     values, _ = _scan_csv(path, header, header_line, wanted)
     return values
