@@ -397,6 +397,21 @@ class HingeAxisProblem:
         move = float(np.degrees(max(np.linalg.norm(step[:2]), np.linalg.norm(step[2:]))))
         return move, self._reweighting_tolerance(stds)
 
+    def _stationary_step(self, moments: Moments, sol: NLPSolution) -> float | None:
+        """The Newton step from a point IPOPT did not call converged, degrees, if it shows a minimum.
+
+        The test :meth:`_reweight` uses to skip a polish: the Hessian on the spheres is positive
+        definite and one Newton step of the objective would move the axes by less than
+        ``reweighting_tol_deg`` (and 2 % of their standard deviation). On noise-free data IPOPT can
+        stop at its iteration limit, or fail to compute a step, right next to the exact point, where
+        the cost has a quartic floor. None when the point fails the test.
+        """
+        predicted = self._predicted_move(moments, sol)
+        if predicted is None:
+            return None
+        move, tolerance = predicted
+        return move if move < min(tolerance, self.options.reweighting_tol_deg) else None
+
     def joint_position(self, trial: Trial, estimate: AxisEstimate) -> JointPosition:
         """Joint centre and refined axes from the exact accelerometer constraint.
 
@@ -634,7 +649,13 @@ class HingeAxisProblem:
             # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
             reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])
             verdict, stds, bias_axis, wander = NOT_IDENTIFIABLE, None, None, None
-        success = best.success and alternative.success
+        success, accepted = True, []
+        for sol in (best, alternative):
+            if not sol.success:
+                step = self._stationary_step(moments, sol)
+                success = success and step is not None
+                if step is not None:
+                    accepted.append(f"{sol.status} at a stationary point (Newton step {step:.2g} deg)")
         message = {
             UNIQUE: "hinge axes identified uniquely",
             UP_TO_SIGN: "hinge axes identified up to the sign pairing; the other pairing is in `alternative`",
@@ -643,6 +664,9 @@ class HingeAxisProblem:
         if not success:
             message = f"IPOPT did not converge ({best.status}); the estimate may be inaccurate. " + message
             _warn(f"IPOPT did not converge ({best.status} / {alternative.status})", ConvergenceWarning)
+        elif accepted:
+            logger.info("IPOPT stopped with %s: accepted", "; ".join(accepted))
+            message = f"{message} (IPOPT stopped with {'; '.join(accepted)}: accepted)"
         if verdict == NOT_IDENTIFIABLE:
             _warn(f"hinge axes not identifiable: {reasons[0]}", ExcitationWarning)
             error = data.noise.gyr_relative_error

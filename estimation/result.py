@@ -58,7 +58,10 @@ class AxisEstimate:
     alternative : SignCandidate or None
         The other sign pairing and its cost when the verdict is ``"up_to_sign"``.
     success : bool
-        True when IPOPT converged on every polish of the final solution.
+        True when IPOPT converged on the final solution and the other sign pairing, or stopped (at its
+        iteration limit, or unable to compute a step) at a point one Newton step shows to be a minimum
+        (positive definite Hessian on the spheres, a step below ``reweighting_tol_deg``; ``message``
+        then says so, as on noise-free data).
     status : str
         IPOPT's return status of the final polish.
     message : str

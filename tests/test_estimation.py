@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -153,13 +154,16 @@ def test_gyro_variance_matches_monte_carlo():
 # --------------------------------------------------------------------------- recovery and verdicts
 
 
-# On noise-free data the kink's quartic minimum can stop IPOPT at its iteration limit right next to the
-# exact point (success False, a ConvergenceWarning); the axes themselves are checked to 1e-6 rad.
-@pytest.mark.filterwarnings("ignore::estimation.exceptions.ConvergenceWarning")
+# On noise-free data the kink's quartic minimum can stop IPOPT at its iteration limit (or leave it
+# unable to compute a step) right next to the exact point; one Newton step shows the point to be the
+# minimum, so the estimate succeeds without a ConvergenceWarning (horizontal_plane_sequential here).
 @pytest.mark.parametrize("name", IDENTIFIABLE)
 def test_noise_free_recovery(noise_free_problem, name):
     sim = _zero_lever_simulation(name, seed=2, noise_free=True)
-    est = noise_free_problem.solve(sim.trial)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        est = noise_free_problem.solve(sim.trial)
+    assert est.success
     assert est.identifiability == "unique"
     assert _angle_rad(est.j1, sim.truth.j1) < 1e-6
     assert _angle_rad(est.j2, sim.truth.j2) < 1e-6
@@ -167,10 +171,12 @@ def test_noise_free_recovery(noise_free_problem, name):
     assert np.sign(est.j1 @ sim.truth.j1) == np.sign(est.j2 @ sim.truth.j2)
 
 
-@pytest.mark.filterwarnings("ignore::estimation.exceptions.ConvergenceWarning")  # as just above
 def test_noise_free_vertical_plane_is_exact_up_to_sign(noise_free_problem):
     sim = _zero_lever_simulation("vertical_plane", seed=2, noise_free=True)
-    est = noise_free_problem.solve(sim.trial)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)  # as just above
+        est = noise_free_problem.solve(sim.trial)
+    assert est.success
     assert est.identifiability == "up_to_sign"
     candidates = [(est.j1, est.j2), (est.alternative.j1, est.alternative.j2)]
     for j1, j2 in candidates:
