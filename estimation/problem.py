@@ -526,13 +526,10 @@ class HingeAxisProblem:
         polish from the reweighting polish that gave ``best`` (:meth:`_polish_with_flip`), which then
         need no IPOPT call of their own.
         """
-        flip, polished = flipped if flipped is not None else (None, None)
-        if polished is None:
-            flip = (best.j1, -best.j2)
-            polished = self._polish(moments, flip, solves)
-        if pair_distance_deg((polished.j1, polished.j2), flip) < DISTINCT_DEG:
-            return polished
         flip = (best.j1, -best.j2)
+        start, polished = flipped if flipped is not None else (flip, self._polish(moments, flip, solves))
+        if pair_distance_deg((polished.j1, polished.j2), start) < DISTINCT_DEG:
+            return polished
         offset = moments.best_offset(*flip, self._max_offset)
         return dataclasses.replace(
             polished,
@@ -666,7 +663,7 @@ class HingeAxisProblem:
             _warn(f"IPOPT did not converge ({best.status} / {alternative.status})", ConvergenceWarning)
         elif accepted:
             logger.info("IPOPT stopped with %s: accepted", "; ".join(accepted))
-            message = f"{message} (IPOPT stopped with {'; '.join(accepted)}: accepted)"
+            message = f"{message}; IPOPT stopped with {'; '.join(accepted)}, accepted"
         if verdict == NOT_IDENTIFIABLE:
             _warn(f"hinge axes not identifiable: {reasons[0]}", ExcitationWarning)
             error = data.noise.gyr_relative_error
