@@ -313,7 +313,7 @@ def _reflected_columns(x: np.ndarray, pad: int, length: int) -> tuple[np.ndarray
     if pad >= n or tail >= n:
         extended = np.pad(x, ((pad, tail), (0, 0)), mode="reflect", reflect_type="odd")
         offset = extended[0].copy()
-        return np.subtract(extended, offset, dtype=_TRANSFORM_DTYPE), offset
+        return (extended - offset).astype(_TRANSFORM_DTYPE), offset
     offset = 2.0 * x[0] - x[pad]
     out = np.empty((length, x.shape[1]), dtype=_TRANSFORM_DTYPE)
     np.subtract(x, offset, out=out[pad : pad + n], casting="same_kind")

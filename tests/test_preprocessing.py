@@ -11,7 +11,7 @@ from scipy.signal import butter, sosfiltfilt
 from design import SensorModel, simulate_named
 from design.motions import make_motion
 from design.simulator import simulate
-from estimation import HingeAxisProblem, Trial
+from estimation import HingeAxisProblem, Trial, spectral
 from estimation.exceptions import OptionsError
 from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import (
@@ -92,6 +92,22 @@ def test_straight_lines_pass_exactly_with_their_slopes():
     gain = 2.0 * np.pi * 4.0
     np.testing.assert_allclose(band.derivatives[:, 0], 0.02, rtol=0, atol=1e-6 * 0.6 * gain)
     np.testing.assert_allclose(band.derivatives[:, 1], -0.5, rtol=0, atol=1e-6 * 15.0 * gain)
+
+
+@pytest.mark.parametrize("n", [70, 3001])
+def test_single_precision_rounds_the_deviation_not_the_offset(monkeypatch, n):
+    """Against the double-precision transform, a signal riding on gravity is off by a fraction of its
+    own range (0.02 m/s^2 here), not of gravity: 1e-6 of the range bounds the measured ~2.4e-8 with
+    room, while rounding the 9.81 m/s^2 offset would leave about 6e-7. n = 70 takes np.pad's path
+    (the extension is longer than the signal), n = 3001 the chunk-free one.
+    """
+    t = np.arange(n) / RATE_HZ
+    x = np.column_stack([9.81 + 0.01 * np.sin(2 * np.pi * 0.3 * t), np.full(n, -9.81)])
+    single = band_limit(x, RATE_HZ, 4.0)
+    monkeypatch.setattr(spectral, "_TRANSFORM_DTYPE", np.float64)
+    double = band_limit(x, RATE_HZ, 4.0)
+    np.testing.assert_allclose(single.signals[:, 0], double.signals[:, 0], rtol=0, atol=1e-6 * 0.02)
+    np.testing.assert_allclose(single.signals[:, 1], -9.81, rtol=0, atol=1e-12)
 
 
 def test_derivatives_of_the_band_limited_signal():
