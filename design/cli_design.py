@@ -208,7 +208,8 @@ def _add_design_parser(commands: argparse._SubParsersAction, parents: list[argpa
     search.add_argument("--seed", type=non_negative_int, default=0, metavar="S",
                         help="seed of the predictions; the evaluation uses S + 1 (0)")  # fmt: skip
     search.add_argument("--jobs", type=positive_int, default=1, metavar="N",
-                        help="worker processes for predictions and evaluation (1)")  # fmt: skip
+                        help="worker processes for predictions and evaluation (1; worth it on foam and "
+                             "skin mounts, whose predictions run the sensor fusion)")  # fmt: skip
     words = p.add_argument_group("instructions")
     words.add_argument("--segment-names", nargs=2, metavar=("SEGMENT1", "SEGMENT2"),
                        help='names of the two segments, e.g. "upper arm" "forearm"')  # fmt: skip
