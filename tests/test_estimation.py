@@ -24,7 +24,7 @@ from estimation import (
 from estimation.geometry import axis_angle_deg, random_rotation
 from estimation.moments import Features, accumulate_moments
 from estimation.nlp import AxisNLP
-from estimation.noise import gyro_residual_variance
+from estimation.noise import estimate_relative_error, gyro_residual_variance
 from estimation.reasons import MIN_JOINT_ANGLE_RANGE_DEG
 from estimation.residuals import acc_residual, gyro_residual, gyro_residual_norm
 from estimation.symbolic import (
@@ -600,6 +600,29 @@ def test_solvers_are_built_once_per_thread_and_shared_by_problems(monkeypatch):
     worker.join()
     assert sorted(built) == [1, 1, 1, 1, 2, 2, 5, 5]  # the other thread built its own solvers
     np.testing.assert_array_equal(results[0].j1, first.j1)
+
+
+def _squared_residuals(rng, n: int, noise: NoiseModel, error: float):
+    """Squared gyroscope residuals drawn from their model: variance v0 + (2 e)^2 q (docs/theory.md 6)."""
+    perp1, perp2 = rng.uniform(0.2, 4.0, n), rng.uniform(0.2, 4.0, n)
+    s2 = noise.gyr_noise_rad_s**2
+    variance = 4.0 * s2 * (perp1 + perp2) + 8.0 * s2 * s2 + (2.0 * error) ** 2 * (perp1**2 + perp2**2)
+    return rng.normal(0.0, np.sqrt(variance)), perp1, perp2
+
+
+def test_model_error_is_zero_on_white_noise_and_found_where_it_is():
+    """The sign test: on residuals that are the white noise the model describes, no error in 200 draws
+    of 2,000 samples (the count's threshold lies 3 x sqrt(2) binomial sigmas up: 1e-5 per draw); a
+    relative error of 1 % (its variance term 40x the white noise's at 2 rad/s) is found in each of 50
+    draws, to within 20 % (the median of 2,000 samples scatters by about 3 %)."""
+    noise = NoiseModel()
+    rng = np.random.default_rng(11)
+    found = [estimate_relative_error(*_squared_residuals(rng, 2000, noise, 0.0), noise) for _ in range(200)]
+    assert max(found) == 0.0
+    for _ in range(50):
+        assert estimate_relative_error(*_squared_residuals(rng, 2000, noise, 0.01), noise) == pytest.approx(
+            0.01, rel=0.2
+        )
 
 
 def test_a_large_model_error_does_not_flatten_the_fit():

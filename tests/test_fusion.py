@@ -107,15 +107,17 @@ def test_fusion_option_is_checked():
 
 
 def test_exact_hinge_keeps_the_constraint_estimate_untouched():
-    # White noise only. Seed 1: no model error in the residuals, "auto" does not even run the
-    # cross-check; seed 2: a noise-level model error (0.001) opens the gate, but the two estimates
-    # agree and the jackknife matches the Cramer-Rao bound, so the efficient estimate is kept.
+    # White noise only: no model error in the residuals, "auto" does not even run the cross-check.
+    # The same trial with a 1 % scale-factor error on IMU 2's gyroscope: the model error (about 1 %)
+    # opens the gate, but the two estimates agree and the jackknife matches the Cramer-Rao bound, so
+    # the efficient estimate is kept.
     sim = simulate_named("random_3d", seed=1, sensor=SensorModel())
     auto = identify(sim.trial)
-    assert auto.fusion is None and auto.crosscheck is None
-    sim = simulate_named("random_3d", seed=2, sensor=SensorModel())
-    auto = identify(sim.trial)
-    never = identify(sim.trial, EstimationOptions(fusion="never"))
+    assert auto.fusion is None and auto.crosscheck is None and auto.gyr_model_error == 0.0
+    scaled = sim.trial.replace(gyr2=sim.trial.gyr2 * 1.01)
+    auto = identify(scaled)
+    never = identify(scaled, EstimationOptions(fusion="never"))
+    assert auto.gyr_model_error > 0.005
     assert auto.fusion is not None and not auto.fusion.applied and "kept" in auto.fusion.reason
     np.testing.assert_array_equal(auto.j1, never.j1)
     np.testing.assert_array_equal(auto.j2, never.j2)
