@@ -162,8 +162,8 @@ def acc_residual_variance(
 CHI2_1_MEDIAN = 0.454936
 
 #: A model error counts only when this many standard deviations more rotating samples than half
-#: exceed their white-noise median (a sign test; the standard deviation of the count is taken twice
-#: the binomial one for the correlation the low-pass leaves between neighbouring samples).
+#: exceed their white-noise median (a sign test; the count's variance is taken twice the binomial
+#: n / 4, for the correlation the low-pass leaves between neighbouring samples: sigma = sqrt(n / 2)).
 MODEL_ERROR_SIGMAS = 3.0
 
 
@@ -179,8 +179,8 @@ def estimate_relative_error(
     of ``r^2 / median(chi2_1)`` estimates the variance; ``e^2`` is the median over rotating samples of
     ``(r^2 / 0.455 - v0) / (4 q)`` with ``q = |P1 w1|^4 + |P2 w2|^4``. Medians make it robust to
     outliers. Under the white-noise model each of those n terms is positive with probability one half,
-    so the error counts only when more than ``n / 2 + MODEL_ERROR_SIGMAS sqrt(n / 2) / 2`` of them are
-    (a sign test at about 0.1 % false alarms); otherwise it is zero. Without the test, the median's own
+    so the error counts only when more than ``n / 2 + MODEL_ERROR_SIGMAS sqrt(n / 2)`` of them are (a
+    sign test at about 0.1 % false alarms); otherwise it is zero. Without the test, the median's own
     scatter gave exact rigid hinges a spurious error of about 0.1 % in 12-25 % of simulated trials.
 
     Parameters
@@ -200,6 +200,6 @@ def estimate_relative_error(
     v0 = 4.0 * s2 * (perp1 + perp2)[rotating] + 8.0 * s2 * s2
     ratio = (residual[rotating] ** 2 / CHI2_1_MEDIAN - v0) / (4.0 * q[rotating])
     n = ratio.size
-    if np.count_nonzero(ratio > 0.0) <= 0.5 * n + MODEL_ERROR_SIGMAS * 0.5 * np.sqrt(2.0 * n):
+    if np.count_nonzero(ratio > 0.0) <= 0.5 * n + MODEL_ERROR_SIGMAS * np.sqrt(0.5 * n):
         return 0.0
     return float(np.sqrt(max(0.0, float(np.median(ratio)))))
