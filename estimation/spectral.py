@@ -266,10 +266,11 @@ def band_limit(
 #: adds to the filtered samples is about 2.4e-8 of each column's largest deviation from its first
 #: value, RMS (measured against double precision on simulated 64k trials; 1e-7 for the derivatives):
 #: 1e-5 of a MEMS gyroscope's noise, and 1 % of a navigation-grade gyroscope's 1e-5 rad/s per sample
-#: only at rates of 4 rad/s. The transform runs along the columns of the (samples, columns) layout,
-#: vectorised across them, without a transposed copy: 12 x 64,800 points take 3.1 ms here (filling
-#: the extension included), against 4.8 ms for the transposed copy and the double-precision
-#: transform before.
+#: only at rates of 4 rad/s. The transform runs along the contiguous rows of the transposed
+#: extension (C, L), which :func:`_reflected_columns` fills in cache-sized blocks: filling and
+#: transforming 12 x 64,800 points take 5.0 ms with a cold cache, against 7.0 ms for the same
+#: transform along the columns of a (samples, columns) extension (measured on one machine, in one
+#: process, alternating).
 _TRANSFORM_DTYPE = np.float32
 
 
@@ -285,41 +286,50 @@ def _low_bins(
     columns). ``ramp_nyquist``: the last bin of :func:`_ramp_transform`.
     """
     extended, offset = _reflected_columns(x, pad, length)
-    spectrum = sp_fft.rfft(extended, axis=0)
-    low = spectrum[:keep].T.astype(np.complex128)
-    start = extended[0].astype(np.float64)
-    rise = extended[-1] - start
+    spectrum = sp_fft.rfft(extended, axis=1)
+    low = spectrum[:, :keep].astype(np.complex128)
+    start = extended[:, 0].astype(np.float64)
+    rise = extended[:, -1] - start
     total = None
     if auto_columns:
         rows = slice(0, auto_columns)
         total = _detrended_power_total(
-            extended[:, rows], spectrum[-1, rows], start[rows], rise[rows], ramp_nyquist
+            extended[rows], spectrum[rows, -1], start[rows], rise[rows], ramp_nyquist
         )
     return low, start, rise, offset, total
 
 
+#: Input rows per block of the transposing fill (12 columns of doubles: about 400 kB, in cache).
+_FILL_ROWS = 4096
+
+
 def _reflected_columns(x: np.ndarray, pad: int, length: int) -> tuple[np.ndarray, np.ndarray]:
-    """The columns of ``x`` (N, C) extended by point reflection to ``length`` rows, shifted to start at 0.
+    """The columns of ``x`` (N, C) extended by point reflection to ``length`` samples, shifted to start at 0.
 
     ``pad`` samples before the data and ``length - N - pad`` after it, reflected about the end samples
     (``2 x_0 - x_k``) as ``scipy.signal.filtfilt`` pads; repeated reflection where the data are shorter
     than the extension. Each column's first extended value ``offset`` (C,) is subtracted in double
     precision before the columns are stored as ``_TRANSFORM_DTYPE`` (so gravity and the biases do not
     take up the single-precision mantissa); point reflection commutes with removing a constant.
-    Returns the extension (length, C) and ``offset``.
+    Returns the extension transposed, one contiguous row per column (C, length), and ``offset``: the
+    transform then runs along contiguous rows, and the transposition is done in blocks of
+    ``_FILL_ROWS`` samples that stay in cache.
     """
     n = x.shape[0]
     tail = length - n - pad
     if pad >= n or tail >= n:
         extended = np.pad(x, ((pad, tail), (0, 0)), mode="reflect", reflect_type="odd")
         offset = extended[0].copy()
-        return (extended - offset).astype(_TRANSFORM_DTYPE), offset
+        return np.ascontiguousarray((extended - offset).T, dtype=_TRANSFORM_DTYPE), offset
     offset = 2.0 * x[0] - x[pad]
-    out = np.empty((length, x.shape[1]), dtype=_TRANSFORM_DTYPE)
-    np.subtract(x, offset, out=out[pad : pad + n], casting="same_kind")
+    out = np.empty((x.shape[1], length), dtype=_TRANSFORM_DTYPE)
+    shift = offset[:, None]
+    for begin in range(0, n, _FILL_ROWS):
+        end = min(begin + _FILL_ROWS, n)
+        np.subtract(x[begin:end].T, shift, out=out[:, pad + begin : pad + end], casting="same_kind")
     first, last = pad, pad + n - 1
-    out[:pad] = 2.0 * out[first] - out[first + pad : first : -1]
-    out[last + 1 :] = 2.0 * out[last] - out[last - 1 : last - 1 - tail : -1]
+    out[:, :pad] = 2.0 * out[:, first : first + 1] - out[:, first + pad : first : -1]
+    out[:, last + 1 :] = 2.0 * out[:, last : last + 1] - out[:, last - 1 : last - 1 - tail : -1]
     return out, offset
 
 
@@ -355,14 +365,14 @@ def _detrended_power_total(
 
     ``d_i = x_i - start - rise u_i`` with ``u_i = i / (L - 1)``: the bins ``1 .. L/2`` of the real
     transform of each column hold ``(L sum d^2 - |D_0|^2 + |D_{L/2}|^2) / 2`` (Parseval; the Nyquist
-    term only for even L), from the columns ``extended`` (L, R) and their Nyquist bins ``nyquist``
-    (R,). The sums run in the extension's single precision (relative error about 1e-5 here): the
+    term only for even L), from the columns ``extended``, one per row (R, L), and their Nyquist bins
+    ``nyquist`` (R,). The sums run in the extension's single precision (relative error about 1e-5 here): the
     total only places the 90 % point of the automatic cutoff.
     """
-    length = extended.shape[0]
+    length = extended.shape[1]
     u = np.arange(length, dtype=extended.dtype) / extended.dtype.type(length - 1)
-    sum_x, sum_ux = (np.stack([np.ones_like(u), u]) @ extended).astype(np.float64)
-    sum_xx = np.einsum("kc,kc->c", extended, extended).astype(np.float64)
+    sum_x, sum_ux = (extended @ np.stack([np.ones_like(u), u], axis=1)).T.astype(np.float64)
+    sum_xx = np.einsum("ck,ck->c", extended, extended).astype(np.float64)
     sum_u, sum_uu = 0.5 * length, length * (2.0 * length - 1.0) / (6.0 * (length - 1.0))
     sum_dd = (
         sum_xx - 2.0 * start * sum_x - 2.0 * rise * sum_ux + length * start**2
