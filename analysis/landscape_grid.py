@@ -10,7 +10,6 @@ import logging
 import math
 
 import numpy as np
-from scipy.spatial.distance import cdist
 
 from analysis.landscape_thresholds import NEIGHBOUR_RADIUS_STEPS
 from estimation.exceptions import ExcitationWarning, warn
@@ -66,6 +65,8 @@ def _grid_error(
     grid: _Grid, w1: np.ndarray, w2: np.ndarray, a1: np.ndarray, a2: np.ndarray
 ) -> tuple[np.ndarray, float, float, float]:
     """``e`` on the grid, shape (n_j1, n_j2), with ``H1`` (rad/s), ``H2`` (m/s^2) and ``max e~``."""
+    from scipy.spatial.distance import cdist  # imported here: scipy.spatial adds 0.1 s to every CLI call
+
     g1, g2 = _cross_norms(w1, grid.axes1), _cross_norms(w2, grid.axes2)
     p1, p2 = grid.axes1 @ a1.T, grid.axes2 @ a2.T
     h1_scale = _max_abs_difference(g1, g2)

@@ -1,20 +1,24 @@
 """Step commands shaped by the reference filter with :func:`control.forced_response` (:func:`shape_commands`).
 
-Split from :mod:`design.shaping`; import from there.
+Split from :mod:`design.shaping`; import from there. python-control is imported where it is used
+(:mod:`design.shaping_filter` says why).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from design.shaped_signal import Derivatives, ShapedSignal, _readonly
 from design.shaping_filter import DEFAULT_ORDER, _check_order, _check_positive, reference_filter
 from design.trajectory import septic_smoothstep
 from estimation.exceptions import OptionsError
+
+if TYPE_CHECKING:
+    import control
 
 #: Grid step of the filter simulation, s (1 kHz).
 GRID_STEP_S = 1e-3
@@ -72,6 +76,8 @@ def _block_filter(wn: float, order: int, channels: int) -> control.StateSpace:
         return reference_filter(wn, order)
     single = reference_filter(wn, order)
     eye = np.eye(channels)
+    import control
+
     return control.ss(
         np.kron(eye, single.A),
         np.kron(eye, single.B),
@@ -149,6 +155,8 @@ def shape_commands(
     system = _block_filter(wn, n, channels)
     x0 = np.zeros((channels, n))
     x0[:, 0] = initial
+    import control
+
     response = control.forced_response(system, grid, command.T, initial_state=x0.reshape(-1))
     states = np.asarray(response.states, dtype=np.float64).T.reshape(grid.size, channels, n)
     value, first, second = (states[:, :, k].copy() for k in range(3))

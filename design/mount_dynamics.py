@@ -22,6 +22,9 @@ band-limited; scaled so that the stationary response RMS at full level is the mo
 ``motion_rms``) and for the impact pulses (raised cosines of 0.3 natural periods). The oscillator
 starts at rest at ``t = 0`` (exactly when the forcing vanishes there, as for every motion that
 starts at rest; otherwise with the state ``h^2 u(0) / 6``).
+
+:mod:`scipy.signal` is imported where a soft mount is simulated, not with the package: it takes
+about 0.4 s to import, which every command line call would pay.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy import linalg, signal
+from scipy import linalg
 
 from design.mounting import TranslationModel, WobbleModel
 from design.trajectory import SinusoidSum, Window
@@ -193,6 +196,8 @@ def _random_forcing(
     of the impulse response of the discrete filter chain (the exact stationary variance per unit
     input variance).
     """
+    from scipy import signal
+
     noise = rng.standard_normal((n_grid, 3))
     out = np.zeros((n_grid, 3))
     for axis in range(3):
@@ -222,6 +227,8 @@ def _impact_forcing(
     impacts: Impacts, peak: np.ndarray, model: WobbleModel | TranslationModel, step_s: float, n_grid: int
 ) -> np.ndarray:
     """Pulses on the grid, scaled so that each alone gives a response peak of ``size * peak``."""
+    from scipy import signal
+
     forcing = np.zeros((n_grid, 3))
     if impacts.times_s.size == 0:
         return forcing
@@ -303,6 +310,8 @@ def mode_deflection(
     -------
     Deflection
     """
+    from scipy import signal
+
     motion_rms, impact_peak, drift_rms, flexion = _scales(model)
     weights = np.array(model.axis_weights)
     zeta = model.damping_ratio

@@ -1,17 +1,24 @@
 """The critically damped reference filter ``wn^n / (s + wn)^n`` and its step response's factors.
 
 The bandwidth formulas are in the docstring of :mod:`design.shaping`. Split from it; import from there.
+
+python-control is imported where a filter is built, not with the package: importing it takes about
+0.7 s (it imports matplotlib.pyplot), which every command line call would pay, ``hingeaxis solve``
+and ``--help`` included.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from scipy.special import gammaincc, gammainccinv
 
 from estimation.exceptions import OptionsError
+
+if TYPE_CHECKING:
+    import control
 
 #: Default filter order: C^3 trajectories (continuous angular acceleration and jerk).
 DEFAULT_ORDER = 4
@@ -60,6 +67,8 @@ def reference_filter(natural_frequency_rad_s: float, order: int = DEFAULT_ORDER)
     a[-1, :] = [-math.comb(n, k) * wn ** (n - k) for k in range(n)]
     b = np.zeros((n, 1))
     b[-1, 0] = wn**n
+    import control
+
     return control.ss(a, b, np.eye(n), np.zeros((n, 1)))
 
 
@@ -69,6 +78,8 @@ def reference_transfer_function(
     """The same filter as a transfer function ``wn^n / (s + wn)^n`` (input to position)."""
     wn = _check_positive("natural_frequency_rad_s", natural_frequency_rad_s)
     n = _check_order(order)
+    import control
+
     return control.tf([wn**n], np.poly(np.full(n, -wn)))
 
 

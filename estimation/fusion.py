@@ -45,7 +45,7 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from estimation.crosscheck_result import CrossCheck
 from estimation.geometry import tangent_basis
@@ -359,7 +359,7 @@ def fuse_with_crosscheck(
     )
     if require_evidence and max(taus) == 0.0 and std_deg is not None:
         dof = 2 * (replicates.shape[0] - 1)
-        limit = float(chi2.ppf(1.0 - EVIDENCE_LEVEL, dof)) / dof
+        limit = float(chdtri(dof, EVIDENCE_LEVEL)) / dof
         centred = replicates - replicates.mean(axis=0)
         jk = (replicates.shape[0] - 1) / replicates.shape[0] * np.einsum("ki,ki->i", centred, centred)
         ratios = [math.degrees(math.sqrt(jk[0] + jk[1])) ** 2 / std_deg[0] ** 2]

@@ -5,6 +5,8 @@ from __future__ import annotations
 import ast
 import importlib
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -62,3 +64,21 @@ def test_estimation_public_api_names():
 
     for name in ("Trial", "identify", "HingeAxisProblem", "AxisEstimate", "EstimationOptions", "NoiseModel"):
         assert name in estimation.__all__
+
+
+#: Imported where they are used, not with the packages: together they added about 0.9 s to every
+#: command line call (``hingeaxis --help`` took 1.8 s), python-control alone 0.7 s, as it imports
+#: matplotlib.pyplot.
+DEFERRED_IMPORTS = ("control", "matplotlib", "scipy.stats", "scipy.signal", "scipy.spatial")
+
+
+def test_the_command_line_starts_without_the_deferred_imports():
+    """A fresh interpreter that imports the command line (all three packages) loads none of them."""
+    code = (
+        "import sys, design.cli\n"
+        f"names = {DEFERRED_IMPORTS!r}\n"
+        "loaded = [m for m in sys.modules if any(m == n or m.startswith(n + '.') for n in names)]\n"
+        "print(' '.join(sorted(loaded)))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert done.stdout.split() == []
