@@ -25,7 +25,10 @@ estimate (DerSimonian and Laird, Controlled Clinical Trials 7, 1986, for two "st
 2. A disagreement ``d`` that those covariances do not explain (beyond ``k_sigma = 3`` standard
    deviations of ``d``, the cross-check's own agreement test) is a model error of unknown
    attribution: each estimate gets an isotropic extra variance ``tau^2`` with the moment estimate
-   ``tau^2 = (|d|^2 - tr S) / 4`` (``S`` the covariance of ``d``; ``E|d|^2 = tr S + 4 tau^2``).
+   ``tau^2 = (|d|^2 - tr S) / 4`` (``S`` the covariance of ``d``; ``E|d|^2 = tr S + 4 tau^2``),
+   with ``S`` from the jackknife or from the reported standard deviations, whichever gives the
+   larger ``tau`` (the latter is the cross-check's agreement test, so a disagreement it reports is
+   never "explained" by a wide jackknife of a few blocks).
    Within the test ``tau = 0``: a single two-dimensional ``d`` exceeds its expectation by chance in
    a third of consistent cases, and that chance excess must not dilute an efficient estimate.
 3. The inverse-variance weighted mean with those covariances (the gain ignores the cross-covariance,
@@ -231,6 +234,31 @@ def _floor(cov: np.ndarray, std_deg: float | None) -> np.ndarray:
     return cov + max(missing, 0.0) / 2.0 * np.eye(2)
 
 
+def _heterogeneity(
+    d2: float,
+    spread_trace: float,
+    constraint_std_deg: float | None,
+    crosscheck_std_deg: float | None,
+    k_sigma: float,
+) -> float:
+    """``tau^2`` of one axis (rad^2) from its squared disagreement ``d2`` (rad^2).
+
+    The moment estimate ``(d2 - tr S) / 4`` where ``d2`` exceeds ``k_sigma^2 tr S``, for two
+    spreads ``S``: the joint jackknife's, and the reported standard deviations' ``std_c^2 +
+    std_x^2``, the cross-check's own agreement test (``CrossCheck.agrees``). The larger estimate
+    counts: a disagreement the cross-check reports is never called "within the statistical errors"
+    because a jackknife from a few blocks came out wide (on 15 s soft-mount trials, four blocks).
+    """
+    candidates = [spread_trace]
+    if constraint_std_deg is not None and crosscheck_std_deg is not None:
+        candidates.append(math.radians(math.hypot(constraint_std_deg, crosscheck_std_deg)) ** 2)
+    tau2 = 0.0
+    for trace in candidates:
+        if d2 > k_sigma**2 * trace:
+            tau2 = max(tau2, (d2 - trace) / 4.0)
+    return tau2
+
+
 def combine(
     constraint_replicates: np.ndarray,
     crosscheck_offset: np.ndarray,
@@ -277,9 +305,8 @@ def combine(
         c_co = cov[a, o]
         d = crosscheck_offset[a]
         spread = c_cc + c_oo - c_co - c_co.T
-        tau2 = 0.0
-        if float(d @ d) > k_sigma**2 * float(np.trace(spread)):
-            tau2 = (float(d @ d) - float(np.trace(spread))) / 4.0
+        reported = (constraint_std_deg[axis], crosscheck_std_deg[axis])
+        tau2 = _heterogeneity(float(d @ d), float(np.trace(spread)), *reported, k_sigma)
         c_cc = c_cc + tau2 * np.eye(2)
         c_oo = c_oo + tau2 * np.eye(2)
         # Inverse-variance gain (a weighted mean of the two): the cross-covariance from 10 blocks is

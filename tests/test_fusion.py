@@ -78,6 +78,21 @@ def test_disagreement_beyond_k_sigma_adds_heterogeneity_to_both_estimates():
     assert std[0] > 0.4 * 4.0
 
 
+def test_a_disagreement_the_crosscheck_reports_is_heterogeneity_however_wide_the_jackknife():
+    """The cross-check's own test (angle > k hypot(reported stds)) decides too: a jackknife from a few
+    blocks that came out wide must not call a reported disagreement "within the statistical errors".
+    """
+    rc, ro = _split(0.2, 5.0)  # the cross-check's jackknife: 5 deg per direction
+    d = np.radians([8.0, 0.0, 0.0, 0.0])  # within 3 x 7.1 deg of the jackknife spread, j1 only
+    _, _, _, _, tau_jackknife = combine(rc, d, ro, (None, None), (None, None))
+    assert tau_jackknife == (0.0, 0.0)
+    reported = (0.5, 2.0)  # constraint and cross-check std per axis, degrees: 8 > 3 x hypot = 6.2
+    _, std, _, _, tau = combine(rc, d, ro, (reported[0], reported[0]), (reported[1], reported[1]))
+    assert tau[0] == pytest.approx(math.sqrt((8.0**2 - math.hypot(*reported) ** 2) / 4.0), rel=1e-9)
+    assert tau[1] == 0.0
+    assert std[0] > 8.0 / 2.0  # the uncertainty now covers half the disagreement and more
+
+
 def test_floors_raise_a_too_small_jackknife_to_the_reported_std():
     rc, ro = _split(0.01, 0.01)
     d = np.zeros(4)
