@@ -202,7 +202,6 @@ def band_limit(
     length = step_max * sp_fft.next_fast_len(math.ceil((n + 2 * pad) / step_max), real=True)
     bins = length // 2 + 1
     freqs = np.arange(bins) * (rate / length)
-    ramp = _ramp_transform(length, bins)
     top = 0
     if auto:
         # Only the bins below the highest 90 % frequency that matters are summed one by one; the total
@@ -214,7 +213,9 @@ def band_limit(
     fastest = AUTO_CUTOFF_BAND_HZ[1] if auto else float(cutoff_hz)
     step_min = _common_step(decimation_step(fastest, rate, margin), length, pad)
     keep = bins if -(-n // step_max) < min_samples else min(bins, max((length // step_min) // 2 + 1, top))
-    low, start, rise, offset, total = _low_bins(x, pad, length, keep, auto_columns if auto else 0, ramp[-1])
+    ramp = _ramp_transform(length, np.arange(keep))
+    nyquist = _ramp_transform(length, np.array([bins - 1]))[0]
+    low, start, rise, offset, total = _low_bins(x, pad, length, keep, auto_columns if auto else 0, nyquist)
     if auto:
         rows = slice(0, auto_columns)
         power = _detrended_power(low[rows, :top], rise[rows], ramp[:top])
@@ -333,17 +334,19 @@ def _reflected_columns(x: np.ndarray, pad: int, length: int) -> tuple[np.ndarray
     return out, offset
 
 
-def _ramp_transform(length: int, bins: int) -> np.ndarray:
-    """Real FFT of ``i / (length - 1)``, ``i = 0 .. length - 1``, bins ``0 .. bins - 1``.
+def _ramp_transform(length: int, k: np.ndarray) -> np.ndarray:
+    """Real FFT of ``i / (length - 1)``, ``i = 0 .. length - 1``, at the bins ``k`` (0 .. length // 2).
 
     ``-length / ((length - 1)(1 - w^k))`` with ``w = exp(-2 pi i / length)``, written with
-    ``1 / (1 - exp(-i t)) = (1 - i cot(t / 2)) / 2``.
+    ``1 / (1 - exp(-i t)) = (1 - i cot(t / 2)) / 2``; ``length / 2`` at DC. Only the kept bins and
+    the Nyquist bin are evaluated (the tangents of all bins took 0.25 ms of a 64k solve).
     """
-    out = np.empty(bins, dtype=np.complex128)
-    out[0] = 0.5 * length
+    out = np.empty(k.size, dtype=np.complex128)
     factor = -0.5 * length / (length - 1)
-    out.real[1:] = factor
-    out.imag[1:] = -factor / np.tan(np.pi * np.arange(1, bins) / length)
+    dc = k == 0
+    out[dc] = 0.5 * length
+    out.real[~dc] = factor
+    out.imag[~dc] = -factor / np.tan(np.pi * k[~dc] / length)
     return out
 
 

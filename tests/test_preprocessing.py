@@ -94,6 +94,15 @@ def test_straight_lines_pass_exactly_with_their_slopes():
     np.testing.assert_allclose(band.derivatives[:, 1], -0.5, rtol=0, atol=1e-6 * 15.0 * gain)
 
 
+@pytest.mark.parametrize("length", [10, 11, 64800])
+def test_the_ramp_transform_is_the_fft_of_the_ramp(length):
+    """The closed form behind the straight-line handling, at any bins (even and odd lengths)."""
+    expected = np.fft.rfft(np.arange(length) / (length - 1))
+    bins = np.array([0, 1, 2, expected.size - 2, expected.size - 1])
+    got = spectral._ramp_transform(length, bins)
+    np.testing.assert_allclose(got, expected[bins], rtol=1e-9, atol=1e-9 * length)
+
+
 @pytest.mark.parametrize("n", [70, 3001])
 def test_single_precision_rounds_the_deviation_not_the_offset(monkeypatch, n):
     """Against the double-precision transform, a signal riding on gravity is off by a fraction of its
