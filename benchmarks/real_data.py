@@ -5,6 +5,7 @@ Run from the repository root::
     python benchmarks/real_data.py                       # --data defaults to ../shared/realdata
     python benchmarks/real_data.py --data DIR --seeds 5
     python benchmarks/real_data.py --no-presets          # real recordings only
+    python benchmarks/real_data.py --windows-s 15        # short windows of 15 s only
 
 Part 1, real recordings: every ``NAME.csv`` in ``--data`` that has a ``NAME.reference.json`` (keys
 ``j1``, ``j2``: unit axes in each IMU's frame, same physical direction; ``tolerance_deg``: how far the
@@ -19,6 +20,14 @@ in the numerator too) and the wall time of each method. A missing directory is r
 Part 2, simulator presets: ``rigid``, ``foam`` and ``skin`` mounts (``design.mounting``) on a few
 motions and seeds, with ``SensorModel.typical_mems()`` errors, against the simulator's truth (the
 nominal mount); tolerances 3 deg (rigid) and 6 deg (foam, skin), as for the real references.
+
+Part 3, short windows of the real recordings: each recording cut into windows of ``--windows-s``
+seconds (default 10, 15 and 30) every half window, each solved on its own with default settings
+against the same reference. Calibration trials are often this short, and a short trial on a soft
+mount is where the reported std is most at risk (the mount's deflection averages out less); the
+windows measure it on real mounts, not only on the simulator's. Printed per window length and mount
+(rigid or foam, by the reference's tolerance, 3 or 6 deg): windows, verdicts, RMS error, RMS
+error/std and the axes beyond 3 std.
 
 Exit status 0 unless an argument is wrong. qmt is optional: without it its columns are skipped.
 """
@@ -77,6 +86,8 @@ except ImportError:
 PRESETS = (("rigid", 3.0), ("foam", 6.0), ("skin", 6.0))
 PRESET_MOTIONS = ("sequential_tilted", "random_3d", "static_poses", "fast")
 DEFAULT_SEEDS = 3
+#: Window lengths of part 3, s: calibration trials of people are often 10-30 s long.
+WINDOWS_S = (10.0, 15.0, 30.0)
 
 
 @dataclasses.dataclass
@@ -211,6 +222,50 @@ def section_real(data: pathlib.Path) -> None:
     print(text)
 
 
+# ---------------------------------------------------------------------- part 3
+def section_windows(data: pathlib.Path, windows_s: list[float]) -> None:
+    print(f"\n== 3. Short windows of the real recordings in {data}, every half window ==")
+    files = recordings(data) if data.is_dir() else []
+    if not files:
+        print(f"no NAME.csv with NAME.reference.json in {data}: skipping the windows")
+        return
+    print(
+        "each window solved on its own (read_trial, Trial.segment, identify; default settings) against "
+        "the recording's reference;\nerr/std = RMS of each axis error over its reported std; > 3 std: "
+        "axes (two per window) beyond 3 reported std."
+    )
+    print(
+        f"{'window s':>8} {'mount':<6} {'windows':>7} {'u/s/n':>8} {'RMS error deg':>13} "
+        f"{'err/std':>7} {'> 3 std':>8} {'ms':>5}"
+    )
+    trials = [(read_trial(csv), ref) for csv, ref in files]
+    for window_s in windows_s:
+        outcomes: dict[str, list[Outcome]] = {"rigid": [], "foam": []}
+        for trial, ref in trials:
+            mount = "rigid" if float(ref["tolerance_deg"]) <= 3.0 else "foam"
+            size = int(round(window_s * trial.sampling_rate_hz))
+            hop = max(size // 2, 1)
+            j1_ref, j2_ref = np.asarray(ref["j1"], float), np.asarray(ref["j2"], float)
+            for start in range(0, trial.n_samples - size + 1, hop):
+                progress(f"[3] {window_s:g} s window at sample {start}")
+                outcomes[mount].append(run_hingeaxis(trial.segment(start, start + size), j1_ref, j2_ref))
+        for mount, found in outcomes.items():
+            if not found:
+                continue
+            z = [v for o in found for v in o.z]
+            verdicts = "/".join(
+                str(sum(o.verdict == v for o in found)) for v in ("unique", "up_to_sign", "not_identifiable")
+            )
+            errors = [e for o in found for e in (o.err1, o.err2)]
+            beyond = f"{sum(v > 3.0 for v in z)}/{len(z)}"
+            ms = 1e3 * statistics.median(o.seconds for o in found)
+            print(
+                f"{window_s:>8g} {mount:<6} {len(found):>7} {verdicts:>8} {rms(errors):>13.2f} "
+                f"{rms(z):>7.2f} {beyond:>8} {ms:>5.0f}",
+                flush=True,
+            )
+
+
 # ---------------------------------------------------------------------- part 2
 def section_presets(seeds: list[int], motions: tuple[str, ...]) -> None:
     print(
@@ -284,6 +339,13 @@ def main(argv: list[str] | None = None) -> int:
         help=f"motions of the preset part (default {' '.join(PRESET_MOTIONS)})",
     )
     parser.add_argument("--no-presets", action="store_true", help="skip the simulator part")
+    parser.add_argument(
+        "--windows-s",
+        type=float,
+        nargs="*",
+        default=list(WINDOWS_S),
+        help="window lengths of part 3, s (default 10 15 30; none: skip it)",
+    )
     parser.add_argument("--verbose", action="store_true", help="show the estimator's warnings")
     parser.add_argument(
         "--blas-threads", type=int, default=1, help="BLAS threads (default 1; 0 leaves the environment)"
@@ -291,6 +353,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error("--seeds must be >= 1")
+    if any(not (math.isfinite(w) and w > 0) for w in args.windows_s):
+        parser.error("--windows-s must be positive lengths in seconds")
     unknown = [m for m in args.motions if m not in MOTIONS]
     if unknown:
         parser.error(f"unknown motion(s) {', '.join(unknown)}; valid: {', '.join(MOTIONS)}")
@@ -308,6 +372,8 @@ def main(argv: list[str] | None = None) -> int:
     section_real(args.data)
     if not args.no_presets:
         section_presets(list(range(args.seeds)), tuple(args.motions))
+    if args.windows_s:
+        section_windows(args.data, args.windows_s)
     print(f"\ntotal time {time.perf_counter() - started:.0f} s")
     return 0
 
