@@ -46,10 +46,11 @@ from estimation.excitation import RelativeMotion, relative_motion
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
-from estimation.information import objective_derivatives, profile_relaxation, tangent_information
+from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
+from estimation.newton import flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
@@ -365,7 +366,7 @@ class HingeAxisProblem:
                 "reweighting stopped after %d passes before meeting its tolerance",
                 opts.max_reweighting_iterations,
             )
-        return best, moments, weights, flipped
+        return newton_refine(moments, best, self._max_offset), moments, weights, flipped
 
     def _reweighting_tolerance(self, stds: tuple[float, float] | None) -> float:
         """Axes moving less than this (degrees) have converged: the option, or 2 % of the smaller std."""
@@ -380,37 +381,32 @@ class HingeAxisProblem:
         The accelerometer offset is profiled out when it lies inside its bounds. None when the Hessian
         is not positive definite (no prediction; the polish must run).
         """
-        offset = moments.best_offset(at.j1, at.j2, self._max_offset)
-        gradient, hessian, basis = objective_derivatives(moments, at.j1, at.j2, offset)
-        if moments.acc_weight_sum > 0.0 and abs(offset) < 0.999 * self._max_offset:
-            coupling = basis.T @ moments.acc_sum
-            hessian = hessian - 2.0 * np.outer(coupling, coupling) / moments.acc_weight_sum
-        eigenvalues, eigenvectors = np.linalg.eigh(hessian)
-        if not eigenvalues[0] > 0.0:
+        newton = newton_step(moments, at, self._max_offset)
+        if newton is None:
             return None
-        step = -(eigenvectors / eigenvalues) @ (eigenvectors.T @ gradient)
-        covariance = 2.0 * (eigenvectors / eigenvalues) @ eigenvectors.T
-        stds = (
-            float(np.degrees(np.sqrt(np.trace(covariance[:2, :2])))),
-            float(np.degrees(np.sqrt(np.trace(covariance[2:, 2:])))),
-        )
-        move = float(np.degrees(max(np.linalg.norm(step[:2]), np.linalg.norm(step[2:]))))
-        return move, self._reweighting_tolerance(stds)
+        return float(np.degrees(newton.move_rad)), self._reweighting_tolerance(newton.axis_std_deg())
 
-    def _stationary_step(self, moments: Moments, sol: NLPSolution) -> float | None:
-        """The Newton step from a point IPOPT did not call converged, degrees, if it shows a minimum.
+    def _stationary_point(self, moments: Moments, sol: NLPSolution) -> str | None:
+        """Why a point IPOPT did not call converged is a minimum, in words; None if it is not shown.
 
-        The test :meth:`_reweight` uses to skip a polish: the Hessian on the spheres is positive
+        Either the test :meth:`_reweight` uses to skip a polish: the Hessian on the spheres is positive
         definite and one Newton step of the objective would move the axes by less than
-        ``reweighting_tol_deg`` (and 2 % of their standard deviation). On noise-free data IPOPT can
-        stop at its iteration limit, or fail to compute a step, right next to the exact point, where
-        the cost has a quartic floor. None when the point fails the test.
+        ``reweighting_tol_deg`` (and 2 % of their standard deviation); or, where the Hessian is not
+        positive definite, a flat minimum (:func:`estimation.newton.flat_minimum`: no lower objective
+        ``reweighting_tol_deg`` to either side along the Hessian's eigenvectors). On noise-free data
+        IPOPT can stop at its iteration limit, or fail to compute a step, right next to the exact
+        point, where the cost has a quartic floor.
         """
+        tolerance_deg = self.options.reweighting_tol_deg
         predicted = self._predicted_move(moments, sol)
         if predicted is None:
+            if flat_minimum(moments, sol, self._max_offset, np.radians(tolerance_deg)):
+                return f"at a flat minimum (no lower cost within {tolerance_deg:.2g} deg)"
             return None
         move, tolerance = predicted
-        return move if move < min(tolerance, self.options.reweighting_tol_deg) else None
+        if move < min(tolerance, tolerance_deg):
+            return f"at a stationary point (Newton step {move:.2g} deg)"
+        return None
 
     def joint_position(self, trial: Trial, estimate: AxisEstimate) -> JointPosition:
         """Joint centre and refined axes from the exact accelerometer constraint.
@@ -649,10 +645,10 @@ class HingeAxisProblem:
         success, accepted = True, []
         for sol in (best, alternative):
             if not sol.success:
-                step = self._stationary_step(moments, sol)
-                success = success and step is not None
-                if step is not None:
-                    accepted.append(f"{sol.status} at a stationary point (Newton step {step:.2g} deg)")
+                why = self._stationary_point(moments, sol)
+                success = success and why is not None
+                if why is not None:
+                    accepted.append(f"{sol.status} {why}")
         message = {
             UNIQUE: "hinge axes identified uniquely",
             UP_TO_SIGN: "hinge axes identified up to the sign pairing; the other pairing is in `alternative`",

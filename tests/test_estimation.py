@@ -154,12 +154,15 @@ def test_gyro_variance_matches_monte_carlo():
 # --------------------------------------------------------------------------- recovery and verdicts
 
 
-# On noise-free data the kink's quartic minimum can stop IPOPT at its iteration limit (or leave it
-# unable to compute a step) right next to the exact point; one Newton step shows the point to be the
-# minimum, so the estimate succeeds without a ConvergenceWarning (horizontal_plane_sequential here).
+# On noise-free data at the gyroscope constraint's kink (horizontal_plane_sequential) the cost is
+# quartic: IPOPT stops 1e-5 rad from the exact point once the gradient is below its tolerance (seeds
+# 3 and 4), or runs into its iteration limit next to it, where the Hessian is not positive definite
+# (seed 5). The Newton refinement (estimation.newton) closes the first gap, the flat-minimum test
+# accepts the second without a ConvergenceWarning. Four seeds, because single seeds passed by luck.
+@pytest.mark.parametrize("seed", [2, 3, 4, 5])
 @pytest.mark.parametrize("name", IDENTIFIABLE)
-def test_noise_free_recovery(noise_free_problem, name):
-    sim = _zero_lever_simulation(name, seed=2, noise_free=True)
+def test_noise_free_recovery(noise_free_problem, name, seed):
+    sim = _zero_lever_simulation(name, seed=seed, noise_free=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error", ConvergenceWarning)
         est = noise_free_problem.solve(sim.trial)
