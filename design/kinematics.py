@@ -13,15 +13,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from estimation.geometry import axis_angle_matrix
+from estimation.geometry import axis_angle_matrix, cross
 
 __all__ = ["compose_motion", "product_kinematics"]
 
 
 def product_kinematics(
-    axes: np.ndarray, angles: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]
+    axes: np.ndarray,
+    angles: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    base: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Orientation, body rate and body acceleration of ``Rot(u_0, theta_0) ... Rot(u_m-1, theta_m-1)``.
+    """Orientation, body rate and body acceleration of ``B Rot(u_0, theta_0) ... Rot(u_m-1, theta_m-1)``.
 
     Parameters
     ----------
@@ -29,6 +31,8 @@ def product_kinematics(
         Unit rotation axes, each in the frame after the rotations to its left.
     angles : sequence of (theta, dtheta, ddtheta), length m
         Each an (N,) array: angle (rad), rate (rad/s), acceleration (rad/s^2).
+    base : array_like, shape (3, 3), optional
+        Constant rotation ``B`` applied first (leftmost; it changes no body rate); identity by default.
 
     Returns
     -------
@@ -42,18 +46,28 @@ def product_kinematics(
     -----
     With the tail products ``Q_k = F_{k+1} ... F_m``, ``c_k = Q_k' u_k`` and the tail rate
     ``w_k = sum_{l>k} c_l theta_l'``: ``w = sum_k c_k theta_k'`` and
-    ``dw = sum_k (c_k theta_k'' - w_k x c_k theta_k')``.
+    ``dw = sum_k (c_k theta_k'' - w_k x c_k theta_k')``. The product is built from the right, with
+    ``B`` folded into the leftmost factor: ``m - 1`` products of (N, 3, 3) stacks.
     """
     axes = np.asarray(axes, dtype=np.float64).reshape(-1, 3)
     n = np.asarray(angles[0][0]).shape[0]
-    tail = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    base = np.eye(3) if base is None else np.asarray(base, dtype=np.float64)
     rate = np.zeros((n, 3))
     acceleration = np.zeros((n, 3))
-    for axis, (theta, dtheta, ddtheta) in zip(axes[::-1], list(angles)[::-1], strict=True):
-        c = np.einsum("nji,j->ni", tail, axis)
-        acceleration += c * ddtheta[:, None] - np.cross(rate, c * dtheta[:, None])
-        rate += c * dtheta[:, None]
-        tail = axis_angle_matrix(axis, theta) @ tail
+    tail = None
+    pairs = list(zip(axes[::-1], list(angles)[::-1], strict=True))
+    for index, (axis, (theta, dtheta, ddtheta)) in enumerate(pairs):
+        if tail is None:  # the rightmost factor: c = u, and no tail rate yet
+            rate = np.multiply.outer(dtheta, axis)
+            acceleration = np.multiply.outer(ddtheta, axis)
+        else:
+            c = np.einsum("nji,j->ni", tail, axis)
+            acceleration += c * ddtheta[:, None] - cross(rate, c * dtheta[:, None])
+            rate += c * dtheta[:, None]
+        factor = axis_angle_matrix(axis, theta, left=base if index == len(pairs) - 1 else None)
+        tail = factor if tail is None else factor @ tail
+    if tail is None:
+        tail = np.broadcast_to(base, (n, 3, 3)).copy()
     return tail, rate, acceleration
 
 
@@ -87,7 +101,7 @@ def compose_motion(
     out_rate = carried + relative_rate
     out_acc = (
         np.einsum("nji,nj->ni", relative, acceleration)
-        - np.cross(relative_rate, carried)
+        - cross(relative_rate, carried)
         + relative_acceleration
     )
     return rotation @ relative, out_rate, out_acc

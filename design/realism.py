@@ -32,6 +32,7 @@ from design.mount_dynamics import (
 )
 from design.mounting import MountModel
 from design.trajectory import Motion, MotionState
+from estimation.geometry import cross
 from estimation.trial import GRAVITY_M_S2
 
 __all__ = ["MountTruth", "realistic_forward_model"]
@@ -108,9 +109,7 @@ def _lever_terms(
     rate: np.ndarray, acceleration: np.ndarray, r: np.ndarray, r_dot: np.ndarray, r_ddot: np.ndarray
 ) -> np.ndarray:
     """``r'' + 2 w x r' + dw x r + w x (w x r)`` (segment coordinates)."""
-    return (
-        r_ddot + 2.0 * np.cross(rate, r_dot) + np.cross(acceleration, r) + np.cross(rate, np.cross(rate, r))
-    )
+    return r_ddot + 2.0 * cross(rate, r_dot) + cross(acceleration, r) + cross(rate, cross(rate, r))
 
 
 def _pivot_vector(lever_arm_m: np.ndarray, height_m: float) -> np.ndarray:

@@ -26,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from design.kinematics import product_kinematics
 from estimation.exceptions import OptionsError
-from estimation.geometry import axis_angle_matrix
+from estimation.geometry import axis_angle_matrix, cross
 
 __all__ = [
     "E_X",
@@ -444,16 +445,10 @@ class RotationProduct:
             Its time derivative (body coordinates), rad/s^2.
         """
         t = _times(t)
-        tail = np.broadcast_to(np.eye(3), (t.size, 3, 3)).copy()
-        rate = np.zeros((t.size, 3))
-        acceleration = np.zeros((t.size, 3))
-        for axis, angle in zip(self.axes[::-1], self.angles[::-1], strict=True):
-            theta, dtheta, ddtheta = angle.evaluate(t)
-            c = np.einsum("nji,j->ni", tail, axis)
-            acceleration += c * ddtheta[:, None] - np.cross(rate, c * dtheta[:, None])
-            rate += c * dtheta[:, None]
-            tail = axis_angle_matrix(axis, theta) @ tail
-        return self.base @ tail, rate, acceleration
+        if not self.angles:
+            still = np.zeros((t.size, 3))
+            return np.broadcast_to(self.base, (t.size, 3, 3)).copy(), still, still.copy()
+        return product_kinematics(self.axes, [angle.evaluate(t) for angle in self.angles], base=self.base)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -547,7 +542,7 @@ class MotionState:
         omega2 = rotated + relative
         domega2 = (
             np.einsum("nji,nj->ni", hinge, self.domega1_b)
-            - np.cross(relative, rotated)
+            - cross(relative, rotated)
             + self.alpha_ddot[:, None] * j[None, :]
         )
         return self.R1 @ hinge, omega2, domega2

@@ -62,8 +62,14 @@ def skew(v: np.ndarray) -> np.ndarray:
     return out
 
 
-def axis_angle_matrix(axis: np.ndarray, angle_rad: np.ndarray | float) -> np.ndarray:
-    """Rotation matrices about a fixed unit axis (Rodrigues' formula).
+def axis_angle_matrix(
+    axis: np.ndarray, angle_rad: np.ndarray | float, left: np.ndarray | None = None
+) -> np.ndarray:
+    """Rotation matrices about a fixed unit axis (Rodrigues' formula), optionally premultiplied.
+
+    ``R = cos(angle) I + sin(angle) [u]x + (1 - cos(angle)) u u'``, evaluated for all angles as one
+    matrix product of the (N, 3) coefficients with the three fixed (3, 3) terms (each entry is
+    written once; zero angles give the identity exactly).
 
     Parameters
     ----------
@@ -71,6 +77,9 @@ def axis_angle_matrix(axis: np.ndarray, angle_rad: np.ndarray | float) -> np.nda
         Rotation axis (normalised internally).
     angle_rad : float or ndarray, shape (N,)
         Rotation angle(s) in rad, right-handed about ``axis``.
+    left : ndarray, shape (3, 3), optional
+        A constant matrix ``L``: the result is then ``L @ R`` (the fixed terms premultiplied, at no
+        extra cost per angle).
 
     Returns
     -------
@@ -78,10 +87,12 @@ def axis_angle_matrix(axis: np.ndarray, angle_rad: np.ndarray | float) -> np.nda
     """
     u = normalize(axis)
     angle = np.asarray(angle_rad, dtype=np.float64)
-    k = skew(u)
-    c = np.cos(angle)[..., None, None]
-    s = np.sin(angle)[..., None, None]
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+    terms = np.stack([_IDENTITY, skew(u), np.outer(u, u)])
+    if left is not None:
+        terms = np.asarray(left, dtype=np.float64) @ terms
+    c = np.cos(angle)
+    coefficients = np.stack([c, np.sin(angle), 1.0 - c], axis=-1)
+    return (coefficients @ terms.reshape(3, 9)).reshape(angle.shape + (3, 3))
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:

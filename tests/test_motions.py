@@ -344,3 +344,36 @@ def test_motion_validates_joint_axis() -> None:
         tr.Motion("m", "", rotation, tr.Constant(), 1.0, joint_axis=(0.0, 0.0, 0.0))
     motion = tr.Motion("m", "", rotation, tr.Constant(), 1.0, joint_axis=(0.0, 2.0, 0.0))
     np.testing.assert_array_equal(motion.joint_axis, [0.0, 1.0, 0.0])
+
+
+def test_axis_angle_matrix_matches_scipy_and_premultiplies() -> None:
+    rng = np.random.default_rng(11)
+    axis = rng.standard_normal(3)
+    angles = np.concatenate([[0.0, np.pi, -np.pi / 2], rng.uniform(-4.0, 4.0, 50)])
+    got = axis_angle_matrix(axis, angles)
+    unit = axis / np.linalg.norm(axis)
+    expected = Rotation.from_rotvec(angles[:, None] * unit).as_matrix()
+    np.testing.assert_allclose(got, expected, atol=1e-15)
+    np.testing.assert_array_equal(got[0], np.eye(3))  # a zero angle gives the identity exactly
+    left = Rotation.from_rotvec(rng.standard_normal(3)).as_matrix()
+    np.testing.assert_allclose(axis_angle_matrix(axis, angles, left=left), left @ got, atol=1e-15)
+    assert axis_angle_matrix(axis, 0.3).shape == (3, 3)
+
+
+def test_product_kinematics_base_rotates_the_orientation_only() -> None:
+    from design.kinematics import product_kinematics
+
+    rng = np.random.default_rng(12)
+    axes = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.6, 0.8]])
+    angles = [tuple(rng.standard_normal(40) for _ in range(3)) for _ in range(3)]
+    base = Rotation.from_rotvec([0.2, -0.4, 0.9]).as_matrix()
+    rot, rate, acc = product_kinematics(axes, angles)
+    rot_b, rate_b, acc_b = product_kinematics(axes, angles, base=base)
+    np.testing.assert_allclose(rot_b, base @ rot, atol=1e-15)
+    np.testing.assert_allclose(rate_b, rate, atol=1e-15)
+    np.testing.assert_allclose(acc_b, acc, atol=1e-15)
+    # the orientation is the product of the elementary rotations, left to right
+    product = np.eye(3)
+    for axis, (theta, _, _) in zip(axes, angles, strict=True):
+        product = product @ axis_angle_matrix(axis, theta[7])
+    np.testing.assert_allclose(rot[7], product, atol=1e-15)

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.special import gammainc
+from scipy.special import gammainc, gammaincc
 
 from design import shaping as sh
 from design.primitives import (
@@ -134,6 +134,50 @@ def test_shaped_signal_derivatives_match_central_differences(wn: float) -> None:
     np.testing.assert_allclose((dp - dm) / (2.0 * H_S), dd, rtol=0, atol=tol2)
     # the tolerance is small against the derivatives it checks
     assert tol1 < 1e-4 * np.max(np.abs(d)) and tol2 < 1e-3 * np.max(np.abs(dd))
+
+
+def test_long_command_sequences_superpose_python_control_unit_responses() -> None:
+    # Longer than the settling time, the states are assembled from two unit responses; they must
+    # equal python-control simulating the whole grid (which accumulates its own rounding over the
+    # 60,000 steps: 1e-13 of each state's range).
+    from design.command_shaping import _block_filter, settling_steps
+
+    rng = np.random.default_rng(5)
+    times = np.sort(np.concatenate([[0.0, 30.0, 30.0], rng.uniform(0.0, 55.0, 40)]))
+    levels = rng.uniform(-1.0, 1.0, (times.size, 2))
+    wn, stop_s = 6.0, 60.0
+    assert settling_steps(wn, 4, 1e-3) + 2 < 60_001  # the superposed path
+    response = sh.shape_commands(
+        times, levels, natural_frequency_rad_s=wn, stop_s=stop_s, initial_level=[0.3, -0.2]
+    )
+    grid = response.time_s
+    x0 = np.zeros((2, 4))
+    x0[:, 0] = [0.3, -0.2]
+    direct = control.forced_response(
+        _block_filter(wn, 4, 2), grid, response.command.T, initial_state=x0.ravel()
+    )
+    expected = np.asarray(direct.states).T.reshape(grid.size, 2, 4)
+    scale = np.max(np.abs(expected), axis=(0, 1))
+    assert np.all(np.max(np.abs(response.states - expected), axis=(0, 1)) < 1e-12 * scale)
+    # the command holds the last level given at a grid point (two commands at 30 s: the second)
+    np.testing.assert_array_equal(response.command[30_000], levels[np.flatnonzero(times == 30.0)[-1]])
+    np.testing.assert_array_equal(response.command[0], levels[0])
+
+
+@pytest.mark.parametrize("order", [3, 4, 8])
+def test_a_unit_step_has_settled_to_rounding_after_settling_steps(order) -> None:
+    from design.command_shaping import SETTLED_FRACTION, settling_steps
+
+    # The step response of (wn / (s + wn))^n is the regularised incomplete gamma P(n, wn t), its
+    # rate wn times the Erlang density x^(n-1) exp(-x) / (n-1)!: both transients, at the settling
+    # time, are below the settled fraction.
+    wn, step = 7.0, 1e-3
+    x = wn * step * settling_steps(wn, order, step)
+    density = math.exp((order - 1) * math.log(x) - x - math.lgamma(order))
+    assert gammaincc(order, x) < SETTLED_FRACTION
+    assert density < SETTLED_FRACTION
+    # and the bound is not loose by orders of magnitude: at a third of that time it has not settled
+    assert gammaincc(order, x / 3.0) > 1e3 * SETTLED_FRACTION
 
 
 def test_settle_window_ends_exactly_at_rest_and_signal_holds_outside_its_grid() -> None:
