@@ -12,33 +12,13 @@ time of one estimator solve of the same trial.
 
 from __future__ import annotations
 
-import argparse
 import os
-import time
 
-import numpy as np
-
-
-def _median_ms(function, repeats: int, make_input=None) -> float:
-    """Median wall time of ``function(x)`` in ms; ``x = make_input()`` is built outside the timing."""
-    make_input = make_input or (lambda: None)
-    function(make_input())
-    times = []
-    for _ in range(repeats):
-        argument = make_input()
-        start = time.perf_counter()
-        function(argument)
-        times.append(time.perf_counter() - start)
-    return 1e3 * float(np.median(times))
+from timing_support import median_ms, timing_arguments
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--blas-threads", type=int, default=1, help="OpenBLAS threads (0: leave alone)")
-    args = parser.parse_args()
-    if args.blas_threads > 0:
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", str(args.blas_threads))
+    args = timing_arguments(__doc__.splitlines()[0], repeats=7)
 
     from analysis import error_landscape, fisher_information
     from design.simulator import SensorModel, simulate_named
@@ -51,14 +31,14 @@ def main() -> None:
     )
     trial = sim.trial
     # Fresh Trial objects defeat the problem's per-trial preprocessing cache: standalone timings.
-    solve_ms = _median_ms(problem.solve, args.repeats, trial.replace)
-    fisher_ms = _median_ms(
+    solve_ms = median_ms(problem.solve, args.repeats, trial.replace)
+    fisher_ms = median_ms(
         lambda t: fisher_information(t, sim.truth.j1, sim.truth.j2, problem=problem),
         args.repeats,
         trial.replace,
     )
     problem.solve(trial)
-    cached_ms = _median_ms(
+    cached_ms = median_ms(
         lambda t: fisher_information(t, sim.truth.j1, sim.truth.j2, problem=problem),
         args.repeats,
         lambda: trial,
@@ -70,7 +50,7 @@ def main() -> None:
     )
 
     paper = simulate_named("horizontal_plane_sequential", seed=1)
-    landscape_ms = _median_ms(lambda t: error_landscape(t, grid_deg=10, decimate=10), 3, lambda: paper.trial)
+    landscape_ms = median_ms(lambda t: error_landscape(t, grid_deg=10, decimate=10), 3, lambda: paper.trial)
     samples = -(-paper.trial.n_samples // 10)
     print(
         f"paper landscape: 10 deg grid, {samples} samples after decimation by 10: {landscape_ms:.0f} ms "

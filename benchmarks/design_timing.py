@@ -20,32 +20,16 @@ process:
 
 from __future__ import annotations
 
-import argparse
 import os
-import time
 
-import numpy as np
-
-
-def _median_ms(function, repeats: int) -> float:
-    function()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        times.append(time.perf_counter() - start)
-    return 1e3 * float(np.median(times))
+from timing_support import median_ms, timing_arguments
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--blas-threads", type=int, default=1, help="OpenBLAS threads (0: leave alone)")
-    args = parser.parse_args()
-    if args.blas_threads > 0:
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", str(args.blas_threads))
+    args = timing_arguments(__doc__.splitlines()[0], repeats=5)
 
     import control
+    import numpy as np
 
     from design.command_shaping import _block_filter, shape_commands
     from design.mount_dynamics import internal_factor
@@ -73,7 +57,7 @@ def main() -> None:
     states = np.asarray(direct().states).T.reshape(response.states.shape)
     scale = np.max(np.abs(states), axis=(0, 1))
     difference = float(np.max(np.max(np.abs(response.states - states), axis=(0, 1)) / scale))
-    shaped_ms, direct_ms = _median_ms(shaped, args.repeats), _median_ms(direct, max(1, args.repeats // 2))
+    shaped_ms, direct_ms = median_ms(shaped, args.repeats), median_ms(direct, max(1, args.repeats // 2))
     print(
         f"shape_commands, 100 s, 100 commands, 3 channels: {shaped_ms:.0f} ms; control.forced_response "
         f"of the whole grid {direct_ms:.0f} ms (ratio {direct_ms / shaped_ms:.1f}x); largest difference "
@@ -84,11 +68,11 @@ def main() -> None:
     motion = protocol.to_motion(seed=1)
     sim = simulate(motion, seed=1, mount="foam")
     problem = HingeAxisProblem()
-    solve_ms = _median_ms(lambda: problem.solve(sim.trial.replace()), args.repeats)
+    solve_ms = median_ms(lambda: problem.solve(sim.trial.replace()), args.repeats)
     rate = sim.trial.sampling_rate_hz
     fine = np.arange((sim.trial.n_samples - 1) * internal_factor(rate) + 1) / (rate * internal_factor(rate))
-    evaluate_ms = _median_ms(lambda: motion.evaluate(fine), args.repeats)
-    simulate_ms = _median_ms(lambda: simulate(motion, seed=1, mount="foam"), args.repeats)
+    evaluate_ms = median_ms(lambda: motion.evaluate(fine), args.repeats)
+    simulate_ms = median_ms(lambda: simulate(motion, seed=1, mount="foam"), args.repeats)
     print(
         f"example protocol ({protocol.duration_s:.1f} s, {sim.trial.n_samples} samples at {rate:g} Hz): "
         f"one solve on foam mounts {solve_ms:.0f} ms (baseline)"
