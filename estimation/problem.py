@@ -97,6 +97,13 @@ START_SAMPLES = 4096
 #: Reweighting stops once the axes move by less than this fraction of their standard deviation.
 REWEIGHTING_STD_FRACTION = 0.02
 
+#: A reweighting pass whose Newton step predicts a move below this (degrees) is taken by Newton
+#: steps on the moments instead of an IPOPT polish (:func:`estimation.newton.newton_refine`).
+NEWTON_PASS_MAX_DEG = 1.0
+
+#: ... provided the Newton steps end where one more would move the axes by less than this, rad.
+NEWTON_PASS_TOL_RAD = 1e-8
+
 
 def _warn(message: str, category: type[Warning]) -> None:
     """Log the message at INFO and warn (:func:`estimation.exceptions.warn`: at the caller's line)."""
@@ -353,7 +360,17 @@ class HingeAxisProblem:
             if predicted is not None and predicted[0] < predicted[1]:
                 logger.debug("reweighting converged: Newton step %.3g deg", predicted[0])
                 break
-            new, flipped = self._polish_with_flip(moments, (best.j1, best.j2), solves)
+            new = None
+            if predicted is not None and predicted[0] < NEWTON_PASS_MAX_DEG:
+                # Close to this pass's minimum: Newton steps reach it without an IPOPT call (the other
+                # pairing is then polished on the final moments, flipped None). IPOPT polishes when
+                # they do not lower the objective or stop short of their own convergence.
+                refined = newton_refine(moments, best, self._max_offset)
+                remaining = newton_step(moments, refined, self._max_offset)
+                if refined is not best and remaining is not None and remaining.move_rad < NEWTON_PASS_TOL_RAD:
+                    new, flipped = refined, None
+            if new is None:
+                new, flipped = self._polish_with_flip(moments, (best.j1, best.j2), solves)
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
             weights = sample_weights(data, (best.j1, best.j2), opts)
