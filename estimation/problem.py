@@ -78,12 +78,14 @@ from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
+    QUARTIC_RATIO,
     UNIQUE,
     UP_TO_SIGN,
     axis_std_deg,
     decide,
     effective_inverse,
     probe_flatness,
+    unit_rise_curvature,
 )
 from estimation.weighting import SampleWeights, exact_cost, sample_weights, weighted_moments
 
@@ -581,6 +583,8 @@ class HingeAxisProblem:
         offset = sign * best.offset_m_s2
         relax = profile_relaxation(moments, offset)
         rises, ratios = probe_flatness(exact_cost, j1, j2, info, relax=relax)
+        steep = np.asarray(ratios) > QUARTIC_RATIO
+        unit_rise = unit_rise_curvature(exact_cost, j1, j2, info, steep) if steep.any() else None
         sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
         verdict, evidence, reasons = decide(
             info,
@@ -596,6 +600,7 @@ class HingeAxisProblem:
             max_std_deg=opts.max_std_deg,
             sign_threshold=opts.sign_threshold,
             rank_rtol=opts.rank_rtol,
+            unit_rise_eigenvalues=unit_rise,
         )
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
         crosscheck, quality, fusion = None, None, None

@@ -99,6 +99,62 @@ def probe_flatness(
     return rises, ratios
 
 
+#: Bisection steps of :func:`unit_rise_curvature` (in log angle between 1e-9 rad and the probe
+#: angle: 0.1 % of the angle).
+UNIT_RISE_STEPS = 14
+
+
+def unit_rise_curvature(
+    exact_cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    j1: np.ndarray,
+    j2: np.ndarray,
+    info: TangentInformation,
+    which: np.ndarray,
+    *,
+    angle_deg: float = PROBE_ANGLE_DEG,
+) -> np.ndarray:
+    """Curvature ``1 / s^2`` where the exact cost has risen by one chi-square unit, per eigen-direction.
+
+    Along each eigenvector selected by ``which`` (4 booleans, ascending eigenvalues), ``s`` is the
+    step (rad, both ways on the two spheres, mean of the two sides) at which the exact cost has risen
+    by 1: the likelihood-ratio one-sigma scale of that direction, which for a quadratic cost is the
+    Cramer-Rao standard deviation ``1 / sqrt(lambda)``. Where the cost rises far faster than its
+    local curvature predicts (the quartic floor at the gyroscope constraint's kink, or the
+    nonlinearity of a short trial's cost over ``angle_deg``), this is the curvature at the scale of
+    the errors, where the probe's secant over ``angle_deg`` would overstate it. Found by bisection in
+    log angle between 1e-9 rad and ``angle_deg``; nan where not selected, and the secant over
+    ``angle_deg`` where even that step rises by less than 1.
+    """
+    out = np.full(4, np.nan)
+    rows = np.flatnonzero(np.asarray(which, dtype=bool))
+    if rows.size == 0:
+        return out
+    directions = np.repeat(info.eigenvectors.T[rows], 2, axis=0) * np.tile([1.0, -1.0], rows.size)[:, None]
+    count = directions.shape[0]
+    basis = np.broadcast_to(info.basis, (count, 6, 4))
+    centre1, centre2 = np.broadcast_to(j1, (count, 3)), np.broadcast_to(j2, (count, 3))
+    base = float(exact_cost(j1[None], j2[None])[0])
+
+    def rise(angles: np.ndarray) -> np.ndarray:
+        p1, p2 = geodesic_step(centre1, centre2, basis, directions, np.repeat(angles, 2))
+        costs = exact_cost(p1, p2)
+        return 0.5 * (costs[0::2] + costs[1::2]) - base
+
+    low = np.full(rows.size, np.log(1e-9))
+    high = np.full(rows.size, np.log(np.radians(angle_deg)))
+    top = rise(np.exp(high))
+    for _ in range(UNIT_RISE_STEPS):
+        middle = 0.5 * (low + high)
+        above = rise(np.exp(middle)) >= 1.0
+        high = np.where(above, middle, high)
+        low = np.where(above, low, middle)
+    scale = np.exp(0.5 * (low + high))
+    curvature = 1.0 / scale**2
+    secant = np.maximum(top, 0.0) / np.radians(angle_deg) ** 2
+    out[rows] = np.where(top >= 1.0, curvature, secant)
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class Evidence:
     """What the verdict rests on.
@@ -186,8 +242,13 @@ def decide(
     sign_threshold: float,
     sign_z_threshold: float,
     rank_rtol: float,
+    unit_rise_eigenvalues: np.ndarray | None = None,
 ) -> tuple[str, Evidence, tuple[str, ...]]:
     """Decide ``"unique"``, ``"up_to_sign"`` or ``"not_identifiable"`` and say why.
+
+    ``unit_rise_eigenvalues`` (:func:`unit_rise_curvature`, for the directions whose flatness ratio
+    exceeds ``QUARTIC_RATIO``) replace the local eigenvalues there; without them the probe's secant
+    over ``PROBE_ANGLE_DEG`` does.
 
     Rules, in order:
 
@@ -226,9 +287,13 @@ def decide(
     flat = (rises < FLAT_RISE * inflation) | ((ratios < FLAT_RATIO) & (rises < fluctuation))
     angle = np.radians(PROBE_ANGLE_DEG)
     # Where the cost rises far more than the local curvature predicts (the quartic floor of
-    # noise-free data at the gyroscope constraint's kink, where the curvature vanishes), the probe's
-    # secant curvature stands in for the local one.
+    # noise-free data at the gyroscope constraint's kink, where the curvature vanishes, or a short
+    # trial's nonlinear cost), the curvature at the scale of the errors, where the cost has risen by
+    # one chi-square unit, stands in for the local one (the probe's secant if not given).
     secant = np.maximum(rises, 0.0) / angle**2
+    if unit_rise_eigenvalues is not None:
+        given = np.asarray(unit_rise_eigenvalues, dtype=np.float64)
+        secant = np.where(np.isfinite(given), given, secant)
     effective = np.where(np.asarray(flatness_ratios) > QUARTIC_RATIO, secant, evals)
     effective = np.where(flat, 0.0, effective)
     top = float(max(top, effective.max()))

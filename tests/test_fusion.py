@@ -204,7 +204,9 @@ def test_a_fit_far_worse_than_the_noise_triggers_the_combination():
     auto = identify(sim.trial)
     assert plain.gyr_model_error == 0.0 and plain.evidence.reduced_chi_square > 10.0
     plain_error = axis_angle_deg(plain.j1, sim.truth.j1)
-    assert plain_error > 8.0 * plain.j1_std_deg  # overconfident without the combination
+    # overconfident without the combination (4.1x; 8x before the kink's std used the curvature at
+    # the one-chi-square rise instead of the 30 deg probe's secant)
+    assert plain_error > 3.0 * plain.j1_std_deg
     assert auto.fusion is not None and auto.fusion.applied
     error = axis_angle_deg(auto.j1, sim.truth.j1)
     assert error < plain_error and error < 3.0 * auto.j1_std_deg
