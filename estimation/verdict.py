@@ -40,6 +40,20 @@ FLAT_RISE = 25.0
 QUARTIC_RATIO = 10.0
 
 
+def _two_sided(
+    j1: np.ndarray, j2: np.ndarray, info: TangentInformation, rows: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Probe directions ``+-`` each selected eigenvector (in that order), basis and centres to match.
+
+    The tangent basis and the two axes are broadcast to one row per direction, as
+    :func:`geodesic_step` takes them.
+    """
+    directions = np.repeat(info.eigenvectors.T[rows], 2, axis=0) * np.tile([1.0, -1.0], rows.size)[:, None]
+    count = directions.shape[0]
+    basis = np.broadcast_to(info.basis, (count, 6, 4))
+    return directions, basis, np.broadcast_to(j1, (count, 3)), np.broadcast_to(j2, (count, 3))
+
+
 def probe_flatness(
     exact_cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
     j1: np.ndarray,
@@ -82,9 +96,7 @@ def probe_flatness(
     """
     angle = np.radians(angle_deg)
     # Eight probes: +-angle along each eigenvector, in that order.
-    directions = np.repeat(info.eigenvectors.T, 2, axis=0) * np.tile([1.0, -1.0], 4)[:, None]
-    basis = np.broadcast_to(info.basis, (8, 6, 4))
-    centre1, centre2 = np.broadcast_to(j1, (8, 3)), np.broadcast_to(j2, (8, 3))
+    directions, basis, centre1, centre2 = _two_sided(j1, j2, info, np.arange(4))
     p1, p2 = geodesic_step(centre1, centre2, basis, directions, angle)
     costs = exact_cost(np.vstack([j1[None], p1]), np.vstack([j2[None], p2]))
     base, costs = costs[0], costs[1:]
@@ -129,10 +141,7 @@ def unit_rise_curvature(
     rows = np.flatnonzero(np.asarray(which, dtype=bool))
     if rows.size == 0:
         return out
-    directions = np.repeat(info.eigenvectors.T[rows], 2, axis=0) * np.tile([1.0, -1.0], rows.size)[:, None]
-    count = directions.shape[0]
-    basis = np.broadcast_to(info.basis, (count, 6, 4))
-    centre1, centre2 = np.broadcast_to(j1, (count, 3)), np.broadcast_to(j2, (count, 3))
+    directions, basis, centre1, centre2 = _two_sided(j1, j2, info, rows)
     base = float(exact_cost(j1[None], j2[None])[0])
 
     def rise(angles: np.ndarray) -> np.ndarray:
