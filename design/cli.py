@@ -75,6 +75,7 @@ from estimation import (
     truth_path,
 )
 from estimation.formats import SUPPORTED_SUFFIXES
+from estimation.options import FUSION_MODES
 
 __all__ = ["EXIT_FAILURE", "EXIT_OK", "EXIT_USAGE", "UsageError", "build_parser", "main"]
 
@@ -405,6 +406,13 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="leave the axis wander (soft mounts, joints not exact hinges) out of the reported std",
     )  # fmt: skip
     est.add_argument(
+        "--fusion", choices=FUSION_MODES, default="auto",
+        help="combine the estimate with the orientation cross-check: auto (when the data show the "
+        "hinge model violated or the estimate overconfident), always (whenever the cross-check is "
+        "available; lower errors on short and soft-mounted recordings, see docs/estimation.md) or "
+        "never (auto)",
+    )  # fmt: skip
+    est.add_argument(
         "--joint-position", action="store_true",
         help="also estimate the joint centre (o1, o2) with the exact accelerometer constraint",
     )  # fmt: skip
@@ -637,6 +645,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
         crosscheck=not getattr(args, "no_crosscheck", False),
         axis_wander=not getattr(args, "no_axis_wander", False),
+        fusion=getattr(args, "fusion", "auto"),
         joint_position=getattr(args, "joint_position", False),
     )
 

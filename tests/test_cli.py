@@ -322,6 +322,25 @@ def test_solve_reports_the_axis_wander_of_soft_mounts_and_can_leave_it_out(capsy
     )
 
 
+def test_solve_fusion_flag_reaches_the_options(capsys, tmp_path):
+    # A short rigid trial fits the hinge model: auto keeps the constraint estimate, always combines
+    # it with the orientation cross-check, never does not; each as the library does.
+    sim = simulate_named("random_3d", seed=2, duration_s=10.0, rest_s=3.0, sensor=SensorModel.typical_mems())
+    path = tmp_path / "short.csv"
+    write_trial(sim.trial, path)
+    trial = read_trial(path)
+    for mode in ("auto", "always", "never"):
+        out_json = tmp_path / f"estimate_{mode}.json"
+        code, _, _ = run(capsys, "solve", str(path), "--json", str(out_json), "--fusion", mode)
+        assert code == 0
+        content = json.loads(out_json.read_text(encoding="utf-8"))
+        assert (content["fusion"] is not None and content["fusion"]["applied"]) == (mode == "always")
+        api = identify(trial, EstimationOptions(fusion=mode))
+        np.testing.assert_allclose(content["j1"], api.j1, rtol=0, atol=1e-12)
+    code, _, err = run(capsys, "solve", str(path), "--fusion", "sometimes")
+    assert code == 2 and "--fusion" in err
+
+
 def write_foreign_csv(source: Path, target: Path) -> dict[str, str]:
     """Rewrite a trial in deg/s, g and ms with other column names; return the column map."""
     trial = read_trial(source)
