@@ -82,8 +82,12 @@ def newton_step(moments: Moments, at: NLPSolution, max_offset_m_s2: float) -> Ne
     return NewtonStep(step=-inverse @ gradient, basis=basis, covariance=2.0 * inverse)
 
 
-def newton_refine(moments: Moments, solution: NLPSolution, max_offset_m_s2: float) -> NLPSolution:
+def newton_refine(
+    moments: Moments, solution: NLPSolution, max_offset_m_s2: float, first: NewtonStep | None = None
+) -> NLPSolution:
     """Newton steps from ``solution`` while each lowers the objective; the last point that did.
+
+    ``first``: the Newton step at ``solution`` on these moments, when the caller has it already.
 
     At most :data:`MAX_REFINEMENT_STEPS`; it stops at a step shorter than
     :data:`REFINEMENT_STOP_RAD`, a Hessian that is not positive definite, or a step that does not
@@ -95,8 +99,9 @@ def newton_refine(moments: Moments, solution: NLPSolution, max_offset_m_s2: floa
     start_objective = moments.corrected_cost(solution.j1, solution.j2, offset)
     best = dataclasses.replace(solution, corrected_cost=start_objective)
     moved = False
-    for _ in range(MAX_REFINEMENT_STEPS):
-        newton = newton_step(moments, best, max_offset_m_s2)
+    for iteration in range(MAX_REFINEMENT_STEPS):
+        given = first if iteration == 0 else None
+        newton = given if given is not None else newton_step(moments, best, max_offset_m_s2)
         if newton is None:
             break
         size = float(np.linalg.norm(newton.step))

@@ -50,7 +50,7 @@ from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
-from estimation.newton import flat_minimum, newton_refine, newton_step
+from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
@@ -367,7 +367,7 @@ class HingeAxisProblem:
                 # Close to this pass's minimum: Newton steps reach it without an IPOPT call (the other
                 # pairing is then polished on the final moments, flipped None). IPOPT polishes when
                 # they do not lower the objective or stop short of their own convergence.
-                refined = newton_refine(moments, best, self._max_offset)
+                refined = newton_refine(moments, best, self._max_offset, first=predicted[2])
                 remaining = newton_step(moments, refined, self._max_offset)
                 if refined is not best and remaining is not None and remaining.move_rad < NEWTON_PASS_TOL_RAD:
                     new, flipped = refined, None
@@ -394,8 +394,8 @@ class HingeAxisProblem:
             tolerance = max(tolerance, REWEIGHTING_STD_FRACTION * min(stds))
         return tolerance
 
-    def _predicted_move(self, moments: Moments, at: NLPSolution) -> tuple[float, float] | None:
-        """Angle of one Newton step of the NLP's objective from ``at``, and the tolerance, degrees.
+    def _predicted_move(self, moments: Moments, at: NLPSolution) -> tuple[float, float, NewtonStep] | None:
+        """Angle of one Newton step of the NLP's objective from ``at``, the tolerance (degrees), the step.
 
         The accelerometer offset is profiled out when it lies inside its bounds. None when the Hessian
         is not positive definite (no prediction; the polish must run).
@@ -403,7 +403,7 @@ class HingeAxisProblem:
         newton = newton_step(moments, at, self._max_offset)
         if newton is None:
             return None
-        return float(np.degrees(newton.move_rad)), self._reweighting_tolerance(newton.axis_std_deg())
+        return float(np.degrees(newton.move_rad)), self._reweighting_tolerance(newton.axis_std_deg()), newton
 
     def _stationary_point(self, moments: Moments, sol: NLPSolution) -> str | None:
         """Why a point IPOPT did not call converged is a minimum, in words; None if it is not shown.
@@ -422,7 +422,7 @@ class HingeAxisProblem:
             if flat_minimum(moments, sol, self._max_offset, np.radians(tolerance_deg)):
                 return f"at a flat minimum (no lower cost within {tolerance_deg:.2g} deg)"
             return None
-        move, tolerance = predicted
+        move, tolerance, _ = predicted
         if move < min(tolerance, tolerance_deg):
             return f"at a stationary point (Newton step {move:.2g} deg)"
         return None
