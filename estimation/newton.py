@@ -113,8 +113,14 @@ def newton_refine(
         corrected = moments.corrected_cost(j1, j2, offset)
         if not corrected < best.corrected_cost:
             break
-        best = dataclasses.replace(best, j1=j1, j2=j2, offset_m_s2=offset, corrected_cost=corrected)
-        best = dataclasses.replace(best, cost=moments.cost(j1, j2, offset))
+        best = dataclasses.replace(
+            best,
+            j1=j1,
+            j2=j2,
+            offset_m_s2=offset,
+            cost=moments.cost(j1, j2, offset),
+            corrected_cost=corrected,
+        )
         moved = True
         if newton.move_rad < REFINEMENT_STOP_RAD:
             break

@@ -356,9 +356,11 @@ class HingeAxisProblem:
         weights = sample_weights(data, (best.j1, best.j2), opts)
         moments = None
         flipped = None
+        at_best = None  # the Newton step at `best` on `moments`, where one was computed
         for iteration in range(max(1, opts.max_reweighting_iterations)):
             moments = weighted_moments(data, weights, (best.j1, best.j2))
             predicted = None if polish_first and iteration == 0 else self._predicted_move(moments, best)
+            at_best = None if predicted is None else predicted[2]
             if predicted is not None and predicted[0] < predicted[1]:
                 logger.debug("reweighting converged: Newton step %.3g deg", predicted[0])
                 break
@@ -370,9 +372,10 @@ class HingeAxisProblem:
                 refined = newton_refine(moments, best, self._max_offset, first=predicted[2])
                 remaining = newton_step(moments, refined, self._max_offset)
                 if refined is not best and remaining is not None and remaining.move_rad < NEWTON_PASS_TOL_RAD:
-                    new, flipped = refined, None
+                    new, flipped, at_best = refined, None, remaining
             if new is None:
                 new, flipped = self._polish_with_flip(moments, (best.j1, best.j2), solves)
+                at_best = None
             moved = max(axis_angle_deg(new.j1, best.j1), axis_angle_deg(new.j2, best.j2))
             best = new
             weights = sample_weights(data, (best.j1, best.j2), opts)
@@ -385,7 +388,7 @@ class HingeAxisProblem:
                 "reweighting stopped after %d passes before meeting its tolerance",
                 opts.max_reweighting_iterations,
             )
-        return newton_refine(moments, best, self._max_offset), moments, weights, flipped
+        return newton_refine(moments, best, self._max_offset, first=at_best), moments, weights, flipped
 
     def _reweighting_tolerance(self, stds: tuple[float, float] | None) -> float:
         """Axes moving less than this (degrees) have converged: the option, or 2 % of the smaller std."""
