@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import dataclasses
+import logging
 from collections.abc import Iterator
 from typing import Any
 
@@ -20,8 +21,11 @@ import numpy as np
 from estimation.crosscheck_options import OrientationOptions, _import_vqf
 from estimation.exceptions import HingeAxisError
 from estimation.geometry import quat_to_matrix
+from estimation.orientation_input import bias_clipped, glitches, unpaired, widened_bias_prior
 from estimation.preprocessing import estimate_gyro_bias
 from estimation.trial import Trial
+
+logger = logging.getLogger(__name__)
 
 
 def _check_bias(name: str, value: Any) -> np.ndarray | None:
@@ -93,7 +97,8 @@ class SensorOrientations:
         rounding; :func:`estimation.geometry.quat_to_matrix` normalises). ``R_i`` maps S_i coordinates
         to E_i coordinates; E_i is z-up with an arbitrary, drifting heading.
     gyr1, gyr2 : ndarray, shape (N, 3)
-        The rates given to VQF (given biases removed), rad/s.
+        The rates given to VQF (given biases removed, glitches only this IMU shows replaced:
+        :mod:`estimation.orientation_input`), rad/s.
     vqf_bias1_rad_s, vqf_bias2_rad_s : ndarray, shape (3,)
         Median of VQF's own gyroscope-bias estimate over the trial (on top of any removed bias), rad/s.
     time_s : ndarray, shape (N,)
@@ -197,6 +202,9 @@ def sensor_orientations(
 ) -> SensorOrientations:
     """Run VQF (6D: gyroscope and accelerometer, no magnetometer) on both IMUs.
 
+    Glitches (isolated spikes) that only one IMU shows are replaced first, and without removed biases
+    VQF's bias prior is widened to the default noise model's bias (:mod:`estimation.orientation_input`).
+
     Parameters
     ----------
     trial : Trial
@@ -231,29 +239,69 @@ def _fuse(
 ) -> SensorOrientations:
     """VQF on both IMUs (:func:`sensor_orientations` without its cache); read-only arrays.
 
-    ``offlineVQF`` needs about 200 MB of its own on 10^6 samples; while it runs on IMU 2 only IMU 1's
-    quaternions are kept (its rates are computed again afterwards, the same numbers).
+    The glitches only one IMU shows are replaced first; without removed biases, both IMUs are fused
+    again with a wider bias prior where VQF's estimate reached its clip in either
+    (:mod:`estimation.orientation_input`). ``offlineVQF`` needs about 200 MB of its own on
+    10^6 samples; while it runs on IMU 2 only IMU 1's quaternions are kept (its rates are computed
+    again afterwards, the same numbers).
     """
     vqf = _import_vqf()
     period_s = 1.0 / trial.sampling_rate_hz
-    quats, biases = [], []
-    for gyr, acc, bias in ((trial.gyr1, trial.acc1, bias1), (trial.gyr2, trial.acc2, bias2)):
-        out = vqf.offlineVQF(
-            np.ascontiguousarray(_rates(gyr, bias)),
-            np.ascontiguousarray(acc, dtype=np.float64),
-            None,
-            period_s,
-            dict(options.vqf_params),
-        )
-        quats.append(out["quat6D"])
-        biases.append(np.median(out["bias"], axis=0))
-        del out  # VQF's other outputs (several (N, 3) and (N,) arrays) go before the next IMU's
+    rate = trial.sampling_rate_hz
+    found = [glitches(trial.gyr1, trial.acc1, rate), glitches(trial.gyr2, trial.acc2, rate)]
+    keep = [unpaired(found[0][0], found[1][0]), unpaired(found[1][0], found[0][0])]
+    replaced = [tuple(part[mask] for part in spikes) for spikes, mask in zip(found, keep, strict=True)]
+    for k, (rows, _, _) in enumerate(replaced):
+        if rows.size:
+            logger.debug("sensor fusion of IMU %d: %d glitch values replaced", k + 1, rows.size)
+    sensors = (
+        (trial.gyr1, trial.acc1, bias1, replaced[0]),
+        (trial.gyr2, trial.acc2, bias2, replaced[1]),
+    )
+    params = dict(options.vqf_params)
+    quats, biases, clipped = _run_vqf(vqf, sensors, period_s, params)
+    wider = widened_bias_prior(params) if bias1 is None and clipped else None
+    if wider is not None:
+        logger.debug("sensor fusion: VQF's bias estimate reached its clip; fused again with %s", wider)
+        del quats
+        quats, biases, _ = _run_vqf(vqf, sensors, period_s, wider)
     return SensorOrientations(
         quat1=_read_only(quats[0]),
         quat2=_read_only(quats[1]),
-        gyr1=_read_only(_rates(trial.gyr1, bias1)),
-        gyr2=_read_only(_rates(trial.gyr2, bias2)),
+        gyr1=_read_only(_inputs(trial.gyr1, trial.acc1, bias1, replaced[0], rates_only=True)),
+        gyr2=_read_only(_inputs(trial.gyr2, trial.acc2, bias2, replaced[1], rates_only=True)),
         vqf_bias1_rad_s=biases[0],
         vqf_bias2_rad_s=biases[1],
         time_s=np.asarray(trial.time_s),
     )
+
+
+def _run_vqf(vqf, sensors, period_s: float, params: dict) -> tuple[list, list, bool]:
+    """Both IMUs' quaternions, the median of VQF's bias estimates, and whether one reached its clip."""
+    quats, biases, clipped = [], [], False
+    for gyr, acc, bias, glitch in sensors:
+        rates, forces = _inputs(gyr, acc, bias, glitch)
+        out = vqf.offlineVQF(rates, forces, None, period_s, params)
+        del rates, forces
+        quats.append(out["quat6D"])
+        biases.append(np.median(out["bias"], axis=0))
+        clipped = clipped or bias_clipped(out["bias"], params)
+        del out  # VQF's other outputs (several (N, 3) and (N,) arrays) go before the next IMU's
+    return quats, biases, clipped
+
+
+def _inputs(gyr, acc, bias, glitch, *, rates_only=False):
+    """The rates (bias removed) and specific force VQF gets, C-contiguous, with the glitches replaced.
+
+    ``glitch``: rows, columns (0-2 rates, 3-5 specific force) and values
+    (:func:`estimation.orientation_input.glitches`). With ``rates_only`` the rates alone.
+    """
+    rows, columns, values = glitch
+    rates = _rates(gyr, bias)
+    in_rates = columns < 3
+    rates[rows[in_rates], columns[in_rates]] = values[in_rates]
+    if rates_only:
+        return rates
+    forces = np.array(acc, dtype=np.float64)
+    forces[rows[~in_rates], columns[~in_rates] - 3] = values[~in_rates]
+    return rates, forces
