@@ -47,7 +47,8 @@ class EstimationOptions:
     remove_gyro_bias : bool, default True
         Estimate each gyroscope's bias from the rest phases and subtract it.
     gyr1_bias_rad_s, gyr2_bias_rad_s : sequence of 3 floats, optional
-        Known gyroscope biases in rad/s; when given they are subtracted instead of estimated.
+        Known gyroscope biases in rad/s; when given they are subtracted instead of estimated. Both or
+        neither (one alone raises ``OptionsError``; ``(0, 0, 0)`` for a gyroscope without bias).
     rest_detection : RestDetectionOptions
         Thresholds of the rest detector.
     lowpass_hz : float, "auto" or None, default "auto"
@@ -59,6 +60,17 @@ class EstimationOptions:
         resonances of soft mounts without touching calibration motions. Isolated spikes are replaced by
         the mean of their neighbours first (:func:`estimation.preprocessing.despike`), so the filter
         cannot smear them.
+    exclude_saturated : bool, default True
+        Leave out the samples near a value at a sensor's range limit (a value beyond 2 rad/s or 1.5 g
+        that several samples repeat exactly; :mod:`estimation.saturation`), where the constraints do not
+        hold; the reasons say which columns and how much time.
+    time_offset_s : "auto", float or None, default "auto"
+        Clock offset between the IMUs (:mod:`estimation.time_offset`), s, positive when IMU 2's samples
+        lag IMU 1's. ``"auto"``: where the residuals show the hinge model violated, look for an offset
+        up to 0.2 s at the estimated axes and, when shifting IMU 2 by whole samples lowers the
+        gyroscope cost to half or less, solve again with the shift (``AxisEstimate.time_offset_s``
+        says what was applied). A number: shift by it, rounded to whole samples, without a search.
+        None: never shift.
     estimate_model_error : bool, default True
         Estimate a relative gyroscope model error (scale factor, misalignment, non-rigid mounting) from
         the residuals of a first fit and add it to the noise model's ``gyr_relative_error`` when it is
@@ -139,6 +151,8 @@ class EstimationOptions:
     gyr2_bias_rad_s: tuple[float, float, float] | None = None
     rest_detection: RestDetectionOptions = dataclasses.field(default_factory=RestDetectionOptions)
     lowpass_hz: float | str | None = "auto"
+    exclude_saturated: bool = True
+    time_offset_s: float | str | None = "auto"
     estimate_model_error: bool = True
     robust_loss: str = "none"
     robust_scale: float = 3.0
@@ -176,10 +190,21 @@ class EstimationOptions:
                 raise OptionsError(
                     f"{owner}.lowpass_hz must be 'auto', None or a cutoff in Hz > 0; got {self.lowpass_hz!r}"
                 )
+        if not (self.time_offset_s is None or self.time_offset_s == "auto"):
+            if (
+                isinstance(self.time_offset_s, bool)
+                or not isinstance(self.time_offset_s, (int, float))
+                or not np.isfinite(self.time_offset_s)
+            ):
+                raise OptionsError(
+                    f"{owner}.time_offset_s must be 'auto', None or an offset in s (IMU 2 lagging "
+                    f"positive); got {self.time_offset_s!r}"
+                )
         for name in (
             "use_gyroscope",
             "use_accelerometer",
             "remove_gyro_bias",
+            "exclude_saturated",
             "estimate_model_error",
             "crosscheck",
             "axis_wander",
@@ -191,6 +216,16 @@ class EstimationOptions:
             raise OptionsError(f"{owner}: use_gyroscope and use_accelerometer cannot both be False")
         for name in ("gyr1_bias_rad_s", "gyr2_bias_rad_s", "j1_hint"):
             object.__setattr__(self, name, _vector_or_none(owner, name, getattr(self, name)))
+        if (self.gyr1_bias_rad_s is None) != (self.gyr2_bias_rad_s is None):
+            given, missing = (
+                ("gyr1_bias_rad_s", "gyr2_bias_rad_s")
+                if self.gyr2_bias_rad_s is None
+                else ("gyr2_bias_rad_s", "gyr1_bias_rad_s")
+            )
+            raise OptionsError(
+                f"{owner}.{given} is given but {missing} is not: give both known biases, rad/s "
+                "((0, 0, 0) for a gyroscope without one), or neither to estimate both from the rest phases"
+            )
         if self.j1_hint is not None and np.linalg.norm(self.j1_hint) == 0.0:
             raise OptionsError(f"{owner}.j1_hint must be a non-zero vector; got {self.j1_hint}")
         if self.fusion not in FUSION_MODES:

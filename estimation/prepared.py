@@ -17,6 +17,7 @@ from estimation.moments import Features
 from estimation.noise import NoiseModel, acc_residual_variance, estimate_relative_error
 from estimation.options import EstimationOptions
 from estimation.preprocessing import RestBias, angular_acceleration, despike, rest_gyro_bias
+from estimation.saturation import Saturation, exclusion_reach, find_saturation
 from estimation.spectral import band_limit
 from estimation.trial import Trial
 
@@ -28,6 +29,9 @@ DECIMATION_MARGIN = 4.0
 #: Decimation is skipped when it would leave fewer samples than this.
 MIN_DECIMATED_SAMPLES = 400
 
+#: Fewest kept samples left once those next to saturated values are left out.
+MIN_KEPT_SAMPLES = 20
+
 
 @dataclasses.dataclass(frozen=True)
 class PreparedTrial:
@@ -38,7 +42,9 @@ class PreparedTrial:
     ``bias_change_rad_s`` come from :class:`GyroBias` (the uncertainty of the bias left in the data, and
     the change of a bias interpolated between rest phases), per gyroscope axis ``[gyr1, gyr2]``;
     ``bias_knot_time_s`` (P,) and ``bias_knot_rad_s`` (P, 6) are that interpolation's knots (the rest
-    phases' mid-times and mean readings; None for a constant bias).
+    phases' mid-times and mean readings; None for a constant bias). ``saturation`` holds the values at
+    a range limit (:mod:`estimation.saturation`; None without any) and ``saturation_excluded_s`` the
+    time left out around them, s.
     """
 
     features: Features
@@ -60,6 +66,8 @@ class PreparedTrial:
     bias_change_rad_s: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
     bias_knot_time_s: np.ndarray | None = None
     bias_knot_rad_s: np.ndarray | None = None
+    saturation: Saturation | None = None
+    saturation_excluded_s: float = 0.0
 
     @property
     def weight_scale(self) -> float:
@@ -128,9 +136,9 @@ class GyroBias:
 
 def gyro_biases(trial: Trial, opts: EstimationOptions) -> GyroBias:
     """Gyroscope biases to remove: given, from rest phases (interpolated when they drift), or none."""
-    if opts.gyr1_bias_rad_s is not None or opts.gyr2_bias_rad_s is not None:
-        b1 = np.asarray(opts.gyr1_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
-        b2 = np.asarray(opts.gyr2_bias_rad_s or (0.0, 0.0, 0.0), dtype=np.float64)
+    if opts.gyr1_bias_rad_s is not None:  # EstimationOptions takes both or neither
+        b1 = np.asarray(opts.gyr1_bias_rad_s, dtype=np.float64)
+        b2 = np.asarray(opts.gyr2_bias_rad_s, dtype=np.float64)
         return GyroBias(b1, b2, "given", 0.0, np.zeros(6))
     if not opts.remove_gyro_bias:
         return GyroBias(None, None, "none", 0.0, np.zeros(6))
@@ -209,6 +217,22 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
     gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
     if band is None:
         dgyr = np.hstack([angular_acceleration(gyr1, rate), angular_acceleration(gyr2, rate)])
+    saturation = find_saturation(trial.stacked_signals) if opts.exclude_saturated else None
+    excluded_s = 0.0
+    if saturation is not None:
+        # The constraints do not hold at a value at the range limit, nor where the low-pass spread it.
+        near = saturation.excluded(exclusion_reach(trial.sampling_rate_hz, cutoff))
+        kept = ~near[::step][: stacked.shape[0]]
+        if np.count_nonzero(kept) < MIN_KEPT_SAMPLES:
+            raise HingeAxisError(
+                "almost every sample lies next to a value at a sensor's range limit "
+                f"({saturation.describe()}): record with a larger range, or pass "
+                "EstimationOptions(exclude_saturated=False) to use them"
+            )
+        stacked, dgyr = stacked[kept], dgyr[kept]
+        excluded_s = float(np.count_nonzero(near) / trial.sampling_rate_hz)
+        logger.info("saturated values (%s): %.2f s of data left out", saturation.describe(), excluded_s)
+        gyr1, gyr2, acc1, acc2 = (stacked[:, 3 * k : 3 * k + 3] for k in range(4))
     dgyr1, dgyr2 = np.ascontiguousarray(dgyr[:, :3]), np.ascontiguousarray(dgyr[:, 3:])
     # After a low-pass the white noise left in each sample has `fraction` of its variance.
     noise = dataclasses.replace(
@@ -237,6 +261,8 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
         bias_change_rad_s=gyro_bias.change_rad_s,
         bias_knot_time_s=gyro_bias.rest_bias.phase_time_s.copy() if drifting else None,
         bias_knot_rad_s=gyro_bias.rest_bias.phase_mean.copy() if drifting else None,
+        saturation=saturation,
+        saturation_excluded_s=excluded_s,
     )
 
 

@@ -60,7 +60,9 @@ from estimation.reasons import (
     drift_reason,
     large_model_error_reason,
     no_rest_reason,
+    saturation_reason,
     small_bend_reason,
+    time_offset_reason,
     too_uncertain_reason,
     unit_hint_reason,
 )
@@ -74,6 +76,7 @@ from estimation.starts import (
     start_solution,
     start_values,
 )
+from estimation.time_offset import find_time_offset, shifted_trial
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
 from estimation.verdict import (
@@ -271,6 +274,41 @@ class HingeAxisProblem:
             raise HingeAxisError(f"solve() needs an estimation.Trial; got {type(trial).__name__}")
         started = time.perf_counter()
         opts = self.options
+        if opts.time_offset_s is None:
+            return self._solve(trial, started)
+        if opts.time_offset_s != "auto":
+            shift = int(round(opts.time_offset_s * trial.sampling_rate_hz))
+            estimate = self._solve(shifted_trial(trial, shift), started)
+            applied = shift / trial.sampling_rate_hz if shift else None
+            return dataclasses.replace(estimate, time_offset_s=applied, n_samples=trial.n_samples)
+        estimate, data = self._solve(trial, started, keep_data=True)
+        if not hinge_model_violated(data, opts, estimate.evidence.reduced_chi_square):
+            return estimate
+        bias1 = np.zeros(3) if data.bias1 is None else data.bias1
+        bias2 = np.zeros(3) if data.bias2 is None else data.bias2
+        offset = find_time_offset(
+            trial.gyr1 - bias1,
+            trial.gyr2 - bias2,
+            estimate.j1,
+            estimate.j2,
+            opts.noise.gyr_noise_rad_s,
+            trial.sampling_rate_hz,
+        )
+        if offset is None:
+            return estimate
+        reason = time_offset_reason(offset)
+        _warn(reason, DataWarning)
+        shifted = self._solve(shifted_trial(trial, offset.shift_samples), started)
+        return dataclasses.replace(
+            shifted,
+            time_offset_s=offset.shift_samples / trial.sampling_rate_hz,
+            reasons=(*shifted.reasons, reason),
+            n_samples=trial.n_samples,
+        )
+
+    def _solve(self, trial: Trial, started: float, *, keep_data: bool = False):
+        """:meth:`solve` without the clock offset: the estimate (and, with ``keep_data``, its data)."""
+        opts = self.options
         data = self._prepare(trial)
         thin = data.thinned(START_SAMPLES)
         start_moments = accumulate_moments(thin.features, *_axis_free(thin, self.options))
@@ -336,7 +374,7 @@ class HingeAxisProblem:
             estimate = dataclasses.replace(
                 estimate, joint_position=position, wall_time_s=time.perf_counter() - started, **axes
             )
-        return estimate
+        return (estimate, data) if keep_data else estimate
 
     def _reweight(
         self, data: PreparedTrial, best: NLPSolution, solves: list[NLPSolution], *, polish_first: bool = False
@@ -638,6 +676,10 @@ class HingeAxisProblem:
         drift = drift_reason(data)
         if drift is not None:
             reasons = (*reasons, drift)
+        saturated = saturation_reason(data)
+        if saturated is not None:
+            reasons = (*reasons, saturated)
+            _warn(saturated, DataWarning)
         p1, p2 = data.features.rate_components(j1, j2)
         gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
         acc_rms = float(np.sqrt(np.mean(r_acc**2)))

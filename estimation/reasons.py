@@ -11,6 +11,7 @@ import numpy as np
 
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial
+from estimation.time_offset import TimeOffset
 
 logger = logging.getLogger("estimation.problem")
 
@@ -82,6 +83,31 @@ def drift_reason(data: PreparedTrial) -> str | None:
     )
     logger.info("%s", text)
     return text + "; let the sensors warm up before recording if the change is large"
+
+
+def saturation_reason(data: PreparedTrial) -> str | None:
+    """The reason that says values at a sensor's range limit were found and left out, if they were."""
+    if data.saturation is None:
+        return None
+    return (
+        f"values at a sensor's range limit ({data.saturation.describe()}): the hinge constraints do not "
+        f"hold there, so {data.saturation_excluded_s:.2f} s of data around them were left out; record "
+        "with a larger range (or pass exclude_saturated=False if the sensor's range is larger than "
+        "these values)"
+    )
+
+
+def time_offset_reason(offset: TimeOffset) -> str:
+    """The reason that says a clock offset between the IMUs was found and removed."""
+    lag = "lag" if offset.offset_s > 0 else "lead"
+    return (
+        f"the IMUs' clocks are offset: IMU 2's samples {lag} IMU 1's by about "
+        f"{1e3 * abs(offset.offset_s):.3g} ms "
+        f"(the gyroscope constraint fits {1.0 / offset.cost_ratio:.3g} times better shifted by "
+        f"{offset.shift_samples:+d} samples), so IMU 2 was shifted by {offset.shift_samples:+d} samples "
+        "before the fit; synchronise the sensors, or pass EstimationOptions(time_offset_s=...) when the "
+        "offset is known"
+    )
 
 
 #: The orientation cross-check's hinge residual on exact hinges with rigid mounts, deg: what the 6D

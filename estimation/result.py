@@ -126,6 +126,11 @@ class AxisEstimate:
         hinge residual beyond what an exact rigid hinge leaves
         (:data:`estimation.reasons.EXACT_HINGE_RESIDUAL_DEG`), added in quadrature when the residuals
         showed the hinge model violated (``EstimationOptions.axis_wander``); None when not added.
+    time_offset_s : float or None
+        Clock offset removed before the fit (``EstimationOptions.time_offset_s``), s, positive when
+        IMU 2's samples lagged IMU 1's: IMU 2 was shifted by ``round(time_offset_s * rate)`` whole
+        samples (the estimate of the offset itself, to a fraction of a sample, is in the reasons).
+        None when none was removed.
     n_samples : int
         Samples in the trial.
     n_samples_used : int
@@ -192,6 +197,7 @@ class AxisEstimate:
     joint_position: Any = None
     axes_source: str = "axis_only"
     fusion: Any = None
+    time_offset_s: float | None = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -248,6 +254,8 @@ class AxisEstimate:
             "not_identifiable": "NOT identifiable from this motion",
         }[self.identifiability]
         lines.append(f"  Identifiability: {verdict_words}")
+        if self.time_offset_s is not None:
+            lines.append(f"  Clock offset removed: IMU 2 shifted by {1e3 * self.time_offset_s:+.4g} ms")
         lines.extend(f"    - {reason}" for reason in self.reasons)
         if self.identifiability == UP_TO_SIGN and self.alternative is not None:
             a = self.alternative
@@ -339,4 +347,5 @@ class AxisEstimate:
             "joint_position": None if self.joint_position is None else self.joint_position.to_dict(),
             "axes_source": self.axes_source,
             "fusion": None if self.fusion is None else self.fusion.to_dict(),
+            "time_offset_s": self.time_offset_s,
         }

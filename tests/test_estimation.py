@@ -336,6 +336,11 @@ def test_options_reject_unknown_and_bad_values():
         EstimationOptions(use_gyroscope=False, use_accelerometer=False)
     with pytest.raises(OptionsError, match="NoiseModel has no option"):
         EstimationOptions.from_dict({"noise": {"gyro_noise": 0.1}})
+    # One known bias alone used to leave the other gyroscope's bias in the data, silently.
+    with pytest.raises(OptionsError, match="gyr1_bias_rad_s is given but gyr2_bias_rad_s is not"):
+        EstimationOptions(gyr1_bias_rad_s=(0.01, 0.0, 0.0))
+    with pytest.raises(OptionsError, match="gyr2_bias_rad_s is given but gyr1_bias_rad_s is not"):
+        EstimationOptions(gyr2_bias_rad_s=(0.01, 0.0, 0.0))
     assert EstimationOptions.from_dict({"noise": {"gyr_noise_rad_s": 0.01}}).noise.gyr_noise_rad_s == 0.01
 
 

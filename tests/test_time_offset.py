@@ -1,0 +1,93 @@
+"""A clock offset between the IMUs is found from the gyroscope constraint and removed by shifting."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from design import SensorModel, simulate_named
+from estimation import EstimationOptions, identify
+from estimation.exceptions import DataWarning, OptionsError
+from estimation.geometry import axis_angle_deg, random_rotation
+from estimation.time_offset import find_time_offset, shift_costs, shifted_trial
+
+RATE_HZ = 100.0
+
+
+def _delayed(trial, samples: int):
+    """IMU 2's samples delayed by ``samples`` (its sample k is the true one of k - samples)."""
+    return trial.replace(gyr2=np.roll(trial.gyr2, samples, axis=0), acc2=np.roll(trial.acc2, samples, axis=0))
+
+
+def _error_deg(estimate, truth) -> float:
+    return max(axis_angle_deg(estimate.j1, truth.j1), axis_angle_deg(estimate.j2, truth.j2))
+
+
+def test_the_cost_vanishes_at_the_shift_that_pairs_the_samples():
+    rng = np.random.default_rng(0)
+    gyr1 = rng.normal(0.0, 1.0, (600, 3))
+    rotation = random_rotation(rng)
+    j1 = np.array([0.0, 0.6, 0.8])
+    gyr2 = np.roll(gyr1 @ rotation.T, 2, axis=0)  # the same rates in another frame, two samples late
+    costs = shift_costs(gyr1, gyr2, j1, rotation @ j1, 0.005, 4)
+    # Zero up to the rounding of the FFT correlations (1e-11 against costs above 1e3).
+    assert costs[4 + 2] == pytest.approx(0.0, abs=1e-9)
+    assert np.all(np.delete(costs, 6) > 1e3)
+    found = find_time_offset(gyr1, gyr2, j1, rotation @ j1, 0.005, RATE_HZ)
+    assert found.shift_samples == 2
+    assert found.cost_ratio < 1e-12
+
+
+def test_the_shifted_trial_pairs_imu1_sample_k_with_imu2_sample_k_plus_shift():
+    sim = simulate_named("random_3d", seed=0, sensor=SensorModel())
+    trial = sim.trial
+    for shift in (3, -2):
+        moved = shifted_trial(trial, shift)
+        assert moved.n_samples == trial.n_samples - abs(shift)
+        k = np.arange(5, 15)
+        first = k if shift > 0 else k - shift
+        np.testing.assert_array_equal(moved.gyr1[k], trial.gyr1[first])
+        np.testing.assert_array_equal(moved.gyr2[k], trial.gyr2[first + shift])
+        np.testing.assert_array_equal(moved.acc2[k], trial.acc2[first + shift])
+        np.testing.assert_array_equal(moved.time_s[k], trial.time_s[first])
+    assert shifted_trial(trial, 0) is trial
+
+
+@pytest.fixture(scope="module")
+def rich_sim():
+    return simulate_named("random_3d", seed=0, sensor=SensorModel.typical_mems())
+
+
+@pytest.mark.parametrize("samples", [3, -2])
+def test_an_offset_clock_is_found_and_removed(rich_sim, samples):
+    late = _delayed(rich_sim.trial, samples)
+    with pytest.warns(DataWarning, match="clocks are offset"):
+        estimate = identify(late)
+    ignored = identify(late, EstimationOptions(time_offset_s=None))
+    # Ignored, 30 (20) ms move the axes by 2.1 (1.3) deg; removed, the error is that of the synchronous
+    # trial (0.075 deg), within its reported std.
+    assert _error_deg(ignored, rich_sim.truth) > 0.5
+    assert estimate.time_offset_s == pytest.approx(samples / RATE_HZ)
+    assert _error_deg(estimate, rich_sim.truth) < 0.15
+    assert _error_deg(estimate, rich_sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+    assert any("clocks are offset" in reason for reason in estimate.reasons)
+    assert estimate.n_samples == rich_sim.trial.n_samples
+    assert estimate.to_dict()["time_offset_s"] == estimate.time_offset_s
+    assert "Clock offset removed" in estimate.summary()
+    given = identify(late, EstimationOptions(time_offset_s=samples / RATE_HZ))
+    np.testing.assert_allclose(given.j1, estimate.j1, atol=1e-9)
+    assert given.time_offset_s == estimate.time_offset_s
+
+
+def test_synchronous_imus_are_not_shifted(rich_sim):
+    assert identify(rich_sim.trial).time_offset_s is None
+    foam = simulate_named("random_3d", seed=0, sensor=SensorModel.typical_mems(), mount="foam")
+    # A soft mount lags its segment a little and violates the hinge model: the search runs, finds no offset.
+    assert identify(foam.trial).time_offset_s is None
+
+
+def test_the_option_is_checked():
+    for bad in ("yes", True, float("nan")):
+        with pytest.raises(OptionsError, match="time_offset_s"):
+            EstimationOptions(time_offset_s=bad)
+    assert EstimationOptions(time_offset_s=-0.01).time_offset_s == -0.01
