@@ -297,6 +297,8 @@ class HingeAxisProblem:
         if offset is None:
             return estimate
         reason = time_offset_reason(offset)
+        if not offset.corrected:
+            return dataclasses.replace(estimate, reasons=(*estimate.reasons, reason))
         _warn(reason, DataWarning)
         shifted = self._solve(shifted_trial(trial, offset.shift_samples), started)
         return dataclasses.replace(

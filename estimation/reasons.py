@@ -98,15 +98,23 @@ def saturation_reason(data: PreparedTrial) -> str | None:
 
 
 def time_offset_reason(offset: TimeOffset) -> str:
-    """The reason that says a clock offset between the IMUs was found and removed."""
+    """The reason that says a clock offset between the IMUs was found and removed, or may be there."""
     lag = "lag" if offset.offset_s > 0 else "lead"
+    fit = (
+        f"the gyroscope constraint fits {1.0 / offset.cost_ratio:.3g} times better with IMU 2 shifted by "
+        f"{offset.shift_samples:+d} samples"
+    )
+    if not offset.corrected:
+        return (
+            f"IMU 2's samples may {lag} IMU 1's by about {1e3 * abs(offset.offset_s):.3g} ms ({fit}; "
+            "not enough to shift them: a soft mount lags its segment too); if the sensors' clocks are "
+            "not synchronised, pass the offset as EstimationOptions(time_offset_s=...)"
+        )
     return (
         f"the IMUs' clocks are offset: IMU 2's samples {lag} IMU 1's by about "
-        f"{1e3 * abs(offset.offset_s):.3g} ms "
-        f"(the gyroscope constraint fits {1.0 / offset.cost_ratio:.3g} times better shifted by "
-        f"{offset.shift_samples:+d} samples), so IMU 2 was shifted by {offset.shift_samples:+d} samples "
-        "before the fit; synchronise the sensors, or pass EstimationOptions(time_offset_s=...) when the "
-        "offset is known"
+        f"{1e3 * abs(offset.offset_s):.3g} ms ({fit}), so IMU 2 was shifted by "
+        f"{offset.shift_samples:+d} samples before the fit; synchronise the sensors, or pass "
+        "EstimationOptions(time_offset_s=...) when the offset is known"
     )
 
 

@@ -14,6 +14,10 @@ both sides of it (100-700 times within three samples on the rigid development re
 soft mount, which lags its segment a little, lowers it by 10-40 % at most at a shift of one sample.
 The offset quoted is the vertex of a parabola through the best shift and its neighbours; the
 correction shifts by the whole samples only, so a recording is compared at most half a sample apart.
+A shift that lowers the cost to :data:`SUSPECT_COST_RATIO` but not to half is only mentioned in the
+reasons: one sample of offset at 100 Hz on simulated rigid ``random_3d`` lowers it to 0.77 and moves
+the axes by 0.2-0.8 deg, but the foam development recording of the ``rx`` joint, without an offset,
+lowers it to 0.89 at one sample.
 """
 
 from __future__ import annotations
@@ -30,8 +34,13 @@ from estimation.trial import Trial
 #: Largest clock offset searched for, s.
 MAX_TIME_OFFSET_S = 0.2
 
-#: A shift counts as a clock offset when it lowers the gyroscope cost to this fraction or less.
+#: A shift counts as a clock offset, and is applied, when it lowers the gyroscope cost to this
+#: fraction or less.
 OFFSET_COST_RATIO = 0.5
+
+#: A shift that lowers the cost to this fraction or less (but not to ``OFFSET_COST_RATIO``) is only
+#: mentioned in the reasons: a clock offset of about one sample, or a soft mount's lag.
+SUSPECT_COST_RATIO = 0.8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +61,11 @@ class TimeOffset:
     shift_samples: int
     offset_s: float
     cost_ratio: float
+
+    @property
+    def corrected(self) -> bool:
+        """Whether the shift is applied (``cost_ratio <= OFFSET_COST_RATIO``) or only mentioned."""
+        return self.cost_ratio <= OFFSET_COST_RATIO
 
 
 def shift_costs(
@@ -109,6 +123,9 @@ def find_time_offset(
 ) -> TimeOffset | None:
     """The clock offset the gyroscope constraint shows at the axes (module docstring); None if none.
 
+    A shift that lowers the cost to ``SUSPECT_COST_RATIO`` but not to ``OFFSET_COST_RATIO`` is
+    returned too, with ``corrected`` False.
+
     Parameters are those of :func:`shift_costs`, with the sampling rate in Hz.
     """
     max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), max(0, gyr1.shape[0] // 4))
@@ -117,7 +134,7 @@ def find_time_offset(
     costs = shift_costs(gyr1, gyr2, j1, j2, gyr_noise_rad_s, max_shift)
     best = int(np.argmin(costs))
     ratio = float(costs[best] / costs[max_shift]) if costs[max_shift] > 0.0 else 1.0
-    if best == max_shift or not ratio <= OFFSET_COST_RATIO:
+    if best == max_shift or not ratio <= SUSPECT_COST_RATIO:
         return None
     vertex = 0.0
     if 0 < best < costs.size - 1:

@@ -91,3 +91,14 @@ def test_the_option_is_checked():
         with pytest.raises(OptionsError, match="time_offset_s"):
             EstimationOptions(time_offset_s=bad)
     assert EstimationOptions(time_offset_s=-0.01).time_offset_s == -0.01
+
+
+def test_an_offset_of_about_one_sample_is_only_mentioned(rich_sim):
+    """10 ms at 100 Hz lowers the cost to 0.77: mentioned in the reasons, not shifted (a soft mount's
+    lag lowers it to 0.89 on a real foam recording)."""
+    late = _delayed(rich_sim.trial, 1)
+    estimate = identify(late)
+    assert estimate.time_offset_s is None
+    mentioned = [reason for reason in estimate.reasons if "may lag" in reason]
+    assert len(mentioned) == 1 and "time_offset_s" in mentioned[0]
+    np.testing.assert_array_equal(estimate.j1, identify(late, EstimationOptions(time_offset_s=None)).j1)
