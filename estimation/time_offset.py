@@ -156,12 +156,4 @@ def shifted_trial(trial: Trial, shift_samples: int) -> Trial:
     n = trial.n_samples
     s = abs(int(shift_samples))
     first, second = (slice(0, n - s), slice(s, n)) if shift_samples > 0 else (slice(s, n), slice(0, n - s))
-    return Trial(
-        acc1=trial.acc1[first],
-        gyr1=trial.gyr1[first],
-        acc2=trial.acc2[second],
-        gyr2=trial.gyr2[second],
-        sampling_rate_hz=trial.sampling_rate_hz,
-        time_s=np.asarray(trial.time_s)[first],
-        metadata=trial.metadata,
-    )
+    return trial.segment(first.start, first.stop).replace(acc2=trial.acc2[second], gyr2=trial.gyr2[second])
