@@ -25,6 +25,7 @@ than ``delta(t)`` may drift. The fitted pair has matched signs (``j1' R12 j2 = +
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -39,6 +40,7 @@ from estimation.crosscheck_options import (
 )
 from estimation.crosscheck_result import CrossCheck, _message, _unavailable
 from estimation.exceptions import HingeAxisError
+from estimation.frame_check import mirrored, right_handed_copy
 from estimation.geometry import axis_angle_deg, normalize, tangent_basis
 from estimation.orientation_hinge import (
     MAX_FIT_SAMPLES,
@@ -213,6 +215,28 @@ def orientation_crosscheck(
     std_e1, std_e2 = _check_std("j1_std_deg", j1_std_deg), _check_std("j2_std_deg", j2_std_deg)
     orient = options.orientation
     bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
+    right, (m1, m2), note = right_handed_copy(trial)
+    if right is not trial:
+        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check).
+        check = orientation_crosscheck(
+            right,
+            mirrored(je1, m1),
+            mirrored(je2, m2),
+            j1_std_deg=std_e1,
+            j2_std_deg=std_e2,
+            gyr1_bias_rad_s=mirrored(bias1, m1),
+            gyr2_bias_rad_s=mirrored(bias2, m2),
+            options=options,
+        )
+        return dataclasses.replace(
+            check,
+            j1=mirrored(check.j1, m1),
+            j2=mirrored(check.j2, m2),
+            jackknife_j1=mirrored(check.jackknife_j1, m1),
+            jackknife_j2=mirrored(check.jackknife_j2, m2),
+            bias_source=bias_source,
+            frame_note=note,
+        )
     orientations = sensor_orientations(trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=orient)
     n_used = int(_thin_indices(orientations.time_s, orient.fit_rate_hz).size)
     n_blocks = int(min(options.max_blocks, max(4, math.floor(trial.duration_s / options.min_block_s))))

@@ -78,6 +78,9 @@ class CrossCheck:
     jackknife_j1, jackknife_j2 : ndarray, shape (n_blocks, 3), or None
         The axes refitted with one block left out (row k: block k), with the signs of ``j1``, ``j2``;
         :mod:`estimation.fusion` combines them with the estimate's own leave-one-block-out replicates.
+    frame_note : str
+        Set when an IMU's gyroscope and accelerometer axes form a left-handed frame, which the sensor
+        fusion took as its mirror image (:mod:`estimation.frame_check`); empty otherwise.
     """
 
     available: bool
@@ -106,6 +109,7 @@ class CrossCheck:
     block_edges_s: np.ndarray | None = None
     jackknife_j1: np.ndarray | None = None
     jackknife_j2: np.ndarray | None = None
+    frame_note: str = ""
 
     def summary(self) -> str:
         """A short human-readable report."""
@@ -140,6 +144,8 @@ class CrossCheck:
             f"heading drift {self.heading_drift_deg:.1f} deg"
         )
         lines.append(f"  {self.message}")
+        if self.frame_note:
+            lines.append(f"  Note: {self.frame_note}")
         lines.append(
             f"  {self.n_samples_used} samples, {self.n_blocks} jackknife blocks, gyroscope bias "
             f"{self.bias_source}, {1e3 * self.wall_time_s:.0f} ms"

@@ -38,6 +38,7 @@ from scipy.special import i0e, i1e
 from estimation.crosscheck import _check_axis
 from estimation.crosscheck_options import OrientationOptions, _check_number
 from estimation.exceptions import HingeAxisError, OptionsError
+from estimation.frame_check import mirrored, right_handed_copy
 from estimation.noise import NoiseModel
 from estimation.orientation_hinge import fit_orientation_hinge
 from estimation.preprocessing import detect_rest
@@ -369,6 +370,10 @@ def hinge_quality(
         raise HingeAxisError(f"noise must be an estimation.NoiseModel; got {type(noise).__name__}")
     j1, j2 = _check_axis("j1", j1), _check_axis("j2", j2)
     bias1, bias2, source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
+    # A sensor-fusion orientation needs right-handed frames; every figure below is a length, an
+    # angle or a ratio, which the mirror image keeps (estimation.frame_check).
+    trial, (m1, m2), _ = right_handed_copy(trial)
+    j1, j2, bias1, bias2 = mirrored(j1, m1), mirrored(j2, m2), mirrored(bias1, m1), mirrored(bias2, m2)
     orient = sensor_orientations(
         trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=options.orientation
     )

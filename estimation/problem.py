@@ -655,6 +655,8 @@ class HingeAxisProblem:
         if opts.crosscheck or fuse or (violated and opts.axis_wander):
             std1, std2 = (None, None) if stds is None else stds
             crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
+        if crosscheck is not None and crosscheck.frame_note:
+            reasons = (*reasons, crosscheck.frame_note)
         bend = None if crosscheck is None else crosscheck.joint_angle_range_deg
         if violated and bend is not None and bend < MIN_JOINT_ANGLE_RANGE_DEG:
             # What looked like a hinge is the sensors moving on their mounts (docs/theory.md, R1).

@@ -1,0 +1,193 @@
+"""Whether an IMU's gyroscope and accelerometer axes form a right-handed frame, from their kinematics.
+
+In a sensor frame the measured specific force ``f`` turns with the sensor's rotation: while gravity
+dominates it, ``df/dt = f x w`` (``w`` the angular rate). In a left-handed frame (one axis, or all
+three, of both sensors flipped) a reflection ``M`` maps the true vectors, and ``M u x M v = -M (u x v)``
+turns the relation into ``df/dt = -(f x w)``. The regression coefficient of ``df/dt`` on ``f x w``
+over the trial, :func:`frame_agreement`, is therefore about +1 for a right-handed frame and -1 for a
+left-handed one (measured: +0.90 to +1.08 on the six development recordings, +0.95 to +1.08 on the
+simulated tilting paper motions on rigid, foam and skin mounts, 3 x 4 seeds; the simulated ``fast``
+motion, whose linear accelerations are large, gives down to +0.13, and a left-handed frame is then
+not recognised).
+
+The hinge-axis estimator does not mind a left-handed frame (its constraints only use lengths and
+scalar products, which a reflection keeps), but a sensor-fusion orientation does: integrated in a
+left-handed frame, the rates turn gravity the wrong way. On the development recordings with one axis
+of IMU 2 flipped, the orientation cross-check reported 27 deg of axis wander and the verdict became
+"not identifiable" while the axes were those of the unflipped recording. The cross-check and the
+hinge quality therefore fuse a left-handed IMU as its mirror image (its z axis flipped,
+:func:`right_handed_copy`) and map the axes back; angles, residuals and rates do not change under
+the reflection.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+
+from estimation.geometry import cross
+from estimation.trial import Trial
+
+logger = logging.getLogger(__name__)
+
+#: Below this agreement the frame counts as left-handed.
+LEFT_HANDED_AGREEMENT = -0.5
+
+#: Least RMS rate at which gravity turns in the sensor frame for the agreement to count, rad/s.
+#: Motion about the vertical alone hardly turns it (simulated horizontal-plane motion, rigid, foam and
+#: skin mounts: 0.03-0.06 rad/s, where the agreement is anything from -1 to +0.3); the paper's
+#: tilting motions turn it at 0.096-0.54 rad/s with their rest phases counted, the development
+#: recordings at 1.3-1.6 rad/s.
+MIN_TILT_RATE_RAD_S = 0.075
+
+#: Length of each of the two moving averages that smooth both signals before the derivative, s: a
+#: triangular window of twice this (first zero at 4 Hz, sidelobes below -26 dB), which keeps the
+#: turning of gravity by the motion and removes the mounts' vibration and the jerk of fast motion.
+SMOOTHING_S = 0.25
+
+#: Length of the block means taken before the smoothing, s.
+BLOCK_S = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameAgreement:
+    """How one IMU's specific force turns with its rates.
+
+    Attributes
+    ----------
+    agreement : float
+        Regression coefficient of ``df/dt`` on ``f x w`` (dimensionless): about +1 right-handed,
+        -1 left-handed.
+    tilt_rate_rad_s : float
+        RMS of ``|f x w| / |f|``, the rate at which the specific force turns in the sensor frame, rad/s.
+    """
+
+    agreement: float
+    tilt_rate_rad_s: float
+
+    @property
+    def left_handed(self) -> bool:
+        """Whether the frame counts as left-handed (enough tilt, agreement below the threshold)."""
+        return self.tilt_rate_rad_s >= MIN_TILT_RATE_RAD_S and self.agreement < LEFT_HANDED_AGREEMENT
+
+
+def _smoothed(x: np.ndarray, width: int) -> np.ndarray:
+    """Centred moving average of ``width`` samples along the rows (the ends shortened)."""
+    if width <= 1:
+        return np.asarray(x, dtype=np.float64)
+    sums = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    return (sums[width:] - sums[:-width]) / width
+
+
+def _block_means(x: np.ndarray, block: int) -> np.ndarray:
+    """Means of consecutive blocks of ``block`` rows (a partial last block dropped).
+
+    A sum of ``block`` strided row slices: a reduction over the middle axis of a (K, block, 3) view
+    of a strided column block is several times slower.
+    """
+    n = (x.shape[0] // block) * block
+    total = np.array(x[0:n:block], dtype=np.float64)
+    for offset in range(1, block):
+        total += x[offset:n:block]
+    return total / block
+
+
+def frame_agreement(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> FrameAgreement:
+    """The agreement of one IMU's specific force with its rates (module docstring).
+
+    Parameters
+    ----------
+    gyr : ndarray, shape (N, 3)
+        Angular rates, rad/s.
+    acc : ndarray, shape (N, 3)
+        Specific force, m/s^2, in the same (claimed) frame.
+    sampling_rate_hz : float
+
+    Returns
+    -------
+    FrameAgreement
+    """
+    block = _block_length(sampling_rate_hz)
+    return _agreement(_block_means(gyr, block), _block_means(acc, block), sampling_rate_hz / block)
+
+
+def trial_frame_agreements(trial: Trial) -> tuple[FrameAgreement, FrameAgreement]:
+    """:func:`frame_agreement` of both IMUs of a trial, with one pass over its samples."""
+    block = _block_length(trial.sampling_rate_hz)
+    stacked = trial.stacked_signals  # [gyr1, gyr2, acc1, acc2], C-contiguous (N, 12)
+    n = (stacked.shape[0] // block) * block
+    # Block sums of all 12 columns as one matrix product over contiguous rows of `block` samples.
+    summing = np.tile(np.eye(12), (block, 1)) / block
+    means = stacked[:n].reshape(-1, block * 12) @ summing
+    rate = trial.sampling_rate_hz / block
+    return (
+        _agreement(means[:, 0:3], means[:, 6:9], rate),
+        _agreement(means[:, 3:6], means[:, 9:12], rate),
+    )
+
+
+def _block_length(sampling_rate_hz: float) -> int:
+    return max(1, int(round(BLOCK_S * sampling_rate_hz)))
+
+
+def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
+    """:func:`frame_agreement` of block means at ``rate`` Hz."""
+    width = max(1, int(round(SMOOTHING_S * rate)))
+    w, f = _smoothed(_smoothed(gyr, width), width), _smoothed(_smoothed(acc, width), width)
+    if f.shape[0] < 3:
+        return FrameAgreement(agreement=float("nan"), tilt_rate_rad_s=0.0)
+    turning = cross(f, w)
+    change = np.gradient(f, 1.0 / rate, axis=0)
+    power = float(np.sum(turning * turning))
+    norms = np.maximum(np.einsum("ij,ij->i", f, f), np.finfo(float).tiny)
+    tilt = float(np.sqrt(np.mean(np.einsum("ij,ij->i", turning, turning) / norms)))
+    agreement = float(np.sum(change * turning) / power) if power > 0.0 else float("nan")
+    return FrameAgreement(agreement=agreement, tilt_rate_rad_s=tilt)
+
+
+#: The reflection that turns a left-handed frame right-handed: its z axis flipped (its own inverse).
+MIRROR = np.diag([1.0, 1.0, -1.0])
+
+
+def right_handed_copy(trial: Trial) -> tuple[Trial, tuple[np.ndarray | None, np.ndarray | None], str]:
+    """The trial with each left-handed IMU mirrored (:data:`MIRROR` on its rates and specific force).
+
+    Returns
+    -------
+    trial : Trial
+        ``trial`` itself when both frames are right-handed (or undetermined).
+    mirrors : tuple of 2 (ndarray (3, 3) or None)
+        Per IMU, :data:`MIRROR` when it was mirrored, else None. A vector ``v`` of that IMU's frame is
+        ``MIRROR @ v`` in the copy's, and back.
+    note : str
+        What was mirrored, in words (empty when nothing was).
+    """
+    checks = trial_frame_agreements(trial)
+    mirrors = tuple(MIRROR if check.left_handed else None for check in checks)
+    if all(mirror is None for mirror in mirrors):
+        return trial, mirrors, ""
+    changes = {}
+    for imu, mirror in enumerate(mirrors, start=1):
+        if mirror is not None:
+            changes[f"gyr{imu}"] = getattr(trial, f"gyr{imu}") @ MIRROR
+            changes[f"acc{imu}"] = getattr(trial, f"acc{imu}") @ MIRROR
+    flipped = [imu for imu, mirror in enumerate(mirrors, start=1) if mirror is not None]
+    agreements = ", ".join(f"{checks[imu - 1].agreement:+.2f}" for imu in flipped)
+    names = " and ".join(f"IMU {imu}" for imu in flipped)
+    note = (
+        f"the gyroscope and accelerometer axes of {names} form a left-handed frame (the specific force "
+        f"turns against the rates: agreement {agreements}, +1 in a right-handed frame); fused as its "
+        "mirror image (z axis flipped), the axes mapped back. The hinge-axis estimate does not mind; "
+        "if a left-handed frame is not intended, check the signs of the axes"
+    )
+    logger.info("%s", note)
+    return trial.replace(**changes), mirrors, note
+
+
+def mirrored(vector: np.ndarray | None, mirror: np.ndarray | None) -> np.ndarray | None:
+    """``vector`` (3,) or rows (K, 3) reflected by ``mirror`` (None: unchanged)."""
+    if vector is None or mirror is None:
+        return vector
+    return np.asarray(vector, dtype=np.float64) @ mirror

@@ -1,0 +1,85 @@
+"""A left-handed IMU frame is recognised from its kinematics and fused as its mirror image."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from design import SensorModel, simulate_named
+from estimation import EstimationOptions, identify
+from estimation.crosscheck import orientation_crosscheck
+from estimation.frame_check import (
+    MIN_TILT_RATE_RAD_S,
+    frame_agreement,
+    right_handed_copy,
+)
+from estimation.geometry import axis_angle_deg
+from estimation.hinge_quality import hinge_quality
+
+FLIP_Y = np.diag([1.0, -1.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems())
+
+
+def _left_handed(trial):
+    """IMU 2's y axis flipped on both sensors: a left-handed frame (vectors v become FLIP_Y v)."""
+    return trial.replace(gyr2=trial.gyr2 @ FLIP_Y, acc2=trial.acc2 @ FLIP_Y)
+
+
+def test_the_specific_force_turns_with_the_rates_in_a_right_handed_frame_and_against_them_mirrored(sim):
+    trial = sim.trial
+    for gyr, acc in ((trial.gyr1, trial.acc1), (trial.gyr2, trial.acc2)):
+        right = frame_agreement(gyr, acc, trial.sampling_rate_hz)
+        left = frame_agreement(gyr @ FLIP_Y, acc @ FLIP_Y, trial.sampling_rate_hz)
+        assert right.agreement == pytest.approx(1.0, abs=0.15)
+        # The reflection turns f x w into -(f x w) exactly, so the coefficient changes sign exactly.
+        assert left.agreement == pytest.approx(-right.agreement, rel=1e-9)
+        assert left.tilt_rate_rad_s == pytest.approx(right.tilt_rate_rad_s, rel=1e-9)
+        assert not right.left_handed and left.left_handed
+
+
+def test_motion_about_the_vertical_alone_does_not_decide():
+    horizontal = simulate_named("horizontal_plane_sequential", seed=0, sensor=SensorModel.typical_mems())
+    trial = horizontal.trial
+    check = frame_agreement(trial.gyr1 @ FLIP_Y, trial.acc1 @ FLIP_Y, trial.sampling_rate_hz)
+    assert check.tilt_rate_rad_s < MIN_TILT_RATE_RAD_S and not check.left_handed
+
+
+def test_right_handed_trials_are_not_copied(sim):
+    same, mirrors, note = right_handed_copy(sim.trial)
+    assert same is sim.trial and mirrors == (None, None) and note == ""
+    copy, mirrors, note = right_handed_copy(_left_handed(sim.trial))
+    assert mirrors[0] is None and mirrors[1] is not None and "IMU 2" in note
+    assert frame_agreement(copy.gyr2, copy.acc2, copy.sampling_rate_hz).agreement > 0.5
+
+
+def test_the_crosscheck_of_a_left_handed_imu_is_that_of_its_right_handed_original(sim):
+    truth = sim.truth
+    original = orientation_crosscheck(sim.trial, truth.j1, truth.j2)
+    left = orientation_crosscheck(_left_handed(sim.trial), truth.j1, FLIP_Y @ truth.j2)
+    # Fused in a left-handed frame the orientation was wrong (axis wander of about 27 deg on the real
+    # recordings); as a mirror image it is the original's in a frame turned by 180 deg about x.
+    assert left.available and left.agrees and left.frame_note
+    assert left.residual_rms_deg == pytest.approx(original.residual_rms_deg, abs=0.02)
+    assert axis_angle_deg(left.j2, FLIP_Y @ original.j2) < 0.05
+    assert axis_angle_deg(left.j1, original.j1) < 0.05
+    np.testing.assert_allclose(left.jackknife_j2, original.jackknife_j2 @ FLIP_Y, atol=2e-3)
+    assert "left-handed" in left.summary()
+    quality = hinge_quality(_left_handed(sim.trial), truth.j1, FLIP_Y @ truth.j2)
+    reference = hinge_quality(sim.trial, truth.j1, truth.j2)
+    assert quality.verdict == reference.verdict
+    assert quality.alignment_rms_deg == pytest.approx(reference.alignment_rms_deg, abs=0.02)
+
+
+def test_the_estimate_says_so_and_keeps_its_axes(sim):
+    options = EstimationOptions(crosscheck=True)
+    original = identify(sim.trial, options)
+    left = identify(_left_handed(sim.trial), options)
+    assert left.identifiability == original.identifiability == "unique"
+    assert axis_angle_deg(left.j2, FLIP_Y @ original.j2) < 1e-4
+    assert axis_angle_deg(left.j1, original.j1) < 1e-4
+    assert any("left-handed" in reason for reason in left.reasons)
+    assert not any("left-handed" in reason for reason in original.reasons)
