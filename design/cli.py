@@ -37,8 +37,11 @@ import numpy as np
 from analysis.report import HTML_NAME, JSON_NAME, write_report
 from design import cli_design
 from design.cli_support import (
+    BYTES_PER_SAMPLE,
     add_bias_arguments,
+    check_recording_size,
     compare_with_truth,
+    duration_words,
     ensure_writable,
     finite_float,
     flag_wording,
@@ -52,13 +55,14 @@ from design.cli_support import (
     positive_float,
     positive_int,
     read_trial_from_args,
+    size_words,
     trial_line,
     write_json,
     write_trial_and_truth,
 )
 from design.joints import ApproximateHinge
-from design.motions import list_motions, make_motion
-from design.simulator import SensorModel, simulate, simulate_named
+from design.motions import list_motions, make_motion, motion_timing
+from design.simulator import MAX_SIMULATION_SAMPLES, SensorModel, simulate, simulate_named
 from estimation import (
     NOT_IDENTIFIABLE,
     UNIQUE,
@@ -91,15 +95,13 @@ EXIT_INTERRUPTED = 130
 #: reports for a program killed by a broken pipe. The output files are written before any printing.
 EXIT_BROKEN_PIPE = 141
 
-#: ``simulate`` refuses recordings longer than this many samples (13.9 h at 100 Hz, about 1.2 GB as CSV).
-MAX_SIMULATE_SAMPLES = 5_000_000
+#: ``simulate`` refuses recordings longer than this many samples (13.9 h at 100 Hz, about 1.2 GB as CSV):
+#: the simulator's own limit, checked before the motion is built.
+MAX_SIMULATE_SAMPLES = MAX_SIMULATION_SAMPLES
 
 #: ``simulate`` shows its progress from this many samples on (about a second of work; shorter ones are
 #: done before a progress line would help).
 SIMULATE_PROGRESS_SAMPLES = 100_000
-
-#: Approximate bytes per sample of a trial file (13 columns), to say how large a file will be.
-_BYTES_PER_SAMPLE = {".csv": 245, ".npz": 105}
 
 #: Marker of the library's progress records: ``logger.info(..., extra=PROGRESS)``; shown unless -q.
 PROGRESS = {"progress": True}
@@ -572,14 +574,19 @@ def _run_simulate(args: argparse.Namespace) -> int:
     sidecar = truth_path(args.out)
     ensure_writable([args.out, sidecar], args.overwrite)
     sensor = SensorModel.typical_mems()
-    # what simulate_named does, with the size checked before the (long) simulation
+    # what simulate_named does, with the size checked before anything is built (the motion too
+    # is evaluated on a fine grid)
+    duration_s, rest_s = motion_timing(args.motion, duration_s=args.duration_s, rest_s=args.rest_s)
+    total_s = duration_s + 2.0 * rest_s
+    n_samples = check_recording_size(
+        total_s, sensor.sampling_rate_hz, args.out, "shorten --duration-s or --rest-s"
+    )
     motion = make_motion(args.motion, duration_s=args.duration_s, rest_s=args.rest_s, seed=args.seed)
-    n_samples = _simulation_size(args, motion.total_duration_s, sensor.sampling_rate_hz)
     suffix = args.out.suffix.lower()
     show = PROGRESS if n_samples >= SIMULATE_PROGRESS_SAMPLES else None
     logger.info(
         "simulate: %r, %d samples (%s at %g Hz) ...",
-        args.motion, n_samples, _hours(motion.total_duration_s), sensor.sampling_rate_hz, extra=show,
+        args.motion, n_samples, duration_words(total_s), sensor.sampling_rate_hz, extra=show,
     )  # fmt: skip
     simulation = simulate(
         motion,
@@ -591,7 +598,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     )
     trial, truth = simulation.trial, simulation.truth
     logger.info(
-        "simulate: writing %s (about %s) ...", args.out, _size_words(n_samples * _BYTES_PER_SAMPLE[suffix]),
+        "simulate: writing %s (about %s) ...", args.out, size_words(n_samples * BYTES_PER_SAMPLE[suffix]),
         extra=show,
     )  # fmt: skip
     written, truth_file = write_trial_and_truth(trial, truth, args.out, args.overwrite)
@@ -603,31 +610,6 @@ def _run_simulate(args: argparse.Namespace) -> int:
     print(f"  sensors: {_sensor_words(truth.sensor, args.noise_free)}")
     print(f"wrote {truth_file}: j1 {format_vector(truth.j1)}, j2 {format_vector(truth.j2)} (matched signs)")
     return EXIT_OK
-
-
-def _hours(seconds: float) -> str:
-    return f"{seconds:g} s" if seconds < 3600.0 else f"{seconds / 3600.0:.1f} h"
-
-
-def _size_words(n_bytes: float) -> str:
-    for unit, size in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
-        if n_bytes >= size:
-            return f"{n_bytes / size:.1f} {unit}"
-    return f"{n_bytes:.0f} bytes"
-
-
-def _simulation_size(args: argparse.Namespace, total_s: float, rate_hz: float) -> int:
-    """Samples of the recording ``simulate`` would write; a usage error above :data:`MAX_SIMULATE_SAMPLES`."""
-    n_samples = int(round(total_s * rate_hz)) + 1
-    if n_samples > MAX_SIMULATE_SAMPLES:
-        size = _size_words(n_samples * _BYTES_PER_SAMPLE[args.out.suffix.lower()])
-        longest = _hours((MAX_SIMULATE_SAMPLES - 1) / rate_hz)
-        raise UsageError(
-            f"that recording would be {_hours(total_s)} long, {n_samples} samples at {rate_hz:g} Hz (a file "
-            f"of about {size}); simulate writes at most {MAX_SIMULATE_SAMPLES} samples ({longest}): "
-            "shorten --duration-s or --rest-s"
-        )
-    return n_samples
 
 
 def _estimation_options(args: argparse.Namespace) -> EstimationOptions:

@@ -20,15 +20,19 @@ from typing import Any
 
 import numpy as np
 
+from design.simulator import MAX_SIMULATION_SAMPLES, SimulationSizeError
 from estimation.exceptions import HingeAxisError
 from estimation.geometry import axis_angle_deg
 from estimation.verdict import UP_TO_SIGN
 
 __all__ = [
+    "BYTES_PER_SAMPLE",
     "COMMAND_FLAGS",
     "TruthComparison",
     "add_bias_arguments",
+    "check_recording_size",
     "compare_with_truth",
+    "duration_words",
     "ensure_writable",
     "finite_float",
     "flag_wording",
@@ -41,6 +45,7 @@ __all__ = [
     "parse_column_map",
     "positive_float",
     "positive_int",
+    "size_words",
     "to_strict_json",
     "write_json",
 ]
@@ -280,6 +285,69 @@ def one_line(exc: BaseException, command: str | None = None) -> str:
     else:
         text = str(exc) or type(exc).__name__
     return " ".join(flag_wording(text, command).split())
+
+
+# --------------------------------------------------------------------------------------------------
+# Size of a simulation
+# --------------------------------------------------------------------------------------------------
+
+#: Approximate bytes per sample of a trial file (13 columns), to say how large a file will be.
+BYTES_PER_SAMPLE = {".csv": 245, ".npz": 105}
+
+
+def duration_words(seconds: float) -> str:
+    """``"40 s"`` below an hour, ``"27.8 h"`` from an hour on (``"2.78e+11 h"`` for absurd lengths)."""
+    if seconds < 3600.0:
+        return f"{seconds:g} s"
+    hours = seconds / 3600.0
+    return f"{hours:.1f} h" if hours < 1e5 else f"{hours:.3g} h"
+
+
+def size_words(n_bytes: float) -> str:
+    """``"2.4 GB"``, ``"10.5 MB"``, ``"3.1 kB"`` or ``"512 bytes"`` (``"2.45e+04 TB"`` for absurd sizes)."""
+    if n_bytes >= 1e13:
+        return f"{n_bytes / 1e12:.3g} TB"
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n_bytes >= size:
+            return f"{n_bytes / size:.1f} {unit}"
+    return f"{n_bytes:.0f} bytes"
+
+
+def check_recording_size(total_s: float, rate_hz: float, out: Path, shorten: str) -> int:
+    """Return the samples of the recording ``simulate`` would write, refusing more than the simulator does.
+
+    Called before anything is built, so that an absurd length is refused at once.
+
+    Parameters
+    ----------
+    total_s : float
+        The whole recording, rests included, s.
+    rate_hz : float
+        Sampling rate, Hz.
+    out : Path
+        The trial file to write (its suffix gives the file size in the message).
+    shorten : str
+        How to shorten the recording, the end of the message (``"shorten --duration-s or --rest-s"``).
+
+    Raises
+    ------
+    SimulationSizeError
+        Above :data:`design.simulator.MAX_SIMULATION_SAMPLES`, naming the length, the number of
+        samples, the file size and the limit.
+    """
+    product = total_s * rate_hz
+    n_samples: float = int(round(product)) + 1 if math.isfinite(product) else math.inf
+    if n_samples > MAX_SIMULATION_SAMPLES:
+        size = size_words(n_samples * BYTES_PER_SAMPLE[out.suffix.lower()])
+        count = str(n_samples) if n_samples < 1e15 else f"{n_samples:.3g}"
+        longest = duration_words((MAX_SIMULATION_SAMPLES - 1) / rate_hz)
+        raise SimulationSizeError(
+            f"that recording would be {duration_words(total_s)} long, {count} samples at "
+            f"{rate_hz:g} Hz "
+            f"(a file of about {size}); simulate writes at most {MAX_SIMULATION_SAMPLES} samples "
+            f"({longest}): {shorten}"
+        )
+    return int(n_samples)
 
 
 # --------------------------------------------------------------------------------------------------

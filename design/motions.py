@@ -10,6 +10,7 @@ segments' angular rates below ``max_rate_rad_s`` (default 1.8 rad/s, below the p
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
@@ -48,6 +49,7 @@ __all__ = [
     "horizontal_plane_sequential",
     "list_motions",
     "make_motion",
+    "motion_timing",
     "random_3d",
     "sequential_tilted",
     "static_poses",
@@ -635,6 +637,47 @@ def list_motions() -> list[tuple[str, str]]:
     return [(name, _DESCRIPTIONS[name]) for name in MOTIONS]
 
 
+def _generator(name: str) -> Callable[..., Motion]:
+    try:
+        return MOTIONS[name]
+    except (KeyError, TypeError):
+        raise OptionsError(f"unknown motion {name!r}; valid motions are: {', '.join(MOTIONS)}") from None
+
+
+def motion_timing(
+    name: str, *, duration_s: float | None = None, rest_s: float | None = None
+) -> tuple[float, float]:
+    """Return the moving part and the rest that :func:`make_motion` would give a motion, without building it.
+
+    Building a motion evaluates it on a 2 ms grid, so a caller that limits the length of a simulation
+    (:func:`design.simulator.simulate_named`, the ``simulate`` command) checks the length first.
+
+    Parameters
+    ----------
+    name : str
+        One of ``MOTIONS``.
+    duration_s : float, optional
+        Moving part in s; the generator's default when omitted.
+    rest_s : float, optional
+        Rest before and after in s; the generator's default when omitted.
+
+    Returns
+    -------
+    duration_s, rest_s : float
+        In s; the motion spans ``duration_s + 2 rest_s``.
+
+    Raises
+    ------
+    OptionsError
+        For an unknown name or invalid times (as :func:`make_motion`).
+    """
+    defaults = inspect.signature(_generator(name)).parameters
+    duration = defaults["duration_s"].default if duration_s is None else duration_s
+    rest = defaults["rest_s"].default if rest_s is None else rest_s
+    check_timing(duration, rest)
+    return float(duration), float(rest)
+
+
 def make_motion(
     name: str, *, duration_s: float | None = None, rest_s: float | None = None, seed: int = 0
 ) -> Motion:
@@ -657,10 +700,7 @@ def make_motion(
         For an unknown name (the message lists the valid ones), invalid times or a seed that is not an
         integer >= 0.
     """
-    try:
-        generator = MOTIONS[name]
-    except (KeyError, TypeError):
-        raise OptionsError(f"unknown motion {name!r}; valid motions are: {', '.join(MOTIONS)}") from None
+    generator = _generator(name)
     kwargs: dict[str, Any] = {"seed": check_seed(seed, f"make_motion({name!r})")}
     if duration_s is not None:
         kwargs["duration_s"] = duration_s

@@ -23,13 +23,14 @@ added (:class:`SensorModel`).
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any
 
 import numpy as np
 
 from design.clean_signals import GRAVITY_WORLD_M_S2, CleanSignals, forward_model
 from design.joints import ApproximateHinge, HingeJoint, check_joint
-from design.motions import Motion, make_motion
+from design.motions import Motion, make_motion, motion_timing
 from design.mounting import MountSpec, resolve_mounts
 from design.realism import MountTruth, realistic_forward_model
 from design.seeding import check_seed
@@ -48,18 +49,63 @@ __all__ = [
     "DEFAULT_LEVER_ARM_M",
     "DEFAULT_LEVER_OFFSET_STD_M",
     "GRAVITY_WORLD_M_S2",
+    "MAX_SIMULATION_SAMPLES",
     "CleanSignals",
     "GroundTruth",
     "Mounting",
     "SensorModel",
     "Simulation",
+    "SimulationSizeError",
     "forward_model",
     "random_mounting",
     "simulate",
     "simulate_named",
+    "simulation_samples",
 ]
 
 logger = logging.getLogger(__name__)
+
+#: :func:`simulate` refuses motions longer than this many samples (13.9 h at 100 Hz), before it
+#: allocates anything: a simulation holds a few dozen arrays of this length (several GB at the limit).
+MAX_SIMULATION_SAMPLES = 5_000_000
+
+
+class SimulationSizeError(OptionsError):
+    """A simulation would have more than :data:`MAX_SIMULATION_SAMPLES` samples."""
+
+
+def simulation_samples(total_duration_s: float, sampling_rate_hz: float) -> int:
+    """Return the number of samples :func:`simulate` draws, refusing more than :data:`MAX_SIMULATION_SAMPLES`.
+
+    Parameters
+    ----------
+    total_duration_s : float
+        The whole motion, rests included, s.
+    sampling_rate_hz : float
+        Sampling rate of the sensors, Hz.
+
+    Returns
+    -------
+    int
+        ``round(total_duration_s * sampling_rate_hz) + 1`` (samples at ``k / sampling_rate_hz``).
+
+    Raises
+    ------
+    SimulationSizeError
+        If that is more than :data:`MAX_SIMULATION_SAMPLES`; the message names the duration, the rate,
+        the number of samples and the limit.
+    """
+    product = float(total_duration_s) * float(sampling_rate_hz)
+    n_samples: float = int(round(product)) + 1 if math.isfinite(product) else math.inf
+    if n_samples > MAX_SIMULATION_SAMPLES:
+        longest_s = (MAX_SIMULATION_SAMPLES - 1) / sampling_rate_hz
+        count = str(n_samples) if n_samples < 1e15 else f"{n_samples:.3g}"
+        raise SimulationSizeError(
+            f"a motion of {total_duration_s:g} s (rests included) at {sampling_rate_hz:g} Hz would be "
+            f"{count} samples; simulate makes at most MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES} "
+            f"samples ({longest_s:g} s at {sampling_rate_hz:g} Hz): shorten the motion or its rests"
+        )
+    return int(n_samples)
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -130,6 +176,12 @@ def simulate(
     -------
     Simulation
 
+    Raises
+    ------
+    SimulationSizeError
+        If the motion would be more than :data:`MAX_SIMULATION_SAMPLES` samples (checked before anything
+        is allocated).
+
     Notes
     -----
     With a rigid mount on both sensors and an exact hinge (the defaults) the output is that of
@@ -142,6 +194,7 @@ def simulate(
     sensor = SensorModel() if sensor is None else sensor
     if not isinstance(sensor, SensorModel):
         raise OptionsError(f"sensor must be a SensorModel; got {type(sensor).__name__}")
+    n = simulation_samples(motion.total_duration_s, sensor.sampling_rate_hz)
     if noise_free:
         sensor = sensor.without_errors()
     mounts = resolve_mounts(mount)
@@ -158,7 +211,6 @@ def simulate(
         mounting2 = random_mounting(rng_m2, segment=2)
 
     rate = sensor.sampling_rate_hz
-    n = int(round(motion.total_duration_s * rate)) + 1
     time_s = np.arange(n, dtype=np.float64) / rate
     mount_truths: tuple[MountTruth | None, MountTruth | None] = (None, None)
     joint_truth = None
@@ -283,6 +335,16 @@ def simulate_named(
         :func:`simulate`).
     joint : HingeJoint or ApproximateHinge, optional
         The joint model; an exact hinge by default.
+
+    Raises
+    ------
+    SimulationSizeError
+        If the motion would be more than :data:`MAX_SIMULATION_SAMPLES` samples (checked before the
+        motion is built).
     """
+    duration, rest = motion_timing(name, duration_s=duration_s, rest_s=rest_s)
+    sensor = SensorModel() if sensor is None else sensor
+    if isinstance(sensor, SensorModel):  # otherwise simulate() says what is wrong
+        simulation_samples(duration + 2.0 * rest, sensor.sampling_rate_hz)
     motion = make_motion(name, duration_s=duration_s, rest_s=rest_s, seed=seed)
     return simulate(motion, sensor=sensor, seed=seed, noise_free=noise_free, mount=mount, joint=joint)

@@ -15,6 +15,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -136,6 +137,31 @@ def test_long_simulation_shows_progress_and_absurd_sizes_are_refused(capsys, tmp
     assert "27.8 h" in line and "10002001 samples" in line and "GB" in line
     assert f"at most {MAX_SIMULATE_SAMPLES} samples" in line and "--duration-s" in line
     assert not huge.exists()
+
+
+@pytest.mark.parametrize(("flags", "length", "samples"), [
+    (["--duration-s", "60000"], "16.7 h", "6002001"),  # took 46 s and 4 GB before it was refused
+    (["--duration-s", "1e9"], "2.78e+05 h", "100000002001"),  # was a numpy MemoryError traceback
+    (["--duration-s", "10", "--rest-s", "1e6"], "555.6 h", "200001001"),
+])  # fmt: skip
+def test_absurd_simulation_is_refused_before_the_motion_is_built(capsys, tmp_path, monkeypatch, flags, length,
+                                                                 samples):  # fmt: skip
+    """The size is checked from the duration and the rests alone: the motion is never built."""
+
+    def build_motion(*args, **kwargs):
+        raise AssertionError("the motion was built before the size was checked")
+
+    monkeypatch.setattr("design.cli.make_motion", build_motion)
+    monkeypatch.setattr("design.cli.simulate", build_motion)
+    out = tmp_path / "huge.csv"
+    start = time.perf_counter()
+    code, stdout, err = run(capsys, "simulate", "random_3d", "--out", str(out), *flags)
+    assert time.perf_counter() - start < 5.0
+    assert code == 2 and stdout == ""
+    line = one_error(err)
+    assert f"{length} long, {samples} samples at 100 Hz" in line, line
+    assert f"at most {MAX_SIMULATE_SAMPLES} samples" in line and "shorten --duration-s or --rest-s" in line
+    assert not out.exists()
 
 
 def test_quiet_and_verbose_contradict(capsys, trial_csv):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 from functools import cache
 
 import numpy as np
@@ -23,13 +24,16 @@ from design.motions import MOTIONS, make_motion, sequential_tilted
 from design.simulator import (
     DEFAULT_LEVER_ARM_M,
     GRAVITY_WORLD_M_S2,
+    MAX_SIMULATION_SAMPLES,
     Mounting,
     SensorModel,
     Simulation,
+    SimulationSizeError,
     forward_model,
     random_mounting,
     simulate,
     simulate_named,
+    simulation_samples,
 )
 from design.trajectory import E_Z, Motion, RotationProduct, SinusoidSum, Window
 from estimation.exceptions import OptionsError
@@ -465,3 +469,40 @@ def test_simulate_rejects_bad_arguments() -> None:
         simulate(make_motion("fixed"), sensor={"sampling_rate_hz": 100.0})  # type: ignore[arg-type]
     with pytest.raises(OptionsError, match="valid motions"):
         simulate_named("walk")
+
+
+SWING = SinusoidSum((0.3,), (0.5,), (0.0,))
+
+
+@pytest.mark.parametrize(
+    ("build", "fragment"),
+    [
+        # Motion objects are cheap to make; simulate() refuses them before its time grid
+        (
+            lambda: simulate(Motion("long", "", RotationProduct(axes=[E_Z], angles=(SWING,)), SWING, 1e9)),
+            "1e+09 s",
+        ),
+        # simulate_named() refuses before the motion (evaluated on a 2 ms grid) is built
+        (lambda: simulate_named("random_3d", duration_s=1e9), "1e+09 s"),
+        (lambda: simulate_named("fast", rest_s=1e9), "2e+09 s"),
+        (
+            lambda: simulate_named("fixed", sensor=SensorModel(sampling_rate_hz=1000.0), duration_s=1e9),
+            "at 1000 Hz would be 1000000020001 samples",
+        ),
+    ],
+)
+def test_absurd_simulations_are_refused_before_anything_is_allocated(build, fragment: str) -> None:
+    """Each of these was a numpy MemoryError (terabytes asked for) before the size check."""
+    start = time.perf_counter()
+    with pytest.raises(SimulationSizeError, match="shorten the motion or its rests") as excinfo:
+        build()
+    assert time.perf_counter() - start < 2.0
+    message = str(excinfo.value)
+    assert fragment in message and f"at most MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES}" in message
+    assert isinstance(excinfo.value, OptionsError)
+
+
+def test_simulation_at_the_size_limit_is_allowed() -> None:
+    assert simulation_samples(49_999.99, 100.0) == MAX_SIMULATION_SAMPLES
+    with pytest.raises(SimulationSizeError, match="5000001 samples"):
+        simulation_samples(50_000.0, 100.0)
