@@ -42,6 +42,7 @@ import numpy as np
 from design.checking import check_trial
 from design.cli_support import (
     add_bias_arguments,
+    check_recording_size,
     ensure_writable,
     flag_wording,
     format_vector,
@@ -506,7 +507,9 @@ def simulate_protocol(args: argparse.Namespace) -> int:
     (if those attributes exist) and rejects a ``args.motion``, ``args.list``, ``args.duration_s`` or
     ``args.rest_s`` that is set. The mountings (lever arms at the protocol's ``Limits.lever_arm_m``),
     heading, biases and noise are drawn from the seed; the sensors are ``SensorModel.typical_mems()``.
-    Writes the trial (CSV or NPZ by suffix) and its truth sidecar ``NAME.truth.json``.
+    Writes the trial (CSV or NPZ by suffix) and its truth sidecar ``NAME.truth.json``; a protocol longer
+    than the simulator's limit (:data:`design.simulator.MAX_SIMULATION_SAMPLES`) is refused before
+    anything is built.
     """
     for name, flag in (("motion", "MOTION"), ("list", "--list"), ("duration_s", "--duration-s"),
                        ("rest_s", "--rest-s")):  # fmt: skip
@@ -519,6 +522,10 @@ def simulate_protocol(args: argparse.Namespace) -> int:
     sidecar = truth_path(args.out)
     ensure_writable([args.out, sidecar], args.overwrite)
     protocol = _read_protocol(args.protocol)
+    sensor = SensorModel.typical_mems()
+    check_recording_size(
+        protocol.duration_s, sensor.sampling_rate_hz, args.out, f"shorten the steps of {args.protocol}"
+    )
     seed = int(args.seed)
     noise_free = bool(getattr(args, "noise_free", False))
     # the mountings from the streams simulate() itself would use, at the protocol's lever arm
@@ -528,7 +535,7 @@ def simulate_protocol(args: argparse.Namespace) -> int:
         protocol.to_motion(seed=seed),
         mounting1=random_mounting(rng1, segment=1, lever_arm_m=lever),
         mounting2=random_mounting(rng2, segment=2, lever_arm_m=lever),
-        sensor=SensorModel.typical_mems(),
+        sensor=sensor,
         seed=seed,
         noise_free=noise_free,
         mount=getattr(args, "mount", "rigid"),

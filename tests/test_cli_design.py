@@ -11,12 +11,14 @@ import argparse
 import base64
 import html.parser
 import json
+import time
 from pathlib import Path
 
 import pytest
 
 from design import cli_design
 from design.cli import main
+from design.primitives import Rest, SequentialRotation
 from design.protocol import Protocol
 from design.simulator import SensorModel, simulate_named
 from estimation import read_trial, read_truth, truth_path, write_trial
@@ -241,6 +243,22 @@ def test_simulate_protocol_file_errors(capsys: pytest.CaptureFixture[str], tmp_p
     assert_one_line_error(err, "broken.json", "unknown type 'Jump'")
     code, _, err = run(capsys, "simulate", "--protocol", str(broken), "--out", str(tmp_path / "t.txt"))
     assert_one_line_error(err, "suffix")
+
+
+def test_simulate_protocol_refuses_an_absurd_length_before_simulating(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """A protocol with ``Rest(1e9)`` had no size cap: it ended in numpy's MemoryError."""
+    protocol_file = tmp_path / "long.json"
+    protocol_file.write_text(Protocol((Rest(1e9), SequentialRotation(repetitions=1))).to_json())
+    out = tmp_path / "t.csv"
+    start = time.perf_counter()
+    code, stdout, err = run(capsys, "simulate", "--protocol", str(protocol_file), "--out", str(out))
+    assert time.perf_counter() - start < 5.0
+    assert code == cli_design.EXIT_USAGE and stdout == ""
+    assert_one_line_error(err, "that recording would be 2.78e+05 h long", "samples at 100 Hz",
+                          "at most 5000000 samples", f"shorten the steps of {protocol_file}")  # fmt: skip
+    assert not out.exists() and not truth_path(out).exists()
 
 
 def test_check_sufficient_recording_exits_0(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import matplotlib
 import numpy as np
@@ -19,7 +20,13 @@ from design.primitives import (
     StaticPoses,
 )
 from design.protocol import PROTOCOL_FORMAT, Protocol, example_protocol, plot_protocol
-from design.simulator import SensorModel, random_mounting, simulate
+from design.simulator import (
+    MAX_SIMULATION_SAMPLES,
+    SensorModel,
+    SimulationSizeError,
+    random_mounting,
+    simulate,
+)
 from design.trajectory import Motion
 from estimation import identify
 from estimation.exceptions import OptionsError
@@ -109,6 +116,16 @@ def test_heading_seed_does_not_change_the_imu_signals(full: Protocol) -> None:
     np.testing.assert_allclose(sa.omega1_b, sb.omega1_b, atol=1e-15)
     assert not np.allclose(sa.R1, sb.R1)
     np.testing.assert_allclose(sa.R1[:, 2], sb.R1[:, 2], atol=1e-14)  # same attitude to gravity
+
+
+def test_an_absurdly_long_protocol_is_refused_before_it_is_simulated() -> None:
+    """A protocol with ``Rest(1e9)`` ended in numpy's MemoryError (``Rest(1e6)``: 12.7 GiB asked for)."""
+    motion = Protocol((Rest(1e9), SequentialRotation(repetitions=1), Rest(10.0))).to_motion()
+    start = time.perf_counter()
+    with pytest.raises(SimulationSizeError, match=r"1e\+09 s \(rests included\) at 100 Hz") as excinfo:
+        simulate(motion, sensor=SensorModel.typical_mems())
+    assert time.perf_counter() - start < 2.0
+    assert f"at most MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES} samples" in str(excinfo.value)
 
 
 def test_json_round_trip_is_exact(full: Protocol) -> None:
