@@ -40,6 +40,10 @@ logger = logging.getLogger("analysis.report")
 #: Bootstrap resamples of the sensitivity analysis when ``n_bootstrap`` is not given.
 DEFAULT_N_BOOTSTRAP = 50
 
+#: Block length of the sensitivity analysis's bootstrap, s (:func:`analysis.sensitivity.sensitivity`'s
+#: default). A trial shorter than one block gets the derivatives without the bootstrap.
+BOOTSTRAP_BLOCK_S = 2.0
+
 
 def _sensitivity_function() -> Callable[..., Any] | None:
     """:func:`analysis.sensitivity.sensitivity` when that module exists (it is optional)."""
@@ -122,7 +126,9 @@ def build_report(
     landscape : bool, default True
         Compute the paper's error landscape (on the bias-corrected trial).
     sensitivity : bool, default True
-        Run the bootstrap sensitivity analysis (when :mod:`analysis.sensitivity` is available).
+        Run the bootstrap sensitivity analysis (when :mod:`analysis.sensitivity` is available). On a
+        trial shorter than one bootstrap block (:data:`BOOTSTRAP_BLOCK_S`) only its derivatives are
+        computed, and ``skipped["bootstrap"]`` says why.
     n_bootstrap : int, optional
         Bootstrap resamples of the sensitivity analysis (:data:`DEFAULT_N_BOOTSTRAP` when omitted).
     seed : int, default 0
@@ -191,11 +197,21 @@ def build_report(
     elif function is None:
         skipped["sensitivity"] = "analysis.sensitivity is not available in this installation"
     else:
-        n = DEFAULT_N_BOOTSTRAP if n_bootstrap is None else n_bootstrap
-        step.start(f"sensitivity analysis with {n} bootstrap resamples")
+        n: int | None = DEFAULT_N_BOOTSTRAP if n_bootstrap is None else n_bootstrap
+        block = int(round(BOOTSTRAP_BLOCK_S * trial.sampling_rate_hz))
+        if block > trial.n_samples:
+            skipped["bootstrap"] = (
+                f"the trial ({trial.n_samples} samples, {trial.duration_s:g} s) is shorter than one "
+                f"bootstrap block ({BOOTSTRAP_BLOCK_S:g} s, {block} samples); the derivatives are computed "
+                "without the bootstrap"
+            )
+            n = None
+            step.start("sensitivity analysis without the bootstrap (the trial is shorter than one block)")
+        else:
+            step.start(f"sensitivity analysis with {n} bootstrap resamples")
         # The bootstrap's replicates give no warnings of their own (their verdicts are tabulated).
-        sens = function(trial, estimate, problem=problem, n_bootstrap=n, seed=seed, n_jobs=n_jobs,
-                        progress=_bootstrap_progress(n))  # fmt: skip
+        sens = function(trial, estimate, problem=problem, n_bootstrap=n, block_s=BOOTSTRAP_BLOCK_S, seed=seed,
+                        n_jobs=n_jobs, progress=None if n is None else _bootstrap_progress(n))  # fmt: skip
         step("sensitivity analysis")
 
     step.start("drawing the figures")

@@ -508,6 +508,8 @@ def _sensitivity(c: _Cells) -> str:
         rows.append(_row("verdicts of the replicates", "<td></td>", verdicts))
         rows += c.quantities(b, [("time", "wall_time_s", f"s on {_esc(c.get(f'{b}/n_jobs'))} process(es)")])
         parts.append(f"<h3>Block bootstrap</h3>{_table(rows)}")
+    elif c.get("skipped/bootstrap") is not None:
+        parts.append(f"<h3>Block bootstrap</h3>{_skipped(c, 'bootstrap')}")
     derivatives = c.get(f"{s}/derivatives", [])
     if derivatives:
         rows = [

@@ -592,6 +592,21 @@ def test_report_without_truth_sidecar_shows_no_comparison(capsys, trial_csv, tmp
     assert content["truth"] is None and content["landscape"] is None
 
 
+def test_report_on_a_trial_shorter_than_a_bootstrap_block_succeeds_with_a_note(capsys, trial_csv, tmp_path):
+    """It failed after solving with 'block_s=2.0 s (200 samples) is longer than the trial', a setting
+    the command has no flag for."""
+    short = tmp_path / "short.csv"
+    write_trial(read_trial(trial_csv).segment(300, 325), short)
+    out = tmp_path / "rep"
+    code, stdout, err = run(capsys, "report", str(short), "--out", str(out), "--no-landscape")
+    assert code == 0, err
+    assert "error" not in err and "sensitivity analysis without the bootstrap" in err
+    assert f"wrote {out / 'report.html'}" in stdout
+    content = json.loads((out / "report.json").read_text(encoding="utf-8"))
+    assert "shorter than one bootstrap block (2 s, 200 samples)" in content["skipped"]["bootstrap"]
+    assert content["sensitivity"]["derivatives"] and content["sensitivity"]["bootstrap"] is None
+
+
 # --------------------------------------------------------------------------------------------------
 # demo, logging, subprocess
 

@@ -44,7 +44,7 @@ from analysis.report_plots import (
     rest_runs,
 )
 from design.simulator import SensorModel, simulate_named
-from estimation import EstimationOptions, ExcitationWarning, HingeAxisError, HingeAxisProblem
+from estimation import DataWarning, EstimationOptions, ExcitationWarning, HingeAxisError, HingeAxisProblem
 from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import detect_rest
 
@@ -285,6 +285,26 @@ def test_overwrite_and_skipped_parts(tmp_path, simulation, solved):
     assert [img["id"] for img in page.images] == content["figures"]
     assert paths.html.read_text(encoding="utf-8").count("Skipped: not requested.") == 2
     assert paths.figures == ()
+
+
+def test_a_trial_shorter_than_a_bootstrap_block_gets_the_derivatives_and_a_note(tmp_path, simulation):
+    """A 25-sample trial: the report used to fail after solving ('block_s=2.0 s ... is longer than the
+    trial'), naming a setting the report has no way to change."""
+    short = simulation.trial.segment(300, 325)
+    problem = HingeAxisProblem()
+    with pytest.warns(DataWarning, match="no rest phase"):
+        estimate = problem.solve(short)
+    paths = write_report(short, tmp_path, estimate=estimate, problem=problem, landscape=False, n_bootstrap=5)
+    content = json.loads(paths.json.read_text(encoding="utf-8"))
+    note = (
+        "the trial (25 samples, 0.24 s) is shorter than one bootstrap block (2 s, 200 samples); "
+        "the derivatives are computed without the bootstrap"
+    )
+    assert content["skipped"] == {"landscape": "not requested", "bootstrap": note}
+    assert content["sensitivity"]["bootstrap"] is None and len(content["sensitivity"]["derivatives"]) == 13
+    text = paths.html.read_text(encoding="utf-8")
+    assert f'<h3>Block bootstrap</h3><p class="skipped">Skipped: {note}.</p>' in text
+    assert "Derivatives (implicit function theorem" in text
 
 
 def test_build_report_holds_the_pieces_without_writing(tmp_path, simulation, solved, monkeypatch):
