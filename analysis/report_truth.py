@@ -48,14 +48,28 @@ class TruthErrors:
         }
 
 
+#: How far from 1 the norm of a true axis may be: the tolerance of :func:`estimation.read_truth`.
+TRUTH_UNIT_TOL = 1e-6
+
+
 def _unit_axis(name: str, value: Any) -> np.ndarray:
+    """``truth[name]`` as a float64 unit 3-vector, or a :class:`HingeAxisError` saying what is wrong."""
     try:
-        v = np.asarray(value, dtype=np.float64).reshape(-1)
+        v = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
-        raise HingeAxisError(f"truth[{name!r}] must be 3 numbers; got {value!r}") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)) or np.linalg.norm(v) == 0.0:
-        raise HingeAxisError(f"truth[{name!r}] must be a finite non-zero 3-vector; got {value!r}")
-    return v / np.linalg.norm(v)
+        raise HingeAxisError(f"truth[{name!r}] must be 3 finite numbers; got {value!r}") from None
+    if v.shape != (3,):
+        raise HingeAxisError(f"truth[{name!r}] must be 3 numbers, shape (3,); got shape {v.shape}: {value!r}")
+    if not np.all(np.isfinite(v)):
+        raise HingeAxisError(f"truth[{name!r}] must be 3 finite numbers; got {value!r}")
+    norm = float(np.linalg.norm(v))
+    if abs(norm - 1.0) > TRUTH_UNIT_TOL:
+        fix = "the zero vector is no axis" if norm == 0.0 else "divide it by its norm"
+        raise HingeAxisError(
+            f"truth[{name!r}] must be a unit vector (as estimation.read_truth requires); its norm is "
+            f"{norm:.9g}: {fix}"
+        )
+    return v / norm
 
 
 def truth_errors(estimate: AxisEstimate, truth: Mapping[str, Any]) -> TruthErrors:
@@ -65,7 +79,7 @@ def truth_errors(estimate: AxisEstimate, truth: Mapping[str, Any]) -> TruthError
     ----------
     estimate : AxisEstimate
     truth : mapping
-        Holds ``j1`` and ``j2``: the true axes (frames of IMU 1 and IMU 2, matched signs), e.g.
+        Holds ``j1`` and ``j2``: the true unit axes (frames of IMU 1 and IMU 2, matched signs), e.g.
         :func:`estimation.read_truth` of a simulated trial. Other keys are ignored.
 
     Returns
@@ -75,10 +89,21 @@ def truth_errors(estimate: AxisEstimate, truth: Mapping[str, Any]) -> TruthError
     Raises
     ------
     HingeAxisError
-        If ``truth`` is not a mapping with ``j1`` and ``j2`` as finite non-zero 3-vectors.
+        If ``truth`` is not a mapping, lacks ``j1`` or ``j2``, or either is not a unit 3-vector (norm
+        within :data:`TRUTH_UNIT_TOL` of 1, as :func:`estimation.read_truth` checks); the message says
+        which key is wrong and how.
     """
-    if not isinstance(truth, Mapping) or "j1" not in truth or "j2" not in truth:
-        raise HingeAxisError(f"truth must be a mapping with 'j1' and 'j2'; got {type(truth).__name__}")
+    if not isinstance(truth, Mapping):
+        raise HingeAxisError(
+            "truth must be a mapping with 'j1' and 'j2' (e.g. from estimation.read_truth); got "
+            f"{type(truth).__name__}"
+        )
+    missing = [key for key in ("j1", "j2") if key not in truth]
+    if missing:
+        raise HingeAxisError(
+            f"truth has no {' and no '.join(repr(key) for key in missing)}: it needs 'j1' and 'j2', the unit "
+            f"axes in the frames of IMU 1 and IMU 2; got keys {sorted(map(str, truth))}"
+        )
     t1, t2 = _unit_axis("j1", truth["j1"]), _unit_axis("j2", truth["j2"])
     sign = -1.0 if float(estimate.j1 @ t1) < 0.0 else 1.0
     return TruthErrors(

@@ -255,6 +255,40 @@ def test_truth_errors_match_the_sign_and_reject_bad_input(solved):
             truth_errors(estimate, bad)
 
 
+@pytest.mark.parametrize(
+    ("truth", "message"),
+    [
+        # a dict was called "not a mapping with 'j1' and 'j2'; got dict"
+        ({"j1": [1, 0]},
+         "truth has no 'j2': it needs 'j1' and 'j2', the unit axes in the frames of IMU 1 and IMU 2; "
+         "got keys ['j1']"),
+        ({"axis": [0, 0, 1]}, "truth has no 'j1' and no 'j2'"),
+        ([[1, 0, 0], [0, 0, 1]],
+         "truth must be a mapping with 'j1' and 'j2' (e.g. from estimation.read_truth); got list"),
+        ({"j1": [1, 0], "j2": [0, 0, 1]},
+         "truth['j1'] must be 3 numbers, shape (3,); got shape (2,): [1, 0]"),
+        ({"j1": [1, 0, 0], "j2": [[0, 0, 1]]}, "truth['j2'] must be 3 numbers, shape (3,); got shape (1, 3)"),
+        ({"j1": [1, 0, float("nan")], "j2": [0, 0, 1]}, "truth['j1'] must be 3 finite numbers"),
+        # a norm of 2 was accepted silently, though estimation.read_truth checks the unit norm
+        ({"j1": [2, 0, 0], "j2": [0, 0, 1]}, "truth['j1'] must be a unit vector (as estimation.read_truth "
+         "requires); its norm is 2: divide it by its norm"),
+        ({"j1": [1, 0, 0], "j2": [0, 0, 0]}, "truth['j2'] must be a unit vector"),
+    ],
+)  # fmt: skip
+def test_truth_errors_say_which_key_is_wrong_and_how(solved, truth, message):
+    _, estimate = solved
+    with pytest.raises(HingeAxisError) as excinfo:
+        truth_errors(estimate, truth)
+    assert message in str(excinfo.value)
+
+
+def test_truth_errors_accept_what_read_truth_accepts(solved):
+    _, estimate = solved
+    nearly_unit = np.array([0.6, 0.8, 0.0]) * (1.0 + 5e-7)
+    errors = truth_errors(estimate, {"j1": nearly_unit, "j2": (0.0, 0.0, 1.0)})
+    np.testing.assert_allclose(np.linalg.norm(errors.truth_j1), 1.0, atol=1e-15)
+
+
 # --------------------------------------------------------------------------------------------------
 # options, protection, the not-identifiable case
 
