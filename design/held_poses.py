@@ -10,7 +10,7 @@ import numpy as np
 
 from design.primitive_base import REFERENCE_TIME_S, Primitive
 from design.primitive_params import JointNames, Pose, _integer, _number, _positive
-from design.primitive_words import _axis_short, _degrees, _seconds
+from design.primitive_words import _axis_short, _degrees, _seconds, _the
 from design.shaping import Move
 from estimation.exceptions import OptionsError
 
@@ -181,7 +181,7 @@ class StaticPoses(Primitive):
             items.append(f"({k}) " + (", ".join(words) if words else "as at the start"))
         return (
             f"Still poses: starting from the current position, move slowly through {self.n_poses} "
-            f"different poses of the {n.segment1} and the {n.segment2} (each described relative to the "
+            f"different poses of {_the(n.segment1)} and {_the(n.segment2)} (each described relative to the "
             f"starting position), taking about {move} for each change "
             f"and holding each pose completely still for {_seconds(self.hold_s)}: {'; '.join(items)}. Then "
             f"return to the starting position in about {move} and keep still for {move}. Avoid any movement "

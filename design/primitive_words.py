@@ -6,7 +6,17 @@ instructions (:mod:`design.protocol`).
 
 from __future__ import annotations
 
+import re
+
 from design.primitive_params import JointNames
+
+#: A name that ends in a number (the default "segment 1", "segment 2") is a label and takes no article.
+_NUMBERED_NAME = re.compile(r"\s\d+$")
+
+
+def _the(name: str) -> str:
+    """A segment's name with its article: ``"the thigh"``, but ``"segment 1"`` (a numbered label)."""
+    return name if _NUMBERED_NAME.search(name) else f"the {name}"
 
 
 def _seconds(value: float) -> str:

@@ -44,7 +44,7 @@ from design.held_poses import StaticPoses
 from design.primitive_base import FIT_MARGIN, MIN_TIME_S, REFERENCE_TIME_S, TIME_QUANTUM_S, Primitive
 from design.primitive_params import JointNames, Limits, Pose, _integer, _number, _positive
 from design.primitive_profile import PrimitiveProfile, acceleration_per_lever_arm, measure_profile
-from design.primitive_words import _axis_name, _axis_words, _degrees, _seconds, _times
+from design.primitive_words import _axis_name, _axis_words, _degrees, _seconds, _the, _times
 from design.shaping import Move
 from estimation.exceptions import OptionsError
 
@@ -129,7 +129,7 @@ class Rest(Primitive):
         """
         n = names or JointNames()
         return (
-            f"Rest: keep both the {n.segment1} and the {n.segment2} completely still for "
+            f"Rest: keep both {_the(n.segment1)} and {_the(n.segment2)} completely still for "
             f"{_seconds(self.duration_s)}. Do not touch the sensors."
         )
 
@@ -228,12 +228,12 @@ class SequentialRotation(Primitive):
             action = f"bend the {n.joint} by about {_degrees(self.amplitude_deg)} and stretch it back"
         else:
             action = (
-                f"move the {moving} so that the {n.joint} bends by about {_degrees(self.amplitude_deg)} "
+                f"move {_the(moving)} so that the {n.joint} bends by about {_degrees(self.amplitude_deg)} "
                 "and stretches back"
             )
         return (
-            f"Move only the {moving}: hold the {still} still and {action}, {_times(self.repetitions)}, "
-            f"taking about {way} each way; then keep still for {way}. Avoid moving the {still}."
+            f"Move only {_the(moving)}: hold {_the(still)} still and {action}, {_times(self.repetitions)}, "
+            f"taking about {way} each way; then keep still for {way}. Avoid moving {_the(still)}."
         )
 
 
@@ -350,17 +350,17 @@ class SimultaneousPlanar(Primitive):
         for k, (a1, a2) in enumerate(self.swings_deg()[:cycle], start=1):
             same = "the same way" if a1 * a2 > 0 else "the opposite way"
             parts.append(
-                f"swing {k}: the {n.segment1} about {_degrees(a1)}, "
-                f"the {n.segment2} about {_degrees(a2)} {same}"
+                f"swing {k}: {_the(n.segment1)} about {_degrees(a1)}, "
+                f"{_the(n.segment2)} about {_degrees(a2)} {same}"
             )
         pattern = "; ".join(parts)
         if self.repetitions > cycle:
             pattern += " (then repeat in this order)"
         return (
-            f"Move both at once: swing the {n.segment1} and the {n.segment2} at the same time, both turning "
-            f"about the {n.joint} in one plane, out and back {_times(self.repetitions)}, taking about {way} "
-            f"each way. {pattern[0].upper()}{pattern[1:]}. Then keep still for {way}. Keep the movement in "
-            "one plane (do not twist), and make the swings differ as described."
+            f"Move both at once: swing {_the(n.segment1)} and {_the(n.segment2)} at the same time, both "
+            f"turning about the {n.joint} in one plane, out and back {_times(self.repetitions)}, taking "
+            f"about {way} each way. {pattern[0].upper()}{pattern[1:]}. Then keep still for {way}. Keep the "
+            "movement in one plane (do not twist), and make the swings differ as described."
         )
 
 
@@ -442,8 +442,8 @@ class AxisTilt(Primitive):
         start = Pose() if start is None else start
         time = _seconds(self.seconds)
         return (
-            f"Tilt the {n.joint}: keeping the {n.joint} angle unchanged, slowly tilt the {n.segment1} and "
-            f"the {n.segment2} together until {_axis_name(n)} {_axis_words(self.inclination_deg)} (now it "
+            f"Tilt the {n.joint}: keeping the {n.joint} angle unchanged, slowly tilt {_the(n.segment1)} and "
+            f"{_the(n.segment2)} together until {_axis_name(n)} {_axis_words(self.inclination_deg)} (now it "
             f"{_axis_words(start.inclination_deg)}), taking about {time}; then keep still for {time}. "
             f"Avoid bending the {n.joint}."
         )

@@ -19,6 +19,7 @@ from design.primitives import (
     Rest,
     SequentialRotation,
     SimultaneousPlanar,
+    StaticPoses,
 )
 from design.protocol import Protocol
 from design.simulator import SensorModel, simulate, simulate_named
@@ -60,9 +61,31 @@ def test_fixed_joint_needs_relative_motion(problem: HingeAxisProblem) -> None:
     assert kinds(result) == [("SequentialRotation", 1), ("SequentialRotation", 2)]
     assert {m.finding for m in result.missing} == {"R1_relative_motion"}
     for m in result.missing:
-        assert "\n" not in m.instruction and m.instruction.startswith("Move only the segment")
+        assert "\n" not in m.instruction and m.instruction.startswith("Move only segment")
         assert "rigid body" in m.reason
     assert "NOT sufficient" in result.summary() and "SequentialRotation" in result.summary()
+
+
+def test_instructions_give_default_segment_names_no_article() -> None:
+    """The check printed 'Move only the segment 1: hold the segment 2 still ...' for the default names."""
+    steps = (Rest(), SequentialRotation(1), SequentialRotation(2), SimultaneousPlanar(), AxisTilt(30.0),
+             StaticPoses())  # fmt: skip
+    generic = [step.instruction() for step in steps]
+    assert generic[1].startswith("Move only segment 1: hold segment 2 still and move segment 1 so that the")
+    assert generic[1].endswith("Avoid moving segment 2.")
+    assert generic[0].startswith("Rest: keep both segment 1 and segment 2 completely still")
+    assert "swing segment 1 and segment 2 at the same time" in generic[3]
+    assert "slowly tilt segment 1 and segment 2 together" in generic[4]
+    assert "poses of segment 1 and segment 2" in generic[5]
+    assert not any("the segment" in text for text in generic)
+    # named segments keep their article
+    names = JointNames("thigh", "shank", "knee")
+    named = [step.instruction(names) for step in steps]
+    assert named[2].startswith("Move only the shank: hold the thigh still and bend the knee by about")
+    assert named[0].startswith("Rest: keep both the thigh and the shank completely still")
+    assert "swing the thigh and the shank at the same time" in named[3]
+    assert "slowly tilt the thigh and the shank together" in named[4]
+    assert "poses of the thigh and the shank" in named[5]
 
 
 def test_vertical_plane_needs_an_axis_tilt(problem: HingeAxisProblem) -> None:
