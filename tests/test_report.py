@@ -44,7 +44,7 @@ from analysis.report_plots import (
     rest_runs,
 )
 from design.simulator import SensorModel, simulate_named
-from estimation import EstimationOptions, ExcitationWarning, HingeAxisError, HingeAxisProblem
+from estimation import DataWarning, EstimationOptions, ExcitationWarning, HingeAxisError, HingeAxisProblem
 from estimation.geometry import axis_angle_deg
 from estimation.preprocessing import detect_rest
 
@@ -255,6 +255,40 @@ def test_truth_errors_match_the_sign_and_reject_bad_input(solved):
             truth_errors(estimate, bad)
 
 
+@pytest.mark.parametrize(
+    ("truth", "message"),
+    [
+        # a dict was called "not a mapping with 'j1' and 'j2'; got dict"
+        ({"j1": [1, 0]},
+         "truth has no 'j2': it needs 'j1' and 'j2', the unit axes in the frames of IMU 1 and IMU 2; "
+         "got keys ['j1']"),
+        ({"axis": [0, 0, 1]}, "truth has no 'j1' and no 'j2'"),
+        ([[1, 0, 0], [0, 0, 1]],
+         "truth must be a mapping with 'j1' and 'j2' (e.g. from estimation.read_truth); got list"),
+        ({"j1": [1, 0], "j2": [0, 0, 1]},
+         "truth['j1'] must be 3 numbers, shape (3,); got shape (2,): [1, 0]"),
+        ({"j1": [1, 0, 0], "j2": [[0, 0, 1]]}, "truth['j2'] must be 3 numbers, shape (3,); got shape (1, 3)"),
+        ({"j1": [1, 0, float("nan")], "j2": [0, 0, 1]}, "truth['j1'] must be 3 finite numbers"),
+        # a norm of 2 was accepted silently, though estimation.read_truth checks the unit norm
+        ({"j1": [2, 0, 0], "j2": [0, 0, 1]}, "truth['j1'] must be a unit vector (as estimation.read_truth "
+         "requires); its norm is 2: divide it by its norm"),
+        ({"j1": [1, 0, 0], "j2": [0, 0, 0]}, "truth['j2'] must be a unit vector"),
+    ],
+)  # fmt: skip
+def test_truth_errors_say_which_key_is_wrong_and_how(solved, truth, message):
+    _, estimate = solved
+    with pytest.raises(HingeAxisError) as excinfo:
+        truth_errors(estimate, truth)
+    assert message in str(excinfo.value)
+
+
+def test_truth_errors_accept_what_read_truth_accepts(solved):
+    _, estimate = solved
+    nearly_unit = np.array([0.6, 0.8, 0.0]) * (1.0 + 5e-7)
+    errors = truth_errors(estimate, {"j1": nearly_unit, "j2": (0.0, 0.0, 1.0)})
+    np.testing.assert_allclose(np.linalg.norm(errors.truth_j1), 1.0, atol=1e-15)
+
+
 # --------------------------------------------------------------------------------------------------
 # options, protection, the not-identifiable case
 
@@ -285,6 +319,26 @@ def test_overwrite_and_skipped_parts(tmp_path, simulation, solved):
     assert [img["id"] for img in page.images] == content["figures"]
     assert paths.html.read_text(encoding="utf-8").count("Skipped: not requested.") == 2
     assert paths.figures == ()
+
+
+def test_a_trial_shorter_than_a_bootstrap_block_gets_the_derivatives_and_a_note(tmp_path, simulation):
+    """A 25-sample trial: the report used to fail after solving ('block_s=2.0 s ... is longer than the
+    trial'), naming a setting the report has no way to change."""
+    short = simulation.trial.segment(300, 325)
+    problem = HingeAxisProblem()
+    with pytest.warns(DataWarning, match="no rest phase"):
+        estimate = problem.solve(short)
+    paths = write_report(short, tmp_path, estimate=estimate, problem=problem, landscape=False, n_bootstrap=5)
+    content = json.loads(paths.json.read_text(encoding="utf-8"))
+    note = (
+        "the trial (25 samples, 0.24 s) is shorter than one bootstrap block (2 s, 200 samples); "
+        "the derivatives are computed without the bootstrap"
+    )
+    assert content["skipped"] == {"landscape": "not requested", "bootstrap": note}
+    assert content["sensitivity"]["bootstrap"] is None and len(content["sensitivity"]["derivatives"]) == 13
+    text = paths.html.read_text(encoding="utf-8")
+    assert f'<h3>Block bootstrap</h3><p class="skipped">Skipped: {note}.</p>' in text
+    assert "Derivatives (implicit function theorem" in text
 
 
 def test_build_report_holds_the_pieces_without_writing(tmp_path, simulation, solved, monkeypatch):
