@@ -56,6 +56,7 @@ from design.cli_support import (
     positive_int,
     read_trial_from_args,
     size_words,
+    time_offset,
     trial_line,
     write_json,
     write_trial_and_truth,
@@ -419,6 +420,15 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="also estimate the joint centre (o1, o2) with the exact accelerometer constraint",
     )  # fmt: skip
     est.add_argument(
+        "--time-offset-s", type=time_offset, default="auto", metavar="auto|none|T",
+        help="clock offset of IMU 2 behind IMU 1, s: auto (find and remove one where the data show "
+        "the hinge model violated), none (never shift) or a known offset (auto)",
+    )  # fmt: skip
+    est.add_argument(
+        "--keep-saturated", action="store_true",
+        help="use the samples next to values at a sensor's range limit (left out by default)",
+    )  # fmt: skip
+    est.add_argument(
         "--gyr-noise-rad-s", type=positive_float, metavar="F",
         help=f"gyroscope noise std per sample and axis, rad/s ({_DEFAULT_NOISE.gyr_noise_rad_s:g})",
     )  # fmt: skip
@@ -629,6 +639,8 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         axis_wander=not getattr(args, "no_axis_wander", False),
         fusion=getattr(args, "fusion", "auto"),
         joint_position=getattr(args, "joint_position", False),
+        time_offset_s=getattr(args, "time_offset_s", "auto"),
+        exclude_saturated=not getattr(args, "keep_saturated", False),
     )
 
 

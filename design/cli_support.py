@@ -175,6 +175,21 @@ def finite_float(text: str) -> float:
     return value
 
 
+def time_offset(text: str) -> float | str | None:
+    """Argparse type of ``--time-offset-s``: ``auto``, ``none`` or an offset in s (IMU 2 lagging positive)."""
+    word = text.strip().lower()
+    if word == "auto":
+        return "auto"
+    if word == "none":
+        return None
+    try:
+        return finite_float(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"expected auto, none or an offset in s (IMU 2 lagging positive); got {text!r}"
+        ) from None
+
+
 def non_negative_int(text: str) -> int:
     """Argparse type: an integer >= 0 (a random seed)."""
     try:

@@ -16,6 +16,7 @@ import json
 import logging
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from design.motions import list_motions
 from design.simulator import SensorModel, simulate_named
 from estimation import (
     CSV_COLUMNS,
+    DataWarning,
     EstimationOptions,
     ExcitationWarning,
     HingeAxisError,
@@ -339,6 +341,31 @@ def test_solve_fusion_flag_reaches_the_options(capsys, tmp_path):
         np.testing.assert_allclose(content["j1"], api.j1, rtol=0, atol=1e-12)
     code, _, err = run(capsys, "solve", str(path), "--fusion", "sometimes")
     assert code == 2 and "--fusion" in err
+
+
+def test_solve_time_offset_and_saturation_flags_reach_the_options(capsys, tmp_path):
+    # IMU 2 three samples late (30 ms): auto finds and removes it, none leaves it, a known offset
+    # shifts by it; each as the library does.
+    sim = simulate_named("random_3d", seed=0, sensor=SensorModel.typical_mems())
+    late = sim.trial.replace(gyr2=np.roll(sim.trial.gyr2, 3, axis=0), acc2=np.roll(sim.trial.acc2, 3, axis=0))
+    path = tmp_path / "late.csv"
+    write_trial(late, path)
+    trial = read_trial(path)
+    for flag, option in (("auto", "auto"), ("none", None), ("0.03", 0.03)):
+        out_json = tmp_path / f"estimate_{flag}.json"
+        code, out, _ = run(capsys, "solve", str(path), "--json", str(out_json), "--time-offset-s", flag)
+        assert code == 0
+        content = json.loads(out_json.read_text(encoding="utf-8"))
+        assert (content["time_offset_s"] is None) == (option is None)
+        assert ("Clock offset removed" in out) == (option is not None)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DataWarning)  # the offset, and the bias as the CLI says
+            api = identify(trial, EstimationOptions(time_offset_s=option))
+        np.testing.assert_allclose(content["j1"], api.j1, rtol=0, atol=1e-12)
+    code, _, err = run(capsys, "solve", str(path), "--time-offset-s", "soon")
+    assert code == 2 and "--time-offset-s" in err and "auto, none or an offset" in err
+    code, _, _ = run(capsys, "solve", str(path), "--json", str(tmp_path / "kept.json"), "--keep-saturated")
+    assert code == 0  # (the saturation itself: tests/test_saturation.py)
 
 
 def write_foreign_csv(source: Path, target: Path) -> dict[str, str]:
