@@ -710,7 +710,7 @@ def _estimate(args: argparse.Namespace, options: EstimationOptions, report: bool
     trial = read_trial_from_args(args)
     if report:
         logger.info(
-            "report: estimating the hinge axes (%d samples, %.0f s of data) ...", trial.n_samples,
+            "report: estimating the hinge axes (%d samples, %.3g s of data) ...", trial.n_samples,
             trial.duration_s, extra=PROGRESS,
         )  # fmt: skip
     return trial, identify(trial, options)
