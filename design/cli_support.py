@@ -82,6 +82,7 @@ _ESTIMATION_FLAGS = {
     **_NOISE_FLAGS,
     "j1_hint": "--j1-hint",
     "robust_loss": "--robust-loss",
+    "time_offset_s": "--time-offset-s",
     "n_bootstrap": "--bootstrap",
     "landscape_grid_deg": "--grid-deg",
     "n_jobs": "--jobs",
@@ -108,6 +109,12 @@ COMMAND_FLAGS: dict[str, dict[str, str]] = {
     },
 }
 
+#: ``exclude_saturated=False`` is ``--keep-saturated`` (solve and report).
+_KEEP_SATURATED = (
+    re.compile(rf"(?<![\w.]){_OWNERS}exclude_saturated\s*=\s*False(?:\s*\(EstimationOptions\))?"),
+    "--keep-saturated",
+)
+
 #: ``NoiseModel.gyr_bias_rad_s`` is ``--gyr-bias-std-rad-s`` (the flag names the std it is).
 _BIAS_STD = (re.compile(r"(?<![\w.])(?:NoiseModel|noise)\.gyr_bias_rad_s\b"), "--gyr-bias-std-rad-s")
 
@@ -118,6 +125,8 @@ def _command_wording(command: str) -> tuple[tuple[re.Pattern[str], str], ...]:
     patterns = []
     if command in ("solve", "report", "check"):
         patterns.append(_BIAS_STD)
+    if command in ("solve", "report"):
+        patterns.append(_KEEP_SATURATED)
     for field, flag in COMMAND_FLAGS.get(command, {}).items():
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=(?!=)\s*"), flag + " "))
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}(?![\w\[(])"), flag))

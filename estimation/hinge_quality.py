@@ -42,6 +42,7 @@ from estimation.frame_check import mirrored, right_handed_copy
 from estimation.noise import NoiseModel
 from estimation.orientation_hinge import fit_orientation_hinge
 from estimation.preprocessing import detect_rest
+from estimation.saturation import REACH_UNFILTERED, find_saturation
 from estimation.sensor_orientations import _check_trial, resolve_gyro_biases, sensor_orientations
 from estimation.serialization import fields_as_dict
 from estimation.trial import GRAVITY_M_S2, Trial
@@ -385,7 +386,14 @@ def hinge_quality(
     # (a) relative angular velocity in the frame of IMU 2, w_rel = w2 - R21 w1, with R21 from the
     # hinge that best fits the relative orientation (so a wrong axis does not distort R21)
     hinge = fit_orientation_hinge(orient, options.orientation)
-    perp_ms, total_ms = _relative_rate_ms(hinge.relative_rates(orient, gyr1), gyr2, j2, noise)
+    rates12 = hinge.relative_rates(orient, gyr1)
+    rates1, rates2 = gyr1, gyr2
+    saturation = find_saturation(trial.stacked_signals)
+    if saturation is not None:
+        # A rate at the sensor's range limit is not the segment's: it would count as off-axis rotation.
+        kept = ~saturation.excluded(REACH_UNFILTERED)
+        rates12, rates1, rates2 = rates12[kept], gyr1[kept], gyr2[kept]
+    perp_ms, total_ms = _relative_rate_ms(rates12, rates2, j2, noise)
     relative_rms = math.sqrt(total_ms)
     off_axis = None
     if relative_rms >= options.min_relative_rms_rad_s:
@@ -395,13 +403,19 @@ def hinge_quality(
 
     # (b), (c) constraint residuals against the white-noise model
     window = max(1, int(round(_RICE_WINDOW_S * trial.sampling_rate_hz)))
-    gyr_rms, gyr_expected, gyr_ratio = _gyro_ratio(gyr1, gyr2, j1, j2, noise, window)
+    gyr_rms, gyr_expected, gyr_ratio = _gyro_ratio(rates1, rates2, j1, j2, noise, window)
     acc_rms, acc_expected, acc_ratio, acc_offset, n_slow = _acc_ratio(
         trial, gyr1, gyr2, j1, j2, noise, options
     )
 
     verdict, message = _verdict(off_axis, relative_rms, options)
     reasons = []
+    if saturation is not None:
+        reasons.append(
+            f"values at a sensor's range limit ({saturation.describe()}): left out of the rates, but the "
+            "sensor-fusion orientations miss the rotation beyond the limit, so the off-axis share and the "
+            "alignment overstate how far the joint is from a hinge"
+        )
     if off_axis is not None:
         reasons.append(
             f"{off_axis:.1f} % of the relative rotation rate ({math.degrees(math.sqrt(perp_ms)):.2f} of "

@@ -227,7 +227,7 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
             raise HingeAxisError(
                 "almost every sample lies next to a value at a sensor's range limit "
                 f"({saturation.describe()}): record with a larger range, or pass "
-                "EstimationOptions(exclude_saturated=False) to use them"
+                "exclude_saturated=False (EstimationOptions) to use them"
             )
         stacked, dgyr = stacked[kept], dgyr[kept]
         excluded_s = float(np.count_nonzero(near) / trial.sampling_rate_hz)

@@ -747,7 +747,8 @@ class HingeAxisProblem:
             if crosscheck.available and crosscheck.agrees is False and not fused:
                 _warn(crosscheck.message, ModelWarning)
                 reasons = (*reasons, crosscheck.message)
-            if quality.verdict in (APPROXIMATE, NOT_HINGE):
+            if quality.verdict in (APPROXIMATE, NOT_HINGE) and data.saturation is None:
+                # (With saturated rates the orientations miss rotation: the hinge quality says so.)
                 reasons = (
                     *reasons,
                     f"the joint does not behave like an ideal hinge ({quality.message}); the axis is the "

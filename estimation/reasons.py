@@ -108,13 +108,13 @@ def time_offset_reason(offset: TimeOffset) -> str:
         return (
             f"IMU 2's samples may {lag} IMU 1's by about {1e3 * abs(offset.offset_s):.3g} ms ({fit}; "
             "not enough to shift them: a soft mount lags its segment too); if the sensors' clocks are "
-            "not synchronised, pass the offset as EstimationOptions(time_offset_s=...)"
+            "not synchronised, pass the offset in s as EstimationOptions.time_offset_s"
         )
     return (
         f"the IMUs' clocks are offset: IMU 2's samples {lag} IMU 1's by about "
         f"{1e3 * abs(offset.offset_s):.3g} ms ({fit}), so IMU 2 was shifted by "
         f"{offset.shift_samples:+d} samples before the fit; synchronise the sensors, or pass "
-        "EstimationOptions(time_offset_s=...) when the offset is known"
+        "the offset in s as EstimationOptions.time_offset_s when it is known"
     )
 
 

@@ -75,12 +75,22 @@ class Saturation:
         return counts > 0
 
     def describe(self) -> str:
-        """The saturated columns in words, e.g. ``"gyr1_z at 4.36 rad/s (37 samples)"``."""
-        parts = []
+        """The saturated columns in words, grouped by limit: ``"gyr1_x, gyr2_z at +-4.91 rad/s (58 values)"``.
+
+        Signs: ``+-`` when both ends of the range were reached, else the one that was.
+        """
+        groups: dict[tuple[str, float], list[tuple[str, float, int]]] = {}
         for name, limit, count in self.columns:
-            unit = "rad/s" if name.startswith("gyr") else "m/s^2"
-            parts.append(f"{name} at {limit:.4g} {unit} ({count} samples)")
-        return ", ".join(parts)
+            groups.setdefault((name[:3], abs(limit)), []).append((name, limit, count))
+        parts = []
+        for (kind, size), members in groups.items():
+            unit = "rad/s" if kind == "gyr" else "m/s^2"
+            names = ", ".join(dict.fromkeys(name for name, _, _ in members))
+            signs = {np.sign(limit) for _, limit, _ in members}
+            sign = "+-" if len(signs) == 2 else ("+" if signs == {1.0} else "-")
+            values = sum(count for _, _, count in members)
+            parts.append(f"{names} at {sign}{size:.4g} {unit} ({values} values)")
+        return "; ".join(parts)
 
 
 def find_saturation(stacked: np.ndarray) -> Saturation | None:

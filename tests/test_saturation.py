@@ -34,7 +34,7 @@ def test_a_repeated_extreme_beyond_the_floor_is_a_range_limit():
     found = find_saturation(stacked)
     assert found.columns == (("gyr1_z", 3.5, 4), ("acc2_x", -2.0 * 9.81, 2))
     np.testing.assert_array_equal(np.flatnonzero(found.mask), [10, 11, 12, 40, 41, 200])
-    assert "gyr1_z at 3.5 rad/s (4 samples)" in found.describe()
+    assert found.describe() == "gyr1_z at +3.5 rad/s (4 values); acc2_x at -19.62 m/s^2 (2 values)"
 
 
 def test_repeated_small_extremes_are_not_range_limits():
