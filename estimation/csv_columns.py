@@ -30,6 +30,12 @@ CSV_COLUMNS = (
 )  # fmt: skip
 
 
+#: Field delimiters a CSV file may use; :func:`read_csv` detects one of them from the header.
+_DELIMITERS = (",", ";", "\t")
+
+#: How the messages and the log name each delimiter.
+_DELIMITER_NAMES = {",": "',' (comma)", ";": "';' (semicolon)", "\t": "'\\t' (tab)"}
+
 _SIGNAL_COLUMNS = {
     signal: tuple(f"{signal}_{axis}" for axis in "xyz") for signal in ("acc1", "gyr1", "acc2", "gyr2")
 }
@@ -67,9 +73,12 @@ def _resolve_column_map(column_map: Mapping[str, str] | None) -> dict[str, str]:
     return resolved
 
 
-def _read_csv_header(path: Path) -> tuple[list[str], int]:
-    """Return the header names and the header's 1-based line number; require one data row."""
-    header: list[str] | None = None
+def _read_csv_header(path: Path) -> tuple[str, int]:
+    """Return the header line (without its line ending) and its 1-based line number.
+
+    Empty lines and ``#`` comment lines before the header are skipped; one data row must follow.
+    """
+    header: str | None = None
     header_line = 0
     # Undecodable bytes become U+FFFD: harmless in comments, reported in the header, and reported
     # by line and column in a data row (by the row-by-row scan).
@@ -82,13 +91,78 @@ def _read_csv_header(path: Path) -> tuple[list[str], int]:
                         raise TrialFormatError(
                             f"{path}, line {line_number}: the header is not UTF-8 text; is this a CSV file?"
                         )
-                    header = [name.strip() for name in next(csv.reader([line]))]
+                    header = line.rstrip("\r\n")
                     header_line = line_number
             elif stripped:
                 return header, header_line
     if header is None:
         raise TrialFormatError(f"{path}: no header line (the file is empty or holds only comments)")
     raise TrialFormatError(f"{path}: no data rows after the header on line {header_line}")
+
+
+def _check_delimiter(delimiter: object) -> None:
+    """Reject a ``delimiter`` option that is neither None nor one of :data:`_DELIMITERS`."""
+    if delimiter is not None and (not isinstance(delimiter, str) or delimiter not in _DELIMITERS):
+        valid = ", ".join(repr(d) for d in _DELIMITERS)
+        raise TrialFormatError(
+            f"delimiter must be None (detect it from the header), {valid}; got {delimiter!r}"
+        )
+
+
+def _split_header(line: str, delimiter: str) -> list[str]:
+    """Split the header line at ``delimiter`` (names may be quoted) and strip each name."""
+    return [name.strip() for name in next(csv.reader([line], delimiter=delimiter))]
+
+
+def _choose_delimiter(
+    path: Path,
+    line: str,
+    header_line: int,
+    file_names: dict[str, str],
+    column_map: Mapping[str, str] | None,
+    sampling_rate_hz: float | None,
+    delimiter: str | None,
+) -> tuple[str, list[str]]:
+    """Return the field delimiter and the header split at it.
+
+    A given ``delimiter`` is used as it is. Otherwise the candidates are those of
+    :data:`_DELIMITERS` that occur in the header line (a comma when none does); of several, the one
+    that splits the header into the required columns wins, and two that both do are an error.
+    """
+    if delimiter is not None:
+        return delimiter, _split_header(line, delimiter)
+    candidates = [d for d in _DELIMITERS if d in line] or [","]
+    if len(candidates) == 1:
+        return candidates[0], _split_header(line, candidates[0])
+    splits = {d: _split_header(line, d) for d in candidates}
+    fitting = [
+        d for d, names in splits.items() if not _missing(names, file_names, column_map, sampling_rate_hz)
+    ]
+    if len(fitting) > 1:
+        raise TrialFormatError(
+            f"{path}, line {header_line}: the header holds the required columns both when split at "
+            f"{' and at '.join(_DELIMITER_NAMES[d] for d in fitting)}; pass delimiter= one of "
+            f"{', '.join(repr(d) for d in fitting)} to say which separates the fields"
+        )
+    if fitting:
+        return fitting[0], splits[fitting[0]]
+    # None fits: report the missing columns for the split with the most fields.
+    best = max(candidates, key=lambda d: len(splits[d]))
+    return best, splits[best]
+
+
+def _missing(
+    header: list[str],
+    file_names: dict[str, str],
+    column_map: Mapping[str, str] | None,
+    sampling_rate_hz: float | None,
+) -> list[str]:
+    """Return the hingeaxis names of the required columns that ``header`` lacks."""
+    present = set(header)
+    t_optional = sampling_rate_hz is not None and "t" not in (column_map or {})
+    return [
+        ours for ours in CSV_COLUMNS if file_names[ours] not in present and not (ours == "t" and t_optional)
+    ]
 
 
 def _locate_columns(
@@ -98,20 +172,22 @@ def _locate_columns(
     file_names: dict[str, str],
     column_map: Mapping[str, str] | None,
     sampling_rate_hz: float | None,
+    other_splits: Mapping[str, list[str]] | None = None,
 ) -> dict[str, int]:
-    """Return hingeaxis column name -> 0-based field index of the columns to read, ``t`` first."""
+    """Return hingeaxis column name -> 0-based field index of the columns to read, ``t`` first.
+
+    ``other_splits`` (delimiter -> header split at it) are the splits not chosen; when one of them
+    holds the required columns, the missing-column message says to pass that delimiter.
+    """
     positions: dict[str, list[int]] = {}
     for index, name in enumerate(header):
         positions.setdefault(name, []).append(index)
     mapped = column_map or {}
-    t_optional = sampling_rate_hz is not None and "t" not in mapped
 
     def describe(ours: str) -> str:
         return f"{ours} (mapped to {file_names[ours]!r})" if ours in mapped else ours
 
-    missing = [
-        ours for ours in CSV_COLUMNS if file_names[ours] not in positions and not (ours == "t" and t_optional)
-    ]
+    missing = _missing(header, file_names, column_map, sampling_rate_hz)
     if missing:
         found = ", ".join(repr(name) for name in header)
         if missing == ["t"] and "t" not in mapped:
@@ -121,8 +197,16 @@ def _locate_columns(
                 "with column_map={'t': ...}"
             )
         hint = ""
-        if len(header) == 1 and any(sep in header[0] for sep in ";\t"):
-            hint = "; columns must be separated by commas"
+        fitting = [
+            d
+            for d, names in (other_splits or {}).items()
+            if not _missing(names, file_names, column_map, sampling_rate_hz)
+        ]
+        if fitting:
+            hint = (
+                f"; split at {_DELIMITER_NAMES[fitting[0]]} it has them: pass delimiter={fitting[0]!r}, "
+                "or delimiter=None to detect the delimiter"
+            )
         elif not mapped:
             hint = "; use column_map to map the file's column names"
         raise TrialFormatError(

@@ -8,6 +8,7 @@ first problem by line and column. The header and the columns are found by :mod:`
 from __future__ import annotations
 
 import csv
+import io
 import logging
 import os
 from collections.abc import Mapping
@@ -17,11 +18,16 @@ from typing import Any
 import numpy as np
 
 from estimation.csv_columns import (
+    _DELIMITER_NAMES,
+    _DELIMITERS,
     _SIGNAL_COLUMNS,
     CSV_COLUMNS,
+    _check_delimiter,
+    _choose_delimiter,
     _locate_columns,
     _read_csv_header,
     _resolve_column_map,
+    _split_header,
 )
 from estimation.exceptions import TrialError, TrialFormatError
 from estimation.format_io import _build_trial, _check_trial, _open_for_writing
@@ -40,6 +46,9 @@ logger = logging.getLogger("estimation.formats")
 
 __all__ = ["read_csv", "write_csv"]
 
+#: How the messages name a decimal mark.
+_MARK_NAMES = {",": "comma", ".": "point"}
+
 #: Number of rows formatted at a time when writing CSV (bounds the memory of one text chunk).
 _CSV_WRITE_CHUNK_ROWS = 20_000
 
@@ -57,19 +66,29 @@ def read_csv(
     time_unit: str = "s",
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
+    delimiter: str | None = None,
 ) -> Trial:
-    """Read a trial from a CSV file.
+    r"""Read a trial from a CSV file.
 
     The file is UTF-8 text (a byte-order mark is allowed). Empty lines and lines starting with ``#``
-    before the header are skipped. The header names the columns, separated by commas; the 12 signal
-    columns of :data:`CSV_COLUMNS` are required, ``t`` is required unless ``sampling_rate_hz`` is
-    given, and any other column is ignored. After the header every non-empty line is a data row with
-    exactly as many fields as the header; cells of the columns read must be numbers (``nan``/``inf``
-    parse but are rejected as data). Comments are not allowed after the header.
+    before the header are skipped. The header names the columns, separated by a comma, a semicolon
+    or a tab (the ``delimiter``); the 12 signal columns of :data:`CSV_COLUMNS` are required, ``t``
+    is required unless ``sampling_rate_hz`` is given, and any other column is ignored. After the
+    header every non-empty line is a data row with exactly as many fields as the header; cells of
+    the columns read must be numbers (``nan``/``inf`` parse but are rejected as data). Comments are
+    not allowed after the header.
 
-    The data are parsed in one pass with :func:`numpy.loadtxt`; only when that fails (or when an
-    ignored column holds text) is the file scanned row by row, to read it or to report the first
-    problem by line and column.
+    Unless ``delimiter`` is given it is detected from the header: the one of ``,``, ``;`` and tab
+    that occurs there (a comma when none does); when several occur, the one that splits the header
+    into the required columns. In a ``;``- or tab-separated file the numbers may use a decimal comma
+    (``-0,0957``, as European spreadsheets write them); the first number read that has a decimal
+    mark sets it for the whole file, and a number with the other mark is an error. The delimiter
+    and the decimal mark are logged at INFO on the ``estimation.formats`` logger.
+
+    The data are parsed in one pass with :func:`numpy.loadtxt` (for a ``;``- or tab-separated file,
+    after reading the rows into memory to turn decimal commas into points); only when that fails
+    (or when an ignored column holds text) is the file scanned row by row, to read it or to report
+    the first problem by line and column.
 
     The ``t`` column must increase strictly and sample uniformly, since the estimator takes the
     samples as equally spaced (:func:`~estimation.plausibility.check_uniform_sampling`). With ``h``
@@ -103,6 +122,8 @@ def read_csv(
         file (:func:`~estimation.plausibility.check_constant_signals`: a frozen or disconnected
         sensor), then the unit checks of :class:`~estimation.trial.Trial` (deg/s, g, mg, an
         accelerometer converted twice or reading zero).
+    delimiter : {None, ",", ";", "\t"}, default None
+        The character between the fields, or None to detect it from the header (see above).
 
     Returns
     -------
@@ -112,9 +133,11 @@ def read_csv(
     Raises
     ------
     TrialFormatError
-        An unknown unit or ``column_map`` key; no header or no data rows; missing or duplicated
-        columns; a cell that is not a number or a row with too few or too many fields (the message
-        names the file, the 1-based line number and the column).
+        An unknown unit, ``column_map`` key or ``delimiter``; no header or no data rows; missing or
+        duplicated columns; a header that holds the required columns when split at two of the
+        delimiters; a cell that is not a number, a number with the other decimal mark than the first
+        one, or a row with too few or too many fields (the message names the file, the 1-based line
+        number and the column).
     TrialError
         Non-finite values, time stamps that do not increase, a gap or a change of the sampling rate
         (naming file, line and column), an inferred sampling rate outside [1, 100000] Hz, a given
@@ -144,16 +167,29 @@ def read_csv(
     """
     path = Path(path)
     gyr_to_si, acc_to_si, time_to_si = _converters(gyr_unit, acc_unit, time_unit)
+    _check_delimiter(delimiter)
     file_names = _resolve_column_map(column_map)
-    header, header_line = _read_csv_header(path)
-    wanted = _locate_columns(path, header, header_line, file_names, column_map, sampling_rate_hz)
+    header_text, header_line = _read_csv_header(path)
+    delimiter_given = delimiter is not None
+    delimiter, header = _choose_delimiter(
+        path, header_text, header_line, file_names, column_map, sampling_rate_hz, delimiter
+    )
+    others = {d: _split_header(header_text, d) for d in _DELIMITERS if d != delimiter and d in header_text}
+    wanted = _locate_columns(path, header, header_line, file_names, column_map, sampling_rate_hz, others)
 
-    values = _parse_csv_values(path, header, header_line, wanted)
+    values, decimal_comma = _parse_csv_values(path, header, header_line, wanted, delimiter)
+    logger.info(
+        "%s: fields separated by %s (%s), decimal %s",
+        path,
+        _DELIMITER_NAMES[delimiter],
+        "as given" if delimiter_given else f"detected from the header on line {header_line}",
+        "comma" if decimal_comma else "point",
+    )
     if values.shape[0] < MIN_SAMPLES:
         raise TrialError(
             f"{path}: a trial needs at least {MIN_SAMPLES} samples; got {values.shape[0]} data row(s)"
         )
-    _check_finite(path, header, header_line, wanted, values)
+    _check_finite(path, header, header_line, wanted, delimiter, values)
     column = {ours: values[:, k] for k, ours in enumerate(wanted)}
 
     signals = {
@@ -165,7 +201,7 @@ def read_csv(
     time_s = None
     if "t" in column:
         time_s = np.ascontiguousarray(time_to_si(column["t"]))  # a copy: no view keeps `values` alive
-        _check_increasing(path, header, header_line, wanted, time_s)
+        _check_increasing(path, header, header_line, wanted, delimiter, time_s)
         if sampling_rate_hz is None:
             sampling_rate_hz = _infer_rate(path, time_s, time_unit)
         else:
@@ -174,7 +210,7 @@ def read_csv(
             time_s,
             source=str(path),
             column=_column_label("t", header[wanted["t"]]),
-            lines=lambda: _scan_csv(path, header, header_line, wanted)[1],
+            lines=lambda: _scan_csv(path, header, header_line, wanted, delimiter)[1],
         )
     del values, column  # the signals and times are copies: the parsed table goes before the Trial's own
     return _build_trial(
@@ -234,14 +270,25 @@ def write_csv(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = F
     return path
 
 
-def _parse_csv_values(path: Path, header: list[str], header_line: int, wanted: dict[str, int]) -> np.ndarray:
-    """Return the wanted columns as an (N, len(wanted)) float64 array, ordered like ``wanted``."""
+def _parse_csv_values(
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int], delimiter: str
+) -> tuple[np.ndarray, bool]:
+    """Return the wanted columns as an (N, len(wanted)) float64 array, ordered like ``wanted``.
+
+    Also returns whether the numbers are written with a decimal comma (only with ``;`` or tab as
+    the delimiter).
+    """
     indices = list(wanted.values())
+    decimal_comma = False
     try:
+        if delimiter == ",":
+            source: Any = path  # the common case: numpy reads the file itself, the fastest path
+        else:
+            source, decimal_comma = _numeric_text(path, header_line)
         table = np.loadtxt(
-            path,
-            delimiter=",",
-            skiprows=header_line,
+            source,
+            delimiter=delimiter,
+            skiprows=header_line if delimiter == "," else 0,
             comments=None,
             ndmin=2,
             dtype=np.float64,
@@ -252,10 +299,32 @@ def _parse_csv_values(path: Path, header: list[str], header_line: int, wanted: d
     else:
         if table.shape[1] == len(header):
             # The file's own column order needs no copy (at 10^6 rows the table alone is 104 MB).
-            return table if indices == list(range(table.shape[1])) else table[:, indices]
+            return (table if indices == list(range(table.shape[1])) else table[:, indices]), decimal_comma
         logger.debug("%s: rows have %d fields, header %d; scanning", path, table.shape[1], len(header))
-    values, _ = _scan_csv(path, header, header_line, wanted)
-    return values
+    values, _, decimal_comma = _scan_csv(path, header, header_line, wanted, delimiter)
+    return values, decimal_comma
+
+
+def _numeric_text(path: Path, header_line: int) -> tuple[io.StringIO, bool]:
+    """Return the data rows of a ``;``- or tab-separated file with decimal commas made points.
+
+    The decimal mark is a comma when the rows hold a comma and no point. Rows holding both (mixed
+    marks, digit group separators, or text in an ignored column) raise ``ValueError``, which sends
+    them to the row-by-row scan, as does text that is not UTF-8.
+    """
+    try:
+        with open(path, encoding="utf-8-sig") as handle:
+            for _ in range(header_line):
+                handle.readline()
+            text = handle.read()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text: {exc}") from None
+    decimal_comma = "," in text
+    if decimal_comma:
+        if "." in text:
+            raise ValueError("the rows hold both commas and points")
+        text = text.replace(",", ".")
+    return io.StringIO(text), decimal_comma
 
 
 def _parse_cell(cell: str) -> float:
@@ -266,20 +335,23 @@ def _parse_cell(cell: str) -> float:
 
 
 def _scan_csv(
-    path: Path, header: list[str], header_line: int, wanted: dict[str, int]
-) -> tuple[np.ndarray, np.ndarray]:
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int], delimiter: str
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """Read the data rows one by one; raise on the first bad row, naming its line and column.
 
-    Returns the wanted columns, shape (N, len(wanted)), and the 1-based line number of each row.
+    Returns the wanted columns, shape (N, len(wanted)), the 1-based line number of each row, and
+    whether the numbers use a decimal comma. With ``;`` or tab as the delimiter a cell may use a
+    decimal comma, but the first cell read that has a decimal mark sets it for the whole file.
     """
     n_fields = len(header)
     items = list(wanted.items())
     rows: list[list[float]] = []
     lines: list[int] = []
+    first_mark: tuple[str, int, str, str] | None = None  # mark, line, column label, cell
     with open(path, encoding="utf-8-sig", errors="replace", newline="") as handle:
         for _ in range(header_line):
             handle.readline()
-        reader = csv.reader(handle)
+        reader = csv.reader(handle, delimiter=delimiter)
         for row in reader:
             line = header_line + reader.line_num
             if not row or (len(row) == 1 and not row[0].strip()):
@@ -297,8 +369,21 @@ def _scan_csv(
             parsed = []
             for ours, index in items:
                 cell = row[index].strip()
+                text = cell
+                if delimiter != "," and ("," in cell) != ("." in cell):  # one decimal mark
+                    mark = "," if "," in cell else "."
+                    if first_mark is None:
+                        first_mark = (mark, line, _column_label(ours, header[index]), cell)
+                    elif mark != first_mark[0]:
+                        raise TrialFormatError(
+                            f"{path}, line {line}, column {_column_label(ours, header[index])}: "
+                            f"{cell!r} has a decimal {_MARK_NAMES[mark]} but line {first_mark[1]} has a "
+                            f"decimal {_MARK_NAMES[first_mark[0]]} (column {first_mark[2]}: "
+                            f"{first_mark[3]!r}); write every number with the same decimal mark"
+                        )
+                    text = cell.replace(",", ".")
                 try:
-                    parsed.append(_parse_cell(cell))
+                    parsed.append(_parse_cell(text))
                 except ValueError:
                     raise TrialFormatError(
                         f"{path}, line {line}, column {_column_label(ours, header[index])}: "
@@ -307,7 +392,7 @@ def _scan_csv(
             rows.append(parsed)
             lines.append(line)
     values = np.array(rows, dtype=np.float64).reshape(len(rows), len(items))
-    return values, np.array(lines, dtype=np.int64)
+    return values, np.array(lines, dtype=np.int64), first_mark is not None and first_mark[0] == ","
 
 
 def _column_label(ours: str, theirs: str) -> str:
@@ -315,13 +400,18 @@ def _column_label(ours: str, theirs: str) -> str:
 
 
 def _check_finite(
-    path: Path, header: list[str], header_line: int, wanted: dict[str, int], values: np.ndarray
+    path: Path,
+    header: list[str],
+    header_line: int,
+    wanted: dict[str, int],
+    delimiter: str,
+    values: np.ndarray,
 ) -> None:
     bad = ~np.isfinite(values)
     if not bad.any():
         return
     rows, cols = np.nonzero(bad)
-    _, lines = _scan_csv(path, header, header_line, wanted)
+    _, lines, _ = _scan_csv(path, header, header_line, wanted, delimiter)
     ours = list(wanted)[cols[0]]
     label = _column_label(ours, header[wanted[ours]])
     value = float(values[rows[0], cols[0]])
@@ -333,12 +423,17 @@ def _check_finite(
 
 
 def _check_increasing(
-    path: Path, header: list[str], header_line: int, wanted: dict[str, int], time_s: np.ndarray
+    path: Path,
+    header: list[str],
+    header_line: int,
+    wanted: dict[str, int],
+    delimiter: str,
+    time_s: np.ndarray,
 ) -> None:
     bad = np.flatnonzero(np.diff(time_s) <= 0.0)
     if not bad.size:
         return
-    _, lines = _scan_csv(path, header, header_line, wanted)
+    _, lines, _ = _scan_csv(path, header, header_line, wanted, delimiter)
     k = int(bad[0])
     raise TrialError(
         f"{path}, line {lines[k + 1]}, column {_column_label('t', header[wanted['t']])}: "

@@ -72,8 +72,9 @@ def read_trial(
     time_unit: str = "s",
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
+    delimiter: str | None = None,
 ) -> Trial:
-    """Read a trial from a ``.csv`` or ``.npz`` file, chosen by the suffix.
+    r"""Read a trial from a ``.csv`` or ``.npz`` file, chosen by the suffix.
 
     Parameters
     ----------
@@ -98,6 +99,11 @@ def read_trial(
         file (a frozen or disconnected sensor), then the unit checks of
         :class:`~estimation.trial.Trial` (deg/s, g, mg, converted twice, an accelerometer reading
         zero).
+    delimiter : {None, ",", ";", "\t"}, default None
+        CSV only: the character between the fields. None detects it from the header: the one of
+        ``,``, ``;`` and tab that occurs there, or of several the one that splits the header into
+        the required columns (see :func:`read_csv`). With ``;`` or tab the numbers may be written
+        with a decimal comma (``-0,0957``).
 
     Returns
     -------
@@ -107,8 +113,9 @@ def read_trial(
     Raises
     ------
     TrialFormatError
-        An unsupported suffix, an unknown unit or ``column_map`` key, CSV-only options for an NPZ
-        file, or a file that cannot be parsed (the message names the file, line and column).
+        An unsupported suffix, an unknown unit, ``column_map`` key or ``delimiter``, CSV-only
+        options for an NPZ file, or a file that cannot be parsed (the message names the file, line
+        and column).
     TrialError
         Valid syntax but invalid data (non-finite values, time stamps that do not increase or have a
         gap or a change of rate, too few samples, an implausible sampling rate or one that disagrees
@@ -141,14 +148,23 @@ def read_trial(
             time_unit=time_unit,
             sampling_rate_hz=sampling_rate_hz,
             check_units=check_units,
+            delimiter=delimiter,
         )
     csv_only = [
         name
-        for name, value in (("column_map", column_map), ("sampling_rate_hz", sampling_rate_hz))
+        for name, value in (
+            ("column_map", column_map),
+            ("sampling_rate_hz", sampling_rate_hz),
+            ("delimiter", delimiter),
+        )
         if value is not None
     ]
     if csv_only:
-        stores = {"column_map": "array names", "sampling_rate_hz": "sampling rate"}
+        stores = {
+            "column_map": "array names",
+            "sampling_rate_hz": "sampling rate",
+            "delimiter": "arrays in binary",
+        }
         raise TrialFormatError(
             f"{path}: {' and '.join(csv_only)} {'apply' if len(csv_only) > 1 else 'applies'} to .csv "
             f"files only; an .npz file stores its {' and '.join(stores[name] for name in csv_only)}"

@@ -586,14 +586,15 @@ def test_missing_columns_name_file_missing_and_found(tmp_path, trial):
     assert "column_map" in message
 
 
-def test_semicolon_separated_file_gets_a_hint(tmp_path, trial):
+def test_semicolon_separated_file_is_detected_or_gets_a_hint(tmp_path, trial):
     path = write_table(
         tmp_path / "semi.csv",
         ";".join(CSV_COLUMNS),
         [line.replace(",", ";") for line in csv_lines(trial)],
     )
-    with pytest.raises(TrialFormatError, match="columns must be separated by commas"):
-        read_csv(path)
+    assert_same_data(trial, read_csv(path))  # more dialects in test_csv_dialects.py
+    with pytest.raises(TrialFormatError, match=re.escape("it has them: pass delimiter=';'")):
+        read_csv(path, delimiter=",")
 
 
 def test_duplicated_column(tmp_path, trial):

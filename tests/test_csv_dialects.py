@@ -1,0 +1,216 @@
+"""CSV dialects (estimation/csv_format.py, estimation/csv_columns.py): delimiters and decimal marks.
+
+Known truth: a synthetic trial written in the standard comma format, rewritten by hand in the dialect
+under test; reading the rewritten file must give the same numbers bit for bit (a decimal comma only
+replaces the point of Python's shortest repr, so nothing is rounded).
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from estimation import csv_format
+from estimation.exceptions import TrialFormatError
+from estimation.formats import CSV_COLUMNS, read_csv, read_trial, write_npz
+from estimation.trial import GRAVITY_M_S2, Trial
+
+RATE_HZ = 100.0
+SIGNALS = ("acc1", "gyr1", "acc2", "gyr2")
+
+
+def make_trial(n: int = 120, seed: int = 0) -> Trial:
+    """Smooth synthetic trial: specific force of norm ~9.81 m/s^2, rates of a few rad/s."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / RATE_HZ
+    fields = {}
+    for k in (1, 2):
+        phase = rng.uniform(0.0, 2.0 * np.pi, 3)
+        tilt = 0.4 * np.sin(2.0 * np.pi * 0.5 * t + phase[0])
+        fields[f"acc{k}"] = GRAVITY_M_S2 * np.column_stack(
+            [np.sin(tilt), 0.1 * np.sin(tilt + phase[1]), np.cos(tilt)]
+        ) + 0.01 * rng.standard_normal((n, 3))
+        fields[f"gyr{k}"] = 3.0 * np.sin(2.0 * np.pi * 0.8 * t[:, None] + phase) + 0.01 * rng.standard_normal(
+            (n, 3)
+        )
+    return Trial(**fields, sampling_rate_hz=RATE_HZ)
+
+
+def rows_of(trial: Trial) -> list[list[str]]:
+    """The trial's cells in the order of CSV_COLUMNS, each in Python's shortest repr."""
+    table = np.column_stack([trial.time_s, trial.acc1, trial.gyr1, trial.acc2, trial.gyr2])
+    return [[repr(value) for value in row] for row in table.tolist()]
+
+
+def write_dialect(
+    path: Path,
+    rows: list[list[str]],
+    *,
+    delimiter: str = ",",
+    decimal: str = ".",
+    header: list[str] | None = None,
+    preamble: str = "",
+) -> Path:
+    """Write ``rows`` with the given delimiter and decimal mark (the header is not touched)."""
+    names = list(CSV_COLUMNS) if header is None else header
+    lines = [delimiter.join(cell.replace(".", decimal) for cell in row) for row in rows]
+    path.write_text(preamble + delimiter.join(names) + "\n" + "\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def assert_same_data(a: Trial, b: Trial) -> None:
+    for name in (*SIGNALS, "time_s"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.fixture
+def trial() -> Trial:
+    return make_trial()
+
+
+# ------------------------------------------------------------------------------------------------
+# Delimiters and decimal marks
+# ------------------------------------------------------------------------------------------------
+
+DIALECTS = [(";", ","), (";", "."), ("\t", ","), ("\t", "."), (",", ".")]
+
+
+@pytest.mark.parametrize("delimiter, decimal", DIALECTS, ids=lambda v: repr(v))
+def test_each_dialect_reads_the_same_numbers_in_one_numpy_pass(
+    tmp_path, trial, monkeypatch, delimiter, decimal
+):
+    path = write_dialect(tmp_path / "d.csv", rows_of(trial), delimiter=delimiter, decimal=decimal)
+
+    def fail(*args, **kwargs):
+        raise AssertionError("the row-by-row scan must not run for a clean file")
+
+    monkeypatch.setattr(csv_format, "_scan_csv", fail)
+    assert_same_data(trial, read_trial(path))
+
+
+@pytest.mark.parametrize("delimiter, decimal", DIALECTS, ids=lambda v: repr(v))
+def test_each_dialect_reads_the_same_numbers_row_by_row(tmp_path, trial, delimiter, decimal):
+    """A text column (ignored) sends the file to the row-by-row scan, which must agree."""
+    rows = [[*row, "walking, slowly"] for row in rows_of(trial)]
+    if delimiter == ",":
+        rows = [[*row[:-1], '"walking, slowly"'] for row in rows]
+    header = [*CSV_COLUMNS, "label"]
+    path = write_dialect(tmp_path / "d.csv", rows, delimiter=delimiter, decimal=decimal, header=header)
+    assert_same_data(trial, read_csv(path))
+
+
+def test_explicit_delimiter_reads_the_file(tmp_path, trial):
+    path = write_dialect(tmp_path / "s.csv", rows_of(trial), delimiter=";", decimal=",")
+    assert_same_data(trial, read_trial(path, delimiter=";"))
+    tab = write_dialect(tmp_path / "t.csv", rows_of(trial), delimiter="\t")
+    assert_same_data(trial, read_csv(tab, delimiter="\t"))
+
+
+def test_the_detected_dialect_is_logged_at_info(tmp_path, trial, caplog):
+    path = write_dialect(tmp_path / "s.csv", rows_of(trial), delimiter=";", decimal=",")
+    with caplog.at_level(logging.INFO, logger="estimation.formats"):
+        read_trial(path)
+    records = [r for r in caplog.records if r.levelno == logging.INFO and r.name == "estimation.formats"]
+    assert len(records) == 1
+    assert records[0].getMessage() == (
+        f"{path}: fields separated by ';' (semicolon) (detected from the header on line 1), decimal comma"
+    )
+    comma = write_dialect(tmp_path / "c.csv", rows_of(trial))
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="estimation.formats"):
+        read_trial(comma, delimiter=",")
+    assert f"{comma}: fields separated by ',' (comma) (as given), decimal point" in caplog.text
+
+
+def test_of_several_delimiters_in_the_header_the_one_giving_the_columns_wins(tmp_path, trial):
+    # A comma file with a semicolon in the name of an ignored column ...
+    rows = [[*row, "1"] for row in rows_of(trial)]
+    comma = write_dialect(tmp_path / "c.csv", rows, header=[*CSV_COLUMNS, "note;x"])
+    assert_same_data(trial, read_csv(comma))
+    # ... and a semicolon file with a comma in one.
+    semi = write_dialect(
+        tmp_path / "s.csv", rows, delimiter=";", decimal=",", header=[*CSV_COLUMNS, "Temp, C"]
+    )
+    assert_same_data(trial, read_csv(semi))
+
+
+def test_a_header_that_fits_two_delimiters_is_refused(tmp_path):
+    # Split at ',' the last field is 'a;t;acc1_x;...;b'; split at ';' the first is 't,acc1_x,...,a'.
+    header = ",".join(CSV_COLUMNS) + ",a;" + ";".join(CSV_COLUMNS) + ";b"
+    path = tmp_path / "both.csv"
+    path.write_text(header + "\n" + "1\n" * 30, encoding="utf-8")
+    message = (
+        "both.csv, line 1: the header holds the required columns both when split at ',' (comma) "
+        "and at ';' (semicolon); pass delimiter= one of ',', ';' to say which separates the fields"
+    )
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_csv(path)
+
+
+def test_a_wrong_explicit_delimiter_names_the_one_that_fits(tmp_path, trial):
+    path = write_dialect(tmp_path / "s.csv", rows_of(trial), delimiter=";", decimal=",")
+    with pytest.raises(
+        TrialFormatError,
+        match=re.escape("split at ';' (semicolon) it has them: pass delimiter=';', or delimiter=None"),
+    ):
+        read_csv(path, delimiter=",")
+
+
+@pytest.mark.parametrize("delimiter", ["|", " ", ",;", "tab", 1])
+def test_an_unsupported_delimiter_lists_the_supported_ones(tmp_path, delimiter):
+    # Checked before the file is opened, so the file need not exist.
+    message = f"delimiter must be None (detect it from the header), ',', ';', '\\t'; got {delimiter!r}"
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_trial(tmp_path / "absent.csv", delimiter=delimiter)
+
+
+def test_delimiter_is_refused_for_npz(tmp_path, trial):
+    path = write_npz(trial, tmp_path / "t.npz")
+    with pytest.raises(TrialFormatError, match=re.escape("delimiter applies to .csv files only")):
+        read_trial(path, delimiter=";")
+
+
+def test_mixed_decimal_marks_name_both_places(tmp_path, trial):
+    rows = [[cell.replace(".", ",") for cell in row] for row in rows_of(trial)]
+    rows[7][4] = rows[7][4].replace(",", ".")  # line 9, gyr1_x
+    path = write_dialect(tmp_path / "mixed.csv", rows, delimiter=";")
+    message = (
+        f"mixed.csv, line 9, column gyr1_x: {rows[7][4]!r} has a decimal point but line 2 has a "
+        f"decimal comma (column t: {rows[0][0]!r}); write every number with the same decimal mark"
+    )
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_csv(path)
+
+
+@pytest.mark.parametrize("cell", ["1.234,5", "1,234,5", "1,2.3"])
+def test_digit_group_separators_are_not_numbers(tmp_path, trial, cell):
+    rows = [[c.replace(".", ",") for c in row] for row in rows_of(trial)]
+    rows[3][6] = cell  # line 5, gyr1_z
+    path = write_dialect(tmp_path / "g.csv", rows, delimiter=";")
+    with pytest.raises(
+        TrialFormatError,
+        match=re.escape(f"g.csv, line 5, column gyr1_z: could not parse {cell!r} as a number"),
+    ):
+        read_csv(path)
+
+
+def test_a_comma_file_does_not_take_decimal_commas(tmp_path, trial):
+    rows = rows_of(trial)
+    rows[2][1] = '"' + rows[2][1].replace(".", ",") + '"'  # a quoted decimal comma, line 4
+    path = write_dialect(tmp_path / "c.csv", rows)
+    with pytest.raises(TrialFormatError, match=r"c\.csv, line 4, column acc1_x: could not parse '-?\d+,\d+'"):
+        read_csv(path)
+
+
+def test_errors_in_a_semicolon_file_name_line_and_column(tmp_path, trial):
+    rows = [[c.replace(".", ",") for c in row] for row in rows_of(trial)]
+    rows[10] = rows[10][:9]
+    path = write_dialect(tmp_path / "short.csv", rows, delimiter=";", preamble="# export\n")
+    with pytest.raises(
+        TrialFormatError, match=re.escape("short.csv, line 13, column acc2_z: the row ends after 9 of")
+    ):
+        read_csv(path)
