@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import logging
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -35,6 +36,9 @@ _DELIMITERS = (",", ";", "\t")
 
 #: How the messages and the log name each delimiter.
 _DELIMITER_NAMES = {",": "',' (comma)", ";": "';' (semicolon)", "\t": "'\\t' (tab)"}
+
+#: A header name followed by a unit in brackets or parentheses: ``gyr1_x [rad/s]``, ``t (ms)``.
+_UNIT_DECORATION = re.compile(r"^(?P<name>.*?)\s*(?:\[(?P<bracket>[^\[\]]*)\]|\((?P<paren>[^()]*)\))$")
 
 _SIGNAL_COLUMNS = {
     signal: tuple(f"{signal}_{axis}" for axis in "xyz") for signal in ("acc1", "gyr1", "acc2", "gyr2")
@@ -65,11 +69,16 @@ def _resolve_column_map(column_map: Mapping[str, str] | None) -> dict[str, str]:
     resolved = {ours: column_map.get(ours, ours).strip() for ours in CSV_COLUMNS}
     claimed: dict[str, list[str]] = {}
     for ours, theirs in resolved.items():
-        claimed.setdefault(theirs, []).append(ours)
-    clashes = {theirs: ours for theirs, ours in claimed.items() if len(ours) > 1}
+        claimed.setdefault(theirs.casefold(), []).append(ours)  # header names match ignoring case
+    clashes = [ours for ours in claimed.values() if len(ours) > 1]
     if clashes:
-        listed = "; ".join(f"{', '.join(ours)} -> {theirs!r}" for theirs, ours in clashes.items())
-        raise TrialFormatError(f"column_map assigns one file column to several columns: {listed}")
+        listed = "; ".join(
+            f"{', '.join(ours)} -> {' / '.join(dict.fromkeys(repr(resolved[o]) for o in ours))}"
+            for ours in clashes
+        )
+        raise TrialFormatError(
+            f"column_map assigns one file column to several columns (names match ignoring case): {listed}"
+        )
     return resolved
 
 
@@ -158,11 +167,43 @@ def _missing(
     sampling_rate_hz: float | None,
 ) -> list[str]:
     """Return the hingeaxis names of the required columns that ``header`` lacks."""
-    present = set(header)
+    positions, _ = _match_header(header, file_names)
     t_optional = sampling_rate_hz is not None and "t" not in (column_map or {})
-    return [
-        ours for ours in CSV_COLUMNS if file_names[ours] not in present and not (ours == "t" and t_optional)
-    ]
+    return [ours for ours in CSV_COLUMNS if ours not in positions and not (ours == "t" and t_optional)]
+
+
+def _split_unit(cell: str) -> tuple[str, str | None]:
+    """Split ``"gyr1_x [rad/s]"`` or ``"acc1_x (m/s^2)"`` into the name and the unit (None if none)."""
+    match = _UNIT_DECORATION.match(cell)
+    if match is None or not match["name"].strip():
+        return cell, None
+    unit = match["bracket"] if match["bracket"] is not None else match["paren"]
+    return match["name"].strip(), unit.strip()
+
+
+def _match_header(
+    header: list[str], file_names: dict[str, str]
+) -> tuple[dict[str, list[int]], dict[int, str]]:
+    """Find the header fields of each column; return them and the unit each field names.
+
+    A field matches a column when, ignoring case, it equals the column's file name (then any
+    brackets are part of the name), or it is that name followed by a unit in brackets or
+    parentheses (``gyr1_x [rad/s]``). Returns hingeaxis name -> 0-based field indices (several
+    when the name is repeated) and field index -> the unit as written, for the fields with one.
+    """
+    by_name = {theirs.casefold(): ours for ours, theirs in file_names.items()}  # unique: column_map
+    positions: dict[str, list[int]] = {}
+    units: dict[int, str] = {}
+    for index, cell in enumerate(header):
+        ours = by_name.get(cell.casefold())
+        if ours is None:
+            name, unit = _split_unit(cell)
+            ours = by_name.get(name.casefold()) if unit is not None else None
+            if ours is None:
+                continue
+            units[index] = unit
+        positions.setdefault(ours, []).append(index)
+    return positions, units
 
 
 def _locate_columns(
@@ -173,15 +214,16 @@ def _locate_columns(
     column_map: Mapping[str, str] | None,
     sampling_rate_hz: float | None,
     other_splits: Mapping[str, list[str]] | None = None,
-) -> dict[str, int]:
-    """Return hingeaxis column name -> 0-based field index of the columns to read, ``t`` first.
+) -> tuple[dict[str, int], dict[str, str]]:
+    """Return the 0-based field index of each column to read (``t`` first) and the header's units.
 
-    ``other_splits`` (delimiter -> header split at it) are the splits not chosen; when one of them
-    holds the required columns, the missing-column message says to pass that delimiter.
+    Both map hingeaxis column names: to the field, and (for the fields that carry one, e.g.
+    ``gyr1_x [deg/s]``) to the unit as written. Names match ignoring case (:func:`_match_header`);
+    two fields that match one column are an error naming both. ``other_splits`` (delimiter ->
+    header split at it) are the splits not chosen; when one of them holds the required columns,
+    the missing-column message says to pass that delimiter.
     """
-    positions: dict[str, list[int]] = {}
-    for index, name in enumerate(header):
-        positions.setdefault(name, []).append(index)
+    positions, field_units = _match_header(header, file_names)
     mapped = column_map or {}
 
     def describe(ours: str) -> str:
@@ -215,17 +257,21 @@ def _locate_columns(
         )
     wanted: dict[str, int] = {}
     for ours in CSV_COLUMNS:
-        where = positions.get(file_names[ours])
+        where = positions.get(ours)
         if where is None:
             continue
         if len(where) > 1:
+            cells = [header[i] for i in where]
+            named = "" if len(set(cells)) == 1 else ": " + ", ".join(map(repr, cells))
             raise TrialFormatError(
                 f"{path}: column {file_names[ours]!r} appears {len(where)} times in the header on "
-                f"line {header_line} (fields {', '.join(str(i + 1) for i in where)})"
+                f"line {header_line} (fields {', '.join(str(i + 1) for i in where)}{named}); names "
+                "match ignoring case and a unit in brackets, so rename or remove all but one"
             )
         wanted[ours] = where[0]
     used = set(wanted.values())
     extra = [name for index, name in enumerate(header) if index not in used]
     if extra:
         logger.debug("%s: ignoring column(s) %s", path, ", ".join(map(repr, extra)))
-    return wanted
+    units = {ours: field_units[index] for ours, index in wanted.items() if index in field_units}
+    return wanted, units

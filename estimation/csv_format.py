@@ -28,10 +28,11 @@ from estimation.csv_columns import (
     _read_csv_header,
     _resolve_column_map,
     _split_header,
+    _split_unit,
 )
 from estimation.exceptions import TrialError, TrialFormatError
 from estimation.format_io import _build_trial, _check_trial, _open_for_writing
-from estimation.format_units import _converters
+from estimation.format_units import _converters, _resolve_units
 from estimation.plausibility import check_uniform_sampling
 from estimation.trial import (
     MAX_SAMPLING_RATE_HZ,
@@ -61,9 +62,9 @@ def read_csv(
     path: str | os.PathLike[str],
     *,
     column_map: Mapping[str, str] | None = None,
-    gyr_unit: str = "rad/s",
-    acc_unit: str = "m/s^2",
-    time_unit: str = "s",
+    gyr_unit: str | None = None,
+    acc_unit: str | None = None,
+    time_unit: str | None = None,
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
     delimiter: str | None = None,
@@ -77,6 +78,13 @@ def read_csv(
     header every non-empty line is a data row with exactly as many fields as the header; cells of
     the columns read must be numbers (``nan``/``inf`` parse but are rejected as data). Comments are
     not allowed after the header.
+
+    Header names match the column names (or the ``column_map`` values) ignoring case and
+    surrounding spaces, and may carry a unit in brackets or parentheses: ``GYR1_X [deg/s]``,
+    ``acc1_x (m/s^2)``, ``t [ms]`` (also ``m/s²``, ``m/s2`` and ``°/s``). A unit in the header sets
+    the unit option when that is omitted and must agree with it when it is given; all the columns of
+    one option must then carry the same unit (or, when the option is given, none). Two header fields
+    that match one column are an error naming both.
 
     Unless ``delimiter`` is given it is detected from the header: the one of ``,``, ``;`` and tab
     that occurs there (a comma when none does); when several occur, the one that splits the header
@@ -106,12 +114,14 @@ def read_csv(
     column_map : mapping of str to str, optional
         Maps hingeaxis column names (keys, from :data:`CSV_COLUMNS`) to the file's column names
         (values), e.g. ``{"t": "time", "gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their names.
-    gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
-        Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``.
-    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
-        Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2).
-    time_unit : {"s", "ms"}, default "s"
-        Unit of the ``t`` column; ms is divided by 1000.
+    gyr_unit : {"rad/s", "deg/s"}, optional
+        Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``. When omitted (None),
+        the unit the header gives (see above), else rad/s.
+    acc_unit : {"m/s^2", "g", "mg"}, optional
+        Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2), mg by
+        ``GRAVITY_M_S2 / 1000``. When omitted, the header's unit, else m/s^2.
+    time_unit : {"s", "ms"}, optional
+        Unit of the ``t`` column; ms is divided by 1000. When omitted, the header's unit, else s.
     sampling_rate_hz : float, optional
         Sampling rate in Hz. When omitted it is ``1 / median(diff(t))`` (after the time unit
         conversion), rounded to 10 significant digits. When given together with a ``t`` column,
@@ -134,10 +144,13 @@ def read_csv(
     ------
     TrialFormatError
         An unknown unit, ``column_map`` key or ``delimiter``; no header or no data rows; missing or
-        duplicated columns; a header that holds the required columns when split at two of the
-        delimiters; a cell that is not a number, a number with the other decimal mark than the first
-        one, or a row with too few or too many fields (the message names the file, the 1-based line
-        number and the column).
+        duplicated columns; a unit in the header that the option does not support, that differs
+        from the option given or from another column's of the same option, or that only some of an
+        option's columns carry when the option is omitted (naming the column and the unit); a
+        header that holds the required columns when split at two of the delimiters; a cell that is
+        not a number, a number with the other decimal mark than the first one, or a row with too
+        few or too many fields (the message names the file, the 1-based line number and the
+        column).
     TrialError
         Non-finite values, time stamps that do not increase, a gap or a change of the sampling rate
         (naming file, line and column), an inferred sampling rate outside [1, 100000] Hz, a given
@@ -166,7 +179,7 @@ def read_csv(
     ...                  acc_unit="g", time_unit="ms")  # doctest: +SKIP
     """
     path = Path(path)
-    gyr_to_si, acc_to_si, time_to_si = _converters(gyr_unit, acc_unit, time_unit)
+    _converters(gyr_unit, acc_unit, time_unit)  # reject an unknown unit before opening the file
     _check_delimiter(delimiter)
     file_names = _resolve_column_map(column_map)
     header_text, header_line = _read_csv_header(path)
@@ -175,7 +188,24 @@ def read_csv(
         path, header_text, header_line, file_names, column_map, sampling_rate_hz, delimiter
     )
     others = {d: _split_header(header_text, d) for d in _DELIMITERS if d != delimiter and d in header_text}
-    wanted = _locate_columns(path, header, header_line, file_names, column_map, sampling_rate_hz, others)
+    wanted, header_units = _locate_columns(
+        path, header, header_line, file_names, column_map, sampling_rate_hz, others
+    )
+    labels = {ours: _column_label(ours, header[index]) for ours, index in wanted.items()}
+    given = {"gyr_unit": gyr_unit, "acc_unit": acc_unit, "time_unit": time_unit}
+    units = _resolve_units(f"{path}, line {header_line}", given, header_units, labels, list(wanted))
+    from_header = {
+        option: unit for option, unit in units.items() if given[option] is None and unit is not None
+    }
+    if from_header:
+        logger.info(
+            "%s: unit(s) from the header on line %d: %s",
+            path,
+            header_line,
+            ", ".join(f"{option}={unit!r}" for option, unit in from_header.items()),
+        )
+    gyr_to_si, acc_to_si, time_to_si = _converters(units["gyr_unit"], units["acc_unit"], units["time_unit"])
+    time_unit = units["time_unit"] or "s"
 
     values, decimal_comma = _parse_csv_values(path, header, header_line, wanted, delimiter)
     logger.info(
@@ -216,7 +246,7 @@ def read_csv(
     return _build_trial(
         path,
         check_units,
-        column_labels={ours: _column_label(ours, header[index]) for ours, index in wanted.items()},
+        column_labels=labels,
         **signals,
         sampling_rate_hz=sampling_rate_hz,
         time_s=time_s,
@@ -396,7 +426,8 @@ def _scan_csv(
 
 
 def _column_label(ours: str, theirs: str) -> str:
-    return ours if ours == theirs else f"{theirs} ({ours})"
+    """Name a column in messages: its header field, and our name when that is not plain in it."""
+    return theirs if ours == theirs or _split_unit(theirs)[0] == ours else f"{theirs} ({ours})"
 
 
 def _check_finite(

@@ -3,16 +3,18 @@
 Two formats are supported, chosen by the file suffix:
 
 ``.csv``
-    A text table: optional ``#`` comment lines, one header line, then one comma-separated row of
-    numbers per sample. The columns are :data:`CSV_COLUMNS` (SI units, ``t`` in s) in any order;
-    extra columns are ignored. Other names and units are read through ``column_map`` and the
-    ``*_unit`` options.
+    A text table: optional ``#`` comment lines, one header line, then one row of numbers per
+    sample, separated by commas (or semicolons or tabs, detected from the header). The columns are
+    :data:`CSV_COLUMNS` (SI units, ``t`` in s) in any order, matched ignoring case, optionally with
+    a unit in brackets (``gyr1_x [deg/s]``); extra columns are ignored. Other names and units are
+    read through ``column_map`` and the ``*_unit`` options.
 ``.npz``
     A NumPy archive with the arrays :data:`NPZ_KEYS`, read with ``allow_pickle=False``. It keeps the
     sampling rate and the metadata (as JSON) exactly.
 
 Unit conversions happen only when asked for (``gyr_unit="deg/s"``, ``acc_unit="g"``,
-``time_unit="ms"``); data are never converted silently. The unit sanity checks of
+``time_unit="ms"``, or a unit in a CSV header such as ``gyr1_x [deg/s]``, which is logged); data are
+never converted silently. The unit sanity checks of
 :class:`~estimation.trial.Trial` still run after the conversion, so a deg/s file read as rad/s
 raises :class:`~estimation.exceptions.UnitError`. Files are also checked as recordings
 (:mod:`estimation.plausibility`): no signal column may be constant over the whole file, and the
@@ -67,9 +69,9 @@ def read_trial(
     path: str | os.PathLike[str],
     *,
     column_map: Mapping[str, str] | None = None,
-    gyr_unit: str = "rad/s",
-    acc_unit: str = "m/s^2",
-    time_unit: str = "s",
+    gyr_unit: str | None = None,
+    acc_unit: str | None = None,
+    time_unit: str | None = None,
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
     delimiter: str | None = None,
@@ -83,13 +85,16 @@ def read_trial(
     column_map : mapping of str to str, optional
         CSV only: maps hingeaxis column names (:data:`CSV_COLUMNS`) to the file's column names, e.g.
         ``{"gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their own names.
-    gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
-        Unit of the angular rates in the file; converted to rad/s with ``np.deg2rad``.
-    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
+    gyr_unit : {"rad/s", "deg/s"}, optional
+        Unit of the angular rates in the file; converted to rad/s with ``np.deg2rad``. When omitted
+        (None), the unit a CSV header gives (``gyr1_x [deg/s]``), else rad/s; when given, a unit in
+        a CSV header must agree with it.
+    acc_unit : {"m/s^2", "g", "mg"}, optional
         Unit of the specific force in the file; "g" is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2),
-        "mg" (milli-g) by ``GRAVITY_M_S2 / 1000``.
-    time_unit : {"s", "ms"}, default "s"
-        Unit of the time stamps in the file; "ms" is divided by 1000.
+        "mg" (milli-g) by ``GRAVITY_M_S2 / 1000``. When omitted, the CSV header's unit, else m/s^2.
+    time_unit : {"s", "ms"}, optional
+        Unit of the time stamps in the file; "ms" is divided by 1000. When omitted, the CSV
+        header's unit (``t [ms]``), else s.
     sampling_rate_hz : float, optional
         CSV only: sampling rate in Hz. Required when the file has no ``t`` column; otherwise
         inferred from the median time step when omitted, or checked against it (within 1 %) when
@@ -114,7 +119,8 @@ def read_trial(
     ------
     TrialFormatError
         An unsupported suffix, an unknown unit, ``column_map`` key or ``delimiter``, CSV-only
-        options for an NPZ file, or a file that cannot be parsed (the message names the file, line
+        options for an NPZ file, a unit in a CSV header that is unsupported or disagrees with the
+        option or another column's, or a file that cannot be parsed (the message names the file, line
         and column).
     TrialError
         Valid syntax but invalid data (non-finite values, time stamps that do not increase or have a

@@ -214,3 +214,185 @@ def test_errors_in_a_semicolon_file_name_line_and_column(tmp_path, trial):
         TrialFormatError, match=re.escape("short.csv, line 13, column acc2_z: the row ends after 9 of")
     ):
         read_csv(path)
+
+
+# ------------------------------------------------------------------------------------------------
+# Header names: case, surrounding spaces, and units in brackets
+# ------------------------------------------------------------------------------------------------
+
+UNIT_OF = {"t": "s", "acc": "m/s^2", "gyr": "rad/s"}
+
+
+def decorated(unit_of: dict[str, str], style: str = "[]") -> list[str]:
+    """The standard header with ``unit_of[kind]`` after each name (a kind missing: no unit)."""
+    names = []
+    for name in CSV_COLUMNS:
+        unit = unit_of.get(name[:3] if name != "t" else "t")
+        names.append(name if unit is None else f"{name} {style[0]}{unit}{style[1]}")
+    return names
+
+
+@pytest.mark.parametrize(
+    "header",
+    [
+        [name.upper() for name in CSV_COLUMNS],
+        [f"  {name.title()} " for name in CSV_COLUMNS],
+        decorated(UNIT_OF),
+        decorated(UNIT_OF, "()"),
+        [name.upper() for name in decorated(UNIT_OF)],  # 'ACC1_X [M/S^2]' is not a unit we know ...
+    ],
+    ids=["upper", "title-and-spaces", "brackets", "parentheses", "upper-units"],
+)
+def test_header_names_match_ignoring_case_spaces_and_units(tmp_path, trial, header):
+    path = write_dialect(tmp_path / "h.csv", rows_of(trial), header=header)
+    if "[M/S^2]" in header[1]:  # ... units keep their case: M/S^2 is refused, not guessed
+        with pytest.raises(
+            TrialFormatError, match=re.escape("GYR1_X [RAD/S] (gyr1_x): the unit 'RAD/S' is not")
+        ):
+            read_csv(path)
+        return
+    assert_same_data(trial, read_csv(path))
+
+
+def test_units_in_the_header_set_the_units(tmp_path, trial, caplog):
+    rows = rows_of(trial)
+    for row in rows:
+        row[0] = repr(float(row[0]) * 1000.0)  # ms
+        for k in (4, 5, 6, 10, 11, 12):
+            row[k] = repr(float(np.rad2deg(float(row[k]))))
+        for k in (1, 2, 3, 7, 8, 9):
+            row[k] = repr(float(row[k]) / GRAVITY_M_S2)
+    header = decorated({"t": "ms", "acc": "g", "gyr": "deg/s"})
+    path = write_dialect(tmp_path / "u.csv", rows, header=header)
+    with caplog.at_level(logging.INFO, logger="estimation.formats"):
+        back = read_csv(path)
+    expected = read_csv(
+        write_dialect(tmp_path / "plain.csv", rows), gyr_unit="deg/s", acc_unit="g", time_unit="ms"
+    )
+    assert_same_data(expected, back)
+    np.testing.assert_allclose(back.gyr1, trial.gyr1, rtol=1e-12)
+    assert back.sampling_rate_hz == RATE_HZ
+    assert "unit(s) from the header on line 1: gyr_unit='deg/s', acc_unit='g', time_unit='ms'" in caplog.text
+    # The same units given explicitly agree with the header.
+    assert_same_data(back, read_trial(path, gyr_unit="deg/s", acc_unit="g", time_unit="ms"))
+
+
+@pytest.mark.parametrize("spelling, unit", [("m/s²", "m/s^2"), ("m/s2", "m/s^2"), ("°/s", "deg/s")])
+def test_other_spellings_of_a_unit(tmp_path, trial, spelling, unit):
+    rows = rows_of(trial)
+    if unit == "deg/s":
+        for row in rows:
+            for k in (4, 5, 6, 10, 11, 12):
+                row[k] = repr(float(np.rad2deg(float(row[k]))))
+        header = decorated({"gyr": spelling})
+    else:
+        header = decorated({"acc": spelling})
+    back = read_csv(write_dialect(tmp_path / "s.csv", rows, header=header))
+    np.testing.assert_allclose(back.gyr2, trial.gyr2, rtol=1e-12)
+    np.testing.assert_array_equal(back.acc2, trial.acc2)
+
+
+def test_a_header_unit_must_agree_with_the_option_given(tmp_path, trial):
+    path = write_dialect(tmp_path / "a.csv", rows_of(trial), header=decorated({"gyr": "rad/s"}))
+    message = (
+        "a.csv, line 1, column gyr1_x [rad/s]: the header gives the unit 'rad/s' but gyr_unit='deg/s' "
+        "was passed; pass gyr_unit='rad/s' or omit gyr_unit to use the header's unit"
+    )
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_trial(path, gyr_unit="deg/s")
+    assert_same_data(trial, read_trial(path, gyr_unit="rad/s"))
+
+
+@pytest.mark.parametrize(
+    "unit_of, column, unit, kind",
+    [
+        ({"gyr": "dps"}, "gyr1_x [dps]", "dps", "gyroscope (gyr*)"),
+        ({"acc": "m/s"}, "acc1_x [m/s]", "m/s", "accelerometer (acc*)"),
+        ({"t": "min"}, "t [min]", "min", "time (t)"),
+        ({"gyr": ""}, "gyr1_x []", "", "gyroscope (gyr*)"),
+    ],
+)
+def test_an_unsupported_header_unit_names_the_column_and_the_unit(
+    tmp_path, trial, unit_of, column, unit, kind
+):
+    path = write_dialect(tmp_path / "bad.csv", rows_of(trial), header=decorated(unit_of))
+    message = f"bad.csv, line 1, column {column}: the unit {unit!r} is not supported for {kind} columns"
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_csv(path)
+
+
+def test_different_units_within_one_kind_are_refused(tmp_path, trial):
+    header = decorated({"gyr": "rad/s"})
+    header[CSV_COLUMNS.index("gyr2_y")] = "gyr2_y [deg/s]"
+    path = write_dialect(tmp_path / "mix.csv", rows_of(trial), header=header)
+    message = (
+        "mix.csv, line 1: the header gives the gyroscope (gyr*) columns different units: column "
+        "gyr1_x [rad/s] is in rad/s, column gyr2_y [deg/s] in deg/s"
+    )
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_csv(path)
+    with pytest.raises(TrialFormatError, match=re.escape(message)):  # an option does not hide it
+        read_csv(path, gyr_unit="rad/s")
+
+
+def test_a_unit_on_only_some_columns_of_a_kind_needs_the_option(tmp_path, trial):
+    header = list(CSV_COLUMNS)
+    header[CSV_COLUMNS.index("acc1_x")] = "acc1_x [m/s^2]"
+    path = write_dialect(tmp_path / "some.csv", rows_of(trial), header=header)
+    with pytest.raises(
+        TrialFormatError,
+        match=re.escape(
+            "the header gives column acc1_x [m/s^2] the unit m/s^2 but no unit to column(s) acc1_y,"
+        ),
+    ):
+        read_csv(path)
+    assert_same_data(trial, read_csv(path, acc_unit="m/s^2"))
+
+
+@pytest.mark.parametrize("second", ["GYR1_X", "gyr1_x [rad/s]", " Gyr1_X (rad/s) "])
+def test_two_fields_matching_one_column_are_named(tmp_path, trial, second):
+    rows = [[*row, "0.5"] for row in rows_of(trial)]
+    path = write_dialect(tmp_path / "two.csv", rows, header=[*CSV_COLUMNS, second])
+    message = (
+        f"two.csv: column 'gyr1_x' appears 2 times in the header on line 1 (fields 5, 14: 'gyr1_x', "
+        f"{second.strip()!r})"
+    )
+    with pytest.raises(TrialFormatError, match=re.escape(message)):
+        read_csv(path)
+
+
+def test_column_map_matches_ignoring_case_and_reads_the_unit(tmp_path, trial):
+    header = list(CSV_COLUMNS)
+    header[CSV_COLUMNS.index("gyr1_x")] = "GyrX_Thigh [rad/s]"
+    header[CSV_COLUMNS.index("t")] = "Time (s) [s]"
+    path = write_dialect(tmp_path / "m.csv", rows_of(trial), header=header)
+    # The unit after a mapped name is read; a full mapped name keeps its brackets as part of the name.
+    back = read_csv(path, column_map={"gyr1_x": "gyrx_thigh", "t": "time (s)"}, gyr_unit="rad/s")
+    assert_same_data(trial, back)
+    with pytest.raises(
+        TrialFormatError, match=re.escape("column GyrX_Thigh [rad/s] (gyr1_x): the header gives")
+    ):
+        read_csv(path, column_map={"gyr1_x": "gyrx_thigh", "t": "time (s)"}, gyr_unit="deg/s")
+
+
+def test_column_map_may_not_name_one_field_twice_ignoring_case(tmp_path):
+    with pytest.raises(
+        TrialFormatError,
+        match=re.escape(
+            "column_map assigns one file column to several columns (names match ignoring case): t, acc1_x"
+        ),
+    ):
+        read_csv(tmp_path / "absent.csv", column_map={"t": "ACC1_X"})
+
+
+def test_errors_name_a_decorated_column_by_its_header_field(tmp_path, trial):
+    rows = rows_of(trial)
+    rows[4][CSV_COLUMNS.index("gyr2_z")] = "n/a"
+    header = [name.upper() for name in decorated({"gyr": "rad/s"})]
+    header = [h.replace("[RAD/S]", "[rad/s]") for h in header]
+    path = write_dialect(tmp_path / "e.csv", rows, header=header)
+    with pytest.raises(
+        TrialFormatError,
+        match=re.escape("e.csv, line 6, column GYR2_Z [rad/s] (gyr2_z): could not parse 'n/a'"),
+    ):
+        read_csv(path)

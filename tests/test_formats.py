@@ -982,5 +982,10 @@ def test_read_functions_share_defaults():
     csv_parameters = inspect.signature(read_csv).parameters
     for name, parameter in inspect.signature(read_trial).parameters.items():
         assert csv_parameters[name].default == parameter.default
+    # The CSV unit options default to None (the header's unit, else SI); read_npz's to the SI unit.
+    si = {"gyr_unit": "rad/s", "acc_unit": "m/s^2", "time_unit": "s"}
     for name, parameter in inspect.signature(read_npz).parameters.items():
-        assert csv_parameters[name].default == parameter.default
+        expected = (
+            si[name] if csv_parameters[name].default is None and name in si else csv_parameters[name].default
+        )
+        assert parameter.default == expected, name
