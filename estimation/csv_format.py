@@ -32,7 +32,13 @@ from estimation.csv_columns import (
 )
 from estimation.exceptions import TrialError, TrialFormatError
 from estimation.format_io import _build_trial, _check_trial, _open_for_writing
-from estimation.format_units import _converters, _resolve_units
+from estimation.format_units import (
+    _TIME_UNIT_NAMES,
+    _TIME_UNIT_S,
+    _converters,
+    _resolve_units,
+    _time_unit_guess,
+)
 from estimation.plausibility import check_uniform_sampling
 from estimation.trial import (
     MAX_SAMPLING_RATE_HZ,
@@ -81,7 +87,7 @@ def read_csv(
 
     Header names match the column names (or the ``column_map`` values) ignoring case and
     surrounding spaces, and may carry a unit in brackets or parentheses: ``GYR1_X [deg/s]``,
-    ``acc1_x (m/s^2)``, ``t [ms]`` (also ``m/s²``, ``m/s2`` and ``°/s``). A unit in the header sets
+    ``acc1_x (m/s^2)``, ``t [ms]`` (also ``m/s²``, ``m/s2``, ``°/s`` and ``µs``). A unit in the header sets
     the unit option when that is omitted and must agree with it when it is given; all the columns of
     one option must then carry the same unit (or, when the option is given, none). Two header fields
     that match one column are an error naming both.
@@ -120,8 +126,10 @@ def read_csv(
     acc_unit : {"m/s^2", "g", "mg"}, optional
         Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2), mg by
         ``GRAVITY_M_S2 / 1000``. When omitted, the header's unit, else m/s^2.
-    time_unit : {"s", "ms"}, optional
-        Unit of the ``t`` column; ms is divided by 1000. When omitted, the header's unit, else s.
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of the ``t`` column (us: microseconds); ms is divided by 1000, us by 10^6, ns by 10^9.
+        When omitted, the header's unit, else s. When the inferred or given rate does not fit, the
+        message names the time unit that would make it fit.
     sampling_rate_hz : float, optional
         Sampling rate in Hz. When omitted it is ``1 / median(diff(t))`` (after the time unit
         conversion), rounded to 10 significant digits. When given together with a ``t`` column,
@@ -206,6 +214,7 @@ def read_csv(
         )
     gyr_to_si, acc_to_si, time_to_si = _converters(units["gyr_unit"], units["acc_unit"], units["time_unit"])
     time_unit = units["time_unit"] or "s"
+    time_unit_from_header = given["time_unit"] is None and "t" in header_units
 
     values, decimal_comma = _parse_csv_values(path, header, header_line, wanted, delimiter)
     logger.info(
@@ -233,9 +242,9 @@ def read_csv(
         time_s = np.ascontiguousarray(time_to_si(column["t"]))  # a copy: no view keeps `values` alive
         _check_increasing(path, header, header_line, wanted, delimiter, time_s)
         if sampling_rate_hz is None:
-            sampling_rate_hz = _infer_rate(path, time_s, time_unit)
+            sampling_rate_hz = _infer_rate(path, time_s, time_unit, time_unit_from_header)
         else:
-            _check_given_rate(path, time_s, time_unit, sampling_rate_hz)
+            _check_given_rate(path, time_s, time_unit, sampling_rate_hz, time_unit_from_header)
         check_uniform_sampling(
             time_s,
             source=str(path),
@@ -474,12 +483,15 @@ def _check_increasing(
     )
 
 
-def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_rate_hz: Any) -> None:
+def _check_given_rate(
+    path: Path, time_s: np.ndarray, time_unit: str, sampling_rate_hz: Any, unit_from_header: bool = False
+) -> None:
     """Require a given sampling rate to agree with the time stamps within ``SAMPLING_RATE_TOLERANCE``.
 
-    The message depends on what was given: time stamps that look like ms read as s (or s read as
-    ms), or a rate that disagrees with correctly read time stamps. A rate that is not a positive
-    number is left to :class:`~estimation.trial.Trial` to reject.
+    The message depends on what was given: time stamps that look like another time unit than the
+    one they were read in (ms read as s, s read as ms, us, ns, ...), or a rate that disagrees with
+    correctly read time stamps. A rate that is not a positive number is left to
+    :class:`~estimation.trial.Trial` to reject.
     """
     try:
         rate = float(sampling_rate_hz)
@@ -492,17 +504,17 @@ def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_r
     if abs(ratio - 1.0) <= SAMPLING_RATE_TOLERANCE:
         return
     given = f"sampling_rate_hz={rate:g} Hz (a step of {1.0 / rate:.6g} s)"
-    if time_unit == "s" and abs(ratio / 1000.0 - 1.0) <= 0.1:
+    guess = _time_unit_guess(step_s, time_unit, rate / 1.1, rate * 1.1)
+    if guess is not None:
+        unit = guess[0]
+        factor = _TIME_UNIT_S[time_unit] / _TIME_UNIT_S[unit]  # the step read in time_unit / in unit
+        times = f"{factor:.0f} times" if factor > 1.0 else f"1/{1.0 / factor:.0f} of"
         raise TrialError(
-            f"{path}: the t column looks like milliseconds: its median step is {step_s:.6g}, 1000 times "
-            f"the step of {given}; load the file with time_unit='ms'"
+            f"{path}: the t column looks like {_TIME_UNIT_NAMES[unit]}: read in {time_unit} its median "
+            f"step is {step_s:.6g} s, {times} the step of {given}; "
+            f"{_time_unit_fix(unit, time_unit, unit_from_header)}"
         )
-    if time_unit == "ms" and abs(ratio * 1000.0 - 1.0) <= 0.1:
-        raise TrialError(
-            f"{path}: the t column looks like seconds: read as ms its median step is {step_s:.6g} s, "
-            f"1/1000 of the step of {given}; load the file without time_unit='ms'"
-        )
-    read_as = " (t read in ms)" if time_unit == "ms" else ""
+    read_as = f" (t read in {time_unit})" if time_unit != "s" else ""
     raise TrialError(
         f"{path}: {given} disagrees with the t column: its median step of {step_s:.6g} s{read_as} "
         f"means {1.0 / step_s:.6g} Hz, {abs(ratio - 1.0):.1%} off (at most "
@@ -511,14 +523,35 @@ def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_r
     )
 
 
-def _infer_rate(path: Path, time_s: np.ndarray, time_unit: str) -> float:
+def _time_unit_fix(unit: str, time_unit: str, unit_from_header: bool) -> str:
+    """Say how to read the t column in ``unit`` instead of ``time_unit``."""
+    if unit_from_header:
+        return f"the header gives t in {time_unit}: correct the header's unit to [{unit}]"
+    if unit == "s":
+        return f"load the file without time_unit={time_unit!r}"
+    return f"load the file with time_unit={unit!r}"
+
+
+def _infer_rate(path: Path, time_s: np.ndarray, time_unit: str, unit_from_header: bool = False) -> float:
     step_s = float(np.median(np.diff(time_s)))
     rate = float(f"{1.0 / step_s:.{_INFERRED_RATE_DIGITS}g}")
     if not (MIN_SAMPLING_RATE_HZ <= rate <= MAX_SAMPLING_RATE_HZ):
-        other = "ms (pass time_unit='ms')" if time_unit == "s" else "s (pass time_unit='s')"
+        guess = _time_unit_guess(step_s, time_unit, MIN_SAMPLING_RATE_HZ, MAX_SAMPLING_RATE_HZ)
+        if guess is None:
+            advice = (
+                f"no time unit ({', '.join(_TIME_UNIT_S)}) brings the rate into that range; check the "
+                "t column (or omit it and pass sampling_rate_hz)"
+            )
+        elif unit_from_header:
+            advice = (
+                f"are they in {guess[0]}, which gives {guess[1]:.6g} Hz? The header gives t in "
+                f"{time_unit}: correct the header's unit to [{guess[0]}]"
+            )
+        else:
+            advice = f"are they in {guess[0]} (pass time_unit={guess[0]!r}, which gives {guess[1]:.6g} Hz)?"
         raise TrialError(
             f"{path}: the time stamps have a median step of {step_s:.6g} s, i.e. {rate:.6g} Hz, "
-            f"outside [{MIN_SAMPLING_RATE_HZ:g}, {MAX_SAMPLING_RATE_HZ:g}] Hz; are they in {other}?"
+            f"outside [{MIN_SAMPLING_RATE_HZ:g}, {MAX_SAMPLING_RATE_HZ:g}] Hz; {advice}"
         )
     logger.debug("%s: sampling rate %g Hz inferred from the time stamps", path, rate)
     return rate

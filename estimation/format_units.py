@@ -29,7 +29,22 @@ def _mg_to_m_s2(x: np.ndarray) -> np.ndarray:
 
 
 def _ms_to_s(x: np.ndarray) -> np.ndarray:
-    return x / 1000.0
+    return x / 1e3
+
+
+def _us_to_s(x: np.ndarray) -> np.ndarray:
+    return x / 1e6
+
+
+def _ns_to_s(x: np.ndarray) -> np.ndarray:
+    return x / 1e9
+
+
+#: Time unit -> its length in s (the conversions divide by 1e3, 1e6 and 1e9, exact in float64).
+_TIME_UNIT_S: Mapping[str, float] = MappingProxyType({"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9})
+
+#: Time unit -> its name in messages.
+_TIME_UNIT_NAMES = {"s": "seconds", "ms": "milliseconds", "us": "microseconds", "ns": "nanoseconds"}
 
 
 #: Unit option -> accepted unit -> conversion to SI (rad/s, m/s^2, s). The first unit of each is SI.
@@ -37,14 +52,14 @@ _UNIT_CONVERSIONS: Mapping[str, Mapping[str, Callable[[np.ndarray], np.ndarray]]
     {
         "gyr_unit": MappingProxyType({"rad/s": _identity, "deg/s": np.deg2rad}),
         "acc_unit": MappingProxyType({"m/s^2": _identity, "g": _g_to_m_s2, "mg": _mg_to_m_s2}),
-        "time_unit": MappingProxyType({"s": _identity, "ms": _ms_to_s}),
+        "time_unit": MappingProxyType({"s": _identity, "ms": _ms_to_s, "us": _us_to_s, "ns": _ns_to_s}),
     }
 )
 
 
 #: Other spellings of a unit accepted in a CSV header (``acc1_x [m/s²]``), and the unit they mean.
 _HEADER_UNIT_SPELLINGS: Mapping[str, str] = MappingProxyType(
-    {"m/s²": "m/s^2", "m/s2": "m/s^2", "°/s": "deg/s"}
+    {"m/s²": "m/s^2", "m/s2": "m/s^2", "°/s": "deg/s", "\u00b5s": "us", "\u03bcs": "us"}
 )
 
 #: What the messages call the columns of each unit option.
@@ -66,6 +81,27 @@ def _converters(
             raise TrialFormatError(f"{option} must be one of {valid}; got {unit!r}")
         out.append(table[unit])
     return tuple(out)
+
+
+def _time_unit_guess(
+    step_s: float, time_unit: str, low_hz: float, high_hz: float
+) -> tuple[str, float] | None:
+    """Return the other time unit that puts the sampling rate in [low_hz, high_hz], and that rate.
+
+    ``step_s`` is the median step read in ``time_unit``. Of several units that fit, the one whose
+    rate is nearest 100 Hz (on a log scale; IMUs sample at about 10 Hz to 2 kHz) wins; None when no
+    unit fits.
+    """
+    raw_step = step_s / _TIME_UNIT_S[time_unit]
+    fits = []
+    for unit, seconds in _TIME_UNIT_S.items():
+        rate = 1.0 / (raw_step * seconds)
+        if unit != time_unit and low_hz <= rate <= high_hz:
+            fits.append((abs(np.log10(rate / 100.0)), unit, rate))
+    if not fits:
+        return None
+    _, unit, rate = min(fits)
+    return unit, rate
 
 
 def _unit_option(column: str) -> str:

@@ -92,9 +92,9 @@ def read_trial(
     acc_unit : {"m/s^2", "g", "mg"}, optional
         Unit of the specific force in the file; "g" is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2),
         "mg" (milli-g) by ``GRAVITY_M_S2 / 1000``. When omitted, the CSV header's unit, else m/s^2.
-    time_unit : {"s", "ms"}, optional
-        Unit of the time stamps in the file; "ms" is divided by 1000. When omitted, the CSV
-        header's unit (``t [ms]``), else s.
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of the time stamps in the file ("us": microseconds); "ms" is divided by 1000, "us" by
+        10^6, "ns" by 10^9. When omitted, the CSV header's unit (``t [ms]``), else s.
     sampling_rate_hz : float, optional
         CSV only: sampling rate in Hz. Required when the file has no ``t`` column; otherwise
         inferred from the median time step when omitted, or checked against it (within 1 %) when

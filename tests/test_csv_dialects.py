@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from estimation import csv_format
-from estimation.exceptions import TrialFormatError
+from estimation.exceptions import TrialError, TrialFormatError
 from estimation.formats import CSV_COLUMNS, read_csv, read_trial, write_npz
 from estimation.trial import GRAVITY_M_S2, Trial
 
@@ -394,5 +394,118 @@ def test_errors_name_a_decorated_column_by_its_header_field(tmp_path, trial):
     with pytest.raises(
         TrialFormatError,
         match=re.escape("e.csv, line 6, column GYR2_Z [rad/s] (gyr2_z): could not parse 'n/a'"),
+    ):
+        read_csv(path)
+
+
+# ------------------------------------------------------------------------------------------------
+# Time stamps in ms, us and ns
+# ------------------------------------------------------------------------------------------------
+
+TICKS_PER_S = {"ms": 1_000, "us": 1_000_000, "ns": 1_000_000_000}
+
+
+def in_ticks(trial: Trial, unit: str, rate_hz: float = RATE_HZ) -> list[list[str]]:
+    """The trial's rows with integer time stamps in ``unit`` (as loggers write them)."""
+    rows = rows_of(trial)
+    step = TICKS_PER_S[unit] // int(rate_hz)
+    for i, row in enumerate(rows):
+        row[0] = str(i * step)
+    return rows
+
+
+@pytest.mark.parametrize("unit", ["ms", "us", "ns"])
+def test_time_in_ms_us_ns_is_converted(tmp_path, trial, unit):
+    path = write_dialect(tmp_path / f"{unit}.csv", in_ticks(trial, unit))
+    back = read_trial(path, time_unit=unit)
+    ticks = np.arange(trial.n_samples) * (TICKS_PER_S[unit] // int(RATE_HZ))
+    np.testing.assert_array_equal(back.time_s, ticks / float(TICKS_PER_S[unit]))
+    assert back.sampling_rate_hz == RATE_HZ
+    np.testing.assert_array_equal(back.gyr1, trial.gyr1)
+
+
+@pytest.mark.parametrize("unit, step", [("ms", "10"), ("us", "10000"), ("ns", "1e+07")])
+def test_an_implausible_rate_suggests_the_time_unit_that_fits(tmp_path, trial, unit, step):
+    path = write_dialect(tmp_path / "t.csv", in_ticks(trial, unit))
+    message = (
+        f"the time stamps have a median step of {step} s, i.e. {1.0 / float(step):.6g} Hz, outside "
+        f"[1, 100000] Hz; are they in {unit} (pass time_unit={unit!r}, which gives 100 Hz)?"
+    )
+    with pytest.raises(TrialError, match=re.escape(message)):
+        read_csv(path)
+
+
+def test_the_suggestion_prefers_the_usual_imu_rate_when_two_units_fit(tmp_path):
+    # 40 Hz in us: read as ns it would be 40 kHz, also inside [1, 100000] Hz; 40 Hz is the likely one.
+    trial = make_trial(200)
+    rows = rows_of(trial)
+    for i, row in enumerate(rows):
+        row[0] = str(i * 25_000)
+    path = write_dialect(tmp_path / "us40.csv", rows)
+    with pytest.raises(
+        TrialError, match=re.escape("are they in us (pass time_unit='us', which gives 40 Hz)?")
+    ):
+        read_csv(path)
+    with pytest.raises(
+        TrialError, match=re.escape("are they in us (pass time_unit='us', which gives 40 Hz)?")
+    ):
+        read_csv(path, time_unit="ms")
+
+
+def test_no_time_unit_fits(tmp_path, trial):
+    rows = rows_of(trial)
+    for i, row in enumerate(rows):
+        row[0] = repr(i * 1e13)
+    path = write_dialect(tmp_path / "huge.csv", rows)
+    with pytest.raises(
+        TrialError, match=re.escape("no time unit (s, ms, us, ns) brings the rate into that range")
+    ):
+        read_csv(path)
+
+
+@pytest.mark.parametrize(
+    "unit, read_as, message",
+    [
+        (
+            "us",
+            "s",
+            "the t column looks like microseconds: read in s its median step is 10000 s, 1000000 times",
+        ),
+        (
+            "ns",
+            "ms",
+            "the t column looks like nanoseconds: read in ms its median step is 10000 s, 1000000 times",
+        ),
+        (
+            "ms",
+            "us",
+            "the t column looks like milliseconds: read in us its median step is 1e-05 s, 1/1000 of",
+        ),
+    ],
+)
+def test_a_given_rate_names_the_time_unit_that_fits(tmp_path, trial, unit, read_as, message):
+    path = write_dialect(tmp_path / "r.csv", in_ticks(trial, unit))
+    with pytest.raises(TrialError, match=re.escape(message)) as info:
+        read_csv(path, time_unit=read_as, sampling_rate_hz=RATE_HZ)
+    assert f"load the file with time_unit={unit!r}" in str(info.value)
+    assert read_csv(path, time_unit=unit, sampling_rate_hz=RATE_HZ).sampling_rate_hz == RATE_HZ
+
+
+@pytest.mark.parametrize("written", ["us", "\u00b5s", "\u03bcs"])
+def test_a_header_gives_the_time_unit(tmp_path, trial, written):
+    header = decorated({"t": written})
+    path = write_dialect(tmp_path / "h.csv", in_ticks(trial, "us"), header=header)
+    back = read_csv(path)
+    assert back.sampling_rate_hz == RATE_HZ
+    np.testing.assert_array_equal(back.time_s, read_csv(path, time_unit="us").time_s)
+
+
+def test_a_wrong_header_time_unit_is_blamed_on_the_header(tmp_path, trial):
+    path = write_dialect(tmp_path / "h.csv", in_ticks(trial, "us"), header=decorated({"t": "ms"}))
+    with pytest.raises(
+        TrialError,
+        match=re.escape(
+            "are they in us, which gives 100 Hz? The header gives t in ms: correct the header's unit to [us]"
+        ),
     ):
         read_csv(path)

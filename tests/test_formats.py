@@ -365,7 +365,11 @@ def test_time_in_ms_without_the_option_is_rejected_with_a_hint(tmp_path, trial):
 
 @pytest.mark.parametrize(
     "option, valid",
-    [("gyr_unit", "'rad/s', 'deg/s'"), ("acc_unit", "'m/s^2', 'g', 'mg'"), ("time_unit", "'s', 'ms'")],
+    [
+        ("gyr_unit", "'rad/s', 'deg/s'"),
+        ("acc_unit", "'m/s^2', 'g', 'mg'"),
+        ("time_unit", "'s', 'ms', 'us', 'ns'"),
+    ],
 )
 @pytest.mark.parametrize("suffix", SUPPORTED_SUFFIXES)
 def test_unknown_unit_lists_the_valid_ones(tmp_path, option, valid, suffix):
