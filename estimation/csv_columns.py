@@ -85,7 +85,7 @@ def _resolve_column_map(column_map: Mapping[str, str] | None) -> dict[str, str]:
 def _read_csv_header(path: Path) -> tuple[str, int]:
     """Return the header line (without its line ending) and its 1-based line number.
 
-    Empty lines and ``#`` comment lines before the header are skipped; one data row must follow.
+    Empty lines and ``#`` comment lines are skipped; one data row must follow the header.
     """
     header: str | None = None
     header_line = 0
@@ -102,7 +102,7 @@ def _read_csv_header(path: Path) -> tuple[str, int]:
                         )
                     header = line.rstrip("\r\n")
                     header_line = line_number
-            elif stripped:
+            elif stripped and not stripped.startswith("#"):
                 return header, header_line
     if header is None:
         raise TrialFormatError(f"{path}: no header line (the file is empty or holds only comments)")

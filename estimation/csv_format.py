@@ -11,7 +11,7 @@ import csv
 import io
 import logging
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -77,20 +77,21 @@ def read_csv(
 ) -> Trial:
     r"""Read a trial from a CSV file.
 
-    The file is UTF-8 text (a byte-order mark is allowed). Empty lines and lines starting with ``#``
-    before the header are skipped. The header names the columns, separated by a comma, a semicolon
-    or a tab (the ``delimiter``); the 12 signal columns of :data:`CSV_COLUMNS` are required, ``t``
-    is required unless ``sampling_rate_hz`` is given, and any other column is ignored. After the
-    header every non-empty line is a data row with exactly as many fields as the header; cells of
-    the columns read must be numbers (``nan``/``inf`` parse but are rejected as data). Comments are
-    not allowed after the header.
+    The file is UTF-8 text (a byte-order mark is allowed). Empty lines and comment lines (whose
+    first character other than white space is ``#``) are skipped anywhere in the file; line numbers
+    in messages count them. The first other line is the header: it names the columns, separated by
+    a comma, a semicolon or a tab (the ``delimiter``); the 12 signal columns of :data:`CSV_COLUMNS`
+    are required, ``t`` is required unless ``sampling_rate_hz`` is given, and any other column is
+    ignored. After the header every other line is a data row with exactly as many fields as the
+    header (a ``#`` inside a row is not a comment); cells of the columns read must be numbers
+    (``nan``/``inf`` parse but are rejected as data).
 
     Header names match the column names (or the ``column_map`` values) ignoring case and
     surrounding spaces, and may carry a unit in brackets or parentheses: ``GYR1_X [deg/s]``,
-    ``acc1_x (m/s^2)``, ``t [ms]`` (also ``m/s²``, ``m/s2``, ``°/s`` and ``µs``). A unit in the header sets
-    the unit option when that is omitted and must agree with it when it is given; all the columns of
-    one option must then carry the same unit (or, when the option is given, none). Two header fields
-    that match one column are an error naming both.
+    ``acc1_x (m/s^2)``, ``t [ms]`` (also ``m/s²``, ``m/s2``, ``°/s`` and ``µs``). A unit in the
+    header sets the unit option when that is omitted and must agree with it when it is given; all
+    the columns of one option must then carry the same unit (or, when the option is given, none).
+    Two header fields that match one column are an error naming both.
 
     Unless ``delimiter`` is given it is detected from the header: the one of ``,``, ``;`` and tab
     that occurs there (a comma when none does); when several occur, the one that splits the header
@@ -100,9 +101,10 @@ def read_csv(
     and the decimal mark are logged at INFO on the ``estimation.formats`` logger.
 
     The data are parsed in one pass with :func:`numpy.loadtxt` (for a ``;``- or tab-separated file,
-    after reading the rows into memory to turn decimal commas into points); only when that fails
-    (or when an ignored column holds text) is the file scanned row by row, to read it or to report
-    the first problem by line and column.
+    or a file with comment lines after the header, after reading the rows into memory to drop the
+    comments and turn decimal commas into points); only when that fails (or when an ignored column
+    holds text) is the file scanned row by row, to read it or to report the first problem by line
+    and column.
 
     The ``t`` column must increase strictly and sample uniformly, since the estimator takes the
     samples as equally spaced (:func:`~estimation.plausibility.check_uniform_sampling`). With ``h``
@@ -315,24 +317,23 @@ def _parse_csv_values(
     """Return the wanted columns as an (N, len(wanted)) float64 array, ordered like ``wanted``.
 
     Also returns whether the numbers are written with a decimal comma (only with ``;`` or tab as
-    the delimiter).
+    the delimiter). A comma-separated file is read by :func:`numpy.loadtxt` from the path; only if
+    that fails are its rows read into memory, and parsed again without their comment lines.
     """
     indices = list(wanted.values())
     decimal_comma = False
     try:
         if delimiter == ",":
-            source: Any = path  # the common case: numpy reads the file itself, the fastest path
+            try:
+                table = _load_table(path, delimiter, header_line)  # the common case, and the fastest
+            except ValueError:
+                text, dropped, _ = _data_text(path, header_line, delimiter)
+                if not dropped:
+                    raise
+                table = _load_table(io.StringIO(text), delimiter, 0)
         else:
-            source, decimal_comma = _numeric_text(path, header_line)
-        table = np.loadtxt(
-            source,
-            delimiter=delimiter,
-            skiprows=header_line if delimiter == "," else 0,
-            comments=None,
-            ndmin=2,
-            dtype=np.float64,
-            encoding="utf-8",
-        )
+            text, _, decimal_comma = _data_text(path, header_line, delimiter)
+            table = _load_table(io.StringIO(text), delimiter, 0)
     except ValueError as exc:  # a bad cell, a ragged row, text in an ignored column, bad UTF-8
         logger.debug("%s: fast parse failed (%s); scanning row by row", path, exc)
     else:
@@ -344,12 +345,32 @@ def _parse_csv_values(
     return values, decimal_comma
 
 
-def _numeric_text(path: Path, header_line: int) -> tuple[io.StringIO, bool]:
-    """Return the data rows of a ``;``- or tab-separated file with decimal commas made points.
+def _load_table(source: Any, delimiter: str, skiprows: int) -> np.ndarray:
+    """Parse numbers with :func:`numpy.loadtxt` (``ValueError`` on a bad cell or a ragged row)."""
+    return np.loadtxt(
+        source,
+        delimiter=delimiter,
+        skiprows=skiprows,
+        comments=None,
+        ndmin=2,
+        dtype=np.float64,
+        encoding="utf-8",
+    )
 
-    The decimal mark is a comma when the rows hold a comma and no point. Rows holding both (mixed
-    marks, digit group separators, or text in an ignored column) raise ``ValueError``, which sends
-    them to the row-by-row scan, as does text that is not UTF-8.
+
+def _is_comment(line: str) -> bool:
+    """Whether a line is a comment: ``#`` is its first character other than white space."""
+    return line.lstrip().startswith("#")
+
+
+def _data_text(path: Path, header_line: int, delimiter: str) -> tuple[str, bool, bool]:
+    """Return the text after the header without comment lines, for :func:`numpy.loadtxt`.
+
+    Also returns whether comment lines were dropped and whether the numbers use a decimal comma,
+    which then become points. That is only for ``;`` or tab as the delimiter, and only when the
+    rows hold a comma and no point: rows holding both (mixed marks, digit group separators, or text
+    in an ignored column) raise ``ValueError``, which sends them to the row-by-row scan, as does
+    text that is not UTF-8.
     """
     try:
         with open(path, encoding="utf-8-sig") as handle:
@@ -358,12 +379,18 @@ def _numeric_text(path: Path, header_line: int) -> tuple[io.StringIO, bool]:
             text = handle.read()
     except UnicodeDecodeError as exc:
         raise ValueError(f"not UTF-8 text: {exc}") from None
-    decimal_comma = "," in text
+    dropped = False
+    if "#" in text:
+        lines = text.split("\n")
+        kept = [line for line in lines if not _is_comment(line)]
+        dropped = len(kept) < len(lines)
+        text = "\n".join(kept)
+    decimal_comma = delimiter != "," and "," in text
     if decimal_comma:
         if "." in text:
             raise ValueError("the rows hold both commas and points")
         text = text.replace(",", ".")
-    return io.StringIO(text), decimal_comma
+    return text, dropped, decimal_comma
 
 
 def _parse_cell(cell: str) -> float:
@@ -387,12 +414,20 @@ def _scan_csv(
     rows: list[list[float]] = []
     lines: list[int] = []
     first_mark: tuple[str, int, str, str] | None = None  # mark, line, column label, cell
+    line = header_line  # the physical line the reader has reached, counting comment lines
+
+    def data_lines(handle: Any) -> Iterator[str]:
+        nonlocal line
+        for number, text in enumerate(handle, start=header_line + 1):
+            line = number
+            if not _is_comment(text):
+                yield text
+
     with open(path, encoding="utf-8-sig", errors="replace", newline="") as handle:
         for _ in range(header_line):
             handle.readline()
-        reader = csv.reader(handle, delimiter=delimiter)
+        reader = csv.reader(data_lines(handle), delimiter=delimiter)
         for row in reader:
-            line = header_line + reader.line_num
             if not row or (len(row) == 1 and not row[0].strip()):
                 continue
             if len(row) < n_fields:

@@ -3,11 +3,11 @@
 Two formats are supported, chosen by the file suffix:
 
 ``.csv``
-    A text table: optional ``#`` comment lines, one header line, then one row of numbers per
-    sample, separated by commas (or semicolons or tabs, detected from the header). The columns are
-    :data:`CSV_COLUMNS` (SI units, ``t`` in s) in any order, matched ignoring case, optionally with
-    a unit in brackets (``gyr1_x [deg/s]``); extra columns are ignored. Other names and units are
-    read through ``column_map`` and the ``*_unit`` options.
+    A text table: one header line, then one row of numbers per sample, separated by commas (or
+    semicolons or tabs, detected from the header); ``#`` comment lines and empty lines may come
+    anywhere. The columns are :data:`CSV_COLUMNS` (SI units, ``t`` in s) in any order, matched
+    ignoring case, optionally with a unit in brackets (``gyr1_x [deg/s]``); extra columns are
+    ignored. Other names and units are read through ``column_map`` and the ``*_unit`` options.
 ``.npz``
     A NumPy archive with the arrays :data:`NPZ_KEYS`, read with ``allow_pickle=False``. It keeps the
     sampling rate and the metadata (as JSON) exactly.

@@ -509,3 +509,96 @@ def test_a_wrong_header_time_unit_is_blamed_on_the_header(tmp_path, trial):
         ),
     ):
         read_csv(path)
+
+
+# ------------------------------------------------------------------------------------------------
+# Comment lines after the header
+# ------------------------------------------------------------------------------------------------
+
+
+def with_comments(lines: list[str], at: dict[int, str]) -> list[str]:
+    """Insert comment lines: ``at`` maps a data row (0-based, before which to insert) to the text."""
+    out = []
+    for k, line in enumerate(lines):
+        if k in at:
+            out.append(at[k])
+        out.append(line)
+    return out
+
+
+COMMENTS = {0: "# units: SI, rad/s and m/s^2.", 30: "   # marker: start of motion", 119: "#"}
+
+
+@pytest.mark.parametrize("delimiter, decimal", [(",", "."), (";", ","), ("\t", ".")], ids=repr)
+def test_comment_lines_after_the_header_are_skipped_in_one_numpy_pass(
+    tmp_path, trial, monkeypatch, delimiter, decimal
+):
+    path = write_dialect(tmp_path / "c.csv", rows_of(trial), delimiter=delimiter, decimal=decimal)
+    lines = path.read_text(encoding="utf-8").splitlines()
+    text = "\n".join([lines[0], *with_comments(lines[1:], COMMENTS), "# the end"]) + "\n"
+    path.write_text(text, encoding="utf-8")
+
+    def fail(*args, **kwargs):
+        raise AssertionError("the row-by-row scan must not run for a clean file")
+
+    monkeypatch.setattr(csv_format, "_scan_csv", fail)
+    assert_same_data(trial, read_trial(path))
+
+
+def test_comment_lines_after_the_header_are_skipped_row_by_row(tmp_path, trial):
+    rows = [[*row, "walk #1"] for row in rows_of(trial)]  # a '#' inside a row is not a comment
+    path = write_dialect(tmp_path / "c.csv", rows, header=[*CSV_COLUMNS, "label"])
+    lines = path.read_text(encoding="utf-8").splitlines()
+    path.write_text("\n".join([lines[0], *with_comments(lines[1:], COMMENTS)]) + "\n", encoding="utf-8")
+    assert_same_data(trial, read_csv(path))
+
+
+def comment_file(tmp_path: Path, rows: list[list[str]]) -> Path:
+    """Rows with a comment on line 2 and another before data row 50: row k is on line k + 3 up to
+    row 49, and on line k + 4 from row 50."""
+    lines = [",".join(row) for row in rows]
+    body = with_comments(lines, {0: "# units: SI", 50: "# resumed"})
+    path = tmp_path / "lines.csv"
+    path.write_text(",".join(CSV_COLUMNS) + "\n" + "\n".join(body) + "\n", encoding="utf-8")
+    return path
+
+
+def test_a_bad_cell_after_comments_names_its_line(tmp_path, trial):
+    rows = rows_of(trial)
+    rows[60][2] = "oops"
+    with pytest.raises(
+        TrialFormatError, match=re.escape("lines.csv, line 64, column acc1_y: could not parse 'oops'")
+    ):
+        read_csv(comment_file(tmp_path, rows))
+
+
+def test_a_non_finite_value_after_comments_names_its_line(tmp_path, trial):
+    rows = rows_of(trial)
+    rows[70][5] = "nan"  # parsed by numpy; the line is found by the scan
+    with pytest.raises(TrialError, match=re.escape("lines.csv, line 74, column gyr1_y: nan is not a finite")):
+        read_csv(comment_file(tmp_path, rows))
+
+
+def test_time_stamps_that_do_not_increase_after_comments_name_their_lines(tmp_path, trial):
+    rows = rows_of(trial)
+    rows[50][0] = rows[49][0]
+    message = (
+        "lines.csv, line 54, column t: time stamps must increase strictly; 0.49 s follows 0.49 s on line 52"
+    )
+    with pytest.raises(TrialError, match=re.escape(message)):
+        read_csv(comment_file(tmp_path, rows))
+
+
+def test_a_gap_after_comments_names_its_line(tmp_path):
+    trial = make_trial(300)
+    rows = rows_of(trial)
+    del rows[80:83]  # row 80 is now the sample 83
+    with pytest.raises(TrialError, match=re.escape("lines.csv, line 84, column t: a gap in the time stamps")):
+        read_csv(comment_file(tmp_path, rows))
+
+
+def test_a_header_followed_only_by_comments_has_no_data(tmp_path):
+    path = tmp_path / "none.csv"
+    path.write_text(",".join(CSV_COLUMNS) + "\n# nothing recorded\n\n#\n", encoding="utf-8")
+    with pytest.raises(TrialFormatError, match=r"none\.csv: no data rows after the header on line 1"):
+        read_csv(path)
