@@ -8,24 +8,37 @@ first problem by line and column. The header and the columns are found by :mod:`
 from __future__ import annotations
 
 import csv
+import io
 import logging
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from estimation.csv_columns import (
+    _DELIMITER_NAMES,
+    _DELIMITERS,
     _SIGNAL_COLUMNS,
     CSV_COLUMNS,
+    _check_delimiter,
+    _choose_delimiter,
     _locate_columns,
     _read_csv_header,
     _resolve_column_map,
+    _split_header,
+    _split_unit,
 )
 from estimation.exceptions import TrialError, TrialFormatError
 from estimation.format_io import _build_trial, _check_trial, _open_for_writing
-from estimation.format_units import _converters
+from estimation.format_units import (
+    _TIME_UNIT_NAMES,
+    _TIME_UNIT_S,
+    _converters,
+    _resolve_units,
+    _time_unit_guess,
+)
 from estimation.plausibility import check_uniform_sampling
 from estimation.trial import (
     MAX_SAMPLING_RATE_HZ,
@@ -40,6 +53,9 @@ logger = logging.getLogger("estimation.formats")
 
 __all__ = ["read_csv", "write_csv"]
 
+#: How the messages name a decimal mark.
+_MARK_NAMES = {",": "comma", ".": "point"}
+
 #: Number of rows formatted at a time when writing CSV (bounds the memory of one text chunk).
 _CSV_WRITE_CHUNK_ROWS = 20_000
 
@@ -52,24 +68,43 @@ def read_csv(
     path: str | os.PathLike[str],
     *,
     column_map: Mapping[str, str] | None = None,
-    gyr_unit: str = "rad/s",
-    acc_unit: str = "m/s^2",
-    time_unit: str = "s",
+    gyr_unit: str | None = None,
+    acc_unit: str | None = None,
+    time_unit: str | None = None,
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
+    delimiter: str | None = None,
 ) -> Trial:
-    """Read a trial from a CSV file.
+    r"""Read a trial from a CSV file.
 
-    The file is UTF-8 text (a byte-order mark is allowed). Empty lines and lines starting with ``#``
-    before the header are skipped. The header names the columns, separated by commas; the 12 signal
-    columns of :data:`CSV_COLUMNS` are required, ``t`` is required unless ``sampling_rate_hz`` is
-    given, and any other column is ignored. After the header every non-empty line is a data row with
-    exactly as many fields as the header; cells of the columns read must be numbers (``nan``/``inf``
-    parse but are rejected as data). Comments are not allowed after the header.
+    The file is UTF-8 text (a byte-order mark is allowed). Empty lines and comment lines (whose
+    first character other than white space is ``#``) are skipped anywhere in the file; line numbers
+    in messages count them. The first other line is the header: it names the columns, separated by
+    a comma, a semicolon or a tab (the ``delimiter``); the 12 signal columns of :data:`CSV_COLUMNS`
+    are required, ``t`` is required unless ``sampling_rate_hz`` is given, and any other column is
+    ignored. After the header every other line is a data row with exactly as many fields as the
+    header (a ``#`` inside a row is not a comment); cells of the columns read must be numbers
+    (``nan``/``inf`` parse but are rejected as data).
 
-    The data are parsed in one pass with :func:`numpy.loadtxt`; only when that fails (or when an
-    ignored column holds text) is the file scanned row by row, to read it or to report the first
-    problem by line and column.
+    Header names match the column names (or the ``column_map`` values) ignoring case and
+    surrounding spaces, and may carry a unit in brackets or parentheses: ``GYR1_X [deg/s]``,
+    ``acc1_x (m/s^2)``, ``t [ms]`` (also ``m/s²``, ``m/s2``, ``°/s`` and ``µs``). A unit in the
+    header sets the unit option when that is omitted and must agree with it when it is given; all
+    the columns of one option must then carry the same unit (or, when the option is given, none).
+    Two header fields that match one column are an error naming both.
+
+    Unless ``delimiter`` is given it is detected from the header: the one of ``,``, ``;`` and tab
+    that occurs there (a comma when none does); when several occur, the one that splits the header
+    into the required columns. In a ``;``- or tab-separated file the numbers may use a decimal comma
+    (``-0,0957``, as European spreadsheets write them); the first number read that has a decimal
+    mark sets it for the whole file, and a number with the other mark is an error. The delimiter
+    and the decimal mark are logged at INFO on the ``estimation.formats`` logger.
+
+    The data are parsed in one pass with :func:`numpy.loadtxt` (for a ``;``- or tab-separated file,
+    or a file with comment lines after the header, after reading the rows into memory to drop the
+    comments and turn decimal commas into points); only when that fails (or when an ignored column
+    holds text) is the file scanned row by row, to read it or to report the first problem by line
+    and column.
 
     The ``t`` column must increase strictly and sample uniformly, since the estimator takes the
     samples as equally spaced (:func:`~estimation.plausibility.check_uniform_sampling`). With ``h``
@@ -87,12 +122,16 @@ def read_csv(
     column_map : mapping of str to str, optional
         Maps hingeaxis column names (keys, from :data:`CSV_COLUMNS`) to the file's column names
         (values), e.g. ``{"t": "time", "gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their names.
-    gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
-        Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``.
-    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
-        Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2).
-    time_unit : {"s", "ms"}, default "s"
-        Unit of the ``t`` column; ms is divided by 1000.
+    gyr_unit : {"rad/s", "deg/s"}, optional
+        Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``. When omitted (None),
+        the unit the header gives (see above), else rad/s.
+    acc_unit : {"m/s^2", "g", "mg"}, optional
+        Unit of the ``acc*`` columns; g is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2), mg by
+        ``GRAVITY_M_S2 / 1000``. When omitted, the header's unit, else m/s^2.
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of the ``t`` column (us: microseconds); ms is divided by 1000, us by 10^6, ns by 10^9.
+        When omitted, the header's unit, else s. When the inferred or given rate does not fit, the
+        message names the time unit that would make it fit.
     sampling_rate_hz : float, optional
         Sampling rate in Hz. When omitted it is ``1 / median(diff(t))`` (after the time unit
         conversion), rounded to 10 significant digits. When given together with a ``t`` column,
@@ -103,6 +142,8 @@ def read_csv(
         file (:func:`~estimation.plausibility.check_constant_signals`: a frozen or disconnected
         sensor), then the unit checks of :class:`~estimation.trial.Trial` (deg/s, g, mg, an
         accelerometer converted twice or reading zero).
+    delimiter : {None, ",", ";", "\t"}, default None
+        The character between the fields, or None to detect it from the header (see above).
 
     Returns
     -------
@@ -112,9 +153,14 @@ def read_csv(
     Raises
     ------
     TrialFormatError
-        An unknown unit or ``column_map`` key; no header or no data rows; missing or duplicated
-        columns; a cell that is not a number or a row with too few or too many fields (the message
-        names the file, the 1-based line number and the column).
+        An unknown unit, ``column_map`` key or ``delimiter``; no header or no data rows; missing or
+        duplicated columns; a unit in the header that the option does not support, that differs
+        from the option given or from another column's of the same option, or that only some of an
+        option's columns carry when the option is omitted (naming the column and the unit); a
+        header that holds the required columns when split at two of the delimiters; a cell that is
+        not a number, a number with the other decimal mark than the first one, or a row with too
+        few or too many fields (the message names the file, the 1-based line number and the
+        column).
     TrialError
         Non-finite values, time stamps that do not increase, a gap or a change of the sampling rate
         (naming file, line and column), an inferred sampling rate outside [1, 100000] Hz, a given
@@ -143,17 +189,48 @@ def read_csv(
     ...                  acc_unit="g", time_unit="ms")  # doctest: +SKIP
     """
     path = Path(path)
-    gyr_to_si, acc_to_si, time_to_si = _converters(gyr_unit, acc_unit, time_unit)
+    _converters(gyr_unit, acc_unit, time_unit)  # reject an unknown unit before opening the file
+    _check_delimiter(delimiter)
     file_names = _resolve_column_map(column_map)
-    header, header_line = _read_csv_header(path)
-    wanted = _locate_columns(path, header, header_line, file_names, column_map, sampling_rate_hz)
+    header_text, header_line = _read_csv_header(path)
+    delimiter_given = delimiter is not None
+    delimiter, header = _choose_delimiter(
+        path, header_text, header_line, file_names, column_map, sampling_rate_hz, delimiter
+    )
+    others = {d: _split_header(header_text, d) for d in _DELIMITERS if d != delimiter and d in header_text}
+    wanted, header_units = _locate_columns(
+        path, header, header_line, file_names, column_map, sampling_rate_hz, others
+    )
+    labels = {ours: _column_label(ours, header[index]) for ours, index in wanted.items()}
+    given = {"gyr_unit": gyr_unit, "acc_unit": acc_unit, "time_unit": time_unit}
+    units = _resolve_units(f"{path}, line {header_line}", given, header_units, labels, list(wanted))
+    from_header = {
+        option: unit for option, unit in units.items() if given[option] is None and unit is not None
+    }
+    if from_header:
+        logger.info(
+            "%s: unit(s) from the header on line %d: %s",
+            path,
+            header_line,
+            ", ".join(f"{option}={unit!r}" for option, unit in from_header.items()),
+        )
+    gyr_to_si, acc_to_si, time_to_si = _converters(units["gyr_unit"], units["acc_unit"], units["time_unit"])
+    time_unit = units["time_unit"] or "s"
+    time_unit_from_header = given["time_unit"] is None and "t" in header_units
 
-    values = _parse_csv_values(path, header, header_line, wanted)
+    values, decimal_comma = _parse_csv_values(path, header, header_line, wanted, delimiter)
+    logger.info(
+        "%s: fields separated by %s (%s), decimal %s",
+        path,
+        _DELIMITER_NAMES[delimiter],
+        "as given" if delimiter_given else f"detected from the header on line {header_line}",
+        "comma" if decimal_comma else "point",
+    )
     if values.shape[0] < MIN_SAMPLES:
         raise TrialError(
             f"{path}: a trial needs at least {MIN_SAMPLES} samples; got {values.shape[0]} data row(s)"
         )
-    _check_finite(path, header, header_line, wanted, values)
+    _check_finite(path, header, header_line, wanted, delimiter, values)
     column = {ours: values[:, k] for k, ours in enumerate(wanted)}
 
     signals = {
@@ -165,22 +242,22 @@ def read_csv(
     time_s = None
     if "t" in column:
         time_s = np.ascontiguousarray(time_to_si(column["t"]))  # a copy: no view keeps `values` alive
-        _check_increasing(path, header, header_line, wanted, time_s)
+        _check_increasing(path, header, header_line, wanted, delimiter, time_s)
         if sampling_rate_hz is None:
-            sampling_rate_hz = _infer_rate(path, time_s, time_unit)
+            sampling_rate_hz = _infer_rate(path, time_s, time_unit, time_unit_from_header)
         else:
-            _check_given_rate(path, time_s, time_unit, sampling_rate_hz)
+            _check_given_rate(path, time_s, time_unit, sampling_rate_hz, time_unit_from_header)
         check_uniform_sampling(
             time_s,
             source=str(path),
             column=_column_label("t", header[wanted["t"]]),
-            lines=lambda: _scan_csv(path, header, header_line, wanted)[1],
+            lines=lambda: _scan_csv(path, header, header_line, wanted, delimiter)[1],
         )
     del values, column  # the signals and times are copies: the parsed table goes before the Trial's own
     return _build_trial(
         path,
         check_units,
-        column_labels={ours: _column_label(ours, header[index]) for ours, index in wanted.items()},
+        column_labels=labels,
         **signals,
         sampling_rate_hz=sampling_rate_hz,
         time_s=time_s,
@@ -234,28 +311,86 @@ def write_csv(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = F
     return path
 
 
-def _parse_csv_values(path: Path, header: list[str], header_line: int, wanted: dict[str, int]) -> np.ndarray:
-    """Return the wanted columns as an (N, len(wanted)) float64 array, ordered like ``wanted``."""
+def _parse_csv_values(
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int], delimiter: str
+) -> tuple[np.ndarray, bool]:
+    """Return the wanted columns as an (N, len(wanted)) float64 array, ordered like ``wanted``.
+
+    Also returns whether the numbers are written with a decimal comma (only with ``;`` or tab as
+    the delimiter). A comma-separated file is read by :func:`numpy.loadtxt` from the path; only if
+    that fails are its rows read into memory, and parsed again without their comment lines.
+    """
     indices = list(wanted.values())
+    decimal_comma = False
     try:
-        table = np.loadtxt(
-            path,
-            delimiter=",",
-            skiprows=header_line,
-            comments=None,
-            ndmin=2,
-            dtype=np.float64,
-            encoding="utf-8",
-        )
+        if delimiter == ",":
+            try:
+                table = _load_table(path, delimiter, header_line)  # the common case, and the fastest
+            except ValueError:
+                text, dropped, _ = _data_text(path, header_line, delimiter)
+                if not dropped:
+                    raise
+                table = _load_table(io.StringIO(text), delimiter, 0)
+        else:
+            text, _, decimal_comma = _data_text(path, header_line, delimiter)
+            table = _load_table(io.StringIO(text), delimiter, 0)
     except ValueError as exc:  # a bad cell, a ragged row, text in an ignored column, bad UTF-8
         logger.debug("%s: fast parse failed (%s); scanning row by row", path, exc)
     else:
         if table.shape[1] == len(header):
             # The file's own column order needs no copy (at 10^6 rows the table alone is 104 MB).
-            return table if indices == list(range(table.shape[1])) else table[:, indices]
+            return (table if indices == list(range(table.shape[1])) else table[:, indices]), decimal_comma
         logger.debug("%s: rows have %d fields, header %d; scanning", path, table.shape[1], len(header))
-    values, _ = _scan_csv(path, header, header_line, wanted)
-    return values
+    values, _, decimal_comma = _scan_csv(path, header, header_line, wanted, delimiter)
+    return values, decimal_comma
+
+
+def _load_table(source: Any, delimiter: str, skiprows: int) -> np.ndarray:
+    """Parse numbers with :func:`numpy.loadtxt` (``ValueError`` on a bad cell or a ragged row)."""
+    return np.loadtxt(
+        source,
+        delimiter=delimiter,
+        skiprows=skiprows,
+        comments=None,
+        ndmin=2,
+        dtype=np.float64,
+        encoding="utf-8",
+    )
+
+
+def _is_comment(line: str) -> bool:
+    """Whether a line is a comment: ``#`` is its first character other than white space."""
+    return line.lstrip().startswith("#")
+
+
+def _data_text(path: Path, header_line: int, delimiter: str) -> tuple[str, bool, bool]:
+    """Return the text after the header without comment lines, for :func:`numpy.loadtxt`.
+
+    Also returns whether comment lines were dropped and whether the numbers use a decimal comma,
+    which then become points. That is only for ``;`` or tab as the delimiter, and only when the
+    rows hold a comma and no point: rows holding both (mixed marks, digit group separators, or text
+    in an ignored column) raise ``ValueError``, which sends them to the row-by-row scan, as does
+    text that is not UTF-8.
+    """
+    try:
+        with open(path, encoding="utf-8-sig") as handle:
+            for _ in range(header_line):
+                handle.readline()
+            text = handle.read()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text: {exc}") from None
+    dropped = False
+    if "#" in text:
+        lines = text.split("\n")
+        kept = [line for line in lines if not _is_comment(line)]
+        dropped = len(kept) < len(lines)
+        text = "\n".join(kept)
+    decimal_comma = delimiter != "," and "," in text
+    if decimal_comma:
+        if "." in text:
+            raise ValueError("the rows hold both commas and points")
+        text = text.replace(",", ".")
+    return text, dropped, decimal_comma
 
 
 def _parse_cell(cell: str) -> float:
@@ -266,22 +401,33 @@ def _parse_cell(cell: str) -> float:
 
 
 def _scan_csv(
-    path: Path, header: list[str], header_line: int, wanted: dict[str, int]
-) -> tuple[np.ndarray, np.ndarray]:
+    path: Path, header: list[str], header_line: int, wanted: dict[str, int], delimiter: str
+) -> tuple[np.ndarray, np.ndarray, bool]:
     """Read the data rows one by one; raise on the first bad row, naming its line and column.
 
-    Returns the wanted columns, shape (N, len(wanted)), and the 1-based line number of each row.
+    Returns the wanted columns, shape (N, len(wanted)), the 1-based line number of each row, and
+    whether the numbers use a decimal comma. With ``;`` or tab as the delimiter a cell may use a
+    decimal comma, but the first cell read that has a decimal mark sets it for the whole file.
     """
     n_fields = len(header)
     items = list(wanted.items())
     rows: list[list[float]] = []
     lines: list[int] = []
+    first_mark: tuple[str, int, str, str] | None = None  # mark, line, column label, cell
+    line = header_line  # the physical line the reader has reached, counting comment lines
+
+    def data_lines(handle: Any) -> Iterator[str]:
+        nonlocal line
+        for number, text in enumerate(handle, start=header_line + 1):
+            line = number
+            if not _is_comment(text):
+                yield text
+
     with open(path, encoding="utf-8-sig", errors="replace", newline="") as handle:
         for _ in range(header_line):
             handle.readline()
-        reader = csv.reader(handle)
+        reader = csv.reader(data_lines(handle), delimiter=delimiter)
         for row in reader:
-            line = header_line + reader.line_num
             if not row or (len(row) == 1 and not row[0].strip()):
                 continue
             if len(row) < n_fields:
@@ -297,8 +443,21 @@ def _scan_csv(
             parsed = []
             for ours, index in items:
                 cell = row[index].strip()
+                text = cell
+                if delimiter != "," and ("," in cell) != ("." in cell):  # one decimal mark
+                    mark = "," if "," in cell else "."
+                    if first_mark is None:
+                        first_mark = (mark, line, _column_label(ours, header[index]), cell)
+                    elif mark != first_mark[0]:
+                        raise TrialFormatError(
+                            f"{path}, line {line}, column {_column_label(ours, header[index])}: "
+                            f"{cell!r} has a decimal {_MARK_NAMES[mark]} but line {first_mark[1]} has a "
+                            f"decimal {_MARK_NAMES[first_mark[0]]} (column {first_mark[2]}: "
+                            f"{first_mark[3]!r}); write every number with the same decimal mark"
+                        )
+                    text = cell.replace(",", ".")
                 try:
-                    parsed.append(_parse_cell(cell))
+                    parsed.append(_parse_cell(text))
                 except ValueError:
                     raise TrialFormatError(
                         f"{path}, line {line}, column {_column_label(ours, header[index])}: "
@@ -307,21 +466,27 @@ def _scan_csv(
             rows.append(parsed)
             lines.append(line)
     values = np.array(rows, dtype=np.float64).reshape(len(rows), len(items))
-    return values, np.array(lines, dtype=np.int64)
+    return values, np.array(lines, dtype=np.int64), first_mark is not None and first_mark[0] == ","
 
 
 def _column_label(ours: str, theirs: str) -> str:
-    return ours if ours == theirs else f"{theirs} ({ours})"
+    """Name a column in messages: its header field, and our name when that is not plain in it."""
+    return theirs if ours == theirs or _split_unit(theirs)[0] == ours else f"{theirs} ({ours})"
 
 
 def _check_finite(
-    path: Path, header: list[str], header_line: int, wanted: dict[str, int], values: np.ndarray
+    path: Path,
+    header: list[str],
+    header_line: int,
+    wanted: dict[str, int],
+    delimiter: str,
+    values: np.ndarray,
 ) -> None:
     bad = ~np.isfinite(values)
     if not bad.any():
         return
     rows, cols = np.nonzero(bad)
-    _, lines = _scan_csv(path, header, header_line, wanted)
+    _, lines, _ = _scan_csv(path, header, header_line, wanted, delimiter)
     ours = list(wanted)[cols[0]]
     label = _column_label(ours, header[wanted[ours]])
     value = float(values[rows[0], cols[0]])
@@ -333,12 +498,17 @@ def _check_finite(
 
 
 def _check_increasing(
-    path: Path, header: list[str], header_line: int, wanted: dict[str, int], time_s: np.ndarray
+    path: Path,
+    header: list[str],
+    header_line: int,
+    wanted: dict[str, int],
+    delimiter: str,
+    time_s: np.ndarray,
 ) -> None:
     bad = np.flatnonzero(np.diff(time_s) <= 0.0)
     if not bad.size:
         return
-    _, lines = _scan_csv(path, header, header_line, wanted)
+    _, lines, _ = _scan_csv(path, header, header_line, wanted, delimiter)
     k = int(bad[0])
     raise TrialError(
         f"{path}, line {lines[k + 1]}, column {_column_label('t', header[wanted['t']])}: "
@@ -348,12 +518,15 @@ def _check_increasing(
     )
 
 
-def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_rate_hz: Any) -> None:
+def _check_given_rate(
+    path: Path, time_s: np.ndarray, time_unit: str, sampling_rate_hz: Any, unit_from_header: bool = False
+) -> None:
     """Require a given sampling rate to agree with the time stamps within ``SAMPLING_RATE_TOLERANCE``.
 
-    The message depends on what was given: time stamps that look like ms read as s (or s read as
-    ms), or a rate that disagrees with correctly read time stamps. A rate that is not a positive
-    number is left to :class:`~estimation.trial.Trial` to reject.
+    The message depends on what was given: time stamps that look like another time unit than the
+    one they were read in (ms read as s, s read as ms, us, ns, ...), or a rate that disagrees with
+    correctly read time stamps. A rate that is not a positive number is left to
+    :class:`~estimation.trial.Trial` to reject.
     """
     try:
         rate = float(sampling_rate_hz)
@@ -366,17 +539,17 @@ def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_r
     if abs(ratio - 1.0) <= SAMPLING_RATE_TOLERANCE:
         return
     given = f"sampling_rate_hz={rate:g} Hz (a step of {1.0 / rate:.6g} s)"
-    if time_unit == "s" and abs(ratio / 1000.0 - 1.0) <= 0.1:
+    guess = _time_unit_guess(step_s, time_unit, rate / 1.1, rate * 1.1)
+    if guess is not None:
+        unit = guess[0]
+        factor = _TIME_UNIT_S[time_unit] / _TIME_UNIT_S[unit]  # the step read in time_unit / in unit
+        times = f"{factor:.0f} times" if factor > 1.0 else f"1/{1.0 / factor:.0f} of"
         raise TrialError(
-            f"{path}: the t column looks like milliseconds: its median step is {step_s:.6g}, 1000 times "
-            f"the step of {given}; load the file with time_unit='ms'"
+            f"{path}: the t column looks like {_TIME_UNIT_NAMES[unit]}: read in {time_unit} its median "
+            f"step is {step_s:.6g} s, {times} the step of {given}; "
+            f"{_time_unit_fix(unit, time_unit, unit_from_header)}"
         )
-    if time_unit == "ms" and abs(ratio * 1000.0 - 1.0) <= 0.1:
-        raise TrialError(
-            f"{path}: the t column looks like seconds: read as ms its median step is {step_s:.6g} s, "
-            f"1/1000 of the step of {given}; load the file without time_unit='ms'"
-        )
-    read_as = " (t read in ms)" if time_unit == "ms" else ""
+    read_as = f" (t read in {time_unit})" if time_unit != "s" else ""
     raise TrialError(
         f"{path}: {given} disagrees with the t column: its median step of {step_s:.6g} s{read_as} "
         f"means {1.0 / step_s:.6g} Hz, {abs(ratio - 1.0):.1%} off (at most "
@@ -385,14 +558,35 @@ def _check_given_rate(path: Path, time_s: np.ndarray, time_unit: str, sampling_r
     )
 
 
-def _infer_rate(path: Path, time_s: np.ndarray, time_unit: str) -> float:
+def _time_unit_fix(unit: str, time_unit: str, unit_from_header: bool) -> str:
+    """Say how to read the t column in ``unit`` instead of ``time_unit``."""
+    if unit_from_header:
+        return f"the header gives t in {time_unit}: correct the header's unit to [{unit}]"
+    if unit == "s":
+        return f"load the file without time_unit={time_unit!r}"
+    return f"load the file with time_unit={unit!r}"
+
+
+def _infer_rate(path: Path, time_s: np.ndarray, time_unit: str, unit_from_header: bool = False) -> float:
     step_s = float(np.median(np.diff(time_s)))
     rate = float(f"{1.0 / step_s:.{_INFERRED_RATE_DIGITS}g}")
     if not (MIN_SAMPLING_RATE_HZ <= rate <= MAX_SAMPLING_RATE_HZ):
-        other = "ms (pass time_unit='ms')" if time_unit == "s" else "s (pass time_unit='s')"
+        guess = _time_unit_guess(step_s, time_unit, MIN_SAMPLING_RATE_HZ, MAX_SAMPLING_RATE_HZ)
+        if guess is None:
+            advice = (
+                f"no time unit ({', '.join(_TIME_UNIT_S)}) brings the rate into that range; check the "
+                "t column (or omit it and pass sampling_rate_hz)"
+            )
+        elif unit_from_header:
+            advice = (
+                f"are they in {guess[0]}, which gives {guess[1]:.6g} Hz? The header gives t in "
+                f"{time_unit}: correct the header's unit to [{guess[0]}]"
+            )
+        else:
+            advice = f"are they in {guess[0]} (pass time_unit={guess[0]!r}, which gives {guess[1]:.6g} Hz)?"
         raise TrialError(
             f"{path}: the time stamps have a median step of {step_s:.6g} s, i.e. {rate:.6g} Hz, "
-            f"outside [{MIN_SAMPLING_RATE_HZ:g}, {MAX_SAMPLING_RATE_HZ:g}] Hz; are they in {other}?"
+            f"outside [{MIN_SAMPLING_RATE_HZ:g}, {MAX_SAMPLING_RATE_HZ:g}] Hz; {advice}"
         )
     logger.debug("%s: sampling rate %g Hz inferred from the time stamps", path, rate)
     return rate

@@ -3,16 +3,18 @@
 Two formats are supported, chosen by the file suffix:
 
 ``.csv``
-    A text table: optional ``#`` comment lines, one header line, then one comma-separated row of
-    numbers per sample. The columns are :data:`CSV_COLUMNS` (SI units, ``t`` in s) in any order;
-    extra columns are ignored. Other names and units are read through ``column_map`` and the
-    ``*_unit`` options.
+    A text table: one header line, then one row of numbers per sample, separated by commas (or
+    semicolons or tabs, detected from the header); ``#`` comment lines and empty lines may come
+    anywhere. The columns are :data:`CSV_COLUMNS` (SI units, ``t`` in s) in any order, matched
+    ignoring case, optionally with a unit in brackets (``gyr1_x [deg/s]``); extra columns are
+    ignored. Other names and units are read through ``column_map`` and the ``*_unit`` options.
 ``.npz``
     A NumPy archive with the arrays :data:`NPZ_KEYS`, read with ``allow_pickle=False``. It keeps the
     sampling rate and the metadata (as JSON) exactly.
 
 Unit conversions happen only when asked for (``gyr_unit="deg/s"``, ``acc_unit="g"``,
-``time_unit="ms"``); data are never converted silently. The unit sanity checks of
+``time_unit="ms"``, or a unit in a CSV header such as ``gyr1_x [deg/s]``, which is logged); data are
+never converted silently. The unit sanity checks of
 :class:`~estimation.trial.Trial` still run after the conversion, so a deg/s file read as rad/s
 raises :class:`~estimation.exceptions.UnitError`. Files are also checked as recordings
 (:mod:`estimation.plausibility`): no signal column may be constant over the whole file, and the
@@ -67,13 +69,14 @@ def read_trial(
     path: str | os.PathLike[str],
     *,
     column_map: Mapping[str, str] | None = None,
-    gyr_unit: str = "rad/s",
-    acc_unit: str = "m/s^2",
-    time_unit: str = "s",
+    gyr_unit: str | None = None,
+    acc_unit: str | None = None,
+    time_unit: str | None = None,
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
+    delimiter: str | None = None,
 ) -> Trial:
-    """Read a trial from a ``.csv`` or ``.npz`` file, chosen by the suffix.
+    r"""Read a trial from a ``.csv`` or ``.npz`` file, chosen by the suffix.
 
     Parameters
     ----------
@@ -82,13 +85,16 @@ def read_trial(
     column_map : mapping of str to str, optional
         CSV only: maps hingeaxis column names (:data:`CSV_COLUMNS`) to the file's column names, e.g.
         ``{"gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their own names.
-    gyr_unit : {"rad/s", "deg/s"}, default "rad/s"
-        Unit of the angular rates in the file; converted to rad/s with ``np.deg2rad``.
-    acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
+    gyr_unit : {"rad/s", "deg/s"}, optional
+        Unit of the angular rates in the file; converted to rad/s with ``np.deg2rad``. When omitted
+        (None), the unit a CSV header gives (``gyr1_x [deg/s]``), else rad/s; when given, a unit in
+        a CSV header must agree with it.
+    acc_unit : {"m/s^2", "g", "mg"}, optional
         Unit of the specific force in the file; "g" is multiplied by ``GRAVITY_M_S2`` (9.81 m/s^2),
-        "mg" (milli-g) by ``GRAVITY_M_S2 / 1000``.
-    time_unit : {"s", "ms"}, default "s"
-        Unit of the time stamps in the file; "ms" is divided by 1000.
+        "mg" (milli-g) by ``GRAVITY_M_S2 / 1000``. When omitted, the CSV header's unit, else m/s^2.
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of the time stamps in the file ("us": microseconds); "ms" is divided by 1000, "us" by
+        10^6, "ns" by 10^9. When omitted, the CSV header's unit (``t [ms]``), else s.
     sampling_rate_hz : float, optional
         CSV only: sampling rate in Hz. Required when the file has no ``t`` column; otherwise
         inferred from the median time step when omitted, or checked against it (within 1 %) when
@@ -98,6 +104,11 @@ def read_trial(
         file (a frozen or disconnected sensor), then the unit checks of
         :class:`~estimation.trial.Trial` (deg/s, g, mg, converted twice, an accelerometer reading
         zero).
+    delimiter : {None, ",", ";", "\t"}, default None
+        CSV only: the character between the fields. None detects it from the header: the one of
+        ``,``, ``;`` and tab that occurs there, or of several the one that splits the header into
+        the required columns (see :func:`read_csv`). With ``;`` or tab the numbers may be written
+        with a decimal comma (``-0,0957``).
 
     Returns
     -------
@@ -107,8 +118,10 @@ def read_trial(
     Raises
     ------
     TrialFormatError
-        An unsupported suffix, an unknown unit or ``column_map`` key, CSV-only options for an NPZ
-        file, or a file that cannot be parsed (the message names the file, line and column).
+        An unsupported suffix, an unknown unit, ``column_map`` key or ``delimiter``, CSV-only
+        options for an NPZ file, a unit in a CSV header that is unsupported or disagrees with the
+        option or another column's, or a file that cannot be parsed (the message names the file, line
+        and column).
     TrialError
         Valid syntax but invalid data (non-finite values, time stamps that do not increase or have a
         gap or a change of rate, too few samples, an implausible sampling rate or one that disagrees
@@ -141,14 +154,23 @@ def read_trial(
             time_unit=time_unit,
             sampling_rate_hz=sampling_rate_hz,
             check_units=check_units,
+            delimiter=delimiter,
         )
     csv_only = [
         name
-        for name, value in (("column_map", column_map), ("sampling_rate_hz", sampling_rate_hz))
+        for name, value in (
+            ("column_map", column_map),
+            ("sampling_rate_hz", sampling_rate_hz),
+            ("delimiter", delimiter),
+        )
         if value is not None
     ]
     if csv_only:
-        stores = {"column_map": "array names", "sampling_rate_hz": "sampling rate"}
+        stores = {
+            "column_map": "array names",
+            "sampling_rate_hz": "sampling rate",
+            "delimiter": "arrays in binary",
+        }
         raise TrialFormatError(
             f"{path}: {' and '.join(csv_only)} {'apply' if len(csv_only) > 1 else 'applies'} to .csv "
             f"files only; an .npz file stores its {' and '.join(stores[name] for name in csv_only)}"

@@ -365,7 +365,11 @@ def test_time_in_ms_without_the_option_is_rejected_with_a_hint(tmp_path, trial):
 
 @pytest.mark.parametrize(
     "option, valid",
-    [("gyr_unit", "'rad/s', 'deg/s'"), ("acc_unit", "'m/s^2', 'g', 'mg'"), ("time_unit", "'s', 'ms'")],
+    [
+        ("gyr_unit", "'rad/s', 'deg/s'"),
+        ("acc_unit", "'m/s^2', 'g', 'mg'"),
+        ("time_unit", "'s', 'ms', 'us', 'ns'"),
+    ],
 )
 @pytest.mark.parametrize("suffix", SUPPORTED_SUFFIXES)
 def test_unknown_unit_lists_the_valid_ones(tmp_path, option, valid, suffix):
@@ -586,14 +590,15 @@ def test_missing_columns_name_file_missing_and_found(tmp_path, trial):
     assert "column_map" in message
 
 
-def test_semicolon_separated_file_gets_a_hint(tmp_path, trial):
+def test_semicolon_separated_file_is_detected_or_gets_a_hint(tmp_path, trial):
     path = write_table(
         tmp_path / "semi.csv",
         ";".join(CSV_COLUMNS),
         [line.replace(",", ";") for line in csv_lines(trial)],
     )
-    with pytest.raises(TrialFormatError, match="columns must be separated by commas"):
-        read_csv(path)
+    assert_same_data(trial, read_csv(path))  # more dialects in test_csv_dialects.py
+    with pytest.raises(TrialFormatError, match=re.escape("it has them: pass delimiter=';'")):
+        read_csv(path, delimiter=",")
 
 
 def test_duplicated_column(tmp_path, trial):
@@ -981,5 +986,10 @@ def test_read_functions_share_defaults():
     csv_parameters = inspect.signature(read_csv).parameters
     for name, parameter in inspect.signature(read_trial).parameters.items():
         assert csv_parameters[name].default == parameter.default
+    # The CSV unit options default to None (the header's unit, else SI); read_npz's to the SI unit.
+    si = {"gyr_unit": "rad/s", "acc_unit": "m/s^2", "time_unit": "s"}
     for name, parameter in inspect.signature(read_npz).parameters.items():
-        assert csv_parameters[name].default == parameter.default
+        expected = (
+            si[name] if csv_parameters[name].default is None and name in si else csv_parameters[name].default
+        )
+        assert parameter.default == expected, name
