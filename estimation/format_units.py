@@ -57,6 +57,12 @@ _UNIT_CONVERSIONS: Mapping[str, Mapping[str, Callable[[np.ndarray], np.ndarray]]
 )
 
 
+#: Unit option -> the units it accepts, SI first (for command-line choices).
+UNIT_CHOICES: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {option: tuple(table) for option, table in _UNIT_CONVERSIONS.items()}
+)
+
+
 #: Other spellings of a unit accepted in a CSV header (``acc1_x [m/s²]``), and the unit they mean.
 _HEADER_UNIT_SPELLINGS: Mapping[str, str] = MappingProxyType(
     {"m/s²": "m/s^2", "m/s2": "m/s^2", "°/s": "deg/s", "\u00b5s": "us", "\u03bcs": "us"}

@@ -54,7 +54,7 @@ def read_npz(
         Unit of ``gyr1`` and ``gyr2`` in the file.
     acc_unit : {"m/s^2", "g", "mg"}, default "m/s^2"
         Unit of ``acc1`` and ``acc2`` in the file.
-    time_unit : {"s", "ms"}, default "s"
+    time_unit : {"s", "ms", "us", "ns"}, default "s"
         Unit of ``time_s`` in the file.
     check_units : bool, default True
         Run the plausibility checks on the converted data: no signal column constant over the whole

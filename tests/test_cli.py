@@ -382,6 +382,30 @@ def write_foreign_csv(source: Path, target: Path) -> dict[str, str]:
     return names
 
 
+def test_solve_reads_units_from_the_header_and_time_in_microseconds(capsys, trial_csv, tmp_path):
+    # A semicolon-separated export with the units in the header (deg/s, g) and the time in us, which
+    # only --time-unit us says: the flags default to the header's units.
+    trial = read_trial(trial_csv)
+    header = ["t"] + [f"{name} [{'deg/s' if name.startswith('gyr') else 'g'}]" for name in CSV_COLUMNS[1:]]
+    columns = [1e6 * trial.time_s]
+    for name in CSV_COLUMNS[1:]:
+        signal, axis = name.split("_")
+        values = getattr(trial, signal)[:, "xyz".index(axis)]
+        columns.append(np.rad2deg(values) if signal.startswith("gyr") else values / GRAVITY_M_S2)
+    export = tmp_path / "export.csv"
+    np.savetxt(
+        export, np.column_stack(columns), delimiter=";", header=";".join(header), comments="", fmt="%.17g"
+    )
+    reference = identify(trial)
+    out_json = tmp_path / "estimate.json"
+    code, _, err = run(capsys, "solve", str(export), "--time-unit", "us", "--json", str(out_json))
+    assert code == 0, err
+    content = json.loads(out_json.read_text(encoding="utf-8"))
+    np.testing.assert_allclose(content["j1"], reference.j1, atol=1e-6)
+    code, _, err = run(capsys, "solve", str(export), "--gyr-unit", "rad/s")
+    assert code == 2 and "deg/s" in err  # a flag that contradicts the header is an error
+
+
 def test_solve_column_map_and_units(capsys, trial_csv, tmp_path):
     foreign = tmp_path / "export.csv"
     names = write_foreign_csv(trial_csv, foreign)
