@@ -1,0 +1,207 @@
+"""Robustness of hingeaxis to what real recordings go through: the development recordings, perturbed.
+
+Run from the repository root::
+
+    python benchmarks/perturbations.py                  # --data defaults to ../shared/realdata
+    python benchmarks/perturbations.py --only glitches lag-3
+
+Each recording in ``--data`` with a ``NAME.reference.json`` (as for ``benchmarks/real_data.py``) is
+solved with default settings (``estimation.identify``) as recorded and after each perturbation, against
+its reference (mapped into the perturbed frame where the perturbation changes it). Printed per
+perturbation: RMS axis error over the recordings and both sensors (deg), RMS error over the reported
+std, the verdicts (u/s/n), and what the estimator did about it (recordings with a clock offset
+removed, with saturated values left out, with a left-handed frame named in the reasons). Every
+perturbation is seeded (``--seed``), so two runs on the same code print the same numbers.
+
+- ``glitches``: ten samples per signal replaced by +-10..30 (rad/s or m/s^2): data-link glitches.
+- ``bias-0.02``, ``bias-0.05``: a constant gyroscope bias of that std per axis, rad/s (the recordings
+  have no rest phase to remove it from).
+- ``lag-1``, ``lag-3``: IMU 2's samples delayed by 1 or 3 samples (25 or 75 ms at 40 Hz).
+- ``saturation``: both gyroscopes clipped at the 99th percentile of their rates (when that exceeds the
+  smallest MEMS range; otherwise skipped).
+- ``left-handed``: IMU 2's y axis flipped on both sensors (a left-handed frame).
+- ``rotated``: each IMU's frame rotated at random (the axes rotate with it).
+- ``swapped``: the two IMUs exchanged (so are the axes).
+- ``reversed``: the recording played backwards (rates negated).
+- ``scale-5pct``: IMU 2's gyroscope reads 5 % high.
+
+Exit status 0 unless an argument is wrong. A missing data directory is reported and skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import pathlib
+import sys
+import time
+import warnings
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DEFAULT_DATA = ROOT.parent / "shared" / "realdata"
+
+# The checkout's packages come first: an installed copy of another checkout must not be benchmarked.
+sys.path.insert(0, str(ROOT))
+from estimation import HingeAxisWarning, identify, read_trial  # noqa: E402
+from estimation.geometry import axis_angle_deg, random_rotation  # noqa: E402
+
+FLIP_Y = np.diag([1.0, -1.0, 1.0])
+#: The smallest MEMS gyroscope range (125 deg/s); clipping below it is not a saturation a sensor shows.
+SMALLEST_RANGE_RAD_S = math.radians(125.0)
+
+
+def _glitches(signals, rng):
+    out = {}
+    for name, x in signals.items():
+        y = np.array(x)
+        rows = rng.choice(y.shape[0], 10, replace=False)
+        y[rows, rng.integers(0, 3, 10)] = rng.choice([-1.0, 1.0], 10) * rng.uniform(10.0, 30.0, 10)
+        out[name] = y
+    return out
+
+
+def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Generator):
+    """The perturbed trial and the reference axes in its frames; None when it does not apply."""
+    signals = {"acc1": trial.acc1, "gyr1": trial.gyr1, "acc2": trial.acc2, "gyr2": trial.gyr2}
+    if name == "none":
+        return trial, j1, j2
+    if name == "glitches":
+        return trial.replace(**_glitches(signals, rng)), j1, j2
+    if name.startswith("bias-"):
+        std = float(name.split("-")[1])
+        return (
+            trial.replace(gyr1=trial.gyr1 + rng.normal(0, std, 3), gyr2=trial.gyr2 + rng.normal(0, std, 3)),
+            j1,
+            j2,
+        )
+    if name.startswith("lag-"):
+        lag = int(name.split("-")[1])
+        return (
+            trial.replace(gyr2=np.roll(trial.gyr2, lag, axis=0), acc2=np.roll(trial.acc2, lag, axis=0)),
+            j1,
+            j2,
+        )
+    if name == "saturation":
+        limit = float(np.percentile(np.abs(np.concatenate([trial.gyr1, trial.gyr2])), 99))
+        if limit < SMALLEST_RANGE_RAD_S:
+            return None
+        return (
+            trial.replace(gyr1=np.clip(trial.gyr1, -limit, limit), gyr2=np.clip(trial.gyr2, -limit, limit)),
+            j1,
+            j2,
+        )
+    if name == "left-handed":
+        return trial.replace(gyr2=trial.gyr2 @ FLIP_Y, acc2=trial.acc2 @ FLIP_Y), j1, FLIP_Y @ j2
+    if name == "rotated":
+        r1, r2 = random_rotation(rng), random_rotation(rng)
+        moved = trial.replace(
+            acc1=trial.acc1 @ r1.T, gyr1=trial.gyr1 @ r1.T, acc2=trial.acc2 @ r2.T, gyr2=trial.gyr2 @ r2.T
+        )
+        return moved, r1 @ j1, r2 @ j2
+    if name == "swapped":
+        return trial.swapped(), j2, j1
+    if name == "reversed":
+        return (
+            trial.replace(
+                acc1=trial.acc1[::-1], gyr1=-trial.gyr1[::-1], acc2=trial.acc2[::-1], gyr2=-trial.gyr2[::-1]
+            ),
+            j1,
+            j2,
+        )
+    if name == "scale-5pct":
+        return trial.replace(gyr2=1.05 * trial.gyr2), j1, j2
+    raise ValueError(name)
+
+
+PERTURBATIONS = (
+    "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "saturation", "left-handed",
+    "rotated", "swapped", "reversed", "scale-5pct",
+)  # fmt: skip
+
+
+#: One line of the table.
+ROW = "{:<13} {:>2} {:>9} {:>6} {:>7} {:>7} {:>7} {:>9} {:>11} {:>5}"
+
+
+def rms(values) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(np.sqrt(np.mean(values**2))) if values.size else math.nan
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--data", type=pathlib.Path, default=DEFAULT_DATA, help=f"recordings (default {DEFAULT_DATA})"
+    )
+    parser.add_argument("--only", nargs="+", choices=PERTURBATIONS, help="these perturbations only")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
+    args = parser.parse_args(argv)
+    logging.getLogger("estimation").setLevel(logging.ERROR)
+    warnings.simplefilter("ignore", HingeAxisWarning)
+    if not args.data.is_dir():
+        print(f"data directory {args.data} does not exist: nothing to do (pass --data DIR)")
+        return 0
+    files = [
+        (csv, json.loads(csv.with_name(csv.stem + ".reference.json").read_text(encoding="utf-8")))
+        for csv in sorted(args.data.glob("*.csv"))
+        if csv.with_name(csv.stem + ".reference.json").is_file()
+    ]
+    trials = [
+        (read_trial(csv), np.asarray(ref["j1"], float), np.asarray(ref["j2"], float)) for csv, ref in files
+    ]
+    print(f"hingeaxis perturbation benchmark: {len(trials)} recordings in {args.data}, seed {args.seed}")
+    print("RMS error over the recordings and both sensors (deg); err/std = RMS of error over reported std;")
+    print(
+        "shifted / saturated / left-handed: recordings where the estimator removed a clock offset, left out"
+    )
+    print("saturated values, or named a left-handed frame.")
+    columns = (
+        "perturbation",
+        "n",
+        "RMS error",
+        "max",
+        "err/std",
+        "u/s/n",
+        "shifted",
+        "saturated",
+        "left-handed",
+        "s",
+    )
+    print(ROW.format(*columns))
+    started = time.perf_counter()
+    for index, name in enumerate(args.only or PERTURBATIONS):
+        errors, z, verdicts = [], [], []
+        shifted = saturated = left = 0
+        clock = time.perf_counter()
+        for number, (trial, j1, j2) in enumerate(trials):
+            rng = np.random.default_rng([args.seed, index, number])
+            case = perturb(name, trial, j1, j2, rng)
+            if case is None:
+                continue
+            moved, k1, k2 = case
+            est = identify(moved)
+            e = [axis_angle_deg(est.j1, k1), axis_angle_deg(est.j2, k2)]
+            errors += e
+            verdicts.append(est.identifiability)
+            if est.j1_std_deg is not None:
+                z += [e[0] / est.j1_std_deg, e[1] / est.j2_std_deg]
+            shifted += est.time_offset_s is not None
+            saturated += any("range limit" in r for r in est.reasons)
+            left += any("left-handed" in r for r in est.reasons)
+        counts = "/".join(str(verdicts.count(v)) for v in ("unique", "up_to_sign", "not_identifiable"))
+        worst = max(errors, default=math.nan)
+        numbers = (f"{rms(errors):.2f}", f"{worst:.2f}", f"{rms(z):.2f}")
+        seconds = f"{time.perf_counter() - clock:.1f}"
+        print(
+            ROW.format(name, len(verdicts), *numbers, counts, shifted, saturated, left, seconds), flush=True
+        )
+    print(f"\ntotal time {time.perf_counter() - started:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
