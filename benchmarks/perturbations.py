@@ -20,6 +20,8 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
 - ``saturation``: both gyroscopes clipped at the 99th percentile of their rates (when that exceeds the
   smallest MEMS range; otherwise skipped).
 - ``left-handed``: IMU 2's y axis flipped on both sensors (a left-handed frame).
+- ``gyro-y-flipped``: IMU 2's gyroscope y axis flipped, its accelerometer's not (axes that disagree: the
+  estimate cannot be right, and should say why).
 - ``rotated``: each IMU's frame rotated at random (the axes rotate with it).
 - ``swapped``: the two IMUs exchanged (so are the axes).
 - ``reversed``: the recording played backwards (rates negated).
@@ -96,6 +98,8 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
         )
     if name == "left-handed":
         return trial.replace(gyr2=trial.gyr2 @ FLIP_Y, acc2=trial.acc2 @ FLIP_Y), j1, FLIP_Y @ j2
+    if name == "gyro-y-flipped":
+        return trial.replace(gyr2=trial.gyr2 @ FLIP_Y), j1, j2
     if name == "rotated":
         r1, r2 = random_rotation(rng), random_rotation(rng)
         moved = trial.replace(
@@ -119,12 +123,12 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
 
 PERTURBATIONS = (
     "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "saturation", "left-handed",
-    "rotated", "swapped", "reversed", "scale-5pct",
+    "gyro-y-flipped", "rotated", "swapped", "reversed", "scale-5pct",
 )  # fmt: skip
 
 
 #: One line of the table.
-ROW = "{:<13} {:>2} {:>9} {:>6} {:>7} {:>7} {:>7} {:>9} {:>11} {:>5}"
+ROW = "{:<14} {:>2} {:>9} {:>6} {:>7} {:>7} {:>7} {:>9} {:>11} {:>9} {:>5}"
 
 
 def rms(values) -> float:
@@ -155,10 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(f"hingeaxis perturbation benchmark: {len(trials)} recordings in {args.data}, seed {args.seed}")
     print("RMS error over the recordings and both sensors (deg); err/std = RMS of error over reported std;")
-    print(
-        "shifted / saturated / left-handed: recordings where the estimator removed a clock offset, left out"
-    )
-    print("saturated values, or named a left-handed frame.")
+    print("shifted / saturated / left-handed / axes diff: recordings where the estimator removed a clock")
+    print("offset, left out saturated values, named a left-handed frame, or named gyroscope axes that")
+    print("disagree with the accelerometer's.")
     columns = (
         "perturbation",
         "n",
@@ -169,13 +172,14 @@ def main(argv: list[str] | None = None) -> int:
         "shifted",
         "saturated",
         "left-handed",
+        "axes diff",
         "s",
     )
     print(ROW.format(*columns))
     started = time.perf_counter()
     for index, name in enumerate(args.only or PERTURBATIONS):
         errors, z, verdicts = [], [], []
-        shifted = saturated = left = 0
+        shifted = saturated = left = mismatched = 0
         clock = time.perf_counter()
         for number, (trial, j1, j2) in enumerate(trials):
             rng = np.random.default_rng([args.seed, index, number])
@@ -192,12 +196,14 @@ def main(argv: list[str] | None = None) -> int:
             shifted += est.time_offset_s is not None
             saturated += any("range limit" in r for r in est.reasons)
             left += any("left-handed" in r for r in est.reasons)
+            mismatched += any("accelerometer axes of IMU" in r and "disagree" in r for r in est.reasons)
         counts = "/".join(str(verdicts.count(v)) for v in ("unique", "up_to_sign", "not_identifiable"))
         worst = max(errors, default=math.nan)
         numbers = (f"{rms(errors):.2f}", f"{worst:.2f}", f"{rms(z):.2f}")
         seconds = f"{time.perf_counter() - clock:.1f}"
         print(
-            ROW.format(name, len(verdicts), *numbers, counts, shifted, saturated, left, seconds), flush=True
+            ROW.format(name, len(verdicts), *numbers, counts, shifted, saturated, left, mismatched, seconds),
+            flush=True,
         )
     print(f"\ntotal time {time.perf_counter() - started:.0f} s")
     return 0

@@ -147,6 +147,113 @@ def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
     return FrameAgreement(agreement=agreement, tilt_rate_rad_s=tilt)
 
 
+#: Least ratio of the smallest to the largest singular value of the frame-map regression for the
+#: map to count (rotation about one axis at a time, as in ``sequential_tilted``, leaves it near 0).
+MIN_MAP_CONDITION = 0.05
+
+#: Largest entry of ``M - P`` for the map ``M`` to count as the signed permutation ``P``.
+MAX_MAP_DEVIATION = 0.4
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameMap:
+    """How one IMU's rates turn its specific force: ``df/dt = f x (M w)``, fitted by least squares.
+
+    Attributes
+    ----------
+    matrix : ndarray, shape (3, 3)
+        ``M``: the identity when the gyroscope and the accelerometer share one right-handed frame;
+        ``-I`` for a left-handed frame (or rates of the opposite sign); a signed permutation for axes
+        that were swapped or flipped on one sensor only.
+    condition : float
+        Smallest over largest singular value of the regression (0: ``M`` is not determined).
+    permutation : ndarray, shape (3, 3), or None
+        The signed permutation ``M`` is close to (within ``MAX_MAP_DEVIATION``), None when ``M`` is
+        not determined or close to none.
+    """
+
+    matrix: np.ndarray
+    condition: float
+    permutation: np.ndarray | None
+
+    @property
+    def mismatched(self) -> bool:
+        """Whether the axes of the two sensors disagree by more than a sign of all three."""
+        p = self.permutation
+        return p is not None and not (np.array_equal(p, np.eye(3)) or np.array_equal(p, -np.eye(3)))
+
+    def gyroscope_axes(self) -> str:
+        """What the gyroscope's x, y, z are in the accelerometer's frame, e.g. ``"[x, -y, z]"``.
+
+        Entry ``i`` names the accelerometer axis that gyroscope axis ``i`` measures: the rows of the
+        transpose of :attr:`permutation` (``M`` maps the gyroscope's rates into the accelerometer's
+        frame, so a gyroscope that stores ``P w`` has ``M = P^T``).
+        """
+        p = self.permutation if self.permutation is not None else np.eye(3)
+        names = []
+        for row in p.T:
+            j = int(np.argmax(np.abs(row)))
+            names.append(("-" if row[j] < 0 else "") + "xyz"[j])
+        return f"[{', '.join(names)}]"
+
+
+def frame_map(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> FrameMap:
+    """Fit ``df/dt = f x (M w)`` over one IMU's trial (the smoothing of :func:`frame_agreement`).
+
+    Parameters
+    ----------
+    gyr : ndarray, shape (N, 3)
+        Angular rates, rad/s.
+    acc : ndarray, shape (N, 3)
+        Specific force, m/s^2.
+    sampling_rate_hz : float
+
+    Returns
+    -------
+    FrameMap
+    """
+    block = _block_length(sampling_rate_hz)
+    rate = sampling_rate_hz / block
+    g, a = _block_means(gyr, block), _block_means(acc, block)
+    width = max(1, int(round(SMOOTHING_S * rate)))
+    w, f = _smoothed(_smoothed(g, width), width), _smoothed(_smoothed(a, width), width)
+    if f.shape[0] < 9:
+        return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
+    change = np.gradient(f, 1.0 / rate, axis=0)
+    # (f x (M w))_i = sum_jk S(f)_ij M_jk w_k with S(f) the cross-product matrix of f: linear in M.
+    skew = np.zeros((f.shape[0], 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2] = -f[:, 2], f[:, 1]
+    skew[:, 1, 0], skew[:, 1, 2] = f[:, 2], -f[:, 0]
+    skew[:, 2, 0], skew[:, 2, 1] = -f[:, 1], f[:, 0]
+    design = np.einsum("nij,nk->nijk", skew, w).reshape(-1, 9)
+    solution, _, _, singular = np.linalg.lstsq(design, change.reshape(-1), rcond=None)
+    matrix = solution.reshape(3, 3)
+    condition = float(singular[-1] / singular[0]) if singular.size == 9 and singular[0] > 0 else 0.0
+    return FrameMap(matrix=matrix, condition=condition, permutation=_nearest_permutation(matrix, condition))
+
+
+def _nearest_permutation(matrix: np.ndarray, condition: float) -> np.ndarray | None:
+    """The signed permutation within ``MAX_MAP_DEVIATION`` of ``matrix`` (None if none, or ill-posed)."""
+    if not (condition >= MIN_MAP_CONDITION and np.all(np.isfinite(matrix))):
+        return None
+    columns = np.argmax(np.abs(matrix), axis=1)
+    if len(set(columns.tolist())) != 3:
+        return None
+    permutation = np.zeros((3, 3))
+    permutation[np.arange(3), columns] = np.sign(matrix[np.arange(3), columns])
+    return permutation if np.max(np.abs(matrix - permutation)) <= MAX_MAP_DEVIATION else None
+
+
+def mismatch_reason(imu: int, mapped: FrameMap) -> str:
+    """What the estimate says when IMU ``imu``'s gyroscope and accelerometer axes disagree."""
+    return (
+        f"the gyroscope and accelerometer axes of IMU {imu} disagree: its rates turn its specific force "
+        f"as if the gyroscope's x, y, z were the accelerometer's {mapped.gyroscope_axes()} (fit of "
+        "df/dt = f x (M w)), so the hinge constraints, which assume one frame, do not hold and the axes "
+        f"are not to be trusted; check the order and the signs of IMU {imu}'s axes in the file"
+    )
+
+
 #: The reflection that turns a left-handed frame right-handed: its z axis flipped (its own inverse).
 MIRROR = np.diag([1.0, 1.0, -1.0])
 

@@ -43,6 +43,7 @@ from estimation.exceptions import (
     warn,
 )
 from estimation.excitation import RelativeMotion, relative_motion
+from estimation.frame_check import frame_map, mismatch_reason
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
@@ -274,15 +275,22 @@ class HingeAxisProblem:
             raise HingeAxisError(f"solve() needs an estimation.Trial; got {type(trial).__name__}")
         started = time.perf_counter()
         opts = self.options
-        if opts.time_offset_s is None:
-            return self._solve(trial, started)
-        if opts.time_offset_s != "auto":
-            shift = int(round(opts.time_offset_s * trial.sampling_rate_hz))
-            estimate = self._solve(shifted_trial(trial, shift), started)
-            applied = shift / trial.sampling_rate_hz if shift else None
-            return dataclasses.replace(estimate, time_offset_s=applied, n_samples=trial.n_samples)
-        estimate, data = self._solve(trial, started, keep_data=True)
+        given = opts.time_offset_s not in (None, "auto")
+        shift = int(round(opts.time_offset_s * trial.sampling_rate_hz)) if given else 0
+        estimate, data = self._solve(shifted_trial(trial, shift), started, keep_data=True)
+        if shift:
+            estimate = dataclasses.replace(
+                estimate, time_offset_s=shift / trial.sampling_rate_hz, n_samples=trial.n_samples
+            )
         if not hinge_model_violated(data, opts, estimate.evidence.reduced_chi_square):
+            return estimate
+        # The data do not fit an exact hinge: look for errors in the data that explain it.
+        mismatches = self._frame_mismatches(trial)
+        if mismatches:
+            # Next to the verdict's own reason: the data error explains the rest.
+            reasons = (*estimate.reasons[:1], *mismatches, *estimate.reasons[1:])
+            return dataclasses.replace(estimate, reasons=reasons)
+        if opts.time_offset_s != "auto":
             return estimate
         bias1 = np.zeros(3) if data.bias1 is None else data.bias1
         bias2 = np.zeros(3) if data.bias2 is None else data.bias2
@@ -307,6 +315,20 @@ class HingeAxisProblem:
             reasons=(*shifted.reasons, reason),
             n_samples=trial.n_samples,
         )
+
+    @staticmethod
+    def _frame_mismatches(trial: Trial) -> tuple[str, ...]:
+        """Reasons (warned) for IMUs whose gyroscope and accelerometer axes disagree.
+
+        :func:`estimation.frame_check.frame_map`; a left-handed frame is not a mismatch.
+        """
+        reasons = []
+        for imu, (gyr, acc) in enumerate(((trial.gyr1, trial.acc1), (trial.gyr2, trial.acc2)), start=1):
+            mapped = frame_map(gyr, acc, trial.sampling_rate_hz)
+            if mapped.mismatched:
+                reasons.append(mismatch_reason(imu, mapped))
+                _warn(reasons[-1], DataWarning)
+        return tuple(reasons)
 
     def _solve(self, trial: Trial, started: float, *, keep_data: bool = False):
         """:meth:`solve` without the clock offset: the estimate (and, with ``keep_data``, its data)."""

@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from design import SensorModel, simulate_named
 from estimation import EstimationOptions, identify
 from estimation.crosscheck import orientation_crosscheck
+from estimation.exceptions import DataWarning, ExcitationWarning
 from estimation.frame_check import (
+    MIN_MAP_CONDITION,
     MIN_TILT_RATE_RAD_S,
     frame_agreement,
+    frame_map,
     right_handed_copy,
 )
 from estimation.geometry import axis_angle_deg
@@ -83,3 +88,50 @@ def test_the_estimate_says_so_and_keeps_its_axes(sim):
     assert axis_angle_deg(left.j1, original.j1) < 1e-4
     assert any("left-handed" in reason for reason in left.reasons)
     assert not any("left-handed" in reason for reason in original.reasons)
+
+
+@pytest.fixture(scope="module")
+def rich():
+    return simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems())
+
+
+def test_the_frame_map_of_one_right_handed_frame_is_the_identity(rich):
+    trial = rich.trial
+    mapped = frame_map(trial.gyr2, trial.acc2, trial.sampling_rate_hz)
+    assert mapped.condition > MIN_MAP_CONDITION
+    np.testing.assert_allclose(mapped.matrix, np.eye(3), atol=0.25)  # the fit's error: up to 0.17 here
+    np.testing.assert_array_equal(mapped.permutation, np.eye(3))
+    assert not mapped.mismatched and mapped.gyroscope_axes() == "[x, y, z]"
+    # Both sensors reflected (a left-handed frame) turn f x w round: -I, not a mismatch.
+    left = frame_map(trial.gyr2 @ FLIP_Y, trial.acc2 @ FLIP_Y, trial.sampling_rate_hz)
+    np.testing.assert_array_equal(left.permutation, -np.eye(3))
+    assert not left.mismatched
+
+
+@pytest.mark.parametrize(
+    ("remap", "words"),
+    [(FLIP_Y, "[x, -y, z]"), (np.eye(3)[[1, 0, 2]], "[y, x, z]"), (np.eye(3)[[2, 0, 1]], "[z, x, y]")],
+)
+def test_gyroscope_axes_that_disagree_with_the_accelerometers_are_named(rich, remap, words):
+    trial = rich.trial
+    mapped = frame_map(trial.gyr2 @ remap.T, trial.acc2, trial.sampling_rate_hz)
+    assert mapped.mismatched and mapped.gyroscope_axes() == words
+    np.testing.assert_allclose(mapped.matrix, remap.T, atol=0.25)  # M maps the stored rates back
+
+
+def test_rotation_about_one_axis_at_a_time_does_not_determine_the_map():
+    sequential = simulate_named("sequential_tilted", seed=0, sensor=SensorModel.typical_mems()).trial
+    mapped = frame_map(sequential.gyr2 @ FLIP_Y, sequential.acc2, sequential.sampling_rate_hz)
+    assert mapped.condition < MIN_MAP_CONDITION and mapped.permutation is None and not mapped.mismatched
+
+
+def test_the_estimate_names_gyroscope_axes_that_disagree(rich):
+    flipped = rich.trial.replace(gyr2=rich.trial.gyr2 @ FLIP_Y)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExcitationWarning)  # the axes are not identifiable from it either
+        with pytest.warns(
+            DataWarning, match=r"as if the gyroscope's x, y, z were the accelerometer's \[x, -y, z\]"
+        ):
+            estimate = identify(flipped)
+    assert "[x, -y, z]" in estimate.reasons[1]
+    assert not any("disagree:" in reason for reason in identify(rich.trial).reasons)
