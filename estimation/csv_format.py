@@ -31,7 +31,13 @@ from estimation.csv_columns import (
     _split_unit,
 )
 from estimation.exceptions import TrialError, TrialFormatError
-from estimation.format_io import _build_trial, _check_trial, _open_for_writing
+from estimation.format_io import (
+    _build_trial,
+    _check_or_fill,
+    _check_trial,
+    _checked_fill_gaps_s,
+    _open_for_writing,
+)
 from estimation.format_units import (
     _TIME_UNIT_NAMES,
     _TIME_UNIT_S,
@@ -39,8 +45,8 @@ from estimation.format_units import (
     _resolve_units,
     _time_unit_guess,
 )
-from estimation.plausibility import check_uniform_sampling
 from estimation.trial import (
+    FILLED_SAMPLES_KEY,
     MAX_SAMPLING_RATE_HZ,
     MIN_SAMPLES,
     MIN_SAMPLING_RATE_HZ,
@@ -74,6 +80,7 @@ def read_csv(
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
     delimiter: str | None = None,
+    fill_gaps_s: float | None = None,
 ) -> Trial:
     r"""Read a trial from a CSV file.
 
@@ -113,7 +120,15 @@ def read_csv(
     accepted; a longer step is a gap, and any 100 consecutive steps whose mean differs from ``h`` by
     more than 5 % are a change of the sampling rate (or more than 5 dropped samples in 100): both
     raise :class:`~estimation.exceptions.TrialError` naming the line where it starts, with the fix
-    (split the file there, or resample it to one rate).
+    (split the file there, or resample it to one rate, or for a short gap ``fill_gaps_s``).
+
+    With ``fill_gaps_s`` the samples missing from the uniform grid are filled in instead, for every
+    gap (single dropped samples included) whose missing samples span at most ``fill_gaps_s``
+    seconds (:func:`~estimation.plausibility.fill_gaps`): the filled rows get the grid's time stamps
+    and cubic-spline values of every column; the existing rows keep theirs. A longer gap, a change
+    of the sampling rate and samples that crowd together still raise. The filled rows are logged and
+    issued as one :class:`~estimation.exceptions.DataWarning`, and listed in
+    ``metadata["filled_samples"]``.
 
     Parameters
     ----------
@@ -144,11 +159,17 @@ def read_csv(
         accelerometer converted twice or reading zero).
     delimiter : {None, ",", ";", "\t"}, default None
         The character between the fields, or None to detect it from the header (see above).
+    fill_gaps_s : float, optional
+        Fill the samples missing from the uniform time grid, in every gap whose missing samples span
+        at most this many seconds (a gap of ``m`` samples at the median step ``h`` spans ``m h``;
+        ``fill_gaps_s=0.2`` fills up to 8 samples at 40 Hz). None (the default) fills nothing.
 
     Returns
     -------
     Trial
-        The data in SI units, with ``metadata == {"source_file": str(path)}``.
+        The data in SI units, with ``metadata == {"source_file": str(path)}``; with ``fill_gaps_s``
+        also ``metadata["filled_samples"]``, the 0-based rows of the trial that were filled (a list,
+        empty when nothing was missing).
 
     Raises
     ------
@@ -162,10 +183,11 @@ def read_csv(
         few or too many fields (the message names the file, the 1-based line number and the
         column).
     TrialError
-        Non-finite values, time stamps that do not increase, a gap or a change of the sampling rate
-        (naming file, line and column), an inferred sampling rate outside [1, 100000] Hz, a given
-        ``sampling_rate_hz`` that disagrees with ``t`` (naming both rates), a constant signal column,
-        or any other rejection by :class:`~estimation.trial.Trial` (prefixed with the file name).
+        Non-finite values, time stamps that do not increase, a gap (longer than ``fill_gaps_s``) or a
+        change of the sampling rate (naming file, line and column), an inferred sampling rate
+        outside [1, 100000] Hz, a given ``sampling_rate_hz`` that disagrees with ``t`` (naming both
+        rates), a constant signal column, or any other rejection by :class:`~estimation.trial.Trial`
+        (prefixed with the file name).
     UnitError
         Data that look like deg/s, g or mg, or a median specific force outside 0.5 g to 3 g, after
         the requested conversion.
@@ -190,6 +212,7 @@ def read_csv(
     """
     path = Path(path)
     _converters(gyr_unit, acc_unit, time_unit)  # reject an unknown unit before opening the file
+    fill_gaps_s = _checked_fill_gaps_s(fill_gaps_s)
     _check_delimiter(delimiter)
     file_names = _resolve_column_map(column_map)
     header_text, header_line = _read_csv_header(path)
@@ -243,17 +266,27 @@ def read_csv(
     if "t" in column:
         time_s = np.ascontiguousarray(time_to_si(column["t"]))  # a copy: no view keeps `values` alive
         _check_increasing(path, header, header_line, wanted, delimiter, time_s)
-        if sampling_rate_hz is None:
+        rate_inferred = sampling_rate_hz is None
+        if rate_inferred:
             sampling_rate_hz = _infer_rate(path, time_s, time_unit, time_unit_from_header)
         else:
             _check_given_rate(path, time_s, time_unit, sampling_rate_hz, time_unit_from_header)
-        check_uniform_sampling(
+        signals, time_s, filled_rows, _ = _check_or_fill(
+            signals,
             time_s,
+            fill_gaps_s,
             source=str(path),
             column=_column_label("t", header[wanted["t"]]),
             lines=lambda: _scan_csv(path, header, header_line, wanted, delimiter)[1],
         )
+        if rate_inferred and filled_rows is not None and filled_rows.size:
+            sampling_rate_hz = _infer_rate(path, time_s, time_unit, time_unit_from_header)  # the grid's
+    else:
+        filled_rows = None if fill_gaps_s is None else np.zeros(0, dtype=np.int64)  # uniform by construction
     del values, column  # the signals and times are copies: the parsed table goes before the Trial's own
+    metadata: dict[str, Any] = {"source_file": str(path)}
+    if filled_rows is not None:
+        metadata[FILLED_SAMPLES_KEY] = filled_rows.tolist()
     return _build_trial(
         path,
         check_units,
@@ -261,7 +294,7 @@ def read_csv(
         **signals,
         sampling_rate_hz=sampling_rate_hz,
         time_s=time_s,
-        metadata={"source_file": str(path)},
+        metadata=metadata,
     )
 
 
@@ -270,7 +303,9 @@ def write_csv(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = F
 
     Values are written with Python's shortest round-trip representation (``repr``), so
     :func:`read_csv` reproduces ``time_s`` and the signals exactly. The sampling rate is not stored
-    (it is inferred from ``t`` on reading) and neither is the metadata; use NPZ to keep them.
+    (it is inferred from ``t`` on reading) and neither is the metadata; use NPZ to keep them. So the
+    rows a reader filled (``metadata["filled_samples"]``) become ordinary rows of the file: read back,
+    it is uniform and nothing is marked as filled.
     Missing parent directories are created; lines end with a line feed.
 
     Parameters

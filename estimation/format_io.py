@@ -1,5 +1,9 @@
 """What the file formats share: a Trial built with the file named in its errors, safe writing, JSON.
 
+:func:`_checked_fill_gaps_s` validates the readers' ``fill_gaps_s`` option and
+:func:`_fill_signals` fills the missing samples of the four signals
+(:func:`~estimation.plausibility.fill_gaps`).
+
 :func:`_build_trial` also runs the recording checks of :mod:`estimation.plausibility` that a Trial
 built from arrays skips (a column frozen over the whole file).
 
@@ -12,14 +16,17 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Iterator, Mapping
+import math
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
+
 from estimation.exceptions import TrialError, TrialFormatError
-from estimation.plausibility import check_constant_signals
-from estimation.trial import SIGNAL_NAMES, Trial, check_signal_units
+from estimation.plausibility import check_constant_signals, check_uniform_sampling, fill_gaps
+from estimation.trial import FILLED_SAMPLES_KEY, SIGNAL_NAMES, Trial, check_signal_units
 
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
@@ -43,6 +50,66 @@ def _build_trial(
         return trial
     except TrialError as exc:
         raise type(exc)(f"{path}: {exc}") from None
+
+
+def _checked_fill_gaps_s(fill_gaps_s: Any) -> float | None:
+    """``fill_gaps_s`` as a float (None stays None); anything but a finite number > 0 raises."""
+    if fill_gaps_s is None:
+        return None
+    if isinstance(fill_gaps_s, (bool, str, bytes)):
+        value = math.nan
+    else:
+        try:
+            value = float(fill_gaps_s)
+        except (TypeError, ValueError):
+            value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise TrialFormatError(
+            "fill_gaps_s must be a finite number of seconds > 0 (the longest run of missing samples to "
+            f"interpolate, e.g. fill_gaps_s=0.2), or None to fill nothing; got {fill_gaps_s!r}"
+        )
+    return value
+
+
+def _check_or_fill(
+    signals: dict[str, np.ndarray],
+    time_s: np.ndarray,
+    fill_gaps_s: float | None,
+    *,
+    source: str,
+    column: str,
+    lines: Callable[[], np.ndarray] | None = None,
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Check the sampling of ``time_s``; with ``fill_gaps_s``, fill the missing samples of the signals.
+
+    Returns the signals and time stamps (filled, or as given), and with ``fill_gaps_s`` the 0-based
+    filled rows and the row each given sample moved to (both None without it).
+    """
+    if fill_gaps_s is None:
+        check_uniform_sampling(time_s, source=source, column=column, lines=lines)
+        return signals, time_s, None, None
+    stacked = np.column_stack([signals[name] for name in SIGNAL_NAMES])
+    filled = fill_gaps(time_s, stacked, fill_gaps_s, source=source, column=column, lines=lines)
+    if filled.n_gaps:
+        signals = {name: filled.values[:, 3 * k : 3 * k + 3] for k, name in enumerate(SIGNAL_NAMES)}
+    return signals, filled.time_s, filled.filled_rows, filled.kept_rows
+
+
+def _merged_filled_rows(path: Path, stored: Any, filled_rows: np.ndarray, kept_rows: np.ndarray) -> list[int]:
+    """The rows filled now and those a stored ``filled_samples`` lists, moved to their new rows."""
+    if stored is None:
+        return filled_rows.tolist()
+    n = kept_rows.size
+    if not (
+        isinstance(stored, list)
+        and all(isinstance(k, int) and not isinstance(k, bool) and 0 <= k < n for k in stored)
+    ):
+        raise TrialFormatError(
+            f"{path}: metadata[{FILLED_SAMPLES_KEY!r}] must be a list of 0-based row indices below {n} "
+            f"(the rows filled when the trial was read); got {str(stored)[:80]}. Remove the key from the "
+            "stored metadata, or read the file without fill_gaps_s"
+        )
+    return np.union1d(kept_rows[np.asarray(stored, dtype=np.int64)], filled_rows).tolist()
 
 
 def _check_trial(trial: Any) -> None:

@@ -18,7 +18,8 @@ never converted silently. The unit sanity checks of
 :class:`~estimation.trial.Trial` still run after the conversion, so a deg/s file read as rad/s
 raises :class:`~estimation.exceptions.UnitError`. Files are also checked as recordings
 (:mod:`estimation.plausibility`): no signal column may be constant over the whole file, and the
-time stamps must sample uniformly (a single dropped sample is only logged).
+time stamps must sample uniformly (a single dropped sample is only logged), unless ``fill_gaps_s``
+fills the samples missing in short gaps by interpolation.
 
 This module reads and writes by suffix (:func:`read_trial`, :func:`write_trial`) and re-exports the
 formats' public names from the modules that hold them: :mod:`estimation.csv_format` and
@@ -75,6 +76,7 @@ def read_trial(
     sampling_rate_hz: float | None = None,
     check_units: bool = True,
     delimiter: str | None = None,
+    fill_gaps_s: float | None = None,
 ) -> Trial:
     r"""Read a trial from a ``.csv`` or ``.npz`` file, chosen by the suffix.
 
@@ -109,11 +111,23 @@ def read_trial(
         ``,``, ``;`` and tab that occurs there, or of several the one that splits the header into
         the required columns (see :func:`read_csv`). With ``;`` or tab the numbers may be written
         with a decimal comma (``-0,0957``).
+    fill_gaps_s : float, optional
+        Fill in the samples missing from the uniform time grid (median step ``h``), in every gap whose
+        missing samples span at most this many seconds (``m`` missing samples span ``m h``; with
+        jitter ``m`` is the step over ``h`` rounded, minus one). The filled rows get the grid's time
+        stamps and every column a cubic-spline interpolation of the existing samples around the gap;
+        the existing rows keep their time stamps (:func:`~estimation.plausibility.fill_gaps`). A
+        longer gap, a change of the sampling rate or samples that crowd together still raise. How
+        many samples were filled is logged at INFO and issued as one
+        :class:`~estimation.exceptions.DataWarning`. None (the default) fills nothing.
 
     Returns
     -------
     Trial
-        The data in SI units; ``metadata["source_file"]`` is ``str(path)``.
+        The data in SI units; ``metadata["source_file"]`` is ``str(path)``. With ``fill_gaps_s``,
+        ``metadata["filled_samples"]`` lists the 0-based rows of the returned trial that were
+        filled (empty when none was missing). It survives :func:`write_trial` to NPZ and
+        :func:`read_trial`, but not CSV, which stores no metadata.
 
     Raises
     ------
@@ -124,8 +138,9 @@ def read_trial(
         and column).
     TrialError
         Valid syntax but invalid data (non-finite values, time stamps that do not increase or have a
-        gap or a change of rate, too few samples, an implausible sampling rate or one that disagrees
-        with the time stamps, a constant signal column); the message names the file (and the line).
+        gap (longer than ``fill_gaps_s``) or a change of rate, too few samples, an implausible
+        sampling rate or one that disagrees with the time stamps, a constant signal column); the
+        message names the file (and the line).
     UnitError
         Data that look like deg/s, g or mg, or a median specific force outside 0.5 g to 3 g, after
         the requested conversion.
@@ -142,6 +157,9 @@ def read_trial(
     >>> trial = read_trial("knee_export.csv", gyr_unit="deg/s", acc_unit="g", time_unit="ms",
     ...                    column_map={"t": "Timestamp"})  # doctest: +SKIP
     >>> trial = read_trial("knee.npz")  # doctest: +SKIP
+    >>> trial = read_trial("wireless.csv", fill_gaps_s=0.2)  # doctest: +SKIP
+    >>> trial.metadata["filled_samples"]  # doctest: +SKIP
+    [412, 413, 414, 1290]
     """
     path = Path(path)
     suffix = _checked_suffix(path)
@@ -155,6 +173,7 @@ def read_trial(
             sampling_rate_hz=sampling_rate_hz,
             check_units=check_units,
             delimiter=delimiter,
+            fill_gaps_s=fill_gaps_s,
         )
     csv_only = [
         name
@@ -181,6 +200,7 @@ def read_trial(
         acc_unit=acc_unit,
         time_unit=time_unit,
         check_units=check_units,
+        fill_gaps_s=fill_gaps_s,
     )
 
 
@@ -188,7 +208,8 @@ def write_trial(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool =
     """Write a trial to a ``.csv`` or ``.npz`` file, chosen by the suffix.
 
     Missing parent directories are created. CSV keeps the signals and time stamps (in SI units, full
-    precision) but not the metadata; NPZ keeps everything, the metadata as JSON.
+    precision) but not the metadata (so not ``metadata["filled_samples"]`` either: the filled rows
+    become ordinary rows); NPZ keeps everything, the metadata as JSON.
 
     Parameters
     ----------

@@ -15,10 +15,17 @@ from pathlib import Path
 import numpy as np
 
 from estimation.exceptions import TrialFormatError
-from estimation.format_io import _build_trial, _check_trial, _open_for_writing, _to_json
+from estimation.format_io import (
+    _build_trial,
+    _check_or_fill,
+    _check_trial,
+    _checked_fill_gaps_s,
+    _merged_filled_rows,
+    _open_for_writing,
+    _to_json,
+)
 from estimation.format_units import _converters
-from estimation.plausibility import check_uniform_sampling
-from estimation.trial import Trial
+from estimation.trial import FILLED_SAMPLES_KEY, SIGNAL_NAMES, Trial
 
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
@@ -37,6 +44,7 @@ def read_npz(
     acc_unit: str = "m/s^2",
     time_unit: str = "s",
     check_units: bool = True,
+    fill_gaps_s: float | None = None,
 ) -> Trial:
     """Read a trial from an NPZ archive written by :func:`write_npz`.
 
@@ -44,7 +52,8 @@ def read_npz(
     ``allow_pickle=False``, so object arrays are rejected. Files written by :func:`write_npz` are in
     SI units; the unit options exist to read archives made elsewhere. ``time_s`` must sample
     uniformly by the rule of :func:`~estimation.plausibility.check_uniform_sampling` (a single
-    dropped sample is logged as a warning; a gap or a change of rate raises, naming the 0-based row).
+    dropped sample is logged as a warning; a gap or a change of rate raises, naming the 0-based row),
+    unless ``fill_gaps_s`` fills the missing samples as in :func:`~estimation.formats.read_csv`.
 
     Parameters
     ----------
@@ -60,23 +69,29 @@ def read_npz(
         Run the plausibility checks on the converted data: no signal column constant over the whole
         file (a frozen or disconnected sensor), then the unit checks of
         :class:`~estimation.trial.Trial`.
+    fill_gaps_s : float, optional
+        Fill the samples missing from the uniform time grid, in gaps whose missing samples span at
+        most this many seconds (:func:`~estimation.plausibility.fill_gaps`). None fills nothing.
 
     Returns
     -------
     Trial
         The stored trial; its metadata is the stored metadata with ``source_file`` set to
-        ``str(path)`` (replacing a stored ``source_file``).
+        ``str(path)`` (replacing a stored ``source_file``). With ``fill_gaps_s``,
+        ``metadata["filled_samples"]`` lists the 0-based rows filled, together with those a stored
+        ``filled_samples`` lists (moved to their rows in the filled trial).
 
     Raises
     ------
     TrialFormatError
         An unknown unit; a file that is not a NumPy .npz archive (e.g. a text file with the suffix
         .npz); a missing key (named, with the shapes of the arrays found), an object array, a
-        ``sampling_rate_hz`` that is not a numeric scalar, or ``metadata_json`` that is not a JSON
-        object.
+        ``sampling_rate_hz`` that is not a numeric scalar, ``metadata_json`` that is not a JSON
+        object, an invalid ``fill_gaps_s``, or (when samples are filled) a stored ``filled_samples``
+        that is not a list of row indices.
     TrialError
         Invalid arrays (rejected by :class:`~estimation.trial.Trial`; the message names the file), a
-        constant signal column, or a gap or change of rate in ``time_s``.
+        constant signal column, or a gap (longer than ``fill_gaps_s``) or change of rate in ``time_s``.
     UnitError
         Data that look like deg/s, g or mg, or a median specific force outside 0.5 g to 3 g, after
         the requested conversion.
@@ -89,6 +104,7 @@ def read_npz(
     """
     path = Path(path)
     gyr_to_si, acc_to_si, time_to_si = _converters(gyr_unit, acc_unit, time_unit)
+    fill_gaps_s = _checked_fill_gaps_s(fill_gaps_s)
     arrays = _load_npz(path)
     rate = arrays["sampling_rate_hz"]
     if rate.shape != () or rate.dtype.kind not in "iuf":
@@ -121,8 +137,19 @@ def read_npz(
         time_s=time_to_si(arrays["time_s"]),
         metadata=metadata,
     )
-    check_uniform_sampling(trial.time_s, source=str(path), column="time_s")
-    return trial
+    signals = {name: getattr(trial, name) for name in SIGNAL_NAMES}
+    filled, time_s, filled_rows, kept_rows = _check_or_fill(
+        signals, trial.time_s, fill_gaps_s, source=str(path), column="time_s"
+    )
+    if filled_rows is None:
+        return trial
+    if filled_rows.size:  # a stored list names rows of the unfilled archive: move them along
+        metadata[FILLED_SAMPLES_KEY] = _merged_filled_rows(
+            path, metadata.get(FILLED_SAMPLES_KEY), filled_rows, kept_rows
+        )
+        return trial.replace(**filled, time_s=time_s, metadata=metadata)
+    metadata.setdefault(FILLED_SAMPLES_KEY, [])
+    return trial.replace(metadata=metadata)
 
 
 def write_npz(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:

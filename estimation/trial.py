@@ -45,6 +45,10 @@ SAMPLING_RATE_TOLERANCE = 0.01
 
 SIGNAL_NAMES = ("acc1", "gyr1", "acc2", "gyr2")
 
+#: Metadata key of the rows (0-based, increasing) that a reader filled in by interpolation
+#: (``read_trial(..., fill_gaps_s=...)``); :meth:`Trial.segment` keeps it pointing at the same samples.
+FILLED_SAMPLES_KEY = "filled_samples"
+
 #: Column order of :attr:`Trial.stacked_signals`: the two rates, then the two specific forces.
 STACKED_ORDER = ("gyr1", "gyr2", "acc1", "acc2")
 
@@ -345,7 +349,9 @@ class Trial:
         -------
         Trial
             Same sampling rate (Hz) and metadata; its ``time_s`` (s) are the original time stamps of
-            those samples (not shifted to start at 0). Units are not checked again.
+            those samples (not shifted to start at 0). Units are not checked again. A list of rows under
+            ``metadata["filled_samples"]`` (:data:`FILLED_SAMPLES_KEY`, the interpolated samples) keeps
+            those inside the segment, renumbered from its start.
 
         Raises
         ------
@@ -356,6 +362,12 @@ class Trial:
         if not (0 <= start < stop <= self.n_samples):
             raise TrialError(f"segment needs 0 <= start < stop <= {self.n_samples}; got {start}, {stop}")
         sl = slice(start, stop)
+        metadata = dict(self.metadata)
+        filled = metadata.get(FILLED_SAMPLES_KEY)
+        if isinstance(filled, (list, tuple)) and all(
+            isinstance(k, (int, np.integer)) and not isinstance(k, bool) for k in filled
+        ):
+            metadata[FILLED_SAMPLES_KEY] = [int(k) - start for k in filled if start <= k < stop]
         return Trial(
             acc1=self.acc1[sl],
             gyr1=self.gyr1[sl],
@@ -363,7 +375,7 @@ class Trial:
             gyr2=self.gyr2[sl],
             sampling_rate_hz=self.sampling_rate_hz,
             time_s=self.time_s[sl],
-            metadata=dict(self.metadata),
+            metadata=metadata,
             check_units=False,
         )
 
