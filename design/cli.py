@@ -390,6 +390,11 @@ def _add_data_arguments(p: argparse.ArgumentParser) -> None:
         help='CSV: hingeaxis names to the file\'s, inline JSON (\'{"t": "Timestamp"}\') or a JSON file',
     )  # fmt: skip
     data.add_argument(
+        "--fill-gaps-s", type=positive_float, metavar="T",
+        help="interpolate (cubic spline) the samples missing in gaps of up to T s onto the uniform grid, "
+        "instead of refusing the file",
+    )  # fmt: skip
+    data.add_argument(
         "--no-unit-check", action="store_true",
         help="skip the checks that reject data looking like deg/s or g (for truly extreme data)",
     )  # fmt: skip

@@ -252,6 +252,8 @@ def _add_check_parser(commands: argparse._SubParsersAction, parents: list[argpar
                       help="CSV: sampling rate, Hz (required without a t column; else inferred)")  # fmt: skip
     data.add_argument("--column-map", metavar="JSON_OR_FILE",
                       help="CSV: hingeaxis names to the file's, inline JSON or a JSON file")  # fmt: skip
+    data.add_argument("--fill-gaps-s", type=positive_float, metavar="T",
+                      help="interpolate the samples missing in gaps of up to T s")  # fmt: skip
     data.add_argument("--no-unit-check", action="store_true",
                       help="skip the checks that reject data looking like deg/s or g")  # fmt: skip
     est = p.add_argument_group("estimation")

@@ -62,6 +62,8 @@ _FLAG_WORDING: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"(?<![\w.])sampling_rate_hz(?![\w=])"), "--sampling-rate-hz"),
     (re.compile(r"(?<![\w.])column_map(?=\s*=)\s*="), "--column-map "),
     (re.compile(r"(?<![\w.])column_map(?![\w\[=])"), "--column-map"),
+    (re.compile(r"(?<![\w.])fill_gaps_s\s*=(?!=)\s*"), "--fill-gaps-s "),
+    (re.compile(r"(?<![\w.])fill_gaps_s(?![\w\[(=])"), "--fill-gaps-s"),
     (re.compile(r"(?<![\w.])duration_s\s*="), "--duration-s "),
     (re.compile(r"(?<![\w.])rest_s\s*="), "--rest-s "),
 )
@@ -546,6 +548,7 @@ def read_trial_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-d
         time_unit=args.time_unit,
         sampling_rate_hz=args.sampling_rate_hz,
         check_units=not args.no_unit_check,
+        fill_gaps_s=args.fill_gaps_s,
     )
 
 
