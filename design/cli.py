@@ -39,6 +39,7 @@ from design import cli_design
 from design.cli_support import (
     BYTES_PER_SAMPLE,
     add_bias_arguments,
+    add_unit_arguments,
     check_recording_size,
     compare_with_truth,
     duration_words,
@@ -79,7 +80,6 @@ from estimation import (
     read_truth,
     truth_path,
 )
-from estimation.format_units import UNIT_CHOICES
 from estimation.formats import SUPPORTED_SUFFIXES
 from estimation.options import FUSION_MODES
 
@@ -127,9 +127,6 @@ _REPORT_DEFAULTS = {"grid_deg": 10.0, "bootstrap": REPORT_BOOTSTRAP, "jobs": 1, 
 #: Top-level packages whose loggers the CLI shows on stderr.
 _LIBRARY_LOGGERS = ("estimation", "analysis", "design")
 
-_GYR_UNITS = UNIT_CHOICES["gyr_unit"]
-_ACC_UNITS = UNIT_CHOICES["acc_unit"]
-_TIME_UNITS = UNIT_CHOICES["time_unit"]
 _ROBUST_LOSSES = ("none", "huber", "cauchy")
 _DEFAULT_NOISE = NoiseModel()
 
@@ -374,13 +371,7 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
 
 def _add_data_arguments(p: argparse.ArgumentParser) -> None:
     data = p.add_argument_group("reading the file")
-    data.add_argument(
-        "--gyr-unit",
-        choices=_GYR_UNITS,
-        help="gyroscope unit (the header's, e.g. gyr1_x [deg/s], else rad/s)",
-    )
-    data.add_argument("--acc-unit", choices=_ACC_UNITS, help="accelerometer unit (the header's, else m/s^2)")
-    data.add_argument("--time-unit", choices=_TIME_UNITS, help="unit of the t column (the header's, else s)")
+    add_unit_arguments(data)
     data.add_argument(
         "--sampling-rate-hz", type=positive_float, metavar="F",
         help="CSV: sampling rate, Hz (required without a t column; else inferred)",

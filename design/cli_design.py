@@ -42,6 +42,7 @@ import numpy as np
 from design.checking import check_trial
 from design.cli_support import (
     add_bias_arguments,
+    add_unit_arguments,
     check_recording_size,
     ensure_writable,
     flag_wording,
@@ -72,7 +73,6 @@ from estimation import (
     SolverError,
     truth_path,
 )
-from estimation.format_units import UNIT_CHOICES
 from estimation.formats import SUPPORTED_SUFFIXES
 
 __all__ = [
@@ -95,10 +95,6 @@ DESIGN_NOT_MET = CHECK_INSUFFICIENT = 3
 
 #: Files ``design`` writes into its output directory (``evaluation.json`` only with trials > 0).
 DESIGN_FILES = ("protocol.json", "instructions.md", "protocol.html", "design.json", "evaluation.json")
-
-_GYR_UNITS = UNIT_CHOICES["gyr_unit"]
-_ACC_UNITS = UNIT_CHOICES["acc_unit"]
-_TIME_UNITS = UNIT_CHOICES["time_unit"]
 
 
 class DesignUsageError(HingeAxisError):
@@ -241,13 +237,7 @@ def _add_check_parser(commands: argparse._SubParsersAction, parents: list[argpar
     p.add_argument("--json", type=Path, metavar="OUT", help="write the check result as JSON to OUT")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --json file")
     data = p.add_argument_group("reading the file (as for 'hingeaxis solve')")
-    data.add_argument(
-        "--gyr-unit",
-        choices=_GYR_UNITS,
-        help="gyroscope unit (the header's, e.g. gyr1_x [deg/s], else rad/s)",
-    )
-    data.add_argument("--acc-unit", choices=_ACC_UNITS, help="accelerometer unit (the header's, else m/s^2)")
-    data.add_argument("--time-unit", choices=_TIME_UNITS, help="unit of the t column (the header's, else s)")
+    add_unit_arguments(data)
     data.add_argument("--sampling-rate-hz", type=positive_float, metavar="F",
                       help="CSV: sampling rate, Hz (required without a t column; else inferred)")  # fmt: skip
     data.add_argument("--column-map", metavar="JSON_OR_FILE",

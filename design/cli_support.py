@@ -22,6 +22,7 @@ import numpy as np
 
 from design.simulator import MAX_SIMULATION_SAMPLES, SimulationSizeError
 from estimation.exceptions import HingeAxisError
+from estimation.format_units import UNIT_CHOICES
 from estimation.geometry import axis_angle_deg
 from estimation.verdict import UP_TO_SIGN
 
@@ -30,6 +31,7 @@ __all__ = [
     "COMMAND_FLAGS",
     "TruthComparison",
     "add_bias_arguments",
+    "add_unit_arguments",
     "check_recording_size",
     "compare_with_truth",
     "duration_words",
@@ -46,6 +48,7 @@ __all__ = [
     "positive_float",
     "positive_int",
     "size_words",
+    "time_offset",
     "to_strict_json",
     "write_json",
 ]
@@ -184,6 +187,20 @@ def finite_float(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a finite number; got {text!r}")
     return value
+
+
+def add_unit_arguments(group: argparse._ArgumentGroup) -> None:
+    """``--gyr-unit``, ``--acc-unit`` and ``--time-unit`` (default None: the header's unit, else SI)."""
+    group.add_argument(
+        "--gyr-unit", choices=UNIT_CHOICES["gyr_unit"],
+        help="gyroscope unit (the header's, e.g. gyr1_x [deg/s], else rad/s)",
+    )  # fmt: skip
+    group.add_argument(
+        "--acc-unit", choices=UNIT_CHOICES["acc_unit"], help="accelerometer unit (the header's, else m/s^2)"
+    )
+    group.add_argument(
+        "--time-unit", choices=UNIT_CHOICES["time_unit"], help="unit of the t column (the header's, else s)"
+    )
 
 
 def time_offset(text: str) -> float | str | None:

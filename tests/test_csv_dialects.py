@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from synthetic_trials import make_trial
 
 from estimation import csv_format
 from estimation.exceptions import TrialError, TrialFormatError
@@ -21,23 +22,6 @@ from estimation.trial import GRAVITY_M_S2, Trial
 
 RATE_HZ = 100.0
 SIGNALS = ("acc1", "gyr1", "acc2", "gyr2")
-
-
-def make_trial(n: int = 120, seed: int = 0) -> Trial:
-    """Smooth synthetic trial: specific force of norm ~9.81 m/s^2, rates of a few rad/s."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(n) / RATE_HZ
-    fields = {}
-    for k in (1, 2):
-        phase = rng.uniform(0.0, 2.0 * np.pi, 3)
-        tilt = 0.4 * np.sin(2.0 * np.pi * 0.5 * t + phase[0])
-        fields[f"acc{k}"] = GRAVITY_M_S2 * np.column_stack(
-            [np.sin(tilt), 0.1 * np.sin(tilt + phase[1]), np.cos(tilt)]
-        ) + 0.01 * rng.standard_normal((n, 3))
-        fields[f"gyr{k}"] = 3.0 * np.sin(2.0 * np.pi * 0.8 * t[:, None] + phase) + 0.01 * rng.standard_normal(
-            (n, 3)
-        )
-    return Trial(**fields, sampling_rate_hz=RATE_HZ)
 
 
 def rows_of(trial: Trial) -> list[list[str]]:

@@ -14,6 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from synthetic_trials import make_trial
 
 from estimation import csv_format
 from estimation.exceptions import DataWarning, TrialError, TrialFormatError, UnitError
@@ -36,23 +37,6 @@ from estimation.trial import GRAVITY_M_S2, MIN_SAMPLES, Trial
 RATE_HZ = 100.0
 REAL_DATA_HEADER = "t,acc1_x,acc1_y,acc1_z,gyr1_x,gyr1_y,gyr1_z,acc2_x,acc2_y,acc2_z,gyr2_x,gyr2_y,gyr2_z"
 SIGNALS = ("acc1", "gyr1", "acc2", "gyr2")
-
-
-def make_trial(n: int = 120, rate_hz: float = RATE_HZ, seed: int = 0, **kwargs) -> Trial:
-    """Smooth synthetic trial: specific force of norm ~9.81 m/s^2, rates of a few rad/s."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(n) / rate_hz
-    fields = {}
-    for k in (1, 2):
-        phase = rng.uniform(0.0, 2.0 * np.pi, 3)
-        tilt = 0.4 * np.sin(2.0 * np.pi * 0.5 * t + phase[0])
-        fields[f"acc{k}"] = GRAVITY_M_S2 * np.column_stack(
-            [np.sin(tilt), 0.1 * np.sin(tilt + phase[1]), np.cos(tilt)]
-        ) + 0.01 * rng.standard_normal((n, 3))
-        fields[f"gyr{k}"] = 3.0 * np.sin(2.0 * np.pi * 0.8 * t[:, None] + phase) + 0.01 * rng.standard_normal(
-            (n, 3)
-        )
-    return Trial(**fields, sampling_rate_hz=rate_hz, **kwargs)
 
 
 def table_of(trial: Trial) -> np.ndarray:
