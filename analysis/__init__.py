@@ -1,5 +1,6 @@
 """hingeaxis analysis: identifiability, Fisher information, Cramer-Rao bounds, landscapes and reports."""
 
+from analysis.aligned import aligned_trial
 from analysis.fisher import (
     FisherReport,
     a_criterion,
@@ -44,6 +45,7 @@ from analysis.sensitivity import (
 )
 
 __all__ = [
+    "aligned_trial",
     "FLAT",
     "BootstrapResult",
     "SensitivityArgumentError",

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.aligned import aligned_trial
 from analysis.debiased import debiased_gyros
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
 from estimation.exceptions import HingeAxisError, estimate_warnings_ignored
@@ -459,7 +460,7 @@ def identifiability(
             estimate = problem.solve(trial)
     if not isinstance(estimate, AxisEstimate):
         raise HingeAxisError(f"estimate must be an AxisEstimate; got {type(estimate).__name__}")
-    content = motion_content(trial, estimate, problem.options.noise)
+    content = motion_content(aligned_trial(trial, estimate), estimate, problem.options.noise)
     return IdentifiabilityReport(
         verdict=estimate.identifiability,
         estimate=estimate,

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.aligned import aligned_trial
 from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport, fisher_information
 from analysis.identifiability import identifiability
@@ -169,6 +170,8 @@ def build_report(
         step.start("estimating the hinge axes")
         estimate = problem.solve(trial)
         step(f"solved: {estimate.identifiability}")
+    # Every analysis sees the samples the estimate was fitted to (a removed clock offset shifts IMU 2).
+    trial = aligned_trial(trial, estimate)
     step.start("identifiability, Fisher information and residuals")
     errors = None if truth is None else truth_errors(estimate, truth)
     ident = identifiability(trial, estimate, problem=problem)

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.aligned import aligned_trial
 from analysis.debiased import debiased_gyros
 from estimation import AxisEstimate, HingeAxisProblem, Trial
 from estimation.exceptions import HingeAxisError
@@ -95,6 +96,7 @@ def report_residuals(
     """
     problem = problem or HingeAxisProblem()
     j1, j2 = estimate.j1, estimate.j2
+    trial = aligned_trial(trial, estimate)  # the samples the estimate was fitted to
     evaluation = problem.evaluate(trial, j1, j2)
     f = evaluation.features
     time_s = trial.time_s - trial.time_s[0]

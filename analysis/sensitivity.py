@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.aligned import aligned_trial
 from analysis.bootstrap import MP_START_METHOD, QUANTILES, _bootstrap, block_bootstrap, circular_block_indices
 from analysis.sensitivity_derivatives import (
     _AXES,
@@ -168,6 +169,7 @@ def sensitivity(
     'ms'
     """
     n_jobs = _check_common(trial, estimate, seed, n_jobs, progress)
+    trial = aligned_trial(trial, estimate)  # the samples the estimate was fitted to
     if n_bootstrap is not None:
         n_bootstrap = _check_positive_int("n_bootstrap", n_bootstrap)
         block = _block_samples(trial, block_s)

@@ -89,6 +89,8 @@ def _frozen_options(
     names = {field.name for field in dataclasses.fields(EstimationOptions)}
     if "lowpass_hz" in names:
         changes["lowpass_hz"] = getattr(estimate, "lowpass_hz", None) if lowpass else None
+    if "time_offset_s" in names:
+        changes["time_offset_s"] = None  # the trial is the aligned one (analysis.aligned)
     if "estimate_model_error" in names:
         changes["estimate_model_error"] = False
         error = getattr(estimate, "gyr_model_error", None)

@@ -1,0 +1,34 @@
+"""The trial as an estimate saw it: IMU 2 shifted by the clock offset the estimate removed.
+
+An estimate that found and removed a clock offset between the IMUs (``AxisEstimate.time_offset_s``,
+:mod:`estimation.time_offset`) was fitted to the trial with IMU 2's samples shifted by whole samples;
+the analyses of that estimate (information, residuals, landscape, sensitivity) have to see the same
+samples.
+"""
+
+from __future__ import annotations
+
+from estimation import AxisEstimate, Trial
+from estimation.time_offset import shifted_trial
+
+
+def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
+    """``trial`` with IMU 2 shifted by the estimate's clock offset; ``trial`` itself without one.
+
+    A trial that is already shifted (fewer samples than the estimate's ``n_samples``) is returned as
+    it is, so the function can be applied twice.
+
+    Parameters
+    ----------
+    trial : Trial
+        The trial the estimate was computed from.
+    estimate : AxisEstimate
+
+    Returns
+    -------
+    Trial
+    """
+    offset = getattr(estimate, "time_offset_s", None)
+    if offset is None or trial.n_samples != estimate.n_samples:
+        return trial
+    return shifted_trial(trial, int(round(offset * trial.sampling_rate_hz)))
