@@ -5,10 +5,12 @@ dominates it, ``df/dt = f x w`` (``w`` the angular rate). In a left-handed frame
 three, of both sensors flipped) a reflection ``M`` maps the true vectors, and ``M u x M v = -M (u x v)``
 turns the relation into ``df/dt = -(f x w)``. The regression coefficient of ``df/dt`` on ``f x w``
 over the trial, :func:`frame_agreement`, is therefore about +1 for a right-handed frame and -1 for a
-left-handed one, or for a gyroscope whose rates have the opposite sign (measured: +0.90 to +1.08 on
-the six development recordings, +0.95 to +1.08 on the simulated tilting paper motions on rigid, foam
-and skin mounts, 3 x 4 seeds; the simulated ``fast`` motion, whose linear accelerations are large,
-gives down to +0.13, and a left-handed frame is then not recognised).
+left-handed one (measured: +0.90 to +1.08 on the six development recordings, +0.95 to +1.08 on the
+simulated tilting paper motions on rigid, foam and skin mounts, 3 x 4 seeds; the simulated ``fast``
+motion, whose linear accelerations are large, gives down to +0.13, and a left-handed frame is then
+not recognised). A gyroscope whose rates have the opposite sign gives -1 too; its mirror image is
+not a sensor of the same world as the other IMU, so the cross-check then still reports a large axis
+wander (14-27 deg on the development recordings), and the note below names that possibility.
 
 The hinge-axis estimator does not mind a left-handed frame (its constraints only use lengths and
 scalar products, which a reflection keeps), but a sensor-fusion orientation does: integrated in a
@@ -284,10 +286,12 @@ def right_handed_copy(trial: Trial) -> tuple[Trial, tuple[np.ndarray | None, np.
     agreements = ", ".join(f"{checks[imu - 1].agreement:+.2f}" for imu in flipped)
     names = " and ".join(f"IMU {imu}" for imu in flipped)
     note = (
-        f"the gyroscope and accelerometer axes of {names} form a left-handed frame, or its rates have the "
-        f"opposite sign (the specific force turns against the rates: agreement {agreements}, +1 in a "
-        "right-handed frame); fused as its mirror image (z axis flipped), the axes mapped back. The "
-        "hinge-axis estimate does not mind; if that is not intended, check the signs of the axes"
+        f"the gyroscope and accelerometer axes of {names} form a left-handed frame (the specific force "
+        f"turns against the rates: agreement {agreements}, +1 in a right-handed frame); fused as its "
+        "mirror image (z axis flipped), the axes mapped back. The hinge-axis estimate does not mind; if "
+        "that is not intended, check the signs of the axes. If instead the gyroscope counts its rates "
+        "the other way round, negate them: the mirror image does not fit that, and the cross-check "
+        "shows it as axis wander"
     )
     logger.info("%s", note)
     return trial.replace(**changes), mirrors, note
