@@ -7,6 +7,7 @@ import numpy as np
 from estimation.trial import GRAVITY_M_S2, Trial
 
 RATE_HZ = 100.0
+SIGNALS = ("acc1", "gyr1", "acc2", "gyr2")
 
 
 def make_trial(n: int = 120, rate_hz: float = RATE_HZ, seed: int = 0, **kwargs) -> Trial:
@@ -24,3 +25,9 @@ def make_trial(n: int = 120, rate_hz: float = RATE_HZ, seed: int = 0, **kwargs) 
             (n, 3)
         )
     return Trial(**fields, sampling_rate_hz=rate_hz, **kwargs)
+
+
+def assert_same_data(a: Trial, b: Trial) -> None:
+    """The four signals and the time stamps of two trials are equal, bit for bit."""
+    for name in (*SIGNALS, "time_s"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

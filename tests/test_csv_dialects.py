@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from synthetic_trials import make_trial
+from synthetic_trials import assert_same_data, make_trial
 
 from estimation import csv_format
 from estimation.exceptions import TrialError, TrialFormatError
@@ -44,11 +44,6 @@ def write_dialect(
     lines = [delimiter.join(cell.replace(".", decimal) for cell in row) for row in rows]
     path.write_text(preamble + delimiter.join(names) + "\n" + "\n".join(lines) + "\n", encoding="utf-8")
     return path
-
-
-def assert_same_data(a: Trial, b: Trial) -> None:
-    for name in (*SIGNALS, "time_s"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from synthetic_trials import make_trial
+from synthetic_trials import assert_same_data, make_trial
 
 from estimation import csv_format
 from estimation.exceptions import DataWarning, TrialError, TrialFormatError, UnitError
@@ -58,11 +58,6 @@ def write_table(path: Path, header: list[str] | str, rows, *, preamble: str = ""
 
 def csv_lines(trial: Trial) -> list[str]:
     return [",".join(map(repr, row)) for row in table_of(trial).tolist()]
-
-
-def assert_same_data(a: Trial, b: Trial) -> None:
-    for name in (*SIGNALS, "time_s"):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
 @pytest.fixture
