@@ -20,6 +20,7 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
 - ``saturation``: both gyroscopes clipped at the 99th percentile of their rates (when that exceeds the
   smallest MEMS range; otherwise skipped).
 - ``left-handed``: IMU 2's y axis flipped on both sensors (a left-handed frame).
+- ``gyro-negated``: IMU 2's gyroscope counts rotation the other way round (its rates negated).
 - ``gyro-y-flipped``: IMU 2's gyroscope y axis flipped, its accelerometer's not (axes that disagree: the
   estimate cannot be right, and should say why).
 - ``rotated``: each IMU's frame rotated at random (the axes rotate with it).
@@ -98,6 +99,8 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
         )
     if name == "left-handed":
         return trial.replace(gyr2=trial.gyr2 @ FLIP_Y, acc2=trial.acc2 @ FLIP_Y), j1, FLIP_Y @ j2
+    if name == "gyro-negated":
+        return trial.replace(gyr2=-trial.gyr2), j1, j2
     if name == "gyro-y-flipped":
         return trial.replace(gyr2=trial.gyr2 @ FLIP_Y), j1, j2
     if name == "rotated":
@@ -123,7 +126,7 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
 
 PERTURBATIONS = (
     "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "saturation", "left-handed",
-    "gyro-y-flipped", "rotated", "swapped", "reversed", "scale-5pct",
+    "gyro-negated", "gyro-y-flipped", "rotated", "swapped", "reversed", "scale-5pct",
 )  # fmt: skip
 
 
@@ -159,9 +162,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print(f"hingeaxis perturbation benchmark: {len(trials)} recordings in {args.data}, seed {args.seed}")
     print("RMS error over the recordings and both sensors (deg); err/std = RMS of error over reported std;")
-    print("shifted / saturated / left-handed / axes diff: recordings where the estimator removed a clock")
-    print("offset, left out saturated values, named a left-handed frame, or named gyroscope axes that")
-    print("disagree with the accelerometer's.")
+    print("shifted / saturated / handedness / axes diff: recordings where the estimator removed a clock")
+    print("offset, left out saturated values, named a left-handed frame or reversed rates, or named")
+    print("gyroscope axes that disagree with the accelerometer's.")
     columns = (
         "perturbation",
         "n",
@@ -171,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         "u/s/n",
         "shifted",
         "saturated",
-        "left-handed",
+        "handedness",
         "axes diff",
         "s",
     )
@@ -195,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
                 z += [e[0] / est.j1_std_deg, e[1] / est.j2_std_deg]
             shifted += est.time_offset_s is not None
             saturated += any("range limit" in r for r in est.reasons)
-            left += any("left-handed" in r for r in est.reasons)
+            left += any("turns against the rates" in r for r in est.reasons)
             mismatched += any("accelerometer axes of IMU" in r and "disagree" in r for r in est.reasons)
         counts = "/".join(str(verdicts.count(v)) for v in ("unique", "up_to_sign", "not_identifiable"))
         worst = max(errors, default=math.nan)

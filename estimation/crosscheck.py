@@ -40,7 +40,7 @@ from estimation.crosscheck_options import (
 )
 from estimation.crosscheck_result import CrossCheck, _message, _unavailable
 from estimation.exceptions import HingeAxisError
-from estimation.frame_check import mirrored, right_handed_copy
+from estimation.frame_check import ALIKE_RESIDUAL_DEG, ALIKE_RESIDUAL_RATIO, fusion_inputs, mirrored
 from estimation.geometry import axis_angle_deg, normalize, tangent_basis
 from estimation.orientation_hinge import (
     MAX_FIT_SAMPLES,
@@ -102,6 +102,30 @@ def _check_std(name: str, value: Any) -> float | None:
 
 
 # --------------------------------------------------------------------------------------------------
+def _mapped_crosscheck(variant, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options) -> CrossCheck:
+    """:func:`orientation_crosscheck` of a :class:`estimation.frame_check.FusionInput`, mapped back."""
+    (a1, a2), (r1, r2) = variant.axis_maps, variant.rate_maps
+    check = orientation_crosscheck(
+        variant.trial,
+        mirrored(je1, a1),
+        mirrored(je2, a2),
+        j1_std_deg=std_e1,
+        j2_std_deg=std_e2,
+        gyr1_bias_rad_s=mirrored(bias1, r1),
+        gyr2_bias_rad_s=mirrored(bias2, r2),
+        options=options,
+    )
+    return dataclasses.replace(
+        check,
+        j1=mirrored(check.j1, a1),
+        j2=mirrored(check.j2, a2),
+        jackknife_j1=mirrored(check.jackknife_j1, a1),
+        jackknife_j2=mirrored(check.jackknife_j2, a2),
+        bias_source=bias_source,
+        frame_note=variant.note,
+    )
+
+
 def _one_step_start(rot1, rot2, basis, fit: _HingeFit, penalty: float):
     """Start of a leave-one-block-out fit: one Gauss-Newton step from the full fit on the kept samples.
 
@@ -215,28 +239,22 @@ def orientation_crosscheck(
     std_e1, std_e2 = _check_std("j1_std_deg", j1_std_deg), _check_std("j2_std_deg", j2_std_deg)
     orient = options.orientation
     bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
-    right, (m1, m2), note = right_handed_copy(trial)
-    if right is not trial:
-        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check).
-        check = orientation_crosscheck(
-            right,
-            mirrored(je1, m1),
-            mirrored(je2, m2),
-            j1_std_deg=std_e1,
-            j2_std_deg=std_e2,
-            gyr1_bias_rad_s=mirrored(bias1, m1),
-            gyr2_bias_rad_s=mirrored(bias2, m2),
-            options=options,
+    variants = fusion_inputs(trial)
+    if len(variants) > 1:
+        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the two
+        # readings of the data, the one whose relative orientation fits a hinge better.
+        checks = [
+            _mapped_crosscheck(variant, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options)
+            for variant in variants
+        ]
+        best, other = sorted(
+            checks, key=lambda c: math.inf if c.residual_rms_deg is None else c.residual_rms_deg
         )
-        return dataclasses.replace(
-            check,
-            j1=mirrored(check.j1, m1),
-            j2=mirrored(check.j2, m2),
-            jackknife_j1=mirrored(check.jackknife_j1, m1),
-            jackknife_j2=mirrored(check.jackknife_j2, m2),
-            bias_source=bias_source,
-            frame_note=note,
-        )
+        if best.residual_rms_deg is not None and other.residual_rms_deg is not None:
+            alike = ALIKE_RESIDUAL_RATIO * best.residual_rms_deg + ALIKE_RESIDUAL_DEG
+            if other.residual_rms_deg <= alike:
+                best = dataclasses.replace(best, frame_note=variants[0].undecided_note)
+        return best
     orientations = sensor_orientations(trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=orient)
     n_used = int(_thin_indices(orientations.time_s, orient.fit_rate_hz).size)
     n_blocks = int(min(options.max_blocks, max(4, math.floor(trial.duration_s / options.min_block_s))))

@@ -8,18 +8,19 @@ over the trial, :func:`frame_agreement`, is therefore about +1 for a right-hande
 left-handed one (measured: +0.90 to +1.08 on the six development recordings, +0.95 to +1.08 on the
 simulated tilting paper motions on rigid, foam and skin mounts, 3 x 4 seeds; the simulated ``fast``
 motion, whose linear accelerations are large, gives down to +0.13, and a left-handed frame is then
-not recognised). A gyroscope whose rates have the opposite sign gives -1 too; its mirror image is
-not a sensor of the same world as the other IMU, so the cross-check then still reports a large axis
-wander (14-27 deg on the development recordings), and the note below names that possibility.
+not recognised). A gyroscope whose rates have the opposite sign (it counts rotation clockwise)
+gives -1 too, and one IMU's data cannot tell the two apart.
 
 The hinge-axis estimator does not mind a left-handed frame (its constraints only use lengths and
 scalar products, which a reflection keeps), but a sensor-fusion orientation does: integrated in a
 left-handed frame, the rates turn gravity the wrong way. On the development recordings with one axis
 of IMU 2 flipped, the orientation cross-check reported 27 deg of axis wander and the verdict became
 "not identifiable" while the axes were those of the unflipped recording. The cross-check and the
-hinge quality therefore fuse a left-handed IMU as its mirror image (its z axis flipped,
-:func:`right_handed_copy`) and map the axes back; angles, residuals and rates do not change under
-the reflection.
+hinge quality therefore fuse two copies (:func:`fusion_inputs`): the mirror image (its z axis
+flipped, the axes mapped back; angles, residuals and rates do not change under the reflection) and
+the rates negated, and keep the one whose relative orientation fits a hinge better. The mirror image
+of a gyroscope with the opposite sign is not a sensor of the same world as the other IMU: on the
+development recordings it left 14-27 deg of hinge residual, the negated rates their usual 0.1-3 deg.
 """
 
 from __future__ import annotations
@@ -256,45 +257,94 @@ def mismatch_reason(imu: int, mapped: FrameMap) -> str:
     )
 
 
+#: Two copies fit a hinge alike when the worse one's residual is at most this factor times the better
+#: one's, plus :data:`ALIKE_RESIDUAL_DEG`.
+ALIKE_RESIDUAL_RATIO = 1.5
+ALIKE_RESIDUAL_DEG = 0.5
+
 #: The reflection that turns a left-handed frame right-handed: its z axis flipped (its own inverse).
 MIRROR = np.diag([1.0, 1.0, -1.0])
 
 
-def right_handed_copy(trial: Trial) -> tuple[Trial, tuple[np.ndarray | None, np.ndarray | None], str]:
-    """The trial with each left-handed IMU mirrored (:data:`MIRROR` on its rates and specific force).
+@dataclasses.dataclass(frozen=True)
+class FusionInput:
+    """A copy of a trial that a sensor fusion can integrate, and how to map vectors into it.
+
+    Attributes
+    ----------
+    trial : Trial
+    axis_maps : tuple of 2 (ndarray (3, 3) or None)
+        Per IMU, the matrix ``A`` with which a vector ``v`` of that IMU's frame is ``v @ A`` in the
+        copy's (and back: every map here is its own inverse); None: unchanged.
+    rate_maps : tuple of 2 (ndarray (3, 3) or None)
+        The same for the gyroscope's rates (and its biases).
+    note : str
+        What was changed, in words (empty for the trial itself).
+    undecided_note : str
+        What to say when both copies fit a hinge alike (:func:`fusion_inputs`; empty for the trial).
+    """
+
+    trial: Trial
+    axis_maps: tuple[np.ndarray | None, np.ndarray | None]
+    rate_maps: tuple[np.ndarray | None, np.ndarray | None]
+    note: str = ""
+    undecided_note: str = ""
+
+
+def fusion_inputs(trial: Trial) -> tuple[FusionInput, ...]:
+    """The trial as a sensor fusion can integrate it: itself, or two candidate copies.
+
+    Both frames right-handed (or undetermined): the trial itself. Otherwise the IMUs whose specific
+    force turns against their rates (:func:`frame_agreement`) explain it one of two ways, which their
+    own data cannot tell apart: a left-handed frame, fused as its mirror image (:data:`MIRROR` on
+    rates and specific force, the axes mapped back), or a gyroscope that counts rotation the other
+    way round, fused with its rates negated (the axes unchanged). The caller fuses both and keeps the
+    one whose relative orientation fits a hinge better; motions that fit a hinge either way (one
+    segment rotating at a time, planar motion: 0.05-0.09 deg of hinge residual for both on simulated
+    ``sequential_tilted`` and ``vertical_plane``, against 0.1 and 13-17 deg on ``random_3d`` and
+    ``static_poses``) get the ``undecided_note``.
 
     Returns
     -------
-    trial : Trial
-        ``trial`` itself when both frames are right-handed (or undetermined).
-    mirrors : tuple of 2 (ndarray (3, 3) or None)
-        Per IMU, :data:`MIRROR` when it was mirrored, else None. A vector ``v`` of that IMU's frame is
-        ``MIRROR @ v`` in the copy's, and back.
-    note : str
-        What was mirrored, in words (empty when nothing was).
+    tuple of FusionInput
+        One entry, or two (the mirror image first).
     """
     checks = trial_frame_agreements(trial)
-    mirrors = tuple(MIRROR if check.left_handed else None for check in checks)
-    if all(mirror is None for mirror in mirrors):
-        return trial, mirrors, ""
-    changes = {}
-    for imu, mirror in enumerate(mirrors, start=1):
-        if mirror is not None:
-            changes[f"gyr{imu}"] = getattr(trial, f"gyr{imu}") @ MIRROR
-            changes[f"acc{imu}"] = getattr(trial, f"acc{imu}") @ MIRROR
-    flipped = [imu for imu, mirror in enumerate(mirrors, start=1) if mirror is not None]
+    flipped = [imu for imu, check in enumerate(checks, start=1) if check.left_handed]
+    if not flipped:
+        return (FusionInput(trial, (None, None), (None, None)),)
     agreements = ", ".join(f"{checks[imu - 1].agreement:+.2f}" for imu in flipped)
     names = " and ".join(f"IMU {imu}" for imu in flipped)
-    note = (
-        f"the gyroscope and accelerometer axes of {names} form a left-handed frame (the specific force "
-        f"turns against the rates: agreement {agreements}, +1 in a right-handed frame); fused as its "
-        "mirror image (z axis flipped), the axes mapped back. The hinge-axis estimate does not mind; if "
-        "that is not intended, check the signs of the axes. If instead the gyroscope counts its rates "
-        "the other way round, negate them: the mirror image does not fit that, and the cross-check "
-        "shows it as axis wander"
+    turned = (
+        f"the specific force of {names} turns against the rates (agreement {agreements}, +1 when the "
+        "gyroscope and the accelerometer share one right-handed frame)"
     )
-    logger.info("%s", note)
-    return trial.replace(**changes), mirrors, note
+    maps = tuple(MIRROR if imu in flipped else None for imu in (1, 2))
+    negation = tuple(-np.eye(3) if imu in flipped else None for imu in (1, 2))
+    reflected = {
+        f"{kind}{imu}": getattr(trial, f"{kind}{imu}") @ MIRROR for imu in flipped for kind in ("gyr", "acc")
+    }
+    mirror = trial.replace(**reflected)
+    negated = trial.replace(**{f"gyr{imu}": -getattr(trial, f"gyr{imu}") for imu in flipped})
+    fix = "the hinge-axis estimate does not mind; if that is not intended, check the signs of the axes"
+    undecided = (
+        f"{turned}: a left-handed frame, or a gyroscope that counts rotation the other way round; this "
+        f"motion fits a hinge either way, so the cross-check cannot tell which; {fix}"
+    )
+    return (
+        FusionInput(
+            mirror, maps, maps,
+            f"{turned}: a left-handed frame, fused as its mirror image (z axis flipped) and the axes "
+            f"mapped back; {fix}",
+            undecided,
+        ),
+        FusionInput(
+            negated, (None, None), negation,
+            f"{turned}: the gyroscope counts rotation the other way round, so the sensor fusion took "
+            f"the rates negated; {fix}",
+            undecided,
+        ),
+    )  # fmt: skip
 
 
 def mirrored(vector: np.ndarray | None, mirror: np.ndarray | None) -> np.ndarray | None:

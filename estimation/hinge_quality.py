@@ -38,7 +38,7 @@ from scipy.special import i0e, i1e
 from estimation.crosscheck import _check_axis
 from estimation.crosscheck_options import OrientationOptions, _check_number
 from estimation.exceptions import HingeAxisError, OptionsError
-from estimation.frame_check import mirrored, right_handed_copy
+from estimation.frame_check import fusion_inputs, mirrored
 from estimation.noise import NoiseModel
 from estimation.orientation_hinge import fit_orientation_hinge
 from estimation.preprocessing import detect_rest
@@ -371,10 +371,21 @@ def hinge_quality(
         raise HingeAxisError(f"noise must be an estimation.NoiseModel; got {type(noise).__name__}")
     j1, j2 = _check_axis("j1", j1), _check_axis("j2", j2)
     bias1, bias2, source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
-    # A sensor-fusion orientation needs right-handed frames; every figure below is a length, an
-    # angle or a ratio, which the mirror image keeps (estimation.frame_check).
-    trial, (m1, m2), _ = right_handed_copy(trial)
-    j1, j2, bias1, bias2 = mirrored(j1, m1), mirrored(j2, m2), mirrored(bias1, m1), mirrored(bias2, m2)
+    variants = fusion_inputs(trial)
+    if len(variants) > 1:
+        # A sensor-fusion orientation needs right-handed frames; every figure is a length, an angle or
+        # a ratio, which both copies keep (estimation.frame_check). The better hinge fit is kept.
+        judged = []
+        for variant in variants:
+            (a1, a2), (r1, r2) = variant.axis_maps, variant.rate_maps
+            judged.append(
+                hinge_quality(
+                    variant.trial, mirrored(j1, a1), mirrored(j2, a2),
+                    gyr1_bias_rad_s=mirrored(bias1, r1), gyr2_bias_rad_s=mirrored(bias2, r2),
+                    noise=noise, options=options,
+                )
+            )  # fmt: skip
+        return min(judged, key=lambda q: q.alignment_rms_deg)
     orient = sensor_orientations(
         trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=options.orientation
     )

@@ -16,7 +16,7 @@ from estimation.frame_check import (
     MIN_TILT_RATE_RAD_S,
     frame_agreement,
     frame_map,
-    right_handed_copy,
+    fusion_inputs,
 )
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality import hinge_quality
@@ -27,6 +27,11 @@ FLIP_Y = np.diag([1.0, -1.0, 1.0])
 @pytest.fixture(scope="module")
 def sim():
     return simulate_named("sequential_tilted", seed=3, sensor=SensorModel.typical_mems())
+
+
+@pytest.fixture(scope="module")
+def rich():
+    return simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems())
 
 
 def _left_handed(trial):
@@ -53,21 +58,28 @@ def test_motion_about_the_vertical_alone_does_not_decide():
     assert check.tilt_rate_rad_s < MIN_TILT_RATE_RAD_S and not check.left_handed
 
 
-def test_right_handed_trials_are_not_copied(sim):
-    same, mirrors, note = right_handed_copy(sim.trial)
-    assert same is sim.trial and mirrors == (None, None) and note == ""
-    copy, mirrors, note = right_handed_copy(_left_handed(sim.trial))
-    assert mirrors[0] is None and mirrors[1] is not None and "IMU 2" in note
-    assert frame_agreement(copy.gyr2, copy.acc2, copy.sampling_rate_hz).agreement > 0.5
+def test_right_handed_trials_are_fused_as_they_are(sim):
+    (only,) = fusion_inputs(sim.trial)
+    assert only.trial is sim.trial and only.axis_maps == (None, None) and only.note == ""
+    mirror, negated = fusion_inputs(_left_handed(sim.trial))
+    assert mirror.axis_maps[0] is None and mirror.axis_maps[1] is not None and "IMU 2" in mirror.note
+    np.testing.assert_array_equal(negated.trial.gyr2, -_left_handed(sim.trial).gyr2)
+    assert negated.axis_maps == (None, None) and "other way round" in negated.note
+    for variant in (mirror, negated):
+        right = variant.trial
+        assert frame_agreement(right.gyr2, right.acc2, right.sampling_rate_hz).agreement > 0.5
 
 
-def test_the_crosscheck_of_a_left_handed_imu_is_that_of_its_right_handed_original(sim):
+def test_the_crosscheck_of_a_left_handed_imu_is_that_of_its_right_handed_original(rich):
+    sim = rich
     truth = sim.truth
     original = orientation_crosscheck(sim.trial, truth.j1, truth.j2)
     left = orientation_crosscheck(_left_handed(sim.trial), truth.j1, FLIP_Y @ truth.j2)
     # Fused in a left-handed frame the orientation was wrong (axis wander of about 27 deg on the real
     # recordings); as a mirror image it is the original's in a frame turned by 180 deg about x.
-    assert left.available and left.agrees and left.frame_note
+    assert (
+        left.available and left.agrees and "a left-handed frame, fused as its mirror image" in left.frame_note
+    )
     assert left.residual_rms_deg == pytest.approx(original.residual_rms_deg, abs=0.02)
     assert axis_angle_deg(left.j2, FLIP_Y @ original.j2) < 0.05
     assert axis_angle_deg(left.j1, original.j1) < 0.05
@@ -79,7 +91,8 @@ def test_the_crosscheck_of_a_left_handed_imu_is_that_of_its_right_handed_origina
     assert quality.alignment_rms_deg == pytest.approx(reference.alignment_rms_deg, abs=0.02)
 
 
-def test_the_estimate_says_so_and_keeps_its_axes(sim):
+def test_the_estimate_says_so_and_keeps_its_axes(rich):
+    sim = rich
     options = EstimationOptions(crosscheck=True)
     original = identify(sim.trial, options)
     left = identify(_left_handed(sim.trial), options)
@@ -88,11 +101,6 @@ def test_the_estimate_says_so_and_keeps_its_axes(sim):
     assert axis_angle_deg(left.j1, original.j1) < 1e-4
     assert any("left-handed" in reason for reason in left.reasons)
     assert not any("left-handed" in reason for reason in original.reasons)
-
-
-@pytest.fixture(scope="module")
-def rich():
-    return simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems())
 
 
 def test_the_frame_map_of_one_right_handed_frame_is_the_identity(rich):
@@ -135,3 +143,23 @@ def test_the_estimate_names_gyroscope_axes_that_disagree(rich):
             estimate = identify(flipped)
     assert "[x, -y, z]" in estimate.reasons[1]
     assert not any("disagree:" in reason for reason in identify(rich.trial).reasons)
+
+
+def test_a_gyroscope_that_counts_rotation_the_other_way_round_is_fused_with_its_rates_negated(rich):
+    """Its specific force turns against its rates like a left-handed frame's, but its mirror image does
+    not fit a hinge with the other IMU (16.5 deg of hinge residual here, 14-27 deg on the development
+    recordings)."""
+    truth = rich.truth
+    original = orientation_crosscheck(rich.trial, truth.j1, truth.j2)
+    check = orientation_crosscheck(rich.trial.replace(gyr2=-rich.trial.gyr2), truth.j1, truth.j2)
+    assert "counts rotation the other way round, so the sensor fusion took" in check.frame_note
+    assert check.agrees
+    assert check.residual_rms_deg == pytest.approx(original.residual_rms_deg, abs=0.02)
+    assert axis_angle_deg(check.j2, original.j2) < 0.05
+
+
+def test_a_motion_that_fits_a_hinge_either_way_says_both(sim):
+    """One segment rotating at a time: both readings leave 0.05 deg of hinge residual."""
+    truth = sim.truth
+    check = orientation_crosscheck(_left_handed(sim.trial), truth.j1, FLIP_Y @ truth.j2)
+    assert "cannot tell which" in check.frame_note and check.agrees
