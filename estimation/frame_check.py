@@ -118,6 +118,12 @@ def frame_agreement(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -
 
 def trial_frame_agreements(trial: Trial) -> tuple[FrameAgreement, FrameAgreement]:
     """:func:`frame_agreement` of both IMUs of a trial, with one pass over its samples."""
+    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
+    return _agreement(g1, a1, rate), _agreement(g2, a2, rate)
+
+
+def _trial_block_means(trial: Trial):
+    """Block means of both IMUs' rates and specific force, ``((gyr1, acc1), (gyr2, acc2), rate_hz)``."""
     block = _block_length(trial.sampling_rate_hz)
     stacked = trial.stacked_signals  # [gyr1, gyr2, acc1, acc2], C-contiguous (N, 12)
     n = (stacked.shape[0] // block) * block
@@ -125,24 +131,32 @@ def trial_frame_agreements(trial: Trial) -> tuple[FrameAgreement, FrameAgreement
     summing = np.tile(np.eye(12), (block, 1)) / block
     means = stacked[:n].reshape(-1, block * 12) @ summing
     rate = trial.sampling_rate_hz / block
-    return (
-        _agreement(means[:, 0:3], means[:, 6:9], rate),
-        _agreement(means[:, 3:6], means[:, 9:12], rate),
-    )
+    return (means[:, 0:3], means[:, 6:9]), (means[:, 3:6], means[:, 9:12]), rate
 
 
 def _block_length(sampling_rate_hz: float) -> int:
     return max(1, int(round(BLOCK_S * sampling_rate_hz)))
 
 
-def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
-    """:func:`frame_agreement` of block means at ``rate`` Hz."""
+def _kinematics(gyr: np.ndarray, acc: np.ndarray, rate: float, least: int):
+    """Smoothed rates ``w``, specific force ``f`` and ``df/dt`` from block means at ``rate`` Hz.
+
+    None when fewer than ``least`` smoothed samples are left.
+    """
     width = max(1, int(round(SMOOTHING_S * rate)))
     w, f = _smoothed(_smoothed(gyr, width), width), _smoothed(_smoothed(acc, width), width)
-    if f.shape[0] < 3:
+    if f.shape[0] < least:
+        return None
+    return w, f, np.gradient(f, 1.0 / rate, axis=0)
+
+
+def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
+    """:func:`frame_agreement` of block means at ``rate`` Hz."""
+    smoothed = _kinematics(gyr, acc, rate, least=3)
+    if smoothed is None:
         return FrameAgreement(agreement=float("nan"), tilt_rate_rad_s=0.0)
+    w, f, change = smoothed
     turning = cross(f, w)
-    change = np.gradient(f, 1.0 / rate, axis=0)
     power = float(np.sum(turning * turning))
     norms = np.maximum(np.einsum("ij,ij->i", f, f), np.finfo(float).tiny)
     tilt = float(np.sqrt(np.mean(np.einsum("ij,ij->i", turning, turning) / norms)))
@@ -216,13 +230,21 @@ def frame_map(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> Fram
     FrameMap
     """
     block = _block_length(sampling_rate_hz)
-    rate = sampling_rate_hz / block
-    g, a = _block_means(gyr, block), _block_means(acc, block)
-    width = max(1, int(round(SMOOTHING_S * rate)))
-    w, f = _smoothed(_smoothed(g, width), width), _smoothed(_smoothed(a, width), width)
-    if f.shape[0] < 9:
+    return _frame_map(_block_means(gyr, block), _block_means(acc, block), sampling_rate_hz / block)
+
+
+def trial_frame_maps(trial: Trial) -> tuple[FrameMap, FrameMap]:
+    """:func:`frame_map` of both IMUs of a trial, with one pass over its samples."""
+    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
+    return _frame_map(g1, a1, rate), _frame_map(g2, a2, rate)
+
+
+def _frame_map(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameMap:
+    """:func:`frame_map` of block means at ``rate`` Hz."""
+    smoothed = _kinematics(gyr, acc, rate, least=9)
+    if smoothed is None:
         return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
-    change = np.gradient(f, 1.0 / rate, axis=0)
+    w, f, change = smoothed
     # (f x (M w))_i = sum_jk S(f)_ij M_jk w_k with S(f) the cross-product matrix of f: linear in M.
     skew = np.zeros((f.shape[0], 3, 3))
     skew[:, 0, 1], skew[:, 0, 2] = -f[:, 2], f[:, 1]

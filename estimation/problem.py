@@ -43,7 +43,7 @@ from estimation.exceptions import (
     warn,
 )
 from estimation.excitation import RelativeMotion, relative_motion
-from estimation.frame_check import frame_map, mismatch_reason
+from estimation.frame_check import mismatch_reason, trial_frame_maps
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
@@ -320,11 +320,10 @@ class HingeAxisProblem:
     def _frame_mismatches(trial: Trial) -> tuple[str, ...]:
         """Reasons (warned) for IMUs whose gyroscope and accelerometer axes disagree.
 
-        :func:`estimation.frame_check.frame_map`; a left-handed frame is not a mismatch.
+        :func:`estimation.frame_check.trial_frame_maps`; a left-handed frame is not a mismatch.
         """
         reasons = []
-        for imu, (gyr, acc) in enumerate(((trial.gyr1, trial.acc1), (trial.gyr2, trial.acc2)), start=1):
-            mapped = frame_map(gyr, acc, trial.sampling_rate_hz)
+        for imu, mapped in enumerate(trial_frame_maps(trial), start=1):
             if mapped.mismatched:
                 reasons.append(mismatch_reason(imu, mapped))
                 _warn(reasons[-1], DataWarning)

@@ -17,6 +17,8 @@ from estimation.frame_check import (
     frame_agreement,
     frame_map,
     fusion_inputs,
+    trial_frame_agreements,
+    trial_frame_maps,
 )
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality import hinge_quality
@@ -163,3 +165,15 @@ def test_a_motion_that_fits_a_hinge_either_way_says_both(sim):
     truth = sim.truth
     check = orientation_crosscheck(_left_handed(sim.trial), truth.j1, FLIP_Y @ truth.j2)
     assert "cannot tell which" in check.frame_note and check.agrees
+
+
+def test_the_trial_level_checks_are_those_of_each_imu(rich):
+    trial = rich.trial
+    rate = trial.sampling_rate_hz
+    for imu, (agreement, mapped) in enumerate(
+        zip(trial_frame_agreements(trial), trial_frame_maps(trial), strict=True)
+    ):
+        gyr, acc = (trial.gyr1, trial.acc1) if imu == 0 else (trial.gyr2, trial.acc2)
+        # One matrix product over the stacked samples against per-IMU sums of strided slices: rounding.
+        assert agreement.agreement == pytest.approx(frame_agreement(gyr, acc, rate).agreement, rel=1e-9)
+        np.testing.assert_allclose(mapped.matrix, frame_map(gyr, acc, rate).matrix, rtol=0, atol=1e-9)
