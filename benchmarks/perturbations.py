@@ -16,7 +16,12 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
 - ``glitches``: ten samples per signal replaced by +-10..30 (rad/s or m/s^2): data-link glitches.
 - ``bias-0.02``, ``bias-0.05``: a constant gyroscope bias of that std per axis, rad/s (the recordings
   have no rest phase to remove it from).
-- ``lag-1``, ``lag-3``: IMU 2's samples delayed by 1 or 3 samples (25 or 75 ms at 40 Hz).
+- ``lag-1``, ``lag-3``, ``lag-12``, ``lag-40``: IMU 2's samples delayed by 1, 3, 12 or 40 samples
+  (25 ms, 75 ms, 0.3 s or 1 s at 40 Hz).
+- ``drop-3``: IMU 2 loses 3 samples half-way through (a radio link's dropped packets, merged by
+  sample number): its second half lags by 3 samples.
+- ``drift-0.2pct``: IMU 2's clock runs 0.2 % fast (linear interpolation), so its lag grows from 0 to
+  0.13 s over a 66 s recording.
 - ``saturation``: both gyroscopes clipped at the 99th percentile of their rates (when that exceeds the
   smallest MEMS range; otherwise skipped).
 - ``left-handed``: IMU 2's y axis flipped on both sensors (a left-handed frame).
@@ -88,6 +93,20 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
             j1,
             j2,
         )
+    if name == "drop-3":
+        half, lost = trial.n_samples // 2, 3
+        kept = np.r_[
+            np.arange(half), np.arange(half + lost, trial.n_samples), np.full(lost, trial.n_samples - 1)
+        ]
+        return trial.replace(gyr2=trial.gyr2[kept], acc2=trial.acc2[kept]), j1, j2
+    if name == "drift-0.2pct":
+        t = np.arange(trial.n_samples, dtype=float)
+        late = np.minimum(t * 1.002, t[-1])
+        resampled = {
+            key: np.stack([np.interp(late, t, x[:, k]) for k in range(3)], axis=1)
+            for key, x in (("gyr2", trial.gyr2), ("acc2", trial.acc2))
+        }
+        return trial.replace(**resampled), j1, j2
     if name == "saturation":
         limit = float(np.percentile(np.abs(np.concatenate([trial.gyr1, trial.gyr2])), 99))
         if limit < SMALLEST_RANGE_RAD_S:
@@ -125,7 +144,8 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
 
 
 PERTURBATIONS = (
-    "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "saturation", "left-handed",
+    "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "lag-12", "lag-40", "drop-3",
+    "drift-0.2pct", "saturation", "left-handed",
     "gyro-negated", "gyro-y-flipped", "rotated", "swapped", "reversed", "scale-5pct",
 )  # fmt: skip
 

@@ -8,6 +8,7 @@ Every error a user can cause is a subclass of :class:`HingeAxisError`, which is 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import sys
 import warnings
@@ -65,13 +66,45 @@ _PACKAGE_DIRS = tuple(
 )
 
 
+#: The list :func:`warn` appends to instead of warning, inside :func:`collected_warnings`.
+_COLLECTOR: contextvars.ContextVar[list[tuple[str, type[Warning]]] | None] = contextvars.ContextVar(
+    "hingeaxis_collected_warnings", default=None
+)
+
+
+@contextlib.contextmanager
+def collected_warnings(into: list[tuple[str, type[Warning]]]) -> Iterator[list[tuple[str, type[Warning]]]]:
+    """Collect the ``(message, category)`` of every :func:`warn` call in this context into ``into``.
+
+    For work whose result may be discarded (a solve repeated with the data corrected): the caller
+    gives the warnings of the result it keeps with :func:`warn_all`. Per thread and per asyncio task
+    (a context variable), unlike :func:`warnings.catch_warnings`.
+    """
+    token = _COLLECTOR.set(into)
+    try:
+        yield into
+    finally:
+        _COLLECTOR.reset(token)
+
+
+def warn_all(collected: list[tuple[str, type[Warning]]]) -> None:
+    """Give the warnings :func:`collected_warnings` held back, in order."""
+    for message, category in collected:
+        warn(message, category)
+
+
 def warn(message: str, category: type[Warning]) -> None:
     """``warnings.warn`` attributed to the user's line: the first caller outside hingeaxis's packages.
 
     A fixed ``stacklevel`` names a line inside the library whenever the call comes through another of
     its functions (``identify`` -> ``solve``); the filters' ``module`` and the shown location then
-    refer to the caller's own code, as they should.
+    refer to the caller's own code, as they should. Inside :func:`collected_warnings` the warning is
+    collected instead.
     """
+    collector = _COLLECTOR.get()
+    if collector is not None:
+        collector.append((message, category))
+        return
     frame, level = sys._getframe(1), 1
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIRS):
         frame, level = frame.f_back, level + 1

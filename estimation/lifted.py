@@ -47,6 +47,16 @@ def _constraint_matrix() -> tuple[np.ndarray, np.ndarray]:
     return aeq, np.ones(3)
 
 
+def reduced_constraint_basis() -> tuple[np.ndarray, np.ndarray]:
+    """The lifted vectors that meet ``trace X1 = trace X2 = 1`` (and ``z_0 = 1``): ``z = z_p + N c``.
+
+    Returns ``z_p`` (13,), the least-norm one, and ``N`` (13, 10), an orthonormal basis of the rest.
+    """
+    aeq, beq = _constraint_matrix()
+    _, _, vt = np.linalg.svd(aeq)
+    return np.linalg.pinv(aeq) @ beq, vt[3:].T
+
+
 def _symmetric_from_monomials(q: np.ndarray) -> np.ndarray:
     return np.array(
         [
@@ -75,10 +85,7 @@ def lifted_gyro_solution(moments: Moments, *, rank_rtol: float = 1e-6) -> Lifted
     -------
     LiftedSolution
     """
-    aeq, beq = _constraint_matrix()
-    z_p = np.linalg.pinv(aeq) @ beq
-    _, _, vt = np.linalg.svd(aeq)
-    null = vt[3:].T
+    z_p, null = reduced_constraint_basis()
     h = null.T @ moments.gyro @ null
     b = null.T @ moments.gyro @ z_p
     evals, evecs = np.linalg.eigh(0.5 * (h + h.T))

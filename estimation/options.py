@@ -67,9 +67,11 @@ class EstimationOptions:
     time_offset_s : "auto", float or None, default "auto"
         Clock offset between the IMUs (:mod:`estimation.time_offset`), s, positive when IMU 2's samples
         lag IMU 1's. ``"auto"``: where the residuals show the hinge model violated, look for an offset
-        up to 0.2 s at the estimated axes and, when shifting IMU 2 by whole samples lowers the
-        gyroscope cost to half or less, solve again with the shift (``AxisEstimate.time_offset_s``
-        says what was applied). A number: shift by it, rounded to whole samples, without a search.
+        up to 5 s (a quarter of the trial at most; beyond 0.2 s without axes, then at the axes) and,
+        when shifting IMU 2 by whole samples lowers the gyroscope cost to half or less, solve again
+        with the shift (``AxisEstimate.time_offset_s`` says what was applied; the warnings of the
+        unshifted solve are then not given). A number: shift by it, rounded to whole samples, without
+        a search.
         None: never shift.
     estimate_model_error : bool, default True
         Estimate a relative gyroscope model error (scale factor, misalignment, non-rigid mounting) from

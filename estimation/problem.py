@@ -40,7 +40,9 @@ from estimation.exceptions import (
     HingeAxisError,
     ModelWarning,
     SolverError,
+    collected_warnings,
     warn,
+    warn_all,
 )
 from estimation.excitation import RelativeMotion, relative_motion
 from estimation.frame_check import mismatch_reason, trial_frame_maps
@@ -77,7 +79,7 @@ from estimation.starts import (
     start_solution,
     start_values,
 )
-from estimation.time_offset import find_time_offset, shifted_trial
+from estimation.time_offset import find_large_time_offset, find_time_offset, shifted_trial, time_offset_at
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
 from estimation.verdict import (
@@ -277,57 +279,108 @@ class HingeAxisProblem:
         opts = self.options
         given = opts.time_offset_s not in (None, "auto")
         shift = int(round(opts.time_offset_s * trial.sampling_rate_hz)) if given else 0
-        estimate, data = self._solve(shifted_trial(trial, shift), started, keep_data=True)
+        (estimate, data), held = self._solve_holding_warnings(shifted_trial(trial, shift), started)
         if shift:
             estimate = dataclasses.replace(
                 estimate, time_offset_s=shift / trial.sampling_rate_hz, n_samples=trial.n_samples
             )
         if not hinge_model_violated(data, opts, estimate.evidence.reduced_chi_square):
+            warn_all(held)
             return estimate
         # The data do not fit an exact hinge: look for errors in the data that explain it.
         mismatches = self._frame_mismatches(trial)
         if mismatches:
+            warn_all(held)
+            for reason in mismatches:
+                _warn(reason, DataWarning)
             # Next to the verdict's own reason: the data error explains the rest.
             reasons = (*estimate.reasons[:1], *mismatches, *estimate.reasons[1:])
             return dataclasses.replace(estimate, reasons=reasons)
         if opts.time_offset_s != "auto":
+            warn_all(held)
             return estimate
-        bias1 = np.zeros(3) if data.bias1 is None else data.bias1
-        bias2 = np.zeros(3) if data.bias2 is None else data.bias2
-        offset = find_time_offset(
-            trial.gyr1 - bias1,
-            trial.gyr2 - bias2,
-            estimate.j1,
-            estimate.j2,
-            opts.noise.gyr_noise_rad_s,
-            trial.sampling_rate_hz,
-        )
-        if offset is None:
+        shifted = self._remove_time_offset(trial, estimate, data, started)
+        if shifted is None:
+            warn_all(held)
             return estimate
+        offset, final, final_held = shifted
         reason = time_offset_reason(offset)
         if not offset.corrected:
+            warn_all(held)
             return dataclasses.replace(estimate, reasons=(*estimate.reasons, reason))
+        # The unshifted solve's warnings described data paired wrongly: only the shifted solve's count.
         _warn(reason, DataWarning)
-        shifted = self._solve(shifted_trial(trial, offset.shift_samples), started)
+        warn_all(final_held)
         return dataclasses.replace(
-            shifted,
+            final,
             time_offset_s=offset.shift_samples / trial.sampling_rate_hz,
-            reasons=(*shifted.reasons, reason),
+            reasons=(*final.reasons, reason),
             n_samples=trial.n_samples,
         )
 
+    def _solve_holding_warnings(self, trial: Trial, started: float):
+        """``(_solve(trial, keep_data=True), warnings)``: the warnings held back (given if it raises)."""
+        held: list[tuple[str, type[Warning]]] = []
+        try:
+            with collected_warnings(held):
+                result = self._solve(trial, started, keep_data=True)
+        except Exception:
+            warn_all(held)
+            raise
+        return result, held
+
+    def _remove_time_offset(self, trial: Trial, estimate: AxisEstimate, data: PreparedTrial, started: float):
+        """A clock offset between the IMUs and the estimate with it removed; None when there is none.
+
+        Returns ``(offset, estimate, held warnings)``, the estimate solved with IMU 2 shifted by
+        ``offset.shift_samples`` (``estimate`` itself, unchanged, when the offset is only mentioned).
+        First the axis-free search for offsets beyond the search at the axes
+        (:func:`estimation.time_offset.find_large_time_offset`): a shift it finds is applied and the
+        search at the axes of that solve places the offset to the sample. Otherwise the search at the
+        axes of ``estimate`` (:func:`estimation.time_offset.find_time_offset`).
+        """
+        rate, noise = trial.sampling_rate_hz, self.options.noise.gyr_noise_rad_s
+
+        def rates(prepared: PreparedTrial, source: Trial) -> tuple[np.ndarray, np.ndarray]:
+            bias1 = np.zeros(3) if prepared.bias1 is None else prepared.bias1
+            bias2 = np.zeros(3) if prepared.bias2 is None else prepared.bias2
+            return source.gyr1 - bias1, source.gyr2 - bias2
+
+        gyr1, gyr2 = rates(data, trial)
+        coarse = find_large_time_offset(gyr1, gyr2, rate)
+        if coarse is None:
+            offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, noise, rate)
+            if offset is None or not offset.corrected:
+                return None if offset is None else (offset, estimate, [])
+            (final, _), held = self._solve_holding_warnings(
+                shifted_trial(trial, offset.shift_samples), started
+            )
+            return offset, final, held
+        moved = shifted_trial(trial, coarse)
+        (final, moved_data), held = self._solve_holding_warnings(moved, started)
+        fine = find_time_offset(*rates(moved_data, moved), final.j1, final.j2, noise, rate)
+        total = coarse
+        if fine is not None and fine.corrected:
+            total += fine.shift_samples
+            (final, _), held = self._solve_holding_warnings(shifted_trial(trial, total), started)
+        # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
+        # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
+        ratio = (final.gyr_rms_rad_s / estimate.gyr_rms_rad_s) ** 2 if estimate.gyr_rms_rad_s > 0 else 1.0
+        located = time_offset_at(gyr1, gyr2, final.j1, final.j2, noise, rate, total)
+        offset = dataclasses.replace(located, cost_ratio=min(ratio, 1.0))
+        return (offset, final, held) if offset.corrected else (offset, estimate, [])
+
     @staticmethod
     def _frame_mismatches(trial: Trial) -> tuple[str, ...]:
-        """Reasons (warned) for IMUs whose gyroscope and accelerometer axes disagree.
+        """Reasons (the caller warns) for IMUs whose gyroscope and accelerometer axes disagree.
 
         :func:`estimation.frame_check.trial_frame_maps`; a left-handed frame is not a mismatch.
         """
-        reasons = []
-        for imu, mapped in enumerate(trial_frame_maps(trial), start=1):
-            if mapped.mismatched:
-                reasons.append(mismatch_reason(imu, mapped))
-                _warn(reasons[-1], DataWarning)
-        return tuple(reasons)
+        return tuple(
+            mismatch_reason(imu, mapped)
+            for imu, mapped in enumerate(trial_frame_maps(trial), start=1)
+            if mapped.mismatched
+        )
 
     def _solve(self, trial: Trial, started: float, *, keep_data: bool = False):
         """:meth:`solve` without the clock offset: the estimate (and, with ``keep_data``, its data)."""

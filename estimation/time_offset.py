@@ -14,6 +14,17 @@ both sides of it (100-700 times within three samples on the rigid development re
 soft mount, which lags its segment a little, lowers it by 10-40 % at most at a shift of one sample.
 The offset quoted is the vertex of a parabola through the best shift and its neighbours; the
 correction shifts by the whole samples only, so a recording is compared at most half a sample apart.
+
+Beyond :data:`MAX_TIME_OFFSET_S`, the axes of the unshifted fit are wrong (by 15-50 deg at 0.3 s on the
+development recordings), and a cost at those axes no longer shows the offset. Offsets up to
+:data:`MAX_LARGE_TIME_OFFSET_S` (and a quarter of the trial) are searched for without axes first:
+at each shift, the least gyroscope cost over all axes of the lifted problem (THEORY.md section 6,
+``z'G(s) z`` with ``trace X1 = trace X2 = 1``), whose moment matrix ``G(s)`` is a fixed combination
+of the two IMUs' own moments and 36 cross-correlations of their rates' quadratic monomials
+(:func:`lifted_shift_costs`). A shift beyond the axis search's range that lowers it to
+:data:`OFFSET_COST_RATIO` or less is applied, the trial solved again, and the axis search run on the
+result to place the offset to the sample; the shift is kept when the fit with it leaves half the
+mean squared gyroscope residual of the fit without it, or less.
 A shift that lowers the cost to :data:`SUSPECT_COST_RATIO` but not to half is only mentioned in the
 reasons: one sample of offset at 100 Hz on simulated rigid ``random_3d`` lowers it to 0.77 and moves
 the axes by 0.2-0.8 deg, but the foam development recording of the ``rx`` joint, without an offset,
@@ -29,10 +40,16 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from estimation.geometry import cross
+from estimation.lifted import reduced_constraint_basis
+from estimation.moments import quadratic_monomials
 from estimation.trial import Trial
 
-#: Largest clock offset searched for, s.
+#: Largest clock offset searched for at the estimated axes, s.
 MAX_TIME_OFFSET_S = 0.2
+
+#: Largest clock offset searched for without axes (:func:`lifted_shift_costs`), s; at most a quarter
+#: of the trial. IMUs on loggers started by hand are often a second or more apart.
+MAX_LARGE_TIME_OFFSET_S = 5.0
 
 #: A shift counts as a clock offset, and is applied, when it lowers the gyroscope cost to this
 #: fraction or less.
@@ -55,7 +72,9 @@ class TimeOffset:
     offset_s : float
         The offset to a fraction of a sample (parabola vertex), s; positive when IMU 2 lags.
     cost_ratio : float
-        Gyroscope cost at the best whole shift over the cost unshifted.
+        Gyroscope cost at the best whole shift over the cost unshifted, at the estimated axes; for an
+        offset beyond :data:`MAX_TIME_OFFSET_S`, the mean squared gyroscope residual of the fit with
+        the shift over that of the fit without it, each at its own axes.
     """
 
     shift_samples: int
@@ -113,6 +132,114 @@ def shift_costs(
     return np.maximum(total, 0.0) / np.maximum(pairs, 1.0)
 
 
+def _correlations(first: np.ndarray, second: np.ndarray, max_shift: int) -> np.ndarray:
+    """``sum_k first[i, k] second[j, k + s]`` for ``s = -max_shift .. max_shift``, (I, J, 2 max_shift + 1).
+
+    ``first`` (I, N) and ``second`` (J, N); FFT cross-correlations, zero-padded so they do not wrap.
+    """
+    n = first.shape[1]
+    length = sp_fft.next_fast_len(n + max_shift + 1, real=True)
+    left = np.conj(sp_fft.rfft(first, length, axis=1))
+    right = sp_fft.rfft(second, length, axis=1)
+    out = np.empty((first.shape[0], second.shape[0], 2 * max_shift + 1))
+    for i in range(first.shape[0]):  # one row at a time: (J, length) doubles, not (I, J, length)
+        full = sp_fft.irfft(left[i] * right, length, axis=1)
+        out[i, :, :max_shift] = full[:, length - max_shift :]
+        out[i, :, max_shift:] = full[:, : max_shift + 1]
+    return out
+
+
+def _end_sums(x: np.ndarray, max_shift: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of ``x_k x_k'`` over the first and the last ``m`` samples of ``x`` (C, N), ``m = 0 .. max_shift``.
+
+    Returns two arrays of shape (max_shift + 1, C, C).
+    """
+    zero = np.zeros((1, x.shape[0], x.shape[0]))
+    ends = (x[:, :max_shift], x[:, x.shape[1] - max_shift :][:, ::-1])
+    head, tail = (np.concatenate([zero, np.cumsum(np.einsum("ik,jk->kij", e, e), axis=0)]) for e in ends)
+    return head, tail
+
+
+def lifted_shift_costs(gyr1: np.ndarray, gyr2: np.ndarray, max_shift: int) -> np.ndarray:
+    """Least mean squared gyroscope residual over all axes of the lifted problem, per shift of IMU 2.
+
+    For unit axes the squared gyroscope residual ``|w1 x j1|^2 - |w2 x j2|^2`` is ``g_k'z`` with
+    ``z = [1, q(j1), q(j2)]`` (THEORY.md section 6, :mod:`estimation.moments`); here
+    ``g_k = T1 q(w1_k) + T2 q(w2_(k+s))`` pairs IMU 1's sample ``k`` with IMU 2's ``k + s``. The lifted
+    cost ``min z'G(s) z`` under ``trace X1 = trace X2 = 1`` (no rank-one constraint) is a lower bound
+    of the hinge fit's gyroscope cost at any axes, and zero at the shift that pairs the samples of an
+    exact hinge. ``G(s)`` needs the two IMUs' own moments, less their ends, and 36 cross-correlations.
+
+    Parameters
+    ----------
+    gyr1, gyr2 : ndarray, shape (N, 3)
+        Angular rates with the biases removed, rad/s.
+    max_shift : int
+        Shifts ``-max_shift .. max_shift`` samples (at most ``N - 1``).
+
+    Returns
+    -------
+    ndarray, shape (2 max_shift + 1,)
+        Entry ``max_shift + s``: the cost over the ``N - |s|`` overlapping pairs, divided by their
+        number, rad^4/s^4.
+    """
+    x = quadratic_monomials(np.asarray(gyr1, dtype=np.float64)).T
+    y = quadratic_monomials(np.asarray(gyr2, dtype=np.float64)).T
+    n = x.shape[1]
+    shifts = np.arange(-max_shift, max_shift + 1)
+    cross_sums = np.moveaxis(_correlations(x, y, max_shift), 2, 0)
+    head_x, tail_x = _end_sums(x, max_shift)
+    head_y, tail_y = _end_sums(y, max_shift)
+    total_x, total_y = x @ x.T, y @ y.T
+    m = np.abs(shifts)
+    later = shifts[:, None, None] > 0  # IMU 1 loses its last s samples, IMU 2 its first s
+    own_x = total_x - np.where(later, tail_x[m], head_x[m])
+    own_y = total_y - np.where(later, head_y[m], tail_y[m])
+    # g = T1 q(w1) + T2 q(w2): [|w1|^2 - |w2|^2, -q(w1), q(w2)], and |w|^2 is the sum of q's first three.
+    t1 = np.zeros((13, 6))
+    t1[0, :3], t1[1:7] = 1.0, -np.eye(6)
+    t2 = np.zeros((13, 6))
+    t2[0, :3], t2[7:13] = -1.0, np.eye(6)
+    mixed = t1 @ cross_sums @ t2.T
+    g = t1 @ own_x @ t1.T + t2 @ own_y @ t2.T + mixed + np.swapaxes(mixed, 1, 2)
+    g /= (n - m)[:, None, None]
+    particular, null = reduced_constraint_basis()
+    h = null.T @ g @ null
+    b = null.T @ g @ particular
+    c0 = particular @ g @ particular
+    reduced = np.linalg.pinv(h, rcond=1e-9, hermitian=True)
+    cost = c0 - np.einsum("si,sij,sj->s", b, reduced, b)
+    return np.maximum(cost, 0.0)
+
+
+def find_large_time_offset(gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float) -> int | None:
+    """A clock offset beyond the axis search's range, from :func:`lifted_shift_costs`; None if none.
+
+    Returns IMU 2's shift in whole samples (positive: its samples lag) when the best shift lies
+    beyond :data:`MAX_TIME_OFFSET_S` and lowers the lifted cost to :data:`SUSPECT_COST_RATIO` of the
+    unshifted one or less: a candidate, which the caller checks at the axes solved with it
+    (:func:`time_offset_at`). A soft mount's lag lowers the cost at small shifts only, but it also
+    keeps the lifted cost from falling far: 0.66-0.70 with 0.3-1.5 s of offset on the foam ``ry``
+    development recording. Shifts within that range are left to :func:`find_time_offset`.
+
+    Parameters
+    ----------
+    gyr1, gyr2 : ndarray, shape (N, 3)
+        Angular rates with the biases removed, rad/s.
+    sampling_rate_hz : float
+    """
+    near = int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
+    max_shift = min(int(math.ceil(MAX_LARGE_TIME_OFFSET_S * sampling_rate_hz)), gyr1.shape[0] // 4)
+    if max_shift <= near:
+        return None
+    costs = lifted_shift_costs(gyr1, gyr2, max_shift)
+    best = int(np.argmin(costs))
+    shift = best - max_shift
+    if abs(shift) <= near or not costs[best] <= SUSPECT_COST_RATIO * costs[max_shift]:
+        return None
+    return shift
+
+
 def find_time_offset(
     gyr1: np.ndarray,
     gyr2: np.ndarray,
@@ -133,9 +260,34 @@ def find_time_offset(
         return None
     costs = shift_costs(gyr1, gyr2, j1, j2, gyr_noise_rad_s, max_shift)
     best = int(np.argmin(costs))
-    ratio = float(costs[best] / costs[max_shift]) if costs[max_shift] > 0.0 else 1.0
-    if best == max_shift or not ratio <= SUSPECT_COST_RATIO:
+    offset = _offset(costs, best, max_shift, sampling_rate_hz)
+    if best == max_shift or not offset.cost_ratio <= SUSPECT_COST_RATIO:
         return None
+    return offset
+
+
+def time_offset_at(
+    gyr1: np.ndarray,
+    gyr2: np.ndarray,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    gyr_noise_rad_s: float,
+    sampling_rate_hz: float,
+    shift_samples: int,
+) -> TimeOffset:
+    """The clock offset of a given whole shift, at the axes: its cost ratio and the parabola vertex.
+
+    Parameters are those of :func:`find_time_offset`, and the shift of IMU 2 in samples (positive:
+    its samples lag), at most ``N - 2``.
+    """
+    max_shift = abs(int(shift_samples)) + 1
+    costs = shift_costs(gyr1, gyr2, j1, j2, gyr_noise_rad_s, max_shift)
+    return _offset(costs, max_shift + int(shift_samples), max_shift, sampling_rate_hz)
+
+
+def _offset(costs: np.ndarray, best: int, max_shift: int, sampling_rate_hz: float) -> TimeOffset:
+    """The :class:`TimeOffset` of entry ``best`` of :func:`shift_costs` (``max_shift``: no shift)."""
+    ratio = float(costs[best] / costs[max_shift]) if costs[max_shift] > 0.0 else 1.0
     vertex = 0.0
     if 0 < best < costs.size - 1:
         left, mid, right = costs[best - 1], costs[best], costs[best + 1]

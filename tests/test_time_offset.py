@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from design import SensorModel, simulate_named
 from estimation import EstimationOptions, identify
-from estimation.exceptions import DataWarning, OptionsError
+from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning, OptionsError
 from estimation.geometry import axis_angle_deg, random_rotation
-from estimation.time_offset import find_time_offset, shift_costs, shifted_trial
+from estimation.lifted import reduced_constraint_basis
+from estimation.moments import Features
+from estimation.time_offset import (
+    find_large_time_offset,
+    find_time_offset,
+    lifted_shift_costs,
+    shift_costs,
+    shifted_trial,
+)
 
 RATE_HZ = 100.0
 
@@ -102,3 +112,56 @@ def test_an_offset_of_about_one_sample_is_only_mentioned(rich_sim):
     mentioned = [reason for reason in estimate.reasons if "may lag" in reason]
     assert len(mentioned) == 1 and "time_offset_s" in mentioned[0]
     np.testing.assert_array_equal(estimate.j1, identify(late, EstimationOptions(time_offset_s=None)).j1)
+
+
+def test_the_lifted_shift_costs_are_the_lifted_minimum_at_each_pairing():
+    """Equal to the lifted solve of the paired samples, shift by shift; zero at an exact hinge's pairing."""
+    rng = np.random.default_rng(1)
+    gyr1, gyr2 = rng.normal(0.0, 1.0, (300, 3)), rng.normal(0.0, 1.0, (300, 3))
+    costs = lifted_shift_costs(gyr1, gyr2, 7)
+    particular, null = reduced_constraint_basis()
+    for shift in range(-7, 8):
+        first, second = (
+            (gyr1[: 300 - shift], gyr2[shift:]) if shift >= 0 else (gyr1[-shift:], gyr2[: 300 + shift])
+        )
+        features = Features.from_signals(first, second, np.zeros_like(first), np.zeros_like(first))
+        g = features.gyro @ features.gyro.T / first.shape[0]
+        b = null.T @ g @ particular
+        expected = particular @ g @ particular - b @ np.linalg.pinv(null.T @ g @ null) @ b
+        assert costs[7 + shift] == pytest.approx(expected, rel=1e-10)
+    # An exact hinge (w2 = R (w1 + joint rate j1)), IMU 2 three samples late: zero only there.
+    rotation, j1 = random_rotation(rng), np.array([0.0, 0.6, 0.8])
+    joint_rate = rng.normal(0.0, 1.0, (300, 1))
+    late = np.roll((gyr1 + joint_rate * j1) @ rotation.T, 3, axis=0)
+    costs = lifted_shift_costs(gyr1, late, 7)
+    assert costs[7 + 3] < 1e-12
+    assert np.all(np.delete(costs, 10) > 1.0)
+
+
+@pytest.mark.parametrize("samples", [130, -45])
+def test_an_offset_beyond_the_axis_search_is_found_without_axes(rich_sim, samples):
+    """1.3 s late (0.45 s early): the unshifted fit is not identifiable and far off; the shift is found,
+    and only the shifted solve's warnings are given."""
+    late = _delayed(rich_sim.trial, samples)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        ignored = identify(late, EstimationOptions(time_offset_s=None))
+    assert _error_deg(ignored, rich_sim.truth) > 20.0  # 40-48 deg
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        estimate = identify(late)
+    assert estimate.time_offset_s == pytest.approx(samples / RATE_HZ)
+    assert estimate.identifiability == "unique"
+    assert _error_deg(estimate, rich_sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+    messages = [str(w.message) for w in caught if issubclass(w.category, HingeAxisWarning)]
+    assert sum("clocks are offset" in m for m in messages) == 1
+    # The unshifted fit's "not identifiable" describes samples paired wrongly: held back.
+    assert not any(issubclass(w.category, ExcitationWarning) for w in caught)
+    assert all(w.filename == __file__ for w in caught if issubclass(w.category, HingeAxisWarning))
+
+
+def test_the_large_search_leaves_offsets_within_the_axis_search_alone(rich_sim):
+    gyr1, gyr2 = rich_sim.trial.gyr1, rich_sim.trial.gyr2
+    assert find_large_time_offset(gyr1, gyr2, RATE_HZ) is None
+    assert find_large_time_offset(gyr1, np.roll(gyr2, 15, axis=0), RATE_HZ) is None  # 0.15 s: the axes'
+    assert find_large_time_offset(gyr1, np.roll(gyr2, 40, axis=0), RATE_HZ) == 40
