@@ -36,7 +36,7 @@ from analysis.report import (
     truth_errors,
     write_report,
 )
-from analysis.sensitivity import (
+from analysis.sensitivity_study import (
     BootstrapResult,
     SensitivityArgumentError,
     SensitivityReport,

@@ -41,16 +41,16 @@ logger = logging.getLogger("analysis.report")
 #: Bootstrap resamples of the sensitivity analysis when ``n_bootstrap`` is not given.
 DEFAULT_N_BOOTSTRAP = 50
 
-#: Block length of the sensitivity analysis's bootstrap, s (:func:`analysis.sensitivity.sensitivity`'s
+#: Block length of the sensitivity analysis's bootstrap, s (:func:`analysis.sensitivity`'s
 #: default). A trial shorter than one block gets the derivatives without the bootstrap.
 BOOTSTRAP_BLOCK_S = 2.0
 
 
 def _sensitivity_function() -> Callable[..., Any] | None:
-    """:func:`analysis.sensitivity.sensitivity` when that module exists (it is optional)."""
-    if importlib.util.find_spec("analysis.sensitivity") is None:
+    """:func:`analysis.sensitivity_study.sensitivity` when that module exists (it is optional)."""
+    if importlib.util.find_spec("analysis.sensitivity_study") is None:
         return None
-    module = importlib.import_module("analysis.sensitivity")
+    module = importlib.import_module("analysis.sensitivity_study")
     return getattr(module, "sensitivity", None)
 
 
@@ -127,7 +127,7 @@ def build_report(
     landscape : bool, default True
         Compute the paper's error landscape (on the bias-corrected trial).
     sensitivity : bool, default True
-        Run the bootstrap sensitivity analysis (when :mod:`analysis.sensitivity` is available). On a
+        Run the bootstrap sensitivity analysis (when :mod:`analysis.sensitivity_study` is available). On a
         trial shorter than one bootstrap block (:data:`BOOTSTRAP_BLOCK_S`) only its derivatives are
         computed, and ``skipped["bootstrap"]`` says why.
     n_bootstrap : int, optional
@@ -198,7 +198,7 @@ def build_report(
     if not sensitivity:
         skipped["sensitivity"] = "not requested"
     elif function is None:
-        skipped["sensitivity"] = "analysis.sensitivity is not available in this installation"
+        skipped["sensitivity"] = "analysis.sensitivity_study is not available in this installation"
     else:
         n: int | None = DEFAULT_N_BOOTSTRAP if n_bootstrap is None else n_bootstrap
         block = int(round(BOOTSTRAP_BLOCK_S * trial.sampling_rate_hz))

@@ -70,7 +70,7 @@ class Report:
     landscape : Landscape or None
         The paper's error landscape of the bias-corrected trial; None when skipped.
     sensitivity : object or None
-        The :func:`analysis.sensitivity.sensitivity` report; None when skipped or unavailable.
+        The :func:`analysis.sensitivity` report; None when skipped or unavailable.
     truth : TruthErrors or None
         The estimate against known axes; None without a truth.
     residuals : ReportResiduals

@@ -1,6 +1,6 @@
 """What the sensitivity analysis and the block bootstrap take, checked, and the estimator they hold fixed.
 
-The argument checks shared by :func:`analysis.sensitivity.sensitivity` and
+The argument checks shared by :func:`analysis.sensitivity` and
 :func:`analysis.bootstrap.block_bootstrap` (each error names the argument), the finite perturbation sizes
 of the derivatives, and the estimator with the estimate's data-dependent preprocessing choices held
 fixed: the trial debiased once with the estimate's gyroscope biases, the low-pass cutoff and the

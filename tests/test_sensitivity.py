@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 import logging
+import pathlib
+import pkgutil
+import subprocess
+import sys
+import types
 
 import numpy as np
 import pytest
 
-from analysis.sensitivity import (
+from analysis.sensitivity_study import (
     PerturbationSizes,
     SensitivityArgumentError,
     block_bootstrap,
@@ -21,6 +27,8 @@ from design.motions import make_motion
 from design.simulator import Mounting, SensorModel, simulate, simulate_named
 from estimation import EstimationOptions, HingeAxisError, HingeAxisProblem
 from estimation.geometry import axis_angle_deg, random_rotation
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -292,3 +300,37 @@ def test_bad_arguments_of_block_bootstrap_and_sizes(rich):
         sensitivity(sim.trial, estimate.to_dict())
     with pytest.raises(SensitivityArgumentError, match="PerturbationSizes.delay_s"):
         PerturbationSizes(delay_s=0.0)
+
+
+def test_the_package_attribute_is_the_function_and_the_module_has_its_own_name():
+    """``analysis.sensitivity`` is the public function; its module is ``analysis.sensitivity_study``.
+
+    A module ``analysis/sensitivity.py`` would share the function's name: ``import analysis.sensitivity
+    as m`` then gave the function, and ``analysis.sensitivity`` the function or the module depending
+    on the import order.
+    """
+    import analysis
+
+    module = importlib.import_module("analysis.sensitivity_study")
+    assert isinstance(module, types.ModuleType)
+    assert module.sensitivity.__module__ == "analysis.sensitivity_study"
+    assert analysis.sensitivity is module.sensitivity is sensitivity
+    assert callable(analysis.sensitivity) and not isinstance(analysis.sensitivity, types.ModuleType)
+    # The package's own directory, not find_spec: an editable install of another checkout would
+    # answer for a module that this one no longer has.
+    assert "sensitivity" not in {m.name for m in pkgutil.iter_modules(analysis.__path__)}
+
+
+def test_the_function_survives_any_import_order():
+    """A fresh interpreter that imports the module first still finds the function on the package."""
+    code = (
+        "import types\n"
+        "import analysis.sensitivity_study as m\n"
+        "import analysis\n"
+        "from analysis import sensitivity\n"
+        "assert analysis.sensitivity is m.sensitivity is sensitivity\n"
+        "assert not isinstance(analysis.sensitivity, types.ModuleType)\n"
+        "print(analysis.sensitivity.__module__)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert done.stdout.strip() == "analysis.sensitivity_study"

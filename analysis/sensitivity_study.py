@@ -63,7 +63,9 @@ from analysis.sensitivity_results import (
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial
 from estimation.exceptions import ExcitationWarning, warn
 
-logger = logging.getLogger(__name__)
+#: The channel of the sensitivity analysis, shared with :mod:`analysis.bootstrap` (named after the
+#: public function, not this file).
+logger = logging.getLogger("analysis.sensitivity")
 
 __all__ = [
     "MP_START_METHOD",
@@ -160,7 +162,7 @@ def sensitivity(
     --------
     >>> from design import simulate_named
     >>> from estimation import HingeAxisProblem
-    >>> from analysis.sensitivity import sensitivity
+    >>> from analysis import sensitivity
     >>> sim = simulate_named("random_3d", seed=1)
     >>> problem = HingeAxisProblem()
     >>> estimate = problem.solve(sim.trial)
