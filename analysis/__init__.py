@@ -10,7 +10,7 @@ from analysis.fisher import (
     joint_position_information,
     window_information,
 )
-from analysis.identifiability import (
+from analysis.identifiability_findings import (
     Finding,
     IdentifiabilityReport,
     MotionContent,

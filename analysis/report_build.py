@@ -19,7 +19,7 @@ import numpy as np
 from analysis.aligned import aligned_trial
 from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport, fisher_information
-from analysis.identifiability import identifiability
+from analysis.identifiability_findings import identifiability
 from analysis.landscape import Landscape, error_landscape
 from analysis.report_plots import (
     figure_png,

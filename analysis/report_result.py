@@ -16,7 +16,7 @@ import numpy as np
 
 from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport
-from analysis.identifiability import IdentifiabilityReport
+from analysis.identifiability_findings import IdentifiabilityReport
 from analysis.landscape import Landscape
 from analysis.report_html import render_html
 from analysis.report_plots import rest_runs

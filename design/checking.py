@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from analysis import Finding, IdentifiabilityReport, identifiability
-from analysis.identifiability import (
+from analysis.identifiability_findings import (
     MIN_SEQUENTIAL_S,
     MOVING_RATE_RAD_S,
     SLOW_RATE_RAD_S,
@@ -201,7 +201,7 @@ class CheckResult:
 
 @dataclasses.dataclass(frozen=True)
 class PlannedContent:
-    """What a protocol's kinematics contain, by the thresholds of :mod:`analysis.identifiability`.
+    """What a protocol's kinematics contain, by the thresholds of :mod:`analysis.identifiability_findings`.
 
     Attributes
     ----------

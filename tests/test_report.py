@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from analysis.fisher import fisher_information
-from analysis.identifiability import identifiability
+from analysis.identifiability_findings import identifiability
 from analysis.landscape import error_landscape
 from analysis.report import (
     FIGURE_IDS,
