@@ -8,7 +8,7 @@ that is written as JSON (:mod:`analysis.report_html`), so the two cannot disagre
 
 This module writes the files and re-exports the parts: :mod:`analysis.report_build` (building),
 :mod:`analysis.report_result` (:class:`Report`, its JSON), :mod:`analysis.report_truth` and
-:mod:`analysis.report_residuals` (two of its results).
+:mod:`analysis.report_constraints` (two of its results).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from typing import Any
 
 from analysis.report_build import DEFAULT_N_BOOTSTRAP as DEFAULT_N_BOOTSTRAP
 from analysis.report_build import _check_flag, build_report
+from analysis.report_constraints import ReportResiduals, report_residuals
 from analysis.report_html import render_html
-from analysis.report_residuals import ReportResiduals, report_residuals
 from analysis.report_result import REPORT_FORMAT, REPORT_VERSION, Report, ReportPaths
 from analysis.report_truth import TruthErrors, truth_errors
 from estimation import AxisEstimate, HingeAxisProblem, Trial

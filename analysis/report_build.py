@@ -21,6 +21,7 @@ from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport, fisher_information
 from analysis.identifiability_findings import identifiability
 from analysis.landscape import Landscape, error_landscape
+from analysis.report_constraints import ReportResiduals, report_residuals
 from analysis.report_plots import (
     figure_png,
     information_figure,
@@ -29,7 +30,6 @@ from analysis.report_plots import (
     residuals_figure,
     signals_figure,
 )
-from analysis.report_residuals import ReportResiduals, report_residuals
 from analysis.report_result import Report
 from analysis.report_truth import truth_errors
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, Trial

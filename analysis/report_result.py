@@ -18,9 +18,9 @@ from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport
 from analysis.identifiability_findings import IdentifiabilityReport
 from analysis.landscape import Landscape
+from analysis.report_constraints import ReportResiduals
 from analysis.report_html import render_html
 from analysis.report_plots import rest_runs
-from analysis.report_residuals import ReportResiduals
 from analysis.report_truth import TruthErrors
 from estimation import AxisEstimate, Trial
 
