@@ -27,7 +27,7 @@ from estimation.formats import (
     write_truth,
 )
 from estimation.fusion import AxisFusion
-from estimation.hinge_quality import HingeQuality, HingeQualityOptions, hinge_quality
+from estimation.hinge_quality_check import HingeQuality, HingeQualityOptions, hinge_quality
 from estimation.joint_information import JointInformation
 from estimation.joint_position import JointPosition
 from estimation.noise import NoiseModel

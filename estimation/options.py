@@ -107,7 +107,7 @@ class EstimationOptions:
         when the lifted system is rank deficient.
     crosscheck : bool, default False
         Also compute the independent orientation-based cross-check and the hinge-quality figures
-        (:mod:`estimation.crosscheck`, :mod:`estimation.hinge_quality`; VQF sensor fusion, about
+        (:mod:`estimation.crosscheck`, :mod:`estimation.hinge_quality_check`; VQF sensor fusion, about
         0.1-0.6 s per minute of data) and attach them to the estimate. The command line turns it on.
     fusion : {"auto", "always", "never"}, default "auto"
         Combine the constraint estimate with the orientation cross-check (:mod:`estimation.fusion`: a

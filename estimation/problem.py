@@ -46,7 +46,7 @@ from estimation.excitation import RelativeMotion, relative_motion
 from estimation.frame_check import mismatch_reason, trial_frame_maps
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
-from estimation.hinge_quality import APPROXIMATE, NOT_HINGE, hinge_quality
+from estimation.hinge_quality_check import APPROXIMATE, NOT_HINGE, hinge_quality
 from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position

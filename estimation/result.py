@@ -149,7 +149,7 @@ class AxisEstimate:
         from the joint model (:func:`estimation.joint_position.adopt_joint_axes`); ``fisher`` and the
         verdict are always the axis-only model's.
     hinge_quality : HingeQuality or None
-        How hinge-like the joint behaves (:func:`estimation.hinge_quality.hinge_quality`); None unless
+        How hinge-like the joint behaves (:func:`estimation.hinge_quality`); None unless
         ``EstimationOptions(crosscheck=True)``.
     fusion : AxisFusion or None
         The combination with the orientation cross-check (:mod:`estimation.fusion`); None when it was

@@ -21,7 +21,7 @@ from estimation.frame_check import (
     trial_frame_maps,
 )
 from estimation.geometry import axis_angle_deg
-from estimation.hinge_quality import hinge_quality
+from estimation.hinge_quality_check import hinge_quality
 
 FLIP_Y = np.diag([1.0, -1.0, 1.0])
 

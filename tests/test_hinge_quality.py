@@ -11,7 +11,7 @@ import pytest
 from design.simulator import SensorModel, simulate_named
 from estimation import HingeAxisError, NoiseModel, OptionsError
 from estimation.geometry import axis_angle_matrix, tangent_basis
-from estimation.hinge_quality import (
+from estimation.hinge_quality_check import (
     APPROXIMATE,
     HINGE,
     NOT_HINGE,

@@ -47,7 +47,8 @@ from estimation.sensor_orientations import _check_trial, resolve_gyro_biases, se
 from estimation.serialization import fields_as_dict
 from estimation.trial import GRAVITY_M_S2, Trial
 
-logger = logging.getLogger(__name__)
+#: The channel of the hinge quality check (named after the public function, not this file).
+logger = logging.getLogger("estimation.hinge_quality")
 
 HINGE = "hinge"
 APPROXIMATE = "approximate"
