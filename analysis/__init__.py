@@ -10,7 +10,7 @@ from analysis.fisher import (
     joint_position_information,
     window_information,
 )
-from analysis.identifiability import (
+from analysis.identifiability_findings import (
     Finding,
     IdentifiabilityReport,
     MotionContent,
@@ -36,7 +36,7 @@ from analysis.report import (
     truth_errors,
     write_report,
 )
-from analysis.sensitivity import (
+from analysis.sensitivity_study import (
     BootstrapResult,
     SensitivityArgumentError,
     SensitivityReport,

@@ -16,11 +16,11 @@ import numpy as np
 
 from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport
-from analysis.identifiability import IdentifiabilityReport
+from analysis.identifiability_findings import IdentifiabilityReport
 from analysis.landscape import Landscape
+from analysis.report_constraints import ReportResiduals
 from analysis.report_html import render_html
 from analysis.report_plots import rest_runs
-from analysis.report_residuals import ReportResiduals
 from analysis.report_truth import TruthErrors
 from estimation import AxisEstimate, Trial
 
@@ -70,7 +70,7 @@ class Report:
     landscape : Landscape or None
         The paper's error landscape of the bias-corrected trial; None when skipped.
     sensitivity : object or None
-        The :func:`analysis.sensitivity.sensitivity` report; None when skipped or unavailable.
+        The :func:`analysis.sensitivity` report; None when skipped or unavailable.
     truth : TruthErrors or None
         The estimate against known axes; None without a truth.
     residuals : ReportResiduals
