@@ -42,7 +42,7 @@ from scipy import fft as sp_fft
 from estimation.geometry import cross
 from estimation.lifted import reduced_constraint_basis
 from estimation.moments import quadratic_monomials
-from estimation.trial import Trial
+from estimation.trial import FILLED_SAMPLES_KEY, Trial
 
 #: Largest clock offset searched for at the estimated axes, s.
 MAX_TIME_OFFSET_S = 0.2
@@ -301,11 +301,18 @@ def shifted_trial(trial: Trial, shift_samples: int) -> Trial:
     """The trial with IMU 2's samples moved by ``shift_samples`` against IMU 1's (both trimmed).
 
     IMU 1's sample ``k`` is paired with IMU 2's sample ``k + shift_samples``; the samples without a
-    partner are dropped, and the time stamps are IMU 1's.
+    partner are dropped, and the time stamps are IMU 1's. Rows listed as interpolated
+    (``metadata["filled_samples"]``) stay listed where either IMU's sample was.
     """
     if shift_samples == 0:
         return trial
     n = trial.n_samples
     s = abs(int(shift_samples))
     first, second = (slice(0, n - s), slice(s, n)) if shift_samples > 0 else (slice(s, n), slice(0, n - s))
-    return trial.segment(first.start, first.stop).replace(acc2=trial.acc2[second], gyr2=trial.gyr2[second])
+    moved = trial.segment(first.start, first.stop)
+    metadata = dict(moved.metadata)
+    if isinstance(metadata.get(FILLED_SAMPLES_KEY), list):
+        # segment renumbered IMU 1's rows; IMU 2's filled rows land elsewhere.
+        imu2 = trial.segment(second.start, second.stop).metadata[FILLED_SAMPLES_KEY]
+        metadata[FILLED_SAMPLES_KEY] = sorted({*metadata[FILLED_SAMPLES_KEY], *imu2})
+    return moved.replace(acc2=trial.acc2[second], gyr2=trial.gyr2[second], metadata=metadata)

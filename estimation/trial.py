@@ -401,7 +401,8 @@ class Trial:
             New values by field name: ``acc1``, ``acc2`` (m/s^2) and ``gyr1``, ``gyr2`` (rad/s), each
             of shape (N, 3); ``sampling_rate_hz`` (Hz); ``time_s`` (shape (N,), s); ``metadata``. A new
             ``sampling_rate_hz`` without a new ``time_s`` resets the time stamps to
-            ``arange(N) / sampling_rate_hz``.
+            ``arange(N) / sampling_rate_hz``. The metadata are kept as they are unless given (so is
+            ``metadata["filled_samples"]``): pass them where the rows change.
 
         Returns
         -------

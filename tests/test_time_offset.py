@@ -165,3 +165,11 @@ def test_the_large_search_leaves_offsets_within_the_axis_search_alone(rich_sim):
     assert find_large_time_offset(gyr1, gyr2, RATE_HZ) is None
     assert find_large_time_offset(gyr1, np.roll(gyr2, 15, axis=0), RATE_HZ) is None  # 0.15 s: the axes'
     assert find_large_time_offset(gyr1, np.roll(gyr2, 40, axis=0), RATE_HZ) == 40
+
+
+def test_the_shifted_trial_lists_the_rows_either_imu_had_filled(rich_sim):
+    trial = rich_sim.trial.replace(metadata={"filled_samples": [2, 10, 500]})
+    # IMU 1's row k + 3 and IMU 2's row k + 3 + 4 share row k: rows 10 and 500 of either IMU.
+    moved = shifted_trial(trial.segment(3, trial.n_samples), 4)
+    assert moved.metadata["filled_samples"] == [3, 7, 493, 497]
+    assert shifted_trial(trial, -2).metadata["filled_samples"] == [0, 2, 8, 10, 498, 500]
