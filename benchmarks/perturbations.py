@@ -216,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
             verdicts.append(est.identifiability)
             if est.j1_std_deg is not None:
                 z += [e[0] / est.j1_std_deg, e[1] / est.j2_std_deg]
-            shifted += est.time_offset_s is not None
+            shifted += est.time_offset_s is not None or est.time_offset_segments is not None
             saturated += any("range limit" in r for r in est.reasons)
             left += any("turns against the rates" in r for r in est.reasons)
             mismatched += any("accelerometer axes of IMU" in r and "disagree" in r for r in est.reasons)

@@ -70,8 +70,10 @@ class EstimationOptions:
         up to 5 s (a quarter of the trial at most; beyond 0.2 s without axes, then at the axes) and,
         when shifting IMU 2 by whole samples lowers the gyroscope cost to half or less, solve again
         with the shift (``AxisEstimate.time_offset_s`` says what was applied; the warnings of the
-        unshifted solve are then not given). A number: shift by it, rounded to whole samples, without
-        a search.
+        unshifted solve are then not given); then look for an offset that changes during the
+        recording and re-pair IMU 2 in segments where that fits clearly better
+        (:mod:`estimation.clock_segments`, ``AxisEstimate.time_offset_segments``). A number: shift by
+        it, rounded to whole samples, without a search.
         None: never shift.
     estimate_model_error : bool, default True
         Estimate a relative gyroscope model error (scale factor, misalignment, non-rigid mounting) from

@@ -56,6 +56,7 @@ from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
+from estimation.pairing import remove_timing_errors
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
 from estimation.reasons import (
     LARGE_MODEL_ERROR,
@@ -65,7 +66,6 @@ from estimation.reasons import (
     no_rest_reason,
     saturation_reason,
     small_bend_reason,
-    time_offset_reason,
     too_uncertain_reason,
     unit_hint_reason,
 )
@@ -79,7 +79,7 @@ from estimation.starts import (
     start_solution,
     start_values,
 )
-from estimation.time_offset import find_large_time_offset, find_time_offset, shifted_trial, time_offset_at
+from estimation.time_offset import shifted_trial
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
 from estimation.verdict import (
@@ -299,24 +299,27 @@ class HingeAxisProblem:
         if opts.time_offset_s != "auto":
             warn_all(held)
             return estimate
-        shifted = self._remove_time_offset(trial, estimate, data, started)
-        if shifted is None:
-            warn_all(held)
-            return estimate
-        offset, final, final_held = shifted
-        reason = time_offset_reason(offset)
-        if not offset.corrected:
-            warn_all(held)
-            return dataclasses.replace(estimate, reasons=(*estimate.reasons, reason))
-        # The unshifted solve's warnings described data paired wrongly: only the shifted solve's count.
-        _warn(reason, DataWarning)
-        warn_all(final_held)
-        return dataclasses.replace(
-            final,
-            time_offset_s=offset.shift_samples / trial.sampling_rate_hz,
-            reasons=(*final.reasons, reason),
-            n_samples=trial.n_samples,
+        pairing = remove_timing_errors(
+            trial,
+            estimate,
+            data,
+            held,
+            lambda repaired: self._solve_holding_warnings(repaired, started),
+            opts.noise.gyr_noise_rad_s,
         )
+        # After a re-pairing, the first solve's warnings described samples paired wrongly: only the
+        # last solve's count.
+        for reason in pairing.warnings:
+            _warn(reason, DataWarning)
+        warn_all(pairing.held)
+        changes: dict = {"reasons": (*pairing.estimate.reasons, *pairing.reasons)}
+        if pairing.shift_samples is not None or pairing.segments is not None:
+            changes.update(
+                n_samples=trial.n_samples, time_offset_segments=pairing.segments, time_offset_s=None
+            )
+        if pairing.shift_samples is not None:
+            changes["time_offset_s"] = pairing.shift_samples / trial.sampling_rate_hz
+        return dataclasses.replace(pairing.estimate, **changes)
 
     def _solve_holding_warnings(self, trial: Trial, started: float):
         """``(_solve(trial, keep_data=True), warnings)``: the warnings held back (given if it raises)."""
@@ -328,47 +331,6 @@ class HingeAxisProblem:
             warn_all(held)
             raise
         return result, held
-
-    def _remove_time_offset(self, trial: Trial, estimate: AxisEstimate, data: PreparedTrial, started: float):
-        """A clock offset between the IMUs and the estimate with it removed; None when there is none.
-
-        Returns ``(offset, estimate, held warnings)``, the estimate solved with IMU 2 shifted by
-        ``offset.shift_samples`` (``estimate`` itself, unchanged, when the offset is only mentioned).
-        First the axis-free search for offsets beyond the search at the axes
-        (:func:`estimation.time_offset.find_large_time_offset`): a shift it finds is applied and the
-        search at the axes of that solve places the offset to the sample. Otherwise the search at the
-        axes of ``estimate`` (:func:`estimation.time_offset.find_time_offset`).
-        """
-        rate, noise = trial.sampling_rate_hz, self.options.noise.gyr_noise_rad_s
-
-        def rates(prepared: PreparedTrial, source: Trial) -> tuple[np.ndarray, np.ndarray]:
-            bias1 = np.zeros(3) if prepared.bias1 is None else prepared.bias1
-            bias2 = np.zeros(3) if prepared.bias2 is None else prepared.bias2
-            return source.gyr1 - bias1, source.gyr2 - bias2
-
-        gyr1, gyr2 = rates(data, trial)
-        coarse = find_large_time_offset(gyr1, gyr2, rate)
-        if coarse is None:
-            offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, noise, rate)
-            if offset is None or not offset.corrected:
-                return None if offset is None else (offset, estimate, [])
-            (final, _), held = self._solve_holding_warnings(
-                shifted_trial(trial, offset.shift_samples), started
-            )
-            return offset, final, held
-        moved = shifted_trial(trial, coarse)
-        (final, moved_data), held = self._solve_holding_warnings(moved, started)
-        fine = find_time_offset(*rates(moved_data, moved), final.j1, final.j2, noise, rate)
-        total = coarse
-        if fine is not None and fine.corrected:
-            total += fine.shift_samples
-            (final, _), held = self._solve_holding_warnings(shifted_trial(trial, total), started)
-        # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
-        # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
-        ratio = (final.gyr_rms_rad_s / estimate.gyr_rms_rad_s) ** 2 if estimate.gyr_rms_rad_s > 0 else 1.0
-        located = time_offset_at(gyr1, gyr2, final.j1, final.j2, noise, rate, total)
-        offset = dataclasses.replace(located, cost_ratio=min(ratio, 1.0))
-        return (offset, final, held) if offset.corrected else (offset, estimate, [])
 
     @staticmethod
     def _frame_mismatches(trial: Trial) -> tuple[str, ...]:

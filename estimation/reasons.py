@@ -9,6 +9,7 @@ import logging
 
 import numpy as np
 
+from estimation.clock_segments import ClockSegments
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial
 from estimation.time_offset import TimeOffset
@@ -115,6 +116,17 @@ def time_offset_reason(offset: TimeOffset) -> str:
         f"{1e3 * abs(offset.offset_s):.3g} ms ({fit}), so IMU 2 was shifted by "
         f"{offset.shift_samples:+d} samples before the fit; synchronise the sensors, or pass "
         "the offset in s as EstimationOptions.time_offset_s when it is known"
+    )
+
+
+def clock_segments_reason(found: ClockSegments, sampling_rate_hz: float) -> str:
+    """The reason that says IMU 2's shift changed during the recording, and how it was re-paired."""
+    return (
+        f"the IMUs' samples are not paired by one shift throughout: IMU 2 was shifted by "
+        f"{found.describe(sampling_rate_hz)} before the fit (the fit leaves {found.cost_ratio:.2g} of the "
+        "mean squared gyroscope residual with one shift): samples dropped by one IMU, or clocks that run "
+        "at different rates; synchronise the sensors, or record time stamps and resample both IMUs onto "
+        "one time base"
     )
 
 

@@ -131,6 +131,12 @@ class AxisEstimate:
         IMU 2's samples lagged IMU 1's: IMU 2 was shifted by ``round(time_offset_s * rate)`` whole
         samples (the estimate of the offset itself, to a fraction of a sample, is in the reasons).
         None when none was removed.
+    time_offset_segments : tuple of (int, int) or None
+        Where IMU 2's shift changed during the recording (dropped samples, a clock that runs fast;
+        :mod:`estimation.clock_segments`): ``(first_row, shift_samples)``, from IMU 1's row
+        ``first_row`` of the trial on (the first from row 0) IMU 2 was shifted by ``shift_samples``
+        whole samples (positive: its samples lagged). ``time_offset_s`` is then None. None when IMU 2
+        was shifted by one offset or not at all.
     n_samples : int
         Samples in the trial.
     n_samples_used : int
@@ -198,6 +204,7 @@ class AxisEstimate:
     axes_source: str = "axis_only"
     fusion: Any = None
     time_offset_s: float | None = None
+    time_offset_segments: tuple[tuple[int, int], ...] | None = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -256,6 +263,9 @@ class AxisEstimate:
         lines.append(f"  Identifiability: {verdict_words}")
         if self.time_offset_s is not None:
             lines.append(f"  Clock offset removed: IMU 2 shifted by {1e3 * self.time_offset_s:+.4g} ms")
+        if self.time_offset_segments is not None:
+            shifts = ", ".join(f"{shift:+d} from row {row}" for row, shift in self.time_offset_segments)
+            lines.append(f"  Changing clock offset removed: IMU 2 shifted by {shifts} (samples)")
         lines.extend(f"    - {reason}" for reason in self.reasons)
         if self.identifiability == UP_TO_SIGN and self.alternative is not None:
             a = self.alternative
@@ -348,4 +358,9 @@ class AxisEstimate:
             "axes_source": self.axes_source,
             "fusion": None if self.fusion is None else self.fusion.to_dict(),
             "time_offset_s": self.time_offset_s,
+            "time_offset_segments": (
+                None
+                if self.time_offset_segments is None
+                else [list(pair) for pair in self.time_offset_segments]
+            ),
         }

@@ -39,6 +39,7 @@ import math
 import numpy as np
 from scipy import fft as sp_fft
 
+from estimation.exceptions import HingeAxisError
 from estimation.geometry import cross
 from estimation.lifted import reduced_constraint_basis
 from estimation.moments import quadratic_monomials
@@ -300,19 +301,48 @@ def _offset(costs: np.ndarray, best: int, max_shift: int, sampling_rate_hz: floa
 def shifted_trial(trial: Trial, shift_samples: int) -> Trial:
     """The trial with IMU 2's samples moved by ``shift_samples`` against IMU 1's (both trimmed).
 
-    IMU 1's sample ``k`` is paired with IMU 2's sample ``k + shift_samples``; the samples without a
-    partner are dropped, and the time stamps are IMU 1's. Rows listed as interpolated
-    (``metadata["filled_samples"]``) stay listed where either IMU's sample was.
+    IMU 1's sample ``k`` is paired with IMU 2's sample ``k + shift_samples``: :func:`repaired_trial`
+    with one segment.
     """
     if shift_samples == 0:
         return trial
+    return repaired_trial(trial, ((0, int(shift_samples)),))
+
+
+def repaired_trial(trial: Trial, segments: tuple[tuple[int, int], ...]) -> Trial:
+    """The trial with IMU 2's samples re-paired with IMU 1's segment by segment.
+
+    From IMU 1's row ``first_row`` of each ``(first_row, shift_samples)`` on (the first from row 0),
+    IMU 1's sample ``k`` is paired with IMU 2's ``k + shift_samples``. IMU 1's samples whose partner
+    lies outside the trial are dropped (at its ends); the time stamps are IMU 1's. Rows listed as
+    interpolated (``metadata["filled_samples"]``) stay listed where either IMU's sample was.
+
+    Parameters
+    ----------
+    trial : Trial
+    segments : tuple of (int, int)
+        Ascending first rows, the first 0.
+
+    Returns
+    -------
+    Trial
+    """
     n = trial.n_samples
-    s = abs(int(shift_samples))
-    first, second = (slice(0, n - s), slice(s, n)) if shift_samples > 0 else (slice(s, n), slice(0, n - s))
-    moved = trial.segment(first.start, first.stop)
+    starts = [row for row, _ in segments]
+    if not starts or starts[0] != 0 or starts[-1] >= n or np.any(np.diff(starts) <= 0):
+        raise HingeAxisError(f"segments must start at row 0 and ascend below {n} rows; got {segments!r}")
+    rows = np.arange(n)
+    partner = rows + np.repeat([s for _, s in segments], np.diff([*starts, n]))
+    inside = (partner >= 0) & (partner < n)
+    first, stop = int(np.argmax(inside)), n - int(np.argmax(inside[::-1]))
+    if not inside[first:stop].all():
+        raise HingeAxisError(f"segments {segments!r} pair samples inside the trial with partners outside it")
+    partner = partner[first:stop]
+    moved = trial.segment(first, stop)
     metadata = dict(moved.metadata)
+    filled = trial.metadata.get(FILLED_SAMPLES_KEY)
     if isinstance(metadata.get(FILLED_SAMPLES_KEY), list):
-        # segment renumbered IMU 1's rows; IMU 2's filled rows land elsewhere.
-        imu2 = trial.segment(second.start, second.stop).metadata[FILLED_SAMPLES_KEY]
-        metadata[FILLED_SAMPLES_KEY] = sorted({*metadata[FILLED_SAMPLES_KEY], *imu2})
-    return moved.replace(acc2=trial.acc2[second], gyr2=trial.gyr2[second], metadata=metadata)
+        # segment renumbered IMU 1's rows; IMU 2's filled rows land where their partners are.
+        imu2 = np.flatnonzero(np.isin(partner, np.asarray(filled, dtype=np.int64)))
+        metadata[FILLED_SAMPLES_KEY] = sorted({*metadata[FILLED_SAMPLES_KEY], *(int(k) for k in imu2)})
+    return moved.replace(acc2=trial.acc2[partner], gyr2=trial.gyr2[partner], metadata=metadata)

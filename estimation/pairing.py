@@ -1,0 +1,220 @@
+"""Errors in the timing of the two IMUs, removed around a solve: one clock offset, then segments.
+
+Where the residuals show the hinge model violated, :meth:`estimation.HingeAxisProblem.solve` asks
+:func:`remove_timing_errors` whether IMU 2's samples are paired with the wrong ones of IMU 1:
+
+1. one offset for the whole recording (:mod:`estimation.time_offset`): beyond 0.2 s without axes,
+   then at the axes;
+2. at the axes of what step 1 kept, an offset that changes during the recording
+   (:mod:`estimation.clock_segments`): dropped samples, a clock that runs fast.
+
+Each correction is solved again and kept only when that fit leaves a fraction of the mean squared
+gyroscope residual of the fit before it (each at its own axes): half for one offset, and
+:data:`SEGMENTS_COST_RATIO` for segments. Segments are also tried against each of their shifts applied
+to the whole trial, and kept only where they fit clearly better (:data:`SIMPLER_MODEL_RATIO`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from estimation.clock_segments import ClockSegments, find_clock_segments
+from estimation.prepared import PreparedTrial
+from estimation.reasons import clock_segments_reason, time_offset_reason
+from estimation.time_offset import (
+    OFFSET_COST_RATIO,
+    find_large_time_offset,
+    find_time_offset,
+    repaired_trial,
+    shifted_trial,
+    time_offset_at,
+)
+from estimation.trial import Trial
+
+#: Segments of different shift are kept when the fit with them leaves this fraction of the mean
+#: squared gyroscope residual of the fit with one shift, or less. Measured on the development
+#: recordings: 0.003-0.06 with three samples dropped half-way, 0.03-0.6 with a clock 0.2 % fast
+#: (foam `ry`: 0.62, where the axes improved from 5.6 to 1.0 deg), and no segments found on the
+#: recordings as they are.
+SEGMENTS_COST_RATIO = 0.7
+
+#: Segments are preferred to the best of their shifts applied to the whole trial only when they leave
+#: less than this fraction of its mean squared gyroscope residual. Measured: a constant offset of
+#: one (three) samples that segments show on part of a foam recording leaves 0.44 (0.53) with the
+#: segments and 0.14 (0.03) with the whole shift; three dropped samples leave 0.06 with the segments
+#: and 1.7 with their shift throughout.
+SIMPLER_MODEL_RATIO = 0.8
+
+#: ``solve(trial) -> ((estimate, prepared trial), held warnings)``.
+SolveFunction = Callable[[Trial], tuple[tuple[Any, PreparedTrial], list]]
+
+
+@dataclasses.dataclass(frozen=True)
+class Pairing:
+    """What :func:`remove_timing_errors` found, and the estimate to return.
+
+    Attributes
+    ----------
+    estimate : AxisEstimate
+        The fit to the re-paired samples (the given estimate when nothing was removed).
+    held : list of (str, type)
+        The warnings of that fit, held back.
+    reasons : tuple of str
+        Reasons to add to the estimate's (each removed error, or one only suspected).
+    warnings : tuple of str
+        Reasons to warn about (``DataWarning``), before the fit's own warnings.
+    shift_samples : int or None
+        The one shift of IMU 2 applied, samples; None without one.
+    segments : tuple of (int, int) or None
+        ``(first_row, shift_samples)`` of IMU 2 applied in segments (in the trial's rows); None without.
+    """
+
+    estimate: Any
+    held: list
+    reasons: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
+    shift_samples: int | None = None
+    segments: tuple[tuple[int, int], ...] | None = None
+
+
+def unbiased_rates(prepared: PreparedTrial, trial: Trial) -> tuple[np.ndarray, np.ndarray]:
+    """The trial's rates less the biases the prepared trial removed, (N, 3) each, rad/s."""
+    bias1 = np.zeros(3) if prepared.bias1 is None else prepared.bias1
+    bias2 = np.zeros(3) if prepared.bias2 is None else prepared.bias2
+    return trial.gyr1 - bias1, trial.gyr2 - bias2
+
+
+def _residual_ratio(after: Any, before: Any) -> float:
+    """Mean squared gyroscope residual of one fit over another's, each at its own axes (at most 1)."""
+    if not before.gyr_rms_rad_s > 0.0:
+        return 1.0
+    return min(1.0, (after.gyr_rms_rad_s / before.gyr_rms_rad_s) ** 2)
+
+
+def remove_timing_errors(
+    trial: Trial,
+    estimate: Any,
+    data: PreparedTrial,
+    held: list,
+    solve: SolveFunction,
+    gyr_noise_rad_s: float,
+) -> Pairing:
+    """Look for a clock offset, then for segments of different offset, and remove what is found.
+
+    Parameters
+    ----------
+    trial : Trial
+    estimate : AxisEstimate
+        The fit to ``trial`` as it is, which showed the hinge model violated.
+    data : PreparedTrial
+        Its prepared trial (for the biases removed).
+    held : list
+        Its held-back warnings.
+    solve : callable
+        ``solve(trial) -> ((estimate, prepared trial), held warnings)``.
+    gyr_noise_rad_s : float
+        White-noise std of each rate component, rad/s.
+
+    Returns
+    -------
+    Pairing
+    """
+    pairing = Pairing(estimate=estimate, held=held)
+    offset, shifted, shifted_data, shifted_held = _one_offset(trial, estimate, data, solve, gyr_noise_rad_s)
+    if offset is not None:
+        reason = time_offset_reason(offset)
+        if not offset.corrected:
+            pairing = dataclasses.replace(pairing, reasons=(reason,))
+        else:
+            pairing = Pairing(
+                estimate=shifted,
+                held=shifted_held,
+                reasons=(reason,),
+                warnings=(reason,),
+                shift_samples=offset.shift_samples,
+            )
+            # Segments are looked for even where the shifted fit no longer looks violated: in slow
+            # motion, one shift between those of two segments fits both well enough.
+            data = shifted_data
+    base = pairing.shift_samples or 0
+    found = _segments(trial, base, pairing.estimate, data, gyr_noise_rad_s)
+    if found is None:
+        return pairing
+    # A constant offset that only parts of the trial show (a soft mount hides it where the motion is
+    # slow) gives segments too: each of their shifts is tried for the whole trial as well.
+    (fit, _), fit_held = solve(repaired_trial(trial, found.segments))
+    constants = []
+    for shift in dict.fromkeys(shift for _, shift in found.segments if shift != base):
+        (whole, _), whole_held = solve(shifted_trial(trial, shift))
+        constants.append((whole.gyr_rms_rad_s, shift, whole, whole_held))
+    if constants:
+        rms, shift, whole, whole_held = min(constants, key=lambda candidate: candidate[0])
+        if not fit.gyr_rms_rad_s**2 < SIMPLER_MODEL_RATIO * rms**2:
+            ratio = _residual_ratio(whole, estimate)
+            if ratio <= OFFSET_COST_RATIO:
+                gyr1, gyr2 = unbiased_rates(data, shifted_trial(trial, base))
+                noise, rate = gyr_noise_rad_s, trial.sampling_rate_hz
+                located = time_offset_at(gyr1, gyr2, whole.j1, whole.j2, noise, rate, shift - base)
+                offset = dataclasses.replace(located, shift_samples=shift, cost_ratio=ratio)
+                offset = dataclasses.replace(offset, offset_s=offset.offset_s + base / rate)
+                reason = time_offset_reason(offset)
+                return Pairing(whole, whole_held, (reason,), (reason,), shift_samples=shift)
+    ratio = _residual_ratio(fit, pairing.estimate)
+    if not ratio <= SEGMENTS_COST_RATIO:
+        return pairing
+    reason = clock_segments_reason(dataclasses.replace(found, cost_ratio=ratio), trial.sampling_rate_hz)
+    # One offset applied before is part of the segments' shifts: its reason would describe the wrong pairing.
+    return Pairing(fit, fit_held, (reason,), (reason,), segments=found.segments)
+
+
+def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):
+    """``(offset, estimate, prepared, held)`` with one clock offset removed; ``(None, ...)`` without one.
+
+    First the axis-free search for offsets beyond the search at the axes
+    (:func:`estimation.time_offset.find_large_time_offset`): a shift it finds is applied and the search
+    at the axes of that solve places the offset to the sample. Otherwise the search at the axes of
+    ``estimate`` (:func:`estimation.time_offset.find_time_offset`). An offset only mentioned
+    (``corrected`` False) comes with ``estimate`` itself.
+    """
+    rate = trial.sampling_rate_hz
+    gyr1, gyr2 = unbiased_rates(data, trial)
+    coarse = find_large_time_offset(gyr1, gyr2, rate)
+    if coarse is None:
+        offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, noise, rate)
+        if offset is None or not offset.corrected:
+            return offset, estimate, data, []
+        (final, final_data), held = solve(shifted_trial(trial, offset.shift_samples))
+        return offset, final, final_data, held
+    moved = shifted_trial(trial, coarse)
+    (final, final_data), held = solve(moved)
+    fine = find_time_offset(*unbiased_rates(final_data, moved), final.j1, final.j2, noise, rate)
+    total = coarse
+    if fine is not None and fine.corrected:
+        total += fine.shift_samples
+        (final, final_data), held = solve(shifted_trial(trial, total))
+    # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
+    # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
+    located = time_offset_at(gyr1, gyr2, final.j1, final.j2, noise, rate, total)
+    offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
+    return (offset, final, final_data, held) if offset.corrected else (offset, estimate, data, [])
+
+
+def _segments(
+    trial: Trial, base: int, estimate: Any, data: PreparedTrial, noise: float
+) -> ClockSegments | None:
+    """Segments of different shift at the estimate's axes (IMU 2 shifted by ``base``), in the trial's rows."""
+    moved = shifted_trial(trial, base)
+    found = find_clock_segments(
+        *unbiased_rates(data, moved), estimate.j1, estimate.j2, noise, trial.sampling_rate_hz
+    )
+    if found is None:
+        return None
+    first = max(0, -base)  # row 0 of the shifted trial is IMU 1's row ``first``
+    segments = tuple(
+        (0 if i == 0 else row + first, base + shift) for i, (row, shift) in enumerate(found.segments)
+    )
+    return dataclasses.replace(found, segments=segments)
