@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from types import MappingProxyType
 from typing import Any
 
@@ -68,6 +68,12 @@ DEFAULT_MAX_RATE_RAD_S = 1.8
 #: Time step of the grid on which the rate bound is enforced, s.
 _RATE_GRID_S = 0.002
 
+#: Points of that grid evaluated at once. The grid has 5 points per sample at 100 Hz, and a probe of
+#: the fast motion costs about 0.6 kB per point (the rate bound about 0.15 kB), so this bounds the
+#: memory of building a motion to about 30 MB at any length (unchunked, a 13.9 h motion took 3.4 GB,
+#: and 15 GB for ``fast``). The chunks change no value: every point is evaluated on its own.
+_RATE_GRID_CHUNK = 50_000
+
 #: Rescaling steps that make the fast motion's peak rate match its target.
 _PEAK_ITERATIONS = 4
 
@@ -99,15 +105,45 @@ def _random_sum(
     return SinusoidSum(tuple(amplitudes), tuple(freqs), tuple(phases), reference_s)
 
 
+def _rate_grid(start_s: float, stop_s: float) -> Iterator[np.ndarray]:
+    """The points of ``np.arange(start_s, stop_s + _RATE_GRID_S, _RATE_GRID_S)``, in chunks.
+
+    At most ``_RATE_GRID_CHUNK`` points at a time, each exactly the value ``np.arange`` gives it
+    (``start``, ``start + step``, then ``start + i ((start + step) - start)``, as NumPy fills a
+    range), so a maximum over the chunks is the maximum over the whole grid, bit for bit.
+
+    Parameters
+    ----------
+    start_s, stop_s : float
+        First point and end of the grid, s.
+
+    Yields
+    ------
+    ndarray, shape (M,)
+        Consecutive grid points, s (``M <= _RATE_GRID_CHUNK``).
+    """
+    start, step = float(start_s), _RATE_GRID_S
+    size = max(0, math.ceil((float(stop_s) + step - start) / step))
+    delta = (start + step) - start
+    for lo in range(0, size, _RATE_GRID_CHUNK):
+        hi = min(size, lo + _RATE_GRID_CHUNK)
+        grid = start + np.arange(lo, hi, dtype=np.float64) * delta
+        if lo <= 1 < hi:
+            grid[1 - lo] = start + step
+        yield grid
+
+
 def _rate_scale(moving: list[ScalarSignal], max_rate_rad_s: float, start_s: float, stop_s: float) -> float:
     """Factor that makes ``sum_k |d/dt moving_k|`` peak at ``max_rate_rad_s`` on a fine grid.
 
     Since ``|w1| <= sum |theta_k'|`` and ``|w2| <= |w1| + |alpha'|``, passing every segment-1 angle
-    and the joint angle bounds the angular rates of both segments.
+    and the joint angle bounds the angular rates of both segments. The grid (step ``_RATE_GRID_S``)
+    is evaluated in chunks (:func:`_rate_grid`), so the memory does not grow with the motion.
     """
-    grid = np.arange(start_s, stop_s + _RATE_GRID_S, _RATE_GRID_S)
-    bound = sum(np.abs(signal.evaluate(grid)[1]) for signal in moving)
-    peak = float(np.max(bound))
+    peak = 0.0
+    for grid in _rate_grid(start_s, stop_s):
+        bound = sum(np.abs(signal.evaluate(grid)[1]) for signal in moving)
+        peak = max(peak, float(np.max(bound)))
     return max_rate_rad_s / peak if peak > 0.0 else 1.0
 
 
@@ -503,15 +539,18 @@ def _random_motion(
     if peak_rate:
         # the bound sum |theta_k'| + |alpha'| is loose: rescale until the faster segment peaks
         # at max_rate_rad_s (a fixed-point iteration; the rates grow almost linearly with c)
-        grid = np.arange(rest_s, rest_s + duration_s + _RATE_GRID_S, _RATE_GRID_S)
+        # (on the rate grid, in chunks: a probe holds about 0.6 kB per grid point)
         for _ in range(_PEAK_ITERATIONS):
             rotation, alpha = build(c)
             probe = Motion(name, "", rotation, alpha, float(duration_s), float(rest_s))
-            state = probe.evaluate(grid)
-            peak = max(
-                np.max(np.linalg.norm(state.omega1_b, axis=1)),
-                np.max(np.linalg.norm(state.segment2()[1], axis=1)),
-            )
+            peak = -math.inf
+            for grid in _rate_grid(rest_s, rest_s + duration_s):
+                state = probe.evaluate(grid)
+                peak = max(
+                    peak,
+                    np.max(np.linalg.norm(state.omega1_b, axis=1)),
+                    np.max(np.linalg.norm(state.segment2()[1], axis=1)),
+                )
             c *= max_rate_rad_s / peak
     rotation, alpha = build(c)
     components = []
@@ -649,8 +688,10 @@ def motion_timing(
 ) -> tuple[float, float]:
     """Return the moving part and the rest that :func:`make_motion` would give a motion, without building it.
 
-    Building a motion evaluates it on a 2 ms grid, so a caller that limits the length of a simulation
-    (:func:`design.simulator.simulate_named`, the ``simulate`` command) checks the length first.
+    Building a motion evaluates it on a 2 ms grid (in chunks, so in bounded memory, but in time
+    proportional to its length: about 1 s per hour of motion, 9 s for ``fast``), so a caller that
+    limits the length of a simulation (:func:`design.simulator.simulate_named`, the ``simulate``
+    command) checks the length first.
 
     Parameters
     ----------

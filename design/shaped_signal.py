@@ -6,7 +6,6 @@ Split from :mod:`design.shaping`; import it from there.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -93,35 +92,42 @@ class ShapedSignal(ScalarSignal):
         """Last node time, s."""
         return float(self.time_s[-1])
 
-    @functools.cached_property
-    def _power_coefficients(self) -> np.ndarray:
-        """The quintic of each interval in the power basis of ``s``, and its two derivatives.
+    def _power_coefficients(self, k: np.ndarray) -> list[np.ndarray]:
+        """The quintics of the intervals ``k`` in the power basis of ``s``, and their two derivatives.
 
-        Shape (17, N): column ``k`` holds the interval's start ``t_k`` (s) and length ``h`` (s), the
-        value's coefficients ``c0 .. c5`` (``y = c0 + c1 s + ... + c5 s^5``, the Hermite form expanded:
+        Seventeen arrays like ``k``: the interval's start ``t_k`` (s) and length ``h`` (s), the value's
+        coefficients ``c0 .. c5`` (``y = c0 + c1 s + ... + c5 s^5``, the Hermite form expanded:
         ``c0 = y_k``, ``c1 = h d_k``, ``c2 = h^2 a_k / 2``), the first derivative's ``d_k, 2 c2 / h ..
         5 c5 / h`` and the second's ``a_k, 6 c3 / h^2 .. 20 c5 / h^2``. The constant terms are the
-        node samples themselves, so at every node the samples come back exactly; the last column is
-        the last node, a degenerate interval of length 1 with only constant terms. Equal nodes with
-        zero derivatives give exactly zero coefficients beyond the constants.
+        node samples themselves, so at every node the samples come back exactly; the last node is a
+        degenerate interval of length 1 with only constant terms. Equal nodes with zero derivatives
+        give exactly zero coefficients beyond the constants.
+
+        Computed for the intervals asked for, not kept: a table of all intervals would hold 136 bytes
+        per node (1.4 kB per sample of a 100 Hz simulation of a protocol, whose nodes are 1 ms apart).
+        Each interval's coefficients depend on its two nodes alone, so they are the same whichever
+        intervals are computed together.
         """
+        last = k == self.time_s.size - 1
+        k1 = np.where(last, k, k + 1)
         t, y, d, a = self.time_s, self.value, self.first, self.second
-        h = np.append(np.diff(t), 1.0)
-        dy = np.append(y[1:] - y[:-1], 0.0)
-        hd0, hd1 = h * d, np.append(h[:-1] * d[1:], 0.0)
-        ha0, ha1 = h * h * a, np.append(h[:-1] ** 2 * a[1:], 0.0)
-        hd0[-1] = ha0[-1] = 0.0
+        t0 = t[k]
+        h = np.where(last, 1.0, t[k1] - t0)
+        y0, d0, a0 = y[k], d[k], a[k]
+        dy = y[k1] - y0  # exactly 0 at the last node
+        hd0, hd1 = h * d0, h * d[k1]
+        ha0, ha1 = h * h * a0, h**2 * a[k1]
+        for array in (hd0, hd1, ha0, ha1):
+            array[last] = 0.0
         c3 = 10.0 * dy - 6.0 * hd0 - 4.0 * hd1 - 1.5 * ha0 + 0.5 * ha1
         c4 = -15.0 * dy + 8.0 * hd0 + 7.0 * hd1 + 1.5 * ha0 - ha1
         c5 = 6.0 * dy - 3.0 * hd0 - 3.0 * hd1 - 0.5 * ha0 + 0.5 * ha1
         h2 = h * h
-        table = np.stack(
-            [t, h, y, hd0, 0.5 * ha0, c3, c4, c5]
-            + [d, ha0 / h, 3.0 * c3 / h, 4.0 * c4 / h, 5.0 * c5 / h]
-            + [a, 6.0 * c3 / h2, 12.0 * c4 / h2, 20.0 * c5 / h2]
+        return (
+            [t0, h, y0, hd0, 0.5 * ha0, c3, c4, c5]
+            + [d0, ha0 / h, 3.0 * c3 / h, 4.0 * c4 / h, 5.0 * c5 / h]
+            + [a0, 6.0 * c3 / h2, 12.0 * c4 / h2, 20.0 * c5 / h2]
         )
-        table.flags.writeable = False
-        return table
 
     def evaluate(self, t: np.ndarray | float) -> Derivatives:
         """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`.
@@ -145,7 +151,7 @@ class ShapedSignal(ScalarSignal):
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
         nodes = self.time_s
         k = np.clip(np.searchsorted(nodes, t, side="right") - 1, 0, nodes.size - 1)
-        t0, h, *c = np.take(self._power_coefficients, k, axis=1)
+        t0, h, *c = self._power_coefficients(k)
         s = np.clip((t - t0) / h, 0.0, 1.0)
         value, first, second = _horner(c[5::-1], s), _horner(c[10:5:-1], s), _horner(c[:10:-1], s)
         outside = (t < nodes[0]) | (t > nodes[-1])

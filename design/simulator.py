@@ -31,7 +31,8 @@ import numpy as np
 from design.clean_signals import GRAVITY_WORLD_M_S2, CleanSignals, forward_model
 from design.joints import ApproximateHinge, HingeJoint, check_joint
 from design.motions import Motion, make_motion, motion_timing
-from design.mounting import MountSpec, resolve_mounts
+from design.mount_dynamics import internal_factor
+from design.mounting import MountModel, MountSpec, resolve_mounts
 from design.realism import MountTruth, realistic_forward_model
 from design.seeding import check_seed
 from design.sensor_model import SensorModel
@@ -50,6 +51,7 @@ __all__ = [
     "DEFAULT_LEVER_OFFSET_STD_M",
     "GRAVITY_WORLD_M_S2",
     "MAX_SIMULATION_SAMPLES",
+    "SIMULATION_MEMORY_BUDGET_BYTES",
     "CleanSignals",
     "GroundTruth",
     "Mounting",
@@ -66,16 +68,81 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 #: :func:`simulate` refuses motions longer than this many samples (13.9 h at 100 Hz), before it
-#: allocates anything: a simulation holds a few dozen arrays of this length (several GB at the limit).
+#: allocates anything. With rigid mounts on an exact hinge a simulation needs at its peak about
+#: 640 bytes per sample, 3.2 GB at the limit (:data:`SIMULATION_MEMORY_BUDGET_BYTES`): 531 bytes are
+#: the arrays it returns (the trial's signals and times 104, the clean signals and kinematics 424,
+#: the masks 3), the rest mostly the trial's copy of the measured signals while it is built.
+#: Measured with ``tracemalloc`` at 1e5, 5e5, 2e6 and 5e6 samples at 100 Hz (``random_3d``, ``fast``;
+#: ``vertical_plane``, ``static_poses`` at 1e5 and 5e5): 3.20 GB at the limit; protocols 0.65 kB per
+#: sample (their motion holds its 1 ms nodes besides, about 0.5-1 kB per sample).
+#: Building a named motion adds at most about 30 MB at any length (its 2 ms rate grid is evaluated in
+#: chunks; unchunked it took 0.56-0.68 kB per sample, 3.1 kB for ``fast``: 2.8-15 GB at the limit,
+#: 6.2 GB measured for ``fast`` at 2e6 samples). With a non-rigid mount or an approximate hinge the
+#: limit is lower (:func:`simulation_samples`).
 MAX_SIMULATION_SAMPLES = 5_000_000
+
+#: The memory one simulation may take at its peak, bytes: what :data:`MAX_SIMULATION_SAMPLES` samples
+#: with rigid mounts on an exact hinge need (640 bytes per sample). :func:`simulation_samples` scales
+#: the limit down for the costlier forward model of non-rigid mounts and approximate hinges.
+SIMULATION_MEMORY_BUDGET_BYTES = 3_200_000_000
+
+# Peak bytes per sample with design.realism's forward model (a non-rigid mount or an approximate
+# hinge; measured 1370 with rigid mounts on an approximate hinge, 1540 with a skin mount on an
+# approximate hinge at 1 kHz), and per point of the mounts' internal grid (design.mount_dynamics, at
+# least 1 kHz, held whole; measured 210-250: foam, skin, with either joint), both rounded up. The
+# peaks at the limits they give: 3.10 GB measured (skin, approximate hinge, 1 kHz); 2.74 GB (rigid,
+# approximate hinge) and 2.92 GB (skin, approximate hinge) at 100 Hz from the peaks per sample
+# measured at 2.1e6 and 7.6e5 samples.
+_REALISTIC_BYTES_PER_SAMPLE = 1_600
+_MOUNT_BYTES_PER_GRID_POINT = 270
 
 
 class SimulationSizeError(OptionsError):
-    """A simulation would have more than :data:`MAX_SIMULATION_SAMPLES` samples."""
+    """A simulation would have more samples than :func:`simulation_samples` allows."""
 
 
-def simulation_samples(total_duration_s: float, sampling_rate_hz: float) -> int:
-    """Return the number of samples :func:`simulate` draws, refusing more than :data:`MAX_SIMULATION_SAMPLES`.
+def _realistic_limit(
+    sampling_rate_hz: float, mounts: tuple[MountModel, MountModel], joint: HingeJoint | ApproximateHinge
+) -> tuple[int, str, str]:
+    """Most samples within the memory budget, what makes them costly, and what to change."""
+    rigid = mounts[0].is_rigid and mounts[1].is_rigid
+    if rigid and isinstance(joint, HingeJoint):
+        return MAX_SIMULATION_SAMPLES, "", ""
+    per_sample = _REALISTIC_BYTES_PER_SAMPLE
+    if rigid:
+        what, change = "an approximate hinge (the forward model of design.realism)", "use the exact hinge"
+    else:
+        m = internal_factor(sampling_rate_hz)
+        per_sample += m * _MOUNT_BYTES_PER_GRID_POINT
+        names = (
+            f"mount {mounts[0].name!r}"
+            if mounts[0].name == mounts[1].name
+            else f"mounts {mounts[0].name!r} and {mounts[1].name!r}"
+        )
+        what = (
+            f"{names} (integrated on an internal grid of {m * sampling_rate_hz:g} Hz, {m} points per sample)"
+        )
+        change = "use rigid mounts"
+    limit = min(MAX_SIMULATION_SAMPLES, SIMULATION_MEMORY_BUDGET_BYTES // per_sample)
+    return int(limit), what, change
+
+
+def simulation_samples(
+    total_duration_s: float,
+    sampling_rate_hz: float,
+    *,
+    mount: MountSpec | tuple[MountSpec, MountSpec] = "rigid",
+    joint: HingeJoint | ApproximateHinge | None = None,
+) -> int:
+    """Return the number of samples :func:`simulate` draws, refusing more than fit the memory budget.
+
+    With rigid mounts on an exact hinge the limit is :data:`MAX_SIMULATION_SAMPLES`. A non-rigid mount
+    or an approximate hinge runs the forward model of :mod:`design.realism`, about 1.6 kB per sample,
+    and a non-rigid mount integrates its oscillators on an internal grid of at least 1 kHz
+    (:func:`design.mount_dynamics.internal_factor` points per sample, about 0.27 kB each); the limit is
+    then the number of samples that fit :data:`SIMULATION_MEMORY_BUDGET_BYTES`: 744,186 samples
+    (2.1 h) at 100 Hz with a non-rigid mount, 2,000,000 (5.6 h) with rigid mounts on an approximate
+    hinge.
 
     Parameters
     ----------
@@ -83,6 +150,10 @@ def simulation_samples(total_duration_s: float, sampling_rate_hz: float) -> int:
         The whole motion, rests included, s.
     sampling_rate_hz : float
         Sampling rate of the sensors, Hz.
+    mount : str, MountModel or pair of them, default "rigid"
+        The mounts, as for :func:`simulate`.
+    joint : HingeJoint or ApproximateHinge, optional
+        The joint model, as for :func:`simulate`; an exact hinge by default.
 
     Returns
     -------
@@ -92,18 +163,32 @@ def simulation_samples(total_duration_s: float, sampling_rate_hz: float) -> int:
     Raises
     ------
     SimulationSizeError
-        If that is more than :data:`MAX_SIMULATION_SAMPLES`; the message names the duration, the rate,
-        the number of samples and the limit.
+        If that is more than the limit; the message names the duration, the rate, the number of
+        samples, the limit (in samples and in s) and what to change.
+    OptionsError
+        For an invalid ``mount`` or ``joint``.
     """
     product = float(total_duration_s) * float(sampling_rate_hz)
     n_samples: float = int(round(product)) + 1 if math.isfinite(product) else math.inf
+    count = str(n_samples) if n_samples < 1e15 else f"{n_samples:.3g}"
+    asked = (
+        f"a motion of {total_duration_s:g} s (rests included) at {sampling_rate_hz:g} Hz would be "
+        f"{count} samples"
+    )
     if n_samples > MAX_SIMULATION_SAMPLES:
         longest_s = (MAX_SIMULATION_SAMPLES - 1) / sampling_rate_hz
-        count = str(n_samples) if n_samples < 1e15 else f"{n_samples:.3g}"
         raise SimulationSizeError(
-            f"a motion of {total_duration_s:g} s (rests included) at {sampling_rate_hz:g} Hz would be "
-            f"{count} samples; simulate makes at most MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES} "
+            f"{asked}; simulate makes at most MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES} "
             f"samples ({longest_s:g} s at {sampling_rate_hz:g} Hz): shorten the motion or its rests"
+        )
+    limit, what, change = _realistic_limit(sampling_rate_hz, resolve_mounts(mount), check_joint(joint))
+    if n_samples > limit:
+        longest_s = (limit - 1) / sampling_rate_hz
+        raise SimulationSizeError(
+            f"{asked}; with {what} simulate makes at most {limit} samples ({longest_s:g} s at "
+            f"{sampling_rate_hz:g} Hz), the memory of MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES} "
+            f"samples with rigid mounts on an exact hinge (SIMULATION_MEMORY_BUDGET_BYTES = "
+            f"{SIMULATION_MEMORY_BUDGET_BYTES / 1e9:g} GB): shorten the motion or its rests, or {change}"
         )
     return int(n_samples)
 
@@ -179,8 +264,9 @@ def simulate(
     Raises
     ------
     SimulationSizeError
-        If the motion would be more than :data:`MAX_SIMULATION_SAMPLES` samples (checked before anything
-        is allocated).
+        If the motion would be more samples than :func:`simulation_samples` allows (at most
+        :data:`MAX_SIMULATION_SAMPLES`, fewer with a non-rigid mount or an approximate hinge; checked
+        before anything is allocated).
 
     Notes
     -----
@@ -194,11 +280,11 @@ def simulate(
     sensor = SensorModel() if sensor is None else sensor
     if not isinstance(sensor, SensorModel):
         raise OptionsError(f"sensor must be a SensorModel; got {type(sensor).__name__}")
-    n = simulation_samples(motion.total_duration_s, sensor.sampling_rate_hz)
-    if noise_free:
-        sensor = sensor.without_errors()
     mounts = resolve_mounts(mount)
     joint = check_joint(joint)
+    n = simulation_samples(motion.total_duration_s, sensor.sampling_rate_hz, mount=mounts, joint=joint)
+    if noise_free:
+        sensor = sensor.without_errors()
     # Children 0-3 are the original streams; 4 and 5 (mount 1, mount 2) and 6 (bias drift) were added
     # after them, which leaves 0-3 unchanged (SeedSequence children depend only on the seed and their
     # index).
@@ -339,12 +425,12 @@ def simulate_named(
     Raises
     ------
     SimulationSizeError
-        If the motion would be more than :data:`MAX_SIMULATION_SAMPLES` samples (checked before the
-        motion is built).
+        If the motion would be more samples than :func:`simulation_samples` allows for these mounts
+        and this joint (checked before the motion is built).
     """
     duration, rest = motion_timing(name, duration_s=duration_s, rest_s=rest_s)
     sensor = SensorModel() if sensor is None else sensor
     if isinstance(sensor, SensorModel):  # otherwise simulate() says what is wrong
-        simulation_samples(duration + 2.0 * rest, sensor.sampling_rate_hz)
+        simulation_samples(duration + 2.0 * rest, sensor.sampling_rate_hz, mount=mount, joint=joint)
     motion = make_motion(name, duration_s=duration_s, rest_s=rest_s, seed=seed)
     return simulate(motion, sensor=sensor, seed=seed, noise_free=noise_free, mount=mount, joint=joint)

@@ -136,6 +136,31 @@ def test_shaped_signal_derivatives_match_central_differences(wn: float) -> None:
     assert tol1 < 1e-4 * np.max(np.abs(d)) and tol2 < 1e-3 * np.max(np.abs(dd))
 
 
+def test_shaped_signal_gives_the_same_bits_in_pieces_and_keeps_no_coefficient_table() -> None:
+    """Each interval's quintic comes from its two nodes alone, so how the times are grouped (the
+    simulator evaluates a whole trial at once, a design evaluates pieces) changes no bit; and no table
+    of all intervals is kept (136 bytes per 1 ms node, 1.4 kB per sample of a 100 Hz protocol)."""
+    response = sh.shape_commands(
+        [0.0, 1.0, 1.7], [1.0, -0.5, 0.3], natural_frequency_rad_s=6.0, stop_s=6.0, settle_window_s=(4.0, 5.5)
+    )
+    signal = response.signal(offset_s=2.0)
+    rng = np.random.default_rng(11)
+    t = np.concatenate([rng.uniform(1.0, 9.0, 3000), signal.time_s[[0, 1, -2, -1]], [0.5, 9.5]])
+    whole = signal.evaluate(t)
+    order = rng.permutation(t.size)
+    pieces = [signal.evaluate(t[part]) for part in np.array_split(order, 37)]
+    for k in range(3):
+        again = np.empty(t.size)
+        again[order] = np.concatenate([piece[k] for piece in pieces])
+        np.testing.assert_array_equal(again, whole[k])
+    # the nodes come back exactly, the ends hold outside
+    nodes = signal.evaluate(signal.time_s)
+    for got, expected in zip(nodes, (signal.value, signal.first, signal.second), strict=True):
+        np.testing.assert_array_equal(got, expected)
+    assert whole[0][-2] == signal.value[0] and whole[0][-1] == signal.value[-1]
+    assert set(vars(signal)) == {"time_s", "value", "first", "second"}
+
+
 def test_long_command_sequences_superpose_python_control_unit_responses() -> None:
     # Longer than the settling time, the states are assembled from two unit responses; they must
     # equal python-control simulating the whole grid (which accumulates its own rounding over the

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from functools import cache
 
@@ -20,11 +21,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from design.motions import MOTIONS, make_motion, sequential_tilted
+from design import motions
+from design.joints import ApproximateHinge
+from design.motions import MOTIONS, make_motion, motion_timing, sequential_tilted
 from design.simulator import (
     DEFAULT_LEVER_ARM_M,
     GRAVITY_WORLD_M_S2,
     MAX_SIMULATION_SAMPLES,
+    SIMULATION_MEMORY_BUDGET_BYTES,
     Mounting,
     SensorModel,
     Simulation,
@@ -506,3 +510,97 @@ def test_simulation_at_the_size_limit_is_allowed() -> None:
     assert simulation_samples(49_999.99, 100.0) == MAX_SIMULATION_SAMPLES
     with pytest.raises(SimulationSizeError, match="5000001 samples"):
         simulation_samples(50_000.0, 100.0)
+
+
+# --------------------------------------------------------------------------------------------------
+# Memory: the motions' 2 ms rate grid is evaluated in chunks, and the costlier forward models of
+# design.realism have a lower sample limit (the measurements are in the docstring of
+# MAX_SIMULATION_SAMPLES; no test here allocates more than a few MB).
+
+
+@pytest.mark.parametrize(("start_s", "stop_s"), [(0.0, 1.0), (10.0, 50.0), (3.7, 3.7), (12.345, 99.9)])
+@pytest.mark.parametrize("chunk", [1, 2, 97, 50_000])
+def test_rate_grid_chunks_are_exactly_the_points_of_numpy_arange(
+    monkeypatch: pytest.MonkeyPatch, start_s: float, stop_s: float, chunk: int
+) -> None:
+    monkeypatch.setattr(motions, "_RATE_GRID_CHUNK", chunk)
+    step = motions._RATE_GRID_S
+    chunks = list(motions._rate_grid(start_s, stop_s))
+    assert all(0 < c.size <= chunk for c in chunks)
+    np.testing.assert_array_equal(np.concatenate(chunks), np.arange(start_s, stop_s + step, step))
+
+
+@pytest.mark.parametrize("name", list(MOTIONS))
+def test_chunking_the_rate_grid_leaves_every_named_motion_unchanged(
+    monkeypatch: pytest.MonkeyPatch, name: str
+) -> None:
+    """Bit for bit: each grid point is evaluated on its own, and a maximum does not depend on grouping."""
+    duration, _ = motion_timing(name)
+    grid_points = math.ceil((duration + motions._RATE_GRID_S) / motions._RATE_GRID_S)
+    assert grid_points <= motions._RATE_GRID_CHUNK  # so the default is the unchunked evaluation
+    whole = simulate_named(name, seed=5)
+    monkeypatch.setattr(motions, "_RATE_GRID_CHUNK", 97)  # 100-200 chunks, none aligned to anything
+    chunked = simulate_named(name, seed=5)
+    assert chunked.motion.parameters == whole.motion.parameters
+    for field in ("acc1", "gyr1", "acc2", "gyr2"):
+        np.testing.assert_array_equal(getattr(chunked.trial, field), getattr(whole.trial, field))
+    for field in dataclasses.fields(whole.truth.clean):
+        np.testing.assert_array_equal(
+            getattr(chunked.truth.clean, field.name), getattr(whole.truth.clean, field.name)
+        )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words", "limit"),
+    [
+        # SIMULATION_MEMORY_BUDGET_BYTES // (1600 + 10 * 270): a 1 kHz mount grid, 10 points per sample
+        (
+            {"mount": "foam"},
+            "with mount 'foam' (integrated on an internal grid of 1000 Hz, 10 points",
+            744_186,
+        ),
+        ({"mount": ("rigid", "skin")}, "with mounts 'rigid' and 'skin'", 744_186),
+        # SIMULATION_MEMORY_BUDGET_BYTES // 1600: the forward model of design.realism, no grid
+        ({"joint": ApproximateHinge()}, "with an approximate hinge", 2_000_000),
+    ],
+)
+def test_costlier_forward_models_have_a_lower_sample_limit(kwargs: dict, words: str, limit: int) -> None:
+    assert SIMULATION_MEMORY_BUDGET_BYTES == MAX_SIMULATION_SAMPLES * 640  # as documented
+    longest_s = (limit - 1) / 100.0
+    assert simulation_samples(longest_s, 100.0, **kwargs) == limit
+    assert simulation_samples(longest_s, 100.0) == limit  # rigid mounts on an exact hinge: no new limit
+    with pytest.raises(SimulationSizeError, match="shorten the motion or its rests, or use") as excinfo:
+        simulation_samples(longest_s + 0.01, 100.0, **kwargs)
+    message = str(excinfo.value)
+    assert (
+        f"a motion of {longest_s + 0.01:g} s (rests included) at 100 Hz would be {limit + 1} samples"
+        in message
+    )
+    assert words in message
+    assert f"at most {limit} samples ({longest_s:g} s at 100 Hz)" in message
+    assert f"MAX_SIMULATION_SAMPLES = {MAX_SIMULATION_SAMPLES}" in message
+    assert isinstance(excinfo.value, OptionsError)
+
+
+def test_the_mount_grid_limit_follows_the_sampling_rate() -> None:
+    """At 40 Hz the mount grid has 25 points per sample, at 1 kHz and above one."""
+    for rate, points in ((40.0, 25), (250.0, 4), (1000.0, 1), (2000.0, 1)):
+        limit = SIMULATION_MEMORY_BUDGET_BYTES // (1600 + 270 * points)
+        assert simulation_samples((limit - 1) / rate, rate, mount="skin") == limit
+        with pytest.raises(SimulationSizeError, match=f"{points} points per sample") as excinfo:
+            simulation_samples(limit / rate, rate, mount="skin")
+        assert f"at most {limit} samples" in str(excinfo.value)
+
+
+def test_long_non_rigid_simulations_are_refused_before_anything_is_built() -> None:
+    start = time.perf_counter()
+    with pytest.raises(SimulationSizeError, match="with mount 'foam'"):
+        simulate_named("fast", duration_s=9_000.0, mount="foam")  # the motion would take 20 s to build
+    long_motion = Motion("long", "", RotationProduct(axes=[E_Z], angles=(SWING,)), SWING, 3e4)
+    with pytest.raises(SimulationSizeError, match="with an approximate hinge"):
+        simulate(long_motion, joint=ApproximateHinge())
+    with pytest.raises(SimulationSizeError, match="with mounts 'foam' and 'rigid'"):
+        simulate(long_motion, mount=("foam", "rigid"))
+    assert time.perf_counter() - start < 2.0
+    with pytest.raises(OptionsError, match="mount"):
+        simulation_samples(10.0, 100.0, mount="jelly")
