@@ -589,8 +589,14 @@ def _run_simulate(args: argparse.Namespace) -> int:
     # is evaluated on a fine grid)
     duration_s, rest_s = motion_timing(args.motion, duration_s=args.duration_s, rest_s=args.rest_s)
     total_s = duration_s + 2.0 * rest_s
+    joint = ApproximateHinge() if args.approximate_hinge else None
     n_samples = check_recording_size(
-        total_s, sensor.sampling_rate_hz, args.out, "shorten --duration-s or --rest-s"
+        total_s,
+        sensor.sampling_rate_hz,
+        args.out,
+        "shorten --duration-s or --rest-s",
+        mount=args.mount,
+        joint=joint,
     )
     motion = make_motion(args.motion, duration_s=args.duration_s, rest_s=args.rest_s, seed=args.seed)
     suffix = args.out.suffix.lower()
@@ -605,7 +611,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
         seed=args.seed,
         noise_free=args.noise_free,
         mount=args.mount,
-        joint=ApproximateHinge() if args.approximate_hinge else None,
+        joint=joint,
     )
     trial, truth = simulation.trial, simulation.truth
     logger.info(

@@ -520,8 +520,15 @@ def simulate_protocol(args: argparse.Namespace) -> int:
     ensure_writable([args.out, sidecar], args.overwrite)
     protocol = _read_protocol(args.protocol)
     sensor = SensorModel.typical_mems()
+    mount = getattr(args, "mount", "rigid")
+    joint = ApproximateHinge() if getattr(args, "approximate_hinge", False) else None
     check_recording_size(
-        protocol.duration_s, sensor.sampling_rate_hz, args.out, f"shorten the steps of {args.protocol}"
+        protocol.duration_s,
+        sensor.sampling_rate_hz,
+        args.out,
+        f"shorten the steps of {args.protocol}",
+        mount=mount,
+        joint=joint,
     )
     seed = int(args.seed)
     noise_free = bool(getattr(args, "noise_free", False))
@@ -535,8 +542,8 @@ def simulate_protocol(args: argparse.Namespace) -> int:
         sensor=sensor,
         seed=seed,
         noise_free=noise_free,
-        mount=getattr(args, "mount", "rigid"),
-        joint=ApproximateHinge() if getattr(args, "approximate_hinge", False) else None,
+        mount=mount,
+        joint=joint,
     )
     trial, truth = simulation.trial, simulation.truth
     written, truth_file = write_trial_and_truth(trial, truth, args.out, args.overwrite)

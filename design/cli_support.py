@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from design.simulator import MAX_SIMULATION_SAMPLES, SimulationSizeError
+from design.simulator import MAX_SIMULATION_SAMPLES, SimulationSizeError, simulation_samples
 from estimation.exceptions import HingeAxisError
 from estimation.format_units import UNIT_CHOICES
 from estimation.geometry import axis_angle_deg
@@ -356,10 +356,13 @@ def size_words(n_bytes: float) -> str:
     return f"{n_bytes:.0f} bytes"
 
 
-def check_recording_size(total_s: float, rate_hz: float, out: Path, shorten: str) -> int:
+def check_recording_size(
+    total_s: float, rate_hz: float, out: Path, shorten: str, *, mount: Any = "rigid", joint: Any = None
+) -> int:
     """Return the samples of the recording ``simulate`` would write, refusing more than the simulator does.
 
-    Called before anything is built, so that an absurd length is refused at once.
+    Called before anything is built, so that an absurd length is refused at once, also where a
+    non-rigid mount or an approximate hinge lowers the limit (:func:`design.simulator.simulation_samples`).
 
     Parameters
     ----------
@@ -371,12 +374,14 @@ def check_recording_size(total_s: float, rate_hz: float, out: Path, shorten: str
         The trial file to write (its suffix gives the file size in the message).
     shorten : str
         How to shorten the recording, the end of the message (``"shorten --duration-s or --rest-s"``).
+    mount, joint : optional
+        The mounts and the joint model, as for :func:`design.simulate`.
 
     Raises
     ------
     SimulationSizeError
         Above :data:`design.simulator.MAX_SIMULATION_SAMPLES`, naming the length, the number of
-        samples, the file size and the limit.
+        samples, the file size and the limit; or above the lower limit of the mount or joint.
     """
     product = total_s * rate_hz
     n_samples: float = int(round(product)) + 1 if math.isfinite(product) else math.inf
@@ -390,6 +395,7 @@ def check_recording_size(total_s: float, rate_hz: float, out: Path, shorten: str
             f"(a file of about {size}); simulate writes at most {MAX_SIMULATION_SAMPLES} samples "
             f"({longest}): {shorten}"
         )
+    simulation_samples(total_s, rate_hz, mount=mount, joint=joint)
     return int(n_samples)
 
 

@@ -139,6 +139,24 @@ def test_long_simulation_shows_progress_and_absurd_sizes_are_refused(capsys, tmp
     assert not huge.exists()
 
 
+def test_a_long_foam_simulation_is_refused_before_the_motion_is_built(capsys, tmp_path, monkeypatch):
+    """A foam mount lowers the limit (744,186 samples at 100 Hz): refused from the flags alone."""
+
+    def build_motion(*args, **kwargs):
+        raise AssertionError("the motion was built before the size was checked")
+
+    monkeypatch.setattr("design.cli.make_motion", build_motion)
+    monkeypatch.setattr("design.cli.simulate", build_motion)
+    out = tmp_path / "foam.csv"
+    code, stdout, err = run(
+        capsys, "simulate", "random_3d", "--out", str(out), "--duration-s", "9000", "--mount", "foam"
+    )
+    assert code == 2 and stdout == ""
+    line = one_error(err)
+    assert "foam" in line and "744186" in line and "rigid mounts" in line
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(("flags", "length", "samples"), [
     (["--duration-s", "60000"], "16.7 h", "6002001"),  # took 46 s and 4 GB before it was refused
     (["--duration-s", "1e9"], "2.78e+05 h", "100000002001"),  # was a numpy MemoryError traceback
