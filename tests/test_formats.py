@@ -184,6 +184,24 @@ def test_real_data_header_with_40_hz_time_stamps(tmp_path):
     assert_same_data(trial, back)
 
 
+def test_the_rate_of_jittered_time_stamps_is_their_intervals_over_their_span(tmp_path):
+    """Each stamp up to 5 ms off at 40 Hz (host time stamps): 1 / median(step) was 0.7 % off; the
+    intervals over the span are off by about the jitter over the length (5 ms / 66 s)."""
+    trial = make_trial(2650, rate_hz=40.0)
+    table = table_of(trial)
+    table[:, 0] += np.random.default_rng(0).uniform(-0.005, 0.005, trial.n_samples)
+    back = read_trial(write_table(tmp_path / "jittered.csv", CSV_COLUMNS, table))
+    step = np.median(np.diff(table[:, 0]))
+    assert abs(1.0 / step / 40.0 - 1.0) > 3e-3  # the median alone
+    assert back.sampling_rate_hz == pytest.approx(40.0, rel=2e-4)
+    # A gap of three missing samples counts four intervals.
+    gapped = np.delete(table, [100, 101, 102], axis=0)
+    gapped[:, 0] = np.delete(trial.time_s, [100, 101, 102])
+    with pytest.warns(DataWarning, match="filled 3 missing"):
+        back = read_trial(write_table(tmp_path / "gap.csv", CSV_COLUMNS, gapped), fill_gaps_s=0.1)
+    assert back.sampling_rate_hz == 40.0 and back.n_samples == trial.n_samples
+
+
 def test_shuffled_columns_and_extra_columns(tmp_path, trial, caplog):
     table = table_of(trial)
     order = np.random.default_rng(0).permutation(len(CSV_COLUMNS))
