@@ -1,21 +1,22 @@
-"""The trial as an estimate saw it: IMU 2 shifted by the clock offset the estimate removed.
+"""The trial as an estimate saw it: held samples interpolated, IMU 2 re-paired by the clock offset.
 
-An estimate that found and removed a clock offset between the IMUs (``AxisEstimate.time_offset_s``,
-:mod:`estimation.time_offset`; or one that changed during the recording,
-``AxisEstimate.time_offset_segments``) was fitted to the trial with IMU 2's samples shifted by whole
-samples;
-the analyses of that estimate (information, residuals, landscape, sensitivity) have to see the same
-samples.
+An estimate was fitted to the trial with the rows an IMU held interpolated
+(``AxisEstimate.held_samples``, :mod:`estimation.held_samples`) and, where it found a clock offset
+between the IMUs, with IMU 2's samples shifted by whole samples (``AxisEstimate.time_offset_s``,
+:mod:`estimation.time_offset`; ``AxisEstimate.time_offset_segments`` where the offset changed during
+the recording, :mod:`estimation.clock_segments`). The analyses of that estimate (information,
+residuals, landscape, sensitivity) have to see the same samples.
 """
 
 from __future__ import annotations
 
 from estimation import AxisEstimate, Trial
+from estimation.held_samples import find_held_samples
 from estimation.time_offset import repaired_trial, shifted_trial
 
 
 def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
-    """``trial`` with IMU 2 shifted by the estimate's clock offset (or its segments); ``trial`` without.
+    """``trial`` as the estimate fitted it: held samples filled, IMU 2 shifted or re-paired in segments.
 
     A trial that is already shifted (fewer samples than the estimate's ``n_samples``) is returned as
     it is, so the function can be applied twice.
@@ -32,6 +33,9 @@ def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
     """
     offset = getattr(estimate, "time_offset_s", None)
     segments = getattr(estimate, "time_offset_segments", None)
+    if getattr(estimate, "held_samples", None) is not None:
+        found = find_held_samples(trial)  # None on a trial already filled
+        trial = trial if found is None else found.filled(trial)
     if (offset is None and segments is None) or trial.n_samples != estimate.n_samples:
         return trial
     if segments is not None:

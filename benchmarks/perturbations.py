@@ -22,12 +22,16 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
   sample number): its second half lags by 3 samples.
 - ``drift-0.2pct``: IMU 2's clock runs 0.2 % fast (linear interpolation), so its lag grows from 0 to
   0.13 s over a 66 s recording.
+- ``held-2``: IMU 2's rows repeated in pairs (an IMU at 20 Hz in the 40 Hz file, each sample held
+  for the next row).
 - ``saturation``: both gyroscopes clipped at the 99th percentile of their rates (when that exceeds the
   smallest MEMS range; otherwise skipped).
 - ``left-handed``: IMU 2's y axis flipped on both sensors (a left-handed frame).
 - ``gyro-negated``: IMU 2's gyroscope counts rotation the other way round (its rates negated).
 - ``gyro-y-flipped``: IMU 2's gyroscope y axis flipped, its accelerometer's not (axes that disagree: the
   estimate cannot be right, and should say why).
+- ``gyro-exchanged``: the gyroscope columns of the two IMUs exchanged (a column map that mixes the
+  IMUs: the estimate cannot be right, and should say why).
 - ``rotated``: each IMU's frame rotated at random (the axes rotate with it).
 - ``swapped``: the two IMUs exchanged (so are the axes).
 - ``reversed``: the recording played backwards (rates negated).
@@ -107,6 +111,9 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
             for key, x in (("gyr2", trial.gyr2), ("acc2", trial.acc2))
         }
         return trial.replace(**resampled), j1, j2
+    if name == "held-2":
+        rows = (np.arange(trial.n_samples) // 2) * 2
+        return trial.replace(gyr2=trial.gyr2[rows], acc2=trial.acc2[rows]), j1, j2
     if name == "saturation":
         limit = float(np.percentile(np.abs(np.concatenate([trial.gyr1, trial.gyr2])), 99))
         if limit < SMALLEST_RANGE_RAD_S:
@@ -122,6 +129,8 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
         return trial.replace(gyr2=-trial.gyr2), j1, j2
     if name == "gyro-y-flipped":
         return trial.replace(gyr2=trial.gyr2 @ FLIP_Y), j1, j2
+    if name == "gyro-exchanged":
+        return trial.replace(gyr1=trial.gyr2, gyr2=trial.gyr1), j1, j2
     if name == "rotated":
         r1, r2 = random_rotation(rng), random_rotation(rng)
         moved = trial.replace(
@@ -145,8 +154,8 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
 
 PERTURBATIONS = (
     "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "lag-12", "lag-40", "drop-3",
-    "drift-0.2pct", "saturation", "left-handed",
-    "gyro-negated", "gyro-y-flipped", "rotated", "swapped", "reversed", "scale-5pct",
+    "drift-0.2pct", "held-2", "saturation", "left-handed",
+    "gyro-negated", "gyro-y-flipped", "gyro-exchanged", "rotated", "swapped", "reversed", "scale-5pct",
 )  # fmt: skip
 
 
@@ -184,7 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     print("RMS error over the recordings and both sensors (deg); err/std = RMS of error over reported std;")
     print("shifted / saturated / handedness / axes diff: recordings where the estimator removed a clock")
     print("offset, left out saturated values, named a left-handed frame or reversed rates, or named")
-    print("gyroscope axes that disagree with the accelerometer's.")
+    print("gyroscope axes that disagree with the accelerometer's (or the IMUs' gyroscope columns exchanged).")
     columns = (
         "perturbation",
         "n",
@@ -219,7 +228,10 @@ def main(argv: list[str] | None = None) -> int:
             shifted += est.time_offset_s is not None or est.time_offset_segments is not None
             saturated += any("range limit" in r for r in est.reasons)
             left += any("turns against the rates" in r for r in est.reasons)
-            mismatched += any("accelerometer axes of IMU" in r and "disagree" in r for r in est.reasons)
+            mismatched += any(
+                ("accelerometer axes of IMU" in r and "disagree" in r) or "columns look exchanged" in r
+                for r in est.reasons
+            )
         counts = "/".join(str(verdicts.count(v)) for v in ("unique", "up_to_sign", "not_identifiable"))
         worst = max(errors, default=math.nan)
         numbers = (f"{rms(errors):.2f}", f"{worst:.2f}", f"{rms(z):.2f}")

@@ -430,6 +430,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="use the samples next to values at a sensor's range limit (left out by default)",
     )  # fmt: skip
     est.add_argument(
+        "--keep-held-samples", action="store_true",
+        help="use the rows where an IMU repeats the row before while it moves as they are "
+        "(interpolated from its fresh rows by default)",
+    )  # fmt: skip
+    est.add_argument(
         "--gyr-noise-rad-s", type=positive_float, metavar="F",
         help=f"gyroscope noise std per sample and axis, rad/s ({_DEFAULT_NOISE.gyr_noise_rad_s:g})",
     )  # fmt: skip
@@ -648,6 +653,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         joint_position=getattr(args, "joint_position", False),
         time_offset_s=getattr(args, "time_offset_s", "auto"),
         exclude_saturated=not getattr(args, "keep_saturated", False),
+        fill_held_samples=not getattr(args, "keep_held_samples", False),
     )
 
 

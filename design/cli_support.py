@@ -120,6 +120,12 @@ _KEEP_SATURATED = (
     "--keep-saturated",
 )
 
+#: ``fill_held_samples=False`` is ``--keep-held-samples`` (solve and report).
+_KEEP_HELD = (
+    re.compile(rf"(?<![\w.]){_OWNERS}fill_held_samples\s*=\s*False(?:\s*\(EstimationOptions\))?"),
+    "--keep-held-samples",
+)
+
 #: ``NoiseModel.gyr_bias_rad_s`` is ``--gyr-bias-std-rad-s`` (the flag names the std it is).
 _BIAS_STD = (re.compile(r"(?<![\w.])(?:NoiseModel|noise)\.gyr_bias_rad_s\b"), "--gyr-bias-std-rad-s")
 
@@ -132,6 +138,7 @@ def _command_wording(command: str) -> tuple[tuple[re.Pattern[str], str], ...]:
         patterns.append(_BIAS_STD)
     if command in ("solve", "report"):
         patterns.append(_KEEP_SATURATED)
+        patterns.append(_KEEP_HELD)
     for field, flag in COMMAND_FLAGS.get(command, {}).items():
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=(?!=)\s*"), flag + " "))
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}(?![\w\[(])"), flag))

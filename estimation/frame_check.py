@@ -279,6 +279,68 @@ def mismatch_reason(imu: int, mapped: FrameMap) -> str:
     )
 
 
+#: The gyroscope columns count as exchanged between the IMUs when each IMU's specific force turns with
+#: the other column's rates with at least this agreement...
+SWAPPED_AGREEMENT = 0.75
+
+#: ... and by at least this much more than with its own column's. On the development recordings the
+#: other IMU's rates agree by 0.21-0.81 (the chain's segments turn much alike), their own by 0.89-1.07;
+#: on simulated paper motions the other IMU's by -0.21 to +0.43.
+SWAPPED_MARGIN = 0.15
+
+
+@dataclasses.dataclass(frozen=True)
+class SwappedGyroscopes:
+    """The frame agreements of each IMU's specific force with its own and the other column's rates.
+
+    Attributes
+    ----------
+    own : tuple of float
+        :attr:`FrameAgreement.agreement` of ``(gyr1, acc1)`` and ``(gyr2, acc2)``.
+    crossed : tuple of float
+        Those of ``(gyr2, acc1)`` and ``(gyr1, acc2)``.
+    """
+
+    own: tuple[float, float]
+    crossed: tuple[float, float]
+
+    @property
+    def swapped(self) -> bool:
+        """Whether both accelerometers turn with the other column's rates, clearly better than their own."""
+        return all(
+            c >= SWAPPED_AGREEMENT and c >= o + SWAPPED_MARGIN
+            for o, c in zip(self.own, self.crossed, strict=True)
+        )
+
+
+def swapped_gyroscopes(trial: Trial) -> SwappedGyroscopes | None:
+    """Whether the gyroscope columns of the two IMUs look exchanged (a column map mixing the IMUs).
+
+    Each IMU's specific force turns with its own rates (module docstring): with the other IMU's
+    rates the agreement falls, because the segments turn differently at the joint and the frames
+    differ. Returns None where the specific force hardly turns (the agreement does not count).
+    """
+    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
+    own = (_agreement(g1, a1, rate), _agreement(g2, a2, rate))
+    crossed = (_agreement(g2, a1, rate), _agreement(g1, a2, rate))
+    if min(a.tilt_rate_rad_s for a in own) < MIN_TILT_RATE_RAD_S:
+        return None
+    return SwappedGyroscopes(
+        own=(own[0].agreement, own[1].agreement), crossed=(crossed[0].agreement, crossed[1].agreement)
+    )
+
+
+def swapped_reason(found: SwappedGyroscopes) -> str:
+    """What the estimate says when the gyroscope columns look exchanged between the IMUs."""
+    return (
+        "the gyroscope columns look exchanged between the IMUs: IMU 1's specific force turns with gyr2's "
+        f"rates (agreement {found.crossed[0]:.2f}, 1 for a sensor's own rates) and IMU 2's with gyr1's "
+        f"({found.crossed[1]:.2f}), more than with their own columns ({found.own[0]:.2f}, "
+        f"{found.own[1]:.2f}), so the hinge constraints pair the wrong sensors and the axes are not to be "
+        "trusted; check which columns of the file belong to which IMU (column_map)"
+    )
+
+
 #: Two copies fit a hinge alike when the worse one's residual is at most this factor times the better
 #: one's, plus :data:`ALIKE_RESIDUAL_DEG`.
 ALIKE_RESIDUAL_RATIO = 1.5

@@ -64,6 +64,10 @@ class EstimationOptions:
         Leave out the samples near a value at a sensor's range limit (a value beyond 2 rad/s or 1.5 g
         that several samples repeat exactly; :mod:`estimation.saturation`), where the constraints do not
         hold; the reasons say which columns and how much time.
+    fill_held_samples : bool, default True
+        Interpolate the rows where an IMU repeats all six values of the row before while it moves
+        (held samples: an IMU slower than the file, or a merge that repeats the last sample;
+        :mod:`estimation.held_samples`) from its fresh rows before the fit; the reasons say how many.
     time_offset_s : "auto", float or None, default "auto"
         Clock offset between the IMUs (:mod:`estimation.time_offset`), s, positive when IMU 2's samples
         lag IMU 1's. ``"auto"``: where the residuals show the hinge model violated, look for an offset
@@ -156,6 +160,7 @@ class EstimationOptions:
     rest_detection: RestDetectionOptions = dataclasses.field(default_factory=RestDetectionOptions)
     lowpass_hz: float | str | None = "auto"
     exclude_saturated: bool = True
+    fill_held_samples: bool = True
     time_offset_s: float | str | None = "auto"
     estimate_model_error: bool = True
     robust_loss: str = "none"
@@ -209,6 +214,7 @@ class EstimationOptions:
             "use_accelerometer",
             "remove_gyro_bias",
             "exclude_saturated",
+            "fill_held_samples",
             "estimate_model_error",
             "crosscheck",
             "axis_wander",

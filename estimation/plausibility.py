@@ -45,6 +45,7 @@ __all__ = [
     "FilledGaps",
     "check_uniform_sampling",
     "fill_gaps",
+    "spline_fill",
 ]
 
 #: A time step up to this multiple of the median step is timing jitter (dimensionless).
@@ -335,6 +336,37 @@ def fill_gaps(
     _warn_dropped(sampling.ratio, step, source, lines is not None, sampling.number)
     _report_filled(filled, counts, step, fill_gaps_s, source, lines is not None, sampling.number)
     return filled
+
+
+def spline_fill(time_s: np.ndarray, values: np.ndarray, missing: np.ndarray) -> np.ndarray:
+    """``values`` with the rows ``missing`` replaced by cubic splines through the other rows.
+
+    As :func:`fill_gaps` fills a gap: a not-a-knot cubic spline through the :data:`FILL_NEIGHBOURS`
+    rows on each side, evaluated at the missing rows' own time stamps.
+
+    Parameters
+    ----------
+    time_s : ndarray, shape (N,)
+        Strictly increasing time stamps, s.
+    values : ndarray, shape (N, C)
+    missing : ndarray of bool, shape (N,)
+        Rows to replace; each must have a kept row before it and one after it.
+
+    Returns
+    -------
+    ndarray, shape (N, C)
+        A copy.
+    """
+    kept = np.flatnonzero(~missing)
+    rows = np.flatnonzero(missing)
+    out = np.array(values, dtype=np.float64)
+    if rows.size == 0:
+        return out
+    before = np.searchsorted(kept, rows) - 1
+    if before[0] < 0 or before[-1] >= kept.size - 1:
+        raise ValueError("spline_fill needs a kept row before and after every missing one")
+    _interpolate(time_s[kept], out[kept], np.unique(before), before, time_s[rows], rows, out)
+    return out
 
 
 def _interpolate(

@@ -45,9 +45,10 @@ from estimation.exceptions import (
     warn_all,
 )
 from estimation.excitation import RelativeMotion, relative_motion
-from estimation.frame_check import mismatch_reason, trial_frame_maps
+from estimation.frame_check import mismatch_reason, swapped_gyroscopes, swapped_reason, trial_frame_maps
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
+from estimation.held_samples import find_held_samples
 from estimation.hinge_quality_check import APPROXIMATE, NOT_HINGE, hinge_quality
 from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
@@ -62,6 +63,7 @@ from estimation.reasons import (
     LARGE_MODEL_ERROR,
     MIN_JOINT_ANGLE_RANGE_DEG,
     drift_reason,
+    held_samples_reason,
     large_model_error_reason,
     no_rest_reason,
     saturation_reason,
@@ -276,6 +278,17 @@ class HingeAxisProblem:
         if not isinstance(trial, Trial):
             raise HingeAxisError(f"solve() needs an estimation.Trial; got {type(trial).__name__}")
         started = time.perf_counter()
+        found = find_held_samples(trial) if self.options.fill_held_samples else None
+        if found is None:
+            return self._solve_paired(trial, started)
+        # Before anything else: the held rows would pass for saturation, a clock error and a bad fit.
+        reason = held_samples_reason(found.counts(), trial.n_samples)
+        _warn(reason, DataWarning)
+        estimate = self._solve_paired(found.filled(trial), started)
+        return dataclasses.replace(estimate, held_samples=found.counts(), reasons=(*estimate.reasons, reason))
+
+    def _solve_paired(self, trial: Trial, started: float) -> AxisEstimate:
+        """:meth:`solve` after the held samples: the solve, the frame checks and the clock errors."""
         opts = self.options
         given = opts.time_offset_s not in (None, "auto")
         shift = int(round(opts.time_offset_s * trial.sampling_rate_hz)) if given else 0
@@ -334,10 +347,15 @@ class HingeAxisProblem:
 
     @staticmethod
     def _frame_mismatches(trial: Trial) -> tuple[str, ...]:
-        """Reasons (the caller warns) for IMUs whose gyroscope and accelerometer axes disagree.
+        """Reasons (the caller warns) for gyroscope and accelerometer axes that disagree.
 
-        :func:`estimation.frame_check.trial_frame_maps`; a left-handed frame is not a mismatch.
+        Gyroscope columns exchanged between the IMUs (:func:`estimation.frame_check.swapped_gyroscopes`),
+        else each IMU's frame map (:func:`estimation.frame_check.trial_frame_maps`); a left-handed frame
+        is not a mismatch.
         """
+        exchanged = swapped_gyroscopes(trial)
+        if exchanged is not None and exchanged.swapped:
+            return (swapped_reason(exchanged),)  # then each IMU's frame map describes the other's rates
         return tuple(
             mismatch_reason(imu, mapped)
             for imu, mapped in enumerate(trial_frame_maps(trial), start=1)

@@ -119,6 +119,22 @@ def time_offset_reason(offset: TimeOffset) -> str:
     )
 
 
+def held_samples_reason(counts: tuple[int, int], n_samples: int) -> str:
+    """The reason that says which IMU held its samples, and that they were interpolated."""
+    parts = [
+        f"IMU {imu}: {count} rows ({count / n_samples:.0%})"
+        for imu, count in enumerate(counts, start=1)
+        if count
+    ]
+    return (
+        f"held samples ({'; '.join(parts)}) repeat all six values of the row before while the IMU moves "
+        "(an IMU sampling slower than the file, or a merge that repeats the last sample): they were "
+        "interpolated from the IMU's fresh rows before the fit; record each IMU at its own rate and "
+        "resample by interpolation, or pass fill_held_samples=False (EstimationOptions) to use them "
+        "as they are"
+    )
+
+
 def clock_segments_reason(found: ClockSegments, sampling_rate_hz: float) -> str:
     """The reason that says IMU 2's shift changed during the recording, and how it was re-paired."""
     return (

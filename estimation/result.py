@@ -131,6 +131,10 @@ class AxisEstimate:
         IMU 2's samples lagged IMU 1's: IMU 2 was shifted by ``round(time_offset_s * rate)`` whole
         samples (the estimate of the offset itself, to a fraction of a sample, is in the reasons).
         None when none was removed.
+    held_samples : tuple of (int, int) or None
+        Rows of IMU 1 and IMU 2 that repeated the row before while the IMU moved, interpolated before
+        the fit (``EstimationOptions.fill_held_samples``, :mod:`estimation.held_samples`); None when
+        there were none.
     time_offset_segments : tuple of (int, int) or None
         Where IMU 2's shift changed during the recording (dropped samples, a clock that runs fast;
         :mod:`estimation.clock_segments`): ``(first_row, shift_samples)``, from IMU 1's row
@@ -205,6 +209,7 @@ class AxisEstimate:
     fusion: Any = None
     time_offset_s: float | None = None
     time_offset_segments: tuple[tuple[int, int], ...] | None = None
+    held_samples: tuple[int, int] | None = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -358,6 +363,7 @@ class AxisEstimate:
             "axes_source": self.axes_source,
             "fusion": None if self.fusion is None else self.fusion.to_dict(),
             "time_offset_s": self.time_offset_s,
+            "held_samples": None if self.held_samples is None else list(self.held_samples),
             "time_offset_segments": (
                 None
                 if self.time_offset_segments is None

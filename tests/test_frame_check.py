@@ -10,13 +10,14 @@ import pytest
 from design import SensorModel, simulate_named
 from estimation import EstimationOptions, identify
 from estimation.crosscheck import orientation_crosscheck
-from estimation.exceptions import DataWarning, ExcitationWarning
+from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning
 from estimation.frame_check import (
     MIN_MAP_CONDITION,
     MIN_TILT_RATE_RAD_S,
     frame_agreement,
     frame_map,
     fusion_inputs,
+    swapped_gyroscopes,
     trial_frame_agreements,
     trial_frame_maps,
 )
@@ -177,3 +178,35 @@ def test_the_trial_level_checks_are_those_of_each_imu(rich):
         # One matrix product over the stacked samples against per-IMU sums of strided slices: rounding.
         assert agreement.agreement == pytest.approx(frame_agreement(gyr, acc, rate).agreement, rel=1e-9)
         np.testing.assert_allclose(mapped.matrix, frame_map(gyr, acc, rate).matrix, rtol=0, atol=1e-9)
+
+
+def _exchanged(trial):
+    """The gyroscope columns of the two IMUs exchanged (a column map that mixes the IMUs)."""
+    return trial.replace(gyr1=trial.gyr2, gyr2=trial.gyr1)
+
+
+@pytest.mark.parametrize("mount", ["rigid", "foam"])
+def test_gyroscope_columns_exchanged_between_the_imus_are_recognised(rich, sim, mount):
+    """Each accelerometer turns with its own IMU's rates (agreement about 1), the other's by -0.2..0.4."""
+    for trial in (
+        (rich.trial, sim.trial)
+        if mount == "rigid"
+        else (simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems(), mount=mount).trial,)
+    ):
+        assert not swapped_gyroscopes(trial).swapped
+        found = swapped_gyroscopes(_exchanged(trial))
+        assert found.swapped
+        assert min(found.crossed) > 0.9 and max(found.own) < 0.5
+
+
+def test_the_estimate_names_gyroscope_columns_exchanged_between_the_imus(rich):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExcitationWarning)
+        with pytest.warns(DataWarning, match="gyroscope columns look exchanged between the IMUs"):
+            estimate = identify(_exchanged(rich.trial))
+    assert "exchanged" in estimate.reasons[1] and "column_map" in estimate.reasons[1]
+    # Only that: each IMU's frame map would describe the other IMU's rates.
+    assert not any("disagree:" in reason for reason in estimate.reasons)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        assert not any("exchanged" in reason for reason in identify(rich.trial).reasons)
