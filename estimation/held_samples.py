@@ -10,7 +10,9 @@ the development recordings with IMU 2's rows held in pairs (in fours), the axes 
 
 A row counts as held when all six values of the IMU equal those of the row before while the IMU
 moves (its rate above :data:`MOVING_RAD_S`: a real sensor's noise changes some value from one sample
-to the next, while a still sensor on a coarse quantisation may repeat them all). The held rows are
+to the next, while a still sensor on a coarse quantisation may repeat them all). The check runs where the
+first fit shows the hinge model violated or a sensor saturated (held rows do both), so that trials
+without held rows pay nothing; the held rows are then
 filled by not-a-knot cubic splines through the fresh rows around them
 (:func:`estimation.plausibility.spline_fill`, as gaps are filled), at their own time stamps; held
 rows after the IMU's last fresh row keep their values.

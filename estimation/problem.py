@@ -278,17 +278,10 @@ class HingeAxisProblem:
         if not isinstance(trial, Trial):
             raise HingeAxisError(f"solve() needs an estimation.Trial; got {type(trial).__name__}")
         started = time.perf_counter()
-        found = find_held_samples(trial) if self.options.fill_held_samples else None
-        if found is None:
-            return self._solve_paired(trial, started)
-        # Before anything else: the held rows would pass for saturation, a clock error and a bad fit.
-        reason = held_samples_reason(found.counts(), trial.n_samples)
-        _warn(reason, DataWarning)
-        estimate = self._solve_paired(found.filled(trial), started)
-        return dataclasses.replace(estimate, held_samples=found.counts(), reasons=(*estimate.reasons, reason))
+        return self._solve_checked(trial, started, look_for_held=self.options.fill_held_samples)
 
-    def _solve_paired(self, trial: Trial, started: float) -> AxisEstimate:
-        """:meth:`solve` after the held samples: the solve, the frame checks and the clock errors."""
+    def _solve_checked(self, trial: Trial, started: float, *, look_for_held: bool) -> AxisEstimate:
+        """:meth:`solve`: the solve, then the data checks where the residuals or saturation call for them."""
         opts = self.options
         given = opts.time_offset_s not in (None, "auto")
         shift = int(round(opts.time_offset_s * trial.sampling_rate_hz)) if given else 0
@@ -297,7 +290,19 @@ class HingeAxisProblem:
             estimate = dataclasses.replace(
                 estimate, time_offset_s=shift / trial.sampling_rate_hz, n_samples=trial.n_samples
             )
-        if not hinge_model_violated(data, opts, estimate.evidence.reduced_chi_square):
+        violated = hinge_model_violated(data, opts, estimate.evidence.reduced_chi_square)
+        if look_for_held and (violated or data.saturation is not None):
+            found = find_held_samples(trial)
+            if found is not None:
+                # Held rows pass for saturation, a clock error and a bad fit: the first solve's
+                # warnings go, and the filled trial is solved and checked as any other.
+                reason = held_samples_reason(found.counts(), trial.n_samples)
+                _warn(reason, DataWarning)
+                filled = self._solve_checked(found.filled(trial), started, look_for_held=False)
+                return dataclasses.replace(
+                    filled, held_samples=found.counts(), reasons=(*filled.reasons, reason)
+                )
+        if not violated:
             warn_all(held)
             return estimate
         # The data do not fit an exact hinge: look for errors in the data that explain it.
