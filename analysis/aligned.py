@@ -1,11 +1,13 @@
 """The trial as an estimate saw it: held samples interpolated, IMU 2 re-paired by the clock offset.
 
 An estimate was fitted to the trial with the rows an IMU held interpolated
-(``AxisEstimate.held_samples``, :mod:`estimation.held_samples`) and, where it found a clock offset
-between the IMUs, with IMU 2's samples shifted by whole samples (``AxisEstimate.time_offset_s``,
-:mod:`estimation.time_offset`; ``AxisEstimate.time_offset_segments`` where the offset changed during
-the recording, :mod:`estimation.clock_segments`). The analyses of that estimate (information,
-residuals, landscape, sensitivity) have to see the same samples.
+(``AxisEstimate.held_samples``, :mod:`estimation.held_samples`), without a start or end that did not
+fit a hinge at all (``AxisEstimate.fitted_rows``, :mod:`estimation.unfit_ends`) and, where it found
+a clock offset between the IMUs, with IMU 2's samples shifted by whole samples
+(``AxisEstimate.time_offset_s``, :mod:`estimation.time_offset`;
+``AxisEstimate.time_offset_segments`` where the offset changed during the recording,
+:mod:`estimation.clock_segments`). The analyses of that estimate (information, residuals, landscape,
+sensitivity) have to see the same samples.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from estimation.time_offset import repaired_trial, shifted_trial
 
 
 def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
-    """``trial`` as the estimate fitted it: held samples filled, IMU 2 shifted or re-paired in segments.
+    """``trial`` as the estimate fitted it: held samples filled, unfit ends cut, IMU 2 re-paired.
 
     A trial that is already shifted (fewer samples than the estimate's ``n_samples``) is returned as
     it is, so the function can be applied twice.
@@ -33,10 +35,15 @@ def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
     """
     offset = getattr(estimate, "time_offset_s", None)
     segments = getattr(estimate, "time_offset_segments", None)
+    if trial.n_samples != estimate.n_samples:
+        return trial  # already aligned
     if getattr(estimate, "held_samples", None) is not None:
-        found = find_held_samples(trial)  # None on a trial already filled
+        found = find_held_samples(trial)
         trial = trial if found is None else found.filled(trial)
-    if (offset is None and segments is None) or trial.n_samples != estimate.n_samples:
+    rows = getattr(estimate, "fitted_rows", None)
+    if rows is not None:
+        trial = trial.segment(*rows)
+    if offset is None and segments is None:
         return trial
     if segments is not None:
         return repaired_trial(trial, tuple(segments))

@@ -24,6 +24,8 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
   0.13 s over a 66 s recording.
 - ``held-2``: IMU 2's rows repeated in pairs (an IMU at 20 Hz in the 40 Hz file, each sample held
   for the next row).
+- ``unmounted-10s``: IMU 2's first 10 s replaced by its motion of 25-35 s with white noise (the
+  sensor handled before it was put on its segment).
 - ``saturation``: both gyroscopes clipped at the 99th percentile of their rates (when that exceeds the
   smallest MEMS range; otherwise skipped).
 - ``left-handed``: IMU 2's y axis flipped on both sensors (a left-handed frame).
@@ -114,6 +116,16 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
     if name == "held-2":
         rows = (np.arange(trial.n_samples) // 2) * 2
         return trial.replace(gyr2=trial.gyr2[rows], acc2=trial.acc2[rows]), j1, j2
+    if name == "unmounted-10s":
+        rows = int(round(10.0 * trial.sampling_rate_hz))
+        other = slice(
+            int(round(25.0 * trial.sampling_rate_hz)), int(round(25.0 * trial.sampling_rate_hz)) + rows
+        )
+        gyr2, acc2 = trial.gyr2.copy(), trial.acc2.copy()
+        # With white noise of a MEMS sensor's size, so that no value repeats (it would pass for saturation).
+        gyr2[:rows] = trial.gyr2[other] + rng.normal(0.0, 0.005, (rows, 3))
+        acc2[:rows] = trial.acc2[other] + rng.normal(0.0, 0.03, (rows, 3))
+        return trial.replace(gyr2=gyr2, acc2=acc2), j1, j2
     if name == "saturation":
         limit = float(np.percentile(np.abs(np.concatenate([trial.gyr1, trial.gyr2])), 99))
         if limit < SMALLEST_RANGE_RAD_S:
@@ -154,7 +166,7 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
 
 PERTURBATIONS = (
     "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "lag-12", "lag-40", "drop-3",
-    "drift-0.2pct", "held-2", "saturation", "left-handed",
+    "drift-0.2pct", "held-2", "unmounted-10s", "saturation", "left-handed",
     "gyro-negated", "gyro-y-flipped", "gyro-exchanged", "rotated", "swapped", "reversed", "scale-5pct",
 )  # fmt: skip
 

@@ -430,6 +430,10 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="use the samples next to values at a sensor's range limit (left out by default)",
     )  # fmt: skip
     est.add_argument(
+        "--keep-unfit-ends", action="store_true",
+        help="fit a start or end of the trial that does not fit a hinge at all (left out by default)",
+    )  # fmt: skip
+    est.add_argument(
         "--keep-held-samples", action="store_true",
         help="use the rows where an IMU repeats the row before while it moves as they are "
         "(interpolated from its fresh rows by default)",
@@ -654,6 +658,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         time_offset_s=getattr(args, "time_offset_s", "auto"),
         exclude_saturated=not getattr(args, "keep_saturated", False),
         fill_held_samples=not getattr(args, "keep_held_samples", False),
+        exclude_unfit_ends=not getattr(args, "keep_unfit_ends", False),
     )
 
 

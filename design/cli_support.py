@@ -126,6 +126,12 @@ _KEEP_HELD = (
     "--keep-held-samples",
 )
 
+#: ``exclude_unfit_ends=False`` is ``--keep-unfit-ends`` (solve and report).
+_KEEP_ENDS = (
+    re.compile(rf"(?<![\w.]){_OWNERS}exclude_unfit_ends\s*=\s*False(?:\s*\(EstimationOptions\))?"),
+    "--keep-unfit-ends",
+)
+
 #: ``NoiseModel.gyr_bias_rad_s`` is ``--gyr-bias-std-rad-s`` (the flag names the std it is).
 _BIAS_STD = (re.compile(r"(?<![\w.])(?:NoiseModel|noise)\.gyr_bias_rad_s\b"), "--gyr-bias-std-rad-s")
 
@@ -139,6 +145,7 @@ def _command_wording(command: str) -> tuple[tuple[re.Pattern[str], str], ...]:
     if command in ("solve", "report"):
         patterns.append(_KEEP_SATURATED)
         patterns.append(_KEEP_HELD)
+        patterns.append(_KEEP_ENDS)
     for field, flag in COMMAND_FLAGS.get(command, {}).items():
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=(?!=)\s*"), flag + " "))
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}(?![\w\[(])"), flag))

@@ -68,6 +68,11 @@ class EstimationOptions:
         Interpolate the rows where an IMU repeats all six values of the row before while it moves
         (held samples: an IMU slower than the file, or a merge that repeats the last sample;
         :mod:`estimation.held_samples`) from its fresh rows before the fit; the reasons say how many.
+    exclude_unfit_ends : bool, default True
+        Where the residuals show the hinge model violated, leave out a start or an end of the trial
+        whose gyroscope residuals are at least 30 times the trial's typical ones (the IMUs put on or
+        taken off; :mod:`estimation.unfit_ends`); ``AxisEstimate.fitted_rows`` says which rows were
+        fitted.
     time_offset_s : "auto", float or None, default "auto"
         Clock offset between the IMUs (:mod:`estimation.time_offset`), s, positive when IMU 2's samples
         lag IMU 1's. ``"auto"``: where the residuals show the hinge model violated, look for an offset
@@ -161,6 +166,7 @@ class EstimationOptions:
     lowpass_hz: float | str | None = "auto"
     exclude_saturated: bool = True
     fill_held_samples: bool = True
+    exclude_unfit_ends: bool = True
     time_offset_s: float | str | None = "auto"
     estimate_model_error: bool = True
     robust_loss: str = "none"
@@ -215,6 +221,7 @@ class EstimationOptions:
             "remove_gyro_bias",
             "exclude_saturated",
             "fill_held_samples",
+            "exclude_unfit_ends",
             "estimate_model_error",
             "crosscheck",
             "axis_wander",

@@ -57,7 +57,7 @@ from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
-from estimation.pairing import remove_timing_errors
+from estimation.pairing import remove_timing_errors, unbiased_rates
 from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
 from estimation.reasons import (
     LARGE_MODEL_ERROR,
@@ -69,6 +69,7 @@ from estimation.reasons import (
     saturation_reason,
     small_bend_reason,
     too_uncertain_reason,
+    unfit_ends_reason,
     unit_hint_reason,
 )
 from estimation.result import AxisEstimate, SignCandidate
@@ -84,6 +85,7 @@ from estimation.starts import (
 from estimation.time_offset import shifted_trial
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
+from estimation.unfit_ends import find_unfit_ends
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
     QUARTIC_RATIO,
@@ -280,7 +282,9 @@ class HingeAxisProblem:
         started = time.perf_counter()
         return self._solve_checked(trial, started, look_for_held=self.options.fill_held_samples)
 
-    def _solve_checked(self, trial: Trial, started: float, *, look_for_held: bool) -> AxisEstimate:
+    def _solve_checked(
+        self, trial: Trial, started: float, *, look_for_held: bool, look_for_ends: bool = True
+    ) -> AxisEstimate:
         """:meth:`solve`: the solve, then the data checks where the residuals or saturation call for them."""
         opts = self.options
         given = opts.time_offset_s not in (None, "auto")
@@ -298,7 +302,9 @@ class HingeAxisProblem:
                 # warnings go, and the filled trial is solved and checked as any other.
                 reason = held_samples_reason(found.counts(), trial.n_samples)
                 _warn(reason, DataWarning)
-                filled = self._solve_checked(found.filled(trial), started, look_for_held=False)
+                filled = self._solve_checked(
+                    found.filled(trial), started, look_for_held=False, look_for_ends=look_for_ends
+                )
                 return dataclasses.replace(
                     filled, held_samples=found.counts(), reasons=(*filled.reasons, reason)
                 )
@@ -314,6 +320,24 @@ class HingeAxisProblem:
             # Next to the verdict's own reason: the data error explains the rest.
             reasons = (*estimate.reasons[:1], *mismatches, *estimate.reasons[1:])
             return dataclasses.replace(estimate, reasons=reasons)
+        ends = None
+        if look_for_ends and opts.exclude_unfit_ends and not shift:
+            ends = find_unfit_ends(
+                *unbiased_rates(data, trial), estimate.j1, estimate.j2, trial.sampling_rate_hz
+            )
+        if ends is not None:
+            # IMUs put on or taken off: the rest of the trial is solved and checked as any other.
+            reason = unfit_ends_reason(ends, trial.n_samples, trial.sampling_rate_hz)
+            _warn(reason, DataWarning)
+            kept = self._solve_checked(
+                trial.segment(ends.start, ends.stop), started, look_for_held=False, look_for_ends=False
+            )
+            return dataclasses.replace(
+                kept,
+                fitted_rows=(ends.start, ends.stop),
+                n_samples=trial.n_samples,
+                reasons=(*kept.reasons, reason),
+            )
         if opts.time_offset_s != "auto":
             warn_all(held)
             return estimate

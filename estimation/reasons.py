@@ -13,6 +13,7 @@ from estimation.clock_segments import ClockSegments
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial
 from estimation.time_offset import TimeOffset
+from estimation.unfit_ends import UnfitEnds
 
 logger = logging.getLogger("estimation.problem")
 
@@ -116,6 +117,23 @@ def time_offset_reason(offset: TimeOffset) -> str:
         f"{1e3 * abs(offset.offset_s):.3g} ms ({fit}), so IMU 2 was shifted by "
         f"{offset.shift_samples:+d} samples before the fit; synchronise the sensors, or pass "
         "the offset in s as EstimationOptions.time_offset_s when it is known"
+    )
+
+
+def unfit_ends_reason(ends: UnfitEnds, n_samples: int, sampling_rate_hz: float) -> str:
+    """The reason that says which start or end of the trial did not fit the hinge and was left out."""
+    parts = []
+    if ends.start > 0:
+        parts.append(f"the first {ends.start / sampling_rate_hz:.3g} s (rows 0-{ends.start - 1})")
+    if ends.stop < n_samples:
+        parts.append(
+            f"the last {(n_samples - ends.stop) / sampling_rate_hz:.3g} s (rows {ends.stop}-{n_samples - 1})"
+        )
+    return (
+        f"{' and '.join(parts)} do not fit a hinge at all (gyroscope residual at least {ends.ratio:.3g} "
+        "times the trial's typical one: the IMUs were being put on or taken off?) and were left out of "
+        "the fit; trim the recording to the calibration motion (or pass exclude_unfit_ends=False "
+        "(EstimationOptions) to fit them)"
     )
 
 

@@ -131,6 +131,10 @@ class AxisEstimate:
         IMU 2's samples lagged IMU 1's: IMU 2 was shifted by ``round(time_offset_s * rate)`` whole
         samples (the estimate of the offset itself, to a fraction of a sample, is in the reasons).
         None when none was removed.
+    fitted_rows : tuple of (int, int) or None
+        ``(start, stop)``: the rows of the trial fitted where a start or an end that does not fit a
+        hinge at all was left out (:mod:`estimation.unfit_ends`); the offsets and segments above
+        count rows from ``start``. None when the whole trial was fitted.
     held_samples : tuple of (int, int) or None
         Rows of IMU 1 and IMU 2 that repeated the row before while the IMU moved, interpolated before
         the fit (``EstimationOptions.fill_held_samples``, :mod:`estimation.held_samples`); None when
@@ -210,6 +214,7 @@ class AxisEstimate:
     time_offset_s: float | None = None
     time_offset_segments: tuple[tuple[int, int], ...] | None = None
     held_samples: tuple[int, int] | None = None
+    fitted_rows: tuple[int, int] | None = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -268,6 +273,10 @@ class AxisEstimate:
         lines.append(f"  Identifiability: {verdict_words}")
         if self.time_offset_s is not None:
             lines.append(f"  Clock offset removed: IMU 2 shifted by {1e3 * self.time_offset_s:+.4g} ms")
+        if self.fitted_rows is not None:
+            lines.append(
+                f"  Rows fitted: {self.fitted_rows[0]} to {self.fitted_rows[1] - 1} of {self.n_samples}"
+            )
         if self.time_offset_segments is not None:
             shifts = ", ".join(f"{shift:+d} from row {row}" for row, shift in self.time_offset_segments)
             lines.append(f"  Changing clock offset removed: IMU 2 shifted by {shifts} (samples)")
@@ -364,6 +373,7 @@ class AxisEstimate:
             "fusion": None if self.fusion is None else self.fusion.to_dict(),
             "time_offset_s": self.time_offset_s,
             "held_samples": None if self.held_samples is None else list(self.held_samples),
+            "fitted_rows": None if self.fitted_rows is None else list(self.fitted_rows),
             "time_offset_segments": (
                 None
                 if self.time_offset_segments is None
