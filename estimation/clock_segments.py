@@ -30,8 +30,7 @@ import math
 
 import numpy as np
 
-from estimation.geometry import cross
-from estimation.time_offset import MAX_TIME_OFFSET_S
+from estimation.time_offset import MAX_TIME_OFFSET_S, perpendicular_rates
 
 #: Length of the windows that each get a shift, s.
 WINDOW_S = 5.0
@@ -68,13 +67,6 @@ class ClockSegments:
             for i, (row, shift) in enumerate(self.segments)
         ]
         return ", ".join(parts)
-
-
-def _rate_parts(gyr1, gyr2, j1, j2, gyr_noise_rad_s):
-    a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
-    b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
-    weight = 1.0 / (4.0 * gyr_noise_rad_s**2 * (a + b) + 4.0 * gyr_noise_rad_s**4)
-    return a, b, weight
 
 
 def _sample_costs(a, b, weight, rows: slice, shift: int) -> np.ndarray:
@@ -118,7 +110,7 @@ def find_clock_segments(
     n_windows = (n - 2 * max_shift) // window
     if n_windows < MIN_WINDOWS:
         return None
-    a, b, weight = _rate_parts(gyr1, gyr2, j1, j2, gyr_noise_rad_s)
+    a, b, weight = perpendicular_rates(gyr1, gyr2, j1, j2, gyr_noise_rad_s)
     rows = slice(max_shift, max_shift + n_windows * window)
     shifts = np.arange(-max_shift, max_shift + 1)
     costs = np.stack(

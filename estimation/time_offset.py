@@ -88,6 +88,19 @@ class TimeOffset:
         return self.cost_ratio <= OFFSET_COST_RATIO
 
 
+def perpendicular_rates(
+    gyr1: np.ndarray, gyr2: np.ndarray, j1: np.ndarray, j2: np.ndarray, gyr_noise_rad_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``|w1 x j1|^2``, ``|w2 x j2|^2`` (rad^2/s^2) and the weight of their difference, per sample (N,).
+
+    The weight is one over the variance of the squared gyroscope residual at the unshifted pairing,
+    ``4 s^2 (|P1 w1|^2 + |P2 w2|^2) + 4 s^4`` (THEORY.md section 3), s^4/rad^4.
+    """
+    a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
+    b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
+    return a, b, 1.0 / (4.0 * gyr_noise_rad_s**2 * (a + b) + 4.0 * gyr_noise_rad_s**4)
+
+
 def shift_costs(
     gyr1: np.ndarray,
     gyr2: np.ndarray,
@@ -115,9 +128,7 @@ def shift_costs(
         Entry ``max_shift + s``: the mean over the overlapping samples of
         ``(|w1_k x j1|^2 - |w2_(k+s) x j2|^2)^2 / v_k``.
     """
-    a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
-    b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
-    weight = 1.0 / (4.0 * gyr_noise_rad_s**2 * (a + b) + 4.0 * gyr_noise_rad_s**4)
+    a, b, weight = perpendicular_rates(gyr1, gyr2, j1, j2, gyr_noise_rad_s)
     n = a.size
     length = sp_fft.next_fast_len(n + max_shift + 1, real=True)
 
