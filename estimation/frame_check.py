@@ -333,11 +333,12 @@ def swapped_gyroscopes(trial: Trial) -> SwappedGyroscopes | None:
 def swapped_reason(found: SwappedGyroscopes) -> str:
     """What the estimate says when the gyroscope columns look exchanged between the IMUs."""
     return (
-        "the gyroscope columns look exchanged between the IMUs: IMU 1's specific force turns with gyr2's "
-        f"rates (agreement {found.crossed[0]:.2f}, 1 for a sensor's own rates) and IMU 2's with gyr1's "
-        f"({found.crossed[1]:.2f}), more than with their own columns ({found.own[0]:.2f}, "
-        f"{found.own[1]:.2f}), so the hinge constraints pair the wrong sensors and the axes are not to be "
-        "trusted; check which columns of the file belong to which IMU (column_map)"
+        "the gyroscope columns look exchanged between the IMUs (or the accelerometer columns: the data "
+        "cannot tell which): acc1 turns with gyr2's rates (agreement "
+        f"{found.crossed[0]:.2f}, 1 for a sensor's own rates) and acc2 with gyr1's ({found.crossed[1]:.2f}), "
+        f"more than with their own IMU's ({found.own[0]:.2f}, {found.own[1]:.2f}), so the hinge "
+        "constraints pair the wrong sensors and the axes are not to be trusted; check which columns of "
+        "the file belong to which IMU (column_map)"
     )
 
 
