@@ -11,7 +11,7 @@ import csv
 import io
 import logging
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,7 @@ from estimation.csv_columns import (
     _split_header,
     _split_unit,
 )
-from estimation.exceptions import TrialError, TrialFormatError
+from estimation.exceptions import DataWarning, TrialError, TrialFormatError, warn
 from estimation.format_io import (
     _build_trial,
     _check_or_fill,
@@ -256,6 +256,12 @@ def read_csv(
             f"{path}: a trial needs at least {MIN_SAMPLES} samples; got {values.shape[0]} data row(s)"
         )
     _check_finite(path, header, header_line, wanted, delimiter, values)
+
+    def lines() -> np.ndarray:
+        return _scan_csv(path, header, header_line, wanted, delimiter)[1]
+
+    if "t" in wanted:
+        values, lines = _without_repeated_rows(path, values, lines)
     column = {ours: values[:, k] for k, ours in enumerate(wanted)}
 
     signals = {
@@ -267,7 +273,7 @@ def read_csv(
     time_s = None
     if "t" in column:
         time_s = np.ascontiguousarray(time_to_si(column["t"]))  # a copy: no view keeps `values` alive
-        _check_increasing(path, header, header_line, wanted, delimiter, time_s)
+        _check_increasing(path, header, wanted, time_s, lines)
         rate_inferred = sampling_rate_hz is None
         if rate_inferred:
             sampling_rate_hz = _infer_rate(path, time_s, time_unit, time_unit_from_header)
@@ -279,7 +285,7 @@ def read_csv(
             fill_gaps_s,
             source=str(path),
             column=_column_label("t", header[wanted["t"]]),
-            lines=lambda: _scan_csv(path, header, header_line, wanted, delimiter)[1],
+            lines=lines,
         )
         if rate_inferred and filled_rows is not None and filled_rows.size:
             sampling_rate_hz = _infer_rate(path, time_s, time_unit, time_unit_from_header)  # the grid's
@@ -534,18 +540,43 @@ def _check_finite(
     )
 
 
+def _without_repeated_rows(
+    path: Path, values: np.ndarray, lines: Callable[[], np.ndarray]
+) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
+    """The rows that do not repeat the row before in every column read (time stamp included).
+
+    A logger that writes a line twice repeats its time stamp and every value: the copy is no sample,
+    and it would stop the file at the time stamps' strict increase. Such copies are dropped with one
+    :class:`~estimation.DataWarning`. Returns the kept rows and the file line of each.
+    """
+    repeated = np.zeros(values.shape[0], dtype=bool)
+    repeated[1:] = np.all(values[1:] == values[:-1], axis=1)
+    if not repeated.any():
+        return values, lines
+    all_lines = lines()
+    dropped = all_lines[repeated]
+    shown = ", ".join(str(int(line)) for line in dropped[:5]) + (", ..." if dropped.size > 5 else "")
+    message = (
+        f"{path}: dropped {dropped.size} row(s) that repeat the row before in every column read, time "
+        f"stamp included (lines {shown}): a line the logger wrote twice"
+    )
+    logger.info("%s", message)
+    warn(message, DataWarning)
+    kept_lines = all_lines[~repeated]
+    return values[~repeated], lambda: kept_lines
+
+
 def _check_increasing(
     path: Path,
     header: list[str],
-    header_line: int,
     wanted: dict[str, int],
-    delimiter: str,
     time_s: np.ndarray,
+    lines: Callable[[], np.ndarray],
 ) -> None:
     bad = np.flatnonzero(np.diff(time_s) <= 0.0)
     if not bad.size:
         return
-    _, lines, _ = _scan_csv(path, header, header_line, wanted, delimiter)
+    lines = lines()
     k = int(bad[0])
     raise TrialError(
         f"{path}, line {lines[k + 1]}, column {_column_label('t', header[wanted['t']])}: "

@@ -202,6 +202,24 @@ def test_the_rate_of_jittered_time_stamps_is_their_intervals_over_their_span(tmp
     assert back.sampling_rate_hz == 40.0 and back.n_samples == trial.n_samples
 
 
+def test_a_row_written_twice_is_dropped_and_later_lines_are_still_named_right(tmp_path):
+    trial = make_trial(200)
+    table = table_of(trial)
+    lines = csv_lines(trial)
+    twice = lines[:10] + [lines[9]] + lines[10:]  # data row 10 again: file line 12 (header on line 1)
+    path = write_table(tmp_path / "twice.csv", CSV_COLUMNS, twice)
+    with pytest.warns(DataWarning, match=r"dropped 1 row\(s\) that repeat the row before .* \(lines 12\)"):
+        back = read_trial(path)
+    assert_same_data(trial, back)
+    # A repeated time stamp with other values is no copy: still refused, at its own line.
+    later = table.copy()
+    later[100, 0] = later[99, 0]
+    rows = [",".join(map(repr, row)) for row in later.tolist()]
+    path = write_table(tmp_path / "later.csv", CSV_COLUMNS, rows[:10] + [rows[9]] + rows[10:])
+    with pytest.warns(DataWarning, match="lines 12"), pytest.raises(TrialError, match=r"line 103, column t"):
+        read_trial(path)
+
+
 def test_shuffled_columns_and_extra_columns(tmp_path, trial, caplog):
     table = table_of(trial)
     order = np.random.default_rng(0).permutation(len(CSV_COLUMNS))
