@@ -16,12 +16,16 @@ from estimation import AxisEstimate, Trial
 from estimation.held_samples import find_held_samples
 from estimation.time_offset import repaired_trial, shifted_trial
 
+#: ``metadata`` key of a trial :func:`aligned_trial` changed: applied again, it returns the trial as it is.
+ALIGNED_KEY = "aligned_to_estimate"
+
 
 def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
     """``trial`` as the estimate fitted it: held samples filled, unfit ends cut, IMU 2 re-paired.
 
-    A trial that is already shifted (fewer samples than the estimate's ``n_samples``) is returned as
-    it is, so the function can be applied twice.
+    A trial this function changed carries ``metadata[ALIGNED_KEY] = True`` and is returned as it is,
+    so the function can be applied twice (a re-pairing in segments keeps the number of samples, so the
+    count alone cannot tell).
 
     Parameters
     ----------
@@ -33,18 +37,21 @@ def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
     -------
     Trial
     """
-    offset = getattr(estimate, "time_offset_s", None)
-    segments = getattr(estimate, "time_offset_segments", None)
-    if trial.n_samples != estimate.n_samples:
+    if trial.metadata.get(ALIGNED_KEY) or trial.n_samples != estimate.n_samples:
         return trial  # already aligned
+    aligned = trial
     if getattr(estimate, "held_samples", None) is not None:
-        found = find_held_samples(trial)
-        trial = trial if found is None else found.filled(trial)
+        found = find_held_samples(aligned)
+        aligned = aligned if found is None else found.filled(aligned)
     rows = getattr(estimate, "fitted_rows", None)
     if rows is not None:
-        trial = trial.segment(*rows)
-    if offset is None and segments is None:
-        return trial
+        aligned = aligned.segment(*rows)
+    offset = getattr(estimate, "time_offset_s", None)
+    segments = getattr(estimate, "time_offset_segments", None)
     if segments is not None:
-        return repaired_trial(trial, tuple(segments))
-    return shifted_trial(trial, int(round(offset * trial.sampling_rate_hz)))
+        aligned = repaired_trial(aligned, tuple(segments))
+    elif offset is not None:
+        aligned = shifted_trial(aligned, int(round(offset * aligned.sampling_rate_hz)))
+    if aligned is trial:
+        return trial
+    return aligned.replace(metadata={**aligned.metadata, ALIGNED_KEY: True})

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from analysis import aligned_trial
+from analysis import aligned_trial, report_residuals
 from design import SensorModel, simulate_named
 from estimation import EstimationOptions, identify
 from estimation.clock_segments import WINDOW_S, find_clock_segments
@@ -78,6 +78,10 @@ def test_dropped_samples_are_found_and_each_segment_re_paired():
     # The analyses see the samples the estimate was fitted to.
     aligned = aligned_trial(broken, estimate)
     np.testing.assert_array_equal(aligned.gyr2, repaired_trial(broken, estimate.time_offset_segments).gyr2)
+    # Re-pairing keeps the number of samples: applied again, the aligned trial is left as it is.
+    assert aligned.n_samples == broken.n_samples and aligned_trial(aligned, estimate) is aligned
+    residuals = report_residuals(aligned, estimate)
+    assert np.sqrt(np.mean(residuals.gyro_rad_s**2)) == pytest.approx(estimate.gyr_rms_rad_s, rel=1e-9)
 
 
 def test_one_shift_throughout_gives_no_segments(rich_sim):
