@@ -221,7 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(ROW.format(*columns))
     started = time.perf_counter()
-    for index, name in enumerate(args.only or PERTURBATIONS):
+    for name in args.only or PERTURBATIONS:
+        index = PERTURBATIONS.index(name)  # the seed of a row does not depend on which rows run
         errors, z, verdicts = [], [], []
         shifted = saturated = left = mismatched = 0
         clock = time.perf_counter()
