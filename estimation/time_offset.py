@@ -52,6 +52,9 @@ MAX_TIME_OFFSET_S = 0.2
 #: of the trial. IMUs on loggers started by hand are often a second or more apart.
 MAX_LARGE_TIME_OFFSET_S = 5.0
 
+#: Longer trials are searched without axes on every k-th sample (:func:`find_large_time_offset`).
+LARGE_SEARCH_SAMPLES = 250_000
+
 #: A shift counts as a clock offset, and is applied, when it lowers the gyroscope cost to this
 #: fraction or less.
 OFFSET_COST_RATIO = 0.5
@@ -224,7 +227,9 @@ def lifted_shift_costs(gyr1: np.ndarray, gyr2: np.ndarray, max_shift: int) -> np
     return np.maximum(cost, 0.0)
 
 
-def find_large_time_offset(gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float) -> int | None:
+def find_large_time_offset(
+    gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float, *, max_samples: int | None = None
+) -> int | None:
     """A clock offset beyond the axis search's range, from :func:`lifted_shift_costs`; None if none.
 
     Returns IMU 2's shift in whole samples (positive: its samples lag) when the best shift lies
@@ -234,20 +239,29 @@ def find_large_time_offset(gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz:
     keeps the lifted cost from falling far: 0.66-0.70 with 0.3-1.5 s of offset on the foam ``ry``
     development recording. Shifts within that range are left to :func:`find_time_offset`.
 
+    A trial of more than ``max_samples`` samples (:data:`LARGE_SEARCH_SAMPLES` by default) is
+    searched on every ``k``-th sample, the smallest ``k`` that leaves at most that many: the hinge
+    constraint holds sample by sample, so the subsampled pairs keep it, and the shift is found to
+    ``k`` samples, which the search at the axes then places to the sample. (At 10^6 samples the
+    whole search took 0.9 s and 340 MB.)
+
     Parameters
     ----------
     gyr1, gyr2 : ndarray, shape (N, 3)
         Angular rates with the biases removed, rad/s.
     sampling_rate_hz : float
+    max_samples : int, optional
     """
     near = int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
     max_shift = min(int(math.ceil(MAX_LARGE_TIME_OFFSET_S * sampling_rate_hz)), gyr1.shape[0] // 4)
     if max_shift <= near:
         return None
-    costs = lifted_shift_costs(gyr1, gyr2, max_shift)
+    step = max(1, -(-gyr1.shape[0] // (max_samples or LARGE_SEARCH_SAMPLES)))
+    reach = max_shift // step
+    costs = lifted_shift_costs(gyr1[::step], gyr2[::step], reach)
     best = int(np.argmin(costs))
-    shift = best - max_shift
-    if abs(shift) <= near or not costs[best] <= SUSPECT_COST_RATIO * costs[max_shift]:
+    shift = (best - reach) * step
+    if abs(shift) <= near or not costs[best] <= SUSPECT_COST_RATIO * costs[reach]:
         return None
     return shift
 

@@ -173,3 +173,13 @@ def test_the_shifted_trial_lists_the_rows_either_imu_had_filled(rich_sim):
     moved = shifted_trial(trial.segment(3, trial.n_samples), 4)
     assert moved.metadata["filled_samples"] == [3, 7, 493, 497]
     assert shifted_trial(trial, -2).metadata["filled_samples"] == [0, 2, 8, 10, 498, 500]
+
+
+def test_a_long_trial_is_searched_without_axes_on_every_kth_sample(rich_sim):
+    """Subsampled pairs keep the hinge constraint: the shift is found to k samples (here k = 3)."""
+    gyr1, gyr2 = rich_sim.trial.gyr1, rich_sim.trial.gyr2
+    late = np.roll(gyr2, 130, axis=0)
+    whole = find_large_time_offset(gyr1, late, RATE_HZ)
+    thinned = find_large_time_offset(gyr1, late, RATE_HZ, max_samples=rich_sim.trial.n_samples // 3 + 1)
+    assert whole == 130
+    assert thinned is not None and thinned % 3 == 0 and abs(thinned - 130) <= 3
