@@ -114,22 +114,16 @@ COMMAND_FLAGS: dict[str, dict[str, str]] = {
     },
 }
 
-#: ``exclude_saturated=False`` is ``--keep-saturated`` (solve and report).
-_KEEP_SATURATED = (
-    re.compile(rf"(?<![\w.]){_OWNERS}exclude_saturated\s*=\s*False(?:\s*\(EstimationOptions\))?"),
-    "--keep-saturated",
-)
-
-#: ``fill_held_samples=False`` is ``--keep-held-samples`` (solve and report).
-_KEEP_HELD = (
-    re.compile(rf"(?<![\w.]){_OWNERS}fill_held_samples\s*=\s*False(?:\s*\(EstimationOptions\))?"),
-    "--keep-held-samples",
-)
-
-#: ``exclude_unfit_ends=False`` is ``--keep-unfit-ends`` (solve and report).
-_KEEP_ENDS = (
-    re.compile(rf"(?<![\w.]){_OWNERS}exclude_unfit_ends\s*=\s*False(?:\s*\(EstimationOptions\))?"),
-    "--keep-unfit-ends",
+#: Options of solve and report whose ``False`` is a ``--keep-*`` flag: ``exclude_saturated=False`` is
+#: ``--keep-saturated``.
+_KEEP_FLAGS = {
+    "exclude_saturated": "--keep-saturated",
+    "fill_held_samples": "--keep-held-samples",
+    "exclude_unfit_ends": "--keep-unfit-ends",
+}
+_KEEP = tuple(
+    (re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=\s*False(?:\s*\(EstimationOptions\))?"), flag)
+    for field, flag in _KEEP_FLAGS.items()
 )
 
 #: ``NoiseModel.gyr_bias_rad_s`` is ``--gyr-bias-std-rad-s`` (the flag names the std it is).
@@ -143,9 +137,7 @@ def _command_wording(command: str) -> tuple[tuple[re.Pattern[str], str], ...]:
     if command in ("solve", "report", "check"):
         patterns.append(_BIAS_STD)
     if command in ("solve", "report"):
-        patterns.append(_KEEP_SATURATED)
-        patterns.append(_KEEP_HELD)
-        patterns.append(_KEEP_ENDS)
+        patterns.extend(_KEEP)
     for field, flag in COMMAND_FLAGS.get(command, {}).items():
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=(?!=)\s*"), flag + " "))
         patterns.append((re.compile(rf"(?<![\w.]){_OWNERS}{field}(?![\w\[(])"), flag))
