@@ -132,17 +132,14 @@ def shift_costs(
         ``(|w1_k x j1|^2 - |w2_(k+s) x j2|^2)^2 / v_k``.
     """
     a, b, weight = perpendicular_rates(gyr1, gyr2, j1, j2, gyr_noise_rad_s)
-    n = a.size
-    length = sp_fft.next_fast_len(n + max_shift + 1, real=True)
-
-    def correlate(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-        # sum_k first[k] second[k + s] for s = -max_shift .. max_shift
-        full = sp_fft.irfft(np.conj(sp_fft.rfft(first, length)) * sp_fft.rfft(second, length), length)
-        return np.concatenate([full[length - max_shift :], full[: max_shift + 1]])
-
-    ones = np.ones(n)
-    total = correlate(weight * a * a, ones) - 2.0 * correlate(weight * a, b) + correlate(weight, b * b)
-    pairs = correlate(ones, ones)
+    ones = np.ones(a.size)
+    # sum_k first[k] second[k + s] of each pair, for s = -max_shift .. max_shift
+    firsts, seconds = (weight * a * a, weight * a, weight, ones), (ones, b, b * b, ones)
+    squares, mixed, fourths, pairs = (
+        _correlations(first[None], second[None], max_shift)[0, 0]
+        for first, second in zip(firsts, seconds, strict=True)
+    )
+    total = squares - 2.0 * mixed + fourths
     # The expanded square cancels to about 1e-15 of its terms; a sum of squares is not negative.
     return np.maximum(total, 0.0) / np.maximum(pairs, 1.0)
 
