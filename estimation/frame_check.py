@@ -320,13 +320,35 @@ def swapped_gyroscopes(trial: Trial) -> SwappedGyroscopes | None:
     rates the agreement falls, because the segments turn differently at the joint and the frames
     differ. Returns None where the specific force hardly turns (the agreement does not count).
     """
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
+    return _swapped(*_trial_block_means(trial))
+
+
+def _swapped(imu1, imu2, rate: float) -> SwappedGyroscopes | None:
+    """:func:`swapped_gyroscopes` of block means ``(gyr, acc)`` of each IMU at ``rate`` Hz."""
+    (g1, a1), (g2, a2) = imu1, imu2
     own = (_agreement(g1, a1, rate), _agreement(g2, a2, rate))
     crossed = (_agreement(g2, a1, rate), _agreement(g1, a2, rate))
     if min(a.tilt_rate_rad_s for a in own) < MIN_TILT_RATE_RAD_S:
         return None
     return SwappedGyroscopes(
         own=(own[0].agreement, own[1].agreement), crossed=(crossed[0].agreement, crossed[1].agreement)
+    )
+
+
+def mismatch_reasons(trial: Trial) -> tuple[str, ...]:
+    """Reasons for gyroscope and accelerometer axes that disagree, from one pass over the trial.
+
+    Gyroscope columns exchanged between the IMUs (:func:`swapped_gyroscopes`; then each IMU's frame
+    map would describe the other's rates), else each IMU whose frame map is a signed permutation
+    other than the identity (:func:`trial_frame_maps`). A left-handed frame is not a mismatch.
+    """
+    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
+    exchanged = _swapped((g1, a1), (g2, a2), rate)
+    if exchanged is not None and exchanged.swapped:
+        return (swapped_reason(exchanged),)
+    maps = (_frame_map(g1, a1, rate), _frame_map(g2, a2, rate))
+    return tuple(
+        mismatch_reason(imu, mapped) for imu, mapped in enumerate(maps, start=1) if mapped.mismatched
     )
 
 

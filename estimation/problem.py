@@ -45,7 +45,7 @@ from estimation.exceptions import (
     warn_all,
 )
 from estimation.excitation import RelativeMotion, relative_motion
-from estimation.frame_check import mismatch_reason, swapped_gyroscopes, swapped_reason, trial_frame_maps
+from estimation.frame_check import mismatch_reasons
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.held_samples import find_held_samples
@@ -312,7 +312,7 @@ class HingeAxisProblem:
             warn_all(held)
             return estimate
         # The data do not fit an exact hinge: look for errors in the data that explain it.
-        mismatches = self._frame_mismatches(trial)
+        mismatches = mismatch_reasons(trial)
         if mismatches:
             warn_all(held)
             for reason in mismatches:
@@ -373,23 +373,6 @@ class HingeAxisProblem:
             warn_all(held)
             raise
         return result, held
-
-    @staticmethod
-    def _frame_mismatches(trial: Trial) -> tuple[str, ...]:
-        """Reasons (the caller warns) for gyroscope and accelerometer axes that disagree.
-
-        Gyroscope columns exchanged between the IMUs (:func:`estimation.frame_check.swapped_gyroscopes`),
-        else each IMU's frame map (:func:`estimation.frame_check.trial_frame_maps`); a left-handed frame
-        is not a mismatch.
-        """
-        exchanged = swapped_gyroscopes(trial)
-        if exchanged is not None and exchanged.swapped:
-            return (swapped_reason(exchanged),)  # then each IMU's frame map describes the other's rates
-        return tuple(
-            mismatch_reason(imu, mapped)
-            for imu, mapped in enumerate(trial_frame_maps(trial), start=1)
-            if mapped.mismatched
-        )
 
     def _solve(self, trial: Trial, started: float, *, keep_data: bool = False):
         """:meth:`solve` without the clock offset: the estimate (and, with ``keep_data``, its data)."""
