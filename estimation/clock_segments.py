@@ -71,8 +71,7 @@ class ClockSegments:
 
 def _sample_costs(a, b, weight, rows: slice, shift: int) -> np.ndarray:
     """``weight_k (a_k - b_(k+shift))^2`` for ``k`` in ``rows`` (all partners inside the trial)."""
-    k = np.arange(rows.start, rows.stop)
-    return weight[k] * (a[k] - b[k + shift]) ** 2
+    return weight[rows] * (a[rows] - b[rows.start + shift : rows.stop + shift]) ** 2
 
 
 def find_clock_segments(
