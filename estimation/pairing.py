@@ -27,6 +27,7 @@ from estimation.prepared import PreparedTrial
 from estimation.reasons import clock_segments_reason, time_offset_reason
 from estimation.time_offset import (
     OFFSET_COST_RATIO,
+    TimeOffset,
     find_large_time_offset,
     find_time_offset,
     repaired_trial,
@@ -159,8 +160,9 @@ def remove_timing_errors(
                 gyr1, gyr2 = unbiased_rates(data, shifted_trial(trial, base))
                 noise, rate = gyr_noise_rad_s, trial.sampling_rate_hz
                 located = time_offset_at(gyr1, gyr2, whole.j1, whole.j2, noise, rate, shift - base)
-                offset = dataclasses.replace(located, shift_samples=shift, cost_ratio=ratio)
-                offset = dataclasses.replace(offset, offset_s=offset.offset_s + base / rate)
+                offset = TimeOffset(
+                    shift_samples=shift, offset_s=located.offset_s + base / rate, cost_ratio=ratio
+                )
                 reason = time_offset_reason(offset)
                 return Pairing(whole, whole_held, (reason,), (reason,), shift_samples=shift)
     ratio = _residual_ratio(fit, pairing.estimate)
