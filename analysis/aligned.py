@@ -2,7 +2,9 @@
 
 An estimate was fitted to the trial with the rows an IMU held interpolated
 (``AxisEstimate.held_samples``, :mod:`estimation.held_samples`), without a start or end that did not
-fit a hinge at all (``AxisEstimate.fitted_rows``, :mod:`estimation.unfit_ends`) and, where it found
+fit a hinge at all or the part of the trial on the other side of a row where an IMU moved on its
+segment (``AxisEstimate.fitted_rows``, :mod:`estimation.unfit_ends`, :mod:`estimation.mount_shift`)
+and, where it found
 a clock offset between the IMUs, with IMU 2's samples shifted by whole samples
 (``AxisEstimate.time_offset_s``, :mod:`estimation.time_offset`;
 ``AxisEstimate.time_offset_segments`` where the offset changed during the recording,

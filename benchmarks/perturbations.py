@@ -38,6 +38,8 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
 - ``swapped``: the two IMUs exchanged (so are the axes).
 - ``reversed``: the recording played backwards (rates negated).
 - ``scale-5pct``: IMU 2's gyroscope reads 5 % high.
+- ``slip-10deg``: IMU 2 turned on its segment by 10 deg about a random axis after 43 % of the
+  recording (a strap that slipped); the reference is IMU 2's axis after the slip (the longer part).
 
 Exit status 0 unless an argument is wrong. A missing data directory is reported and skipped.
 """
@@ -54,6 +56,7 @@ import time
 import warnings
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DEFAULT_DATA = ROOT.parent / "shared" / "realdata"
@@ -161,6 +164,13 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
         )
     if name == "scale-5pct":
         return trial.replace(gyr2=1.05 * trial.gyr2), j1, j2
+    if name == "slip-10deg":
+        turn = rng.normal(size=3)
+        rot = Rotation.from_rotvec(math.radians(10.0) * turn / np.linalg.norm(turn)).as_matrix()
+        row = int(0.43 * trial.n_samples)
+        gyr2, acc2 = trial.gyr2.copy(), trial.acc2.copy()
+        gyr2[row:], acc2[row:] = trial.gyr2[row:] @ rot.T, trial.acc2[row:] @ rot.T
+        return trial.replace(gyr2=gyr2, acc2=acc2), j1, rot @ j2
     raise ValueError(name)
 
 
@@ -168,11 +178,12 @@ PERTURBATIONS = (
     "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "lag-12", "lag-40", "drop-3",
     "drift-0.2pct", "held-2", "unmounted-10s", "saturation", "left-handed",
     "gyro-negated", "gyro-y-flipped", "gyro-exchanged", "rotated", "swapped", "reversed", "scale-5pct",
+    "slip-10deg",
 )  # fmt: skip
 
 
 #: One line of the table.
-ROW = "{:<14} {:>2} {:>9} {:>6} {:>7} {:>7} {:>7} {:>9} {:>11} {:>9} {:>5}"
+ROW = "{:<14} {:>2} {:>9} {:>6} {:>7} {:>7} {:>7} {:>9} {:>11} {:>9} {:>7} {:>5}"
 
 
 def rms(values) -> float:
@@ -205,7 +216,8 @@ def main(argv: list[str] | None = None) -> int:
     print("RMS error over the recordings and both sensors (deg); err/std = RMS of error over reported std;")
     print("shifted / saturated / handedness / axes diff: recordings where the estimator removed a clock")
     print("offset, left out saturated values, named a left-handed frame or reversed rates, or named")
-    print("gyroscope axes that disagree with the accelerometer's (or the IMUs' gyroscope columns exchanged).")
+    print("gyroscope axes that disagree with the accelerometer's (or the IMUs' gyroscope columns exchanged);")
+    print("moved: recordings where it found an IMU that moved on its segment and fitted the longer part.")
     columns = (
         "perturbation",
         "n",
@@ -217,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         "saturated",
         "handedness",
         "axes diff",
+        "moved",
         "s",
     )
     print(ROW.format(*columns))
@@ -224,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.only or PERTURBATIONS:
         index = PERTURBATIONS.index(name)  # the seed of a row does not depend on which rows run
         errors, z, verdicts = [], [], []
-        shifted = saturated = left = mismatched = 0
+        shifted = saturated = left = mismatched = remounted = 0
         clock = time.perf_counter()
         for number, (trial, j1, j2) in enumerate(trials):
             rng = np.random.default_rng([args.seed, index, number])
@@ -239,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
             if est.j1_std_deg is not None:
                 z += [e[0] / est.j1_std_deg, e[1] / est.j2_std_deg]
             shifted += est.time_offset_s is not None or est.time_offset_segments is not None
+            remounted += est.mount_shift is not None
             saturated += any("range limit" in r for r in est.reasons)
             left += any("turns against the rates" in r for r in est.reasons)
             mismatched += any(
@@ -250,7 +264,18 @@ def main(argv: list[str] | None = None) -> int:
         numbers = (f"{rms(errors):.2f}", f"{worst:.2f}", f"{rms(z):.2f}")
         seconds = f"{time.perf_counter() - clock:.1f}"
         print(
-            ROW.format(name, len(verdicts), *numbers, counts, shifted, saturated, left, mismatched, seconds),
+            ROW.format(
+                name,
+                len(verdicts),
+                *numbers,
+                counts,
+                shifted,
+                saturated,
+                left,
+                mismatched,
+                remounted,
+                seconds,
+            ),
             flush=True,
         )
     print(f"\ntotal time {time.perf_counter() - started:.0f} s")

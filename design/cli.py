@@ -434,6 +434,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="fit a start or end of the trial that does not fit a hinge at all (left out by default)",
     )  # fmt: skip
     est.add_argument(
+        "--keep-mount-shift", action="store_true",
+        help="fit the whole trial where an IMU moved on its segment during it (by default only the "
+        "longer part before or after the move is fitted)",
+    )  # fmt: skip
+    est.add_argument(
         "--keep-held-samples", action="store_true",
         help="use the rows where an IMU repeats the row before while it moves as they are "
         "(interpolated from its fresh rows by default)",
@@ -659,6 +664,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         exclude_saturated=not getattr(args, "keep_saturated", False),
         fill_held_samples=not getattr(args, "keep_held_samples", False),
         exclude_unfit_ends=not getattr(args, "keep_unfit_ends", False),
+        exclude_mount_shift=not getattr(args, "keep_mount_shift", False),
     )
 
 

@@ -120,6 +120,7 @@ _KEEP_FLAGS = {
     "exclude_saturated": "--keep-saturated",
     "fill_held_samples": "--keep-held-samples",
     "exclude_unfit_ends": "--keep-unfit-ends",
+    "exclude_mount_shift": "--keep-mount-shift",
 }
 _KEEP = tuple(
     (re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=\s*False(?:\s*\(EstimationOptions\))?"), flag)

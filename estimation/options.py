@@ -73,6 +73,12 @@ class EstimationOptions:
         whose gyroscope residuals are at least 30 times the trial's typical ones (the IMUs put on or
         taken off; :mod:`estimation.unfit_ends`); ``AxisEstimate.fitted_rows`` says which rows were
         fitted.
+    exclude_mount_shift : bool, default True
+        Where the residuals show the hinge model violated and no clock error explains it, look for a
+        row where an IMU turned on its segment (the axis in its frame changes there;
+        :mod:`estimation.mount_shift`) and fit only the longer part of the trial;
+        ``AxisEstimate.mount_shift`` says where, by how much, and holds both parts' axes, and
+        ``AxisEstimate.fitted_rows`` which rows were fitted.
     time_offset_s : "auto", float or None, default "auto"
         Clock offset between the IMUs (:mod:`estimation.time_offset`), s, positive when IMU 2's samples
         lag IMU 1's. ``"auto"``: where the residuals show the hinge model violated, look for an offset
@@ -167,6 +173,7 @@ class EstimationOptions:
     exclude_saturated: bool = True
     fill_held_samples: bool = True
     exclude_unfit_ends: bool = True
+    exclude_mount_shift: bool = True
     time_offset_s: float | str | None = "auto"
     estimate_model_error: bool = True
     robust_loss: str = "none"
@@ -222,6 +229,7 @@ class EstimationOptions:
             "exclude_saturated",
             "fill_held_samples",
             "exclude_unfit_ends",
+            "exclude_mount_shift",
             "estimate_model_error",
             "crosscheck",
             "axis_wander",

@@ -54,6 +54,7 @@ from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
+from estimation.mount_shift import find_mount_shift
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
@@ -65,6 +66,7 @@ from estimation.reasons import (
     drift_reason,
     held_samples_reason,
     large_model_error_reason,
+    mount_shift_reason,
     no_rest_reason,
     saturation_reason,
     small_bend_reason,
@@ -189,6 +191,13 @@ class HingeAxisProblem:
         log.append(sol)
         return self._not_worse(moments, start, sol)
 
+    def _fit_axes(
+        self, moments: Moments, start: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The axes IPOPT polishes from ``start`` on ``moments`` (no worse than the start)."""
+        sol = self._polish(moments, start, [])
+        return sol.j1, sol.j2
+
     def _polish_with_flip(
         self, moments: Moments, start: tuple[np.ndarray, np.ndarray], log: list
     ) -> tuple[NLPSolution, tuple[tuple[np.ndarray, np.ndarray], NLPSolution] | None]:
@@ -283,7 +292,13 @@ class HingeAxisProblem:
         return self._solve_checked(trial, started, look_for_held=self.options.fill_held_samples)
 
     def _solve_checked(
-        self, trial: Trial, started: float, *, look_for_held: bool, look_for_ends: bool = True
+        self,
+        trial: Trial,
+        started: float,
+        *,
+        look_for_held: bool,
+        look_for_ends: bool = True,
+        look_for_mount_shift: bool = True,
     ) -> AxisEstimate:
         """:meth:`solve`: the solve, then the data checks where the residuals or saturation call for them."""
         opts = self.options
@@ -303,7 +318,11 @@ class HingeAxisProblem:
                 reason = held_samples_reason(found.counts(), trial.n_samples)
                 _warn(reason, DataWarning)
                 filled = self._solve_checked(
-                    found.filled(trial), started, look_for_held=False, look_for_ends=look_for_ends
+                    found.filled(trial),
+                    started,
+                    look_for_held=False,
+                    look_for_ends=look_for_ends,
+                    look_for_mount_shift=look_for_mount_shift,
                 )
                 return dataclasses.replace(
                     filled, held_samples=found.counts(), reasons=(*filled.reasons, reason)
@@ -330,7 +349,11 @@ class HingeAxisProblem:
             reason = unfit_ends_reason(ends, trial.n_samples, trial.sampling_rate_hz)
             _warn(reason, DataWarning)
             kept = self._solve_checked(
-                trial.segment(ends.start, ends.stop), started, look_for_held=False, look_for_ends=False
+                trial.segment(ends.start, ends.stop),
+                started,
+                look_for_held=False,
+                look_for_ends=False,
+                look_for_mount_shift=False,
             )
             return dataclasses.replace(
                 kept,
@@ -339,6 +362,11 @@ class HingeAxisProblem:
                 reasons=(*kept.reasons, reason),
             )
         if opts.time_offset_s != "auto":
+            # With a given shift the prepared rows are those of the shifted trial: no mount shift then.
+            look = look_for_mount_shift and not shift
+            moved = self._fit_mount_shift(trial, started, data, estimate, look)
+            if moved is not None:
+                return moved
             warn_all(held)
             return estimate
         pairing = remove_timing_errors(
@@ -349,6 +377,10 @@ class HingeAxisProblem:
             lambda repaired: self._solve_holding_warnings(repaired, started),
             opts.noise.gyr_noise_rad_s,
         )
+        if pairing.shift_samples is None and pairing.segments is None:
+            moved = self._fit_mount_shift(trial, started, data, estimate, look_for_mount_shift)
+            if moved is not None:
+                return moved
         # After a re-pairing, the first solve's warnings described samples paired wrongly: only the
         # last solve's count.
         for reason in pairing.warnings:
@@ -362,6 +394,38 @@ class HingeAxisProblem:
         if pairing.shift_samples is not None:
             changes["time_offset_s"] = pairing.shift_samples / trial.sampling_rate_hz
         return dataclasses.replace(pairing.estimate, **changes)
+
+    def _fit_mount_shift(
+        self, trial: Trial, started: float, data: PreparedTrial, estimate: AxisEstimate, look: bool
+    ) -> AxisEstimate | None:
+        """The fit of the longer part where an IMU moved on its segment (:mod:`estimation.mount_shift`).
+
+        None when ``look`` or ``EstimationOptions.exclude_mount_shift`` is False or no shift is found;
+        otherwise the longer part is solved and checked as any other trial (without looking for a
+        second shift), and the whole trial's warnings are not given.
+        """
+        if not (look and self.options.exclude_mount_shift):
+            return None
+        moved = find_mount_shift(data, self.options, (estimate.j1, estimate.j2), self._fit_axes, trial.time_s)
+        if moved is None:
+            return None
+        reason = mount_shift_reason(moved, trial.n_samples)
+        _warn(reason, DataWarning)
+        start, stop = moved.kept_rows(trial.n_samples)
+        kept = self._solve_checked(
+            trial.segment(start, stop),
+            started,
+            look_for_held=False,
+            look_for_ends=False,
+            look_for_mount_shift=False,
+        )
+        return dataclasses.replace(
+            kept,
+            fitted_rows=(start, stop),
+            n_samples=trial.n_samples,
+            mount_shift=moved,
+            reasons=(*kept.reasons, reason),
+        )
 
     def _solve_holding_warnings(self, trial: Trial, started: float):
         """``(_solve(trial, keep_data=True), warnings)``: the warnings held back (given if it raises)."""

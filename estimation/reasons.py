@@ -10,6 +10,7 @@ import logging
 import numpy as np
 
 from estimation.clock_segments import ClockSegments
+from estimation.mount_shift import MountShift
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial
 from estimation.time_offset import TimeOffset
@@ -134,6 +135,25 @@ def unfit_ends_reason(ends: UnfitEnds, n_samples: int, sampling_rate_hz: float) 
         "times the trial's typical one: the IMUs were being put on or taken off?) and were left out of "
         "the fit; trim the recording to the calibration motion (or pass exclude_unfit_ends=False "
         "(EstimationOptions) to fit them)"
+    )
+
+
+def mount_shift_reason(moved: MountShift, n_samples: int) -> str:
+    """The reason that says an IMU moved on its segment, when, and which part of the trial was fitted."""
+    turns = "; ".join(
+        f"j{imu} turned by {angle:.2g} deg ({z:.3g} stds)"
+        for imu, angle, z in zip((1, 2), moved.angle_deg, moved.axis_z, strict=True)
+    )
+    start, stop = moved.kept_rows(n_samples)
+    left = (0, moved.row) if start == moved.row else (moved.row, n_samples)
+    other = "before_j1/before_j2" if left[0] == 0 else "after_j1/after_j2"
+    return (
+        f"IMU {moved.moved} moved on its segment at about {moved.time_s:.4g} s (row {moved.row}): the hinge "
+        f"axis in the sensor frames changed there ({turns}), and fits before and after it leave "
+        f"{moved.cost_ratio:.2g} of the whole trial's gyroscope cost; the longer part, rows "
+        f"{start}-{stop - 1}, was fitted, and the axes of rows {left[0]}-{left[1] - 1} are in "
+        f"AxisEstimate.mount_shift ({other}); fasten the IMUs firmly and record again, or pass "
+        "exclude_mount_shift=False (EstimationOptions) to fit the whole trial"
     )
 
 

@@ -133,8 +133,14 @@ class AxisEstimate:
         None when none was removed.
     fitted_rows : tuple of (int, int) or None
         ``(start, stop)``: the rows of the trial fitted where a start or an end that does not fit a
-        hinge at all was left out (:mod:`estimation.unfit_ends`); the offsets and segments above
+        hinge at all was left out (:mod:`estimation.unfit_ends`), or the part of the trial before or
+        after an IMU moved on its segment (``mount_shift``); the offsets and segments above
         count rows from ``start``. None when the whole trial was fitted.
+    mount_shift : MountShift or None
+        Where an IMU moved on its segment during the recording (``EstimationOptions.exclude_mount_shift``,
+        :mod:`estimation.mount_shift`): the row and time, the angle each axis turned by, and the axes
+        fitted to the rows before and after it; the estimate then fits the longer part
+        (``fitted_rows``). None when no such row was found.
     held_samples : tuple of (int, int) or None
         Rows of IMU 1 and IMU 2 that repeated the row before while the IMU moved, interpolated before
         the fit (``EstimationOptions.fill_held_samples``, :mod:`estimation.held_samples`); None when
@@ -215,6 +221,7 @@ class AxisEstimate:
     time_offset_segments: tuple[tuple[int, int], ...] | None = None
     held_samples: tuple[int, int] | None = None
     fitted_rows: tuple[int, int] | None = None
+    mount_shift: Any = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -276,6 +283,12 @@ class AxisEstimate:
         if self.fitted_rows is not None:
             lines.append(
                 f"  Rows fitted: {self.fitted_rows[0]} to {self.fitted_rows[1] - 1} of {self.n_samples}"
+            )
+        if self.mount_shift is not None:
+            m = self.mount_shift
+            lines.append(
+                f"  Mount shift: at row {m.row} ({m.time_s:.4g} s), j1 turned by {m.angle_deg[0]:.2g} deg, "
+                f"j2 by {m.angle_deg[1]:.2g} deg"
             )
         if self.time_offset_segments is not None:
             shifts = ", ".join(f"{shift:+d} from row {row}" for row, shift in self.time_offset_segments)
@@ -374,6 +387,7 @@ class AxisEstimate:
             "time_offset_s": self.time_offset_s,
             "held_samples": None if self.held_samples is None else list(self.held_samples),
             "fitted_rows": None if self.fitted_rows is None else list(self.fitted_rows),
+            "mount_shift": None if self.mount_shift is None else self.mount_shift.to_dict(),
             "time_offset_segments": (
                 None
                 if self.time_offset_segments is None

@@ -1,0 +1,126 @@
+"""An IMU that turns on its segment during the recording is found, and the longer part is fitted."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from analysis import aligned_trial
+from design import SensorModel, simulate_named
+from design.cli import main
+from estimation import EstimationOptions, OptionsError, identify, write_trial
+from estimation.exceptions import DataWarning, HingeAxisWarning
+from estimation.geometry import axis_angle_deg, axis_angle_matrix
+from estimation.mount_shift import MIN_AXIS_Z
+
+SLIP_FRACTION = 0.43
+SLIP_DEG = 8.0
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return simulate_named("random_3d", seed=0, sensor=SensorModel.typical_mems())
+
+
+@pytest.fixture(scope="module")
+def slipped(sim):
+    """IMU 2 turned by 8 deg on its segment after 43 % of the trial (its frame: R' maps readings)."""
+    turn = axis_angle_matrix(np.array([0.6, 0.0, 0.8]), math.radians(SLIP_DEG))
+    row = int(SLIP_FRACTION * sim.trial.n_samples)
+    gyr2, acc2 = sim.trial.gyr2.copy(), sim.trial.acc2.copy()
+    gyr2[row:], acc2[row:] = sim.trial.gyr2[row:] @ turn.T, sim.trial.acc2[row:] @ turn.T
+    return sim.trial.replace(gyr2=gyr2, acc2=acc2), row, turn
+
+
+@pytest.fixture(scope="module")
+def estimates(slipped):
+    trial, _, _ = slipped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        found = identify(trial)
+        whole = identify(trial, EstimationOptions(exclude_mount_shift=False))
+    return found, whole, [str(w.message) for w in caught if issubclass(w.category, DataWarning)]
+
+
+def test_the_shift_is_found_where_and_as_large_as_it_is(sim, slipped, estimates):
+    trial, row, turn = slipped
+    found, whole, messages = estimates
+    shift = found.mount_shift
+    assert whole.mount_shift is None
+    # Placed where the two parts' costs cross: within half a second of the true row here.
+    assert abs(shift.row - row) <= 0.5 * trial.sampling_rate_hz
+    assert shift.time_s == pytest.approx(trial.time_s[shift.row])
+    true_turn = axis_angle_deg(sim.truth.j2, turn @ sim.truth.j2)
+    assert shift.angle_deg[1] == pytest.approx(true_turn, abs=0.5)
+    assert shift.angle_deg[0] < 1.0 and shift.moved == 2 and shift.axis_z[1] >= MIN_AXIS_Z
+    assert shift.cost_ratio < 0.1
+    # Both parts' axes are the truth of their part.
+    assert axis_angle_deg(shift.before_j2, sim.truth.j2) < 0.5
+    assert axis_angle_deg(shift.after_j2, turn @ sim.truth.j2) < 0.5
+    assert axis_angle_deg(shift.before_j1, sim.truth.j1) < 0.5
+    assert any("IMU 2 moved on its segment" in m for m in messages)
+
+
+def test_the_estimate_fits_the_longer_part(sim, slipped, estimates):
+    trial, row, turn = slipped
+    found, whole, _ = estimates
+    start, stop = found.fitted_rows
+    assert (start, stop) == (found.mount_shift.row, trial.n_samples)  # after the shift: 57 %
+    assert found.n_samples == trial.n_samples
+    errors = (axis_angle_deg(found.j1, sim.truth.j1), axis_angle_deg(found.j2, turn @ sim.truth.j2))
+    assert errors[0] < 3.0 * found.j1_std_deg and errors[1] < 3.0 * found.j2_std_deg
+    # The whole trial's fit is a compromise between the two poses, far from either.
+    assert axis_angle_deg(whole.j2, turn @ sim.truth.j2) > 10.0 * errors[1]
+    assert axis_angle_deg(whole.j2, sim.truth.j2) > 10.0 * errors[1]
+    assert "Mount shift: at row" in found.summary()
+    content = json.loads(json.dumps(found.to_dict()))
+    assert content["mount_shift"]["row"] == found.mount_shift.row
+    assert content["fitted_rows"] == [start, stop]
+    aligned = aligned_trial(trial, found)
+    np.testing.assert_array_equal(aligned.gyr2, trial.gyr2[start:stop])
+
+
+def test_no_shift_is_found_on_trials_without_one():
+    for mount in ("rigid", "foam", "skin"):
+        for name in ("random_3d", "static_poses"):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", HingeAxisWarning)
+                estimate = identify(
+                    simulate_named(name, seed=2, sensor=SensorModel.typical_mems(), mount=mount).trial
+                )
+            assert estimate.mount_shift is None and estimate.fitted_rows is None, (mount, name)
+
+
+def test_the_option_is_strict():
+    with pytest.raises(OptionsError, match="exclude_mount_shift must be True or False"):
+        EstimationOptions(exclude_mount_shift="no")
+
+
+def test_the_command_line_flag_fits_the_whole_trial(slipped, tmp_path, capsys):
+    trial, _, _ = slipped
+    path = tmp_path / "slipped.csv"
+    write_trial(trial, path)
+    outputs = {}
+    for flags in ((), ("--keep-mount-shift",)):
+        out_json = tmp_path / f"estimate{len(flags)}.json"
+        assert main(["solve", str(path), "--json", str(out_json), "--no-crosscheck", *flags]) == 0
+        outputs[flags] = (json.loads(out_json.read_text(encoding="utf-8")), capsys.readouterr())
+    found, captured = outputs[()]
+    kept, _ = outputs[("--keep-mount-shift",)]
+    assert found["mount_shift"] is not None and kept["mount_shift"] is None
+    # The reason names the command's flag, not the library's option.
+    assert "--keep-mount-shift" in captured.out + captured.err
+    assert "exclude_mount_shift" not in captured.out + captured.err
+
+
+def test_the_shift_is_found_without_the_clock_search_too(slipped, estimates):
+    trial, _, _ = slipped
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        unsynchronised = identify(trial, EstimationOptions(time_offset_s=None))
+    assert unsynchronised.mount_shift.row == estimates[0].mount_shift.row
+    np.testing.assert_allclose(unsynchronised.j2, estimates[0].j2, atol=1e-9)
