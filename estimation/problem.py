@@ -27,6 +27,7 @@ import logging
 import time
 import weakref
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -347,20 +348,7 @@ class HingeAxisProblem:
         if ends is not None:
             # IMUs put on or taken off: the rest of the trial is solved and checked as any other.
             reason = unfit_ends_reason(ends, trial.n_samples, trial.sampling_rate_hz)
-            _warn(reason, DataWarning)
-            kept = self._solve_checked(
-                trial.segment(ends.start, ends.stop),
-                started,
-                look_for_held=False,
-                look_for_ends=False,
-                look_for_mount_shift=False,
-            )
-            return dataclasses.replace(
-                kept,
-                fitted_rows=(ends.start, ends.stop),
-                n_samples=trial.n_samples,
-                reasons=(*kept.reasons, reason),
-            )
+            return self._solve_rows(trial, started, (ends.start, ends.stop), reason)
         if opts.time_offset_s != "auto":
             # With a given shift the prepared rows are those of the shifted trial: no mount shift then.
             look = look_for_mount_shift and not shift
@@ -410,21 +398,26 @@ class HingeAxisProblem:
         if moved is None:
             return None
         reason = mount_shift_reason(moved, trial.n_samples)
+        return self._solve_rows(trial, started, moved.kept_rows(trial.n_samples), reason, mount_shift=moved)
+
+    def _solve_rows(
+        self, trial: Trial, started: float, rows: tuple[int, int], reason: str, **fields: Any
+    ) -> AxisEstimate:
+        """The rows ``start:stop`` of ``trial`` solved and checked as any trial, for ``reason``.
+
+        The reason is warned about (``DataWarning``) and added to the estimate's; the rows are not
+        searched for unfit ends or a mount shift again. ``fields`` are further fields of the estimate.
+        """
         _warn(reason, DataWarning)
-        start, stop = moved.kept_rows(trial.n_samples)
         kept = self._solve_checked(
-            trial.segment(start, stop),
+            trial.segment(*rows),
             started,
             look_for_held=False,
             look_for_ends=False,
             look_for_mount_shift=False,
         )
         return dataclasses.replace(
-            kept,
-            fitted_rows=(start, stop),
-            n_samples=trial.n_samples,
-            mount_shift=moved,
-            reasons=(*kept.reasons, reason),
+            kept, fitted_rows=rows, n_samples=trial.n_samples, reasons=(*kept.reasons, reason), **fields
         )
 
     def _solve_holding_warnings(self, trial: Trial, started: float):

@@ -84,15 +84,15 @@ def test_the_estimate_fits_the_longer_part(sim, slipped, estimates):
     np.testing.assert_array_equal(aligned.gyr2, trial.gyr2[start:stop])
 
 
-def test_no_shift_is_found_on_trials_without_one():
-    for mount in ("rigid", "foam", "skin"):
-        for name in ("random_3d", "static_poses"):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", HingeAxisWarning)
-                estimate = identify(
-                    simulate_named(name, seed=2, sensor=SensorModel.typical_mems(), mount=mount).trial
-                )
-            assert estimate.mount_shift is None and estimate.fitted_rows is None, (mount, name)
+@pytest.mark.parametrize("mount", ["rigid", "foam", "skin"])
+@pytest.mark.parametrize("name", ["random_3d", "static_poses"])
+def test_no_shift_is_found_on_trials_without_one(mount, name):
+    # Foam and skin show the hinge model violated, so the search runs there; nothing is found.
+    trial = simulate_named(name, seed=2, sensor=SensorModel.typical_mems(), mount=mount).trial
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(trial)
+    assert estimate.mount_shift is None and estimate.fitted_rows is None
 
 
 def test_the_option_is_strict():
