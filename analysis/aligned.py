@@ -5,8 +5,9 @@ An estimate was fitted to the trial with the rows an IMU held interpolated
 fit a hinge at all or the part of the trial on the other side of a row where an IMU moved on its
 segment (``AxisEstimate.fitted_rows``, :mod:`estimation.unfit_ends`, :mod:`estimation.mount_shift`)
 and, where it found
-a clock offset between the IMUs, with IMU 2's samples shifted by whole samples
-(``AxisEstimate.time_offset_s``, :mod:`estimation.time_offset`;
+a clock offset between the IMUs, with IMU 2's samples re-paired by whole samples and the rest of a
+sample recorded for the preparation to interpolate
+(``AxisEstimate.time_offset_s``, :func:`estimation.time_offset.delayed_trial`;
 ``AxisEstimate.time_offset_segments`` where the offset changed during the recording,
 :mod:`estimation.clock_segments`). The analyses of that estimate (information, residuals, landscape,
 sensitivity) have to see the same samples.
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 from estimation import AxisEstimate, Trial
 from estimation.held_samples import find_held_samples
-from estimation.time_offset import repaired_trial, shifted_trial
+from estimation.time_offset import delayed_trial, repaired_trial
 
 #: ``metadata`` key of a trial :func:`aligned_trial` changed: applied again, it returns the trial as it is.
 ALIGNED_KEY = "aligned_to_estimate"
@@ -53,7 +54,7 @@ def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
     if segments is not None:
         aligned = repaired_trial(aligned, tuple(segments))
     elif offset is not None:
-        aligned = shifted_trial(aligned, int(round(offset * aligned.sampling_rate_hz)))
+        aligned = delayed_trial(aligned, offset * aligned.sampling_rate_hz)
     if aligned is trial:
         return trial
     return aligned.replace(metadata={**aligned.metadata, ALIGNED_KEY: True})

@@ -38,6 +38,10 @@ perturbation is seeded (``--seed``), so two runs on the same code print the same
 - ``swapped``: the two IMUs exchanged (so are the axes).
 - ``reversed``: the recording played backwards (rates negated).
 - ``scale-5pct``: IMU 2's gyroscope reads 5 % high.
+- ``lag-0.5``, ``lag-1.5``, ``lag-2.5``: IMU 2 delayed by a fraction of a sample more than whole
+  samples (12.5, 37.5 and 62.5 ms at 40 Hz; band-limited interpolation,
+  :func:`estimation.fractional_delay.delayed_columns`), both IMUs' first and last 16 rows left out
+  (where the interpolation extrapolates).
 - ``slip-10deg``: IMU 2 turned on its segment by 10 deg about a random axis after 43 % of the
   recording (a strap that slipped); the reference is IMU 2's axis after the slip (the longer part).
 
@@ -64,9 +68,12 @@ DEFAULT_DATA = ROOT.parent / "shared" / "realdata"
 # The checkout's packages come first: an installed copy of another checkout must not be benchmarked.
 sys.path.insert(0, str(ROOT))
 from estimation import HingeAxisWarning, identify, read_trial  # noqa: E402
+from estimation.fractional_delay import delayed_columns  # noqa: E402
 from estimation.geometry import axis_angle_deg, random_rotation  # noqa: E402
 
 FLIP_Y = np.diag([1.0, -1.0, 1.0])
+#: Rows left out at each end of a trial delayed by a fraction of a sample.
+FRACTIONAL_CROP_ROWS = 16
 #: The smallest MEMS gyroscope range (125 deg/s); clipping below it is not a saturation a sensor shows.
 SMALLEST_RANGE_RAD_S = math.radians(125.0)
 
@@ -95,6 +102,10 @@ def perturb(name: str, trial, j1: np.ndarray, j2: np.ndarray, rng: np.random.Gen
             j1,
             j2,
         )
+    if name.startswith("lag-") and "." in name:
+        lag = float(name.split("-")[1])
+        delayed = trial.replace(gyr2=delayed_columns(trial.gyr2, lag), acc2=delayed_columns(trial.acc2, lag))
+        return delayed.segment(FRACTIONAL_CROP_ROWS, trial.n_samples - FRACTIONAL_CROP_ROWS), j1, j2
     if name.startswith("lag-"):
         lag = int(name.split("-")[1])
         return (
@@ -178,7 +189,7 @@ PERTURBATIONS = (
     "none", "glitches", "bias-0.02", "bias-0.05", "lag-1", "lag-3", "lag-12", "lag-40", "drop-3",
     "drift-0.2pct", "held-2", "unmounted-10s", "saturation", "left-handed",
     "gyro-negated", "gyro-y-flipped", "gyro-exchanged", "rotated", "swapped", "reversed", "scale-5pct",
-    "slip-10deg",
+    "slip-10deg", "lag-0.5", "lag-1.5", "lag-2.5",
 )  # fmt: skip
 
 

@@ -87,8 +87,11 @@ class EstimationOptions:
         with the shift (``AxisEstimate.time_offset_s`` says what was applied; the warnings of the
         unshifted solve are then not given); then look for an offset that changes during the
         recording and re-pair IMU 2 in segments where that fits clearly better
-        (:mod:`estimation.clock_segments`, ``AxisEstimate.time_offset_segments``). A number: shift by
-        it, rounded to whole samples, without a search.
+        (:mod:`estimation.clock_segments`, ``AxisEstimate.time_offset_segments``); otherwise place the
+        offset to a fraction of a sample where that lowers the cost to 0.8 or less and the fit leaves
+        0.7 of the residual or less (after a whole shift: where both are lower at all;
+        :func:`estimation.time_offset.continuous_offset`). A number: shift by
+        it without a search (whole samples re-paired, the fraction interpolated).
         None: never shift.
     estimate_model_error : bool, default True
         Estimate a relative gyroscope model error (scale factor, misalignment, non-rigid mounting) from

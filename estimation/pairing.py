@@ -6,7 +6,11 @@ Where the residuals show the hinge model violated, :meth:`estimation.HingeAxisPr
 1. one offset for the whole recording (:mod:`estimation.time_offset`): beyond 0.2 s without axes,
    then at the axes;
 2. at the axes of what step 1 kept, an offset that changes during the recording
-   (:mod:`estimation.clock_segments`): dropped samples, a clock that runs fast.
+   (:mod:`estimation.clock_segments`): dropped samples, a clock that runs fast;
+3. where no segments were re-paired, the one offset to a fraction of a sample
+   (:func:`estimation.time_offset.continuous_offset`): kept where it lowers the cost at the axes to
+   :data:`estimation.time_offset.SUSPECT_COST_RATIO` or less and the fit with it leaves
+   :data:`FRACTION_FIT_RATIO` of the residual or less (after a whole shift: where both are lower at all).
 
 Each correction is solved again and kept only when that fit leaves a fraction of the mean squared
 gyroscope residual of the fit before it (each at its own axes): half for one offset, and
@@ -24,10 +28,13 @@ import numpy as np
 
 from estimation.clock_segments import ClockSegments, find_clock_segments
 from estimation.prepared import PreparedTrial
-from estimation.reasons import clock_segments_reason, time_offset_reason
+from estimation.reasons import clock_segments_reason, fractional_offset_reason, time_offset_reason
 from estimation.time_offset import (
     OFFSET_COST_RATIO,
+    SUSPECT_COST_RATIO,
     TimeOffset,
+    continuous_offset,
+    delayed_trial,
     find_large_time_offset,
     find_time_offset,
     repaired_trial,
@@ -35,6 +42,7 @@ from estimation.time_offset import (
     time_offset_at,
 )
 from estimation.trial import Trial
+from estimation.verdict import NOT_IDENTIFIABLE
 
 #: Segments of different shift are kept when the fit with them leaves this fraction of the mean
 #: squared gyroscope residual of the fit with one shift, or less. Measured on the development
@@ -49,6 +57,19 @@ SEGMENTS_COST_RATIO = 0.7
 #: segments and 0.14 (0.03) with the whole shift; three dropped samples leave 0.06 with the segments
 #: and 1.7 with their shift throughout.
 SIMPLER_MODEL_RATIO = 0.8
+
+#: A shift to a fraction of a sample where none was applied before is kept when the fit with it
+#: leaves this fraction of the mean squared gyroscope residual of the fit without it, or less.
+#: Measured on the development recordings delayed by 0.5-2.5 samples: 0.00-0.37 where the cost at the
+#: axes had fallen to 0.8 or less; 0.84-0.85 on two 10 s windows of the `rx` recording as it is,
+#: whose cost had fallen to 0.76-0.78 at -2 samples (and whose axes the shift moved by up to 4 deg).
+FRACTION_FIT_RATIO = 0.7
+
+#: Passes that place the shift to a fraction of a sample, each at the axes of the fit before it.
+FRACTION_PASSES = 2
+
+#: A shift that moves by less than this (samples) from the one applied is not solved again.
+FRACTION_MOVE_SAMPLES = 0.05
 
 #: ``solve(trial) -> ((estimate, prepared trial), held warnings)``.
 SolveFunction = Callable[[Trial], tuple[tuple[Any, PreparedTrial], list]]
@@ -68,8 +89,9 @@ class Pairing:
         Reasons to add to the estimate's (each removed error, or one only suspected).
     warnings : tuple of str
         Reasons to warn about (``DataWarning``), before the fit's own warnings.
-    shift_samples : int or None
-        The one shift of IMU 2 applied, samples; None without one.
+    shift_samples : float or None
+        The one shift of IMU 2 applied, samples (whole samples re-paired, a fraction interpolated:
+        :func:`estimation.time_offset.delayed_trial`); None without one.
     segments : tuple of (int, int) or None
         ``(first_row, shift_samples)`` of IMU 2 applied in segments (in the trial's rows); None without.
     """
@@ -78,7 +100,7 @@ class Pairing:
     held: list
     reasons: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
-    shift_samples: int | None = None
+    shift_samples: float | None = None
     segments: tuple[tuple[int, int], ...] | None = None
 
 
@@ -124,6 +146,16 @@ def remove_timing_errors(
     -------
     Pairing
     """
+    pairing, fitted = _whole_samples(trial, estimate, data, held, solve, gyr_noise_rad_s)
+    if pairing.segments is not None:
+        return pairing
+    return _with_fraction(trial, pairing, fitted, estimate, solve, gyr_noise_rad_s)
+
+
+def _whole_samples(
+    trial: Trial, estimate: Any, data: PreparedTrial, held: list, solve: SolveFunction, gyr_noise_rad_s: float
+) -> tuple[Pairing, PreparedTrial]:
+    """:func:`remove_timing_errors` in whole samples: the pairing and the prepared trial of its estimate."""
     pairing = Pairing(estimate=estimate, held=held)
     offset, shifted, shifted_data, shifted_held = _one_offset(trial, estimate, data, solve, gyr_noise_rad_s)
     if offset is not None:
@@ -144,16 +176,16 @@ def remove_timing_errors(
     base = pairing.shift_samples or 0
     found = _segments(trial, base, pairing.estimate, data, gyr_noise_rad_s)
     if found is None:
-        return pairing
+        return pairing, data
     # A constant offset that only parts of the trial show (a soft mount hides it where the motion is
     # slow) gives segments too: each of their shifts is tried for the whole trial as well.
     (fit, _), fit_held = solve(repaired_trial(trial, found.segments))
     constants = []
     for shift in dict.fromkeys(shift for _, shift in found.segments if shift != base):
-        (whole, _), whole_held = solve(shifted_trial(trial, shift))
-        constants.append((whole.gyr_rms_rad_s, shift, whole, whole_held))
+        (whole, whole_data), whole_held = solve(shifted_trial(trial, shift))
+        constants.append((whole.gyr_rms_rad_s, shift, whole, whole_data, whole_held))
     if constants:
-        rms, shift, whole, whole_held = min(constants, key=lambda candidate: candidate[0])
+        rms, shift, whole, whole_data, whole_held = min(constants, key=lambda candidate: candidate[0])
         if not fit.gyr_rms_rad_s**2 < SIMPLER_MODEL_RATIO * rms**2:
             ratio = _residual_ratio(whole, estimate)
             if ratio <= OFFSET_COST_RATIO:
@@ -164,13 +196,56 @@ def remove_timing_errors(
                     shift_samples=shift, offset_s=located.offset_s + base / rate, cost_ratio=ratio
                 )
                 reason = time_offset_reason(offset)
-                return Pairing(whole, whole_held, (reason,), (reason,), shift_samples=shift)
+                return Pairing(whole, whole_held, (reason,), (reason,), shift_samples=shift), whole_data
     ratio = _residual_ratio(fit, pairing.estimate)
     if not ratio <= SEGMENTS_COST_RATIO:
-        return pairing
+        return pairing, data
     reason = clock_segments_reason(dataclasses.replace(found, cost_ratio=ratio), trial.sampling_rate_hz)
     # One offset applied before is part of the segments' shifts: its reason would describe the wrong pairing.
-    return Pairing(fit, fit_held, (reason,), (reason,), segments=found.segments)
+    return Pairing(fit, fit_held, (reason,), (reason,), segments=found.segments), data
+
+
+def _with_fraction(
+    trial: Trial, pairing: Pairing, data: PreparedTrial, unshifted: Any, solve: SolveFunction, noise: float
+) -> Pairing:
+    """``pairing`` with IMU 2 re-paired to a fraction of a sample where that fits better.
+
+    At the axes of ``pairing.estimate`` (IMU 2 shifted by its whole samples, ``data`` its prepared
+    trial), the shift to a fraction of a sample that minimises the gyroscope cost
+    (:func:`estimation.time_offset.continuous_offset`) is applied when it lowers that cost to
+    :data:`estimation.time_offset.SUSPECT_COST_RATIO` of the cost without a further shift or less (or
+    at all, after a whole shift was applied), and kept when the fit with it leaves
+    :data:`FRACTION_FIT_RATIO` of the mean squared gyroscope residual of the fit before it or less (or
+    less at all, after a whole shift). The shift is placed again at each new fit's axes, up
+    to :data:`FRACTION_PASSES` times. Not where the verdict is ``"not_identifiable"``: a gyroscope bias
+    left in a short trial made the cost fall to 0.78 at 65 ms there. ``unshifted``: the fit to the
+    trial as it is (for the reason).
+    """
+    if pairing.estimate.identifiability == NOT_IDENTIFIABLE:
+        return pairing  # axes the data do not determine place no offset
+    rate = trial.sampling_rate_hz
+    base = pairing.shift_samples or 0
+    moved = shifted_trial(trial, int(round(base)))
+    current, current_data, current_held, total = pairing.estimate, data, pairing.held, float(base)
+    for _ in range(FRACTION_PASSES):
+        found = continuous_offset(*unbiased_rates(current_data, moved), current.j1, current.j2, noise, rate)
+        if found is None:
+            break
+        extra, cost_ratio = found
+        wanted = base + extra
+        if abs(wanted - total) < FRACTION_MOVE_SAMPLES:
+            break
+        if not (cost_ratio <= SUSPECT_COST_RATIO or (total != 0.0 and cost_ratio < 1.0)):
+            break
+        (fit, fit_data), fit_held = solve(delayed_trial(trial, wanted))
+        improvement = _residual_ratio(fit, current)
+        if not (improvement <= FRACTION_FIT_RATIO or (total != 0.0 and improvement < 1.0)):
+            break
+        current, current_data, current_held, total = fit, fit_data, fit_held, wanted
+    if current is pairing.estimate:
+        return pairing
+    reason = fractional_offset_reason(total, _residual_ratio(current, unshifted), rate)
+    return Pairing(current, current_held, (reason,), (reason,), shift_samples=total)
 
 
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):

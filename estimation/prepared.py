@@ -13,12 +13,14 @@ import logging
 import numpy as np
 
 from estimation.exceptions import HingeAxisError
+from estimation.fractional_delay import delayed_columns
 from estimation.moments import Features
 from estimation.noise import NoiseModel, acc_residual_variance, estimate_relative_error
 from estimation.options import EstimationOptions
 from estimation.preprocessing import RestBias, angular_acceleration, despike, rest_gyro_bias
 from estimation.saturation import Saturation, exclusion_reach, find_saturation
 from estimation.spectral import band_limit
+from estimation.time_offset import FRACTIONAL_SHIFT_KEY
 from estimation.trial import Trial
 
 logger = logging.getLogger("estimation.problem")
@@ -157,6 +159,10 @@ def gyro_biases(trial: Trial, opts: EstimationOptions) -> GyroBias:
     return GyroBias(found.bias1, found.bias2, "rest", found.rest_s, std, found)
 
 
+#: Columns of IMU 2 in :attr:`Trial.stacked_signals` (``[gyr1, gyr2, acc1, acc2]``): gyr2 and acc2.
+IMU2_COLUMNS = np.r_[3:6, 9:12]
+
+
 def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
     """Bias removal, despiking, the zero-phase low-pass with decimation, features and variances of a trial.
 
@@ -178,9 +184,17 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
     band = None
     derivative_gain = 0.0
     stacked = trial.stacked_signals
-    if cutoff is not None and trial.n_samples > 60:
+    filtering = cutoff is not None and trial.n_samples > 60
+    if filtering:
         noise_std = np.repeat([opts.noise.gyr_noise_rad_s, opts.noise.acc_noise_m_s2], 6)
         stacked = despike(stacked, rate, noise_std)
+    imu2_shift = float(trial.metadata.get(FRACTIONAL_SHIFT_KEY, 0.0))
+    if imu2_shift:
+        # IMU 2 re-paired by a fraction of a sample beyond its whole samples (a clock offset,
+        # estimation.time_offset.delayed_trial): its signals at k + imu2_shift.
+        stacked = np.array(stacked)
+        stacked[:, IMU2_COLUMNS] = delayed_columns(stacked[:, IMU2_COLUMNS], -imu2_shift)
+    if filtering:
         # One FFT: the cutoff (if automatic), the zero-phase low-pass evaluated at every step-th
         # sample, and the angular accelerations of the band-limited rates. The band-limited signals
         # are kept at no less than DECIMATION_MARGIN samples per cutoff period: every sample then

@@ -85,7 +85,7 @@ from estimation.starts import (
     start_solution,
     start_values,
 )
-from estimation.time_offset import shifted_trial
+from estimation.time_offset import delayed_trial
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
 from estimation.unfit_ends import find_unfit_ends
@@ -304,8 +304,8 @@ class HingeAxisProblem:
         """:meth:`solve`: the solve, then the data checks where the residuals or saturation call for them."""
         opts = self.options
         given = opts.time_offset_s not in (None, "auto")
-        shift = int(round(opts.time_offset_s * trial.sampling_rate_hz)) if given else 0
-        (estimate, data), held = self._solve_holding_warnings(shifted_trial(trial, shift), started)
+        shift = float(opts.time_offset_s * trial.sampling_rate_hz) if given else 0.0
+        (estimate, data), held = self._solve_holding_warnings(delayed_trial(trial, shift), started)
         if shift:
             estimate = dataclasses.replace(
                 estimate, time_offset_s=shift / trial.sampling_rate_hz, n_samples=trial.n_samples

@@ -121,6 +121,20 @@ def time_offset_reason(offset: TimeOffset) -> str:
     )
 
 
+def fractional_offset_reason(shift_samples: float, residual_ratio: float, sampling_rate_hz: float) -> str:
+    """The reason that says IMU 2 was re-paired by a clock offset to a fraction of a sample."""
+    lag = "lag" if shift_samples > 0 else "lead"
+    return (
+        f"the IMUs' clocks are offset: IMU 2's samples {lag} IMU 1's by about "
+        f"{1e3 * abs(shift_samples) / sampling_rate_hz:.3g} ms (with IMU 2 shifted by {shift_samples:+.2f} "
+        f"samples the fit leaves {residual_ratio:.2g} of the unshifted fit's mean squared gyroscope "
+        "residual), so IMU 2 was shifted by that before the fit (the whole samples re-paired, the "
+        "fraction interpolated); "
+        "synchronise the sensors, or pass the offset in s as EstimationOptions.time_offset_s when it "
+        "is known"
+    )
+
+
 def unfit_ends_reason(ends: UnfitEnds, n_samples: int, sampling_rate_hz: float) -> str:
     """The reason that says which start or end of the trial did not fit the hinge and was left out."""
     parts = []

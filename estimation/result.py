@@ -128,9 +128,9 @@ class AxisEstimate:
         showed the hinge model violated (``EstimationOptions.axis_wander``); None when not added.
     time_offset_s : float or None
         Clock offset removed before the fit (``EstimationOptions.time_offset_s``), s, positive when
-        IMU 2's samples lagged IMU 1's: IMU 2 was shifted by ``round(time_offset_s * rate)`` whole
-        samples (the estimate of the offset itself, to a fraction of a sample, is in the reasons).
-        None when none was removed.
+        IMU 2's samples lagged IMU 1's: IMU 2 was re-paired by ``round(time_offset_s * rate)`` whole
+        samples and the rest of ``time_offset_s * rate`` interpolated
+        (:func:`estimation.time_offset.delayed_trial`). None when none was removed.
     fitted_rows : tuple of (int, int) or None
         ``(start, stop)``: the rows of the trial fitted where a start or an end that does not fit a
         hinge at all was left out (:mod:`estimation.unfit_ends`), or the part of the trial before or

@@ -12,8 +12,11 @@ as four cross-correlations by FFT. A shift counts when it lowers that cost to
 :data:`OFFSET_COST_RATIO` of the unshifted one or less: a clock offset makes the cost rise steeply on
 both sides of it (100-700 times within three samples on the rigid development recordings), while a
 soft mount, which lags its segment a little, lowers it by 10-40 % at most at a shift of one sample.
-The offset quoted is the vertex of a parabola through the best shift and its neighbours; the
-correction shifts by the whole samples only, so a recording is compared at most half a sample apart.
+The offset quoted is the vertex of a parabola through the best shift and its neighbours.
+:func:`continuous_offset` then places the offset to a fraction of a sample, at the cost with each
+pair's own variance and IMU 2's rates delayed by the fraction; :func:`delayed_trial` re-pairs the
+whole samples and records the fraction, which the preparation for the solver applies
+(:mod:`estimation.pairing` decides when; docs/estimation.md, "Clock offset between the IMUs").
 
 Beyond :data:`MAX_TIME_OFFSET_S`, the axes of the unshifted fit are wrong (by 15-50 deg at 0.3 s on the
 development recordings), and a cost at those axes no longer shows the offset. Offsets up to
@@ -40,6 +43,7 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from estimation.exceptions import HingeAxisError
+from estimation.fractional_delay import delayed_columns
 from estimation.geometry import cross
 from estimation.lifted import reduced_constraint_basis
 from estimation.moments import quadratic_monomials
@@ -62,6 +66,20 @@ OFFSET_COST_RATIO = 0.5
 #: A shift that lowers the cost to this fraction or less (but not to ``OFFSET_COST_RATIO``) is only
 #: mentioned in the reasons: a clock offset of about one sample, or a soft mount's lag.
 SUSPECT_COST_RATIO = 0.8
+
+
+#: ``Trial.metadata`` key of the fraction of a sample by which IMU 2 is re-paired beyond its whole
+#: samples (:func:`delayed_trial`), applied when the trial is prepared.
+FRACTIONAL_SHIFT_KEY = "imu2_fractional_shift_samples"
+
+#: A fraction of a sample below this is not recorded (the whole-sample pairing is exact enough).
+FRACTION_FLOOR_SAMPLES = 1e-3
+
+#: Tolerance of the continuous offset (:func:`continuous_offset`), samples.
+CONTINUOUS_OFFSET_TOL_SAMPLES = 0.01
+
+#: Whole shifts on the grid of :func:`continuous_offset`, at most (one every sample up to this).
+CONTINUOUS_GRID_SHIFTS = 32
 
 
 @dataclasses.dataclass(frozen=True)
@@ -318,6 +336,93 @@ def _offset(costs: np.ndarray, best: int, max_shift: int, sampling_rate_hz: floa
         vertex = 0.5 * (left - right) / curvature if curvature > 0.0 else 0.0
     shift = best - max_shift
     return TimeOffset(shift_samples=shift, offset_s=(shift + vertex) / sampling_rate_hz, cost_ratio=ratio)
+
+
+def continuous_offset(
+    gyr1: np.ndarray,
+    gyr2: np.ndarray,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    gyr_noise_rad_s: float,
+    sampling_rate_hz: float,
+) -> tuple[float, float] | None:
+    """The shift of IMU 2, to a fraction of a sample, that minimises the gyroscope cost at the axes.
+
+    The cost is the mean over the overlapping samples of ``(|w1_k x j1|^2 - |w2(k+s) x j2|^2)^2 / v``,
+    with the variance ``v = 4 s^2 (|P1 w1|^2 + |P2 w2|^2) + 4 s^4`` of the pair compared (THEORY.md
+    section 3; :func:`shift_costs` keeps the unshifted pair's, which lets the few samples where both
+    rates nearly vanish dominate it at other shifts). It is evaluated on a grid of whole shifts up to
+    :data:`MAX_TIME_OFFSET_S` (every sample, at most 33 shifts), then minimised within a grid step of
+    the best, with IMU 2's rates delayed by the fraction
+    (:func:`estimation.fractional_delay.delayed_columns`).
+
+    Parameters are those of :func:`find_time_offset`.
+
+    Returns
+    -------
+    (float, float) or None
+        The shift in samples (positive: IMU 2's samples lag) and the cost there over the cost
+        unshifted; None when the trial is too short to search or its cost unshifted is zero.
+    """
+    from scipy import optimize  # deferred: it loads scipy.spatial, which starting the CLI does not need
+
+    max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), max(0, gyr1.shape[0] // 4))
+    if max_shift < 2:
+        return None
+    a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
+    whole_b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
+    s2 = gyr_noise_rad_s**2
+
+    def cost(shift: float) -> float:
+        whole = int(round(shift))
+        b = whole_b
+        if shift != whole:
+            moved = delayed_columns(gyr2, whole - shift)  # IMU 2's rates at k + (shift - whole)
+            b = np.einsum("ij,ij->i", cross(moved, j2), cross(moved, j2))
+        first, last = max(0, -whole), min(a.size, a.size - whole)
+        paired = b[first + whole : last + whole]
+        residual = a[first:last] - paired
+        return float(np.mean(residual * residual / (4.0 * s2 * (a[first:last] + paired) + 4.0 * s2 * s2)))
+
+    unshifted = cost(0.0)
+    if not unshifted > 0.0:
+        return None
+    step = max(1, max_shift // (CONTINUOUS_GRID_SHIFTS // 2))
+    grid = np.arange(-max_shift, max_shift + 1, step)
+    best = int(grid[int(np.argmin([cost(float(k)) for k in grid]))])
+    found = optimize.minimize_scalar(
+        cost, bounds=(max(-max_shift, best - step), min(max_shift, best + step)), method="bounded",
+        options={"xatol": CONTINUOUS_OFFSET_TOL_SAMPLES},
+    )  # fmt: skip
+    return float(found.x), float(found.fun / unshifted)
+
+
+def delayed_trial(trial: Trial, shift_samples: float) -> Trial:
+    """The trial with IMU 2 re-paired by ``shift_samples``, a fraction of a sample included.
+
+    The whole samples as :func:`shifted_trial` does; the rest (at most half a sample) is recorded in
+    ``metadata[FRACTIONAL_SHIFT_KEY]``, added to a fraction already there, and applied to IMU 2's
+    signals when the trial is prepared for the solver (:func:`estimation.prepared.prepare_trial`,
+    by :func:`estimation.fractional_delay.delayed_columns`).
+
+    Parameters
+    ----------
+    trial : Trial
+    shift_samples : float
+        IMU 1's sample ``k`` is paired with IMU 2's at ``k + shift_samples`` (positive: IMU 2's
+        samples lagged).
+    """
+    total = float(shift_samples) + float(trial.metadata.get(FRACTIONAL_SHIFT_KEY, 0.0))
+    whole = int(round(total))
+    fraction = total - whole
+    moved = shifted_trial(trial, whole)
+    metadata = dict(moved.metadata)
+    metadata.pop(FRACTIONAL_SHIFT_KEY, None)
+    if abs(fraction) > FRACTION_FLOOR_SAMPLES:
+        metadata[FRACTIONAL_SHIFT_KEY] = fraction
+    if metadata == moved.metadata:
+        return moved
+    return moved.replace(metadata=metadata)
 
 
 def shifted_trial(trial: Trial, shift_samples: int) -> Trial:

@@ -7,13 +7,18 @@ import warnings
 import numpy as np
 import pytest
 
+from analysis import aligned_trial
 from design import SensorModel, simulate_named
 from estimation import EstimationOptions, identify
 from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning, OptionsError
+from estimation.fractional_delay import delayed_columns
 from estimation.geometry import axis_angle_deg, random_rotation
 from estimation.lifted import reduced_constraint_basis
 from estimation.moments import Features
 from estimation.time_offset import (
+    FRACTIONAL_SHIFT_KEY,
+    continuous_offset,
+    delayed_trial,
     find_large_time_offset,
     find_time_offset,
     lifted_shift_costs,
@@ -103,15 +108,62 @@ def test_the_option_is_checked():
     assert EstimationOptions(time_offset_s=-0.01).time_offset_s == -0.01
 
 
-def test_an_offset_of_about_one_sample_is_only_mentioned(rich_sim):
-    """10 ms at 100 Hz lowers the cost to 0.77: mentioned in the reasons, not shifted (a soft mount's
-    lag lowers it to 0.89 on a real foam recording)."""
+def test_an_offset_of_one_sample_is_removed_to_a_fraction_of_a_sample(rich_sim):
+    """10 ms at 100 Hz lowers the cost at the best whole shift to 0.77 only, not enough for a whole
+    shift; to a fraction of a sample the fit leaves 0.11 of the residual, and the offset is removed."""
     late = _delayed(rich_sim.trial, 1)
-    estimate = identify(late)
-    assert estimate.time_offset_s is None
-    mentioned = [reason for reason in estimate.reasons if "may lag" in reason]
-    assert len(mentioned) == 1 and "time_offset_s" in mentioned[0]
-    np.testing.assert_array_equal(estimate.j1, identify(late, EstimationOptions(time_offset_s=None)).j1)
+    with pytest.warns(DataWarning, match="fraction interpolated"):
+        estimate = identify(late)
+    ignored = identify(late, EstimationOptions(time_offset_s=None))
+    assert estimate.time_offset_s * RATE_HZ == pytest.approx(1.0, abs=0.05)
+    assert _error_deg(ignored, rich_sim.truth) > 0.3
+    assert _error_deg(estimate, rich_sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+
+
+@pytest.mark.parametrize("samples", [2.4, -1.6])
+def test_an_offset_that_is_not_a_whole_number_of_samples_is_removed(rich_sim, samples):
+    """IMU 2 late by 24 ms (early by 16 ms) at 100 Hz: whole samples re-paired, the fraction interpolated."""
+    trial = rich_sim.trial
+    late = trial.replace(
+        gyr2=delayed_columns(trial.gyr2, samples), acc2=delayed_columns(trial.acc2, samples)
+    ).segment(16, trial.n_samples - 16)  # the delay's ends extrapolate: left out
+    ignored = identify(late, EstimationOptions(time_offset_s=None))
+    with pytest.warns(DataWarning, match="clocks are offset"):
+        estimate = identify(late)
+    assert estimate.time_offset_s * RATE_HZ == pytest.approx(samples, abs=0.05)
+    assert _error_deg(estimate, rich_sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+    assert _error_deg(ignored, rich_sim.truth) > 3.0 * _error_deg(estimate, rich_sim.truth)
+    # The analyses see the same pairing: whole samples re-paired, the fraction in the metadata.
+    aligned = aligned_trial(late, estimate)
+    whole = round(estimate.time_offset_s * RATE_HZ)
+    assert aligned.n_samples == late.n_samples - abs(whole)
+    fraction = aligned.metadata.get(FRACTIONAL_SHIFT_KEY, 0.0)
+    assert whole + fraction == pytest.approx(estimate.time_offset_s * RATE_HZ, abs=1e-9)
+    # A known offset given in seconds is applied as it is, fraction included.
+    given = identify(late, EstimationOptions(time_offset_s=samples / RATE_HZ))
+    assert given.time_offset_s == pytest.approx(samples / RATE_HZ, rel=1e-12)
+    assert _error_deg(given, rich_sim.truth) < 3.0 * max(given.j1_std_deg, given.j2_std_deg)
+
+
+def test_the_continuous_offset_is_found_at_the_true_axes():
+    """White noise only (no bias to remove), IMU 2 1.7 samples late: found to 0.02 samples."""
+    sim = simulate_named("random_3d", seed=0, sensor=SensorModel())
+    trial, truth = sim.trial, sim.truth
+    late = delayed_columns(trial.gyr2, 1.7)[16:-16]
+    found, ratio = continuous_offset(trial.gyr1[16:-16], late, truth.j1, truth.j2, 0.005, RATE_HZ)
+    assert found == pytest.approx(1.7, abs=0.02) and ratio < 0.5  # the rest: white noise
+    found, ratio = continuous_offset(trial.gyr1, trial.gyr2, truth.j1, truth.j2, 0.005, RATE_HZ)
+    assert found == pytest.approx(0.0, abs=0.02) and ratio == pytest.approx(1.0, abs=0.01)
+
+
+def test_a_fraction_of_a_sample_adds_to_one_already_applied(rich_sim):
+    trial = rich_sim.trial
+    once = delayed_trial(trial, 1.3)
+    assert once.n_samples == trial.n_samples - 1 and once.metadata[FRACTIONAL_SHIFT_KEY] == pytest.approx(0.3)
+    twice = delayed_trial(once, 0.4)  # 0.3 + 0.4: one more whole sample, -0.3 left
+    assert twice.n_samples == trial.n_samples - 2
+    assert twice.metadata[FRACTIONAL_SHIFT_KEY] == pytest.approx(-0.3)
+    assert delayed_trial(trial, 0.0) is trial
 
 
 def test_the_lifted_shift_costs_are_the_lifted_minimum_at_each_pairing():
