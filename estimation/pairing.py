@@ -94,6 +94,8 @@ class Pairing:
         :func:`estimation.time_offset.delayed_trial`); None without one.
     segments : tuple of (int, int) or None
         ``(first_row, shift_samples)`` of IMU 2 applied in segments (in the trial's rows); None without.
+    prepared : PreparedTrial or None
+        The prepared trial ``estimate`` was fitted to (None where it is the one given).
     """
 
     estimate: Any
@@ -102,6 +104,7 @@ class Pairing:
     warnings: tuple[str, ...] = ()
     shift_samples: float | None = None
     segments: tuple[tuple[int, int], ...] | None = None
+    prepared: PreparedTrial | None = None
 
 
 def unbiased_rates(prepared: PreparedTrial, trial: Trial) -> tuple[np.ndarray, np.ndarray]:
@@ -221,6 +224,7 @@ def _with_fraction(
     left in a short trial made the cost fall to 0.78 at 65 ms there. ``unshifted``: the fit to the
     trial as it is (for the reason).
     """
+    pairing = dataclasses.replace(pairing, prepared=data)
     if pairing.estimate.identifiability == NOT_IDENTIFIABLE:
         return pairing  # axes the data do not determine place no offset
     rate = trial.sampling_rate_hz
@@ -245,7 +249,7 @@ def _with_fraction(
     if current is pairing.estimate:
         return pairing
     reason = fractional_offset_reason(total, _residual_ratio(current, unshifted), rate)
-    return Pairing(current, current_held, (reason,), (reason,), shift_samples=total)
+    return Pairing(current, current_held, (reason,), (reason,), shift_samples=total, prepared=current_data)
 
 
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):

@@ -350,9 +350,10 @@ class HingeAxisProblem:
             reason = unfit_ends_reason(ends, trial.n_samples, trial.sampling_rate_hz)
             return self._solve_rows(trial, started, (ends.start, ends.stop), reason)
         if opts.time_offset_s != "auto":
-            # With a given shift the prepared rows are those of the shifted trial: no mount shift then.
-            look = look_for_mount_shift and not shift
-            moved = self._fit_mount_shift(trial, started, data, estimate, look)
+            first = max(0, -int(round(shift)))  # the prepared rows of a given shift start there
+            moved = self._fit_mount_shift(
+                trial, started, data, estimate, look_for_mount_shift, first_row=first
+            )
             if moved is not None:
                 return moved
             warn_all(held)
@@ -365,8 +366,13 @@ class HingeAxisProblem:
             lambda repaired: self._solve_holding_warnings(repaired, started),
             opts.noise.gyr_noise_rad_s,
         )
-        if pairing.shift_samples is None and pairing.segments is None:
-            moved = self._fit_mount_shift(trial, started, data, estimate, look_for_mount_shift)
+        if pairing.segments is None:
+            # IMU 1's row k of a trial re-paired by a whole shift s is its row k + max(0, -s) here.
+            first = max(0, -int(round(pairing.shift_samples or 0)))
+            prepared = data if pairing.prepared is None else pairing.prepared
+            moved = self._fit_mount_shift(
+                trial, started, prepared, pairing.estimate, look_for_mount_shift, first_row=first
+            )
             if moved is not None:
                 return moved
         # After a re-pairing, the first solve's warnings described samples paired wrongly: only the
@@ -384,19 +390,30 @@ class HingeAxisProblem:
         return dataclasses.replace(pairing.estimate, **changes)
 
     def _fit_mount_shift(
-        self, trial: Trial, started: float, data: PreparedTrial, estimate: AxisEstimate, look: bool
+        self,
+        trial: Trial,
+        started: float,
+        data: PreparedTrial,
+        estimate: AxisEstimate,
+        look: bool,
+        *,
+        first_row: int = 0,
     ) -> AxisEstimate | None:
         """The fit of the longer part where an IMU moved on its segment (:mod:`estimation.mount_shift`).
 
-        None when ``look`` or ``EstimationOptions.exclude_mount_shift`` is False or no shift is found;
-        otherwise the longer part is solved and checked as any other trial (without looking for a
-        second shift), and the whole trial's warnings are not given.
+        ``data`` is the prepared trial ``estimate`` was fitted to: ``trial`` from its row
+        ``first_row`` on (IMU 2 re-paired by a clock offset). None when ``look`` or
+        ``EstimationOptions.exclude_mount_shift`` is False or no shift is found; otherwise the longer
+        part of ``trial`` is solved and checked as any other trial (its clock offset found again,
+        without looking for a second shift), and the whole trial's warnings are not given.
         """
         if not (look and self.options.exclude_mount_shift):
             return None
-        moved = find_mount_shift(data, self.options, (estimate.j1, estimate.j2), self._fit_axes, trial.time_s)
+        time_s = np.asarray(trial.time_s)[first_row:]
+        moved = find_mount_shift(data, self.options, (estimate.j1, estimate.j2), self._fit_axes, time_s)
         if moved is None:
             return None
+        moved = dataclasses.replace(moved, row=moved.row + first_row)
         reason = mount_shift_reason(moved, trial.n_samples)
         return self._solve_rows(trial, started, moved.kept_rows(trial.n_samples), reason, mount_shift=moved)
 

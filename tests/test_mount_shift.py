@@ -14,6 +14,7 @@ from design import SensorModel, simulate_named
 from design.cli import main
 from estimation import EstimationOptions, OptionsError, identify, write_trial
 from estimation.exceptions import DataWarning, HingeAxisWarning
+from estimation.fractional_delay import delayed_columns
 from estimation.geometry import axis_angle_deg, axis_angle_matrix
 from estimation.mount_shift import MIN_AXIS_Z
 
@@ -124,3 +125,19 @@ def test_the_shift_is_found_without_the_clock_search_too(slipped, estimates):
         unsynchronised = identify(trial, EstimationOptions(time_offset_s=None))
     assert unsynchronised.mount_shift.row == estimates[0].mount_shift.row
     np.testing.assert_allclose(unsynchronised.j2, estimates[0].j2, atol=1e-9)
+
+
+def test_the_shift_is_found_where_the_clocks_are_offset_too(sim, slipped):
+    """IMU 2 also 15 ms late (1.5 samples): the offset is removed, the shift found in the re-paired
+    samples and placed in the trial's rows, and the longer part fitted with the offset found again."""
+    trial, row, turn = slipped
+    late = trial.replace(
+        gyr2=delayed_columns(trial.gyr2, 1.5), acc2=delayed_columns(trial.acc2, 1.5)
+    ).segment(16, trial.n_samples - 16)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        found = identify(late)
+    assert abs(found.mount_shift.row - (row - 16)) <= 0.5 * trial.sampling_rate_hz
+    assert found.time_offset_s * trial.sampling_rate_hz == pytest.approx(1.5, abs=0.05)
+    errors = (axis_angle_deg(found.j1, sim.truth.j1), axis_angle_deg(found.j2, turn @ sim.truth.j2))
+    assert errors[0] < 3.0 * found.j1_std_deg and errors[1] < 3.0 * found.j2_std_deg
