@@ -74,7 +74,8 @@ class EstimationOptions:
         taken off; :mod:`estimation.unfit_ends`); ``AxisEstimate.fitted_rows`` says which rows were
         fitted.
     exclude_mount_shift : bool, default True
-        Where the residuals show the hinge model violated and no clock error explains it, look for a
+        Where the residuals show the hinge model violated, after the clock checks (in the re-paired
+        samples where one offset was removed; not after a re-pairing in segments), look for a
         row where an IMU turned on its segment (the axis in its frame changes there;
         :mod:`estimation.mount_shift`) and fit only the longer part of the trial;
         ``AxisEstimate.mount_shift`` says where, by how much, and holds both parts' axes, and
