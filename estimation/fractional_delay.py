@@ -37,24 +37,38 @@ def delayed_columns(x: np.ndarray, delay_samples: float) -> np.ndarray:
     ndarray, shape (N, C)
         Same unit as ``x``.
     """
-    x = np.asarray(x, dtype=np.float64)
-    n = x.shape[0]
     if delay_samples == 0.0:
-        return x.copy()
-    pad = min(n - 1, PAD_SAMPLES + int(math.ceil(abs(delay_samples))))
-    head = 2.0 * x[0] - x[pad:0:-1]
-    tail = 2.0 * x[-1] - x[-2 : -2 - pad : -1]
-    extended = np.concatenate([head, x, tail])
-    total = extended.shape[0]
-    length = sp_fft.next_fast_len(total, real=True)
-    # The line through the extension's first and last values, removed so that the zero-padded,
-    # periodic continuation has no step: what is left starts and ends at zero.
-    u = np.arange(total) / (total - 1)
-    start, rise = extended[0], extended[-1] - extended[0]
-    detrended = extended - start - u[:, None] * rise
-    spectrum = sp_fft.rfft(detrended, n=length, axis=0)
-    freqs = np.arange(spectrum.shape[0]) / length
-    spectrum *= np.exp(-2j * np.pi * freqs * delay_samples)[:, None]
-    delayed = sp_fft.irfft(spectrum, n=length, axis=0)[pad : pad + n]
-    times = (np.arange(n) + pad - delay_samples) / (total - 1)
-    return delayed + start + times[:, None] * rise
+        return np.array(x, dtype=np.float64)
+    return Delays(x, abs(delay_samples))(delay_samples)
+
+
+class Delays:
+    """The columns of ``x`` (N, C) transformed once, delayed by any amount up to ``max_delay_samples``.
+
+    ``Delays(x, m)(d)`` equals ``delayed_columns(x, d)`` for ``|d| <= m``; each call costs one inverse
+    FFT (the search for a clock offset evaluates many delays of the same rates).
+    """
+
+    def __init__(self, x: np.ndarray, max_delay_samples: float = 1.0) -> None:
+        x = np.asarray(x, dtype=np.float64)
+        n = x.shape[0]
+        self.n = n
+        self.pad = pad = min(n - 1, PAD_SAMPLES + int(math.ceil(abs(max_delay_samples))))
+        head = 2.0 * x[0] - x[pad:0:-1]
+        tail = 2.0 * x[-1] - x[-2 : -2 - pad : -1]
+        extended = np.concatenate([head, x, tail])
+        self.total = total = extended.shape[0]
+        self.length = length = sp_fft.next_fast_len(total, real=True)
+        # The line through the extension's first and last values, removed so that the zero-padded,
+        # periodic continuation has no step: what is left starts and ends at zero.
+        u = np.arange(total) / (total - 1)
+        self.start, self.rise = extended[0], extended[-1] - extended[0]
+        self.spectrum = sp_fft.rfft(extended - self.start - u[:, None] * self.rise, n=length, axis=0)
+        self.freqs = np.arange(self.spectrum.shape[0]) / length
+
+    def __call__(self, delay_samples: float) -> np.ndarray:
+        """The columns delayed by ``delay_samples`` (positive: later), shape (N, C)."""
+        phase = np.exp(-2j * np.pi * self.freqs * delay_samples)[:, None]
+        delayed = sp_fft.irfft(self.spectrum * phase, n=self.length, axis=0)[self.pad : self.pad + self.n]
+        times = (np.arange(self.n) + self.pad - delay_samples) / (self.total - 1)
+        return delayed + self.start + times[:, None] * self.rise

@@ -229,10 +229,14 @@ def _with_fraction(
         return pairing  # axes the data do not determine place no offset
     rate = trial.sampling_rate_hz
     base = pairing.shift_samples or 0
-    moved = shifted_trial(trial, int(round(base)))
+    whole = int(round(base))
+    # IMU 1's sample k with IMU 2's k + whole, as shifted_trial pairs them (without building the trial).
+    first, last = max(0, -whole), min(trial.n_samples, trial.n_samples - whole)
     current, current_data, current_held, total = pairing.estimate, data, pairing.held, float(base)
     for _ in range(FRACTION_PASSES):
-        found = continuous_offset(*unbiased_rates(current_data, moved), current.j1, current.j2, noise, rate)
+        gyr1, gyr2 = unbiased_rates(current_data, trial)
+        paired = (gyr1[first:last], gyr2[first + whole : last + whole])
+        found = continuous_offset(*paired, current.j1, current.j2, noise, rate)
         if found is None:
             break
         extra, cost_ratio = found

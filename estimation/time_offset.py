@@ -43,7 +43,7 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from estimation.exceptions import HingeAxisError
-from estimation.fractional_delay import delayed_columns
+from estimation.fractional_delay import Delays
 from estimation.geometry import cross
 from estimation.lifted import reduced_constraint_basis
 from estimation.moments import quadratic_monomials
@@ -77,6 +77,9 @@ FRACTION_FLOOR_SAMPLES = 1e-3
 
 #: Tolerance of the continuous offset (:func:`continuous_offset`), samples.
 CONTINUOUS_OFFSET_TOL_SAMPLES = 0.01
+
+#: Longest block of samples :func:`continuous_offset` searches (a longer trial: its busiest block).
+CONTINUOUS_SAMPLES = 250_000
 
 #: Whole shifts on the grid of :func:`continuous_offset`, at most (one every sample up to this).
 CONTINUOUS_GRID_SHIFTS = 32
@@ -353,8 +356,9 @@ def continuous_offset(
     section 3; :func:`shift_costs` keeps the unshifted pair's, which lets the few samples where both
     rates nearly vanish dominate it at other shifts). It is evaluated on a grid of whole shifts up to
     :data:`MAX_TIME_OFFSET_S` (every sample, at most 33 shifts), then minimised within a grid step of
-    the best, with IMU 2's rates delayed by the fraction
-    (:func:`estimation.fractional_delay.delayed_columns`).
+    the best, with IMU 2's rates delayed by the fraction (:class:`estimation.fractional_delay.Delays`).
+    A trial longer than :data:`CONTINUOUS_SAMPLES` is searched on its block of that many samples
+    with the most rate.
 
     Parameters are those of :func:`find_time_offset`.
 
@@ -369,15 +373,17 @@ def continuous_offset(
     max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), max(0, gyr1.shape[0] // 4))
     if max_shift < 2:
         return None
+    gyr1, gyr2 = _busiest_block(gyr1, gyr2, CONTINUOUS_SAMPLES)
     a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
     whole_b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
     s2 = gyr_noise_rad_s**2
+    between = Delays(gyr2, 0.5)  # one transform of IMU 2's rates for all the fractions
 
     def cost(shift: float) -> float:
         whole = int(round(shift))
         b = whole_b
         if shift != whole:
-            moved = delayed_columns(gyr2, whole - shift)  # IMU 2's rates at k + (shift - whole)
+            moved = between(whole - shift)  # IMU 2's rates at k + (shift - whole)
             b = np.einsum("ij,ij->i", cross(moved, j2), cross(moved, j2))
         first, last = max(0, -whole), min(a.size, a.size - whole)
         paired = b[first + whole : last + whole]
@@ -395,6 +401,18 @@ def continuous_offset(
         options={"xatol": CONTINUOUS_OFFSET_TOL_SAMPLES},
     )  # fmt: skip
     return float(found.x), float(found.fun / unshifted)
+
+
+def _busiest_block(gyr1: np.ndarray, gyr2: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``size`` consecutive samples of both rates (N, 3) with the largest sum of squared rates."""
+    n = gyr1.shape[0]
+    if n <= size:
+        return gyr1, gyr2
+    energy = np.concatenate(
+        [[0.0], np.cumsum(np.einsum("ij,ij->i", gyr1, gyr1) + np.einsum("ij,ij->i", gyr2, gyr2))]
+    )
+    start = int(np.argmax(energy[size:] - energy[: n - size + 1]))
+    return gyr1[start : start + size], gyr2[start : start + size]
 
 
 def delayed_trial(trial: Trial, shift_samples: float) -> Trial:

@@ -9,7 +9,7 @@ import pytest
 
 from analysis import aligned_trial
 from design import SensorModel, simulate_named
-from estimation import EstimationOptions, identify
+from estimation import EstimationOptions, identify, time_offset
 from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning, OptionsError
 from estimation.fractional_delay import delayed_columns
 from estimation.geometry import axis_angle_deg, random_rotation
@@ -235,3 +235,14 @@ def test_a_long_trial_is_searched_without_axes_on_every_kth_sample(rich_sim):
     thinned = find_large_time_offset(gyr1, late, RATE_HZ, max_samples=rich_sim.trial.n_samples // 3 + 1)
     assert whole == 130
     assert thinned is not None and thinned % 3 == 0 and abs(thinned - 130) <= 3
+
+
+def test_a_long_trial_is_searched_to_a_fraction_on_its_busiest_block(monkeypatch):
+    """Above CONTINUOUS_SAMPLES rows only the block with the most rate is searched (here 2,000 of the
+    5,969 rows): the offset comes out the same."""
+    sim = simulate_named("random_3d", seed=0, sensor=SensorModel())
+    trial, truth = sim.trial, sim.truth
+    gyr1, late = trial.gyr1[16:-16], delayed_columns(trial.gyr2, 1.7)[16:-16]
+    monkeypatch.setattr(time_offset, "CONTINUOUS_SAMPLES", 2000)
+    found, _ = continuous_offset(gyr1, late, truth.j1, truth.j2, 0.005, RATE_HZ)
+    assert found == pytest.approx(1.7, abs=0.02)
