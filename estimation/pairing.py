@@ -95,7 +95,7 @@ class Pairing:
     segments : tuple of (int, int) or None
         ``(first_row, shift_samples)`` of IMU 2 applied in segments (in the trial's rows); None without.
     prepared : PreparedTrial or None
-        The prepared trial ``estimate`` was fitted to (None where it is the one given).
+        The prepared trial ``estimate`` was fitted to; None after a re-pairing in segments.
     """
 
     estimate: Any
