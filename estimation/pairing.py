@@ -28,6 +28,7 @@ import numpy as np
 
 from estimation.clock_segments import ClockSegments, find_clock_segments
 from estimation.prepared import PreparedTrial
+from estimation.preprocessing import despike
 from estimation.reasons import clock_segments_reason, fractional_offset_reason, time_offset_reason
 from estimation.time_offset import (
     OFFSET_COST_RATIO,
@@ -234,8 +235,9 @@ def _with_fraction(
     first, last = max(0, -whole), min(trial.n_samples, trial.n_samples - whole)
     current, current_data, current_held, total = pairing.estimate, data, pairing.held, float(base)
     for _ in range(FRACTION_PASSES):
-        gyr1, gyr2 = unbiased_rates(current_data, trial)
-        paired = (gyr1[first:last], gyr2[first + whole : last + whole])
+        # Despiked: a glitch's square would outweigh the motion in the cost of each shift.
+        rates = despike(np.hstack(unbiased_rates(current_data, trial)), rate, noise)
+        paired = (rates[first:last, :3], rates[first + whole : last + whole, 3:])
         found = continuous_offset(*paired, current.j1, current.j2, noise, rate)
         if found is None:
             break

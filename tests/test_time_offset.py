@@ -246,3 +246,24 @@ def test_a_long_trial_is_searched_to_a_fraction_on_its_busiest_block(monkeypatch
     monkeypatch.setattr(time_offset, "CONTINUOUS_SAMPLES", 2000)
     found, _ = continuous_offset(gyr1, late, truth.j1, truth.j2, 0.005, RATE_HZ)
     assert found == pytest.approx(1.7, abs=0.02)
+
+
+def test_glitches_do_not_hide_an_offset_of_a_fraction_of_a_sample(rich_sim):
+    """Ten data-link glitches of 20 rad/s per gyroscope: their squares would outweigh the motion in
+    the cost of each shift; the search sees the rates despiked."""
+    trial = rich_sim.trial
+    late = trial.replace(
+        gyr2=delayed_columns(trial.gyr2, 2.4), acc2=delayed_columns(trial.acc2, 2.4)
+    ).segment(16, trial.n_samples - 16)
+    rng = np.random.default_rng(4)
+    gyr1, gyr2 = late.gyr1.copy(), late.gyr2.copy()
+    for gyr in (gyr1, gyr2):
+        rows = rng.choice(np.arange(100, late.n_samples - 100), 10, replace=False)
+        gyr[rows, rng.integers(0, 3, 10)] = rng.choice([-20.0, 20.0], 10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(late.replace(gyr1=gyr1, gyr2=gyr2))
+    # 2.39 samples without the glitches; 2.33 with them (despiked values are their neighbours' mean).
+    # Without despiking the search found no offset.
+    assert estimate.time_offset_s * RATE_HZ == pytest.approx(2.4, abs=0.1)
+    assert _error_deg(estimate, rich_sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
