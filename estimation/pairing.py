@@ -115,6 +115,16 @@ def unbiased_rates(prepared: PreparedTrial, trial: Trial) -> tuple[np.ndarray, n
     return trial.gyr1 - bias1, trial.gyr2 - bias2
 
 
+def _despiked_rates(prepared: PreparedTrial, trial: Trial, noise: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`unbiased_rates` despiked for the offset searches, (N, 3) each, rad/s.
+
+    A glitch's square would outweigh the motion in the cost of each shift: ten per gyroscope gave
+    every development recording a 2.4-4.3 s "offset" to try, and hid a 24 ms one at the axes.
+    """
+    rates = despike(np.hstack(unbiased_rates(prepared, trial)), trial.sampling_rate_hz, noise)
+    return rates[:, :3], rates[:, 3:]
+
+
 def _residual_ratio(after: Any, before: Any) -> float:
     """Mean squared gyroscope residual of one fit over another's, each at its own axes (at most 1)."""
     if not before.gyr_rms_rad_s > 0.0:
@@ -235,9 +245,8 @@ def _with_fraction(
     first, last = max(0, -whole), min(trial.n_samples, trial.n_samples - whole)
     current, current_data, current_held, total = pairing.estimate, data, pairing.held, float(base)
     for _ in range(FRACTION_PASSES):
-        # Despiked: a glitch's square would outweigh the motion in the cost of each shift.
-        rates = despike(np.hstack(unbiased_rates(current_data, trial)), rate, noise)
-        paired = (rates[first:last, :3], rates[first + whole : last + whole, 3:])
+        gyr1, gyr2 = _despiked_rates(current_data, trial, noise)
+        paired = (gyr1[first:last], gyr2[first + whole : last + whole])
         found = continuous_offset(*paired, current.j1, current.j2, noise, rate)
         if found is None:
             break
@@ -268,7 +277,7 @@ def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFu
     (``corrected`` False) comes with ``estimate`` itself.
     """
     rate = trial.sampling_rate_hz
-    gyr1, gyr2 = unbiased_rates(data, trial)
+    gyr1, gyr2 = _despiked_rates(data, trial, noise)
     coarse = find_large_time_offset(gyr1, gyr2, rate)
     if coarse is None:
         offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, noise, rate)
@@ -287,7 +296,10 @@ def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFu
     # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
     located = time_offset_at(gyr1, gyr2, final.j1, final.j2, noise, rate, total)
     offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
-    return (offset, final, final_data, held) if offset.corrected else (offset, estimate, data, [])
+    if offset.corrected:
+        return offset, final, final_data, held
+    # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
+    return (offset if offset.cost_ratio <= SUSPECT_COST_RATIO else None), estimate, data, []
 
 
 def _segments(

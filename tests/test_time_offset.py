@@ -267,3 +267,20 @@ def test_glitches_do_not_hide_an_offset_of_a_fraction_of_a_sample(rich_sim):
     # Without despiking the search found no offset.
     assert estimate.time_offset_s * RATE_HZ == pytest.approx(2.4, abs=0.1)
     assert _error_deg(estimate, rich_sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+
+
+def test_glitches_alone_give_no_offset_and_no_mention():
+    """Ten glitches of 10-30 per signal (rad/s or m/s^2) on a foam-mounted trial without an offset:
+    neither a shift nor an offset "maybe" (before the searches saw despiked rates: "may lead IMU 1's
+    by about 460 ms")."""
+    trial = simulate_named("random_3d", seed=0, sensor=SensorModel.typical_mems(), mount="foam").trial
+    rng = np.random.default_rng(5)
+    signals = {name: getattr(trial, name).copy() for name in ("acc1", "gyr1", "acc2", "gyr2")}
+    for values in signals.values():
+        rows = rng.choice(values.shape[0], 10, replace=False)
+        values[rows, rng.integers(0, 3, 10)] = rng.choice([-1.0, 1.0], 10) * rng.uniform(10.0, 30.0, 10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(trial.replace(**signals))
+    assert estimate.time_offset_s is None and estimate.time_offset_segments is None
+    assert not any("lag" in reason or "lead" in reason for reason in estimate.reasons)
