@@ -11,7 +11,8 @@ candidate row, and each part is fitted on its own moments (THEORY.md section 6: 
 are the sums over its samples) under the noise model's weights, without the model error the whole fit
 estimated from its residuals (a shift inflates that error, and its weights hide the shift). A shift
 of the mount shows as a split whose two fits leave at most :data:`MAX_COST_RATIO` of the whole fit's
-gyroscope cost, with the axis of one sensor at least :data:`MIN_AXIS_Z` combined standard deviations
+gyroscope cost (both without the :data:`OUTLIER_FRACTION` of samples that cost most at the whole
+fit), with the axis of one sensor at least :data:`MIN_AXIS_Z` combined standard deviations
 apart between the two parts and the other's within :data:`MAX_STILL_ANGLE_DEG`. The candidate rows
 are the tenths of the trial; from the best one, the row is placed where the summed costs of the two
 parts' axes cross (the per-sample costs of the two fits, summed from either end), and both parts are
@@ -19,10 +20,10 @@ fitted again there.
 
 Measured with IMU 2 turned by 10 deg after 43 % of the trial (docs/estimation.md, "An IMU that moved
 on its segment"): found on 11 of 12 simulated rigid trials (six motions, two seeds), the two parts'
-fits leaving 0.004-0.31 of the cost, and on the rigid ``ry`` and ``rz`` development recordings;
-without a shift, on 108 simulated rigid, foam and skin trials and 36 windows of the development
-recordings, they left at least 0.83. Soft mounts hide a shift: their own wander leaves most of the
-cost to both parts (0.80-1.0 on foam and skin with a 10 deg shift), so it is not found there.
+fits leaving 0.005-0.34 of the cost, and on the rigid ``ry`` and ``rz`` development recordings; no
+call on 108 simulated rigid, foam and skin trials and 36 windows of the development recordings
+without a shift. Soft mounts mostly hide a shift: their own wander leaves most of the cost to both
+parts, so it was found in only 2 of 24 simulated foam and skin trials.
 """
 
 from __future__ import annotations
@@ -52,6 +53,9 @@ MIN_AXIS_Z = 5.0
 #: leave a direction undetermined (a planar motion and a tilt of a short protocol, by 20-87 deg), not a
 #: shift of the mount.
 MAX_STILL_ANGLE_DEG = 2.0
+
+#: The costs compared leave out this fraction of the samples, those that cost most at the whole fit.
+OUTLIER_FRACTION = 0.005
 
 #: Candidate splits: these fractions of the trial's prepared samples.
 SPLIT_FRACTIONS = tuple(k / 10.0 for k in range(1, 10))
@@ -166,10 +170,14 @@ def find_mount_shift(
     # The whole trial fitted again under these weights: the parts' costs are compared with its minimum.
     moments = _part_moments(data, weights, 0, n, axes)
     axes = fit(moments, axes)
-    whole = moments.gyro_cost(*axes)
+    costs = _sample_costs(data, weights, axes)
+    # The costs compared leave out the few samples that cost most at the whole fit (a knock, a
+    # glitch the despiking left): on the rigid `rz` recording five samples held 39 % of the cost.
+    counted = costs <= np.quantile(costs, 1.0 - OUTLIER_FRACTION)
+    whole = float(costs[counted].sum())
     if not whole > 0.0:
         return None
-    splits = [_split(data, weights, int(round(f * n)), axes, fit, whole) for f in SPLIT_FRACTIONS]
+    splits = [_split(data, weights, int(round(f * n)), axes, fit, whole, counted) for f in SPLIT_FRACTIONS]
     placed = min(splits, key=lambda s: s.cost_ratio)
     for _ in range(PLACEMENT_PASSES):
         k = _crossing(data, weights, placed.axes)
@@ -177,7 +185,7 @@ def find_mount_shift(
             break
         if min(k, n - k) < MIN_PART_FRACTION * n:
             return None
-        placed = _split(data, weights, k, axes, fit, whole)
+        placed = _split(data, weights, k, axes, fit, whole, counted)
     if placed.cost_ratio > MAX_COST_RATIO or min(placed.k, n - placed.k) < MIN_PART_FRACTION * n:
         return None
     (b1, b2), (a1, a2) = placed.axes
@@ -229,8 +237,9 @@ def _split(
     axes: tuple[np.ndarray, np.ndarray],
     fit: FitFunction,
     whole: float,
+    counted: np.ndarray,
 ) -> _Split:
-    """Both parts at prepared row ``k`` fitted from the whole fit's axes."""
+    """Both parts at prepared row ``k`` fitted from the whole fit's axes; ``counted`` samples compared."""
     n = data.features.n_samples
     fitted, moments, cost = [], [], 0.0
     for start, stop in ((0, k), (k, n)):
@@ -238,8 +247,21 @@ def _split(
         j = fit(part, axes)
         fitted.append(j)
         moments.append(part)
-        cost += part.gyro_cost(*j)
+        cost += float(_sample_costs(data, weights, j, start, stop)[counted[start:stop]].sum())
     return _Split(k, (fitted[0], fitted[1]), (moments[0], moments[1]), cost / whole)
+
+
+def _sample_costs(
+    data: PreparedTrial,
+    weights: SampleWeights,
+    axes: tuple[np.ndarray, np.ndarray],
+    start: int = 0,
+    stop: int | None = None,
+) -> np.ndarray:
+    """Weighted squared gyroscope residual of the prepared samples ``start:stop`` at ``axes``."""
+    part = slice(start, stop)
+    features = Features(stacked=data.features.stacked[:, part], acc=data.features.acc[:, part])
+    return weights.gyro[part] * features.residuals(*axes)[0] ** 2
 
 
 def _crossing(
