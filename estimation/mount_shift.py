@@ -219,9 +219,8 @@ def _part_moments(
 ) -> Moments:
     """Moments of the prepared samples ``start:stop`` under ``weights``."""
     part = slice(start, stop)
-    features = Features(stacked=data.features.stacked[:, part], acc=data.features.acc[:, part])
     return accumulate_moments(
-        features,
+        _part_features(data, part),
         weights.gyro[part],
         weights.acc[part],
         center,
@@ -260,8 +259,12 @@ def _sample_costs(
 ) -> np.ndarray:
     """Weighted squared gyroscope residual of the prepared samples ``start:stop`` at ``axes``."""
     part = slice(start, stop)
-    features = Features(stacked=data.features.stacked[:, part], acc=data.features.acc[:, part])
-    return weights.gyro[part] * features.residuals(*axes)[0] ** 2
+    return weights.gyro[part] * _part_features(data, part).residuals(*axes)[0] ** 2
+
+
+def _part_features(data: PreparedTrial, part: slice) -> Features:
+    """The features of the prepared samples ``part`` (views, no copy)."""
+    return Features(stacked=data.features.stacked[:, part], acc=data.features.acc[:, part])
 
 
 def _crossing(
@@ -270,8 +273,7 @@ def _crossing(
     axes: tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
 ) -> int:
     """The prepared row that minimises the cost of the first axes before it plus the second's after."""
-    before = weights.gyro * data.features.residuals(*axes[0])[0] ** 2
-    after = weights.gyro * data.features.residuals(*axes[1])[0] ** 2
+    before, after = _sample_costs(data, weights, axes[0]), _sample_costs(data, weights, axes[1])
     # total(k) = sum(before[:k]) + sum(after[k:]), k = 0 .. n
     total = np.concatenate([[0.0], np.cumsum(before - after)]) + after.sum()
     return int(np.argmin(total))

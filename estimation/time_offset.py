@@ -120,9 +120,14 @@ def perpendicular_rates(
     The weight is one over the variance of the squared gyroscope residual at the unshifted pairing,
     ``4 s^2 (|P1 w1|^2 + |P2 w2|^2) + 4 s^4`` (THEORY.md section 3), s^4/rad^4.
     """
-    a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
-    b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
+    a, b = _squared_perpendicular(gyr1, j1), _squared_perpendicular(gyr2, j2)
     return a, b, 1.0 / (4.0 * gyr_noise_rad_s**2 * (a + b) + 4.0 * gyr_noise_rad_s**4)
+
+
+def _squared_perpendicular(gyr: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """``|w x j|^2`` per sample (N,), rad^2/s^2."""
+    perpendicular = cross(gyr, j)
+    return np.einsum("ij,ij->i", perpendicular, perpendicular)
 
 
 def shift_costs(
@@ -374,8 +379,7 @@ def continuous_offset(
     if max_shift < 2:
         return None
     gyr1, gyr2 = _busiest_block(gyr1, gyr2, CONTINUOUS_SAMPLES)
-    a = np.einsum("ij,ij->i", cross(gyr1, j1), cross(gyr1, j1))
-    whole_b = np.einsum("ij,ij->i", cross(gyr2, j2), cross(gyr2, j2))
+    a, whole_b, _ = perpendicular_rates(gyr1, gyr2, j1, j2, gyr_noise_rad_s)
     s2 = gyr_noise_rad_s**2
     between = Delays(gyr2, 0.5)  # one transform of IMU 2's rates for all the fractions
 
@@ -383,8 +387,7 @@ def continuous_offset(
         whole = int(round(shift))
         b = whole_b
         if shift != whole:
-            moved = between(whole - shift)  # IMU 2's rates at k + (shift - whole)
-            b = np.einsum("ij,ij->i", cross(moved, j2), cross(moved, j2))
+            b = _squared_perpendicular(between(whole - shift), j2)  # IMU 2 at k + (shift - whole)
         first, last = max(0, -whole), min(a.size, a.size - whole)
         paired = b[first + whole : last + whole]
         residual = a[first:last] - paired
