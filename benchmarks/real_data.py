@@ -19,7 +19,9 @@ in the numerator too) and the wall time of each method. A missing directory is r
 
 Part 2, simulator presets: ``rigid``, ``foam`` and ``skin`` mounts (``design.mounting``) on a few
 motions and seeds, with ``SensorModel.typical_mems()`` errors, against the simulator's truth (the
-nominal mount); tolerances 3 deg (rigid) and 6 deg (foam, skin), as for the real references.
+nominal mount); tolerances 3 deg (rigid) and 6 deg (foam, skin), as for the real references. Then
+``knee``: rigid mounts on a knee-like joint (``design.joints.ApproximateHinge``, 10 deg of axial
+rotation per radian of flexion) on ``KNEE_MOTIONS``, against the best-fit hinge, tolerance 3 deg.
 
 Part 3, short windows of the real recordings: each recording cut into windows of ``--windows-s``
 seconds (default 10, 15 and 30) every half window, each solved on its own with default settings
@@ -71,6 +73,7 @@ import numpy as np  # noqa: E402  (after the BLAS thread pinning)
 # The checkout's packages come first: an installed copy of another checkout must not be benchmarked.
 sys.path.insert(0, str(ROOT))
 import estimation  # noqa: E402, F401
+from design.joints import ApproximateHinge  # noqa: E402
 from design.motions import MOTIONS  # noqa: E402
 from design.simulator import SensorModel, simulate_named  # noqa: E402
 from estimation import HingeAxisWarning, identify, read_trial  # noqa: E402
@@ -85,6 +88,13 @@ except ImportError:
 #: Simulator part: presets with their tolerance (deg), motions and default seeds.
 PRESETS = (("rigid", 3.0), ("foam", 6.0), ("skin", 6.0))
 PRESET_MOTIONS = ("sequential_tilted", "random_3d", "static_poses", "fast")
+
+#: The knee row of part 2: rigid mounts on a knee-like joint (axial rotation and ab/adduction coupled
+#: to flexion, deg per rad), truth = the best-fit hinge, on the planar motions a knee is calibrated
+#: with and two rich ones.
+KNEE = ApproximateHinge(axial_deg_per_rad=10.0, abduction_deg_per_rad=1.0)
+KNEE_MOTIONS = ("vertical_plane", "horizontal_plane_sequential", "sequential_tilted", "random_3d")
+KNEE_TOLERANCE_DEG = 3.0
 DEFAULT_SEEDS = 3
 #: Window lengths of part 3, s: calibration trials of people are often 10-30 s long.
 WINDOWS_S = (10.0, 15.0, 30.0)
@@ -277,20 +287,24 @@ def section_presets(seeds: list[int], motions: tuple[str, ...]) -> None:
         "verdicts u/s/n = unique/up_to_sign/not_identifiable; err/std = RMS of each error over its "
         "reported std; ms = median."
     )
-    header = f"{'preset':<6} {'motion':<18} {'tol':>4} | "
+    header = f"{'preset':<6} {'motion':<27} {'tol':>4} | "
     header += f"{'hingeaxis rms/max':>17} {'pass':>5} {'u/s/n':<7} {'err/std':>7} {'ms':>5}"
     if qmt is not None:
         header += f" | {'qmt rms/max':>13} {'pass':>5} {'ms':>5}"
     print(header)
-    for preset, tol in PRESETS:
+    cases = [(preset, tol, preset, None, motions) for preset, tol in PRESETS]
+    cases.append(("knee", KNEE_TOLERANCE_DEG, "rigid", KNEE, KNEE_MOTIONS))
+    for preset, tol, mount, joint, names in cases:
         pooled_ha: list[float] = []
         pooled_z: list[float] = []
         pooled_q: list[float] = []
-        for name in motions:
+        for name in names:
             ha_runs, q_runs = [], []
             for seed in seeds:
                 progress(f"[2] {preset} {name} seed {seed}")
-                sim = simulate_named(name, seed=seed, sensor=SensorModel.typical_mems(), mount=preset)
+                sim = simulate_named(
+                    name, seed=seed, sensor=SensorModel.typical_mems(), mount=mount, joint=joint
+                )
                 ha_runs.append(run_hingeaxis(sim.trial, sim.truth.j1, sim.truth.j2))
                 q = run_qmt(sim.trial, sim.truth.j1, sim.truth.j2)
                 if q is not None:
@@ -302,7 +316,7 @@ def section_presets(seeds: list[int], motions: tuple[str, ...]) -> None:
             verdicts = [r.verdict for r in ha_runs]
             counts = "/".join(str(verdicts.count(v)) for v in ("unique", "up_to_sign", "not_identifiable"))
             line = (
-                f"{preset:<6} {name:<18} {tol:>4g} | {rms(errs):>8.2f}/{max(errs):<8.2f} "
+                f"{preset:<6} {name:<27} {tol:>4g} | {rms(errs):>8.2f}/{max(errs):<8.2f} "
                 f"{sum(r.passed(tol) for r in ha_runs):>2}/{len(ha_runs):<2} {counts:<7} {rms(z):>7.2f} "
                 f"{1e3 * statistics.median(r.seconds for r in ha_runs):>5.0f}"
             )

@@ -410,6 +410,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="leave the axis wander (soft mounts, joints not exact hinges) out of the reported std",
     )  # fmt: skip
     est.add_argument(
+        "--no-crosscheck-pairing", action="store_true",
+        help="where the verdict is up_to_sign, report the sign pairing of lower cost even where the "
+        "orientation cross-check resolves the pairing the other way",
+    )  # fmt: skip
+    est.add_argument(
         "--fusion", choices=FUSION_MODES, default="auto",
         help="combine the estimate with the orientation cross-check: auto (when the data show the "
         "hinge model violated or the estimate overconfident), always (whenever the cross-check is "
@@ -658,6 +663,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
         crosscheck=not getattr(args, "no_crosscheck", False),
         axis_wander=not getattr(args, "no_axis_wander", False),
+        crosscheck_pairing=not getattr(args, "no_crosscheck_pairing", False),
         fusion=getattr(args, "fusion", "auto"),
         joint_position=getattr(args, "joint_position", False),
         time_offset_s=getattr(args, "time_offset_s", "auto"),

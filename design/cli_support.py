@@ -114,13 +114,14 @@ COMMAND_FLAGS: dict[str, dict[str, str]] = {
     },
 }
 
-#: Options of solve and report whose ``False`` is a ``--keep-*`` flag: ``exclude_saturated=False`` is
+#: Options of solve and report whose ``False`` is a flag: ``exclude_saturated=False`` is
 #: ``--keep-saturated``.
 _KEEP_FLAGS = {
     "exclude_saturated": "--keep-saturated",
     "fill_held_samples": "--keep-held-samples",
     "exclude_unfit_ends": "--keep-unfit-ends",
     "exclude_mount_shift": "--keep-mount-shift",
+    "crosscheck_pairing": "--no-crosscheck-pairing",
 }
 _KEEP = tuple(
     (re.compile(rf"(?<![\w.]){_OWNERS}{field}\s*=\s*False(?:\s*\(EstimationOptions\))?"), flag)

@@ -38,7 +38,7 @@ from estimation.crosscheck_options import (
     CrossCheckOptions,
     OrientationOptions,
 )
-from estimation.crosscheck_result import CrossCheck, _message, _unavailable
+from estimation.crosscheck_result import CrossCheck, _message, _unavailable, prefers_other_pairing
 from estimation.exceptions import HingeAxisError
 from estimation.frame_check import ALIKE_RESIDUAL_DEG, ALIKE_RESIDUAL_RATIO, fusion_inputs, mirrored
 from estimation.geometry import axis_angle_deg, normalize, tangent_basis
@@ -72,6 +72,7 @@ __all__ = [
     "SensorOrientations",
     "fit_orientation_hinge",
     "orientation_crosscheck",
+    "prefers_other_pairing",
     "resolve_gyro_biases",
     "sensor_orientations",
 ]

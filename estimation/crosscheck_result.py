@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from estimation.geometry import axis_angle_deg
 from estimation.serialization import fields_as_dict
 
 logger = logging.getLogger("estimation.crosscheck")
@@ -211,3 +212,45 @@ def _message(
         f"{k_sigma:g} x the combined uncertainty {combined[worst]:.2g} deg: the hinge model may be violated "
         "(non-rigid mounting, joint not a hinge) or the motion poorly excites the axis"
     )
+
+
+def prefers_other_pairing(
+    crosscheck: CrossCheck | None,
+    estimate: tuple[np.ndarray, np.ndarray],
+    other: tuple[np.ndarray, np.ndarray],
+) -> bool:
+    """Whether the cross-check supports the other pairing's candidate ``other`` over ``estimate``.
+
+    The cross-check's axes must agree with ``other`` (each axis' angle, sign-blind, at most
+    ``k_sigma`` combined standard deviations), and either resolve the sign pairing against the
+    estimate's (its refitted other pairing leaves a residual at least ``pairing_ratio`` times its
+    own) or, not resolving it, disagree with ``estimate`` beyond ``k_sigma`` on an axis.
+
+    Parameters
+    ----------
+    crosscheck : CrossCheck or None
+    estimate, other : (ndarray, ndarray)
+        The estimate's axes and the other pairing's candidate, IMU 1 and IMU 2 frames.
+    """
+    if crosscheck is None or not crosscheck.available or crosscheck.pairing_agrees is True:
+        return False
+    if max(axis_disagreement(crosscheck, other)[1]) > crosscheck.k_sigma:
+        return False
+    return (
+        crosscheck.pairing_agrees is False
+        or max(axis_disagreement(crosscheck, estimate)[1]) > crosscheck.k_sigma
+    )
+
+
+def axis_disagreement(
+    crosscheck: CrossCheck, pair: tuple[np.ndarray, np.ndarray]
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Sign-blind angles between the cross-check's axes and ``pair`` (degrees), and in combined stds.
+
+    The combined standard deviations are the cross-check's (``j1_combined_std_deg``,
+    ``j2_combined_std_deg``), computed with the estimate's own.
+    """
+    angles = tuple(axis_angle_deg(c, v) for c, v in zip((crosscheck.j1, crosscheck.j2), pair, strict=True))
+    combined = (crosscheck.j1_combined_std_deg, crosscheck.j2_combined_std_deg)
+    z = tuple(a / max(std, 1e-12) for a, std in zip(angles, combined, strict=True))
+    return angles, z  # type: ignore[return-value]

@@ -145,6 +145,14 @@ class EstimationOptions:
         estimate untouched. ``"always"``
         combines whenever the cross-check is available, ``"never"`` never. The combination and both
         inputs are reported in ``AxisEstimate.fusion``.
+    crosscheck_pairing : bool, default True
+        Where the verdict is ``"up_to_sign"`` and an available orientation cross-check resolves the
+        sign pairing the other way, report the other pairing's minimum (its axes lying nearer the
+        cross-check's) as the estimate and the first one as ``alternative``; the verdict stays
+        ``"up_to_sign"`` and a reason says why. A joint that is not an exact hinge on a planar motion
+        (a knee flexing in the sagittal plane) separates the two minima by up to about 20 deg, and the
+        lower cost was the wrong pairing on 7 of 8 simulated knee trials (docs/estimation.md, "Two
+        pairings of a knee").
     axis_wander : bool, default True
         When the residuals show the hinge model violated (the condition under which ``"auto"`` fusion
         runs the cross-check), add the orientation cross-check's hinge residual, the RMS angle between
@@ -193,6 +201,7 @@ class EstimationOptions:
     grid_points: int = 400
     crosscheck: bool = False
     fusion: str = "auto"
+    crosscheck_pairing: bool = True
     axis_wander: bool = True
     joint_position: bool = False
     joint_position_max_std_m: float = 0.01
@@ -236,6 +245,7 @@ class EstimationOptions:
             "exclude_mount_shift",
             "estimate_model_error",
             "crosscheck",
+            "crosscheck_pairing",
             "axis_wander",
             "joint_position",
         ):

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from estimation.bias_sensitivity import bias_axis_std_deg, bias_sensitivity
-from estimation.crosscheck import orientation_crosscheck
+from estimation.crosscheck import orientation_crosscheck, prefers_other_pairing
 from estimation.evaluation import AxisEvaluation
 from estimation.exceptions import (
     ConvergenceWarning,
@@ -64,6 +64,7 @@ from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
 from estimation.reasons import (
     LARGE_MODEL_ERROR,
     MIN_JOINT_ANGLE_RANGE_DEG,
+    crosscheck_pairing_reason,
     drift_reason,
     held_samples_reason,
     large_model_error_reason,
@@ -491,6 +492,23 @@ class HingeAxisProblem:
                 trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion,
                 started,
             )  # fmt: skip
+            other, compared = estimate.alternative, (estimate.j1, estimate.j2)
+            if estimate.fusion is not None and estimate.fusion.applied:
+                compared = (estimate.fusion.constraint_j1, estimate.fusion.constraint_j2)
+            if (
+                opts.crosscheck_pairing
+                and other is not None
+                and prefers_other_pairing(estimate.crosscheck, compared, (other.j1, other.j2))
+            ):
+                # The constraint cannot tell the pairings apart, the relative orientation can: the
+                # pairing it supports is reported, the other stays the alternative.
+                chosen = self._polish(moments, (alternative.j1, alternative.j2), solves)
+                note = crosscheck_pairing_reason(estimate.crosscheck, (other.j1, other.j2), compared)
+                cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(chosen.j1, chosen.j2))
+                estimate = self._result(
+                    trial, data, moments, weights, chosen, best, solves, lifted_rank, cost_at, motion,
+                    started, pairing_note=note,
+                )  # fmt: skip
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
             if position.axes_adopted and estimate.fusion is not None and estimate.fusion.applied:
@@ -720,13 +738,25 @@ class HingeAxisProblem:
 
         The gyroscope cost is blind to the pairing, so the flip has the same gyroscope cost; a polish that
         slides back into the chosen solution means the flip has no basin of its own, and its cost at the
-        flip itself measures how clearly the accelerometer rejects it. ``flipped``: the flip and its
-        polish from the reweighting polish that gave ``best`` (:meth:`_polish_with_flip`), which then
-        need no IPOPT call of their own.
+        flip itself measures how clearly the accelerometer rejects it. A polish that ends at a minimum
+        of its own, nearer the flip than ``best`` (up to the common sign), found the other pairing's
+        minimum even where that lies far from the flip: a joint that is not an exact hinge moves the two
+        pairings' minima apart (a knee-like joint on a planar motion: 22 deg), and the flip's own cost
+        would then call an ambiguous pairing resolved. ``flipped``: the flip and its polish from the
+        reweighting polish that gave ``best`` (:meth:`_polish_with_flip`), which then need no IPOPT
+        call of their own.
         """
         flip = (best.j1, -best.j2)
         start, polished = flipped if flipped is not None else (flip, self._polish(moments, flip, solves))
-        if pair_distance_deg((polished.j1, polished.j2), start) < DISTINCT_DEG:
+        reached = (polished.j1, polished.j2)
+        if pair_distance_deg(reached, start) < DISTINCT_DEG:
+            return polished
+        if pair_distance_deg(reached, (best.j1, best.j2)) >= DISTINCT_DEG and pair_distance_deg(
+            reached, start
+        ) < pair_distance_deg(reached, (best.j1, best.j2)):
+            logger.debug(
+                "the other pairing's minimum lies %.3g deg from the flip", pair_distance_deg(reached, start)
+            )
             return polished
         offset = moments.best_offset(*flip, self._max_offset)
         return dataclasses.replace(
@@ -751,6 +781,8 @@ class HingeAxisProblem:
         exact_cost: Callable[[np.ndarray, np.ndarray], float],
         motion: RelativeMotion,
         started: float,
+        *,
+        pairing_note: str | None = None,
     ) -> AxisEstimate:
         opts = self.options
         sign = _sign_convention(best.j1, opts.j1_hint)
@@ -785,6 +817,8 @@ class HingeAxisProblem:
             rank_rtol=opts.rank_rtol,
             unit_rise_eigenvalues=unit_rise,
         )
+        if pairing_note is not None and verdict == UP_TO_SIGN:
+            reasons = (*reasons, pairing_note)
         stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
         crosscheck, quality, fusion = None, None, None
         violated = verdict != NOT_IDENTIFIABLE and hinge_model_violated(data, opts, reduced)

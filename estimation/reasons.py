@@ -10,6 +10,7 @@ import logging
 import numpy as np
 
 from estimation.clock_segments import ClockSegments
+from estimation.crosscheck_result import CrossCheck, axis_disagreement
 from estimation.mount_shift import MountShift
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial
@@ -270,4 +271,30 @@ def unmeasured_wander_reason(model_error: float, why: str) -> str:
         f"the residuals show the hinge model violated (relative gyroscope model error {model_error:.2g}), "
         f"but the orientation cross-check could not fit a hinge to measure how far the axis wanders ({why}); "
         "the standard deviations leave that out and may be too small"
+    )
+
+
+def crosscheck_pairing_reason(
+    crosscheck: CrossCheck, chosen: tuple[np.ndarray, np.ndarray], lower: tuple[np.ndarray, np.ndarray]
+) -> str:
+    """The reason that says the orientation cross-check chose the reported sign pairing.
+
+    ``crosscheck`` compared the pairing of lower cost, ``lower``; ``chosen`` is the other pairing's
+    minimum, now the estimate.
+    """
+    keep = "pass crosscheck_pairing=False (EstimationOptions) to report the pairing of lower cost"
+    if crosscheck.pairing_agrees is False:
+        return (
+            "the orientation cross-check resolves the sign pairing (the other pairing's hinge fit leaves "
+            f"{crosscheck.other_pairing_rms_deg:.2g} deg RMS against {crosscheck.residual_rms_deg:.2g} "
+            "deg) in favour of the pairing reported here; the pairing of lower cost, which it contradicts, "
+            f"is in `alternative`; {keep}"
+        )
+    (angle1, angle2), (z1, z2) = axis_disagreement(crosscheck, lower)
+    _, near = axis_disagreement(crosscheck, chosen)
+    return (
+        "the orientation cross-check does not resolve the sign pairing, but its axes lie within "
+        f"{max(near):.2g} combined standard deviations of the pairing reported here and "
+        f"{angle1:.2g}/{angle2:.2g} deg ({z1:.2g}/{z2:.2g} combined standard deviations) from the pairing "
+        f"of lower cost, which is in `alternative`; {keep}"
     )

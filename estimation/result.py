@@ -12,7 +12,7 @@ from estimation.verdict import UP_TO_SIGN, Evidence
 
 @dataclasses.dataclass(frozen=True)
 class SignCandidate:
-    """The other sign pairing ``(j1, -j2)`` polished to its own local minimum.
+    """The other sign pairing's own local minimum, reached by polishing ``(j1, -j2)``.
 
     Attributes
     ----------
@@ -56,7 +56,10 @@ class AxisEstimate:
     reasons : tuple of str
         The verdict in plain words.
     alternative : SignCandidate or None
-        The other sign pairing and its cost when the verdict is ``"up_to_sign"``.
+        The other sign pairing's minimum and its cost when the verdict is ``"up_to_sign"``. Usually
+        the costlier one; where the orientation cross-check chose the reported pairing
+        (``EstimationOptions.crosscheck_pairing``), the one of lower cost. On a joint that is not an
+        exact hinge its axes can differ from ``(j1, -j2)`` by more than a sign.
     success : bool
         True when IPOPT converged on the final solution and the other sign pairing, or stopped (at its
         iteration limit, or unable to compute a step) at a point one Newton step shows to be a minimum

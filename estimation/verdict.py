@@ -366,7 +366,8 @@ def decide(
         gap = (
             "not evaluated (no accelerometer)"
             if sign_cost_gap is None
-            else f"{sign_cost_gap:.3g}, {0.0 if sign_z is None else sign_z:.2g} standard deviations"
+            else f"{abs(sign_cost_gap):.3g}, {0.0 if sign_z is None else abs(sign_z):.2g} standard deviations"
+            + (" in favour of the pairing in `alternative`" if sign_cost_gap < 0.0 else "")
         )
         reasons = (
             f"the axes are locally well determined (least-informed direction {std_deg:.3g} deg), but the "
