@@ -799,7 +799,7 @@ class HingeAxisProblem:
         relax = profile_relaxation(moments, offset)
         rises, ratios = probe_flatness(exact_cost, j1, j2, info, relax=relax)
         steep = np.asarray(ratios) > QUARTIC_RATIO
-        unit_rise = unit_rise_curvature(exact_cost, j1, j2, info, steep) if steep.any() else None
+        unit_rise = unit_rise_curvature(exact_cost, j1, j2, info, steep, relax=relax) if steep.any() else None
         sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
         verdict, evidence, reasons = decide(
             info,

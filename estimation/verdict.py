@@ -124,6 +124,7 @@ def unit_rise_curvature(
     which: np.ndarray,
     *,
     angle_deg: float = PROBE_ANGLE_DEG,
+    relax: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> np.ndarray:
     """Curvature ``1 / s^2`` where the exact cost has risen by one chi-square unit, per eigen-direction.
 
@@ -145,8 +146,13 @@ def unit_rise_curvature(
     base = float(exact_cost(j1[None], j2[None])[0])
 
     def rise(angles: np.ndarray) -> np.ndarray:
-        p1, p2 = geodesic_step(centre1, centre2, basis, directions, np.repeat(angles, 2))
+        steps = np.repeat(angles, 2)
+        p1, p2 = geodesic_step(centre1, centre2, basis, directions, steps)
         costs = exact_cost(p1, p2)
+        if relax is not None:
+            a1, a2 = geodesic_step(centre1, centre2, basis, directions, steps * 1.001)
+            r1, r2 = relax(p1, p2, np.hstack([a1 - p1, a2 - p2]))
+            costs = np.minimum(costs, exact_cost(r1, r2))
         return 0.5 * (costs[0::2] + costs[1::2]) - base
 
     low = np.full(rows.size, np.log(1e-9))

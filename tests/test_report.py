@@ -322,16 +322,17 @@ def test_overwrite_and_skipped_parts(tmp_path, simulation, solved):
 
 
 def test_a_trial_shorter_than_a_bootstrap_block_gets_the_derivatives_and_a_note(tmp_path, simulation):
-    """A 25-sample trial: the report used to fail after solving ('block_s=2.0 s ... is longer than the
-    trial'), naming a setting the report has no way to change."""
-    short = simulation.trial.segment(300, 325)
+    """A 50-sample trial: the report used to fail after solving ('block_s=2.0 s ... is longer than the
+    trial'), naming a setting the report has no way to change. (25 samples, used before, are
+    ``not_identifiable`` since the unit-rise probe follows curved valleys: 60 deg off, std 13.6 deg.)"""
+    short = simulation.trial.segment(300, 350)
     problem = HingeAxisProblem()
     with pytest.warns(DataWarning, match="no rest phase"):
         estimate = problem.solve(short)
     paths = write_report(short, tmp_path, estimate=estimate, problem=problem, landscape=False, n_bootstrap=5)
     content = json.loads(paths.json.read_text(encoding="utf-8"))
     note = (
-        "the trial (25 samples, 0.24 s) is shorter than one bootstrap block (2 s, 200 samples); "
+        "the trial (50 samples, 0.49 s) is shorter than one bootstrap block (2 s, 200 samples); "
         "the derivatives are computed without the bootstrap"
     )
     assert content["skipped"] == {"landscape": "not requested", "bootstrap": note}
