@@ -22,15 +22,18 @@ estimate (DerSimonian and Laird, Controlled Clinical Trials 7, 1986, for two "st
    constraint objective with each block's moments removed. The joint replicates also give the
    cross-covariance of the two (they share the data). Each axis' covariance is floored at the
    standard deviation its estimator reports (Cramer-Rao; jackknife plus systematic part).
-2. A disagreement ``d`` that those covariances do not explain (beyond ``k_sigma = 3`` standard
-   deviations of ``d``, the cross-check's own agreement test) is a model error of unknown
-   attribution: each estimate gets an isotropic extra variance ``tau^2`` with the moment estimate
-   ``tau^2 = (|d|^2 - tr S) / 4`` (``S`` the covariance of ``d``; ``E|d|^2 = tr S + 4 tau^2``),
-   with ``S`` from the jackknife or from the reported standard deviations, whichever gives the
-   larger ``tau`` (the latter is the cross-check's agreement test, so a disagreement it reports is
-   never "explained" by a wide jackknife of a few blocks).
-   Within the test ``tau = 0``: a single two-dimensional ``d`` exceeds its expectation by chance in
-   a third of consistent cases, and that chance excess must not dilute an efficient estimate.
+2. A disagreement ``d`` that those covariances do not explain is a model error of unknown
+   attribution: each estimate gets an isotropic extra variance ``tau^2``, the moment estimate
+   ``tau^2 = max(0, (|d|^2 - tr S) / 4)`` (``S`` the covariance of ``d``; ``E|d|^2 = tr S + 4
+   tau^2``), with ``S`` from the jackknife or from the reported standard deviations, whichever
+   gives the larger ``tau`` (so a disagreement is never "explained" by a wide jackknife of a few
+   blocks). Until the twelfth session ``tau`` stayed zero unless ``|d|`` exceeded three standard
+   deviations of ``d`` (the cross-check's agreement test), so as not to dilute an efficient
+   estimate with the chance excess of a consistent pair. The estimate that test kept was the less
+   accurate on the development recordings: 1.31 deg RMS against 1.09 without it, and 1.51 / 2.07
+   deg against 1.00 / 1.68 deg on their 10 s windows (rigid / foam). Its std also jumped at the
+   gate: a 7.4 deg disagreement just inside it got a combined std of 1.0 deg
+   (``docs/estimation.md``, "Robustness: joints that are not exact hinges").
 3. The inverse-variance weighted mean with those covariances (the gain ignores the cross-covariance,
    whose 10-block estimate is too noisy to extrapolate beyond either estimate with); the reported
    standard deviation is the root of the trace of the combined 2 x 2 covariance of that mean, the
@@ -239,24 +242,18 @@ def _heterogeneity(
     spread_trace: float,
     constraint_std_deg: float | None,
     crosscheck_std_deg: float | None,
-    k_sigma: float,
 ) -> float:
     """``tau^2`` of one axis (rad^2) from its squared disagreement ``d2`` (rad^2).
 
-    The moment estimate ``(d2 - tr S) / 4`` where ``d2`` exceeds ``k_sigma^2 tr S``, for two
-    spreads ``S``: the joint jackknife's, and the reported standard deviations' ``std_c^2 +
-    std_x^2``, the cross-check's own agreement test (``CrossCheck.agrees``). The larger estimate
-    counts: a disagreement the cross-check reports is never called "within the statistical errors"
-    because a jackknife from a few blocks came out wide (on 15 s soft-mount trials, four blocks).
+    The moment estimate ``max(0, (d2 - tr S) / 4)`` for two spreads ``S``: the joint jackknife's,
+    and the reported standard deviations' ``std_c^2 + std_x^2``. The larger estimate counts: a
+    disagreement is never called "within the statistical errors" because a jackknife from a few
+    blocks came out wide (on 15 s soft-mount trials, four blocks).
     """
     candidates = [spread_trace]
     if constraint_std_deg is not None and crosscheck_std_deg is not None:
         candidates.append(math.radians(math.hypot(constraint_std_deg, crosscheck_std_deg)) ** 2)
-    tau2 = 0.0
-    for trace in candidates:
-        if d2 > k_sigma**2 * trace:
-            tau2 = max(tau2, (d2 - trace) / 4.0)
-    return tau2
+    return max(0.0, *((d2 - trace) / 4.0 for trace in candidates))
 
 
 def combine(
@@ -265,7 +262,6 @@ def combine(
     crosscheck_replicates: np.ndarray,
     constraint_std_deg: tuple[float | None, float | None],
     crosscheck_std_deg: tuple[float, float],
-    k_sigma: float = 3.0,
 ) -> tuple[np.ndarray, tuple[float, float], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
     """Random-effects inverse-variance combination in tangent coordinates (module docstring).
 
@@ -278,9 +274,6 @@ def combine(
         The cross-check minus the constraint estimate in that basis, rad.
     constraint_std_deg, crosscheck_std_deg : pairs of float (None: no floor)
         Reported standard deviations per axis, degrees: floors of the jackknife covariances.
-    k_sigma : float, default 3
-        An axis' disagreement counts as heterogeneity only beyond ``k_sigma`` standard deviations of
-        the difference (the cross-check's agreement test); within it ``tau = 0``.
 
     Returns
     -------
@@ -306,7 +299,7 @@ def combine(
         d = crosscheck_offset[a]
         spread = c_cc + c_oo - c_co - c_co.T
         reported = (constraint_std_deg[axis], crosscheck_std_deg[axis])
-        tau2 = _heterogeneity(float(d @ d), float(np.trace(spread)), *reported, k_sigma)
+        tau2 = _heterogeneity(float(d @ d), float(np.trace(spread)), *reported)
         c_cc = c_cc + tau2 * np.eye(2)
         c_oo = c_oo + tau2 * np.eye(2)
         # Inverse-variance gain (a weighted mean of the two): the cross-covariance from 10 blocks is
@@ -382,7 +375,6 @@ def fuse_with_crosscheck(
         cross_reps,
         constraint_std,
         (crosscheck.j1_std_deg, crosscheck.j2_std_deg),
-        crosscheck.k_sigma,
     )
     if require_evidence and max(taus) == 0.0 and std_deg is not None:
         dof = 2 * (replicates.shape[0] - 1)

@@ -50,7 +50,7 @@ def test_replicates_have_the_intended_jackknife_covariance():
 def test_agreeing_estimates_are_weighted_by_inverse_variance_without_heterogeneity():
     sc, so = 0.2, 0.8  # per tangent direction, degrees
     rc, ro = _split(sc, so)
-    d = np.radians([0.3, -0.2, 0.1, 0.4])  # well within 3 std of the difference
+    d = np.radians([0.3, -0.2, 0.1, 0.4])  # |d|^2 below its expectation tr S on both axes
     step, std, used_c, used_o, tau = combine(rc, d, ro, (None, None), (None, None))
     assert tau == (0.0, 0.0)
     share = sc**2 / (sc**2 + so**2)
@@ -62,7 +62,7 @@ def test_agreeing_estimates_are_weighted_by_inverse_variance_without_heterogenei
     np.testing.assert_allclose(used_o, (so * math.sqrt(2),) * 2, rtol=1e-12)
 
 
-def test_disagreement_beyond_k_sigma_adds_heterogeneity_to_both_estimates():
+def test_disagreement_beyond_its_spread_adds_heterogeneity_to_both_estimates():
     sc, so = 0.2, 0.8
     rc, ro = _split(sc, so)
     d = np.radians([4.0, 0.0, 0.0, 0.5])  # j1 disagrees by 4 deg (> 3 x 1.17 deg), j2 agrees
@@ -78,19 +78,36 @@ def test_disagreement_beyond_k_sigma_adds_heterogeneity_to_both_estimates():
     assert std[0] > 0.4 * 4.0
 
 
-def test_a_disagreement_the_crosscheck_reports_is_heterogeneity_however_wide_the_jackknife():
-    """The cross-check's own test (angle > k hypot(reported stds)) decides too: a jackknife from a few
-    blocks that came out wide must not call a reported disagreement "within the statistical errors".
-    """
+def test_a_disagreement_is_heterogeneity_however_wide_the_jackknife():
+    """Both spreads are tried and the larger tau counts: a jackknife from a few blocks that came out
+    wide must not call a disagreement the reported stds do not explain "within the statistical
+    errors"."""
     rc, ro = _split(0.2, 5.0)  # the cross-check's jackknife: 5 deg per direction
-    d = np.radians([8.0, 0.0, 0.0, 0.0])  # within 3 x 7.1 deg of the jackknife spread, j1 only
+    d = np.radians([8.0, 0.0, 0.0, 0.0])  # j1 only
+    jackknife_trace = 2.0 * (0.2**2 + 5.0**2)  # deg^2
     _, _, _, _, tau_jackknife = combine(rc, d, ro, (None, None), (None, None))
-    assert tau_jackknife == (0.0, 0.0)
-    reported = (0.5, 2.0)  # constraint and cross-check std per axis, degrees: 8 > 3 x hypot = 6.2
+    assert tau_jackknife[0] == pytest.approx(math.sqrt((8.0**2 - jackknife_trace) / 4.0), rel=1e-9)
+    assert tau_jackknife[1] == 0.0
+    reported = (0.5, 2.0)  # constraint and cross-check std per axis, degrees
     _, std, _, _, tau = combine(rc, d, ro, (reported[0], reported[0]), (reported[1], reported[1]))
     assert tau[0] == pytest.approx(math.sqrt((8.0**2 - math.hypot(*reported) ** 2) / 4.0), rel=1e-9)
-    assert tau[1] == 0.0
+    assert tau[0] > 2.0 * tau_jackknife[0] and tau[1] == 0.0
     assert std[0] > 8.0 / 2.0  # the uncertainty now covers half the disagreement and more
+
+
+def test_heterogeneity_grows_continuously_from_the_expected_spread():
+    """The moment estimate truncated at zero: no jump where the cross-check's 3-sigma agreement test
+    flips (before the twelfth session tau stayed zero below it and jumped to (9 - 1) tr S / 4)."""
+    sc, so = 0.5, 0.5
+    rc, ro = _split(sc, so)
+    trace = 2.0 * (sc**2 + so**2)  # deg^2: tr S of each axis
+    taus = []
+    for sigmas in (0.9, 1.5, 2.9, 3.1):
+        d = np.radians([sigmas * math.sqrt(trace), 0.0, 0.0, 0.0])
+        tau = combine(rc, d, ro, (None, None), (None, None))[4][0]
+        assert tau == pytest.approx(math.sqrt(max(0.0, (sigmas**2 - 1.0) * trace / 4.0)), rel=1e-9, abs=1e-12)
+        taus.append(tau)
+    assert taus[0] == 0.0 and taus[3] / taus[2] < 1.1
 
 
 def test_floors_raise_a_too_small_jackknife_to_the_reported_std():
