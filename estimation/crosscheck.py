@@ -61,9 +61,13 @@ from estimation.sensor_orientations import (
 )
 from estimation.trial import Trial
 
+#: Window of :attr:`CrossCheck.window_misalignment_deg`, s (that of :mod:`estimation.unfit_ends`).
+MISALIGNMENT_WINDOW_S = 2.0
+
 __all__ = [
     "MAX_FIT_SAMPLES",
     "MAX_HEADING_KNOTS",
+    "MISALIGNMENT_WINDOW_S",
     "ORIENTATION_ERROR_RAD",
     "CrossCheck",
     "CrossCheckOptions",
@@ -274,11 +278,14 @@ def orientation_crosscheck(
     residual_deg = hinge.residual_rms_deg
     angle_range = hinge.joint_angle_range_deg
     drift_deg = math.degrees(float(hinge.heading_rad.max() - hinge.heading_rad.min()))
+    edges, medians = hinge.window_misalignment_deg(orientations, MISALIGNMENT_WINDOW_S)
     known = {
         "bias_source": bias_source,
         "residual_rms_deg": residual_deg,
         "joint_angle_range_deg": angle_range,
         "heading_drift_deg": drift_deg,
+        "window_edges_s": edges,
+        "window_misalignment_deg": medians,
     }
     if angle_range < options.min_joint_angle_range_deg:
         return _unavailable(

@@ -82,6 +82,13 @@ class CrossCheck:
     frame_note : str
         Set when an IMU's gyroscope and accelerometer axes form a left-handed frame, which the sensor
         fusion took as its mirror image (:mod:`estimation.frame_check`); empty otherwise.
+    window_edges_s : ndarray, shape (K + 1,), or None
+        Edges of windows of ``MISALIGNMENT_WINDOW_S`` (2 s) from the first time stamp, s (the last
+        window ends at the last stamp); None where no hinge was fitted.
+    window_misalignment_deg : ndarray, shape (K,), or None
+        Per window, the median angle between ``R1 j1`` and ``Rz(delta) R2 j2`` at the fitted hinge,
+        degrees: where a stretch of the trial does not fit the hinge of the rest (an IMU put on late,
+        :mod:`estimation.unfit_ends`).
     """
 
     available: bool
@@ -111,6 +118,8 @@ class CrossCheck:
     jackknife_j1: np.ndarray | None = None
     jackknife_j2: np.ndarray | None = None
     frame_note: str = ""
+    window_edges_s: np.ndarray | None = None
+    window_misalignment_deg: np.ndarray | None = None
 
     def summary(self) -> str:
         """A short human-readable report."""

@@ -289,6 +289,28 @@ class OrientationHinge:
             out[block] = np.einsum("nji,nj->ni", rot2, _rotate_z(world, -self.heading_rad[block]))
         return out
 
+    def window_misalignment_deg(
+        self, orientations: SensorOrientations, window_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Median angle between ``R1 j1`` and ``Rz(delta) R2 j2`` per window of ``window_s``, degrees.
+
+        Returns the window edges (K + 1,), s, from the first time stamp (the last window ends at the
+        last stamp), and the K medians (deg). The fit's own axes and heading; every sample counts.
+        """
+        angle = np.empty(self.heading_rad.size)
+        for block, rot1, rot2 in orientations.rotation_chunks():
+            chord = rot1 @ self.j1 - _rotate_z(rot2 @ self.j2, self.heading_rad[block])
+            angle[block] = np.degrees(2.0 * np.arcsin(np.minimum(1.0, 0.5 * np.linalg.norm(chord, axis=1))))
+        time_s = orientations.time_s
+        count = max(1, int((time_s[-1] - time_s[0]) // window_s))
+        edges = time_s[0] + window_s * np.arange(count + 1, dtype=np.float64)
+        edges[-1] = time_s[-1]
+        index = np.minimum(((time_s - time_s[0]) // window_s).astype(np.int64), count - 1)
+        order = np.argsort(index, kind="stable")
+        splits = np.searchsorted(index[order], np.arange(1, count))
+        medians = np.array([np.median(part) for part in np.split(angle[order], splits)])
+        return edges, medians
+
     def alignment_rms_deg(self, orientations: SensorOrientations, j1: np.ndarray, j2: np.ndarray) -> float:
         """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg."""
         squared = np.empty(self.heading_rad.size)  # squared chord per sample, one block at a time

@@ -89,7 +89,7 @@ from estimation.starts import (
 from estimation.time_offset import delayed_trial
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
-from estimation.unfit_ends import find_unfit_ends
+from estimation.unfit_ends import find_unfit_ends, find_unfit_ends_in_orientation
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
     QUARTIC_RATIO,
@@ -346,6 +346,11 @@ class HingeAxisProblem:
             ends = find_unfit_ends(
                 *unbiased_rates(data, trial), estimate.j1, estimate.j2, trial.sampling_rate_hz
             )
+            check = estimate.crosscheck
+            if ends is None and check is not None and check.window_misalignment_deg is not None:
+                ends = find_unfit_ends_in_orientation(
+                    check.window_edges_s, check.window_misalignment_deg, np.asarray(trial.time_s)
+                )
         if ends is not None:
             # IMUs put on or taken off: the rest of the trial is solved and checked as any other.
             reason = unfit_ends_reason(ends, trial.n_samples, trial.sampling_rate_hz)

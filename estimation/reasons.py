@@ -145,11 +145,21 @@ def unfit_ends_reason(ends: UnfitEnds, n_samples: int, sampling_rate_hz: float) 
         parts.append(
             f"the last {(n_samples - ends.stop) / sampling_rate_hz:.3g} s (rows {ends.stop}-{n_samples - 1})"
         )
+    if ends.measure == "orientation misalignment":
+        why = (
+            f"in the relative orientation the axis lies at least {ends.ratio:.3g} times as far from the "
+            "trial's hinge as typically: the IMUs were being put on or taken off, or a knock turned the "
+            "sensor fusion's orientation?"
+        )
+    else:
+        why = (
+            f"gyroscope residual at least {ends.ratio:.3g} times the trial's typical one: the IMUs were "
+            "being put on or taken off?"
+        )
     return (
-        f"{' and '.join(parts)} do not fit a hinge at all (gyroscope residual at least {ends.ratio:.3g} "
-        "times the trial's typical one: the IMUs were being put on or taken off?) and were left out of "
-        "the fit; trim the recording to the calibration motion (or pass exclude_unfit_ends=False "
-        "(EstimationOptions) to fit them)"
+        f"{' and '.join(parts)} do not fit a hinge at all ({why}) and were left out of the fit; trim "
+        "the recording to the calibration motion (or pass exclude_unfit_ends=False (EstimationOptions) "
+        "to fit them)"
     )
 
 
