@@ -23,6 +23,7 @@ from estimation.exceptions import HingeAxisError
 from estimation.geometry import quat_to_matrix
 from estimation.orientation_input import bias_clipped, glitches, unpaired, widened_bias_prior
 from estimation.preprocessing import estimate_gyro_bias
+from estimation.time_offset import FRACTIONAL_SHIFT_KEY
 from estimation.trial import Trial
 
 logger = logging.getLogger(__name__)
@@ -204,6 +205,9 @@ def sensor_orientations(
 
     Glitches (isolated spikes) that only one IMU shows are replaced first, and without removed biases
     VQF's bias prior is widened to the default noise model's bias (:mod:`estimation.orientation_input`).
+    A trial whose IMU 2 was re-paired by a fraction of a sample (``Trial.metadata`` key
+    :data:`estimation.time_offset.FRACTIONAL_SHIFT_KEY`) gets IMU 2's orientations and rates at
+    ``k + fraction``: slerp and linear interpolation between neighbouring samples after the fusion.
 
     Parameters
     ----------
@@ -265,15 +269,56 @@ def _fuse(
         logger.debug("sensor fusion: VQF's bias estimate reached its clip; fused again with %s", wider)
         del quats
         quats, biases, _ = _run_vqf(vqf, sensors, period_s, wider)
+    rates2 = _inputs(trial.gyr2, trial.acc2, bias2, replaced[1], rates_only=True)
+    fraction = float(trial.metadata.get(FRACTIONAL_SHIFT_KEY, 0.0))
+    if fraction:
+        # IMU 2 re-paired by a fraction of a sample beyond its whole samples (a clock offset found
+        # by the estimator, estimation.time_offset.delayed_trial): its orientations and rates at
+        # k + fraction, as the solver's preparation delays its signals. Each IMU is fused alone, so
+        # its orientation series is re-paired after the fusion, between neighbouring samples.
+        quats[1] = _quats_at(quats[1], fraction)
+        rates2 = _rows_at(rates2, fraction)
     return SensorOrientations(
         quat1=_read_only(quats[0]),
         quat2=_read_only(quats[1]),
         gyr1=_read_only(_inputs(trial.gyr1, trial.acc1, bias1, replaced[0], rates_only=True)),
-        gyr2=_read_only(_inputs(trial.gyr2, trial.acc2, bias2, replaced[1], rates_only=True)),
+        gyr2=_read_only(rates2),
         vqf_bias1_rad_s=biases[0],
         vqf_bias2_rad_s=biases[1],
         time_s=np.asarray(trial.time_s),
     )
+
+
+def _neighbours(n: int, fraction: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Rows ``a``, ``b`` and the weight ``t`` of ``b`` that place row ``k + fraction`` between them.
+
+    ``|fraction| < 1``; at the ends the nearest row is repeated.
+    """
+    k = np.arange(n)
+    if fraction >= 0.0:
+        return k, np.minimum(k + 1, n - 1), fraction
+    return np.maximum(k - 1, 0), k, 1.0 + fraction
+
+
+def _rows_at(x: np.ndarray, fraction: float) -> np.ndarray:
+    """Rows of ``x`` (N, C) linearly interpolated at ``k + fraction``."""
+    a, b, t = _neighbours(x.shape[0], fraction)
+    return (1.0 - t) * x[a] + t * x[b]
+
+
+def _quats_at(quat: np.ndarray, fraction: float) -> np.ndarray:
+    """Unit quaternions (N, 4) interpolated at ``k + fraction`` along the shorter arc (slerp)."""
+    a, b, t = _neighbours(quat.shape[0], fraction)
+    qa, qb = quat[a], quat[b]
+    dot = np.einsum("ij,ij->i", qa, qb)
+    qb = np.where(dot[:, None] < 0.0, -qb, qb)
+    angle = np.arccos(np.clip(np.abs(dot), -1.0, 1.0))
+    small = angle < 1e-9
+    sin = np.where(small, 1.0, np.sin(angle))
+    wa = np.where(small, 1.0 - t, np.sin((1.0 - t) * angle) / sin)
+    wb = np.where(small, t, np.sin(t * angle) / sin)
+    out = wa[:, None] * qa + wb[:, None] * qb
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
 
 
 def _run_vqf(vqf, sensors, period_s: float, params: dict) -> tuple[list, list, bool]:

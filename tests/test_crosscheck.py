@@ -278,3 +278,24 @@ def test_the_crosscheck_and_the_hinge_quality_share_one_fusion_and_one_fit():
     quality = hinge_quality(trial, estimate.j1, estimate.j2, **biases)
     assert quality.off_axis_percent == estimate.hinge_quality.off_axis_percent
     assert quality.alignment_rms_deg == estimate.hinge_quality.alignment_rms_deg
+
+
+def test_a_fractional_clock_offset_is_removed_from_the_orientations_too():
+    """IMU 2 late by 1.5 samples, re-paired by the estimator's clock-offset search: two whole samples
+    plus -0.5 in ``Trial.metadata``, which the solver's preparation applies to IMU 2's signals and the
+    sensor fusion to its orientations and rates. The hinge fit then explains the relative orientation
+    as well as on the synchronous trial; on the whole-sample pairing it does not."""
+    from estimation.fractional_delay import delayed_columns
+    from estimation.time_offset import FRACTIONAL_SHIFT_KEY, delayed_trial
+
+    sim = simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems())
+    trial, truth = sim.trial, sim.truth
+    late = trial.replace(gyr2=delayed_columns(trial.gyr2, 1.5), acc2=delayed_columns(trial.acc2, 1.5))
+    repaired = delayed_trial(late, 1.5)
+    assert abs(repaired.metadata[FRACTIONAL_SHIFT_KEY]) == pytest.approx(0.5)
+    whole = repaired.replace(metadata={})
+    synchronous = orientation_crosscheck(trial, truth.j1, truth.j2).residual_rms_deg
+    fractional = orientation_crosscheck(repaired, truth.j1, truth.j2).residual_rms_deg
+    whole_only = orientation_crosscheck(whole, truth.j1, truth.j2).residual_rms_deg
+    assert fractional == pytest.approx(synchronous, rel=0.03)
+    assert whole_only > 1.08 * synchronous
