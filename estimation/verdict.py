@@ -115,6 +115,10 @@ def probe_flatness(
 #: angle: 0.1 % of the angle).
 UNIT_RISE_STEPS = 14
 
+#: Where re-minimising the other directions at the straight one-unit step leaves a rise below this,
+#: the step lies in a curved valley and :func:`unit_rise_curvature` follows its profile.
+VALLEY_RISE = 0.5
+
 
 def unit_rise_curvature(
     exact_cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
@@ -136,7 +140,11 @@ def unit_rise_curvature(
     nonlinearity of a short trial's cost over ``angle_deg``), this is the curvature at the scale of
     the errors, where the probe's secant over ``angle_deg`` would overstate it. Found by bisection in
     log angle between 1e-9 rad and ``angle_deg``; nan where not selected, and the secant over
-    ``angle_deg`` where even that step rises by less than 1.
+    ``angle_deg`` where even that step rises by less than 1. With ``relax`` (as for
+    :func:`probe_flatness`), a step where re-minimising the other three directions leaves a rise
+    below :data:`VALLEY_RISE` lies in a curved valley, which a straight step leaves: there the
+    crossing is searched again, beyond the straight one, on the profile (the lower of the straight
+    and the re-minimised cost).
     """
     out = np.full(4, np.nan)
     rows = np.flatnonzero(np.asarray(which, dtype=bool))
@@ -145,28 +153,43 @@ def unit_rise_curvature(
     directions, basis, centre1, centre2 = _two_sided(j1, j2, info, rows)
     base = float(exact_cost(j1[None], j2[None])[0])
 
-    def rise(angles: np.ndarray) -> np.ndarray:
+    def rise(angles: np.ndarray, profiled: bool = False) -> np.ndarray:
         steps = np.repeat(angles, 2)
         p1, p2 = geodesic_step(centre1, centre2, basis, directions, steps)
         costs = exact_cost(p1, p2)
-        if relax is not None:
+        if profiled:
             a1, a2 = geodesic_step(centre1, centre2, basis, directions, steps * 1.001)
             r1, r2 = relax(p1, p2, np.hstack([a1 - p1, a2 - p2]))
             costs = np.minimum(costs, exact_cost(r1, r2))
         return 0.5 * (costs[0::2] + costs[1::2]) - base
 
-    low = np.full(rows.size, np.log(1e-9))
-    high = np.full(rows.size, np.log(np.radians(angle_deg)))
-    top = rise(np.exp(high))
-    for _ in range(UNIT_RISE_STEPS):
-        middle = 0.5 * (low + high)
-        above = rise(np.exp(middle)) >= 1.0
-        high = np.where(above, middle, high)
-        low = np.where(above, low, middle)
-    scale = np.exp(0.5 * (low + high))
-    curvature = 1.0 / scale**2
+    def crossing(low: np.ndarray, high: np.ndarray, profiled: bool) -> np.ndarray:
+        """Bisection in log angle for the step where the rise reaches 1 (``rise(high) >= 1``)."""
+        for _ in range(UNIT_RISE_STEPS):
+            middle = 0.5 * (low + high)
+            above = rise(np.exp(middle), profiled) >= 1.0
+            high = np.where(above, middle, high)
+            low = np.where(above, low, middle)
+        return 0.5 * (low + high)
+
+    widest = np.log(np.radians(angle_deg))
+    top = rise(np.full(rows.size, np.exp(widest)))
+    reached = top >= 1.0
+    scale = crossing(np.full(rows.size, np.log(1e-9)), np.full(rows.size, widest), False)
+    if relax is not None and reached.any():
+        # A straight step leaves a curved valley: where re-minimising in the three other directions
+        # at the straight crossing lowers the rise below VALLEY_RISE, the crossing is searched again
+        # along that profile, beyond the straight one (the profile never rises faster).
+        valley = reached & (rise(np.exp(scale), True) < VALLEY_RISE)
+        if valley.any():
+            picked = np.flatnonzero(valley)
+            keep = (directions, basis, centre1, centre2)
+            pairs = np.repeat(picked, 2) * 2 + np.tile([0, 1], picked.size)
+            directions, basis, centre1, centre2 = (a[pairs] for a in keep)
+            scale[picked] = crossing(scale[picked], np.full(picked.size, widest), True)
+    curvature = 1.0 / np.exp(scale) ** 2
     secant = np.maximum(top, 0.0) / np.radians(angle_deg) ** 2
-    out[rows] = np.where(top >= 1.0, curvature, secant)
+    out[rows] = np.where(reached, curvature, secant)
     return out
 
 
