@@ -278,7 +278,7 @@ def orientation_crosscheck(
     residual_deg = hinge.residual_rms_deg
     angle_range = hinge.joint_angle_range_deg
     drift_deg = math.degrees(float(hinge.heading_rad.max() - hinge.heading_rad.min()))
-    edges, medians = hinge.window_misalignment_deg(orientations, MISALIGNMENT_WINDOW_S)
+    edges, medians, means1, means2 = hinge.window_misalignment_deg(orientations, MISALIGNMENT_WINDOW_S)
     known = {
         "bias_source": bias_source,
         "residual_rms_deg": residual_deg,
@@ -286,6 +286,8 @@ def orientation_crosscheck(
         "heading_drift_deg": drift_deg,
         "window_edges_s": edges,
         "window_misalignment_deg": medians,
+        "window_misalignment_imu1": means1,
+        "window_misalignment_imu2": means2,
     }
     if angle_range < options.min_joint_angle_range_deg:
         return _unavailable(

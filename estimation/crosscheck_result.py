@@ -89,6 +89,10 @@ class CrossCheck:
         Per window, the median angle between ``R1 j1`` and ``Rz(delta) R2 j2`` at the fitted hinge,
         degrees: where a stretch of the trial does not fit the hinge of the rest (an IMU put on late,
         :mod:`estimation.unfit_ends`).
+    window_misalignment_imu1, window_misalignment_imu2 : ndarray, shape (K, 3), or None
+        Per window, the mean misalignment vector ``R1 j1 - Rz(delta) R2 j2`` (a chord, about
+        radians) in IMU 1's and in IMU 2's frame: an IMU that turned on its segment shows as a step
+        in its own frame (:func:`estimation.mount_shift.orientation_step`).
     """
 
     available: bool
@@ -120,6 +124,8 @@ class CrossCheck:
     frame_note: str = ""
     window_edges_s: np.ndarray | None = None
     window_misalignment_deg: np.ndarray | None = None
+    window_misalignment_imu1: np.ndarray | None = None
+    window_misalignment_imu2: np.ndarray | None = None
 
     def summary(self) -> str:
         """A short human-readable report."""

@@ -24,6 +24,12 @@ fits leaving 0.005-0.34 of the cost, and on the rigid ``ry`` and ``rz`` developm
 call on 108 simulated rigid, foam and skin trials and 36 windows of the development recordings
 without a shift. Soft mounts mostly hide a shift: their own wander leaves most of the cost to both
 parts, so it was found in only 2 of 24 simulated foam and skin trials.
+
+Where this finds nothing, the relative orientation can (:func:`orientation_step`,
+:func:`mount_shift_at`): at the orientation cross-check's hinge, the misalignment seen in the moved
+IMU's own frame steps where it turned. The split of its per-window means that explains most of their
+spread places the row, and both parts are fitted there. On the development recordings with the 10 deg
+turn it found all six, the foam and ``rx`` recordings included.
 """
 
 from __future__ import annotations
@@ -69,6 +75,18 @@ MIN_PART_FRACTION = 0.1
 #: Fewer prepared samples than this are not split.
 MIN_SAMPLES = 200
 
+#: A step in the relative orientation (:func:`orientation_step`) must explain this share of the
+#: spread of one frame's per-window mean misalignment (0.76-0.95 with IMU 2 turned by 10 deg on the
+#: development recordings, at most 0.39 without a shift) ...
+ORIENTATION_EXPLAINED = 0.6
+
+#: ... and be this large, degrees (2.9-8.8 deg with the 10 deg turn, at most 1.4 without).
+MIN_ORIENTATION_STEP_DEG = 2.0
+
+#: Least windows on either side of such a step (10 s): on a simulated 12 s foam trial without a
+#: shift (six windows), a step after the third window explained more than the threshold.
+MIN_STEP_WINDOWS = 5
+
 #: A fit of the axes to moments from a start: ``fit(moments, (j1, j2)) -> (j1, j2)``.
 FitFunction = Callable[[Moments, tuple[np.ndarray, np.ndarray]], tuple[np.ndarray, np.ndarray]]
 
@@ -91,6 +109,11 @@ class MountShift:
         Gyroscope cost of the two parts' fits over the whole fit's, under the same weights.
     before_j1, before_j2, after_j1, after_j2 : ndarray, shape (3,)
         Unit axes fitted to the rows before and from ``row`` on, each in its sensor's frame.
+    evidence : str
+        ``"gyroscope cost"`` (the parts' fits, :func:`find_mount_shift`) or ``"relative
+        orientation"`` (a step of the cross-check's misalignment, :func:`orientation_step`).
+    moved_imu : int or None
+        The IMU the relative orientation shows turned (None: decided by :attr:`axis_z`).
     """
 
     row: int
@@ -102,10 +125,18 @@ class MountShift:
     before_j2: np.ndarray
     after_j1: np.ndarray
     after_j2: np.ndarray
+    evidence: str = "gyroscope cost"
+    moved_imu: int | None = None
 
     @property
     def moved(self) -> int:
-        """The IMU (1 or 2) that moved: its axis turned by more combined stds."""
+        """The IMU (1 or 2) that moved.
+
+        The one the relative orientation shows, otherwise the one whose axis turned by more combined
+        stds.
+        """
+        if self.moved_imu is not None:
+            return self.moved_imu
         return 1 if self.axis_z[0] >= self.axis_z[1] else 2
 
     def kept_rows(self, n_samples: int) -> tuple[int, int]:
@@ -124,6 +155,8 @@ class MountShift:
             "before_j2": self.before_j2.tolist(),
             "after_j1": self.after_j1.tolist(),
             "after_j2": self.after_j2.tolist(),
+            "evidence": self.evidence,
+            "moved": self.moved,
         }
 
 
@@ -163,20 +196,10 @@ def find_mount_shift(
         The trial's time stamps, s (prepared sample ``i`` is the trial's row ``i * data.decimation``).
     """
     n = data.features.n_samples
-    if n < MIN_SAMPLES or data.saturation is not None or data.step != 1:
+    prepared = _whole_fit(data, opts, axes, fit)
+    if prepared is None:
         return None
-    noise = dataclasses.replace(data.noise, gyr_relative_error=opts.noise.gyr_relative_error)
-    weights = sample_weights(dataclasses.replace(data, noise=noise), axes, opts)
-    # The whole trial fitted again under these weights: the parts' costs are compared with its minimum.
-    moments = _part_moments(data, weights, 0, n, axes)
-    axes = fit(moments, axes)
-    costs = _sample_costs(data, weights, axes)
-    # The costs compared leave out the few samples that cost most at the whole fit (a knock, a
-    # glitch the despiking left): on the rigid `rz` recording five samples held 39 % of the cost.
-    counted = costs <= np.quantile(costs, 1.0 - OUTLIER_FRACTION)
-    whole = float(costs[counted].sum())
-    if not whole > 0.0:
-        return None
+    weights, axes, whole, counted = prepared
     splits = [_split(data, weights, int(round(f * n)), axes, fit, whole, counted) for f in SPLIT_FRACTIONS]
     placed = min(splits, key=lambda s: s.cost_ratio)
     for _ in range(PLACEMENT_PASSES):
@@ -188,6 +211,117 @@ def find_mount_shift(
         placed = _split(data, weights, k, axes, fit, whole, counted)
     if placed.cost_ratio > MAX_COST_RATIO or min(placed.k, n - placed.k) < MIN_PART_FRACTION * n:
         return None
+    found = _shift(data, placed, time_s)
+    if found is None:
+        return None
+    moved = found.moved - 1
+    if found.axis_z[moved] < MIN_AXIS_Z or found.angle_deg[1 - moved] > MAX_STILL_ANGLE_DEG:
+        return None
+    return found
+
+
+def mount_shift_at(
+    data: PreparedTrial,
+    opts: EstimationOptions,
+    axes: tuple[np.ndarray, np.ndarray],
+    fit: FitFunction,
+    time_s: np.ndarray,
+    k: int,
+    moved: int,
+    reach: int,
+) -> MountShift | None:
+    """The shift of IMU ``moved`` the relative orientation places at prepared row ``k``.
+
+    Both parts fitted as :func:`find_mount_shift` fits them, without its tests of the cost and the
+    axes (the step in the orientation is the evidence; on soft mounts the gyroscope cost hides a
+    shift). The row moves to where the parts' summed costs cross when that lies within ``reach``
+    prepared rows (the orientation's window). None where a part would hold less than
+    :data:`MIN_PART_FRACTION` of the trial.
+    """
+    n = data.features.n_samples
+    if min(k, n - k) < MIN_PART_FRACTION * n:
+        return None
+    prepared = _whole_fit(data, opts, axes, fit)
+    if prepared is None:
+        return None
+    weights, axes, whole, counted = prepared
+    placed = _split(data, weights, k, axes, fit, whole, counted)
+    # The orientation places the step to a window; the parts' costs cross within it.
+    crossed = _crossing(data, weights, placed.axes)
+    if crossed != k and abs(crossed - k) <= reach and min(crossed, n - crossed) >= MIN_PART_FRACTION * n:
+        placed = _split(data, weights, crossed, axes, fit, whole, counted)
+    found = _shift(data, placed, time_s)
+    if found is None:
+        return None
+    return dataclasses.replace(found, evidence="relative orientation", moved_imu=int(moved))
+
+
+def orientation_step(
+    edges_s: np.ndarray, means1: np.ndarray, means2: np.ndarray
+) -> tuple[float, int, float, float] | None:
+    """A step in the mean misalignment vector of one IMU's frame: where, which IMU, how clear, how big.
+
+    For each IMU, the split of its frame's per-window mean misalignment
+    (:attr:`CrossCheck.window_misalignment_imu1`, ``..._imu2``) into two parts of at least
+    :data:`MIN_STEP_WINDOWS` windows that explains the largest share of their spread about the mean
+    (``k (K - k) / K |mean_before - mean_after|^2`` over the total). The IMU whose frame explains
+    more is the one that turned. Returns ``(time_s, imu, explained, step_deg)``: the first window
+    edge after the step, s; 1 or 2; the share; the angle of ``|mean_before - mean_after|``, degrees.
+    None where the share is below :data:`ORIENTATION_EXPLAINED` or the step below
+    :data:`MIN_ORIENTATION_STEP_DEG`.
+    """
+    best = None
+    for imu, means in ((1, np.asarray(means1, float)), (2, np.asarray(means2, float))):
+        count = means.shape[0]
+        if count < 2 * MIN_STEP_WINDOWS:
+            return None
+        total = float(np.sum((means - means.mean(axis=0)) ** 2))
+        if not total > 0.0:
+            continue
+        sums = np.cumsum(means, axis=0)
+        k = np.arange(MIN_STEP_WINDOWS, count - MIN_STEP_WINDOWS + 1)
+        before = sums[k - 1] / k[:, None]
+        after = (sums[-1] - sums[k - 1]) / (count - k)[:, None]
+        gap = np.sum((before - after) ** 2, axis=1)
+        score = k * (count - k) / count * gap
+        i = int(np.argmax(score))
+        found = (float(score[i] / total), imu, int(k[i]), float(np.degrees(np.sqrt(gap[i]))))
+        if best is None or found[0] > best[0]:
+            best = found
+    if best is None:
+        return None
+    explained, imu, k, step = best
+    if explained < ORIENTATION_EXPLAINED or step < MIN_ORIENTATION_STEP_DEG:
+        return None
+    return float(edges_s[k]), imu, explained, step
+
+
+def _whole_fit(
+    data: PreparedTrial, opts: EstimationOptions, axes: tuple[np.ndarray, np.ndarray], fit: FitFunction
+):
+    """The whole trial fitted again under the noise model's weights: ``(weights, axes, cost, counted)``.
+
+    The costs compared leave out the few samples that cost most at the whole fit (a knock, a glitch
+    the despiking left): on the rigid ``rz`` recording five samples held 39 % of the cost. None where
+    the trial is too short, saturated values were left out, or it was thinned.
+    """
+    n = data.features.n_samples
+    if n < MIN_SAMPLES or data.saturation is not None or data.step != 1:
+        return None
+    noise = dataclasses.replace(data.noise, gyr_relative_error=opts.noise.gyr_relative_error)
+    weights = sample_weights(dataclasses.replace(data, noise=noise), axes, opts)
+    moments = _part_moments(data, weights, 0, n, axes)
+    axes = fit(moments, axes)
+    costs = _sample_costs(data, weights, axes)
+    counted = costs <= np.quantile(costs, 1.0 - OUTLIER_FRACTION)
+    whole = float(costs[counted].sum())
+    if not whole > 0.0:
+        return None
+    return weights, axes, whole, counted
+
+
+def _shift(data: PreparedTrial, placed: _Split, time_s: np.ndarray) -> MountShift | None:
+    """The :class:`MountShift` of a split: the parts' axes, their angles and stds (None without)."""
     (b1, b2), (a1, a2) = placed.axes
     angles = (axis_angle_deg(b1, a1), axis_angle_deg(b2, a2))
     stds = [
@@ -197,9 +331,6 @@ def find_mount_shift(
     if stds[0] is None or stds[1] is None:
         return None
     z = tuple(float(angles[i] / np.hypot(stds[0][i], stds[1][i])) for i in range(2))
-    moved = int(np.argmax(z))
-    if z[moved] < MIN_AXIS_Z or angles[1 - moved] > MAX_STILL_ANGLE_DEG:
-        return None
     row = placed.k * data.decimation
     return MountShift(
         row=row,

@@ -291,16 +291,25 @@ class OrientationHinge:
 
     def window_misalignment_deg(
         self, orientations: SensorOrientations, window_s: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Median angle between ``R1 j1`` and ``Rz(delta) R2 j2`` per window of ``window_s``, degrees.
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The misalignment at this hinge per window of ``window_s``: medians and mean vectors.
 
-        Returns the window edges (K + 1,), s, from the first time stamp (the last window ends at the
-        last stamp), and the K medians (deg). The fit's own axes and heading; every sample counts.
+        The misalignment of a sample is ``d = R1 j1 - Rz(delta) R2 j2`` (the fit's own axes and
+        heading; every sample counts). Returns the window edges (K + 1,), s, from the first time stamp
+        (the last window ends at the last stamp); the median angle of ``d`` per window (K,), degrees;
+        and the mean of ``d`` per window in IMU 1's frame (``R1' d``) and in IMU 2's
+        (``R2' Rz(-delta) d``), (K, 3) each (chord, about radians). A sensor that turned on its
+        segment shows as a step in the mean vector of its own frame.
         """
-        angle = np.empty(self.heading_rad.size)
+        n = self.heading_rad.size
+        angle = np.empty(n)
+        in1, in2 = np.empty((n, 3)), np.empty((n, 3))
         for block, rot1, rot2 in orientations.rotation_chunks():
-            chord = rot1 @ self.j1 - _rotate_z(rot2 @ self.j2, self.heading_rad[block])
+            heading = self.heading_rad[block]
+            chord = rot1 @ self.j1 - _rotate_z(rot2 @ self.j2, heading)
             angle[block] = np.degrees(2.0 * np.arcsin(np.minimum(1.0, 0.5 * np.linalg.norm(chord, axis=1))))
+            in1[block] = np.einsum("nji,nj->ni", rot1, chord)
+            in2[block] = np.einsum("nji,nj->ni", rot2, _rotate_z(chord, -heading))
         time_s = orientations.time_s
         count = max(1, int((time_s[-1] - time_s[0]) // window_s))
         edges = time_s[0] + window_s * np.arange(count + 1, dtype=np.float64)
@@ -309,7 +318,10 @@ class OrientationHinge:
         order = np.argsort(index, kind="stable")
         splits = np.searchsorted(index[order], np.arange(1, count))
         medians = np.array([np.median(part) for part in np.split(angle[order], splits)])
-        return edges, medians
+        sizes = np.bincount(index, minlength=count)[:, None]
+        means1 = np.stack([np.bincount(index, in1[:, c], count) for c in range(3)], axis=1) / sizes
+        means2 = np.stack([np.bincount(index, in2[:, c], count) for c in range(3)], axis=1) / sizes
+        return edges, medians, means1, means2
 
     def alignment_rms_deg(self, orientations: SensorOrientations, j1: np.ndarray, j2: np.ndarray) -> float:
         """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg."""

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from estimation.bias_sensitivity import bias_axis_std_deg, bias_sensitivity
-from estimation.crosscheck import orientation_crosscheck, prefers_other_pairing
+from estimation.crosscheck import MISALIGNMENT_WINDOW_S, orientation_crosscheck, prefers_other_pairing
 from estimation.evaluation import AxisEvaluation
 from estimation.exceptions import (
     ConvergenceWarning,
@@ -55,7 +55,7 @@ from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
-from estimation.mount_shift import find_mount_shift
+from estimation.mount_shift import find_mount_shift, mount_shift_at, orientation_step
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
@@ -416,7 +416,18 @@ class HingeAxisProblem:
         if not (look and self.options.exclude_mount_shift):
             return None
         time_s = np.asarray(trial.time_s)[first_row:]
-        moved = find_mount_shift(data, self.options, (estimate.j1, estimate.j2), self._fit_axes, time_s)
+        axes = (estimate.j1, estimate.j2)
+        moved = find_mount_shift(data, self.options, axes, self._fit_axes, time_s)
+        check = estimate.crosscheck
+        if moved is None and check is not None and check.window_misalignment_imu2 is not None:
+            # Soft mounts hide a shift in the gyroscope cost; the relative orientation shows it.
+            step = orientation_step(
+                check.window_edges_s, check.window_misalignment_imu1, check.window_misalignment_imu2
+            )
+            if step is not None:
+                k = int(np.searchsorted(time_s, step[0])) // data.decimation
+                reach = int(MISALIGNMENT_WINDOW_S * trial.sampling_rate_hz) // data.decimation
+                moved = mount_shift_at(data, self.options, axes, self._fit_axes, time_s, k, step[1], reach)
         if moved is None:
             return None
         moved = dataclasses.replace(moved, row=moved.row + first_row)

@@ -172,10 +172,19 @@ def mount_shift_reason(moved: MountShift, n_samples: int) -> str:
     start, stop = moved.kept_rows(n_samples)
     left = (0, moved.row) if start == moved.row else (moved.row, n_samples)
     other = "before_j1/before_j2" if left[0] == 0 else "after_j1/after_j2"
+    if moved.evidence == "relative orientation":
+        shown = (
+            f"the relative orientation shows a step there in the axis as IMU {moved.moved} sees it "
+            f"({turns} between fits of the parts)"
+        )
+    else:
+        shown = (
+            f"the hinge axis in the sensor frames changed there ({turns}), and fits before and after it "
+            f"leave {moved.cost_ratio:.2g} of the whole trial's gyroscope cost"
+        )
     return (
-        f"IMU {moved.moved} moved on its segment at about {moved.time_s:.4g} s (row {moved.row}): the hinge "
-        f"axis in the sensor frames changed there ({turns}), and fits before and after it leave "
-        f"{moved.cost_ratio:.2g} of the whole trial's gyroscope cost; the longer part, rows "
+        f"IMU {moved.moved} moved on its segment at about {moved.time_s:.4g} s (row {moved.row}): "
+        f"{shown}; the longer part, rows "
         f"{start}-{stop - 1}, was fitted, and the axes of rows {left[0]}-{left[1] - 1} are in "
         f"AxisEstimate.mount_shift ({other}); fasten the IMUs firmly and record again, or pass "
         "exclude_mount_shift=False (EstimationOptions) to fit the whole trial"

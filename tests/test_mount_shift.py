@@ -16,7 +16,7 @@ from estimation import EstimationOptions, OptionsError, identify, write_trial
 from estimation.exceptions import DataWarning, HingeAxisWarning
 from estimation.fractional_delay import delayed_columns
 from estimation.geometry import axis_angle_deg, axis_angle_matrix
-from estimation.mount_shift import MIN_AXIS_Z
+from estimation.mount_shift import MIN_AXIS_Z, orientation_step
 
 SLIP_FRACTION = 0.43
 SLIP_DEG = 8.0
@@ -141,3 +141,55 @@ def test_the_shift_is_found_where_the_clocks_are_offset_too(sim, slipped):
     assert found.time_offset_s * trial.sampling_rate_hz == pytest.approx(1.5, abs=0.05)
     errors = (axis_angle_deg(found.j1, sim.truth.j1), axis_angle_deg(found.j2, turn @ sim.truth.j2))
     assert errors[0] < 3.0 * found.j1_std_deg and errors[1] < 3.0 * found.j2_std_deg
+
+
+# ---------------------------------------------------------------------- in the relative orientation
+def test_a_step_in_one_frames_misalignment_is_placed_and_its_imu_named():
+    rng = np.random.default_rng(4)
+    edges = 2.0 * np.arange(31, dtype=float)
+    noise = lambda: rng.normal(0.0, np.radians(0.3), (30, 3))  # noqa: E731
+    step = np.radians(6.0) * np.array([0.6, 0.0, 0.8])
+    means2 = noise() + np.where(np.arange(30)[:, None] < 13, 0.5, -0.5) * step
+    means1 = noise()
+    time_s, imu, explained, step_deg = orientation_step(edges, means1, means2)
+    assert (time_s, imu) == (26.0, 2)
+    assert explained > 0.9 and step_deg == pytest.approx(6.0, abs=0.5)
+    # the same step in IMU 1's frame names IMU 1
+    assert orientation_step(edges, means2, means1)[1] == 1
+
+
+def test_no_step_without_one_nor_in_a_short_trial():
+    rng = np.random.default_rng(5)
+    edges = 2.0 * np.arange(31, dtype=float)
+    quiet = [rng.normal(0.0, np.radians(0.5), (30, 3)) for _ in range(2)]
+    assert orientation_step(edges, *quiet) is None
+    # a clear step, but too small to matter: below MIN_ORIENTATION_STEP_DEG
+    small = np.where(np.arange(30)[:, None] < 15, 0.5, -0.5) * np.radians(1.0) * np.array([1.0, 0.0, 0.0])
+    assert orientation_step(edges, quiet[0] * 0.01, small) is None
+    # fewer than 2 x MIN_STEP_WINDOWS windows: a short trial's few windows split well by chance
+    big = np.where(np.arange(8)[:, None] < 4, 0.5, -0.5) * np.radians(8.0) * np.array([1.0, 0.0, 0.0])
+    assert orientation_step(edges[:9], np.zeros((8, 3)), big) is None
+
+
+def test_a_soft_mounted_shift_the_gyroscope_cost_hides_is_found_in_the_orientation():
+    """Foam mounts, IMU 2 turned by 10 deg after 43 % of random_3d: the parts' gyroscope fits leave
+    most of the foam's own misfit, but the relative orientation steps there."""
+    sim = simulate_named("random_3d", seed=0, sensor=SensorModel.typical_mems(), mount="foam")
+    turn = axis_angle_matrix(np.array([0.6, 0.0, 0.8]), math.radians(10.0))
+    row = int(SLIP_FRACTION * sim.trial.n_samples)
+    gyr2, acc2 = sim.trial.gyr2.copy(), sim.trial.acc2.copy()
+    gyr2[row:], acc2[row:] = sim.trial.gyr2[row:] @ turn.T, sim.trial.acc2[row:] @ turn.T
+    trial = sim.trial.replace(gyr2=gyr2, acc2=acc2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        found = identify(trial)
+        whole = identify(trial, EstimationOptions(exclude_mount_shift=False))
+    shift = found.mount_shift
+    assert shift is not None and shift.evidence == "relative orientation" and shift.moved == 2
+    assert abs(shift.row - row) <= 2.0 * sim.trial.sampling_rate_hz  # within the orientation's window
+    assert found.fitted_rows == (shift.row, trial.n_samples)
+    error = axis_angle_deg(found.j2, turn @ sim.truth.j2)
+    assert error < 3.0 * found.j2_std_deg and error < 3.0
+    # one fit of the whole trial: a compromise far from both poses
+    assert min(axis_angle_deg(whole.j2, turn @ sim.truth.j2), axis_angle_deg(whole.j2, sim.truth.j2)) > 5.0
+    assert any("relative orientation shows a step" in reason for reason in found.reasons)
