@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 
 import numpy as np
 import pytest
@@ -155,3 +156,26 @@ def test_the_option_is_strict_and_reworded_as_the_cli_flag():
     text = "pass crosscheck_pairing=False (EstimationOptions) to report the pairing of lower cost"
     assert flag_wording(text, "solve") == "pass --no-crosscheck-pairing to report the pairing of lower cost"
     assert dataclasses.replace(EstimationOptions(), crosscheck_pairing=False).crosscheck_pairing is False
+
+
+def test_the_command_line_flag_reports_the_pairing_of_lower_cost(tmp_path, capsys):
+    from design.cli import main
+    from estimation import write_trial
+
+    sim = _knee_trial()
+    path = tmp_path / "knee.csv"
+    write_trial(sim.trial, path)
+    outputs = {}
+    for flags in ((), ("--no-crosscheck-pairing",)):
+        out_json = tmp_path / f"estimate{len(flags)}.json"
+        assert main(["solve", str(path), "--json", str(out_json), "--no-crosscheck", *flags]) == 0
+        outputs[flags] = (json.loads(out_json.read_text(encoding="utf-8")), capsys.readouterr())
+    chosen, captured = outputs[()]
+    lower, _ = outputs[("--no-crosscheck-pairing",)]
+    assert chosen["identifiability"] == lower["identifiability"] == UP_TO_SIGN
+    # the two runs report each other's estimate as the alternative
+    np.testing.assert_allclose(np.abs(chosen["alternative"]["j1"]), np.abs(lower["j1"]), atol=1e-3)
+    assert chosen["alternative"]["cost"] < chosen["cost"] and lower["alternative"]["cost"] > lower["cost"]
+    # the reason names the command's flag, not the library's option
+    assert "--no-crosscheck-pairing" in captured.out + captured.err
+    assert "crosscheck_pairing=False" not in captured.out + captured.err
