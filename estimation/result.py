@@ -290,8 +290,8 @@ class AxisEstimate:
         if self.mount_shift is not None:
             m = self.mount_shift
             lines.append(
-                f"  Mount shift: at row {m.row} ({m.time_s:.4g} s), j1 turned by {m.angle_deg[0]:.2g} deg, "
-                f"j2 by {m.angle_deg[1]:.2g} deg"
+                f"  Mount shift: at row {m.row} ({m.time_s:.4g} s), IMU {m.moved} (found in the "
+                f"{m.evidence}), j1 turned by {m.angle_deg[0]:.2g} deg, j2 by {m.angle_deg[1]:.2g} deg"
             )
         if self.time_offset_segments is not None:
             shifts = ", ".join(f"{shift:+d} from row {row}" for row, shift in self.time_offset_segments)

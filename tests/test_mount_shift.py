@@ -78,6 +78,7 @@ def test_the_estimate_fits_the_longer_part(sim, slipped, estimates):
     assert axis_angle_deg(whole.j2, turn @ sim.truth.j2) > 10.0 * errors[1]
     assert axis_angle_deg(whole.j2, sim.truth.j2) > 10.0 * errors[1]
     assert "Mount shift: at row" in found.summary()
+    assert "IMU 2 (found in the gyroscope cost)" in found.summary()
     content = json.loads(json.dumps(found.to_dict()))
     assert content["mount_shift"]["row"] == found.mount_shift.row
     assert content["fitted_rows"] == [start, stop]
@@ -193,3 +194,5 @@ def test_a_soft_mounted_shift_the_gyroscope_cost_hides_is_found_in_the_orientati
     # one fit of the whole trial: a compromise far from both poses
     assert min(axis_angle_deg(whole.j2, turn @ sim.truth.j2), axis_angle_deg(whole.j2, sim.truth.j2)) > 5.0
     assert any("relative orientation shows a step" in reason for reason in found.reasons)
+    assert "IMU 2 (found in the relative orientation)" in found.summary()
+    assert found.to_dict()["mount_shift"]["evidence"] == "relative orientation"
