@@ -278,7 +278,7 @@ def orientation_crosscheck(
     residual_deg = hinge.residual_rms_deg
     angle_range = hinge.joint_angle_range_deg
     drift_deg = math.degrees(float(hinge.heading_rad.max() - hinge.heading_rad.min()))
-    edges, medians, means1, means2 = hinge.window_misalignment_deg(orientations, MISALIGNMENT_WINDOW_S)
+    edges, medians, means1, means2 = hinge.window_misalignment(orientations, MISALIGNMENT_WINDOW_S)
     known = {
         "bias_source": bias_source,
         "residual_rms_deg": residual_deg,

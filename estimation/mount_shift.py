@@ -25,11 +25,11 @@ call on 108 simulated rigid, foam and skin trials and 36 windows of the developm
 without a shift. Soft mounts mostly hide a shift: their own wander leaves most of the cost to both
 parts, so it was found in only 2 of 24 simulated foam and skin trials.
 
-Where this finds nothing, the relative orientation can (:func:`orientation_step`,
-:func:`mount_shift_at`): at the orientation cross-check's hinge, the misalignment seen in the moved
-IMU's own frame steps where it turned. The split of its per-window means that explains most of their
-spread places the row, and both parts are fitted there. On the development recordings with the 10 deg
-turn it found all six, the foam and ``rx`` recordings included.
+Where this finds nothing, the relative orientation can (:func:`orientation_step`, passed to
+:func:`find_mount_shift` as its ``step``): at the orientation cross-check's hinge, the misalignment
+seen in the moved IMU's own frame steps where it turned. The split of its per-window means that
+explains most of their spread places the row, and both parts are fitted there. On the development
+recordings with the 10 deg turn it found all six, the foam and ``rx`` recordings included.
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ class MountShift:
     before_j1, before_j2, after_j1, after_j2 : ndarray, shape (3,)
         Unit axes fitted to the rows before and from ``row`` on, each in its sensor's frame.
     evidence : str
-        ``"gyroscope cost"`` (the parts' fits, :func:`find_mount_shift`) or ``"relative
+        ``"gyroscope cost"`` (the parts' fits) or ``"relative
         orientation"`` (a step of the cross-check's misalignment, :func:`orientation_step`).
     moved_imu : int or None
         The IMU the relative orientation shows turned (None: decided by :attr:`axis_z`).
@@ -176,6 +176,7 @@ def find_mount_shift(
     axes: tuple[np.ndarray, np.ndarray],
     fit: FitFunction,
     time_s: np.ndarray,
+    step: tuple[int, int, int] | None = None,
 ) -> MountShift | None:
     """A shift of an IMU on its segment (module docstring); None without one.
 
@@ -194,11 +195,25 @@ def find_mount_shift(
         ``start``.
     time_s : ndarray, shape (N,)
         The trial's time stamps, s (prepared sample ``i`` is the trial's row ``i * data.decimation``).
+    step : (k, imu, reach), optional
+        A step the relative orientation shows (:func:`orientation_step`): at prepared row ``k``,
+        IMU ``imu`` turned, placed to within ``reach`` prepared rows. Where the parts' gyroscope
+        fits find no shift, this one is fitted (:func:`_orientation_shift`).
     """
-    n = data.features.n_samples
     prepared = _whole_fit(data, opts, axes, fit)
     if prepared is None:
         return None
+    found = _gyroscope_shift(data, prepared, fit, time_s)
+    if found is None and step is not None:
+        found = _orientation_shift(data, prepared, fit, time_s, *step)
+    return found
+
+
+def _gyroscope_shift(
+    data: PreparedTrial, prepared, fit: FitFunction, time_s: np.ndarray
+) -> MountShift | None:
+    """The shift the parts' gyroscope fits show, tried at the tenths and placed where their costs cross."""
+    n = data.features.n_samples
     weights, axes, whole, counted = prepared
     splits = [_split(data, weights, int(round(f * n)), axes, fit, whole, counted) for f in SPLIT_FRACTIONS]
     placed = min(splits, key=lambda s: s.cost_ratio)
@@ -220,29 +235,19 @@ def find_mount_shift(
     return found
 
 
-def mount_shift_at(
-    data: PreparedTrial,
-    opts: EstimationOptions,
-    axes: tuple[np.ndarray, np.ndarray],
-    fit: FitFunction,
-    time_s: np.ndarray,
-    k: int,
-    moved: int,
-    reach: int,
+def _orientation_shift(
+    data: PreparedTrial, prepared, fit: FitFunction, time_s: np.ndarray, k: int, moved: int, reach: int
 ) -> MountShift | None:
     """The shift of IMU ``moved`` the relative orientation places at prepared row ``k``.
 
-    Both parts fitted as :func:`find_mount_shift` fits them, without its tests of the cost and the
-    axes (the step in the orientation is the evidence; on soft mounts the gyroscope cost hides a
-    shift). The row moves to where the parts' summed costs cross when that lies within ``reach``
-    prepared rows (the orientation's window). None where a part would hold less than
-    :data:`MIN_PART_FRACTION` of the trial.
+    Both parts fitted as for the gyroscope test, without its tests of the cost and the axes (the
+    step in the orientation is the evidence; on soft mounts the gyroscope cost hides a shift). The
+    row moves to where the parts' summed costs cross when that lies within ``reach`` prepared rows
+    (the orientation's window). None where a part would hold less than :data:`MIN_PART_FRACTION` of
+    the trial.
     """
     n = data.features.n_samples
     if min(k, n - k) < MIN_PART_FRACTION * n:
-        return None
-    prepared = _whole_fit(data, opts, axes, fit)
-    if prepared is None:
         return None
     weights, axes, whole, counted = prepared
     placed = _split(data, weights, k, axes, fit, whole, counted)

@@ -289,7 +289,7 @@ class OrientationHinge:
             out[block] = np.einsum("nji,nj->ni", rot2, _rotate_z(world, -self.heading_rad[block]))
         return out
 
-    def window_misalignment_deg(
+    def window_misalignment(
         self, orientations: SensorOrientations, window_s: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The misalignment at this hinge per window of ``window_s``: medians and mean vectors.

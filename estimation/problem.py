@@ -55,7 +55,7 @@ from estimation.information import profile_relaxation, tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
-from estimation.mount_shift import find_mount_shift, mount_shift_at, orientation_step
+from estimation.mount_shift import find_mount_shift, orientation_step
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
@@ -416,18 +416,18 @@ class HingeAxisProblem:
         if not (look and self.options.exclude_mount_shift):
             return None
         time_s = np.asarray(trial.time_s)[first_row:]
-        axes = (estimate.j1, estimate.j2)
-        moved = find_mount_shift(data, self.options, axes, self._fit_axes, time_s)
-        check = estimate.crosscheck
-        if moved is None and check is not None and check.window_misalignment_imu2 is not None:
+        check, step = estimate.crosscheck, None
+        if check is not None and check.window_misalignment_imu2 is not None:
             # Soft mounts hide a shift in the gyroscope cost; the relative orientation shows it.
-            step = orientation_step(
+            found = orientation_step(
                 check.window_edges_s, check.window_misalignment_imu1, check.window_misalignment_imu2
             )
-            if step is not None:
-                k = int(np.searchsorted(time_s, step[0])) // data.decimation
+            if found is not None:
+                k = int(np.searchsorted(time_s, found[0])) // data.decimation
                 reach = int(MISALIGNMENT_WINDOW_S * trial.sampling_rate_hz) // data.decimation
-                moved = mount_shift_at(data, self.options, axes, self._fit_axes, time_s, k, step[1], reach)
+                step = (k, found[1], reach)
+        axes = (estimate.j1, estimate.j2)
+        moved = find_mount_shift(data, self.options, axes, self._fit_axes, time_s, step=step)
         if moved is None:
             return None
         moved = dataclasses.replace(moved, row=moved.row + first_row)
@@ -765,14 +765,12 @@ class HingeAxisProblem:
         flip = (best.j1, -best.j2)
         start, polished = flipped if flipped is not None else (flip, self._polish(moments, flip, solves))
         reached = (polished.j1, polished.j2)
-        if pair_distance_deg(reached, start) < DISTINCT_DEG:
+        to_flip = pair_distance_deg(reached, start)
+        if to_flip < DISTINCT_DEG:
             return polished
-        if pair_distance_deg(reached, (best.j1, best.j2)) >= DISTINCT_DEG and pair_distance_deg(
-            reached, start
-        ) < pair_distance_deg(reached, (best.j1, best.j2)):
-            logger.debug(
-                "the other pairing's minimum lies %.3g deg from the flip", pair_distance_deg(reached, start)
-            )
+        to_best = pair_distance_deg(reached, (best.j1, best.j2))
+        if to_best >= DISTINCT_DEG and to_flip < to_best:
+            logger.debug("the other pairing's minimum lies %.3g deg from the flip", to_flip)
             return polished
         offset = moments.best_offset(*flip, self._max_offset)
         return dataclasses.replace(
