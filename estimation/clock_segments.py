@@ -9,7 +9,9 @@ shift removes either.
 At the estimated axes, each sample's normalised squared gyroscope residual is evaluated with IMU 2
 shifted by ``s = -S .. S`` samples against IMU 1 (``S`` covers
 :data:`estimation.time_offset.MAX_TIME_OFFSET_S`) and summed over windows of :data:`WINDOW_S`. A
-window shows its own shift when it is the best single shift of the trial, or when it lowers the
+window shows its own shift when it is the best single shift of the trial (a window at rest, whose
+cost hardly changes with the shift, only where a window in motion shows that shift too: the best
+single shift of a trial with two segments can lie between their shifts), or when it lowers the
 window's cost to :data:`WINDOW_COST_RATIO` of the single shift's at a shift inside the range; every
 other window (slow motion, where a sample of shift hardly shows) takes the shift of the window
 before or after it that shows one, whichever fits it better. A one-window excursion that returns to
@@ -17,7 +19,8 @@ the shift before it is dropped: a clock error does not undo itself, while skin a
 single windows fit better at another shift by chance. Each change is then placed to the sample
 between its two windows, where the summed costs of the two shifts cross. IMU 2 is re-paired segment
 by segment (:func:`estimation.time_offset.repaired_trial`): whole samples only, so no interpolation
-alters the data; within a drifting segment the pairing is up to half a sample off, as with one shift.
+alters the data; within a drifting segment the pairing is up to half a sample off, as with one
+shift.
 
 No simulated trial without a clock error (the six paper and rich motions, 4 seeds, rigid, foam and
 skin mounts: 72 trials) gives segments at the true axes.
@@ -118,10 +121,15 @@ def find_clock_segments(
     )
     single = int(np.argmin(costs.sum(axis=0)))
     best = np.argmin(costs, axis=1)
+    lowest = costs[np.arange(n_windows), best]
     # A best shift at the end of the range is no minimum: the cost may fall further beyond it.
     interior = (best > 0) & (best < shifts.size - 1)
-    confident = interior & (costs[np.arange(n_windows), best] <= WINDOW_COST_RATIO * costs[:, single])
-    anchors = np.flatnonzero(confident | (best == single))
+    confident = interior & (lowest <= WINDOW_COST_RATIO * costs[:, single])
+    # A window at rest fits every shift alike: it shows the single shift only where a window in motion
+    # shows it too (the best single shift of a trial with two segments can lie between their shifts).
+    informative = lowest <= WINDOW_COST_RATIO * np.median(costs, axis=1)
+    agrees = (best == single) & (informative | np.any(informative & (best == single)))
+    anchors = np.flatnonzero(confident | agrees)
     if anchors.size == 0:
         return None
     # Each other window (slow motion, where a sample of shift hardly shows) takes the shift of the

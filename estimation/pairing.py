@@ -16,11 +16,18 @@ Each correction is solved again and kept only when that fit leaves a fraction of
 gyroscope residual of the fit before it (each at its own axes): half for one offset, and
 :data:`SEGMENTS_COST_RATIO` for segments. Segments are also tried against each of their shifts applied
 to the whole trial, and kept only where they fit clearly better (:data:`SIMPLER_MODEL_RATIO`).
+Unless that residual fell to :data:`SELF_EVIDENT_RATIO` or less, the relative orientation must confirm
+the correction too: the orientation cross-check's hinge residual must fall to
+:data:`ORIENTATION_RESIDUAL_RATIO` of its value or less (where both fits have one).
+
+The searches see the rates despiked and low-passed as the solver's samples are
+(:func:`_search_rates`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -29,7 +36,13 @@ import numpy as np
 from estimation.clock_segments import ClockSegments, find_clock_segments
 from estimation.prepared import PreparedTrial
 from estimation.preprocessing import despike
-from estimation.reasons import clock_segments_reason, fractional_offset_reason, time_offset_reason
+from estimation.reasons import (
+    clock_segments_reason,
+    fractional_offset_reason,
+    time_offset_reason,
+    unconfirmed_pairing_reason,
+)
+from estimation.spectral import band_limit
 from estimation.time_offset import (
     OFFSET_COST_RATIO,
     SUSPECT_COST_RATIO,
@@ -71,6 +84,21 @@ FRACTION_PASSES = 2
 
 #: A shift that moves by less than this (samples) from the one applied is not solved again.
 FRACTION_MOVE_SAMPLES = 0.05
+
+#: A re-pairing that passes its gyroscope test is kept only where the orientation cross-check's hinge
+#: residual of the fit with it is at most this fraction of that of the fit without it (where both fits
+#: have one). A clock offset turns the relative orientation away from a hinge as much as it spoils
+#: the gyroscope constraint: removing the offsets of the perturbed development recordings took the
+#: residual to 0.27-0.71 of its value, and to 0.37-0.88 on simulated foam and skin mounts. Pairings
+#: the gyroscope constraint preferred on simulated trials without that offset (a motion repeating
+#: itself 2.5 s later, a foam mount's 10.5 Hz wobble) left 0.97-1.45 of it.
+ORIENTATION_RESIDUAL_RATIO = 0.9
+
+#: ... unless its fit leaves this fraction of the mean squared gyroscope residual or less: no wobble or
+#: repeated motion came near that (0.30-0.66 on the simulated trials above), and the sensor fusion
+#: behind the cross-check is itself thrown by what a clock offset's data can hold (glitches an offset
+#: brings within two samples of each other pass for a knock and turn its orientations).
+SELF_EVIDENT_RATIO = 0.1
 
 #: ``solve(trial) -> ((estimate, prepared trial), held warnings)``.
 SolveFunction = Callable[[Trial], tuple[tuple[Any, PreparedTrial], list]]
@@ -115,14 +143,51 @@ def unbiased_rates(prepared: PreparedTrial, trial: Trial) -> tuple[np.ndarray, n
     return trial.gyr1 - bias1, trial.gyr2 - bias2
 
 
-def _despiked_rates(prepared: PreparedTrial, trial: Trial, noise: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`unbiased_rates` despiked for the offset searches, (N, 3) each, rad/s.
+def _search_rates(
+    prepared: PreparedTrial, trial: Trial, noise: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The rates the offset searches compare, (N, 3) each, rad/s, and their white-noise std, rad/s.
 
-    A glitch's square would outweigh the motion in the cost of each shift: ten per gyroscope gave
-    every development recording a 2.4-4.3 s "offset" to try, and hid a 24 ms one at the axes.
+    :func:`unbiased_rates`, despiked and low-passed as the solver's samples were (at
+    ``prepared.lowpass_hz``, every sample kept; the same zero-phase filter on both IMUs leaves their
+    pairing as it is). A glitch's square would outweigh the motion in the cost of each shift: ten per
+    gyroscope gave every development recording a 2.4-4.3 s "offset" to try, and hid a 24 ms one at
+    the axes. A soft mount's wobble above the cutoff would too: on simulated foam mounts (10.5 Hz) it
+    made the cost oscillate with the wobble's period, lowest at shifts of 9-19 samples (100 Hz)
+    without any offset, and hid offsets of 12 samples that moved the axes by 8-20 deg.
     """
-    rates = despike(np.hstack(unbiased_rates(prepared, trial)), trial.sampling_rate_hz, noise)
-    return rates[:, :3], rates[:, 3:]
+    rate = trial.sampling_rate_hz
+    rates = despike(np.hstack(unbiased_rates(prepared, trial)), rate, noise)
+    if prepared.lowpass_hz is not None:
+        band = band_limit(rates, rate, prepared.lowpass_hz, min_samples=trial.n_samples + 1)
+        rates, noise = band.signals, noise * math.sqrt(band.noise_fraction)
+    return rates[:, :3], rates[:, 3:], noise
+
+
+def _hinge_residual(estimate: Any) -> float | None:
+    """The orientation cross-check's hinge residual of an estimate, deg; None without one."""
+    check = estimate.crosscheck
+    return None if check is None else check.residual_rms_deg
+
+
+def _unconfirmed(after: Any, before: Any, words: str) -> str | None:
+    """Why the fit ``after`` of a re-pairing is not kept over ``before``; None where nothing says so.
+
+    Unless the gyroscope residual fell to :data:`SELF_EVIDENT_RATIO` or less, the relative orientation
+    must fit a hinge better with the re-pairing too (:data:`ORIENTATION_RESIDUAL_RATIO`). ``words``
+    name the re-pairing (for the reason).
+    """
+    if _residual_ratio(after, before) <= SELF_EVIDENT_RATIO:
+        return None
+    residual, unpaired = _hinge_residual(after), _hinge_residual(before)
+    if residual is None or unpaired is None or residual <= ORIENTATION_RESIDUAL_RATIO * unpaired:
+        return None
+    return unconfirmed_pairing_reason(words, residual, unpaired)
+
+
+def _shift_words(shift_samples: float, sampling_rate_hz: float) -> str:
+    """``"IMU 2 shifted by +18.82 samples (188 ms)"``."""
+    return f"IMU 2 shifted by {shift_samples:+.4g} samples ({1e3 * shift_samples / sampling_rate_hz:+.3g} ms)"
 
 
 def _residual_ratio(after: Any, before: Any) -> float:
@@ -171,8 +236,12 @@ def _whole_samples(
 ) -> tuple[Pairing, PreparedTrial]:
     """:func:`remove_timing_errors` in whole samples: the pairing and the prepared trial of its estimate."""
     pairing = Pairing(estimate=estimate, held=held)
-    offset, shifted, shifted_data, shifted_held = _one_offset(trial, estimate, data, solve, gyr_noise_rad_s)
-    if offset is not None:
+    offset, shifted, shifted_data, shifted_held, note = _one_offset(
+        trial, estimate, data, solve, gyr_noise_rad_s
+    )
+    if note is not None:
+        pairing = dataclasses.replace(pairing, reasons=(note,))
+    elif offset is not None:
         reason = time_offset_reason(offset)
         if not offset.corrected:
             pairing = dataclasses.replace(pairing, reasons=(reason,))
@@ -191,6 +260,7 @@ def _whole_samples(
     found = _segments(trial, base, pairing.estimate, data, gyr_noise_rad_s)
     if found is None:
         return pairing, data
+    rate = trial.sampling_rate_hz
     # A constant offset that only parts of the trial show (a soft mount hides it where the motion is
     # slow) gives segments too: each of their shifts is tried for the whole trial as well.
     (fit, _), fit_held = solve(repaired_trial(trial, found.segments))
@@ -202,9 +272,9 @@ def _whole_samples(
         rms, shift, whole, whole_data, whole_held = min(constants, key=lambda candidate: candidate[0])
         if not fit.gyr_rms_rad_s**2 < SIMPLER_MODEL_RATIO * rms**2:
             ratio = _residual_ratio(whole, estimate)
-            if ratio <= OFFSET_COST_RATIO:
-                gyr1, gyr2 = unbiased_rates(data, shifted_trial(trial, base))
-                noise, rate = gyr_noise_rad_s, trial.sampling_rate_hz
+            unconfirmed = _unconfirmed(whole, estimate, _shift_words(shift, rate))
+            if ratio <= OFFSET_COST_RATIO and unconfirmed is None:
+                gyr1, gyr2, noise = _search_rates(data, shifted_trial(trial, base), gyr_noise_rad_s)
                 located = time_offset_at(gyr1, gyr2, whole.j1, whole.j2, noise, rate, shift - base)
                 offset = TimeOffset(
                     shift_samples=shift, offset_s=located.offset_s + base / rate, cost_ratio=ratio
@@ -214,7 +284,10 @@ def _whole_samples(
     ratio = _residual_ratio(fit, pairing.estimate)
     if not ratio <= SEGMENTS_COST_RATIO:
         return pairing, data
-    reason = clock_segments_reason(dataclasses.replace(found, cost_ratio=ratio), trial.sampling_rate_hz)
+    note = _unconfirmed(fit, pairing.estimate, f"IMU 2 re-paired in segments ({found.describe(rate)})")
+    if note is not None:
+        return dataclasses.replace(pairing, reasons=(*pairing.reasons, note)), data
+    reason = clock_segments_reason(dataclasses.replace(found, cost_ratio=ratio), rate)
     # One offset applied before is part of the segments' shifts: its reason would describe the wrong pairing.
     return Pairing(fit, fit_held, (reason,), (reason,), segments=found.segments), data
 
@@ -245,9 +318,9 @@ def _with_fraction(
     first, last = max(0, -whole), min(trial.n_samples, trial.n_samples - whole)
     current, current_data, current_held, total = pairing.estimate, data, pairing.held, float(base)
     for _ in range(FRACTION_PASSES):
-        gyr1, gyr2 = _despiked_rates(current_data, trial, noise)
+        gyr1, gyr2, search_noise = _search_rates(current_data, trial, noise)
         paired = (gyr1[first:last], gyr2[first + whole : last + whole])
-        found = continuous_offset(*paired, current.j1, current.j2, noise, rate)
+        found = continuous_offset(*paired, current.j1, current.j2, search_noise, rate)
         if found is None:
             break
         extra, cost_ratio = found
@@ -260,6 +333,12 @@ def _with_fraction(
         improvement = _residual_ratio(fit, current)
         if not (improvement <= FRACTION_FIT_RATIO or (total != 0.0 and improvement < 1.0)):
             break
+        if total == 0.0:
+            # A first shift must turn the relative orientation towards a hinge too; a refinement of
+            # one the orientation confirmed need not.
+            note = _unconfirmed(fit, current, _shift_words(wanted, rate))
+            if note is not None:
+                return dataclasses.replace(pairing, reasons=(*pairing.reasons, note))
         current, current_data, current_held, total = fit, fit_data, fit_held, wanted
     if current is pairing.estimate:
         return pairing
@@ -268,38 +347,44 @@ def _with_fraction(
 
 
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):
-    """``(offset, estimate, prepared, held)`` with one clock offset removed; ``(None, ...)`` without one.
+    """``(offset, estimate, prepared, held, note)`` with one clock offset removed.
 
     First the axis-free search for offsets beyond the search at the axes
     (:func:`estimation.time_offset.find_large_time_offset`): a shift it finds is applied and the search
     at the axes of that solve places the offset to the sample. Otherwise the search at the axes of
-    ``estimate`` (:func:`estimation.time_offset.find_time_offset`). An offset only mentioned
-    (``corrected`` False) comes with ``estimate`` itself.
+    ``estimate`` (:func:`estimation.time_offset.find_time_offset`). Without an offset, or with one
+    only mentioned (``corrected`` False), ``estimate`` comes back itself; so it does where the
+    relative orientation does not confirm the offset, with ``note`` saying so (None otherwise) and
+    the offset None.
     """
     rate = trial.sampling_rate_hz
-    gyr1, gyr2 = _despiked_rates(data, trial, noise)
+    gyr1, gyr2, search_noise = _search_rates(data, trial, noise)
     coarse = find_large_time_offset(gyr1, gyr2, rate)
     if coarse is None:
-        offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, noise, rate)
+        offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, search_noise, rate)
         if offset is None or not offset.corrected:
-            return offset, estimate, data, []
+            return offset, estimate, data, [], None
         (final, final_data), held = solve(shifted_trial(trial, offset.shift_samples))
-        return offset, final, final_data, held
-    moved = shifted_trial(trial, coarse)
-    (final, final_data), held = solve(moved)
-    fine = find_time_offset(*unbiased_rates(final_data, moved), final.j1, final.j2, noise, rate)
-    total = coarse
-    if fine is not None and fine.corrected:
-        total += fine.shift_samples
-        (final, final_data), held = solve(shifted_trial(trial, total))
-    # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
-    # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
-    located = time_offset_at(gyr1, gyr2, final.j1, final.j2, noise, rate, total)
-    offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
-    if offset.corrected:
-        return offset, final, final_data, held
-    # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
-    return (offset if offset.cost_ratio <= SUSPECT_COST_RATIO else None), estimate, data, []
+    else:
+        moved = shifted_trial(trial, coarse)
+        (final, final_data), held = solve(moved)
+        *moved_rates, moved_noise = _search_rates(final_data, moved, noise)
+        fine = find_time_offset(*moved_rates, final.j1, final.j2, moved_noise, rate)
+        total = coarse
+        if fine is not None and fine.corrected:
+            total += fine.shift_samples
+            (final, final_data), held = solve(shifted_trial(trial, total))
+        # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
+        # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
+        located = time_offset_at(gyr1, gyr2, final.j1, final.j2, search_noise, rate, total)
+        offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
+        if not offset.corrected:
+            # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
+            return (offset if offset.cost_ratio <= SUSPECT_COST_RATIO else None), estimate, data, [], None
+    note = _unconfirmed(final, estimate, _shift_words(offset.shift_samples, rate))
+    if note is not None:
+        return None, estimate, data, [], note
+    return offset, final, final_data, held, None
 
 
 def _segments(
@@ -307,9 +392,8 @@ def _segments(
 ) -> ClockSegments | None:
     """Segments of different shift at the estimate's axes (IMU 2 shifted by ``base``), in the trial's rows."""
     moved = shifted_trial(trial, base)
-    found = find_clock_segments(
-        *unbiased_rates(data, moved), estimate.j1, estimate.j2, noise, trial.sampling_rate_hz
-    )
+    *rates, search_noise = _search_rates(data, moved, noise)
+    found = find_clock_segments(*rates, estimate.j1, estimate.j2, search_noise, trial.sampling_rate_hz)
     if found is None:
         return None
     first = max(0, -base)  # row 0 of the shifted trial is IMU 1's row ``first``

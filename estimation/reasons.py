@@ -136,6 +136,22 @@ def fractional_offset_reason(shift_samples: float, residual_ratio: float, sampli
     )
 
 
+def unconfirmed_pairing_reason(words: str, residual_deg: float, unpaired_residual_deg: float) -> str:
+    """The reason that says a re-pairing the gyroscopes preferred was not made: the orientation disagreed.
+
+    ``words`` name the re-pairing (``"IMU 2 shifted by +18.8 samples (+188 ms)"``); the residuals are
+    the orientation cross-check's hinge residual with and without it, degrees.
+    """
+    return (
+        f"{words} fits the gyroscope constraint better, but the relative orientation of the IMUs does "
+        f"not fit a hinge better with it (hinge residual {residual_deg:.2f} deg with it, "
+        f"{unpaired_residual_deg:.2f} deg without), so the samples were left paired as they are: a motion "
+        "that repeats itself, or a soft mount's wobble, can make another pairing fit the gyroscope "
+        "constraint; if the sensors' clocks are not synchronised, pass the offset in s as "
+        "EstimationOptions.time_offset_s"
+    )
+
+
 def unfit_ends_reason(ends: UnfitEnds, n_samples: int, sampling_rate_hz: float) -> str:
     """The reason that says which start or end of the trial did not fit the hinge and was left out."""
     parts = []

@@ -62,12 +62,15 @@ def test_a_still_sensor_that_repeats_its_values_is_not_holding(fast_sim):
 
 
 def test_an_imu_at_half_the_rate_is_filled_before_the_fit(fast_sim):
-    """IMU 2's rows held in pairs moved the axes by 0.8 deg and passed for a saturated gyroscope."""
+    """IMU 2's rows held in pairs moved the axes by 0.8 deg and passed for a saturated gyroscope.
+
+    Not filled, they also pass for a clock offset of half a sample (a held row lags by half a sample
+    on average), whose removal takes the error to 0.07 deg; the test compares without it."""
     trial = fast_sim.trial
     held = trial.replace(gyr2=_held(trial.gyr2, 2), acc2=_held(trial.acc2, 2))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HingeAxisWarning)
-        kept = identify(held, EstimationOptions(fill_held_samples=False))
+        kept = identify(held, EstimationOptions(fill_held_samples=False, time_offset_s=None))
     assert _error_deg(kept, fast_sim.truth) > 0.3
     assert any("range limit" in reason for reason in kept.reasons)
     with pytest.warns(DataWarning, match="held samples"):

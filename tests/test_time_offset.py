@@ -15,6 +15,7 @@ from estimation.fractional_delay import delayed_columns
 from estimation.geometry import axis_angle_deg, random_rotation
 from estimation.lifted import reduced_constraint_basis
 from estimation.moments import Features
+from estimation.pairing import ORIENTATION_RESIDUAL_RATIO
 from estimation.time_offset import (
     FRACTIONAL_SHIFT_KEY,
     continuous_offset,
@@ -108,11 +109,11 @@ def test_the_option_is_checked():
     assert EstimationOptions(time_offset_s=-0.01).time_offset_s == -0.01
 
 
-def test_an_offset_of_one_sample_is_removed_to_a_fraction_of_a_sample(rich_sim):
-    """10 ms at 100 Hz lowers the cost at the best whole shift to 0.77 only, not enough for a whole
-    shift; to a fraction of a sample the fit leaves 0.11 of the residual, and the offset is removed."""
+def test_an_offset_of_one_sample_is_removed(rich_sim):
+    """10 ms at 100 Hz: on the rates low-passed as the solver's samples are, one whole sample lowers
+    the cost to 0.30 (0.77 on the raw rates), and the offset is removed."""
     late = _delayed(rich_sim.trial, 1)
-    with pytest.warns(DataWarning, match="fraction interpolated"):
+    with pytest.warns(DataWarning, match="clocks are offset"):
         estimate = identify(late)
     ignored = identify(late, EstimationOptions(time_offset_s=None))
     assert estimate.time_offset_s * RATE_HZ == pytest.approx(1.0, abs=0.05)
@@ -284,3 +285,43 @@ def test_glitches_alone_give_no_offset_and_no_mention():
         estimate = identify(trial.replace(**signals))
     assert estimate.time_offset_s is None and estimate.time_offset_segments is None
     assert not any("lag" in reason or "lead" in reason for reason in estimate.reasons)
+
+
+def test_an_offset_a_foam_mount_hid_is_found_on_the_low_passed_rates():
+    """IMU 2 late by 120 ms on 15 s of foam-mounted random motion. On the raw rates the mount's
+    10.5 Hz wobble dominated the cost of every shift and the offset was not found (12.5 deg off); the
+    searches see the rates low-passed as the solver's samples are."""
+    sim = simulate_named(
+        "random_3d", seed=4, duration_s=15.0, sensor=SensorModel.typical_mems(), mount="foam"
+    )
+    late = _delayed(sim.trial, 12).segment(12, sim.trial.n_samples)  # rows without a partner cut
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        ignored = identify(late, EstimationOptions(time_offset_s=None))
+        estimate = identify(late)
+    # Placed 10.5 samples late: the wobble leaves the minimum broad.
+    assert estimate.time_offset_s * RATE_HZ == pytest.approx(12.0, abs=2.0)
+    assert _error_deg(ignored, sim.truth) > 8.0
+    assert _error_deg(estimate, sim.truth) < 3.0
+    assert _error_deg(estimate, sim.truth) < 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg)
+
+
+def test_a_pairing_the_relative_orientation_does_not_confirm_is_not_made():
+    """15 s of vertical-plane motion on skin, synchronous: the gyroscope constraint fits better with
+    IMU 2 shifted by the motion's 2.47 s repetition (0.46 of the residual), but the relative
+    orientation fits a hinge worse with it; the samples stay paired and the reason says why."""
+    sim = simulate_named(
+        "vertical_plane", seed=1, duration_s=15.0, sensor=SensorModel.typical_mems(), mount="skin"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(sim.trial)
+        shifted = identify(sim.trial, EstimationOptions(time_offset_s=2.47))
+    assert estimate.time_offset_s is None and estimate.time_offset_segments is None
+    [reason] = [reason for reason in estimate.reasons if "does not fit a hinge better" in reason]
+    assert reason.startswith("IMU 2 shifted by +247 samples")
+    assert "left paired as they are" in reason
+    # The shift the gyroscopes preferred: the relative orientation's hinge residual is worse with it.
+    residual, unshifted = shifted.crosscheck.residual_rms_deg, estimate.crosscheck.residual_rms_deg
+    assert residual > ORIENTATION_RESIDUAL_RATIO * unshifted
+    assert shifted.gyr_rms_rad_s < estimate.gyr_rms_rad_s
