@@ -28,6 +28,7 @@ from analysis.landscape import (
     error_landscape,
 )
 from analysis.landscape_plot import LandscapeArtists, plot_landscape
+from analysis.recording_advice import recording_findings
 from analysis.report import (
     Report,
     ReportPaths,
@@ -74,6 +75,7 @@ __all__ = [
     "joint_position_information",
     "motion_content",
     "plot_landscape",
+    "recording_findings",
     "report_residuals",
     "truth_errors",
     "write_report",

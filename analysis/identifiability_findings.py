@@ -16,6 +16,8 @@ import numpy as np
 
 from analysis.aligned import aligned_trial
 from analysis.debiased import debiased_gyros
+from analysis.finding import Finding
+from analysis.recording_advice import recording_findings
 from estimation import AxisEstimate, EstimationOptions, HingeAxisProblem, NoiseModel, Trial
 from estimation.exceptions import HingeAxisError, estimate_warnings_ignored
 from estimation.joint_information import POSITION_IDENTIFIED
@@ -48,32 +50,6 @@ ACC_RANK_NOISE_FACTOR = 5.0
 #: The axis counts as horizontal if its elevation never exceeds this, degrees; the sign pairing is then
 #: not resolvable (the accelerometer sees no component of gravity along the axis).
 HORIZONTAL_DEG = 3.0
-
-
-@dataclasses.dataclass(frozen=True)
-class Finding:
-    """One thing the analysis found, with what it means and what to do.
-
-    Attributes
-    ----------
-    code : str
-        Stable identifier, e.g. ``"R1_relative_motion"``.
-    ok : bool
-        True when the finding supports identifiability.
-    message : str
-        What was found, in plain words with numbers.
-    advice : str or None
-        Which motion to add to fix it (None when nothing needs fixing).
-    """
-
-    code: str
-    ok: bool
-    message: str
-    advice: str | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable values."""
-        return dataclasses.asdict(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,7 +117,9 @@ class IdentifiabilityReport:
     content : MotionContent
         What the motion contained.
     findings : tuple of Finding
-        Reasons in plain words, each with advice where something is missing.
+        Reasons in plain words, each with advice where something is missing: first what the motion
+        contained, then what the estimate's data checks found about the recording
+        (:func:`analysis.recording_advice.recording_findings`).
     """
 
     verdict: str
@@ -465,5 +443,5 @@ def identifiability(
         verdict=estimate.identifiability,
         estimate=estimate,
         content=content,
-        findings=_findings(content, estimate),
+        findings=(*_findings(content, estimate), *recording_findings(estimate)),
     )

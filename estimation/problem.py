@@ -893,7 +893,11 @@ class HingeAxisProblem:
             # cross-check of the axes (estimation.uncertainty); shared by both estimators and by every
             # block of the trial, it is added after the fusion.
             stds, wander, reason = with_axis_wander(
-                stds, crosscheck.residual_rms_deg, data.noise.gyr_relative_error, crosscheck.reason
+                stds,
+                crosscheck.residual_rms_deg,
+                data.noise.gyr_relative_error,
+                crosscheck.reason,
+                biases_removed=data.bias_source != "none",
             )
             if reason is not None:
                 reasons = (*reasons, reason)

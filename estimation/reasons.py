@@ -258,13 +258,22 @@ def small_bend_reason(bend_deg: float) -> str:
     )
 
 
-def wander_reason(wander_deg: float, residual_deg: float) -> str:
-    """The reason that says the axis wanders in the sensor frames and the std includes it."""
+def wander_reason(wander_deg: float, residual_deg: float, *, biases_removed: bool = True) -> str:
+    """The reason that says the axis wanders in the sensor frames and the std includes it.
+
+    ``biases_removed`` False: the gyroscope biases stayed in the data, which turn the orientations the
+    residual is measured on (a cause named too).
+    """
+    causes = "the sensors move on their mounts or the joint is not an exact hinge"
+    if not biases_removed:
+        causes = (
+            "the sensors move on their mounts, the joint is not an exact hinge, or the gyroscope "
+            "biases left in the data turned the orientations"
+        )
     return (
         f"the hinge axis as the two sensors see it differs by {residual_deg:.2f} deg RMS over the trial "
-        "(orientation cross-check residual): the sensors move on their mounts or the joint is not an "
-        "exact hinge, and no block of the trial averages such a slow change out; the standard "
-        f"deviations include {wander_deg:.2f} deg for it (axis_wander_deg)"
+        f"(orientation cross-check residual): {causes}, and no block of the trial averages such a slow "
+        f"change out; the standard deviations include {wander_deg:.2f} deg for it (axis_wander_deg)"
     )
 
 

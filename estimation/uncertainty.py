@@ -99,6 +99,8 @@ def with_axis_wander(
     residual_rms_deg: float | None,
     model_error: float,
     unavailable_reason: str = "",
+    *,
+    biases_removed: bool = True,
 ) -> tuple[tuple[float, float], float | None, str | None]:
     """Add the axis wander a violated hinge model shows to both stds.
 
@@ -118,6 +120,8 @@ def with_axis_wander(
         Relative gyroscope model error of the estimate (dimensionless), quoted in the reason.
     unavailable_reason : str, optional
         Why the cross-check could not fit a hinge (with ``residual_rms_deg`` None).
+    biases_removed : bool, default True
+        False where the gyroscope biases stayed in the data (the reason names them as a cause).
 
     Returns
     -------
@@ -134,4 +138,4 @@ def with_axis_wander(
         return stds_deg, None, None
     wander = math.sqrt(residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)
     stds = (float(np.hypot(stds_deg[0], wander)), float(np.hypot(stds_deg[1], wander)))
-    return stds, wander, wander_reason(wander, residual_rms_deg)
+    return stds, wander, wander_reason(wander, residual_rms_deg, biases_removed=biases_removed)
