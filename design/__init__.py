@@ -1,6 +1,7 @@
 """hingeaxis design: the simulator, motion primitives, calibration protocols and the CLI."""
 
 from design.checking import CheckResult, MissingExcitation, check_trial
+from design.confirmation import ConfirmedDesign, DesignRound, design_confirmed
 from design.designer import (
     Candidate,
     DesignSettings,
@@ -59,6 +60,8 @@ from design.simulator import (
 __all__ = [
     "Candidate",
     "CheckResult",
+    "ConfirmedDesign",
+    "DesignRound",
     "DesignSettings",
     "Evaluation",
     "MissingExcitation",
@@ -66,6 +69,7 @@ __all__ = [
     "Proposal",
     "RemovalCheck",
     "check_trial",
+    "design_confirmed",
     "evaluate",
     "is_minimal",
     "predict",

@@ -58,8 +58,9 @@ from design.cli_support import (
     write_json,
     write_trial_and_truth,
 )
+from design.confirmation import ConfirmedDesign, design_confirmed
 from design.designer import Proposal, propose
-from design.evaluation import TARGET_FRACTION, Evaluation, evaluate
+from design.evaluation import TARGET_FRACTION, Evaluation
 from design.joints import ApproximateHinge
 from design.mounting import MOUNT_PRESETS, mount_phrase
 from design.primitives import JointNames, Limits
@@ -203,6 +204,10 @@ def _add_design_parser(commands: argparse._SubParsersAction, parents: list[argpa
                         help="random sensor mountings per prediction (8)")  # fmt: skip
     search.add_argument("--evaluate-trials", type=non_negative_int, default=100, metavar="N",
                         help="Monte Carlo trials of the result; 0 skips the evaluation (100)")  # fmt: skip
+    search.add_argument("--confirm-rounds", type=positive_int, default=3, metavar="N",
+                        help="proposals at most: where the Monte Carlo check does not confirm one, "
+                             "design again for a predicted std tightened by the shortfall (3; 1 checks "
+                             "once)")  # fmt: skip
     search.add_argument("--seed", type=non_negative_int, default=0, metavar="S",
                         help="seed of the predictions; the evaluation uses S + 1 (0)")  # fmt: skip
     search.add_argument("--jobs", type=positive_int, default=1, metavar="N",
@@ -307,7 +312,12 @@ def _std_text(std: tuple[float | None, float | None]) -> str:
 
 
 def design_page_html(
-    proposal: Proposal, evaluation: Evaluation | None = None, png: bytes | None = None
+    proposal: Proposal,
+    evaluation: Evaluation | None = None,
+    png: bytes | None = None,
+    *,
+    target_deg: float | None = None,
+    confirmed: ConfirmedDesign | None = None,
 ) -> str:
     """A self-contained HTML page: the answer, instructions, expected signals, accuracy, candidates.
 
@@ -318,6 +328,10 @@ def design_page_html(
         The Monte Carlo check of the proposal.
     png : bytes, optional
         The figure; drawn with :func:`plot_protocol` when omitted.
+    target_deg : float, optional
+        The accuracy asked for (the proposal's own target when omitted).
+    confirmed : ConfirmedDesign, optional
+        The rounds of :func:`design.confirmation.design_confirmed` that led to the proposal.
     """
     p = proposal.protocol
     e = html.escape
@@ -329,12 +343,13 @@ def design_page_html(
     q = proposal.settings.quantile
     message = proposal.message[:1].upper() + proposal.message[1:]
     over = "worst case" if q is None else f"{q:g} quantile"
+    outcome = _outcome(proposal, evaluation, True, target_deg=target_deg, confirmed=confirmed)
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         f"<title>Calibration protocol: {e(p.name)}</title><style>{_CSS}</style></head><body>",
         f"<h1>Calibration protocol for the {e(p.names.joint)} ({p.duration_s:.1f} s)</h1>",
-        f'<p class="{verdict}"><b>{e(_outcome(proposal, evaluation, page=True))}</b> {e(message)}.</p>',
+        f'<p class="{verdict}"><b>{e(outcome)}</b> {e(message)}.</p>',
         f"<p>Limits: angular rate {lim.max_rate_rad_s:g} rad/s, sensor acceleration {lim.max_acc_m_s2:g} "
         f"m/s<sup>2</sup> at {lim.lever_arm_m:g} m from the {e(p.names.joint)}.</p>",
         "<h2>Instructions</h2>",
@@ -362,6 +377,8 @@ def design_page_html(
         parts.append("<p>Not evaluated.</p>")
     else:
         parts.append(f"<pre>{e(evaluation.summary())}</pre>")
+    if confirmed is not None and len(confirmed.rounds) > 1:
+        parts.append(f"<pre>{e(confirmed.summary())}</pre>")
     parts.append("<h2>Candidates tried</h2><pre>")
     parts.append(e(proposal.summary().split("  candidates:\n", 1)[-1]))
     parts.append("</pre></body></html>")
@@ -389,10 +406,28 @@ def _headline(proposal: Proposal, evaluated: bool) -> str:
     return f"Proposed protocol ({p.duration_s:.1f} s, {proposal.structure}): {said}"
 
 
-def _outcome(proposal: Proposal, evaluation: Evaluation | None, page: bool = False) -> str:
-    """The final answer: the prediction and, when run, the Monte Carlo check (``Result: ...``)."""
-    target = f"{proposal.settings.target_deg:g} deg"
+def _outcome(
+    proposal: Proposal,
+    evaluation: Evaluation | None,
+    page: bool = False,
+    *,
+    target_deg: float | None = None,
+    confirmed: ConfirmedDesign | None = None,
+) -> str:
+    """The final answer: the prediction and, when run, the Monte Carlo check (``Result: ...``).
+
+    ``target_deg``: the accuracy asked for (the proposal's own target when omitted; after a redesign,
+    :mod:`design.confirmation`, the proposal was made for a tighter predicted std).
+    """
+    asked = proposal.settings.target_deg if target_deg is None else target_deg
+    target = f"{asked:g} deg"
     protocol = f"the protocol ({proposal.protocol.duration_s:.1f} s)"
+    if confirmed is not None and confirmed.chosen > 0:
+        earlier = "the first proposal" if confirmed.chosen == 1 else "the earlier proposals"
+        protocol += (
+            f", designed for a predicted std of {confirmed.rounds[confirmed.chosen].design_std_deg:.3g} deg "
+            f"after the Monte Carlo check did not confirm {earlier},"
+        )
     checked = ""
     if evaluation is not None and evaluation.fraction_within_target is not None:
         share = f"{100.0 * evaluation.fraction_within_target:.1f} %"
@@ -417,8 +452,8 @@ def _outcome(proposal: Proposal, evaluation: Evaluation | None, page: bool = Fal
         needs = f"{100.0 * TARGET_FRACTION:g} % and every verdict unique needed"
         text = (
             f"{protocol} does NOT meet the target of {target}: it is predicted to, but the Monte Carlo "
-            f"check does not confirm it ({checked}; {needs}); design with a margin (a smaller "
-            "--target-deg) or with more --mountings"
+            f"check does not confirm it ({checked}; {needs}); allow more --confirm-rounds, design with "
+            "more --mountings, or relax the target"
         )
     return text[:1].upper() + text[1:] + "." if page else f"Result: {text}."
 
@@ -444,9 +479,7 @@ def run_design(args: argparse.Namespace) -> int:
     ensure_writable(paths.values(), args.overwrite)
     limits = Limits(args.max_rate_rad_s, args.max_acc_m_s2, args.lever_arm_m)
     joint = _joint_names(args)
-    proposal = propose(
-        args.target_deg,
-        limits,
+    design_options = dict(
         joint=joint,
         quantile=args.quantile,
         n_mountings=args.mountings,
@@ -455,25 +488,30 @@ def run_design(args: argparse.Namespace) -> int:
         n_jobs=args.jobs,
         mount=args.mount,
     )
-    evaluation = None
+    evaluation, confirmed = None, None
     if args.evaluate_trials > 0:
-        evaluation = evaluate(
-            proposal.protocol,
-            args.evaluate_trials,
-            seed=args.seed + 1,
-            target_deg=args.target_deg,
-            n_jobs=args.jobs,
-            mount=args.mount,
+        confirmed = design_confirmed(
+            args.target_deg,
+            limits,
+            n_trials=args.evaluate_trials,
+            max_rounds=args.confirm_rounds,
+            **design_options,
         )
+        proposal, evaluation = confirmed.proposal, confirmed.evaluation
+    else:
+        proposal = propose(args.target_deg, limits, **design_options)
     protocol = proposal.protocol
+    design = proposal.to_dict()
+    if confirmed is not None:
+        design["confirmation"] = confirmed.to_dict()
     written = [
         _write_text(paths["protocol.json"], protocol.to_json() + "\n", args.overwrite),
         _write_text(paths["instructions.md"], protocol.to_markdown(), args.overwrite),
-        write_json(proposal.to_dict(), paths["design.json"], args.overwrite),
+        write_json(design, paths["design.json"], args.overwrite),
     ]
     if evaluation is not None:
         written.append(write_json(evaluation.to_dict(), paths["evaluation.json"], args.overwrite))
-    html_text = design_page_html(proposal, evaluation)
+    html_text = design_page_html(proposal, evaluation, target_deg=args.target_deg, confirmed=confirmed)
     written.append(_write_text(paths["protocol.html"], html_text, args.overwrite))
     # stdout, once the files are written: the request, the prediction, the check, the files, the result
     _say(
@@ -488,10 +526,13 @@ def run_design(args: argparse.Namespace) -> int:
     if evaluation is not None:
         _say()
         _say(evaluation.summary())
+    if confirmed is not None and len(confirmed.rounds) > 1:
+        _say()
+        _say(confirmed.summary())
     _say()
     for path in written:
         _say(f"wrote {path}")
-    _say(_outcome(proposal, evaluation))
+    _say(_outcome(proposal, evaluation, target_deg=args.target_deg, confirmed=confirmed))
     return EXIT_OK if design_met(proposal, evaluation) else DESIGN_NOT_MET
 
 

@@ -194,8 +194,10 @@ def test_quiet_and_verbose_contradict(capsys, trial_csv):
 
 def test_design_not_confirmed_by_monte_carlo_says_so_without_contradiction(capsys, tmp_path):
     out = tmp_path / "d"
+    # One round: designed again (the default), the tighter proposal is confirmed.
     code, stdout, err = run(capsys, "design", "--target-deg", "0.08", "--mountings", "1",
-                            "--evaluate-trials", "10", "--out", str(out), "-q")  # fmt: skip
+                            "--evaluate-trials", "10", "--confirm-rounds", "1",
+                            "--out", str(out), "-q")  # fmt: skip
     assert code == 3
     assert err == ""  # an answer, not an error: no "hingeaxis: error:"
     lines = stdout.strip().splitlines()
