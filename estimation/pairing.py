@@ -39,11 +39,14 @@ from estimation.preprocessing import despike
 from estimation.reasons import (
     clock_segments_reason,
     fractional_offset_reason,
+    rest_lost_reason,
     time_offset_reason,
     unconfirmed_pairing_reason,
+    weak_large_offset_reason,
 )
 from estimation.spectral import band_limit
 from estimation.time_offset import (
+    LARGE_OFFSET_COST_RATIO,
     OFFSET_COST_RATIO,
     SUSPECT_COST_RATIO,
     TimeOffset,
@@ -173,10 +176,16 @@ def _hinge_residual(estimate: Any) -> float | None:
 def _unconfirmed(after: Any, before: Any, words: str) -> str | None:
     """Why the fit ``after`` of a re-pairing is not kept over ``before``; None where nothing says so.
 
-    Unless the gyroscope residual fell to :data:`SELF_EVIDENT_RATIO` or less, the relative orientation
-    must fit a hinge better with the re-pairing too (:data:`ORIENTATION_RESIDUAL_RATIO`). ``words``
-    name the re-pairing (for the reason).
+    A re-pairing must keep the rest phases with both segments still that the fit before it found (a
+    true clock offset pairs them, a motion paired with itself pulls them apart: two equal swings of a
+    designed sequential protocol 2.25 s apart fitted 5-6 times better and came out 89 deg off). Unless
+    the gyroscope residual fell to :data:`SELF_EVIDENT_RATIO` or less, the relative orientation must
+    fit a hinge better with it too (:data:`ORIENTATION_RESIDUAL_RATIO`). ``words`` name the re-pairing
+    (for the reason).
     """
+    if before.bias_source == "rest" and after.bias_source != "rest":
+        # Both segments still is an event in real time: the pairing that keeps it together is right.
+        return rest_lost_reason(words, before.rest_s)
     if _residual_ratio(after, before) <= SELF_EVIDENT_RATIO:
         return None
     residual, unpaired = _hinge_residual(after), _hinge_residual(before)
@@ -381,6 +390,15 @@ def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFu
         if not offset.corrected:
             # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
             return (offset if offset.cost_ratio <= SUSPECT_COST_RATIO else None), estimate, data, [], None
+        if offset.cost_ratio > LARGE_OFFSET_COST_RATIO:
+            words = _shift_words(total, rate)
+            return (
+                None,
+                estimate,
+                data,
+                [],
+                weak_large_offset_reason(words, offset.cost_ratio, LARGE_OFFSET_COST_RATIO),
+            )
     note = _unconfirmed(final, estimate, _shift_words(offset.shift_samples, rate))
     if note is not None:
         return None, estimate, data, [], note

@@ -152,6 +152,35 @@ def unconfirmed_pairing_reason(words: str, residual_deg: float, unpaired_residua
     )
 
 
+def rest_lost_reason(words: str, rest_s: float) -> str:
+    """The reason that says a re-pairing was not made because it pulls the common rest phases apart.
+
+    ``words`` name the re-pairing; ``rest_s`` is the rest with both segments still found as recorded, s.
+    """
+    return (
+        f"{words} fits the gyroscope constraint better, but the two segments are still together only "
+        f"as the samples are paired ({rest_s:.1f} s of rest with both still, none with the shift), and a "
+        "clock offset would not pull that apart: a motion that pairs with itself, such as two equal "
+        "swings one after the other, so the samples were left paired as they are"
+    )
+
+
+def weak_large_offset_reason(words: str, residual_ratio: float, needed_ratio: float) -> str:
+    """The reason that says a shift beyond the axis search fitted better, but not by enough to be made.
+
+    ``words`` name the shift (``"IMU 2 shifted by +225 samples (+2.25e+03 ms)"``); the ratios are the
+    mean squared gyroscope residual of the fit with it over the fit without it, and the most a shift
+    that large may leave.
+    """
+    return (
+        f"{words} fits the gyroscope constraint {1.0 / residual_ratio:.3g} times better, but a shift that "
+        f"large must fit it at least {1.0 / needed_ratio:.3g} times better (a motion that pairs with "
+        "itself, such as two equal swings one after the other or a movement repeated, fits as well as "
+        "this), so the samples were left paired as they are; if the sensors' clocks are not "
+        "synchronised, pass the offset in s as EstimationOptions.time_offset_s"
+    )
+
+
 def unfit_ends_reason(ends: UnfitEnds, n_samples: int, sampling_rate_hz: float) -> str:
     """The reason that says which start or end of the trial did not fit the hinge and was left out."""
     parts = []

@@ -67,6 +67,14 @@ OFFSET_COST_RATIO = 0.5
 #: mentioned in the reasons: a clock offset of about one sample, or a soft mount's lag.
 SUSPECT_COST_RATIO = 0.8
 
+#: A shift beyond :data:`MAX_TIME_OFFSET_S` is kept only when the fit with it leaves this fraction of
+#: the mean squared gyroscope residual of the fit without it, or less. The development recordings
+#: delayed by 0.3-3.75 s left 0.001-0.18; a motion that pairs with itself left 0.44-0.48: the two
+#: equal swings of a designed sequential protocol on foam mounts 2.25 s apart (the estimate came out
+#: 89 deg off, `unique`, in 12 of 100 simulated recordings), a skin-mounted motion repeating itself
+#: 2.5 s later.
+LARGE_OFFSET_COST_RATIO = 0.25
+
 
 #: ``Trial.metadata`` key of the fraction of a sample by which IMU 2 is re-paired beyond its whole
 #: samples (:func:`delayed_trial`), applied when the trial is prepared.

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from analysis import aligned_trial
-from design import SensorModel, simulate_named
+from design import Protocol, SensorModel, simulate, simulate_named
+from design.evaluation import draw_trial
+from design.primitives import AxisTilt, Rest, SequentialRotation
 from estimation import EstimationOptions, identify, time_offset
 from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning, OptionsError
 from estimation.fractional_delay import delayed_columns
@@ -18,6 +20,7 @@ from estimation.moments import Features
 from estimation.pairing import ORIENTATION_RESIDUAL_RATIO
 from estimation.time_offset import (
     FRACTIONAL_SHIFT_KEY,
+    LARGE_OFFSET_COST_RATIO,
     continuous_offset,
     delayed_trial,
     find_large_time_offset,
@@ -307,21 +310,69 @@ def test_an_offset_a_foam_mount_hid_is_found_on_the_low_passed_rates():
 
 
 def test_a_pairing_the_relative_orientation_does_not_confirm_is_not_made():
-    """15 s of vertical-plane motion on skin, synchronous: the gyroscope constraint fits better with
-    IMU 2 shifted by the motion's 2.47 s repetition (0.46 of the residual), but the relative
-    orientation fits a hinge worse with it; the samples stay paired and the reason says why."""
+    """15 s of sequential motion on foam, synchronous: the gyroscope constraint fits better with IMU 2
+    shifted by 18 samples (the foam's wobble), but the relative orientation does not fit a hinge better
+    with it; the samples stay paired and the reason says why (before: shifted by 188 ms, j2 2.1 -> 4.2
+    deg off)."""
+    sim = simulate_named(
+        "sequential_tilted", seed=4, duration_s=15.0, sensor=SensorModel.typical_mems(), mount="foam"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(sim.trial)
+        shifted = identify(sim.trial, EstimationOptions(time_offset_s=0.18))
+    assert estimate.time_offset_s is None and estimate.time_offset_segments is None
+    # The shift, and the segments that try the same pairing from 22.7 s on, each turned down.
+    turned_down = [reason for reason in estimate.reasons if "does not fit a hinge better" in reason]
+    assert any(reason.startswith("IMU 2 shifted by +18 samples") for reason in turned_down)
+    assert all("left paired as they are" in reason for reason in turned_down)
+    # The shift the gyroscopes preferred: the relative orientation's hinge residual is not lower with it.
+    residual, unshifted = shifted.crosscheck.residual_rms_deg, estimate.crosscheck.residual_rms_deg
+    assert residual > ORIENTATION_RESIDUAL_RATIO * unshifted
+    assert shifted.gyr_rms_rad_s < estimate.gyr_rms_rad_s
+    assert _error_deg(estimate, sim.truth) < _error_deg(shifted, sim.truth)
+
+
+def test_a_large_shift_must_fit_clearly_better():
+    """15 s of vertical-plane motion on skin, synchronous: IMU 2 shifted by the motion's 2.47 s
+    repetition fits the gyroscope constraint 2.2 times better; a shift beyond 0.2 s must fit 4 times
+    better (the development recordings' large offsets: 6-1000 times)."""
     sim = simulate_named(
         "vertical_plane", seed=1, duration_s=15.0, sensor=SensorModel.typical_mems(), mount="skin"
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HingeAxisWarning)
         estimate = identify(sim.trial)
-        shifted = identify(sim.trial, EstimationOptions(time_offset_s=2.47))
     assert estimate.time_offset_s is None and estimate.time_offset_segments is None
-    [reason] = [reason for reason in estimate.reasons if "does not fit a hinge better" in reason]
+    [reason] = [reason for reason in estimate.reasons if "must fit it at least" in reason]
     assert reason.startswith("IMU 2 shifted by +247 samples")
-    assert "left paired as they are" in reason
-    # The shift the gyroscopes preferred: the relative orientation's hinge residual is worse with it.
-    residual, unshifted = shifted.crosscheck.residual_rms_deg, estimate.crosscheck.residual_rms_deg
-    assert residual > ORIENTATION_RESIDUAL_RATIO * unshifted
-    assert shifted.gyr_rms_rad_s < estimate.gyr_rms_rad_s
+    assert f"at least {1.0 / LARGE_OFFSET_COST_RATIO:.3g} times better" in reason
+
+
+def test_a_pairing_that_pulls_the_common_rest_apart_is_not_made():
+    """A designed sequential protocol on foam mounts: segment 1 swings, then segment 2 the same way
+    2.25 s later. Pairing IMU 1's swing with IMU 2's fits the gyroscope constraint 5-6 times better and
+    gave axes 87-89 deg off (`unique`) in 4 of 100 simulated recordings; it also leaves no rest with
+    both segments still, which a clock offset cannot do."""
+    protocol = Protocol(
+        (
+            Rest(1.5),
+            SequentialRotation(1, 30.0, repetitions=1, seconds_per_way=0.75),
+            SequentialRotation(2, 30.0, repetitions=1, seconds_per_way=0.75),
+            AxisTilt(45.0, seconds=0.94),
+            Rest(1.5),
+        ),
+        name="designed",
+    )
+    draw = draw_trial(np.random.SeedSequence(1).spawn(100)[21], 0.15, vary_lever_arm=True)
+    sim = simulate(
+        protocol.to_motion(seed=draw.seed), mounting1=draw.mounting1, mounting2=draw.mounting2,
+        sensor=SensorModel.typical_mems(), seed=draw.seed, mount="foam",
+    )  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(sim.trial)
+    assert estimate.time_offset_s is None and estimate.bias_source == "rest"
+    [reason] = [reason for reason in estimate.reasons if "still together only" in reason]
+    assert reason.startswith("IMU 2 shifted by +225 samples")
+    assert _error_deg(estimate, sim.truth) < 3.0
