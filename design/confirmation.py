@@ -11,7 +11,7 @@ second. A smaller target would not help: it tightens the check as much as the pr
 
 :func:`design_confirmed` therefore designs again for a predicted std scaled by what the check saw,
 
-``next = (larger predicted std) x target / (larger 95th-percentile error) x CONFIRM_MARGIN``,
+``next = (larger predicted std) x target / (95th percentile of the larger error) x CONFIRM_MARGIN``,
 
 and checks the new proposal against the same target, on the same simulated recordings (the
 evaluation seed is kept), until the check confirms it, the designer finds the tighter std not
@@ -24,6 +24,8 @@ import dataclasses
 import logging
 import math
 from typing import Any
+
+import numpy as np
 
 from design.design_results import Proposal, _integer, _real
 from design.designer import propose
@@ -38,6 +40,7 @@ __all__ = [
     "DesignRound",
     "design_confirmed",
     "next_design_std",
+    "worst_error_p95",
 ]
 
 logger = logging.getLogger(__name__)
@@ -70,6 +73,9 @@ class DesignRound:
         Share of the simulated recordings with both axis errors within the target.
     error_p95_deg : (float, float)
         95th percentile of the error of j1 and j2 in the check, degrees.
+    worst_error_p95_deg : float
+        95th percentile of the larger of the two errors of each recording, degrees: what the target
+        is judged on (both axes within it); infinite when more than 5 % of the solves failed.
     confirmed : bool
         Feasible, and the check met the target.
     """
@@ -80,6 +86,7 @@ class DesignRound:
     predicted_std_deg: tuple[float | None, float | None]
     fraction_within_target: float | None
     error_p95_deg: tuple[float, float]
+    worst_error_p95_deg: float
     confirmed: bool
 
     def to_dict(self) -> dict[str, Any]:
@@ -87,6 +94,8 @@ class DesignRound:
         out = dataclasses.asdict(self)
         out["predicted_std_deg"] = list(self.predicted_std_deg)
         out["error_p95_deg"] = [v if math.isfinite(v) else None for v in self.error_p95_deg]
+        worst = self.worst_error_p95_deg
+        out["worst_error_p95_deg"] = worst if math.isfinite(worst) else None
         return out
 
 
@@ -125,12 +134,12 @@ class ConfirmedDesign:
         lines = [f"Designed {len(self.rounds)} time(s) for the target of {self.target_deg:g} deg:"]
         for k, r in enumerate(self.rounds, start=1):
             share = "n/a" if r.fraction_within_target is None else f"{100.0 * r.fraction_within_target:.1f} %"
-            p95 = max(r.error_p95_deg)
+            p95 = r.worst_error_p95_deg
             lines.append(
                 f"  {k}. for a predicted std of {r.design_std_deg:.3g} deg: "
                 + (f"{r.duration_s:.1f} s" if r.feasible else f"not reachable (best {r.duration_s:.1f} s)")
                 + f", {share} of the checked recordings within {self.target_deg:g} deg "
-                f"(95th percentile {p95:.3g} deg)"
+                f"(95th percentile of the larger error {p95:.3g} deg)"
                 + (": confirmed" if r.confirmed else "")
                 + (" (reported)" if k - 1 == self.chosen and len(self.rounds) > 1 else "")
             )
@@ -154,22 +163,32 @@ def _round(design_std_deg: float, proposal: Proposal, evaluation: Evaluation) ->
         predicted_std_deg=proposal.predicted_std_deg,
         fraction_within_target=evaluation.fraction_within_target,
         error_p95_deg=evaluation.error_p95_deg,
+        worst_error_p95_deg=worst_error_p95(evaluation),
         confirmed=proposal.feasible and bool(evaluation.target_met),
     )
+
+
+def worst_error_p95(evaluation: Evaluation) -> float:
+    """95th percentile of each recording's larger axis error, degrees (failed solves count as infinite)."""
+    worst = np.max(np.nan_to_num(np.asarray(evaluation.errors_deg, dtype=np.float64), nan=np.inf), axis=1)
+    return float(np.percentile(worst, 95.0, method="higher"))
 
 
 def next_design_std(target_deg: float, proposal: Proposal, evaluation: Evaluation) -> float | None:
     """The predicted std to design for next (degrees); None when the check gives nothing to scale by.
 
-    ``max(predicted std) x target / max(95th-percentile error) x CONFIRM_MARGIN`` (module docstring),
-    at least :data:`CONFIRM_MAX_STEP` times the std the proposal was designed for.
+    ``max(predicted std) x target / worst_error_p95 x CONFIRM_MARGIN`` (module docstring), at least
+    :data:`CONFIRM_MAX_STEP` times the std the proposal was designed for (that much where more than
+    5 % of the solves failed).
     """
     predicted = [s for s in proposal.predicted_std_deg if s is not None]
-    p95 = max(evaluation.error_p95_deg)
-    if not predicted or not math.isfinite(p95) or p95 <= 0.0:
+    p95 = worst_error_p95(evaluation)
+    floor = CONFIRM_MAX_STEP * proposal.settings.target_deg
+    if not predicted or not p95 > 0.0:
         return None
-    scaled = max(predicted) * target_deg / p95 * CONFIRM_MARGIN
-    return max(scaled, CONFIRM_MAX_STEP * proposal.settings.target_deg)
+    if not math.isfinite(p95):
+        return floor
+    return max(max(predicted) * target_deg / p95 * CONFIRM_MARGIN, floor)
 
 
 def design_confirmed(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from design import cli_design
@@ -31,7 +32,10 @@ def test_one_round_reports_the_unconfirmed_proposal():
     assert once.evaluation.target_deg == 0.06 and once.proposal.settings.target_deg == 0.06
     # What a second round would aim for: the larger predicted std scaled by the check's shortfall.
     tighter = next_design_std(0.06, once.proposal, once.evaluation)
-    shortfall = 0.06 / max(once.evaluation.error_p95_deg)
+    worst = np.percentile(np.max(once.evaluation.errors_deg, axis=1), 95.0, method="higher")
+    assert only.worst_error_p95_deg == pytest.approx(worst)
+    assert worst >= max(once.evaluation.error_p95_deg)
+    shortfall = 0.06 / worst
     expected = max(max(once.proposal.predicted_std_deg) * shortfall * CONFIRM_MARGIN, CONFIRM_MAX_STEP * 0.06)
     assert tighter == pytest.approx(expected) and tighter < 0.06
     assert once.chosen == 0 and once.to_dict()["rounds"][0]["design_std_deg"] == 0.06
