@@ -281,8 +281,8 @@ def _whole_samples(
         rms, shift, whole, whole_data, whole_held = min(constants, key=lambda candidate: candidate[0])
         if not fit.gyr_rms_rad_s**2 < SIMPLER_MODEL_RATIO * rms**2:
             ratio = _residual_ratio(whole, estimate)
-            unconfirmed = _unconfirmed(whole, estimate, _shift_words(shift, rate))
-            if ratio <= OFFSET_COST_RATIO and unconfirmed is None:
+            words = _shift_words(shift, rate)
+            if ratio <= OFFSET_COST_RATIO and _unconfirmed(whole, estimate, words) is None:
                 gyr1, gyr2, noise = _search_rates(data, shifted_trial(trial, base), gyr_noise_rad_s)
                 located = time_offset_at(gyr1, gyr2, whole.j1, whole.j2, noise, rate, shift - base)
                 offset = TimeOffset(
