@@ -450,10 +450,15 @@ def _outcome(
         )
     else:
         needs = f"{100.0 * TARGET_FRACTION:g} % and every verdict unique needed"
+        fix = (
+            "allow more --confirm-rounds, design with more --mountings, or relax the target"
+            if proposal.settings.rigid
+            else "mount the IMUs more rigidly (on soft mounts the axis wander does not average out over "
+            "a longer protocol), or relax the target"
+        )
         text = (
             f"{protocol} does NOT meet the target of {target}: it is predicted to, but the Monte Carlo "
-            f"check does not confirm it ({checked}; {needs}); allow more --confirm-rounds, design with "
-            "more --mountings, or relax the target"
+            f"check does not confirm it ({checked}; {needs}); {fix}"
         )
     return text[:1].upper() + text[1:] + "." if page else f"Result: {text}."
 

@@ -294,3 +294,18 @@ def test_check_input_errors(capsys: pytest.CaptureFixture[str], tmp_path: Path) 
     bad.write_text("a,b\n1,2\n")
     code, _, err = run(capsys, "check", str(bad))
     assert code == 2 and "Traceback" not in err and err.startswith("hingeaxis: error: ")
+
+
+def test_an_unconfirmed_soft_mount_design_says_to_mount_more_rigidly(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """On skin the axis wander sets a floor: more rounds or mountings would not help, firmer mounts would."""
+    code, out, err = run(
+        capsys, "design", "--mount", "skin", "--target-deg", "1.5", "--mountings", "1",
+        "--max-duration-s", "15", "--evaluate-trials", "6", "--confirm-rounds", "1",
+        "--out", str(tmp_path / "skin"),
+    )  # fmt: skip
+    assert code == cli_design.DESIGN_NOT_MET and "error" not in err
+    last = out.strip().splitlines()[-1]
+    assert "the Monte Carlo check does not confirm it" in last
+    assert "mount the IMUs more rigidly" in last and "--confirm-rounds" not in last
