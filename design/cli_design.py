@@ -316,7 +316,6 @@ def design_page_html(
     evaluation: Evaluation | None = None,
     png: bytes | None = None,
     *,
-    target_deg: float | None = None,
     confirmed: ConfirmedDesign | None = None,
 ) -> str:
     """A self-contained HTML page: the answer, instructions, expected signals, accuracy, candidates.
@@ -328,10 +327,9 @@ def design_page_html(
         The Monte Carlo check of the proposal.
     png : bytes, optional
         The figure; drawn with :func:`plot_protocol` when omitted.
-    target_deg : float, optional
-        The accuracy asked for (the proposal's own target when omitted).
     confirmed : ConfirmedDesign, optional
-        The rounds of :func:`design.confirmation.design_confirmed` that led to the proposal.
+        The rounds of :func:`design.confirmation.design_confirmed` that led to the proposal (their
+        ``target_deg`` is the accuracy asked for; the proposal's own target otherwise).
     """
     p = proposal.protocol
     e = html.escape
@@ -343,7 +341,7 @@ def design_page_html(
     q = proposal.settings.quantile
     message = proposal.message[:1].upper() + proposal.message[1:]
     over = "worst case" if q is None else f"{q:g} quantile"
-    outcome = _outcome(proposal, evaluation, True, target_deg=target_deg, confirmed=confirmed)
+    outcome = _outcome(proposal, evaluation, True, confirmed=confirmed)
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -411,15 +409,14 @@ def _outcome(
     evaluation: Evaluation | None,
     page: bool = False,
     *,
-    target_deg: float | None = None,
     confirmed: ConfirmedDesign | None = None,
 ) -> str:
     """The final answer: the prediction and, when run, the Monte Carlo check (``Result: ...``).
 
-    ``target_deg``: the accuracy asked for (the proposal's own target when omitted; after a redesign,
-    :mod:`design.confirmation`, the proposal was made for a tighter predicted std).
+    ``confirmed``: the rounds that led to the proposal; their ``target_deg`` is the accuracy asked for
+    (after a redesign, :mod:`design.confirmation`, the proposal was made for a tighter predicted std).
     """
-    asked = proposal.settings.target_deg if target_deg is None else target_deg
+    asked = proposal.settings.target_deg if confirmed is None else confirmed.target_deg
     target = f"{asked:g} deg"
     protocol = f"the protocol ({proposal.protocol.duration_s:.1f} s)"
     if confirmed is not None and confirmed.chosen > 0:
@@ -516,7 +513,7 @@ def run_design(args: argparse.Namespace) -> int:
     ]
     if evaluation is not None:
         written.append(write_json(evaluation.to_dict(), paths["evaluation.json"], args.overwrite))
-    html_text = design_page_html(proposal, evaluation, target_deg=args.target_deg, confirmed=confirmed)
+    html_text = design_page_html(proposal, evaluation, confirmed=confirmed)
     written.append(_write_text(paths["protocol.html"], html_text, args.overwrite))
     # stdout, once the files are written: the request, the prediction, the check, the files, the result
     _say(
@@ -537,7 +534,7 @@ def run_design(args: argparse.Namespace) -> int:
     _say()
     for path in written:
         _say(f"wrote {path}")
-    _say(_outcome(proposal, evaluation, target_deg=args.target_deg, confirmed=confirmed))
+    _say(_outcome(proposal, evaluation, confirmed=confirmed))
     return EXIT_OK if design_met(proposal, evaluation) else DESIGN_NOT_MET
 
 

@@ -128,7 +128,8 @@ def find_clock_segments(
     # A window at rest fits every shift alike: it shows the single shift only where a window in motion
     # shows it too (the best single shift of a trial with two segments can lie between their shifts).
     informative = lowest <= WINDOW_COST_RATIO * np.median(costs, axis=1)
-    agrees = (best == single) & (informative | np.any(informative & (best == single)))
+    at_single = best == single
+    agrees = at_single & (informative | np.any(informative & at_single))
     anchors = np.flatnonzero(confident | agrees)
     if anchors.size == 0:
         return None

@@ -391,14 +391,8 @@ def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFu
             # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
             return (offset if offset.cost_ratio <= SUSPECT_COST_RATIO else None), estimate, data, [], None
         if offset.cost_ratio > LARGE_OFFSET_COST_RATIO:
-            words = _shift_words(total, rate)
-            return (
-                None,
-                estimate,
-                data,
-                [],
-                weak_large_offset_reason(words, offset.cost_ratio, LARGE_OFFSET_COST_RATIO),
-            )
+            words, ratio = _shift_words(total, rate), offset.cost_ratio
+            return None, estimate, data, [], weak_large_offset_reason(words, ratio, LARGE_OFFSET_COST_RATIO)
     note = _unconfirmed(final, estimate, _shift_words(offset.shift_samples, rate))
     if note is not None:
         return None, estimate, data, [], note
