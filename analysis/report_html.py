@@ -288,6 +288,8 @@ def _estimate(c: _Cells) -> str:
          "wander in quadrature"),
         ("std of j2", "j2_std_deg", "deg"),
         ("axis wander", "axis_wander_deg", "deg, the cross-check's hinge residual beyond an exact hinge's"),
+        ("accelerometer tilt", "acc_tilt_deg",
+         "deg, the mount tilt the accelerometer weights allowed for (n/a: rigid weights)"),
         ("cost", "cost", "chi-square units"),
         ("reduced chi-square", "evidence/reduced_chi_square", "about 1 when the noise model fits"),
         ("gyroscope residual RMS", "gyr_rms_rad_s", "rad/s"),

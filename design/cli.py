@@ -410,6 +410,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         help="leave the axis wander (soft mounts, joints not exact hinges) out of the reported std",
     )  # fmt: skip
     est.add_argument(
+        "--no-wander-acc-weights", action="store_true",
+        help="keep the accelerometer weights where the axis wander is measured (by default they allow "
+        "for the tilt of sensors moving on their mounts, and the trial is fitted again)",
+    )  # fmt: skip
+    est.add_argument(
         "--no-crosscheck-pairing", action="store_true",
         help="where the verdict is up_to_sign, report the sign pairing of lower cost even where the "
         "orientation cross-check resolves the pairing the other way",
@@ -663,6 +668,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         j1_hint=None if args.j1_hint is None else tuple(args.j1_hint),
         crosscheck=not getattr(args, "no_crosscheck", False),
         axis_wander=not getattr(args, "no_axis_wander", False),
+        wander_acc_weights=not getattr(args, "no_wander_acc_weights", False),
         crosscheck_pairing=not getattr(args, "no_crosscheck_pairing", False),
         fusion=getattr(args, "fusion", "auto"),
         joint_position=getattr(args, "joint_position", False),

@@ -158,6 +158,32 @@ def acc_residual_variance(
     return var
 
 
+def mount_tilt_variance(acc: np.ndarray, tilt_rad: float) -> np.ndarray:
+    """Variance the accelerometer residual gains from sensors tilting on their mounts, m^2/s^4, (N,).
+
+    A sensor tilted by a small rotation ``d`` relative to its segment measures ``a - d x a``, so its
+    projection on the axis errs by ``d'(a x j)``. With ``d`` isotropic, of variance ``c^2`` per
+    component, that is ``c^2 |a x j|^2 <= c^2 |a|^2``; the axis in that sensor's frame then moves by
+    ``d x j``, of mean square ``2 c^2``. Two sensors tilting independently turn the axis as the one sees
+    it against the other by ``tilt_rad`` RMS where ``tilt_rad^2 = 4 c^2``: the residual ``j1'a1 - j2'a2``
+    gains at most ``tilt_rad^2 (|a1|^2 + |a2|^2) / 4`` (docs/theory.md section 6, weighting). The bound
+    needs no axes, as the other terms of :func:`acc_residual_variance` do not.
+
+    Parameters
+    ----------
+    acc : ndarray, shape (6, N)
+        Specific forces of IMU 1 and IMU 2 (either sign), one sample per column, m/s^2
+        (:attr:`estimation.moments.Features.acc`).
+    tilt_rad : float
+        RMS angle between the axis as the two sensors see it (the axis wander), rad.
+    """
+    return 0.25 * tilt_rad**2 * np.einsum("ij,ij->j", acc, acc)
+
+
+#: A sample counts as rotating for the model error where ``|P1 w1|^4 + |P2 w2|^4`` exceeds
+#: ``(ROTATING_Q_FACTOR s^2)^2``: a perpendicular rate above about ten noise standard deviations.
+ROTATING_Q_FACTOR = 100.0
+
 #: Median of the chi-square distribution with one degree of freedom.
 CHI2_1_MEDIAN = 0.454936
 
@@ -194,7 +220,7 @@ def estimate_relative_error(
     """
     s2 = noise.gyr_noise_rad_s**2
     q = perp1**2 + perp2**2
-    rotating = q > (100.0 * noise.gyr_noise_rad_s**2) ** 2
+    rotating = q > (ROTATING_Q_FACTOR * s2) ** 2
     if rotating.sum() < 10:
         return 0.0
     v0 = 4.0 * s2 * (perp1 + perp2)[rotating] + 8.0 * s2 * s2

@@ -160,6 +160,14 @@ class EstimationOptions:
         systematic part (``AxisEstimate.axis_wander_deg``): a sensor moving on its mount changes the
         axis in its frame slowly, an error no block of the trial averages out. The cross-check is then
         computed even with ``fusion="never"``. Data that fit the hinge model are untouched.
+    wander_acc_weights : bool, default True
+        Where the axis wander was added, let the accelerometer weights allow for it and fit again: a
+        sensor tilting on its mount by the wander turns the specific force it measures, and the
+        projection on the axis errs by up to ``wander |a|``
+        (:func:`estimation.prepared.with_mount_tilt`; ``AxisEstimate.acc_tilt_deg``). Without it, the
+        accelerometer's slow gravity error from a soft mount's drift can outweigh a gyroscope the model
+        error has down-weighted (simulated foam, ``sequential_tilted``: axes up to 27 deg off with a
+        2.5 deg std).
     joint_position : bool, default False
         Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
         the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as
@@ -203,6 +211,7 @@ class EstimationOptions:
     fusion: str = "auto"
     crosscheck_pairing: bool = True
     axis_wander: bool = True
+    wander_acc_weights: bool = True
     joint_position: bool = False
     joint_position_max_std_m: float = 0.01
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
@@ -247,6 +256,7 @@ class EstimationOptions:
             "crosscheck",
             "crosscheck_pairing",
             "axis_wander",
+            "wander_acc_weights",
             "joint_position",
         ):
             if not isinstance(getattr(self, name), bool):

@@ -2,7 +2,7 @@
 
 :func:`prepare_trial` runs the preprocessing of :class:`estimation.HingeAxisProblem` (docs/estimation.md,
 "Preprocessing"); :func:`with_model_error` adds the relative gyroscope model error the residuals at
-given axes imply.
+given axes imply, and :func:`with_mount_tilt` the accelerometer error of sensors tilting on their mounts.
 """
 
 from __future__ import annotations
@@ -15,7 +15,12 @@ import numpy as np
 from estimation.exceptions import HingeAxisError
 from estimation.fractional_delay import delayed_columns
 from estimation.moments import Features
-from estimation.noise import NoiseModel, acc_residual_variance, estimate_relative_error
+from estimation.noise import (
+    NoiseModel,
+    acc_residual_variance,
+    estimate_relative_error,
+    mount_tilt_variance,
+)
 from estimation.options import EstimationOptions
 from estimation.preprocessing import RestBias, angular_acceleration, despike, rest_gyro_bias
 from estimation.saturation import Saturation, exclusion_reach, find_saturation
@@ -34,6 +39,10 @@ MIN_DECIMATED_SAMPLES = 400
 #: Fewest kept samples left once those next to saturated values are left out.
 MIN_KEPT_SAMPLES = 20
 
+#: A mount tilt enters the accelerometer variances only where it raises them by at least this fraction
+#: at the median sample (the same 10 % that admits a gyroscope model error).
+MIN_TILT_VARIANCE_GAIN = 0.1
+
 
 @dataclasses.dataclass(frozen=True)
 class PreparedTrial:
@@ -46,7 +55,8 @@ class PreparedTrial:
     ``bias_knot_time_s`` (P,) and ``bias_knot_rad_s`` (P, 6) are that interpolation's knots (the rest
     phases' mid-times and mean readings; None for a constant bias). ``saturation`` holds the values at
     a range limit (:mod:`estimation.saturation`; None without any) and ``saturation_excluded_s`` the
-    time left out around them, s.
+    time left out around them, s. ``acc_tilt_deg`` is the mount tilt the accelerometer variances
+    allow for (:func:`with_mount_tilt`), degrees, 0 where they allow for none.
     """
 
     features: Features
@@ -70,6 +80,7 @@ class PreparedTrial:
     bias_knot_rad_s: np.ndarray | None = None
     saturation: Saturation | None = None
     saturation_excluded_s: float = 0.0
+    acc_tilt_deg: float = 0.0
 
     @property
     def weight_scale(self) -> float:
@@ -288,9 +299,33 @@ def with_model_error(data: PreparedTrial, j1: np.ndarray, j2: np.ndarray) -> Pre
     if error <= data.noise.gyr_relative_error:
         return data
     # Only an error that changes the weights matters: its variance term (2 e)^2 |P w|^4 must reach
-    # 10 % of the white-noise term 4 s^2 |P w|^2 at the median rotating sample.
+    # 10 % of the white-noise term 4 s^2 |P w|^2 at the median sample with any perpendicular rate,
+    # the rest phases' noise-level rates included. (The median over the samples the estimate counts
+    # as rotating admitted errors that made rigid `fast` worse, 0.02 -> 0.05 deg, and 9x slower.)
     perp = np.median((perp1 + perp2)[perp1 + perp2 > 0]) if np.any(perp1 + perp2 > 0) else 0.0
     if (2.0 * error) ** 2 * perp**2 < 0.1 * 4.0 * data.noise.gyr_noise_rad_s**2 * perp:
         return data
     logger.debug("relative gyroscope model error estimated at %.3g", error)
     return dataclasses.replace(data, noise=dataclasses.replace(data.noise, gyr_relative_error=error))
+
+
+def with_mount_tilt(data: PreparedTrial, tilt_deg: float) -> PreparedTrial:
+    """Add the accelerometer error of sensors tilting on their mounts by ``tilt_deg`` RMS to ``data``.
+
+    The axis wander the orientation cross-check measures (``AxisEstimate.axis_wander_deg``) is such a
+    tilt; it turns the specific force each sensor measures, which the white-noise and lever-arm terms
+    of the accelerometer variances leave out (:func:`estimation.noise.mount_tilt_variance`). ``data``
+    itself is returned where the tilt raises the median sample's variance by less than
+    :data:`MIN_TILT_VARIANCE_GAIN`.
+
+    Parameters
+    ----------
+    data : PreparedTrial
+    tilt_deg : float
+        RMS angle between the axis as the two sensors see it, degrees.
+    """
+    added = mount_tilt_variance(data.features.acc, np.radians(tilt_deg))
+    if not np.median(added / data.acc_variance) >= MIN_TILT_VARIANCE_GAIN:
+        return data
+    logger.debug("accelerometer variances allow for a mount tilt of %.3g deg", tilt_deg)
+    return dataclasses.replace(data, acc_variance=data.acc_variance + added, acc_tilt_deg=float(tilt_deg))

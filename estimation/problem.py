@@ -60,7 +60,7 @@ from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_st
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
 from estimation.pairing import remove_timing_errors, unbiased_rates
-from estimation.prepared import PreparedTrial, prepare_trial, with_model_error
+from estimation.prepared import PreparedTrial, prepare_trial, with_model_error, with_mount_tilt
 from estimation.reasons import (
     LARGE_MODEL_ERROR,
     MIN_JOINT_ANGLE_RANGE_DEG,
@@ -69,6 +69,7 @@ from estimation.reasons import (
     held_samples_reason,
     large_model_error_reason,
     mount_shift_reason,
+    mount_tilt_reason,
     no_rest_reason,
     saturation_reason,
     small_bend_reason,
@@ -487,44 +488,28 @@ class HingeAxisProblem:
                     f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
                 )
             best = min(finite, key=lambda p: p.cost)
-        best, moments, weights, flipped = self._reweight(data, best, solves, polish_first=not solves)
+        fit = self._reweight(data, best, solves, polish_first=not solves)
         if opts.estimate_model_error and opts.use_gyroscope:
             # The model error is estimated at the converged (and, with a robust loss, outlier-resistant)
             # solution; only if it is significant does a second round of reweighting run.
-            with_error = with_model_error(data, best.j1, best.j2)
+            with_error = with_model_error(data, fit[0].j1, fit[0].j2)
             if with_error is not data:
                 data = with_error
                 thin = data.thinned(START_SAMPLES)
-                best, moments, weights, flipped = self._reweight(data, best, solves)
-        alternative = self._alternative(moments, best, solves, flipped)
-        if alternative.cost < best.cost:
-            best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
-        cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(best.j1, best.j2))
-        motion = relative_motion(
-            thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
-        )
-        with shared_fusion():  # the cross-check and the hinge quality share one sensor fusion
-            estimate = self._result(
-                trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion,
-                started,
-            )  # fmt: skip
-            other, compared = estimate.alternative, (estimate.j1, estimate.j2)
-            if estimate.fusion is not None and estimate.fusion.applied:
-                compared = (estimate.fusion.constraint_j1, estimate.fusion.constraint_j2)
-            if (
-                opts.crosscheck_pairing
-                and other is not None
-                and prefers_other_pairing(estimate.crosscheck, compared, (other.j1, other.j2))
-            ):
-                # The constraint cannot tell the pairings apart, the relative orientation can: the
-                # pairing it supports is reported, the other stays the alternative.
-                chosen = self._polish(moments, (alternative.j1, alternative.j2), solves)
-                note = crosscheck_pairing_reason(estimate.crosscheck, (other.j1, other.j2), compared)
-                cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(chosen.j1, chosen.j2))
-                estimate = self._result(
-                    trial, data, moments, weights, chosen, best, solves, lifted_rank, cost_at, motion,
-                    started, pairing_note=note,
-                )  # fmt: skip
+                fit = self._reweight(data, fit[0], solves)
+        held: list[tuple[str, type[Warning]]] = []
+        with collected_warnings(held):  # given unless the estimate is replaced
+            estimate, chosen = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
+        tilted = self._with_tilt(data, estimate)
+        if tilted is None:
+            warn_all(held)
+        else:
+            # A sensor tilting on its mount by the wander turns the gravity it measures: the
+            # accelerometer weights allow for it and the trial is fitted again from the estimate.
+            data = tilted
+            thin = data.thinned(START_SAMPLES)
+            fit = self._reweight(data, chosen, solves)
+            estimate, _ = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
             if position.axes_adopted and estimate.fusion is not None and estimate.fusion.applied:
@@ -551,6 +536,70 @@ class HingeAxisProblem:
                 estimate, joint_position=position, wall_time_s=time.perf_counter() - started, **axes
             )
         return (estimate, data) if keep_data else estimate
+
+    def _with_tilt(self, data: PreparedTrial, estimate: AxisEstimate) -> PreparedTrial | None:
+        """``data`` with the accelerometer variances of the estimate's axis wander as a mount tilt.
+
+        None where the options leave the weights alone, no wander was added or the tilt would not
+        change the weights (:func:`estimation.prepared.with_mount_tilt`).
+        """
+        opts = self.options
+        if not (opts.wander_acc_weights and opts.use_accelerometer and opts.use_gyroscope):
+            return None
+        if estimate.axis_wander_deg is None:
+            return None
+        tilted = with_mount_tilt(data, estimate.axis_wander_deg)
+        return None if tilted is data else tilted
+
+    def _estimate(
+        self,
+        trial: Trial,
+        data: PreparedTrial,
+        thin: PreparedTrial,
+        fit: tuple[NLPSolution, Moments, SampleWeights, NLPSolution | None],
+        solves: list[NLPSolution],
+        lifted_rank: int,
+        started: float,
+    ) -> tuple[AxisEstimate, NLPSolution]:
+        """The estimate from a converged fit ``(best, moments, weights, flipped)`` (:meth:`_reweight`).
+
+        The other sign pairing's minimum, the verdict, the cross-check and the pairing it supports;
+        returns the estimate and the solution its axes came from. ``thin`` is ``data`` thinned to
+        ``START_SAMPLES`` (for the exact cost and the relative motion).
+        """
+        opts = self.options
+        best, moments, weights, flipped = fit
+        alternative = self._alternative(moments, best, solves, flipped)
+        if alternative.cost < best.cost:
+            best, alternative = self._polish(moments, (alternative.j1, alternative.j2), solves), best
+        cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(best.j1, best.j2))
+        motion = relative_motion(
+            thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
+        )
+        chosen = best
+        with shared_fusion():  # the cross-check and the hinge quality share one sensor fusion
+            estimate = self._result(
+                trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion,
+                started,
+            )  # fmt: skip
+            other, compared = estimate.alternative, (estimate.j1, estimate.j2)
+            if estimate.fusion is not None and estimate.fusion.applied:
+                compared = (estimate.fusion.constraint_j1, estimate.fusion.constraint_j2)
+            if (
+                opts.crosscheck_pairing
+                and other is not None
+                and prefers_other_pairing(estimate.crosscheck, compared, (other.j1, other.j2))
+            ):
+                # The constraint cannot tell the pairings apart, the relative orientation can: the
+                # pairing it supports is reported, the other stays the alternative.
+                chosen = self._polish(moments, (alternative.j1, alternative.j2), solves)
+                note = crosscheck_pairing_reason(estimate.crosscheck, (other.j1, other.j2), compared)
+                cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(chosen.j1, chosen.j2))
+                estimate = self._result(
+                    trial, data, moments, weights, chosen, best, solves, lifted_rank, cost_at, motion,
+                    started, pairing_note=note,
+                )  # fmt: skip
+        return estimate, chosen
 
     def _reweight(
         self, data: PreparedTrial, best: NLPSolution, solves: list[NLPSolution], *, polish_first: bool = False
@@ -901,6 +950,8 @@ class HingeAxisProblem:
             )
             if reason is not None:
                 reasons = (*reasons, reason)
+        if data.acc_tilt_deg:
+            reasons = (*reasons, mount_tilt_reason(data.acc_tilt_deg))
         if stds is not None and max(stds) > opts.max_std_deg:
             # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
             reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])
@@ -984,6 +1035,7 @@ class HingeAxisProblem:
             hinge_quality=quality,
             fusion=fusion,
             solver_stats=best.stats,
+            acc_tilt_deg=data.acc_tilt_deg or None,
         )
 
     def _fuse(

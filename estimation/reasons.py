@@ -306,6 +306,15 @@ def wander_reason(wander_deg: float, residual_deg: float, *, biases_removed: boo
     )
 
 
+def mount_tilt_reason(tilt_deg: float) -> str:
+    """The reason that says the accelerometer weights allow for the sensors tilting on their mounts."""
+    return (
+        f"a sensor tilting on its mount by the axis wander ({tilt_deg:.2f} deg) turns the gravity it "
+        "measures, which the accelerometer weights of a rigid mount leave out: they allow for it, and the "
+        "trial was fitted again with them (acc_tilt_deg)"
+    )
+
+
 def no_rest_reason(data: PreparedTrial, opts: EstimationOptions, bias_axis: np.ndarray | None) -> str:
     """The reason that says the gyroscope biases could not be removed, and what that costs."""
     rest = opts.rest_detection

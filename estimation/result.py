@@ -129,6 +129,10 @@ class AxisEstimate:
         hinge residual beyond what an exact rigid hinge leaves
         (:data:`estimation.reasons.EXACT_HINGE_RESIDUAL_DEG`), added in quadrature when the residuals
         showed the hinge model violated (``EstimationOptions.axis_wander``); None when not added.
+    acc_tilt_deg : float or None
+        The mount tilt the accelerometer weights allowed for, degrees: the axis wander of a first fit,
+        after which the trial was fitted again (``EstimationOptions.wander_acc_weights``,
+        :func:`estimation.prepared.with_mount_tilt`); None where the weights allowed for none.
     time_offset_s : float or None
         Clock offset removed before the fit (``EstimationOptions.time_offset_s``), s, positive when
         IMU 2's samples lagged IMU 1's: IMU 2 was re-paired by ``round(time_offset_s * rate)`` whole
@@ -225,6 +229,7 @@ class AxisEstimate:
     held_samples: tuple[int, int] | None = None
     fitted_rows: tuple[int, int] | None = None
     mount_shift: Any = None
+    acc_tilt_deg: float | None = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -334,7 +339,10 @@ class AxisEstimate:
         if self.joint_position is not None:
             lines.append(f"  {self.joint_position.summary()}")
         filtered = "off" if self.lowpass_hz is None else f"{self.lowpass_hz:.3g} Hz"
-        lines.append(f"  Low-pass: {filtered}; relative gyroscope model error {self.gyr_model_error:.3g}")
+        line = f"  Low-pass: {filtered}; relative gyroscope model error {self.gyr_model_error:.3g}"
+        if self.acc_tilt_deg is not None:
+            line += f"; accelerometer weights allow for a mount tilt of {self.acc_tilt_deg:.2g} deg"
+        lines.append(line)
         lines.append(
             f"  Solver: {self.status} ({'success' if self.success else 'FAILED'}), "
             f"{self.n_solves} IPOPT solves, "
@@ -391,6 +399,7 @@ class AxisEstimate:
             "held_samples": None if self.held_samples is None else list(self.held_samples),
             "fitted_rows": None if self.fitted_rows is None else list(self.fitted_rows),
             "mount_shift": None if self.mount_shift is None else self.mount_shift.to_dict(),
+            "acc_tilt_deg": self.acc_tilt_deg,
             "time_offset_segments": (
                 None
                 if self.time_offset_segments is None

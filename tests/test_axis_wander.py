@@ -49,8 +49,9 @@ def test_skin_mounts_get_a_std_that_covers_the_error():
 
 
 def test_the_wander_is_added_in_quadrature_after_everything_else():
+    """With the accelerometer weights left alone (the wander's other use, tests/test_mount_tilt.py)."""
     sim = simulate_named("sequential_tilted", seed=1, sensor=SensorModel.typical_mems(), mount="skin")
-    on = HingeAxisProblem().solve(sim.trial)
+    on = HingeAxisProblem(EstimationOptions(wander_acc_weights=False)).solve(sim.trial)
     off = HingeAxisProblem(EstimationOptions(axis_wander=False)).solve(sim.trial)
     assert off.axis_wander_deg is None
     np.testing.assert_array_equal(on.j1, off.j1)

@@ -311,17 +311,22 @@ def test_solve_reports_the_axis_wander_of_soft_mounts_and_can_leave_it_out(capsy
     path = tmp_path / "skin.csv"
     write_trial(sim.trial, path)
     content = {}
-    for flags in ((), ("--no-axis-wander",)):
+    cases = ((), ("--no-wander-acc-weights",), ("--no-wander-acc-weights", "--no-axis-wander"))
+    for flags in cases:
         out_json = tmp_path / f"estimate{len(flags)}.json"
         code, out, _ = run(capsys, "solve", str(path), "--json", str(out_json), *flags)
         assert code == 0
         content[flags] = json.loads(out_json.read_text(encoding="utf-8"))
-        assert ("axis wander" in out) == (not flags)
-    with_wander, without = content[()], content[("--no-axis-wander",)]
+        assert ("axis wander" in out) == ("--no-axis-wander" not in flags)
+        assert ("mount tilt" in out) == (not flags)
+    tilted, with_wander, without = (content[flags] for flags in cases)
     assert without["axis_wander_deg"] is None and with_wander["axis_wander_deg"] > 0.3
     assert with_wander["j1_std_deg"] == pytest.approx(
         float(np.hypot(without["j1_std_deg"], with_wander["axis_wander_deg"]))
     )
+    # by default the accelerometer weights allow for the wander the first fit measured
+    assert tilted["acc_tilt_deg"] == pytest.approx(with_wander["axis_wander_deg"])
+    assert with_wander["acc_tilt_deg"] is None and tilted["j1"] != with_wander["j1"]
 
 
 def test_solve_fusion_flag_reaches_the_options(capsys, tmp_path):

@@ -1,0 +1,142 @@
+"""Accelerometer weights that allow for sensors tilting on their mounts (the axis wander's second use).
+
+Known truth: small rotations drawn at random (the variance's closed form), the prepared trial itself
+(what the tilt adds), and the simulator's foam mounts. On 15 s of foam-mounted ``sequential_tilted``
+the foam's slow drift turns the gravity each sensor measures by about the axis wander; weighted as
+rigid mounts, the accelerometer outweighed a gyroscope its model error had down-weighted, and one trial
+came out 27 deg off with a 2.5 deg std.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from design.simulator import SensorModel, simulate_named
+from estimation import DataWarning, EstimationOptions, HingeAxisProblem, OptionsError
+from estimation.geometry import axis_angle_deg
+from estimation.noise import mount_tilt_variance
+from estimation.prepared import MIN_TILT_VARIANCE_GAIN, prepare_trial, with_mount_tilt
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def test_the_tilt_variance_bounds_the_projection_error_of_tilting_sensors():
+    """Each sensor turned by an isotropic small rotation of std c per component: the residual's error
+    has variance c^2 (|a1 x j1|^2 + |a2 x j2|^2) (sampling error 0.3 % at 2e5 draws, second order
+    ~c^2 = 1e-4), the axis as one sensor sees it against the other turns by 2 c RMS, and the bound
+    for that wander is c^2 (|a1|^2 + |a2|^2)."""
+    rng = np.random.default_rng(7)
+    c, n = 0.01, 200_000
+    a1, a2 = np.array([0.3, -1.2, 9.7]), np.array([2.0, 0.5, -9.1])
+    j1, j2 = _unit(np.array([0.2, 0.9, -0.4])), _unit(np.array([-0.6, 0.1, 0.8]))
+    turn1 = Rotation.from_rotvec(c * rng.standard_normal((n, 3)))
+    turn2 = Rotation.from_rotvec(c * rng.standard_normal((n, 3)))
+    # a sensor turned by R relative to its segment measures R' a
+    error = (turn1.inv().apply(a1) @ j1 - a1 @ j1) - (turn2.inv().apply(a2) @ j2 - a2 @ j2)
+    exact = c**2 * (np.sum(np.cross(a1, j1) ** 2) + np.sum(np.cross(a2, j2) ** 2))
+    assert np.mean(error**2) == pytest.approx(exact, rel=0.02)
+    # the same axis seen through the two turned sensors
+    seen1, seen2 = turn1.apply(j1), turn2.apply(j1)
+    angles = np.arccos(np.clip(np.einsum("ij,ij->i", seen1, seen2), -1.0, 1.0))
+    wander = float(np.sqrt(np.mean(angles**2)))
+    assert wander == pytest.approx(2.0 * c, rel=0.01)
+    acc = np.concatenate([a1, -a2])[:, None]
+    bound = mount_tilt_variance(acc, wander)
+    assert bound.shape == (1,)
+    assert bound[0] == pytest.approx(c**2 * (a1 @ a1 + a2 @ a2), rel=0.02)
+    assert bound[0] >= np.mean(error**2)
+
+
+def test_the_tilt_enters_the_variances_only_where_it_matters():
+    sim = simulate_named("sequential_tilted", seed=0, duration_s=15.0)
+    data = prepare_trial(sim.trial, EstimationOptions())
+    assert data.acc_tilt_deg == 0.0
+    assert with_mount_tilt(data, 0.01) is data  # far below MIN_TILT_VARIANCE_GAIN
+    tilted = with_mount_tilt(data, 2.0)
+    added = mount_tilt_variance(data.features.acc, math.radians(2.0))
+    np.testing.assert_array_equal(tilted.acc_variance, data.acc_variance + added)
+    assert np.median(added / data.acc_variance) >= MIN_TILT_VARIANCE_GAIN
+    assert tilted.acc_tilt_deg == 2.0
+    assert tilted.features is data.features and tilted.noise == data.noise
+    thin = tilted.thinned(200)
+    np.testing.assert_array_equal(thin.acc_variance, tilted.acc_variance[:: thin.step])
+
+
+def _errors_over_std(estimate, truth) -> tuple[list[float], list[float]]:
+    errors = [axis_angle_deg(estimate.j1, truth.j1), axis_angle_deg(estimate.j2, truth.j2)]
+    return errors, [e / s for e, s in zip(errors, (estimate.j1_std_deg, estimate.j2_std_deg), strict=True)]
+
+
+def test_foam_sequential_calibrations_are_fitted_again_with_the_tilt():
+    """Six 15 s foam-mounted sequential_tilted trials (white-noise sensors): as rigid mounts the RMS
+    error was 11.5 deg, up to 27 deg at 11 stds; allowing for the tilt, 1.6 deg and within 1.6 stds."""
+    problem = HingeAxisProblem()
+    rigid_weights = HingeAxisProblem(EstimationOptions(wander_acc_weights=False))
+    errors, z, errors_before, z_before = [], [], [], []
+    for seed in range(6):
+        sim = simulate_named("sequential_tilted", seed=seed, duration_s=15.0, mount="foam")
+        estimate = problem.solve(sim.trial)
+        assert estimate.identifiability == "unique"
+        assert estimate.acc_tilt_deg is not None and estimate.acc_tilt_deg > 0.5
+        assert any("acc_tilt_deg" in reason for reason in estimate.reasons)
+        e, r = _errors_over_std(estimate, sim.truth)
+        errors += e
+        z += r
+        before = rigid_weights.solve(sim.trial)
+        assert before.acc_tilt_deg is None
+        e, r = _errors_over_std(before, sim.truth)
+        errors_before += e
+        z_before += r
+    assert math.sqrt(np.mean(np.square(errors))) < 3.0 and max(z) < 3.0
+    # what the tilt corrects
+    assert math.sqrt(np.mean(np.square(errors_before))) > 6.0 and max(z_before) > 5.0
+
+
+def test_the_tilt_is_reported():
+    sim = simulate_named("sequential_tilted", seed=3, duration_s=15.0, mount="foam")
+    estimate = HingeAxisProblem().solve(sim.trial)
+    assert "accelerometer weights allow for a mount tilt" in estimate.summary()
+    assert json.loads(json.dumps(estimate.to_dict()))["acc_tilt_deg"] == estimate.acc_tilt_deg
+    off = HingeAxisProblem(EstimationOptions(wander_acc_weights=False)).solve(sim.trial)
+    assert "mount tilt" not in off.summary() and off.to_dict()["acc_tilt_deg"] is None
+
+
+def test_rigid_mounts_and_one_sensor_kind_are_untouched():
+    """No wander on rigid mounts: the option changes nothing; without the gyroscope there is no first
+    fit's wander to allow for."""
+    sim = simulate_named("sequential_tilted", seed=0, sensor=SensorModel.typical_mems())
+    on = HingeAxisProblem().solve(sim.trial)
+    off = HingeAxisProblem(EstimationOptions(wander_acc_weights=False)).solve(sim.trial)
+    assert on.acc_tilt_deg is None
+    np.testing.assert_array_equal(on.j1, off.j1)
+    np.testing.assert_array_equal(on.j2, off.j2)
+    soft = simulate_named("sequential_tilted", seed=3, duration_s=15.0, mount="foam")
+    gyro_only = HingeAxisProblem(EstimationOptions(use_accelerometer=False)).solve(soft.trial)
+    assert gyro_only.acc_tilt_deg is None
+
+
+def test_the_option_must_be_a_bool():
+    with pytest.raises(OptionsError, match="wander_acc_weights must be True or False"):
+        EstimationOptions(wander_acc_weights="yes")
+    assert EstimationOptions().to_dict()["wander_acc_weights"] is True
+    assert dataclasses.replace(EstimationOptions(), wander_acc_weights=False).wander_acc_weights is False
+
+
+def test_the_first_fits_warnings_are_not_given_again():
+    """Without rest the biases stay in the data: both fits say so, and the user is told once."""
+    sim = simulate_named("sequential_tilted", seed=0, duration_s=15.0, rest_s=0.0, mount="foam")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        estimate = HingeAxisProblem().solve(sim.trial)
+    assert estimate.acc_tilt_deg is not None  # fitted twice
+    no_rest = [w for w in caught if "no rest phase" in str(w.message)]
+    assert len(no_rest) == 1 and issubclass(no_rest[0].category, DataWarning)
