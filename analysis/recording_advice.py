@@ -1,17 +1,18 @@
 """What the estimate found wrong with the recording itself, and what to record differently next time.
 
 :mod:`analysis.identifiability_findings` says which motion is missing. The estimator's data checks say
-more: no rest phase for the gyroscope biases, IMUs that moved on their mounts, clocks that were not
-synchronised, an IMU slower than the file, a start or end before the IMUs were on, a strap that
-slipped. The estimate already corrects or allows for each of them (its ``reasons`` say how); these
-findings turn them into advice for the next recording, so that a report's "What to do" does not say
-"nothing" under reasons that ask for rest phases or firmer mounts.
+more: no rest phase for the gyroscope biases, IMUs that moved on their mounts, sensors at their range
+limit, clocks that were not synchronised, an IMU slower than the file, a start or end before the IMUs
+were on, a strap that slipped. The estimate already corrects or allows for each of them (its
+``reasons`` say how); these findings turn them into advice for the next recording, so that a report's
+"What to do" does not say "nothing" under reasons that ask for rest phases or firmer mounts.
 """
 
 from __future__ import annotations
 
 from analysis.finding import Finding
 from estimation import AxisEstimate
+from estimation.saturation import describe_columns
 
 __all__ = ["WANDER_SHARE", "recording_findings"]
 
@@ -31,8 +32,8 @@ def recording_findings(estimate: AxisEstimate) -> tuple[Finding, ...]:
     -------
     tuple of Finding
         Only the checks that found something; each with advice. ``ok`` is False where the recording
-        limits the accuracy (biases not removed, mounts that moved), True where the estimate corrected
-        it (clock offsets, held samples, unfit ends, a slipped strap).
+        limits the accuracy (biases not removed, mounts that moved, data left out at a range limit),
+        True where the estimate corrected it (clock offsets, held samples, unfit ends, a slipped strap).
     """
     out = []
     bias = estimate.bias_axis_std_deg
@@ -62,6 +63,24 @@ def recording_findings(estimate: AxisEstimate) -> tuple[Finding, ...]:
                 f"std ({max(stds):.2g} deg)",
                 "fasten the IMUs firmly to the segments (over bone rather than soft tissue, on a rigid "
                 "plate rather than foam); a longer recording does not average this out",
+            )
+        )
+    if estimate.saturated_columns is not None:
+        kinds = {name[:3] for name, _, _ in estimate.saturated_columns}
+        ranges = " and ".join(
+            text
+            for kind, text in (("gyr", "a gyroscope range above the fastest rotation"),
+                               ("acc", "an accelerometer range above the largest acceleration"))
+            if kind in kinds
+        )  # fmt: skip
+        out.append(
+            Finding(
+                "saturation",
+                False,
+                f"values at a sensor's range limit ({describe_columns(estimate.saturated_columns)}): the "
+                f"hinge constraints do not hold there, and {estimate.saturation_excluded_s:.2f} s of data "
+                "around them were left out",
+                f"record with {ranges} (a wider full-scale setting of the IMU), or move more slowly",
             )
         )
     if estimate.time_offset_s is not None or estimate.time_offset_segments is not None:

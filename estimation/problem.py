@@ -1036,6 +1036,8 @@ class HingeAxisProblem:
             fusion=fusion,
             solver_stats=best.stats,
             acc_tilt_deg=data.acc_tilt_deg or None,
+            saturated_columns=None if data.saturation is None else data.saturation.columns,
+            saturation_excluded_s=None if data.saturation is None else data.saturation_excluded_s,
         )
 
     def _fuse(

@@ -133,6 +133,12 @@ class AxisEstimate:
         The mount tilt the accelerometer weights allowed for, degrees: the axis wander of a first fit,
         after which the trial was fitted again (``EstimationOptions.wander_acc_weights``,
         :func:`estimation.prepared.with_mount_tilt`); None where the weights allowed for none.
+    saturated_columns : tuple of (str, float, int), or None
+        The columns found at a sensor's range limit (:mod:`estimation.saturation`): name (``"gyr1_z"``),
+        the signed limit reached (rad/s or m/s^2) and how many samples reached it; None where no value
+        was at a limit (or ``EstimationOptions.exclude_saturated`` was False).
+    saturation_excluded_s : float or None
+        Time left out of the fit around those values, s; None where none was.
     time_offset_s : float or None
         Clock offset removed before the fit (``EstimationOptions.time_offset_s``), s, positive when
         IMU 2's samples lagged IMU 1's: IMU 2 was re-paired by ``round(time_offset_s * rate)`` whole
@@ -230,6 +236,8 @@ class AxisEstimate:
     fitted_rows: tuple[int, int] | None = None
     mount_shift: Any = None
     acc_tilt_deg: float | None = None
+    saturated_columns: tuple[tuple[str, float, int], ...] | None = None
+    saturation_excluded_s: float | None = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -400,6 +408,12 @@ class AxisEstimate:
             "fitted_rows": None if self.fitted_rows is None else list(self.fitted_rows),
             "mount_shift": None if self.mount_shift is None else self.mount_shift.to_dict(),
             "acc_tilt_deg": self.acc_tilt_deg,
+            "saturated_columns": (
+                None
+                if self.saturated_columns is None
+                else [[name, float(limit), int(count)] for name, limit, count in self.saturated_columns]
+            ),
+            "saturation_excluded_s": self.saturation_excluded_s,
             "time_offset_segments": (
                 None
                 if self.time_offset_segments is None

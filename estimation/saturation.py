@@ -75,22 +75,28 @@ class Saturation:
         return counts > 0
 
     def describe(self) -> str:
-        """The saturated columns in words, grouped by limit: ``"gyr1_x, gyr2_z at +-4.91 rad/s (58 values)"``.
+        """The saturated columns in words (:func:`describe_columns`)."""
+        return describe_columns(self.columns)
 
-        Signs: ``+-`` when both ends of the range were reached, else the one that was.
-        """
-        groups: dict[tuple[str, float], list[tuple[str, float, int]]] = {}
-        for name, limit, count in self.columns:
-            groups.setdefault((name[:3], abs(limit)), []).append((name, limit, count))
-        parts = []
-        for (kind, size), members in groups.items():
-            unit = "rad/s" if kind == "gyr" else "m/s^2"
-            names = ", ".join(dict.fromkeys(name for name, _, _ in members))
-            signs = {np.sign(limit) for _, limit, _ in members}
-            sign = "+-" if len(signs) == 2 else ("+" if signs == {1.0} else "-")
-            values = sum(count for _, _, count in members)
-            parts.append(f"{names} at {sign}{size:.4g} {unit} ({values} values)")
-        return "; ".join(parts)
+
+def describe_columns(columns: tuple[tuple[str, float, int], ...]) -> str:
+    """Saturated columns in words, grouped by limit: ``"gyr1_x, gyr2_z at +-4.91 rad/s (58 values)"``.
+
+    ``columns`` as :attr:`Saturation.columns` (name, signed limit in rad/s or m/s^2, count). Signs:
+    ``+-`` when both ends of the range were reached, else the one that was.
+    """
+    groups: dict[tuple[str, float], list[tuple[str, float, int]]] = {}
+    for name, limit, count in columns:
+        groups.setdefault((name[:3], abs(limit)), []).append((name, limit, count))
+    parts = []
+    for (kind, size), members in groups.items():
+        unit = "rad/s" if kind == "gyr" else "m/s^2"
+        names = ", ".join(dict.fromkeys(name for name, _, _ in members))
+        signs = {np.sign(limit) for _, limit, _ in members}
+        sign = "+-" if len(signs) == 2 else ("+" if signs == {1.0} else "-")
+        values = sum(count for _, _, count in members)
+        parts.append(f"{names} at {sign}{size:.4g} {unit} ({values} values)")
+    return "; ".join(parts)
 
 
 def find_saturation(stacked: np.ndarray) -> Saturation | None:

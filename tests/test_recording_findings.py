@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -69,6 +70,25 @@ def test_mounts_that_move_are_named_where_they_dominate_the_std(problem):
     assert (found is not None) == (wander >= WANDER_SHARE * std)
     if found is not None:
         assert not found.ok and "fasten the IMUs" in found.advice
+
+
+def test_a_saturated_gyroscope_asks_for_a_larger_range(problem):
+    """`fast` with the gyroscope range at the 99th percentile of its rates: the values at the limit are
+    left out, and the advice is a larger range; the accelerometers did not saturate."""
+    sensor = SensorModel.typical_mems()
+    unclipped = simulate_named("fast", seed=0, sensor=sensor)
+    limit = float(np.percentile(np.abs(np.concatenate([unclipped.trial.gyr1, unclipped.trial.gyr2])), 99))
+    sim = simulate_named("fast", seed=0, sensor=dataclasses.replace(sensor, gyr_range_rad_s=limit))
+    estimate = _solve(problem, sim.trial)
+    assert {name[:3] for name, _, _ in estimate.saturated_columns} == {"gyr"}
+    assert all(abs(abs(value) - limit) < 1e-9 * limit for _, value, _ in estimate.saturated_columns)
+    assert estimate.saturation_excluded_s > 0.0
+    found = _codes(recording_findings(estimate))["saturation"]
+    assert not found.ok and f"{limit:.4g} rad/s" in found.message
+    assert f"{estimate.saturation_excluded_s:.2f} s" in found.message
+    assert "gyroscope range" in found.advice and "accelerometer" not in found.advice
+    clean = _solve(problem, unclipped.trial)
+    assert clean.saturated_columns is None and "saturation" not in _codes(recording_findings(clean))
 
 
 def test_a_removed_clock_offset_asks_for_synchronised_imus(problem):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -85,6 +86,12 @@ def test_saturated_gyroscopes_no_longer_bias_the_axes(saturated_sim):
     assert f"{limit:.4g} rad/s" in reason and "left out" in reason
     assert not any("range limit" in r for r in kept.reasons)
     assert estimate.n_samples_used < kept.n_samples_used
+    # the estimate names what it left out, in its fields and its JSON
+    assert {name[:3] for name, _, _ in estimate.saturated_columns} == {"gyr"}
+    as_json = json.loads(json.dumps(estimate.to_dict()))
+    assert as_json["saturation_excluded_s"] == pytest.approx(estimate.saturation_excluded_s)
+    assert len(as_json["saturated_columns"]) == len(estimate.saturated_columns)
+    assert kept.saturated_columns is None and kept.saturation_excluded_s is None
 
 
 def test_a_trial_at_its_range_limit_throughout_is_refused(saturated_sim):
