@@ -169,7 +169,12 @@ def _round(design_std_deg: float, proposal: Proposal, evaluation: Evaluation) ->
 
 
 def worst_error_p95(evaluation: Evaluation) -> float:
-    """95th percentile of each recording's larger axis error, degrees (failed solves count as infinite)."""
+    """95th percentile of each recording's larger axis error, degrees (failed solves count as infinite).
+
+    Always the higher of the two samples around it, where :func:`design.evaluation.evaluate`'s per-axis
+    percentiles interpolate: with the few trials of a check the tail decides the next round (0.111
+    against 0.091 deg interpolated on a 40-trial check), and the redesign should not aim too loose.
+    """
     worst = np.max(np.nan_to_num(np.asarray(evaluation.errors_deg, dtype=np.float64), nan=np.inf), axis=1)
     return float(np.percentile(worst, 95.0, method="higher"))
 
