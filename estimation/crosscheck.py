@@ -58,6 +58,7 @@ from estimation.sensor_orientations import (
     _check_trial,
     resolve_gyro_biases,
     sensor_orientations,
+    shared_result,
 )
 from estimation.trial import Trial
 
@@ -184,82 +185,23 @@ def _jackknife(
     )
 
 
-def orientation_crosscheck(
+def _relative_fit(
     trial: Trial,
-    j1: np.ndarray,
-    j2: np.ndarray,
-    *,
-    j1_std_deg: float | None = None,
-    j2_std_deg: float | None = None,
-    gyr1_bias_rad_s: np.ndarray | None = None,
-    gyr2_bias_rad_s: np.ndarray | None = None,
-    options: CrossCheckOptions | None = None,
-) -> CrossCheck:
-    """Check a hinge-axis estimate against a hinge fitted to the VQF relative orientation.
+    bias1: np.ndarray | None,
+    bias2: np.ndarray | None,
+    bias_source: str,
+    options: CrossCheckOptions,
+    start: float,
+) -> CrossCheck | tuple[_HingeFit, float, float, np.ndarray, np.ndarray, dict[str, Any], int]:
+    """The part of :func:`orientation_crosscheck` that does not depend on the estimate.
 
-    Each IMU's orientation is estimated by VQF from its own gyroscope and accelerometer (6D, no
-    magnetometer, the given biases removed first, VQF's bias estimation on). A hinge is fitted to the
-    relative orientation allowing a slowly drifting heading offset between the two sensors' earth
-    frames (module docstring, ``docs/crosscheck.md``); the fit has no initial guess and does not use
-    the estimate. Its uncertainty comes from a block jackknife over contiguous pieces of the trial.
-
-    Parameters
-    ----------
-    trial : Trial
-    j1, j2 : array_like, shape (3,)
-        The estimate to check: axes in the frames of IMU 1 and IMU 2, same physical direction.
-    j1_std_deg, j2_std_deg : float, optional
-        The estimate's standard deviation of each axis' angle error, degrees (e.g. the Cramer-Rao
-        values of :class:`estimation.AxisEstimate`); None counts as 0.
-    gyr1_bias_rad_s, gyr2_bias_rad_s : array_like, shape (3,), optional
-        Gyroscope biases to subtract before the sensor fusion, rad/s.
-    options : CrossCheckOptions, optional
-
-    Returns
-    -------
-    CrossCheck
-        ``available=False`` with a reason when the joint hardly bent or the fit leaves the axes
-        undetermined.
-
-    Raises
-    ------
-    HingeAxisError
-        A non-Trial argument, an axis that is not 3 finite numbers (or zero), a negative std, a
-        bias that is not None or 3 finite numbers.
-
-    Examples
-    --------
-    >>> from design.simulator import simulate_named            # doctest: +SKIP
-    >>> sim = simulate_named("random_3d", seed=0)                # doctest: +SKIP
-    >>> check = orientation_crosscheck(sim.trial, sim.truth.j1, sim.truth.j2)  # doctest: +SKIP
-    >>> check.agrees                                             # doctest: +SKIP
-    True
+    The hinge fitted to the relative orientation, the other pairing's fit and the block jackknife:
+    ``(fit, std1, std2, sub1, sub2, known, n_used)`` with the jackknife stds (deg, the systematic floor
+    included) and replicates, and the cross-check's fields known so far; or the unavailable
+    :class:`CrossCheck`. Kept inside :func:`estimation.sensor_orientations.shared_fusion` for a second
+    estimate of the same trial.
     """
-    start = time.perf_counter()
-    trial = _check_trial(trial)
-    options = CrossCheckOptions() if options is None else options
-    if not isinstance(options, CrossCheckOptions):
-        raise HingeAxisError(f"options must be a CrossCheckOptions; got {type(options).__name__}")
-    je1, je2 = _check_axis("j1", j1), _check_axis("j2", j2)
-    std_e1, std_e2 = _check_std("j1_std_deg", j1_std_deg), _check_std("j2_std_deg", j2_std_deg)
     orient = options.orientation
-    bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
-    variants = fusion_inputs(trial)
-    if len(variants) > 1:
-        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the two
-        # readings of the data, the one whose relative orientation fits a hinge better.
-        checks = [
-            _mapped_crosscheck(variant, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options)
-            for variant in variants
-        ]
-        best, other = sorted(
-            checks, key=lambda c: math.inf if c.residual_rms_deg is None else c.residual_rms_deg
-        )
-        if best.residual_rms_deg is not None and other.residual_rms_deg is not None:
-            alike = ALIKE_RESIDUAL_RATIO * best.residual_rms_deg + ALIKE_RESIDUAL_DEG
-            if other.residual_rms_deg <= alike:
-                best = dataclasses.replace(best, frame_note=variants[0].undecided_note)
-        return best
     orientations = sensor_orientations(trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=orient)
     n_used = int(_thin_indices(orientations.time_s, orient.fit_rate_hz).size)
     n_blocks = int(min(options.max_blocks, max(4, math.floor(trial.duration_s / options.min_block_s))))
@@ -332,6 +274,96 @@ def orientation_crosscheck(
             **known,
         )
 
+    return fit, std1, std2, sub1, sub2, known, n_used
+
+
+def orientation_crosscheck(
+    trial: Trial,
+    j1: np.ndarray,
+    j2: np.ndarray,
+    *,
+    j1_std_deg: float | None = None,
+    j2_std_deg: float | None = None,
+    gyr1_bias_rad_s: np.ndarray | None = None,
+    gyr2_bias_rad_s: np.ndarray | None = None,
+    options: CrossCheckOptions | None = None,
+) -> CrossCheck:
+    """Check a hinge-axis estimate against a hinge fitted to the VQF relative orientation.
+
+    Each IMU's orientation is estimated by VQF from its own gyroscope and accelerometer (6D, no
+    magnetometer, the given biases removed first, VQF's bias estimation on). A hinge is fitted to the
+    relative orientation allowing a slowly drifting heading offset between the two sensors' earth
+    frames (module docstring, ``docs/crosscheck.md``); the fit has no initial guess and does not use
+    the estimate. Its uncertainty comes from a block jackknife over contiguous pieces of the trial.
+
+    Parameters
+    ----------
+    trial : Trial
+    j1, j2 : array_like, shape (3,)
+        The estimate to check: axes in the frames of IMU 1 and IMU 2, same physical direction.
+    j1_std_deg, j2_std_deg : float, optional
+        The estimate's standard deviation of each axis' angle error, degrees (e.g. the Cramer-Rao
+        values of :class:`estimation.AxisEstimate`); None counts as 0.
+    gyr1_bias_rad_s, gyr2_bias_rad_s : array_like, shape (3,), optional
+        Gyroscope biases to subtract before the sensor fusion, rad/s.
+    options : CrossCheckOptions, optional
+
+    Returns
+    -------
+    CrossCheck
+        ``available=False`` with a reason when the joint hardly bent or the fit leaves the axes
+        undetermined.
+
+    Raises
+    ------
+    HingeAxisError
+        A non-Trial argument, an axis that is not 3 finite numbers (or zero), a negative std, a
+        bias that is not None or 3 finite numbers.
+
+    Examples
+    --------
+    >>> from design.simulator import simulate_named            # doctest: +SKIP
+    >>> sim = simulate_named("random_3d", seed=0)                # doctest: +SKIP
+    >>> check = orientation_crosscheck(sim.trial, sim.truth.j1, sim.truth.j2)  # doctest: +SKIP
+    >>> check.agrees                                             # doctest: +SKIP
+    True
+    """
+    start = time.perf_counter()
+    trial = _check_trial(trial)
+    options = CrossCheckOptions() if options is None else options
+    if not isinstance(options, CrossCheckOptions):
+        raise HingeAxisError(f"options must be a CrossCheckOptions; got {type(options).__name__}")
+    je1, je2 = _check_axis("j1", j1), _check_axis("j2", j2)
+    std_e1, std_e2 = _check_std("j1_std_deg", j1_std_deg), _check_std("j2_std_deg", j2_std_deg)
+    bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
+    variants = fusion_inputs(trial)
+    if len(variants) > 1:
+        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the two
+        # readings of the data, the one whose relative orientation fits a hinge better.
+        checks = [
+            _mapped_crosscheck(variant, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options)
+            for variant in variants
+        ]
+        best, other = sorted(
+            checks, key=lambda c: math.inf if c.residual_rms_deg is None else c.residual_rms_deg
+        )
+        if best.residual_rms_deg is not None and other.residual_rms_deg is not None:
+            alike = ALIKE_RESIDUAL_RATIO * best.residual_rms_deg + ALIKE_RESIDUAL_DEG
+            if other.residual_rms_deg <= alike:
+                best = dataclasses.replace(best, frame_note=variants[0].undecided_note)
+        return best
+    key = (
+        "orientation_crosscheck",
+        id(trial),
+        *(None if b is None else b.tobytes() for b in (bias1, bias2)),
+        repr(options),
+    )
+    fitted = shared_result(key, lambda: _relative_fit(trial, bias1, bias2, bias_source, options, start))
+    if isinstance(fitted, CrossCheck):
+        return dataclasses.replace(fitted, wall_time_s=time.perf_counter() - start)
+    fit, std1, std2, sub1, sub2, known, n_used = fitted
+    known = dict(known)
+    pairing_resolved = known["pairing_resolved"]
     # Match the estimate's global sign; an unresolved pairing follows the estimate too.
     c1, c2 = fit.j1.copy(), fit.j2.copy()
     if float(c1 @ je1) < 0.0:

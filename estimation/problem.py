@@ -498,18 +498,21 @@ class HingeAxisProblem:
                 thin = data.thinned(START_SAMPLES)
                 fit = self._reweight(data, fit[0], solves)
         held: list[tuple[str, type[Warning]]] = []
-        with collected_warnings(held):  # given unless the estimate is replaced
-            estimate, chosen = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
-        tilted = self._with_tilt(data, estimate)
-        if tilted is None:
-            warn_all(held)
-        else:
-            # A sensor tilting on its mount by the wander turns the gravity it measures: the
-            # accelerometer weights allow for it and the trial is fitted again from the estimate.
-            data = tilted
-            thin = data.thinned(START_SAMPLES)
-            fit = self._reweight(data, chosen, solves)
-            estimate, _ = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
+        # The cross-check's fit of the relative orientation does not depend on the estimate: a second
+        # estimate of the trial (for the mount tilt) shares it.
+        with shared_fusion():
+            with collected_warnings(held):  # given unless the estimate is replaced
+                estimate, chosen = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
+            tilted = self._with_tilt(data, estimate)
+            if tilted is None:
+                warn_all(held)
+            else:
+                # A sensor tilting on its mount by the wander turns the gravity it measures: the
+                # accelerometer weights allow for it and the trial is fitted again from the estimate.
+                data = tilted
+                thin = data.thinned(START_SAMPLES)
+                fit = self._reweight(data, chosen, solves)
+                estimate, _ = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
             if position.axes_adopted and estimate.fusion is not None and estimate.fusion.applied:

@@ -13,7 +13,7 @@ import contextlib
 import contextvars
 import dataclasses
 import logging
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -162,8 +162,9 @@ class SensorOrientations:
             yield (block, *self.rotations(block))
 
 
-#: Orientations fused inside :func:`shared_fusion`, by trial, biases and options.
-_FUSED: contextvars.ContextVar[dict[tuple, SensorOrientations] | None] = contextvars.ContextVar(
+#: Orientations fused inside :func:`shared_fusion`, by trial, biases and options (and the other
+#: results :func:`shared_result` keeps there).
+_FUSED: contextvars.ContextVar[dict[tuple, Any] | None] = contextvars.ContextVar(
     "hingeaxis_fused_orientations", default=None
 )
 
@@ -174,14 +175,32 @@ def shared_fusion() -> Iterator[None]:
 
     The orientation cross-check and the hinge quality of one estimate fuse the same trial with the
     same settings and fit the same hinge; :meth:`estimation.HingeAxisProblem.solve` runs both inside
-    this block. The orientations (two (N, 4) quaternion and two (N, 3) rate arrays per trial, 112 MB at
-    10^6 samples) are dropped when it ends.
+    this block, and a second fit of the same trial (:func:`shared_result`) too. The orientations (two
+    (N, 4) quaternion and two (N, 3) rate arrays per trial, 112 MB at 10^6 samples) are dropped when
+    it ends. A block inside another shares the outer one's.
     """
+    if _FUSED.get() is not None:
+        yield
+        return
     token = _FUSED.set({})
     try:
         yield
     finally:
         _FUSED.reset(token)
+
+
+def shared_result(key: tuple, compute: Callable[[], Any]) -> Any:
+    """``compute()``, once per ``key`` inside a :func:`shared_fusion` block (every time outside one).
+
+    ``key`` must identify everything the result depends on (objects by ``id`` only while they live
+    through the block).
+    """
+    cache = _FUSED.get()
+    if cache is None:
+        return compute()
+    if key not in cache:
+        cache[key] = compute()
+    return cache[key]
 
 
 def options_key(options: OrientationOptions) -> tuple:

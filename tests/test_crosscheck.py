@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+import estimation.crosscheck as crosscheck_module
 from design.simulator import SensorModel, simulate_named
 from estimation import HingeAxisError, OptionsError, Trial
 from estimation.crosscheck import (
@@ -299,3 +300,34 @@ def test_a_fractional_clock_offset_is_removed_from_the_orientations_too():
     whole_only = orientation_crosscheck(whole, truth.j1, truth.j2).residual_rms_deg
     assert fractional == pytest.approx(synchronous, rel=0.03)
     assert whole_only > 1.08 * synchronous
+
+
+def test_a_second_check_in_one_block_reuses_the_relative_fit(monkeypatch):
+    """Inside shared_fusion the fit of the relative orientation (independent of the estimate) is made
+    once; checks of different estimates then differ only where the estimate enters, and equal the
+    checks made outside any block."""
+    from estimation import sensor_orientations as so
+
+    sim = _sim("random_3d", mems=True)
+    truth = sim.truth
+    other = _rotated(truth.j1, 2.0)
+    alone = [orientation_crosscheck(sim.trial, j, truth.j2) for j in (truth.j1, other)]
+    calls = []
+    original = crosscheck_module._relative_fit
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(crosscheck_module, "_relative_fit", counted)
+    with so.shared_fusion():
+        with so.shared_fusion():  # a nested block shares the outer one's results
+            first = orientation_crosscheck(sim.trial, truth.j1, truth.j2)
+        second = orientation_crosscheck(sim.trial, other, truth.j2)
+    assert len(calls) == 1
+    for shared, single in zip((first, second), alone, strict=True):
+        np.testing.assert_array_equal(shared.j1, single.j1)
+        assert shared.residual_rms_deg == single.residual_rms_deg
+        assert (shared.j1_angle_deg, shared.agrees) == (single.j1_angle_deg, single.agrees)
+    assert second.j1_angle_deg != first.j1_angle_deg
+    assert so.shared_result(("outside",), lambda: calls.append(2) or 7) == 7 and calls[-1] == 2
