@@ -1,6 +1,6 @@
 """hingeaxis analysis: identifiability, Fisher information, Cramer-Rao bounds, landscapes and reports."""
 
-from analysis.aligned import aligned_trial
+from analysis.aligned import aligned_problem, aligned_trial
 from analysis.fisher import (
     FisherReport,
     a_criterion,
@@ -46,6 +46,7 @@ from analysis.sensitivity_study import (
 )
 
 __all__ = [
+    "aligned_problem",
     "aligned_trial",
     "FLAT",
     "BootstrapResult",

@@ -10,12 +10,16 @@ sample recorded for the preparation to interpolate
 (``AxisEstimate.time_offset_s``, :func:`estimation.time_offset.delayed_trial`;
 ``AxisEstimate.time_offset_segments`` where the offset changed during the recording,
 :mod:`estimation.clock_segments`). The analyses of that estimate (information, residuals, landscape,
-sensitivity) have to see the same samples.
+sensitivity) have to see the same samples, weighted as the estimate weighted them: where its
+accelerometer weights allowed for a mount tilt (``AxisEstimate.acc_tilt_deg``), :func:`aligned_problem`
+gives the problem that holds it fixed.
 """
 
 from __future__ import annotations
 
-from estimation import AxisEstimate, Trial
+import dataclasses
+
+from estimation import AxisEstimate, HingeAxisProblem, Trial
 from estimation.held_samples import find_held_samples
 from estimation.time_offset import delayed_trial, repaired_trial
 
@@ -58,3 +62,17 @@ def aligned_trial(trial: Trial, estimate: AxisEstimate) -> Trial:
     if aligned is trial:
         return trial
     return aligned.replace(metadata={**aligned.metadata, ALIGNED_KEY: True})
+
+
+def aligned_problem(problem: HingeAxisProblem, estimate: AxisEstimate) -> HingeAxisProblem:
+    """``problem`` with the accelerometer weights the estimate was fitted with.
+
+    Where the estimate allowed for a mount tilt (``acc_tilt_deg``, found from its axis wander), a
+    problem whose options give that tilt (``EstimationOptions.acc_tilt_deg``) and derive none of their
+    own, so that :meth:`~estimation.HingeAxisProblem.evaluate` at the estimate's axes weights the
+    samples as its fit did; ``problem`` itself otherwise.
+    """
+    tilt = estimate.acc_tilt_deg
+    if tilt is None or problem.options.acc_tilt_deg == tilt:
+        return problem
+    return HingeAxisProblem(dataclasses.replace(problem.options, acc_tilt_deg=tilt, wander_acc_weights=False))

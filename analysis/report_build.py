@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from analysis.aligned import aligned_trial
+from analysis.aligned import aligned_problem, aligned_trial
 from analysis.debiased import debiased_gyros
 from analysis.fisher import FisherReport, fisher_information
 from analysis.identifiability_findings import identifiability
@@ -175,9 +175,11 @@ def build_report(
     step.start("identifiability, Fisher information and residuals")
     errors = None if truth is None else truth_errors(estimate, truth)
     ident = identifiability(trial, estimate, problem=problem)
-    fisher = fisher_information(trial, estimate.j1, estimate.j2, problem=problem)
+    # ... and weighted as its fit weighted them (a mount tilt the accelerometer weights allowed for).
+    weighted = aligned_problem(problem, estimate)
+    fisher = fisher_information(trial, estimate.j1, estimate.j2, problem=weighted)
     rest_mask = detect_rest(trial, problem.options.rest_detection)
-    residuals = report_residuals(trial, estimate, problem)
+    residuals = report_residuals(trial, estimate, weighted)
     step("identifiability, Fisher information and residuals")
     skipped: dict[str, str] = {}
 

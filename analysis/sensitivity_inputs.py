@@ -80,7 +80,8 @@ def _frozen_options(
     """The estimator with the estimate's data-dependent preprocessing choices held fixed.
 
     Gyroscope bias estimation is switched off (the trial is debiased once by :func:`_debiased`), the
-    relative gyroscope model error is fixed at the estimate's and the low-pass cutoff at the estimate's
+    relative gyroscope model error and the accelerometer weights' mount tilt (none where the estimate
+    allowed for none) are fixed at the estimate's and the low-pass cutoff at the estimate's
     (``lowpass=True``, for the derivatives: a data-chosen cutoff or model error could jump between two
     perturbed trials) or switched off (``lowpass=False``, for the bootstrap: the filter would ring at
     every block join).
@@ -91,6 +92,10 @@ def _frozen_options(
         changes["lowpass_hz"] = getattr(estimate, "lowpass_hz", None) if lowpass else None
     if "time_offset_s" in names:
         changes["time_offset_s"] = None  # the trial is the aligned one (analysis.aligned)
+    if "acc_tilt_deg" in names:
+        # A mount tilt found from the axis wander could jump between two perturbed trials too.
+        changes["acc_tilt_deg"] = getattr(estimate, "acc_tilt_deg", None)
+        changes["wander_acc_weights"] = False
     if "estimate_model_error" in names:
         changes["estimate_model_error"] = False
         error = getattr(estimate, "gyr_model_error", None)

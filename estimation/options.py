@@ -168,6 +168,13 @@ class EstimationOptions:
         accelerometer's slow gravity error from a soft mount's drift can outweigh a gyroscope the model
         error has down-weighted (simulated foam, ``sequential_tilted``: axes up to 27 deg off with a
         2.5 deg std).
+    acc_tilt_deg : float, optional
+        A mount tilt the accelerometer weights allow for from the start, degrees RMS (as
+        :func:`estimation.prepared.with_mount_tilt` adds it, without its 10 % gate); the axis wander
+        then leaves the weights alone. For a known soft mount, or to evaluate an estimate again with
+        the weights it was fitted with (``AxisEstimate.acc_tilt_deg``; the analysis layer does,
+        :func:`analysis.aligned.aligned_problem`). None: from the axis wander
+        (``wander_acc_weights``).
     joint_position : bool, default False
         Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
         the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as
@@ -212,6 +219,7 @@ class EstimationOptions:
     crosscheck_pairing: bool = True
     axis_wander: bool = True
     wander_acc_weights: bool = True
+    acc_tilt_deg: float | None = None
     joint_position: bool = False
     joint_position_max_std_m: float = 0.01
     ipopt_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
@@ -261,6 +269,17 @@ class EstimationOptions:
         ):
             if not isinstance(getattr(self, name), bool):
                 raise OptionsError(f"{owner}.{name} must be True or False; got {getattr(self, name)!r}")
+        if self.acc_tilt_deg is not None:
+            tilt = self.acc_tilt_deg
+            if (
+                isinstance(tilt, bool)
+                or not isinstance(tilt, (int, float))
+                or not (np.isfinite(tilt) and tilt >= 0)
+            ):
+                raise OptionsError(
+                    f"{owner}.acc_tilt_deg must be None or a mount tilt in degrees >= 0; got {tilt!r}"
+                )
+            object.__setattr__(self, "acc_tilt_deg", float(tilt))
         if not (self.use_gyroscope or self.use_accelerometer):
             raise OptionsError(f"{owner}: use_gyroscope and use_accelerometer cannot both be False")
         for name in ("gyr1_bias_rad_s", "gyr2_bias_rad_s", "j1_hint"):

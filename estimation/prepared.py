@@ -267,7 +267,7 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
     )
     acc_variance = acc_residual_variance(acc1, gyr1, dgyr1, acc2, gyr2, dgyr2, noise)
     features = Features.from_signals(gyr1, gyr2, acc1, acc2)
-    return PreparedTrial(
+    prepared = PreparedTrial(
         features,
         acc_variance,
         bias1,
@@ -289,6 +289,9 @@ def prepare_trial(trial: Trial, opts: EstimationOptions) -> PreparedTrial:
         saturation=saturation,
         saturation_excluded_s=excluded_s,
     )
+    if opts.acc_tilt_deg and opts.use_accelerometer:
+        prepared = with_mount_tilt(prepared, opts.acc_tilt_deg, min_gain=0.0)
+    return prepared
 
 
 def with_model_error(data: PreparedTrial, j1: np.ndarray, j2: np.ndarray) -> PreparedTrial:
@@ -309,23 +312,26 @@ def with_model_error(data: PreparedTrial, j1: np.ndarray, j2: np.ndarray) -> Pre
     return dataclasses.replace(data, noise=dataclasses.replace(data.noise, gyr_relative_error=error))
 
 
-def with_mount_tilt(data: PreparedTrial, tilt_deg: float) -> PreparedTrial:
+def with_mount_tilt(
+    data: PreparedTrial, tilt_deg: float, *, min_gain: float = MIN_TILT_VARIANCE_GAIN
+) -> PreparedTrial:
     """Add the accelerometer error of sensors tilting on their mounts by ``tilt_deg`` RMS to ``data``.
 
     The axis wander the orientation cross-check measures (``AxisEstimate.axis_wander_deg``) is such a
     tilt; it turns the specific force each sensor measures, which the white-noise and lever-arm terms
     of the accelerometer variances leave out (:func:`estimation.noise.mount_tilt_variance`). ``data``
-    itself is returned where the tilt raises the median sample's variance by less than
-    :data:`MIN_TILT_VARIANCE_GAIN`.
+    itself is returned where the tilt raises the median sample's variance by less than ``min_gain``
+    (:data:`MIN_TILT_VARIANCE_GAIN`; 0 for a tilt that is given, ``EstimationOptions.acc_tilt_deg``).
 
     Parameters
     ----------
     data : PreparedTrial
     tilt_deg : float
         RMS angle between the axis as the two sensors see it, degrees.
+    min_gain : float, default MIN_TILT_VARIANCE_GAIN
     """
     added = mount_tilt_variance(data.features.acc, np.radians(tilt_deg))
-    if not np.median(added / data.acc_variance) >= MIN_TILT_VARIANCE_GAIN:
+    if min_gain > 0.0 and not np.median(added / data.acc_variance) >= min_gain:
         return data
     logger.debug("accelerometer variances allow for a mount tilt of %.3g deg", tilt_deg)
     return dataclasses.replace(data, acc_variance=data.acc_variance + added, acc_tilt_deg=float(tilt_deg))

@@ -488,31 +488,27 @@ class HingeAxisProblem:
                     f"no start gave a finite solution; IPOPT statuses: {[p.status for p in polished]}"
                 )
             best = min(finite, key=lambda p: p.cost)
-        fit = self._reweight(data, best, solves, polish_first=not solves)
-        if opts.estimate_model_error and opts.use_gyroscope:
-            # The model error is estimated at the converged (and, with a robust loss, outlier-resistant)
-            # solution; only if it is significant does a second round of reweighting run.
-            with_error = with_model_error(data, fit[0].j1, fit[0].j2)
-            if with_error is not data:
-                data = with_error
-                thin = data.thinned(START_SAMPLES)
-                fit = self._reweight(data, fit[0], solves)
+        prepared = data
+        fit, data = self._fit(prepared, best, solves, polish_first=not solves)
         held: list[tuple[str, type[Warning]]] = []
         # The cross-check's fit of the relative orientation does not depend on the estimate: a second
         # estimate of the trial (for the mount tilt) shares it.
         with shared_fusion():
             with collected_warnings(held):  # given unless the estimate is replaced
-                estimate, chosen = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
-            tilted = self._with_tilt(data, estimate)
+                estimate, chosen = self._estimate(
+                    trial, data, data.thinned(START_SAMPLES), fit, solves, lifted_rank, started
+                )
+            tilted = self._with_tilt(prepared, estimate)
             if tilted is None:
                 warn_all(held)
             else:
                 # A sensor tilting on its mount by the wander turns the gravity it measures: the
-                # accelerometer weights allow for it and the trial is fitted again from the estimate.
-                data = tilted
-                thin = data.thinned(START_SAMPLES)
-                fit = self._reweight(data, chosen, solves)
-                estimate, _ = self._estimate(trial, data, thin, fit, solves, lifted_rank, started)
+                # accelerometer weights allow for it and the trial is fitted again from the estimate,
+                # its model error estimated again too (the first one belongs to the first fit's axes).
+                fit, data = self._fit(tilted, chosen, solves)
+                estimate, _ = self._estimate(
+                    trial, data, data.thinned(START_SAMPLES), fit, solves, lifted_rank, started
+                )
         if opts.joint_position and estimate.identifiability != NOT_IDENTIFIABLE:
             position = self.joint_position(trial, estimate)
             if position.axes_adopted and estimate.fusion is not None and estimate.fusion.applied:
@@ -540,15 +536,40 @@ class HingeAxisProblem:
             )
         return (estimate, data) if keep_data else estimate
 
+    def _fit(
+        self,
+        data: PreparedTrial,
+        start: NLPSolution,
+        solves: list[NLPSolution],
+        *,
+        polish_first: bool = False,
+    ) -> tuple[tuple[NLPSolution, Moments, SampleWeights, NLPSolution | None], PreparedTrial]:
+        """Reweighting from ``start``, then the model error and, where it is significant, again.
+
+        Returns the converged state of :meth:`_reweight` and the data with the model error.
+        """
+        opts = self.options
+        fit = self._reweight(data, start, solves, polish_first=polish_first)
+        if opts.estimate_model_error and opts.use_gyroscope:
+            # The model error is estimated at the converged (and, with a robust loss, outlier-resistant)
+            # solution; only if it is significant does a second round of reweighting run.
+            with_error = with_model_error(data, fit[0].j1, fit[0].j2)
+            if with_error is not data:
+                data = with_error
+                fit = self._reweight(data, fit[0], solves)
+        return fit, data
+
     def _with_tilt(self, data: PreparedTrial, estimate: AxisEstimate) -> PreparedTrial | None:
         """``data`` with the accelerometer variances of the estimate's axis wander as a mount tilt.
 
-        None where the options leave the weights alone, no wander was added or the tilt would not
-        change the weights (:func:`estimation.prepared.with_mount_tilt`).
+        None where the options leave the weights alone or give the tilt, no wander was added or the
+        tilt would not change the weights (:func:`estimation.prepared.with_mount_tilt`).
         """
         opts = self.options
         if not (opts.wander_acc_weights and opts.use_accelerometer and opts.use_gyroscope):
             return None
+        if opts.acc_tilt_deg is not None:
+            return None  # a given tilt is in the data from the start
         if estimate.axis_wander_deg is None:
             return None
         tilted = with_mount_tilt(data, estimate.axis_wander_deg)
@@ -954,7 +975,7 @@ class HingeAxisProblem:
             if reason is not None:
                 reasons = (*reasons, reason)
         if data.acc_tilt_deg:
-            reasons = (*reasons, mount_tilt_reason(data.acc_tilt_deg))
+            reasons = (*reasons, mount_tilt_reason(data.acc_tilt_deg, given=opts.acc_tilt_deg is not None))
         if stds is not None and max(stds) > opts.max_std_deg:
             # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
             reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])

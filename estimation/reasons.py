@@ -306,8 +306,16 @@ def wander_reason(wander_deg: float, residual_deg: float, *, biases_removed: boo
     )
 
 
-def mount_tilt_reason(tilt_deg: float) -> str:
-    """The reason that says the accelerometer weights allow for the sensors tilting on their mounts."""
+def mount_tilt_reason(tilt_deg: float, *, given: bool = False) -> str:
+    """The reason that says the accelerometer weights allow for the sensors tilting on their mounts.
+
+    ``given``: the tilt came from ``EstimationOptions.acc_tilt_deg``, not from the axis wander.
+    """
+    if given:
+        return (
+            f"the accelerometer weights allow for sensors tilting on their mounts by {tilt_deg:.2f} deg "
+            "(EstimationOptions.acc_tilt_deg), which turns the gravity they measure"
+        )
     return (
         f"a sensor tilting on its mount by the axis wander ({tilt_deg:.2f} deg) turns the gravity it "
         "measures, which the accelerometer weights of a rigid mount leave out: they allow for it, and the "

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from analysis import aligned_problem, aligned_trial
 from design.simulator import SensorModel, simulate_named
 from estimation import DataWarning, EstimationOptions, HingeAxisProblem, OptionsError
 from estimation.geometry import axis_angle_deg
@@ -78,7 +79,7 @@ def _errors_over_std(estimate, truth) -> tuple[list[float], list[float]]:
 
 def test_foam_sequential_calibrations_are_fitted_again_with_the_tilt():
     """Six 15 s foam-mounted sequential_tilted trials (white-noise sensors): as rigid mounts the RMS
-    error was 11.5 deg, up to 27 deg at 11 stds; allowing for the tilt, 1.6 deg and within 1.6 stds."""
+    error was 11.5 deg, up to 27 deg at 11 stds; allowing for the tilt, 1.9 deg and within 1.3 stds."""
     problem = HingeAxisProblem()
     rigid_weights = HingeAxisProblem(EstimationOptions(wander_acc_weights=False))
     errors, z, errors_before, z_before = [], [], [], []
@@ -140,3 +141,46 @@ def test_the_first_fits_warnings_are_not_given_again():
     assert estimate.acc_tilt_deg is not None  # fitted twice
     no_rest = [w for w in caught if "no rest phase" in str(w.message)]
     assert len(no_rest) == 1 and issubclass(no_rest[0].category, DataWarning)
+
+
+def test_a_given_tilt_gives_the_estimate_the_wander_found():
+    """The tilt the axis wander found, given from the start (EstimationOptions.acc_tilt_deg), reaches
+    the same minimum (the model error is estimated again after the tilt either way), and the analysis
+    layer's problem for the estimate weights the samples as its fit did."""
+    sim = simulate_named("sequential_tilted", seed=3, duration_s=15.0, mount="foam")
+    problem = HingeAxisProblem()
+    found = problem.solve(sim.trial)
+    given = HingeAxisProblem(EstimationOptions(acc_tilt_deg=found.acc_tilt_deg)).solve(sim.trial)
+    assert given.acc_tilt_deg == found.acc_tilt_deg
+    assert axis_angle_deg(given.j1, found.j1) < 0.05 and axis_angle_deg(given.j2, found.j2) < 0.05
+    assert any("EstimationOptions.acc_tilt_deg" in reason for reason in given.reasons)
+    weighted = aligned_problem(problem, found)
+    assert weighted.options.acc_tilt_deg == found.acc_tilt_deg and not weighted.options.wander_acc_weights
+    trial = aligned_trial(sim.trial, found)
+    scale = np.max(np.abs(found.fisher))
+    aligned = weighted.evaluate(trial, found.j1, found.j2).information.fisher
+    plain = problem.evaluate(trial, found.j1, found.j2).information.fisher
+    assert np.max(np.abs(aligned - found.fisher)) < 0.01 * scale
+    assert np.max(np.abs(plain - found.fisher)) > 0.1 * scale  # rigid weights: another information
+    rigid = simulate_named("sequential_tilted", seed=0, duration_s=15.0)
+    assert aligned_problem(problem, problem.solve(rigid.trial)) is problem
+
+
+def test_a_given_tilt_must_be_a_non_negative_angle():
+    for bad in (-1.0, float("nan"), "2", True):
+        with pytest.raises(OptionsError, match="acc_tilt_deg must be None or a mount tilt"):
+            EstimationOptions(acc_tilt_deg=bad)
+    assert EstimationOptions(acc_tilt_deg=2).acc_tilt_deg == 2.0
+
+
+def test_the_sensitivity_holds_the_tilt_fixed():
+    """Perturbed re-solves keep the estimate's tilt (or none), as they keep its model error."""
+    from analysis.sensitivity_inputs import _frozen_options
+
+    sim = simulate_named("sequential_tilted", seed=3, duration_s=15.0, mount="foam")
+    estimate = HingeAxisProblem().solve(sim.trial)
+    frozen = _frozen_options(EstimationOptions(), estimate, lowpass=True)
+    assert frozen.acc_tilt_deg == estimate.acc_tilt_deg and not frozen.wander_acc_weights
+    rigid = HingeAxisProblem().solve(simulate_named("sequential_tilted", seed=0, duration_s=15.0).trial)
+    frozen = _frozen_options(EstimationOptions(), rigid, lowpass=True)
+    assert frozen.acc_tilt_deg is None and not frozen.wander_acc_weights
