@@ -415,6 +415,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         "for the tilt of sensors moving on their mounts, and the trial is fitted again)",
     )  # fmt: skip
     est.add_argument(
+        "--acc-tilt-deg", type=non_negative_float, metavar="DEG",
+        help="a known mount tilt, deg RMS, for the accelerometer weights to allow for from the start "
+        "(instead of the one the axis wander shows)",
+    )  # fmt: skip
+    est.add_argument(
         "--no-crosscheck-pairing", action="store_true",
         help="where the verdict is up_to_sign, report the sign pairing of lower cost even where the "
         "orientation cross-check resolves the pairing the other way",
@@ -669,6 +674,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         crosscheck=not getattr(args, "no_crosscheck", False),
         axis_wander=not getattr(args, "no_axis_wander", False),
         wander_acc_weights=not getattr(args, "no_wander_acc_weights", False),
+        acc_tilt_deg=getattr(args, "acc_tilt_deg", None),
         crosscheck_pairing=not getattr(args, "no_crosscheck_pairing", False),
         fusion=getattr(args, "fusion", "auto"),
         joint_position=getattr(args, "joint_position", False),

@@ -327,6 +327,13 @@ def test_solve_reports_the_axis_wander_of_soft_mounts_and_can_leave_it_out(capsy
     # by default the accelerometer weights allow for the wander the first fit measured
     assert tilted["acc_tilt_deg"] == pytest.approx(with_wander["axis_wander_deg"])
     assert with_wander["acc_tilt_deg"] is None and tilted["j1"] != with_wander["j1"]
+    # a known tilt from the start reaches the same axes
+    out_json = tmp_path / "given.json"
+    tilt = str(tilted["acc_tilt_deg"])
+    code, out, _ = run(capsys, "solve", str(path), "--json", str(out_json), "--acc-tilt-deg", tilt)
+    given = json.loads(out_json.read_text(encoding="utf-8"))
+    assert code == 0 and given["acc_tilt_deg"] == pytest.approx(tilted["acc_tilt_deg"])
+    assert np.degrees(np.arccos(min(1.0, abs(np.dot(given["j1"], tilted["j1"]))))) < 0.05
 
 
 def test_solve_fusion_flag_reaches_the_options(capsys, tmp_path):
