@@ -173,8 +173,8 @@ class EstimationOptions:
         :func:`estimation.prepared.with_mount_tilt` adds it, without its 10 % gate); the axis wander
         then leaves the weights alone. For a known soft mount, or to evaluate an estimate again with
         the weights it was fitted with (``AxisEstimate.acc_tilt_deg``; the analysis layer does,
-        :func:`analysis.aligned.aligned_problem`). None: from the axis wander
-        (``wander_acc_weights``).
+        :func:`analysis.aligned.aligned_problem`). 0 keeps the weights of rigid mounts and derives
+        none. None: from the axis wander (``wander_acc_weights``).
     joint_position : bool, default False
         Also estimate the joint centre (``o1``, ``o2``) with the exact accelerometer constraint and refine
         the axes with it (:meth:`estimation.HingeAxisProblem.joint_position`); the result is attached as

@@ -184,3 +184,12 @@ def test_the_sensitivity_holds_the_tilt_fixed():
     rigid = HingeAxisProblem().solve(simulate_named("sequential_tilted", seed=0, duration_s=15.0).trial)
     frozen = _frozen_options(EstimationOptions(), rigid, lowpass=True)
     assert frozen.acc_tilt_deg is None and not frozen.wander_acc_weights
+
+
+def test_a_given_zero_tilt_keeps_the_rigid_weights():
+    sim = simulate_named("sequential_tilted", seed=3, duration_s=15.0, mount="foam")
+    zero = HingeAxisProblem(EstimationOptions(acc_tilt_deg=0.0)).solve(sim.trial)
+    rigid = HingeAxisProblem(EstimationOptions(wander_acc_weights=False)).solve(sim.trial)
+    assert zero.acc_tilt_deg is None and zero.axis_wander_deg is not None
+    np.testing.assert_array_equal(zero.j1, rigid.j1)
+    np.testing.assert_array_equal(zero.j2, rigid.j2)
