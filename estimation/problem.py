@@ -67,6 +67,7 @@ from estimation.reasons import (
     crosscheck_pairing_reason,
     drift_reason,
     held_samples_reason,
+    hinge_quality_reason,
     large_model_error_reason,
     mount_shift_reason,
     mount_tilt_reason,
@@ -1016,11 +1017,7 @@ class HingeAxisProblem:
                 reasons = (*reasons, crosscheck.message)
             if quality.verdict in (APPROXIMATE, NOT_HINGE) and data.saturation is None:
                 # (With saturated rates the orientations miss rotation: the hinge quality says so.)
-                reasons = (
-                    *reasons,
-                    f"the joint does not behave like an ideal hinge ({quality.message}); the axis is the "
-                    "best hinge fit and its uncertainty may be larger than the Cramer-Rao bound says",
-                )
+                reasons = (*reasons, hinge_quality_reason(quality.message, wander))
         return AxisEstimate(
             j1=j1,
             j2=j2,

@@ -306,6 +306,24 @@ def wander_reason(wander_deg: float, residual_deg: float, *, biases_removed: boo
     )
 
 
+def hinge_quality_reason(message: str, wander_deg: float | None) -> str:
+    """The reason that says the relative rotation is not that of an ideal hinge (the hinge quality).
+
+    ``wander_deg``: the axis wander the estimate measured (None where none was): the sensors moving on
+    their mounts explain such a rotation as well as a joint that is not a hinge, and the std holds it.
+    """
+    cause = ""
+    if wander_deg is not None:
+        cause = (
+            ": the sensors move on their mounts or the joint is not an exact hinge (the axis wander, "
+            f"{wander_deg:.2f} deg, is part of the std)"
+        )
+    return (
+        f"the relative rotation is not that of an ideal hinge ({message}){cause}; the axis is the best "
+        "hinge fit and its uncertainty may be larger than the Cramer-Rao bound says"
+    )
+
+
 def mount_tilt_reason(tilt_deg: float, *, given: bool = False) -> str:
     """The reason that says the accelerometer weights allow for the sensors tilting on their mounts.
 

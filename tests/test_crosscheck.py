@@ -241,7 +241,10 @@ def test_estimate_reasons_mention_a_joint_that_is_not_hinge_like():
     assert est.hinge_quality is not None and est.crosscheck is not None
     # A foam mount wobbles: much of the relative rotation is off the hinge axis.
     assert est.hinge_quality.verdict in ("approximate", "not_hinge")
-    assert any("ideal hinge" in reason for reason in est.reasons)
+    [quality] = [reason for reason in est.reasons if "ideal hinge" in reason]
+    # ... which the foam's own motion explains as well as the joint: the wander says so
+    assert est.axis_wander_deg is not None and "move on their mounts" in quality
+    assert f"{est.axis_wander_deg:.2f} deg" in quality
     data = est.to_dict()
     assert data["hinge_quality"]["verdict"] == est.hinge_quality.verdict
     assert "Hinge quality" in est.summary()
