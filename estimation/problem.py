@@ -496,9 +496,9 @@ class HingeAxisProblem:
         # estimate of the trial (for the mount tilt) shares it.
         with shared_fusion():
             with collected_warnings(held):  # given unless the estimate is replaced
-                estimate, chosen = self._estimate(
-                    trial, data, data.thinned(START_SAMPLES), fit, solves, lifted_rank, started
-                )
+                # (the starts' thinned samples serve unless the model error changed the data)
+                thinned = thin if data is prepared else data.thinned(START_SAMPLES)
+                estimate, chosen = self._estimate(trial, data, thinned, fit, solves, lifted_rank, started)
             tilted = self._with_tilt(prepared, estimate)
             if tilted is None:
                 warn_all(held)
