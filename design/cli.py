@@ -378,7 +378,8 @@ def _add_data_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     data.add_argument(
         "--column-map", metavar="JSON_OR_FILE",
-        help='CSV: hingeaxis names to the file\'s, inline JSON (\'{"t": "Timestamp"}\') or a JSON file',
+        help='CSV: hingeaxis names to the file\'s, inline JSON (\'{"t": "Timestamp"}\') or a JSON file; '
+        "a leading '-' reads a column negated",
     )  # fmt: skip
     data.add_argument(
         "--fill-gaps-s", type=positive_float, metavar="T",

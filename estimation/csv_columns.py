@@ -45,8 +45,17 @@ _SIGNAL_COLUMNS = {
 }
 
 
-def _resolve_column_map(column_map: Mapping[str, str] | None) -> dict[str, str]:
-    """Return hingeaxis column name -> file column name for every name in :data:`CSV_COLUMNS`."""
+#: A ``column_map`` value starting with this sign reads the named file column negated.
+NEGATION_PREFIX = "-"
+
+
+def _resolve_column_map(column_map: Mapping[str, str] | None) -> tuple[dict[str, str], frozenset[str]]:
+    """Return hingeaxis column name -> file column name for every name in :data:`CSV_COLUMNS`.
+
+    Also returns the hingeaxis names whose value starts with :data:`NEGATION_PREFIX`
+    (``{"gyr1_y": "-GyrY"}``): those columns are read from the named file column with the sign
+    changed, and the file name is given without the sign.
+    """
     if column_map is None:
         column_map = {}
     if not isinstance(column_map, Mapping):
@@ -67,6 +76,20 @@ def _resolve_column_map(column_map: Mapping[str, str] | None) -> dict[str, str]:
                 f"column_map[{key!r}] must be a column name (str); got {type(value).__name__} {value!r}"
             )
     resolved = {ours: column_map.get(ours, ours).strip() for ours in CSV_COLUMNS}
+    negated = frozenset(ours for ours, theirs in resolved.items() if theirs.startswith(NEGATION_PREFIX))
+    for ours in sorted(negated, key=CSV_COLUMNS.index):
+        theirs = resolved[ours][len(NEGATION_PREFIX) :].strip()
+        if ours == "t":
+            raise TrialFormatError(
+                f"column_map['t'] is {column_map['t']!r}: a leading '-' negates a signal column, and the "
+                "time column cannot be negated; map 't' to the time column's name"
+            )
+        if not theirs:
+            raise TrialFormatError(
+                f"column_map[{ours!r}] is {column_map[ours]!r}, which names no column; write '-' "
+                "before a file column's name to read that column negated, e.g. {'gyr1_y': '-GyrY'}"
+            )
+        resolved[ours] = theirs
     claimed: dict[str, list[str]] = {}
     for ours, theirs in resolved.items():
         claimed.setdefault(theirs.casefold(), []).append(ours)  # header names match ignoring case
@@ -79,7 +102,7 @@ def _resolve_column_map(column_map: Mapping[str, str] | None) -> dict[str, str]:
         raise TrialFormatError(
             f"column_map assigns one file column to several columns (names match ignoring case): {listed}"
         )
-    return resolved
+    return resolved, negated
 
 
 def _read_csv_header(path: Path) -> tuple[str, int]:
@@ -227,7 +250,7 @@ def _locate_columns(
     mapped = column_map or {}
 
     def describe(ours: str) -> str:
-        return f"{ours} (mapped to {file_names[ours]!r})" if ours in mapped else ours
+        return f"{ours} (mapped to {mapped[ours].strip()!r})" if ours in mapped else ours
 
     missing = _missing(header, file_names, column_map, sampling_rate_hz)
     if missing:

@@ -137,6 +137,9 @@ def read_csv(
     column_map : mapping of str to str, optional
         Maps hingeaxis column names (keys, from :data:`CSV_COLUMNS`) to the file's column names
         (values), e.g. ``{"t": "time", "gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their names.
+        A value starting with ``-`` reads that file column negated (``{"gyr1_y": "-GyrY"}``), so
+        together with exchanged names any order and sign of a sensor's axes can be mapped; the
+        time column cannot be negated. The negated columns are logged at INFO.
     gyr_unit : {"rad/s", "deg/s"}, optional
         Unit of the ``gyr*`` columns; deg/s is converted with ``np.deg2rad``. When omitted (None),
         the unit the header gives (see above), else rad/s.
@@ -216,7 +219,7 @@ def read_csv(
     _converters(gyr_unit, acc_unit, time_unit)  # reject an unknown unit before opening the file
     fill_gaps_s = _checked_fill_gaps_s(fill_gaps_s)
     _check_delimiter(delimiter)
-    file_names = _resolve_column_map(column_map)
+    file_names, negated = _resolve_column_map(column_map)
     header_text, header_line = _read_csv_header(path)
     delimiter_given = delimiter is not None
     delimiter, header = _choose_delimiter(
@@ -263,6 +266,13 @@ def read_csv(
     if "t" in wanted:
         values, lines = _without_repeated_rows(path, values, lines)
     column = {ours: values[:, k] for k, ours in enumerate(wanted)}
+    if negated:
+        logger.info(
+            "%s: read negated, as the column map says: %s",
+            path,
+            ", ".join(f"{ours} = -{header[wanted[ours]]}" for ours in CSV_COLUMNS if ours in negated),
+        )
+        column.update({ours: -column[ours] for ours in negated})
 
     signals = {
         signal: (gyr_to_si if signal.startswith("gyr") else acc_to_si)(

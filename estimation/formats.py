@@ -86,7 +86,8 @@ def read_trial(
         File to read; the suffix (case-insensitive) must be one of :data:`SUPPORTED_SUFFIXES`.
     column_map : mapping of str to str, optional
         CSV only: maps hingeaxis column names (:data:`CSV_COLUMNS`) to the file's column names, e.g.
-        ``{"gyr1_x": "GyrX_thigh"}``. Unmapped columns keep their own names.
+        ``{"gyr1_x": "GyrX_thigh"}``; a value starting with ``-`` reads that column negated
+        (``{"gyr1_y": "-GyrY"}``). Unmapped columns keep their own names.
     gyr_unit : {"rad/s", "deg/s"}, optional
         Unit of the angular rates in the file; converted to rad/s with ``np.deg2rad``. When omitted
         (None), the unit a CSV header gives (``gyr1_x [deg/s]``), else rad/s; when given, a unit in

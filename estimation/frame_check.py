@@ -213,6 +213,24 @@ class FrameMap:
             names.append(("-" if row[j] < 0 else "") + "xyz"[j])
         return f"[{', '.join(names)}]"
 
+    def corrective_column_map(self, imu: int) -> dict[str, str]:
+        """The CSV ``column_map`` that reads IMU ``imu``'s gyroscope in its accelerometer's axes.
+
+        Gyroscope axis ``i`` measures the accelerometer's axis ``j`` with sign ``s``
+        (:meth:`gyroscope_axes`), so ``gyr<imu>_<j>`` is read as ``s`` times the file's
+        ``gyr<imu>_<i>`` (a leading ``-`` negates, :func:`~estimation.formats.read_csv`). The
+        values are the standard column names: a file read with its own names takes those instead.
+        Only the columns that move or change sign are listed; empty without a permutation.
+        """
+        if self.permutation is None:
+            return {}
+        fix = {}
+        for i, row in enumerate(self.permutation.T):
+            j = int(np.argmax(np.abs(row)))
+            if j != i or row[j] < 0:
+                fix[f"gyr{imu}_{'xyz'[j]}"] = ("-" if row[j] < 0 else "") + f"gyr{imu}_{'xyz'[i]}"
+        return dict(sorted(fix.items()))
+
 
 def frame_map(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> FrameMap:
     """Fit ``df/dt = f x (M w)`` over one IMU's trial (the smoothing of :func:`frame_agreement`).
@@ -275,7 +293,9 @@ def mismatch_reason(imu: int, mapped: FrameMap) -> str:
         f"the gyroscope and accelerometer axes of IMU {imu} disagree: its rates turn its specific force "
         f"as if the gyroscope's x, y, z were the accelerometer's {mapped.gyroscope_axes()} (fit of "
         "df/dt = f x (M w)), so the hinge constraints, which assume one frame, do not hold and the axes "
-        f"are not to be trusted; check the order and the signs of IMU {imu}'s axes in the file"
+        f"are not to be trusted; check the order and the signs of IMU {imu}'s axes in the file. If "
+        "the accelerometer's axes are the sensor's, reading the gyroscope in them fixes it: "
+        f"column_map={mapped.corrective_column_map(imu)!r} (with the file's own names of these columns)"
     )
 
 
@@ -360,8 +380,14 @@ def swapped_reason(found: SwappedGyroscopes) -> str:
         f"{found.crossed[0]:.2f}, 1 for a sensor's own rates) and acc2 with gyr1's ({found.crossed[1]:.2f}), "
         f"more than with their own IMU's ({found.own[0]:.2f}, {found.own[1]:.2f}), so the hinge "
         "constraints pair the wrong sensors and the axes are not to be trusted; check which columns of "
-        "the file belong to which IMU (column_map)"
+        "the file belong to which IMU. If the accelerometer columns are right, exchanging the "
+        f"gyroscope columns fixes it: column_map={EXCHANGED_GYROSCOPES!r} (with the file's own names "
+        "of these columns)"
     )
+
+
+#: The CSV ``column_map`` that exchanges the gyroscope columns of the two IMUs.
+EXCHANGED_GYROSCOPES = {f"gyr{imu}_{axis}": f"gyr{3 - imu}_{axis}" for imu in (1, 2) for axis in "xyz"}
 
 
 #: Two copies fit a hinge alike when the worse one's residual is at most this factor times the better

@@ -331,11 +331,18 @@ class HingeAxisProblem:
                 return dataclasses.replace(
                     filled, held_samples=found.counts(), reasons=(*filled.reasons, reason)
                 )
-        if not violated:
+        # A gyroscope axis flipped or exchanged against the accelerometer's may still fit the gyroscope
+        # residuals (a reflected axis fits them alike): the relative rotation then is not hinge-like.
+        quality = estimate.hinge_quality
+        not_hinge = quality is not None and quality.verdict == NOT_HINGE
+        if not (violated or not_hinge):
             warn_all(held)
             return estimate
         # The data do not fit an exact hinge: look for errors in the data that explain it.
         mismatches = mismatch_reasons(trial)
+        if not (mismatches or violated):
+            warn_all(held)
+            return estimate
         if mismatches:
             warn_all(held)
             for reason in mismatches:

@@ -18,11 +18,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from design.cli import MAX_SIMULATE_SAMPLES, main
 from design.cli_support import parse_column_map
-from estimation import read_truth
+from estimation import read_trial, read_truth, write_trial
 
 SHORT = ["--duration-s", "10", "--rest-s", "2"]
 NO_REST = ["--duration-s", "10", "--rest-s", "0"]
@@ -320,6 +321,22 @@ def test_missing_time_column_suggests_column_map_json_the_shell_can_take(capsys,
     renamed.write_text("\n".join([header.replace("gyr1", "GyrThigh"), *rows]) + "\n", encoding="utf-8")
     code, _, err = run(capsys, "solve", str(renamed))
     assert code == 2 and "use --column-map to map the file's column names" in one_error(err)
+
+
+def test_a_flipped_gyroscope_axis_gets_the_column_map_that_reads_it_right(capsys, trial_csv, tmp_path):
+    """Closed loop: the flag the warning gives, passed back, reads a file that fits a hinge again."""
+    trial = read_trial(trial_csv)
+    flipped = write_trial(trial.replace(gyr2=trial.gyr2 * [1.0, -1.0, 1.0]), tmp_path / "flipped.csv")
+    code, out, err = run(capsys, "solve", str(flipped))
+    assert code == 0 and "IMU 2 disagree" in err
+    match = re.search(r"--column-map '([^']*)'", err)
+    assert match and json.loads(match.group(1)) == {"gyr2_y": "-gyr2_y"}, err
+    code, out, err = run(capsys, "solve", str(flipped), "--column-map", match.group(1), "--json",
+                         str(tmp_path / "fixed.json"))  # fmt: skip
+    assert code == 0 and "disagree" not in out + err and "not hinge-like" not in out
+    code, _, _ = run(capsys, "solve", str(trial_csv), "--json", str(tmp_path / "original.json"))
+    fixed, original = (json.loads((tmp_path / f"{name}.json").read_text()) for name in ("fixed", "original"))
+    np.testing.assert_allclose(fixed["j2"], original["j2"], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -272,6 +272,47 @@ def test_column_map_may_cover_only_some_columns(tmp_path, trial):
     assert_same_data(trial, read_csv(path, column_map={"gyr1_x": "GyrX_thigh"}))
 
 
+def test_a_leading_minus_reads_a_column_negated(tmp_path, trial, caplog):
+    """A gyroscope stored as (x, -z, y) of the sensor's axes: the map restores the trial exactly."""
+    table = table_of(trial)
+    x, y, z = (CSV_COLUMNS.index(f"gyr2_{axis}") for axis in "xyz")
+    table[:, [y, z]] = np.column_stack([-trial.gyr2[:, 2], trial.gyr2[:, 1]])
+    path = write_table(tmp_path / "remapped.csv", list(CSV_COLUMNS), table)
+    with caplog.at_level(logging.INFO, logger="estimation.formats"):
+        read = read_csv(path, column_map={"gyr2_y": "gyr2_z", "gyr2_z": " - gyr2_y "})
+    assert_same_data(trial, read)
+    assert "read negated, as the column map says: gyr2_z = -gyr2_y" in caplog.text
+    assert not np.array_equal(read_csv(path).gyr2, trial.gyr2)
+
+
+def test_a_negated_column_takes_its_unit_from_the_header(tmp_path, trial):
+    header = [f"{name} [deg/s]" if name.startswith("gyr") else name for name in CSV_COLUMNS]
+    table = table_of(trial)
+    table[:, 4:7] = np.rad2deg(table[:, 4:7])
+    table[:, 10:13] = np.rad2deg(table[:, 10:13])
+    table[:, CSV_COLUMNS.index("gyr1_x")] *= -1.0
+    read = read_csv(write_table(tmp_path / "deg.csv", header, table), column_map={"gyr1_x": "-gyr1_x"})
+    np.testing.assert_allclose(read.gyr1, trial.gyr1, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    ("column_map", "words"),
+    [
+        ({"t": "-t"}, "the time column cannot be negated"),
+        ({"gyr1_x": "-"}, "which names no column"),
+        ({"gyr1_x": "-gyr1_y"}, "gyr1_x, gyr1_y -> 'gyr1_y'"),
+    ],
+)
+def test_negations_that_name_no_column_or_time_are_errors(csv_file, column_map, words):
+    with pytest.raises(TrialFormatError, match=re.escape(words)):
+        read_csv(csv_file, column_map=column_map)
+
+
+def test_a_missing_negated_column_is_named_with_its_sign(csv_file):
+    with pytest.raises(TrialFormatError, match=re.escape("missing column(s) gyr1_x (mapped to '-GyrX')")):
+        read_csv(csv_file, column_map={"gyr1_x": "-GyrX"})
+
+
 def test_column_map_unknown_key_lists_the_valid_keys(csv_file):
     with pytest.raises(TrialFormatError, match=r"column_map has unknown key\(s\) 'GyrX_thigh'") as info:
         read_csv(csv_file, column_map={"GyrX_thigh": "gyr1_x"})

@@ -11,12 +11,15 @@ from design import SensorModel, simulate_named
 from estimation import EstimationOptions, identify
 from estimation.crosscheck import orientation_crosscheck
 from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning
+from estimation.formats import read_trial, write_trial
 from estimation.frame_check import (
+    EXCHANGED_GYROSCOPES,
     MIN_MAP_CONDITION,
     MIN_TILT_RATE_RAD_S,
     frame_agreement,
     frame_map,
     fusion_inputs,
+    mismatch_reasons,
     swapped_gyroscopes,
     trial_frame_agreements,
     trial_frame_maps,
@@ -130,6 +133,43 @@ def test_gyroscope_axes_that_disagree_with_the_accelerometers_are_named(rich, re
     np.testing.assert_allclose(mapped.matrix, remap.T, atol=0.25)  # M maps the stored rates back
 
 
+@pytest.mark.parametrize(
+    ("remap", "fix"),
+    [
+        (FLIP_Y, {"gyr2_y": "-gyr2_y"}),
+        (np.eye(3)[[1, 0, 2]], {"gyr2_x": "gyr2_y", "gyr2_y": "gyr2_x"}),
+        (np.diag([1.0, -1.0, 1.0])[[2, 0, 1]], {"gyr2_x": "gyr2_y", "gyr2_y": "-gyr2_z", "gyr2_z": "gyr2_x"}),
+    ],
+)
+def test_the_corrective_column_map_reads_the_gyroscope_back_in_the_accelerometers_axes(
+    rich, tmp_path, remap, fix
+):
+    """Closed loop: the map the reason gives, applied to the file, restores the simulated rates."""
+    trial = rich.trial
+    stored = trial.replace(gyr2=trial.gyr2 @ remap.T)
+    mapped = frame_map(stored.gyr2, stored.acc2, stored.sampling_rate_hz)
+    assert mapped.corrective_column_map(2) == fix
+    path = write_trial(stored, tmp_path / "remapped.csv")
+    read = read_trial(path, column_map=fix)
+    np.testing.assert_array_equal(read.gyr2, trial.gyr2)
+    np.testing.assert_array_equal(read.gyr1, trial.gyr1)
+    assert frame_map(read.gyr2, read.acc2, read.sampling_rate_hz).corrective_column_map(2) == {}
+
+
+def test_the_reasons_give_the_column_map_that_fixes_the_file(rich, tmp_path):
+    trial = rich.trial
+    flipped = trial.replace(gyr2=trial.gyr2 @ FLIP_Y)
+    (reason,) = mismatch_reasons(flipped)
+    assert "column_map={'gyr2_y': '-gyr2_y'}" in reason
+    (reason,) = mismatch_reasons(_exchanged(trial))
+    assert f"column_map={EXCHANGED_GYROSCOPES!r}" in reason
+    path = write_trial(_exchanged(trial), tmp_path / "exchanged.csv")
+    read = read_trial(path, column_map=EXCHANGED_GYROSCOPES)
+    np.testing.assert_array_equal(read.gyr1, trial.gyr1)
+    np.testing.assert_array_equal(read.gyr2, trial.gyr2)
+    assert mismatch_reasons(read) == ()
+
+
 def test_rotation_about_one_axis_at_a_time_does_not_determine_the_map():
     sequential = simulate_named("sequential_tilted", seed=0, sensor=SensorModel.typical_mems()).trial
     mapped = frame_map(sequential.gyr2 @ FLIP_Y, sequential.acc2, sequential.sampling_rate_hz)
@@ -210,3 +250,19 @@ def test_the_estimate_names_gyroscope_columns_exchanged_between_the_imus(rich):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", HingeAxisWarning)
         assert not any("exchanged" in reason for reason in identify(rich.trial).reasons)
+
+
+def test_a_flip_that_fits_the_gyroscope_residuals_is_found_by_the_hinge_quality():
+    """A reflected axis fits the gyroscope residuals as well as the right one: the fit looks fine
+    (reduced chi-square about 0.9), but the relative rotation is not hinge-like, and that is where the
+    frames are checked."""
+    trial = simulate_named("random_3d", seed=3, duration_s=20.0, sensor=SensorModel.typical_mems()).trial
+    flipped = trial.replace(gyr2=trial.gyr2 @ FLIP_Y)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        without = identify(flipped)
+        estimate = identify(flipped, EstimationOptions(crosscheck=True))
+    assert without.evidence.reduced_chi_square < 1.1
+    assert not any("disagree:" in reason for reason in without.reasons)
+    assert estimate.hinge_quality.verdict == "not_hinge"
+    assert any("column_map={'gyr2_y': '-gyr2_y'}" in reason for reason in estimate.reasons)
