@@ -29,7 +29,7 @@ import dataclasses
 import logging
 import math
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -185,6 +185,18 @@ def _jackknife(
     )
 
 
+class _RelativeFit(NamedTuple):
+    """What :func:`_relative_fit` finds when the cross-check is available."""
+
+    fit: _HingeFit  # the hinge fitted to the relative orientation
+    std1_deg: float  # jackknife std of j1, the systematic floor included
+    std2_deg: float
+    jackknife1: np.ndarray  # jackknife replicates of j1 (B, 3)
+    jackknife2: np.ndarray
+    known: dict[str, Any]  # the cross-check's fields known so far
+    n_used: int  # orientation samples after thinning
+
+
 def _relative_fit(
     trial: Trial,
     bias1: np.ndarray | None,
@@ -192,14 +204,12 @@ def _relative_fit(
     bias_source: str,
     options: CrossCheckOptions,
     start: float,
-) -> CrossCheck | tuple[_HingeFit, float, float, np.ndarray, np.ndarray, dict[str, Any], int]:
+) -> CrossCheck | _RelativeFit:
     """The part of :func:`orientation_crosscheck` that does not depend on the estimate.
 
-    The hinge fitted to the relative orientation, the other pairing's fit and the block jackknife:
-    ``(fit, std1, std2, sub1, sub2, known, n_used)`` with the jackknife stds (deg, the systematic floor
-    included) and replicates, and the cross-check's fields known so far; or the unavailable
-    :class:`CrossCheck`. Kept inside :func:`estimation.sensor_orientations.shared_fusion` for a second
-    estimate of the same trial.
+    The hinge fitted to the relative orientation, the other pairing's fit and the block jackknife
+    (:class:`_RelativeFit`), or the unavailable :class:`CrossCheck`. Kept inside
+    :func:`estimation.sensor_orientations.shared_fusion` for a second estimate of the same trial.
     """
     orient = options.orientation
     orientations = sensor_orientations(trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=orient)
@@ -274,7 +284,7 @@ def _relative_fit(
             **known,
         )
 
-    return fit, std1, std2, sub1, sub2, known, n_used
+    return _RelativeFit(fit, std1, std2, sub1, sub2, known, n_used)
 
 
 def orientation_crosscheck(
@@ -361,8 +371,9 @@ def orientation_crosscheck(
     fitted = shared_result(key, lambda: _relative_fit(trial, bias1, bias2, bias_source, options, start))
     if isinstance(fitted, CrossCheck):
         return dataclasses.replace(fitted, wall_time_s=time.perf_counter() - start)
-    fit, std1, std2, sub1, sub2, known, n_used = fitted
-    known = dict(known)
+    fit, std1, std2 = fitted.fit, fitted.std1_deg, fitted.std2_deg
+    sub1, sub2, n_used = fitted.jackknife1, fitted.jackknife2, fitted.n_used
+    known = dict(fitted.known)
     pairing_resolved = known["pairing_resolved"]
     # Match the estimate's global sign; an unresolved pairing follows the estimate too.
     c1, c2 = fit.j1.copy(), fit.j2.copy()
