@@ -36,6 +36,7 @@ import numpy as np
 
 from analysis.report import HTML_NAME, JSON_NAME, write_report
 from design import cli_design
+from design.cli_batch import JSON_SUFFIX, OUTCOMES, error_row, estimate_row, json_outputs, write_table
 from design.cli_support import (
     BYTES_PER_SAMPLE,
     add_bias_arguments,
@@ -352,14 +353,26 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
             "Read a trial (.csv or .npz), estimate the hinge axes with the global CasADi/IPOPT solver and "
             "print the estimate, the verdict (unique / up to the sign pairing / not identifiable) with its "
             "reasons, the residuals and the timing. If NAME.truth.json lies next to FILE, the angle error "
-            "of each axis against it is printed too."
+            "of each axis against it is printed too. Several files are solved one after the other with "
+            "the same flags; one that cannot be read or solved is reported and the others go on."
         ),
     )
-    p.add_argument("file", type=Path, metavar="FILE", help="the trial: NAME.csv or NAME.npz")
+    p.add_argument(
+        "files", type=Path, nargs="+", metavar="FILE",
+        help="the trial: NAME.csv or NAME.npz (several: each is solved in turn)",
+    )  # fmt: skip
     _add_data_arguments(p)
     _add_estimation_arguments(p)
     out = p.add_argument_group("output")
-    out.add_argument("--json", type=Path, metavar="OUT", help="write the full estimate as JSON to OUT")
+    out.add_argument(
+        "--json", type=Path, metavar="OUT",
+        help="write the full estimate as JSON to OUT (several files: into the directory OUT, "
+        f"NAME{JSON_SUFFIX} each)",
+    )  # fmt: skip
+    out.add_argument(
+        "--table", type=Path, metavar="CSV",
+        help="write one row per file (axes, stds, verdict, fit, errors against a truth sidecar) as CSV",
+    )  # fmt: skip
     out.add_argument(
         "--report", type=Path, metavar="DIR",
         help=f"also write the analysis report ({HTML_NAME}, {JSON_NAME}) into DIR (see 'hingeaxis report')",
@@ -694,9 +707,11 @@ def _report_outputs(directory: Path, flag: str) -> list[Path]:
     return [directory / HTML_NAME, directory / JSON_NAME]
 
 
-def _solve_outputs(args: argparse.Namespace) -> list[Path]:
+def _solve_outputs(args: argparse.Namespace, json_paths: list[Path | None]) -> list[Path]:
     """Files ``solve`` will write; all are checked before the (slow) work starts."""
-    outputs = [] if args.json is None else [args.json]
+    outputs = [path for path in json_paths if path is not None]
+    if args.table is not None:
+        outputs.append(args.table)
     if args.report is not None:
         outputs += _report_outputs(args.report, "--report")
     return outputs
@@ -760,27 +775,100 @@ def _estimate(args: argparse.Namespace, options: EstimationOptions, report: bool
 
 
 def _run_solve(args: argparse.Namespace) -> int:
+    files = args.files
+    if len(files) > 1 and args.report is not None:
+        raise UsageError(
+            f"--report writes the report of one file; got {len(files)} files: solve one FILE with --report, "
+            "or run 'hingeaxis report FILE --out DIR' for each"
+        )
+    args.file = files[0]  # the report's title and the single-file messages name it
     _check_report_flags(args, with_report=args.report is not None)
-    ensure_writable(_solve_outputs(args), args.overwrite)
+    json_paths = json_outputs(files, args.json)
+    ensure_writable(_solve_outputs(args, json_paths), args.overwrite)
     options = _estimation_options(args)
-    trial, estimate = _estimate(args, options, report=args.report is not None)
-    truth = _read_truth_sidecar(args.file)
+    if len(files) == 1:
+        code, row = _solve_one(args, options, files[0], json_paths[0])
+        rows = [row]
+    else:
+        code, rows = _solve_many(args, options, json_paths)
+    if args.table is not None:
+        print(f"wrote {write_table(rows, args.table, args.overwrite)}")
+    return code
+
+
+def _solve_one(
+    args: argparse.Namespace,
+    options: EstimationOptions,
+    path: Path,
+    json_path: Path | None,
+    problem: HingeAxisProblem | None = None,
+) -> tuple[int, dict]:
+    """Solve one file, print it as ``solve`` does and return the exit code and its table row.
+
+    Without ``problem`` (a single file) the estimate is :func:`identify`'s, with the report's progress.
+    """
+    if problem is None:
+        trial, estimate = _estimate(args, options, report=args.report is not None)
+    else:
+        trial = read_trial_from_args(args, path)
+        estimate = problem.solve(trial)
+    truth = _read_truth_sidecar(path)
     # The outputs of the "output" group (each listed in _solve_outputs), written before any printing so
     # that a closed stdout (| head) cannot lose them.
     written = []
-    if args.json is not None:
-        written.append(write_json(estimate.to_dict(), args.json, args.overwrite))
+    if json_path is not None:
+        written.append(write_json(estimate.to_dict(), json_path, args.overwrite))
     if args.report is not None:
         written += _write_report(args, args.report, trial, estimate, options, truth)
-    print(trial_line(args.file, trial))
+    print(trial_line(path, trial))
     print(flag_wording(estimate.summary(), "solve"))
-    _print_truth_comparison(args.file, estimate, truth)
-    for path in written:
-        print(f"wrote {path}")
+    _print_truth_comparison(path, estimate, truth)
+    for written_path in written:
+        print(f"wrote {written_path}")
+    row = estimate_row(path, estimate, truth)
     if not estimate.success:
         _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
-        return EXIT_FAILURE
-    return EXIT_OK
+        return EXIT_FAILURE, row
+    return EXIT_OK, row
+
+
+def _solve_many(
+    args: argparse.Namespace, options: EstimationOptions, json_paths: list[Path | None]
+) -> tuple[int, list[dict]]:
+    """Solve the files in turn with one problem; a file that fails is reported and the rest go on.
+
+    The exit code is the worst of the files': 2 if one could not be read or solved (input error), else
+    1 if IPOPT did not converge on one, else 0.
+    """
+    problem = HingeAxisProblem(options)
+    files = args.files
+    codes, rows = [], []
+    for k, (path, json_path) in enumerate(zip(files, json_paths, strict=True)):
+        logger.info("solve: file %d of %d: %s", k + 1, len(files), path, extra=PROGRESS)
+        if k:
+            print()
+        try:
+            code, row = _solve_one(args, options, path, json_path, problem)
+        except (HingeAxisError, OSError) as exc:
+            message = one_line(exc, "solve")
+            prefix = "" if str(path) in message else f"{path}: "
+            _error(f"{prefix}{'solver failed: ' if isinstance(exc, SolverError) else ''}{message}")
+            code, row = (
+                (EXIT_FAILURE if isinstance(exc, SolverError) else EXIT_USAGE),
+                error_row(path, message),
+            )
+        codes.append(code)
+        rows.append(row)
+    counts = {outcome: sum(row["outcome"] == outcome for row in rows) for outcome in OUTCOMES}
+    verdicts = [row["identifiability"] for row in rows if row["outcome"] != "error"]
+    print()
+    print(
+        f"Solved {counts['solved'] + counts['not_converged']} of {len(files)} files "
+        f"({verdicts.count(UNIQUE)} unique, {verdicts.count(UP_TO_SIGN)} up to the sign pairing, "
+        f"{verdicts.count(NOT_IDENTIFIABLE)} not identifiable); {counts['not_converged']} did not converge, "
+        f"{counts['error']} could not be read or solved"
+    )
+    return max(codes), rows
 
 
 def _run_report(args: argparse.Namespace) -> int:

@@ -566,13 +566,13 @@ def known_biases(args: argparse.Namespace) -> dict[str, tuple[float, float, floa
     return {"gyr1_bias_rad_s": tuple(b1), "gyr2_bias_rad_s": tuple(b2)}
 
 
-def read_trial_from_args(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    """Read ``args.file`` with the flags of the "reading the file" group (no printing)."""
+def read_trial_from_args(args: argparse.Namespace, path: Path | None = None):  # type: ignore[no-untyped-def]
+    """Read ``path`` (default ``args.file``) with the flags of the "reading the file" group (no printing)."""
     from estimation import read_trial
 
     column_map = None if args.column_map is None else parse_column_map(args.column_map)
     return read_trial(
-        args.file,
+        args.file if path is None else path,
         column_map=column_map,
         gyr_unit=args.gyr_unit,
         acc_unit=args.acc_unit,

@@ -39,6 +39,20 @@ def _rows(v: np.ndarray | None) -> list[list[float]] | None:
     return None if v is None else [_vec(row) for row in v]
 
 
+#: Keys of :meth:`AxisEstimate.to_row`, in order.
+ROW_FIELDS = (
+    "identifiability",
+    "j1_x", "j1_y", "j1_z", "j2_x", "j2_y", "j2_z",
+    "j1_std_deg", "j2_std_deg",
+    "reduced_chi_square", "gyr_rms_rad_s", "acc_rms_m_s2",
+    "success", "status",
+    "n_samples", "n_samples_used",
+    "bias_source", "lowpass_hz", "gyr_model_error", "axis_wander_deg", "time_offset_s",
+    "wall_time_s",
+    "reasons",
+)  # fmt: skip
+
+
 @dataclasses.dataclass(frozen=True)
 class AxisEstimate:
     """Estimated hinge axes with the verdict, its evidence, fit quality and solver report.
@@ -357,6 +371,42 @@ class AxisEstimate:
             f"{self.iterations} iterations, {1e3 * self.wall_time_s:.1f} ms"
         )
         return "\n".join(lines)
+
+    def to_row(self) -> dict[str, Any]:
+        """The main fields as one flat row of scalars, keys :data:`ROW_FIELDS` in that order.
+
+        For a table of many estimates (``pandas.DataFrame([e.to_row() for e in estimates])``, or the
+        CSV table of ``hingeaxis solve --table``); :meth:`to_dict` has everything. The axes are split
+        into components (``j1_x`` ...); a standard deviation, a low-pass, a wander or a time offset the
+        estimate does not have is None; ``reasons`` joins the reasons with ``" | "``.
+        """
+        row: dict[str, Any] = {
+            "identifiability": self.identifiability,
+            **{
+                f"j{k}_{axis}": float(v[i])
+                for k, v in ((1, self.j1), (2, self.j2))
+                for i, axis in enumerate("xyz")
+            },
+            "j1_std_deg": self.j1_std_deg,
+            "j2_std_deg": self.j2_std_deg,
+            "reduced_chi_square": float(self.evidence.reduced_chi_square),
+            "gyr_rms_rad_s": self.gyr_rms_rad_s,
+            "acc_rms_m_s2": self.acc_rms_m_s2,
+            "success": self.success,
+            "status": self.status,
+            "n_samples": self.n_samples,
+            "n_samples_used": self.n_samples_used,
+            "bias_source": self.bias_source,
+            "lowpass_hz": self.lowpass_hz,
+            "gyr_model_error": self.gyr_model_error,
+            "axis_wander_deg": self.axis_wander_deg,
+            "time_offset_s": self.time_offset_s,
+            "wall_time_s": self.wall_time_s,
+            "reasons": " | ".join(self.reasons),
+        }
+        return {
+            name: row[name].item() if isinstance(row[name], np.generic) else row[name] for name in ROW_FIELDS
+        }
 
     def to_dict(self) -> dict[str, Any]:
         """All fields as JSON-serialisable values (arrays become lists)."""
