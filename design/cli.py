@@ -36,7 +36,7 @@ import numpy as np
 
 from analysis.report import HTML_NAME, JSON_NAME, write_report
 from design import cli_design
-from design.cli_batch import JSON_SUFFIX, OUTCOMES, error_row, estimate_row, json_outputs, write_table
+from design.cli_batch import JSON_SUFFIX, OUTCOMES, ResultTable, error_row, estimate_row, json_outputs
 from design.cli_support import (
     BYTES_PER_SAMPLE,
     add_bias_arguments,
@@ -786,13 +786,14 @@ def _run_solve(args: argparse.Namespace) -> int:
     json_paths = json_outputs(files, args.json)
     ensure_writable(_solve_outputs(args, json_paths), args.overwrite)
     options = _estimation_options(args)
-    if len(files) == 1:
-        code, row = _solve_one(args, options, files[0], json_paths[0])
-        rows = [row]
-    else:
-        code, rows = _solve_many(args, options, json_paths)
-    if args.table is not None:
-        print(f"wrote {write_table(rows, args.table, args.overwrite)}")
+    with contextlib.ExitStack() as stack:
+        table = None if args.table is None else stack.enter_context(ResultTable(args.table, args.overwrite))
+        if len(files) == 1:
+            code, _ = _solve_one(args, options, files[0], json_paths[0], table)
+        else:
+            code = _solve_many(args, options, json_paths, table)
+    if table is not None:
+        print(f"wrote {table.path}")
     return code
 
 
@@ -801,11 +802,13 @@ def _solve_one(
     options: EstimationOptions,
     path: Path,
     json_path: Path | None,
+    table: ResultTable | None,
     problem: HingeAxisProblem | None = None,
 ) -> tuple[int, dict]:
-    """Solve one file, print it as ``solve`` does and return the exit code and its table row.
+    """Solve one file, write its outputs and its row of ``table``, print it as ``solve`` does.
 
-    Without ``problem`` (a single file) the estimate is :func:`identify`'s, with the report's progress.
+    Returns the exit code and the row. Without ``problem`` (a single file) the estimate is
+    :func:`identify`'s, with the report's progress.
     """
     if problem is None:
         trial, estimate = _estimate(args, options, report=args.report is not None)
@@ -820,12 +823,14 @@ def _solve_one(
         written.append(write_json(estimate.to_dict(), json_path, args.overwrite))
     if args.report is not None:
         written += _write_report(args, args.report, trial, estimate, options, truth)
+    row = estimate_row(path, estimate, truth)
+    if table is not None:
+        table.add(row)
     print(trial_line(path, trial))
     print(flag_wording(estimate.summary(), "solve"))
     _print_truth_comparison(path, estimate, truth)
     for written_path in written:
         print(f"wrote {written_path}")
-    row = estimate_row(path, estimate, truth)
     if not estimate.success:
         _error(f"the solver did not converge ({estimate.status}); the estimate may be inaccurate")
         return EXIT_FAILURE, row
@@ -833,12 +838,16 @@ def _solve_one(
 
 
 def _solve_many(
-    args: argparse.Namespace, options: EstimationOptions, json_paths: list[Path | None]
-) -> tuple[int, list[dict]]:
+    args: argparse.Namespace,
+    options: EstimationOptions,
+    json_paths: list[Path | None],
+    table: ResultTable | None,
+) -> int:
     """Solve the files in turn with one problem; a file that fails is reported and the rest go on.
 
-    The exit code is the worst of the files': 2 if one could not be read or solved (input error), else
-    1 if IPOPT did not converge on one, else 0.
+    Each file's row goes to ``table`` as soon as it is solved. The exit code is the worst of the
+    files': 2 if one could not be read or solved (input error), else 1 if IPOPT did not converge on
+    one, else 0.
     """
     problem = HingeAxisProblem(options)
     files = args.files
@@ -848,15 +857,17 @@ def _solve_many(
         if k:
             print()
         try:
-            code, row = _solve_one(args, options, path, json_path, problem)
+            code, row = _solve_one(args, options, path, json_path, table, problem)
         except (HingeAxisError, OSError) as exc:
             message = one_line(exc, "solve")
-            prefix = "" if str(path) in message else f"{path}: "
-            _error(f"{prefix}{'solver failed: ' if isinstance(exc, SolverError) else ''}{message}")
             code, row = (
                 (EXIT_FAILURE if isinstance(exc, SolverError) else EXIT_USAGE),
                 error_row(path, message),
             )
+            if table is not None:
+                table.add(row)
+            prefix = "" if str(path) in message else f"{path}: "
+            _error(f"{prefix}{'solver failed: ' if isinstance(exc, SolverError) else ''}{message}")
         codes.append(code)
         rows.append(row)
     counts = {outcome: sum(row["outcome"] == outcome for row in rows) for outcome in OUTCOMES}
@@ -868,7 +879,7 @@ def _solve_many(
         f"{verdicts.count(NOT_IDENTIFIABLE)} not identifiable); {counts['not_converged']} did not converge, "
         f"{counts['error']} could not be read or solved"
     )
-    return max(codes), rows
+    return max(codes)
 
 
 def _run_report(args: argparse.Namespace) -> int:

@@ -17,7 +17,7 @@ from design.cli_support import compare_with_truth
 from estimation.exceptions import HingeAxisError
 from estimation.result import ROW_FIELDS, AxisEstimate
 
-__all__ = ["OUTCOMES", "TABLE_FIELDS", "error_row", "estimate_row", "json_outputs", "write_table"]
+__all__ = ["OUTCOMES", "TABLE_FIELDS", "ResultTable", "error_row", "estimate_row", "json_outputs"]
 
 #: What became of a file: solved, solved but IPOPT did not converge, or not solved (read or input error).
 OUTCOMES = ("solved", "not_converged", "error")
@@ -84,26 +84,43 @@ def error_row(path: Path, message: str) -> dict[str, Any]:
     return row
 
 
-def write_table(rows: Sequence[Mapping[str, Any]], path: Path, overwrite: bool) -> Path:
-    """Write the rows as CSV with the header :data:`TABLE_FIELDS` (None as an empty cell).
+class ResultTable:
+    """The ``--table`` CSV, written row by row as the files are solved (an interrupted run keeps its rows).
 
-    Floats are written with ``repr`` (they read back exactly); missing parent directories are created.
+    Opened with the header :data:`TABLE_FIELDS` (missing parent directories are created); each
+    :meth:`add` writes and flushes one row, None as an empty cell and floats with ``repr`` (they read
+    back exactly). Use as a context manager.
 
     Raises
     ------
     FileExistsError
-        If ``path`` exists and ``overwrite`` is False.
+        On opening, if ``path`` exists and ``overwrite`` is False.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        with open(path, "w" if overwrite else "x", encoding="utf-8", newline="") as handle:
-            writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(TABLE_FIELDS)
-            for row in rows:
-                writer.writerow(_cell(row[name]) for name in TABLE_FIELDS)
-    except FileExistsError:
-        raise FileExistsError(f"{path} already exists; pass --overwrite to replace it") from None
-    return path
+
+    def __init__(self, path: Path, overwrite: bool) -> None:
+        self.path = path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._handle = open(path, "w" if overwrite else "x", encoding="utf-8", newline="")  # noqa: SIM115
+        except FileExistsError:
+            raise FileExistsError(f"{path} already exists; pass --overwrite to replace it") from None
+        self._writer = csv.writer(self._handle, lineterminator="\n")
+        self._writer.writerow(TABLE_FIELDS)
+
+    def add(self, row: Mapping[str, Any]) -> None:
+        """Write one row (keys :data:`TABLE_FIELDS`)."""
+        self._writer.writerow(_cell(row[name]) for name in TABLE_FIELDS)
+        self._handle.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self._handle.close()
+
+    def __enter__(self) -> ResultTable:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def _cell(value: Any) -> str:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from design.cli import EXIT_OK, EXIT_USAGE, main
-from design.cli_batch import TABLE_FIELDS, SolveUsageError, json_outputs
+from design.cli_batch import TABLE_FIELDS, ResultTable, SolveUsageError, error_row, json_outputs
 from design.cli_support import compare_with_truth
 from estimation import identify, read_trial, read_truth, truth_path
 from estimation.result import ROW_FIELDS
@@ -60,14 +60,18 @@ def test_several_files_give_one_row_each_and_the_errors_against_their_truth(caps
     assert [row["outcome"] for row in rows] == ["solved", "solved", "error"]
     assert rows[2]["error"].startswith(f"{broken}: no data rows") and rows[2]["j1_x"] == ""
     for path, row in zip(trials, rows, strict=False):
-        saved = json.loads((tmp_path / "estimates" / f"{path.stem}.estimate.json").read_text(encoding="utf-8"))
+        saved = json.loads(
+            (tmp_path / "estimates" / f"{path.stem}.estimate.json").read_text(encoding="utf-8")
+        )
         # The table holds the estimate's own numbers, exactly (repr round trip) ...
         assert [float(row[f"j1_{axis}"]) for axis in "xyz"] == saved["j1"]
         assert [float(row[f"j2_{axis}"]) for axis in "xyz"] == saved["j2"]
         assert float(row["j1_std_deg"]) == saved["j1_std_deg"] and row["identifiability"] == "unique"
         # ... and its error against the sidecar's truth.
         truth = read_truth(truth_path(path))
-        comparison = compare_with_truth(np.array(saved["j1"]), np.array(saved["j2"]), truth["j1"], truth["j2"])
+        comparison = compare_with_truth(
+            np.array(saved["j1"]), np.array(saved["j2"]), truth["j1"], truth["j2"]
+        )
         assert float(row["j1_error_deg"]) == comparison.j1_error_deg
         assert float(row["j2_error_deg"]) == comparison.j2_error_deg
         assert comparison.j1_error_deg < 4.0 * saved["j1_std_deg"] + 0.05
@@ -124,3 +128,14 @@ def test_the_row_of_an_estimate_is_flat_and_in_the_documented_order(trials):
     assert row["reduced_chi_square"] == estimate.evidence.reduced_chi_square
     assert row["reasons"] == " | ".join(estimate.reasons)
     assert all(value is None or isinstance(value, (str, int, float, bool)) for value in row.values())
+
+
+def test_each_row_is_on_disk_as_soon_as_it_is_added(tmp_path):
+    """An interrupted batch keeps the rows of the files done."""
+    path = tmp_path / "partial.csv"
+    with ResultTable(path, overwrite=False) as table:
+        table.add(error_row(Path("a.csv"), "a.csv: no data rows"))
+        (row,) = read_table(path)
+        assert row["file"] == "a.csv" and row["error"] == "a.csv: no data rows" and row["j1_x"] == ""
+    with pytest.raises(FileExistsError, match="pass --overwrite"):
+        ResultTable(path, overwrite=False)
