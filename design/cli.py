@@ -35,12 +35,12 @@ from typing import NoReturn
 import numpy as np
 
 from analysis.report import HTML_NAME, JSON_NAME, write_report
-from design import cli_design
+from design import cli_design, cli_pair
 from design.cli_batch import JSON_SUFFIX, OUTCOMES, ResultTable, error_row, estimate_row, json_outputs
 from design.cli_support import (
     BYTES_PER_SAMPLE,
     add_bias_arguments,
-    add_unit_arguments,
+    add_reading_arguments,
     check_recording_size,
     compare_with_truth,
     duration_words,
@@ -277,6 +277,7 @@ def build_parser() -> argparse.ArgumentParser:
             "  hingeaxis demo\n"
             "  hingeaxis simulate --list\n"
             "  hingeaxis simulate sequential_tilted --out knee.csv\n"
+            "  hingeaxis pair thigh.csv shank.csv --out knee.csv\n"
             "  hingeaxis solve knee.csv --json knee.estimate.json\n"
             "  hingeaxis report knee.csv --out knee_report\n"
             "  hingeaxis design --target-deg 1 --out protocol_dir\n"
@@ -304,6 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solve_parser(commands, verbosity)
     _add_report_parser(commands, verbosity)
     _add_demo_parser(commands, verbosity)
+    cli_pair.add_command(commands, parents=[verbosity])
     cli_design.add_commands(commands, parents=[verbosity])
     return parser
 
@@ -383,26 +385,11 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
 
 
 def _add_data_arguments(p: argparse.ArgumentParser) -> None:
-    data = p.add_argument_group("reading the file")
-    add_unit_arguments(data)
-    data.add_argument(
-        "--sampling-rate-hz", type=positive_float, metavar="F",
-        help="CSV: sampling rate, Hz (required without a t column; else inferred)",
-    )  # fmt: skip
-    data.add_argument(
-        "--column-map", metavar="JSON_OR_FILE",
-        help='CSV: hingeaxis names to the file\'s, inline JSON (\'{"t": "Timestamp"}\') or a JSON file; '
-        "a leading '-' reads a column negated",
-    )  # fmt: skip
-    data.add_argument(
-        "--fill-gaps-s", type=positive_float, metavar="T",
-        help="interpolate (cubic spline) the samples missing in gaps of up to T s onto the uniform grid, "
-        "instead of refusing the file",
-    )  # fmt: skip
-    data.add_argument(
-        "--no-unit-check", action="store_true",
-        help="skip the checks that reject data looking like deg/s or g (for truly extreme data)",
-    )  # fmt: skip
+    add_reading_arguments(
+        p.add_argument_group("reading the file"),
+        column_map_help='CSV: hingeaxis names to the file\'s, inline JSON (\'{"t": "Timestamp"}\') '
+        "or a JSON file",
+    )
 
 
 def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
@@ -982,7 +969,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version print and exit 0
         return exc.code if isinstance(exc.code, int) else EXIT_OK
     if args.command is None:
-        _error(f"a command is required: simulate, solve, report, demo, design or check (see '{PROG} --help')")
+        _error(
+            "a command is required: simulate, pair, solve, report, demo, design or check "
+            f"(see '{PROG} --help')"
+        )
         return EXIT_USAGE
     run: Callable[[argparse.Namespace], int] = args.run
     verbosity, quiet = args.verbose + args.verbose_sub, args.quiet or args.quiet_sub

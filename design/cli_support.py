@@ -31,6 +31,7 @@ __all__ = [
     "COMMAND_FLAGS",
     "TruthComparison",
     "add_bias_arguments",
+    "add_reading_arguments",
     "add_unit_arguments",
     "check_recording_size",
     "compare_with_truth",
@@ -209,6 +210,32 @@ def add_unit_arguments(group: argparse._ArgumentGroup) -> None:
     group.add_argument(
         "--time-unit", choices=UNIT_CHOICES["time_unit"], help="unit of the t column (the header's, else s)"
     )
+
+
+def add_reading_arguments(group: argparse._ArgumentGroup, *, column_map_help: str) -> None:
+    """The flags of reading a CSV file: the units, the rate, the column map, filling gaps, the unit check.
+
+    ``column_map_help`` says whose column names the map's keys are; the help adds the negation.
+    """
+    add_unit_arguments(group)
+    group.add_argument(
+        "--sampling-rate-hz", type=positive_float, metavar="F",
+        help="CSV: sampling rate, Hz (required without a t column; else inferred)",
+    )  # fmt: skip
+    group.add_argument(
+        "--column-map",
+        metavar="JSON_OR_FILE",
+        help=f"{column_map_help}; a leading '-' reads a column negated",
+    )
+    group.add_argument(
+        "--fill-gaps-s", type=positive_float, metavar="T",
+        help="interpolate (cubic spline) the samples missing in gaps of up to T s onto the uniform grid, "
+        "instead of refusing the file",
+    )  # fmt: skip
+    group.add_argument(
+        "--no-unit-check", action="store_true",
+        help="skip the checks that reject data looking like deg/s or g (for truly extreme data)",
+    )  # fmt: skip
 
 
 def time_offset(text: str) -> float | str | None:

@@ -28,6 +28,7 @@ from estimation.formats import (
 )
 from estimation.fusion import AxisFusion
 from estimation.hinge_quality_check import HingeQuality, HingeQualityOptions, hinge_quality
+from estimation.imu_pair import IMU_CSV_COLUMNS, ImuRecording, pair_imus, read_imu_csv
 from estimation.joint_information import JointInformation
 from estimation.joint_position import JointPosition
 from estimation.noise import NoiseModel
@@ -40,6 +41,7 @@ from estimation.verdict import NOT_IDENTIFIABLE, UNIQUE, UP_TO_SIGN, Evidence
 
 __all__ = [
     "CSV_COLUMNS",
+    "IMU_CSV_COLUMNS",
     "NOT_IDENTIFIABLE",
     "UNIQUE",
     "UP_TO_SIGN",
@@ -49,6 +51,7 @@ __all__ = [
     "CrossCheckOptions",
     "HingeQuality",
     "HingeQualityOptions",
+    "ImuRecording",
     "JointInformation",
     "JointPosition",
     "OrientationOptions",
@@ -73,7 +76,9 @@ __all__ = [
     "hinge_quality",
     "identify",
     "orientation_crosscheck",
+    "pair_imus",
     "read_csv",
+    "read_imu_csv",
     "read_npz",
     "read_trial",
     "read_truth",

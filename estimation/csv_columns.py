@@ -18,7 +18,7 @@ from estimation.exceptions import TrialFormatError
 # The file formats log under the name of the public module that documents them, where users filter it.
 logger = logging.getLogger("estimation.formats")
 
-__all__ = ["CSV_COLUMNS"]
+__all__ = ["CSV_COLUMNS", "IMU_CSV_COLUMNS"]
 
 #: Column names of the CSV format, in the order :func:`write_csv` writes them. ``t`` is in s,
 #: ``acc*`` in m/s^2, ``gyr*`` in rad/s; axes x, y, z of each sensor's own frame.
@@ -40,17 +40,31 @@ _DELIMITER_NAMES = {",": "',' (comma)", ";": "';' (semicolon)", "\t": "'\\t' (ta
 #: A header name followed by a unit in brackets or parentheses: ``gyr1_x [rad/s]``, ``t (ms)``.
 _UNIT_DECORATION = re.compile(r"^(?P<name>.*?)\s*(?:\[(?P<bracket>[^\[\]]*)\]|\((?P<paren>[^()]*)\))$")
 
-_SIGNAL_COLUMNS = {
-    signal: tuple(f"{signal}_{axis}" for axis in "xyz") for signal in ("acc1", "gyr1", "acc2", "gyr2")
-}
+#: Column names of one IMU's CSV file (:func:`~estimation.imu_pair.read_imu_csv`): ``t`` in s,
+#: ``acc_*`` in m/s^2, ``gyr_*`` in rad/s, axes x, y, z of the sensor's frame.
+IMU_CSV_COLUMNS = ("t", "acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z")
+
+
+def _signal_columns(columns: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
+    """The signals of a column layout and their three axis columns: ``{"acc1": ("acc1_x", ...), ...}``."""
+    signals: dict[str, tuple[str, ...]] = {}
+    for name in columns[1:]:
+        signal, _ = name.rsplit("_", 1)
+        signals[signal] = (*signals.get(signal, ()), name)
+    return signals
+
+
+_SIGNAL_COLUMNS = _signal_columns(CSV_COLUMNS)
 
 
 #: A ``column_map`` value starting with this sign reads the named file column negated.
 NEGATION_PREFIX = "-"
 
 
-def _resolve_column_map(column_map: Mapping[str, str] | None) -> tuple[dict[str, str], frozenset[str]]:
-    """Return hingeaxis column name -> file column name for every name in :data:`CSV_COLUMNS`.
+def _resolve_column_map(
+    column_map: Mapping[str, str] | None, columns: tuple[str, ...] = CSV_COLUMNS
+) -> tuple[dict[str, str], frozenset[str]]:
+    """Return hingeaxis column name -> file column name for every name in ``columns``.
 
     Also returns the hingeaxis names whose value starts with :data:`NEGATION_PREFIX`
     (``{"gyr1_y": "-GyrY"}``): those columns are read from the named file column with the sign
@@ -63,21 +77,21 @@ def _resolve_column_map(column_map: Mapping[str, str] | None) -> tuple[dict[str,
             "column_map must be a mapping from hingeaxis column names to the file's column names; "
             f"got {type(column_map).__name__}"
         )
-    unknown = [key for key in column_map if key not in CSV_COLUMNS]
+    unknown = [key for key in column_map if key not in columns]
     if unknown:
         raise TrialFormatError(
             f"column_map has unknown key(s) {', '.join(map(repr, unknown))}; its keys are "
             "hingeaxis "
-            f"column names ({', '.join(CSV_COLUMNS)}) and its values the file's column names"
+            f"column names ({', '.join(columns)}) and its values the file's column names"
         )
     for key, value in column_map.items():
         if not isinstance(value, str):
             raise TrialFormatError(
                 f"column_map[{key!r}] must be a column name (str); got {type(value).__name__} {value!r}"
             )
-    resolved = {ours: column_map.get(ours, ours).strip() for ours in CSV_COLUMNS}
+    resolved = {ours: column_map.get(ours, ours).strip() for ours in columns}
     negated = frozenset(ours for ours, theirs in resolved.items() if theirs.startswith(NEGATION_PREFIX))
-    for ours in sorted(negated, key=CSV_COLUMNS.index):
+    for ours in sorted(negated, key=columns.index):
         theirs = resolved[ours][len(NEGATION_PREFIX) :].strip()
         if ours == "t":
             raise TrialFormatError(
@@ -189,10 +203,10 @@ def _missing(
     column_map: Mapping[str, str] | None,
     sampling_rate_hz: float | None,
 ) -> list[str]:
-    """Return the hingeaxis names of the required columns that ``header`` lacks."""
+    """Return the hingeaxis names of the required columns (those of ``file_names``) that ``header`` lacks."""
     positions, _ = _match_header(header, file_names)
     t_optional = sampling_rate_hz is not None and "t" not in (column_map or {})
-    return [ours for ours in CSV_COLUMNS if ours not in positions and not (ours == "t" and t_optional)]
+    return [ours for ours in file_names if ours not in positions and not (ours == "t" and t_optional)]
 
 
 def _split_unit(cell: str) -> tuple[str, str | None]:
@@ -279,7 +293,7 @@ def _locate_columns(
             f"the header on line {header_line} has {len(header)} column(s): {found}{hint}"
         )
     wanted: dict[str, int] = {}
-    for ours in CSV_COLUMNS:
+    for ours in file_names:
         where = positions.get(ours)
         if where is None:
             continue

@@ -13,20 +13,20 @@ import logging
 import os
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from estimation.csv_columns import (
     _DELIMITER_NAMES,
     _DELIMITERS,
-    _SIGNAL_COLUMNS,
     CSV_COLUMNS,
     _check_delimiter,
     _choose_delimiter,
     _locate_columns,
     _read_csv_header,
     _resolve_column_map,
+    _signal_columns,
     _split_header,
     _split_unit,
 )
@@ -216,10 +216,64 @@ def read_csv(
     ...                  acc_unit="g", time_unit="ms")  # doctest: +SKIP
     """
     path = Path(path)
+    read = _read_columns(
+        path,
+        CSV_COLUMNS,
+        column_map=column_map,
+        gyr_unit=gyr_unit,
+        acc_unit=acc_unit,
+        time_unit=time_unit,
+        sampling_rate_hz=sampling_rate_hz,
+        delimiter=delimiter,
+        fill_gaps_s=fill_gaps_s,
+    )
+    signals, time_s, sampling_rate_hz, filled_rows, labels = read
+    metadata: dict[str, Any] = {"source_file": str(path)}
+    if filled_rows is not None:
+        metadata[FILLED_SAMPLES_KEY] = filled_rows.tolist()
+    return _build_trial(
+        path,
+        check_units,
+        column_labels=labels,
+        **signals,
+        sampling_rate_hz=sampling_rate_hz,
+        time_s=time_s,
+        metadata=metadata,
+    )
+
+
+class _Columns(NamedTuple):
+    """The columns :func:`_read_columns` read, in SI units."""
+
+    signals: dict[str, np.ndarray]  # signal name (acc1, gyr1, ... or acc, gyr) -> (N, 3)
+    time_s: np.ndarray | None  # None without a t column
+    sampling_rate_hz: float | None  # inferred from t when not given
+    filled_rows: np.ndarray | None  # rows filled with fill_gaps_s (None without it)
+    labels: dict[str, str]  # hingeaxis name -> how the messages name its column
+
+
+def _read_columns(
+    path: Path,
+    columns: tuple[str, ...],
+    *,
+    column_map: Mapping[str, str] | None,
+    gyr_unit: str | None,
+    acc_unit: str | None,
+    time_unit: str | None,
+    sampling_rate_hz: float | None,
+    delimiter: str | None,
+    fill_gaps_s: float | None,
+) -> _Columns:
+    """Read the columns ``columns`` (``t`` first, then signals in threes) of a CSV file, as :func:`read_csv`.
+
+    The header, the column map, the units, the delimiter, the parsing, the checks of the values
+    and the time stamps and the filling of gaps are those :func:`read_csv` documents; the caller
+    builds the object (a :class:`Trial`, or one IMU's recording) and checks the signals.
+    """
     _converters(gyr_unit, acc_unit, time_unit)  # reject an unknown unit before opening the file
     fill_gaps_s = _checked_fill_gaps_s(fill_gaps_s)
     _check_delimiter(delimiter)
-    file_names, negated = _resolve_column_map(column_map)
+    file_names, negated = _resolve_column_map(column_map, columns)
     header_text, header_line = _read_csv_header(path)
     delimiter_given = delimiter is not None
     delimiter, header = _choose_delimiter(
@@ -270,7 +324,7 @@ def read_csv(
         logger.info(
             "%s: read negated, as the column map says: %s",
             path,
-            ", ".join(f"{ours} = -{header[wanted[ours]]}" for ours in CSV_COLUMNS if ours in negated),
+            ", ".join(f"{ours} = -{header[wanted[ours]]}" for ours in columns if ours in negated),
         )
         column.update({ours: -column[ours] for ours in negated})
 
@@ -278,7 +332,7 @@ def read_csv(
         signal: (gyr_to_si if signal.startswith("gyr") else acc_to_si)(
             np.column_stack([column[c] for c in names])
         )
-        for signal, names in _SIGNAL_COLUMNS.items()
+        for signal, names in _signal_columns(columns).items()
     }
     time_s = None
     if "t" in column:
@@ -302,18 +356,7 @@ def read_csv(
     else:
         filled_rows = None if fill_gaps_s is None else np.zeros(0, dtype=np.int64)  # uniform by construction
     del values, column  # the signals and times are copies: the parsed table goes before the Trial's own
-    metadata: dict[str, Any] = {"source_file": str(path)}
-    if filled_rows is not None:
-        metadata[FILLED_SAMPLES_KEY] = filled_rows.tolist()
-    return _build_trial(
-        path,
-        check_units,
-        column_labels=labels,
-        **signals,
-        sampling_rate_hz=sampling_rate_hz,
-        time_s=time_s,
-        metadata=metadata,
-    )
+    return _Columns(signals, time_s, sampling_rate_hz, filled_rows, labels)
 
 
 def write_csv(trial: Trial, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:

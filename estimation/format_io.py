@@ -88,10 +88,11 @@ def _check_or_fill(
     if fill_gaps_s is None:
         check_uniform_sampling(time_s, source=source, column=column, lines=lines)
         return signals, time_s, None, None
-    stacked = np.column_stack([signals[name] for name in SIGNAL_NAMES])
+    names = list(signals)
+    stacked = np.column_stack([signals[name] for name in names])
     filled = fill_gaps(time_s, stacked, fill_gaps_s, source=source, column=column, lines=lines)
     if filled.n_gaps:
-        signals = {name: filled.values[:, 3 * k : 3 * k + 3] for k, name in enumerate(SIGNAL_NAMES)}
+        signals = {name: filled.values[:, 3 * k : 3 * k + 3] for k, name in enumerate(names)}
     return signals, filled.time_s, filled.filled_rows, filled.kept_rows
 
 

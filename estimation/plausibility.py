@@ -91,6 +91,11 @@ def _vector(values: np.ndarray) -> str:
     return "[" + ", ".join(f"{float(v):.6g}" for v in values) + "]"
 
 
+def _imu(suffix: str) -> str:
+    """How the messages name the IMU of a signal suffix: ``"IMU 1"``, or ``"the IMU"`` for one IMU's file."""
+    return f"IMU {suffix}" if suffix else "the IMU"
+
+
 def check_constant_signals(
     signals: Mapping[str, np.ndarray], labels: Mapping[str, str] | None = None
 ) -> None:
@@ -107,7 +112,8 @@ def check_constant_signals(
     Parameters
     ----------
     signals : mapping of str to ndarray, shape (N, 3)
-        ``acc1``, ``gyr1``, ``acc2``, ``gyr2``: specific force in m/s^2 and angular rate in rad/s.
+        ``acc1``, ``gyr1``, ``acc2``, ``gyr2`` (or one IMU's ``acc``, ``gyr``): specific force in m/s^2
+        and angular rate in rad/s.
     labels : mapping of str to str, optional
         How to name each column in the message, keyed by hingeaxis column name (``"gyr1_x"``);
         e.g. ``"GyrX (gyr1_x)"`` for a mapped CSV column. Unlisted columns keep their names.
@@ -127,7 +133,8 @@ def check_constant_signals(
 
     everything = np.ones(3, dtype=bool)
     constant = {name: np.all(array == array[0], axis=0) for name, array in signals.items()}
-    for imu in ("1", "2"):
+    imus = sorted({name[3:] for name in signals})  # "1", "2"; "" for one IMU's acc and gyr
+    for imu in imus:
         gyr, acc = f"gyr{imu}", f"acc{imu}"
         if constant[gyr].all() and constant[acc].all():
             if not np.any(signals[gyr][0]) and not np.any(signals[acc][0]):
@@ -139,11 +146,11 @@ def check_constant_signals(
                 )
             raise TrialError(
                 f"{gyr}/{acc} constant over the whole file: sensor frozen or disconnected? The columns "
-                f"{names(gyr, everything)}, {names(acc, everything)} of IMU {imu} never change ({held}), "
+                f"{names(gyr, everything)}, {names(acc, everything)} of {_imu(imu)} never change ({held}), "
                 f"but a working IMU's readings always vary with its noise. Check the sensor and the "
                 f"export; {_ESCAPE}."
             )
-    for imu in ("1", "2"):
+    for imu in imus:
         for signal, other in ((f"gyr{imu}", f"acc{imu}"), (f"acc{imu}", f"gyr{imu}")):
             axes = constant[signal]
             if not axes.any():
@@ -153,13 +160,13 @@ def check_constant_signals(
                 raise TrialError(
                     f"{signal} ({names(signal, axes)}) is constant over the whole file "
                     f"({_vector(signals[signal][0])} {unit} in every sample) while {other} varies: the "
-                    f"{_KINDS[kind]} of IMU {imu} is off, or the export filled its columns. Check the "
+                    f"{_KINDS[kind]} of {_imu(imu)} is off, or the export filled its columns. Check the "
                     f"sensor and the export; {_ESCAPE}."
                 )
             values = ", ".join(f"{float(v):.6g}" for v in signals[signal][0][axes])
             raise TrialError(
                 f"column(s) {names(signal, axes)} constant over the whole file ({values} {unit} in every "
-                f"sample) while the other columns of IMU {imu} vary: a dead sensor axis, or a column the "
+                f"sample) while the other columns of {_imu(imu)} vary: a dead sensor axis, or a column the "
                 f"export filled with a constant? A working axis always varies with its noise. Check the "
                 f"sensor and the export; {_ESCAPE}."
             )

@@ -1,0 +1,95 @@
+"""The ``hingeaxis pair`` command: one file per IMU in, one trial file out.
+
+``hingeaxis pair IMU1.csv IMU2.csv --out trial.csv`` reads each IMU's recording
+(:func:`estimation.read_imu_csv`, the columns ``t, acc_x .. gyr_z``), pairs them on IMU 1's time
+stamps (:func:`estimation.pair_imus`) and writes the trial (CSV or NPZ by the suffix), which
+``hingeaxis solve`` then reads. This module and :mod:`design.cli` are the only ones that print.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from pathlib import Path
+
+from design.cli_support import (
+    add_reading_arguments,
+    ensure_writable,
+    finite_float,
+    parse_column_map,
+    trial_line,
+)
+from estimation import IMU_CSV_COLUMNS, pair_imus, read_imu_csv, write_trial
+from estimation.exceptions import HingeAxisError
+from estimation.formats import SUPPORTED_SUFFIXES
+
+__all__ = ["add_command"]
+
+
+class PairUsageError(HingeAxisError):
+    """A bad combination of ``pair`` arguments (exit code 2)."""
+
+
+def add_command(
+    subparsers: argparse._SubParsersAction, parents: Sequence[argparse.ArgumentParser] = ()
+) -> None:
+    """Add the ``pair`` command to the ``hingeaxis`` subparsers (``parents``: the ``-v`` parser)."""
+    p = subparsers.add_parser(
+        "pair",
+        parents=list(parents),
+        help="pair two IMUs recorded in separate files into one trial file",
+        description=(
+            "Read one CSV file per IMU (columns t, acc_x, acc_y, acc_z, gyr_x, gyr_y, gyr_z, units in the "
+            "header or given by the flags), keep IMU 1's samples where IMU 2 recorded too, interpolate "
+            "IMU 2's signals at IMU 1's time stamps (cubic spline) and write the trial for "
+            "'hingeaxis solve'. Both IMUs must run at one sampling rate (within 1 %)."
+        ),
+    )
+    p.add_argument("imu1", type=Path, metavar="IMU1", help="the IMU on segment 1: NAME.csv")
+    p.add_argument("imu2", type=Path, metavar="IMU2", help="the IMU on segment 2: NAME.csv")
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="FILE", help="the trial to write: NAME.csv or NAME.npz"
+    )
+    p.add_argument(
+        "--time-offset-s", type=finite_float, default=0.0, metavar="T",
+        help="IMU 2's time stamps lag IMU 1's by T s for the same instant (default 0: one clock)",
+    )  # fmt: skip
+    add_reading_arguments(
+        p.add_argument_group("reading the files (the same for both)"),
+        column_map_help=f"the files' names of the columns {', '.join(IMU_CSV_COLUMNS)}, inline JSON or a "
+        "JSON file",
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    p.set_defaults(run=run_pair)
+
+
+def run_pair(args: argparse.Namespace) -> int:
+    """Run ``hingeaxis pair``; returns the exit code (errors propagate to :func:`design.cli.main`)."""
+    if args.out.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise PairUsageError(f"--out {args.out}: the suffix must be one of {', '.join(SUPPORTED_SUFFIXES)}")
+    for flag, path in (("IMU1", args.imu1), ("IMU2", args.imu2)):
+        if path.suffix.lower() != ".csv":
+            raise PairUsageError(f"{flag} {path}: pair reads one IMU's CSV file (NAME.csv)")
+    ensure_writable([args.out], args.overwrite)
+    column_map = None if args.column_map is None else parse_column_map(args.column_map)
+    options = {
+        "column_map": column_map,
+        "gyr_unit": args.gyr_unit,
+        "acc_unit": args.acc_unit,
+        "time_unit": args.time_unit,
+        "sampling_rate_hz": args.sampling_rate_hz,
+        "check_units": not args.no_unit_check,
+        "fill_gaps_s": args.fill_gaps_s,
+    }
+    imu1, imu2 = (read_imu_csv(path, **options) for path in (args.imu1, args.imu2))
+    trial = pair_imus(imu1, imu2, time_offset_s=args.time_offset_s, check_units=not args.no_unit_check)
+    written = write_trial(trial, args.out, overwrite=args.overwrite)
+    first, last = trial.metadata["paired_imus"]["imu1_rows"]
+    print(
+        f"Paired {args.imu1} (IMU 1, {imu1.n_samples} samples) and {args.imu2} (IMU 2, {imu2.n_samples} "
+        f"samples, time stamps + {args.time_offset_s:g} s): IMU 1's rows {first}..{last} kept"
+    )
+    print(trial_line(written, trial))
+    print(f"wrote {written}")
+    print(f"next: hingeaxis solve {written}")
+    return 0

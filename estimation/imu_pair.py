@@ -1,0 +1,258 @@
+"""One file per IMU: read each IMU's recording and pair the two on IMU 1's time stamps (a Trial).
+
+Many IMUs and their apps write one file per sensor, each with its own time stamps.
+:func:`read_imu_csv` reads one (the columns :data:`~estimation.csv_columns.IMU_CSV_COLUMNS`, ``t``,
+``acc_x`` .. ``gyr_z``, with every option of :func:`~estimation.formats.read_csv`), and
+:func:`pair_imus` makes the trial: IMU 1's samples where both recorded, with IMU 2's signals
+interpolated at IMU 1's time stamps (shifted by a known clock offset) by a not-a-knot cubic spline
+(:class:`scipy.interpolate.CubicSpline`) through IMU 2's own time stamps. Both must run at one
+sampling rate (within 1 %): interpolating a slower IMU onto a faster grid would make its noise
+correlated from sample to sample, which the estimator's white-noise weights do not allow for. See
+docs/data_model.md, "One file per IMU".
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from estimation.csv_columns import IMU_CSV_COLUMNS
+from estimation.csv_format import _read_columns
+from estimation.exceptions import TrialError
+from estimation.format_io import _checked_fill_gaps_s
+from estimation.plausibility import check_constant_signals
+from estimation.trial import MIN_SAMPLES, SAMPLING_RATE_TOLERANCE, Trial, _as_signal
+
+logger = logging.getLogger("estimation.formats")
+
+__all__ = ["IMU_CSV_COLUMNS", "ImuRecording", "pair_imus", "read_imu_csv"]
+
+#: Metadata key of a paired trial: the sources, the clock offset and the rows of each IMU used.
+PAIRED_KEY = "paired_imus"
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ImuRecording:
+    """One IMU's samples, with its own time stamps.
+
+    Parameters
+    ----------
+    acc : array_like, shape (N, 3)
+        Specific force in the sensor's frame, m/s^2.
+    gyr : array_like, shape (N, 3)
+        Angular rate in the same frame, rad/s.
+    sampling_rate_hz : float
+        Sampling rate, Hz, in [1, 100000].
+    time_s : array_like, shape (N,), optional
+        Strictly increasing time stamps, s (``arange(N) / sampling_rate_hz`` when omitted); their
+        median step must agree with the rate within 1 %.
+    source : str, optional
+        Where the samples come from (a file name), for the messages.
+
+    Raises
+    ------
+    TrialError
+        Wrong shapes, unequal lengths, non-finite values, fewer than ``MIN_SAMPLES`` samples, an
+        implausible rate or time stamps that do not increase or disagree with it.
+    """
+
+    acc: np.ndarray
+    gyr: np.ndarray
+    sampling_rate_hz: float
+    time_s: np.ndarray | None = None
+    source: str | None = None
+
+    def __post_init__(self) -> None:
+        prefix = "" if self.source is None else f"{self.source}: "
+        try:
+            acc, gyr = _as_signal("acc", self.acc), _as_signal("gyr", self.gyr)
+            if acc.shape[0] != gyr.shape[0]:
+                raise TrialError(
+                    f"acc and gyr must have the same number of samples; got {acc.shape[0]} and {gyr.shape[0]}"
+                )
+            if acc.shape[0] < MIN_SAMPLES:
+                raise TrialError(f"a recording needs at least {MIN_SAMPLES} samples; got {acc.shape[0]}")
+            for name, signal in (("acc", acc), ("gyr", gyr)):
+                if not np.all(np.isfinite(signal)):
+                    raise TrialError(f"{name} holds NaN or inf; remove or interpolate those samples")
+            rate = Trial._check_rate(self.sampling_rate_hz)
+            time = Trial._check_time(self.time_s, acc.shape[0], rate)
+        except TrialError as exc:
+            raise TrialError(f"{prefix}{exc}") from None
+        for name, value in (("acc", acc), ("gyr", gyr), ("time_s", time)):
+            value = np.array(value, dtype=np.float64)
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "sampling_rate_hz", rate)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.acc.shape[0])
+
+
+def read_imu_csv(
+    path: str | os.PathLike[str],
+    *,
+    column_map: Mapping[str, str] | None = None,
+    gyr_unit: str | None = None,
+    acc_unit: str | None = None,
+    time_unit: str | None = None,
+    sampling_rate_hz: float | None = None,
+    check_units: bool = True,
+    delimiter: str | None = None,
+    fill_gaps_s: float | None = None,
+) -> ImuRecording:
+    """Read one IMU's recording from a CSV file with the columns ``t, acc_x .. acc_z, gyr_x .. gyr_z``.
+
+    The file is read as :func:`~estimation.formats.read_csv` reads a trial (header, units in the
+    header, delimiter and decimal comma, comments, the checks of the values and time stamps, filling
+    gaps), with :data:`IMU_CSV_COLUMNS` as the column names: ``column_map`` maps those to the file's
+    (``{"gyr_x": "Gyr_X", "t": "SampleTimeFine"}``; a leading ``-`` reads a column negated).
+
+    Parameters
+    ----------
+    path : str or path-like
+    column_map, gyr_unit, acc_unit, time_unit, sampling_rate_hz, delimiter, fill_gaps_s
+        As for :func:`~estimation.formats.read_csv`; the keys of ``column_map`` are
+        :data:`IMU_CSV_COLUMNS`.
+    check_units : bool, default True
+        Reject a column constant over the whole file (a frozen or disconnected sensor). The unit
+        checks (deg/s, g) run when the two recordings are paired (:func:`pair_imus`).
+
+    Returns
+    -------
+    ImuRecording
+        ``source`` is ``str(path)``.
+
+    Raises
+    ------
+    TrialFormatError, TrialError, FileNotFoundError
+        As :func:`~estimation.formats.read_csv` (the messages name the file, line and column).
+    """
+    path = Path(path)
+    read = _read_columns(
+        path,
+        IMU_CSV_COLUMNS,
+        column_map=column_map,
+        gyr_unit=gyr_unit,
+        acc_unit=acc_unit,
+        time_unit=time_unit,
+        sampling_rate_hz=sampling_rate_hz,
+        delimiter=delimiter,
+        fill_gaps_s=_checked_fill_gaps_s(fill_gaps_s),
+    )
+    if check_units:
+        try:
+            check_constant_signals(read.signals, read.labels)
+        except TrialError as exc:
+            raise TrialError(f"{path}: {exc}") from None
+    return ImuRecording(
+        acc=read.signals["acc"],
+        gyr=read.signals["gyr"],
+        sampling_rate_hz=read.sampling_rate_hz,
+        time_s=read.time_s,
+        source=str(path),
+    )
+
+
+def pair_imus(
+    imu1: ImuRecording, imu2: ImuRecording, *, time_offset_s: float = 0.0, check_units: bool = True
+) -> Trial:
+    """The trial of two IMUs recorded separately: IMU 1's time stamps, IMU 2 interpolated there.
+
+    IMU 1's sample at time ``t`` is paired with IMU 2's signals at ``t + time_offset_s`` on IMU 2's
+    clock, interpolated by a not-a-knot cubic spline through IMU 2's samples; only IMU 1's samples
+    whose partner lies within IMU 2's recording are kept. The interpolation passes the motion
+    (below ~10 Hz at 100 Hz) unchanged and averages IMU 2's white noise a little (to 0.64 of its
+    variance half-way between two samples), so the estimator's noise model stays on the safe side.
+
+    Parameters
+    ----------
+    imu1, imu2 : ImuRecording
+        The IMU on segment 1 and the one on segment 2, at one sampling rate (within 1 %).
+    time_offset_s : float, default 0
+        How far IMU 2's time stamps lag IMU 1's for the same instant, s (the sign of
+        ``EstimationOptions.time_offset_s``): 0 when both share one clock. An offset left in the data
+        (up to 5 s) is found by the estimator's ``time_offset_s="auto"``.
+    check_units : bool, default True
+        Run the unit checks of :class:`~estimation.trial.Trial` (deg/s, g) on the pair.
+
+    Returns
+    -------
+    Trial
+        IMU 1's time stamps and sampling rate; ``metadata["paired_imus"]`` holds both sources, the
+        offset and the first and last row (0-based) of IMU 1 used.
+
+    Raises
+    ------
+    TrialError
+        Recordings at different rates, or that overlap by fewer than ``MIN_SAMPLES`` samples (the
+        message gives both time spans and the offset).
+    UnitError
+        Data that look like deg/s or g (the message names acc1 .. gyr2: 1 is ``imu1``'s file).
+    """
+    for name, imu in (("imu1", imu1), ("imu2", imu2)):
+        if not isinstance(imu, ImuRecording):
+            raise TrialError(f"{name} must be an ImuRecording (read_imu_csv); got {type(imu).__name__}")
+    offset = float(time_offset_s)
+    if not np.isfinite(offset):
+        raise TrialError(f"time_offset_s must be a finite number of seconds; got {time_offset_s!r}")
+    names = {1: imu1.source or "IMU 1", 2: imu2.source or "IMU 2"}
+    rate1, rate2 = imu1.sampling_rate_hz, imu2.sampling_rate_hz
+    if abs(rate2 - rate1) > SAMPLING_RATE_TOLERANCE * rate1:
+        raise TrialError(
+            f"IMU 1 ({names[1]}) samples at {rate1:g} Hz and IMU 2 ({names[2]}) at {rate2:g} Hz: pairing "
+            "puts IMU 2 on IMU 1's time stamps and needs one rate (within 1 %); resample the faster one "
+            "to the slower one's rate first (e.g. scipy.signal.resample_poly)"
+        )
+    partner = imu1.time_s + offset
+    first, last = imu2.time_s[0], imu2.time_s[-1]
+    kept = np.flatnonzero((partner >= first) & (partner <= last))
+    if kept.size < MIN_SAMPLES:
+        raise TrialError(
+            f"IMU 1 ({names[1]}) spans {imu1.time_s[0]:.6g} .. {imu1.time_s[-1]:.6g} s and IMU 2 "
+            f"({names[2]}) {first:.6g} .. {last:.6g} s on its clock; with time_offset_s={offset:g} they "
+            f"overlap in {kept.size} sample(s), fewer than {MIN_SAMPLES}: are they of one session, with "
+            "time stamps on one clock? Give the clock offset as time_offset_s"
+        )
+    rows = slice(int(kept[0]), int(kept[-1]) + 1)
+    from scipy.interpolate import CubicSpline  # deferred: it loads scipy.spatial (see fill_gaps)
+
+    # One column at a time: the spline's coefficients (4 per sample) of all six would take 190 MB at
+    # 10^6 samples.
+    signals = np.hstack([imu2.acc, imu2.gyr])
+    at = np.column_stack([CubicSpline(imu2.time_s, column)(partner[rows]) for column in signals.T])
+    dropped = (rows.start, imu1.n_samples - rows.stop)
+    logger.info(
+        "paired %s (IMU 1) and %s (IMU 2): %d samples at %g Hz, IMU 2 interpolated at IMU 1's time "
+        "stamps + %g s; %d samples of IMU 1 before and %d after IMU 2's recording left out",
+        names[1], names[2], kept.size, rate1, offset, *dropped,
+    )  # fmt: skip
+    metadata: dict[str, Any] = {
+        PAIRED_KEY: {
+            "imu1_source": imu1.source,
+            "imu2_source": imu2.source,
+            "time_offset_s": offset,
+            "imu1_rows": [rows.start, rows.stop - 1],
+        }
+    }
+    try:
+        return Trial(
+            acc1=imu1.acc[rows],
+            gyr1=imu1.gyr[rows],
+            acc2=at[:, :3],
+            gyr2=at[:, 3:],
+            sampling_rate_hz=rate1,
+            time_s=imu1.time_s[rows],
+            metadata=metadata,
+            check_units=check_units,
+        )
+    except TrialError as exc:
+        raise type(exc)(f"IMU 1 = {names[1]}, IMU 2 = {names[2]}: {exc}") from None
