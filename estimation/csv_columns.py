@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import logging
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from estimation.exceptions import TrialFormatError
@@ -119,31 +119,52 @@ def _resolve_column_map(
     return resolved, negated
 
 
-def _read_csv_header(path: Path) -> tuple[str, int]:
+#: Lines from the top of a file searched for a header holding the required columns when the first
+#: line that is neither empty nor a comment does not (a preamble of metadata lines, as some IMU apps
+#: write before their header).
+MAX_PREAMBLE_LINES = 200
+
+
+def _read_csv_header(path: Path, fits: Callable[[str], bool] | None = None) -> tuple[str, int]:
     """Return the header line (without its line ending) and its 1-based line number.
 
-    Empty lines and ``#`` comment lines are skipped; one data row must follow the header.
+    Empty lines and ``#`` comment lines are skipped; one data row must follow the header. The header
+    is the first other line, unless that one does not ``fit`` (hold the required columns) and a
+    later line within :data:`MAX_PREAMBLE_LINES` does: the lines before it are then a preamble
+    (logged at INFO) and the data start after it.
     """
-    header: str | None = None
-    header_line = 0
-    # Undecodable bytes become U+FFFD: harmless in comments, reported in the header, and reported
-    # by line and column in a data row (by the row-by-row scan).
+    lines: list[tuple[str, int]] = []  # the lines that are neither empty nor comments, with their numbers
+    found: int | None = None  # which of them is the header
     with open(path, encoding="utf-8-sig", errors="replace", newline="") as handle:
         for line_number, line in enumerate(handle, start=1):
             stripped = line.strip()
-            if header is None:
-                if stripped and not stripped.startswith("#"):
-                    if "\ufffd" in line:
-                        raise TrialFormatError(
-                            f"{path}, line {line_number}: the header is not UTF-8 text; is this a CSV file?"
-                        )
-                    header = line.rstrip("\r\n")
-                    header_line = line_number
-            elif stripped and not stripped.startswith("#"):
-                return header, header_line
-    if header is None:
+            if not stripped or stripped.startswith("#"):
+                continue
+            lines.append((line.rstrip("\r\n"), line_number))
+            if found is not None:
+                break  # the first data row
+            if fits is None or fits(lines[-1][0]):
+                found = len(lines) - 1
+            elif line_number >= MAX_PREAMBLE_LINES and len(lines) > 1:
+                break  # no line fits: the first is the header, and its missing columns are reported
+    if not lines:
         raise TrialFormatError(f"{path}: no header line (the file is empty or holds only comments)")
-    raise TrialFormatError(f"{path}: no data rows after the header on line {header_line}")
+    index = 0 if found is None else found
+    if index + 1 >= len(lines):
+        raise TrialFormatError(f"{path}: no data rows after the header on line {lines[index][1]}")
+    header, first = lines[index], lines[0]
+    text, number = header
+    # Undecodable bytes become U+FFFD: harmless in comments and a preamble, reported in the header,
+    # and reported by line and column in a data row (by the row-by-row scan).
+    if "\ufffd" in text:
+        raise TrialFormatError(f"{path}, line {number}: the header is not UTF-8 text; is this a CSV file?")
+    if number != first[1]:
+        logger.info(
+            "%s: the header is on line %d (it holds the required columns); lines %d-%d before it are a "
+            "preamble and are skipped",
+            path, number, first[1], number - 1,
+        )  # fmt: skip
+    return text, number
 
 
 def _check_delimiter(delimiter: object) -> None:
@@ -195,6 +216,22 @@ def _choose_delimiter(
     # None fits: report the missing columns for the split with the most fields.
     best = max(candidates, key=lambda d: len(splits[d]))
     return best, splits[best]
+
+
+def _holds_columns(
+    file_names: dict[str, str],
+    column_map: Mapping[str, str] | None,
+    sampling_rate_hz: float | None,
+    delimiter: str | None,
+    line: str,
+) -> bool:
+    """Whether ``line``, split at ``delimiter`` (or at a delimiter it holds), names every required column."""
+    candidates = [delimiter] if delimiter is not None else [d for d in _DELIMITERS if d in line] or [","]
+    try:
+        splits = [_split_header(line, d) for d in candidates]
+    except csv.Error:
+        return False
+    return any(not _missing(names, file_names, column_map, sampling_rate_hz) for names in splits)
 
 
 def _missing(

@@ -8,6 +8,7 @@ first problem by line and column. The header and the columns are found by :mod:`
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import logging
 import os
@@ -23,6 +24,7 @@ from estimation.csv_columns import (
     CSV_COLUMNS,
     _check_delimiter,
     _choose_delimiter,
+    _holds_columns,
     _locate_columns,
     _read_csv_header,
     _resolve_column_map,
@@ -86,7 +88,9 @@ def read_csv(
 
     The file is UTF-8 text (a byte-order mark is allowed). Empty lines and comment lines (whose
     first character other than white space is ``#``) are skipped anywhere in the file; line numbers
-    in messages count them. The first other line is the header: it names the columns, separated by
+    in messages count them. The first other line is the header (or, when it lacks the required
+    columns, the first line within ``MAX_PREAMBLE_LINES`` that holds them: the lines before it are a
+    preamble of metadata, skipped): it names the columns, separated by
     a comma, a semicolon or a tab (the ``delimiter``); the 12 signal columns of :data:`CSV_COLUMNS`
     are required, ``t`` is required unless ``sampling_rate_hz`` is given, and any other column is
     ignored. After the header every other line is a data row with exactly as many fields as the
@@ -274,7 +278,9 @@ def _read_columns(
     fill_gaps_s = _checked_fill_gaps_s(fill_gaps_s)
     _check_delimiter(delimiter)
     file_names, negated = _resolve_column_map(column_map, columns)
-    header_text, header_line = _read_csv_header(path)
+    header_text, header_line = _read_csv_header(
+        path, functools.partial(_holds_columns, file_names, column_map, sampling_rate_hz, delimiter)
+    )
     delimiter_given = delimiter is not None
     delimiter, header = _choose_delimiter(
         path, header_text, header_line, file_names, column_map, sampling_rate_hz, delimiter

@@ -581,3 +581,37 @@ def test_a_header_followed_only_by_comments_has_no_data(tmp_path):
     path.write_text(",".join(CSV_COLUMNS) + "\n# nothing recorded\n\n#\n", encoding="utf-8")
     with pytest.raises(TrialFormatError, match=r"none\.csv: no data rows after the header on line 1"):
         read_csv(path)
+
+
+# ------------------------------------------------------------------------------------------------
+# A preamble of metadata lines before the header
+# ------------------------------------------------------------------------------------------------
+
+PREAMBLE = "Device: IMU-A12\nFirmware,1.6.0\nSampling rate:;100 Hz\n\n"
+
+
+@pytest.mark.parametrize(("delimiter", "decimal"), [(",", "."), (";", ",")])
+def test_metadata_lines_before_the_header_are_skipped(tmp_path, trial, caplog, delimiter, decimal):
+    """The header is the first line that holds the required columns; line numbers still count every line."""
+    rows = rows_of(trial)
+    path = write_dialect(
+        tmp_path / "export.csv", rows, delimiter=delimiter, decimal=decimal, preamble=PREAMBLE
+    )
+    with caplog.at_level(logging.INFO, logger="estimation.formats"):
+        assert_same_data(trial, read_csv(path))
+    assert "the header is on line 5 (it holds the required columns); lines 1-4 before it are a preamble" in (
+        caplog.text
+    )
+    rows[2][4] = "oops"
+    bad = write_dialect(tmp_path / "bad.csv", rows, delimiter=delimiter, decimal=decimal, preamble=PREAMBLE)
+    with pytest.raises(TrialFormatError, match=r"bad.csv, line 8, column gyr1_x: could not parse 'oops'"):
+        read_csv(bad)
+
+
+def test_a_first_line_without_the_columns_and_no_later_header_is_reported_as_the_header(tmp_path, trial):
+    header = [name.replace("gyr2", "rate2") for name in CSV_COLUMNS]
+    path = write_dialect(tmp_path / "renamed.csv", rows_of(trial), header=header, preamble=PREAMBLE)
+    with pytest.raises(TrialFormatError, match=r"missing column\(s\) .*the header on line 1 has 1 column"):
+        read_csv(path)
+    mapped = {f"gyr2_{axis}": f"rate2_{axis}" for axis in "xyz"}
+    assert_same_data(trial, read_csv(path, column_map=mapped))  # the map makes line 5 the header

@@ -190,3 +190,29 @@ def test_the_pair_command_writes_a_trial_that_solve_reads(capsys, fine, tmp_path
         main(["pair", str(out), str(tmp_path / "shank.csv"), "--out", str(tmp_path / "x.csv")]) == EXIT_USAGE
     )
     assert "pair reads one IMU's CSV file" in capsys.readouterr().err
+
+
+def test_an_app_export_with_a_preamble_and_its_own_columns_reads_with_a_column_map(fine, tmp_path):
+    """As some IMU apps write: metadata lines, then a header with more columns than needed, time in us."""
+    trial = fine.trial.segment(2100, 3100)
+    names = {"t": "SampleTimeFine", **{f"{kind}_{axis}": f"{kind.capitalize()}_{axis.upper()}"
+                                       for kind in ("acc", "gyr") for axis in "xyz"}}  # fmt: skip
+    paths = []
+    for k, (acc, gyr) in enumerate(((trial.acc1, trial.gyr1), (trial.acc2, trial.gyr2))):
+        header = "PacketCounter,SampleTimeFine,Euler_X,Euler_Y,Euler_Z," + ",".join(
+            names[c] for c in IMU_CSV_COLUMNS[1:]
+        )
+        rows = np.column_stack(
+            [np.arange(1000), 1e6 * trial.time_s, np.zeros((1000, 3)), acc, np.rad2deg(gyr)]
+        )
+        preamble = f"DeviceTag:,{k + 1}\nFirmwareVersion:,2.1.0\nFilterProfile:,General\n"
+        path = tmp_path / f"sensor{k + 1}.csv"
+        path.write_text(
+            preamble + header + "\n" + "".join(",".join(map(repr, r)) + "\n" for r in rows.tolist())
+        )
+        paths.append(path)
+    imu1, imu2 = (read_imu_csv(p, column_map=names, time_unit="us", gyr_unit="deg/s") for p in paths)
+    paired = pair_imus(imu1, imu2)
+    np.testing.assert_allclose(paired.gyr2, trial.gyr2, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(paired.acc1, trial.acc1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(paired.time_s, trial.time_s, rtol=1e-12)
