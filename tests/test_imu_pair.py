@@ -10,9 +10,10 @@ import pytest
 
 from design.cli import EXIT_OK, EXIT_USAGE, main
 from design.motions import make_motion
-from design.simulator import SensorModel, simulate
+from design.simulator import SensorModel, simulate, simulate_named
 from estimation import (
     IMU_CSV_COLUMNS,
+    DataWarning,
     ImuRecording,
     Trial,
     TrialError,
@@ -216,3 +217,18 @@ def test_an_app_export_with_a_preamble_and_its_own_columns_reads_with_a_column_m
     np.testing.assert_allclose(paired.gyr2, trial.gyr2, rtol=0, atol=1e-12)
     np.testing.assert_allclose(paired.acc1, trial.acc1, rtol=0, atol=1e-12)
     np.testing.assert_allclose(paired.time_s, trial.time_s, rtol=1e-12)
+
+
+def test_a_clock_offset_left_in_the_stamps_is_found_by_the_estimator():
+    """IMU 2's clock 0.5034 s ahead, not given: the pair lags by 50.34 samples, which the estimator's
+    search (time_offset_s="auto") finds to the fraction of a sample, with the axes as accurate as on
+    the aligned trial (their stds are 0.05-0.06 deg)."""
+    sim = simulate_named("random_3d", seed=1, sensor=SensorModel.typical_mems())
+    trial = sim.trial
+    imu1 = ImuRecording(acc=trial.acc1, gyr=trial.gyr1, sampling_rate_hz=100.0, time_s=trial.time_s)
+    imu2 = ImuRecording(acc=trial.acc2, gyr=trial.gyr2, sampling_rate_hz=100.0, time_s=trial.time_s + 0.5034)
+    with pytest.warns(DataWarning, match="IMU 2's samples lag IMU 1's by about 503 ms"):
+        estimate = identify(pair_imus(imu1, imu2))
+    assert estimate.time_offset_s == pytest.approx(0.5034, abs=0.001)
+    assert axis_angle_deg(estimate.j1, sim.truth.j1) < 3.0 * estimate.j1_std_deg
+    assert axis_angle_deg(estimate.j2, sim.truth.j2) < 3.0 * estimate.j2_std_deg
