@@ -292,7 +292,11 @@ def find_large_time_offset(
     costs = lifted_shift_costs(gyr1[::step], gyr2[::step], reach)
     best = int(np.argmin(costs))
     shift = (best - reach) * step
-    if abs(shift) <= near or not costs[best] <= SUSPECT_COST_RATIO * costs[reach]:
+    # A lowest cost at an end of the span is no minimum: it may lie beyond, or the cost falls towards
+    # the end only because fewer samples overlap there (a motion moving one segment at a time gave
+    # -5 s for a 0.3 s offset).
+    at_end = best in (0, costs.size - 1)
+    if at_end or abs(shift) <= near or not costs[best] <= SUSPECT_COST_RATIO * costs[reach]:
         return None
     return shift
 
@@ -310,13 +314,30 @@ def find_time_offset(
     A shift that lowers the cost to ``SUSPECT_COST_RATIO`` but not to ``OFFSET_COST_RATIO`` is
     returned too, with ``corrected`` False.
 
+    The search spans ``MAX_TIME_OFFSET_S``. Where its lowest cost lies at an end of the span, the
+    minimum may lie beyond (a motion whose lifted, axis-free cost hardly changes with the shift, as
+    one segment moving at a time, leaves such offsets to this search): the span is doubled, up to
+    ``MAX_LARGE_TIME_OFFSET_S`` and a quarter of the trial, until the lowest cost lies inside it; a
+    lowest cost still at the end of the widest span is no offset found (None). Only a lowest cost
+    at the end that lowers the cost to ``OFFSET_COST_RATIO`` or less widens the span (a weaker one
+    would not be kept anyway, and widening on it cost the development recordings 20-70 % more time).
+    Before, an offset of 0.3 s was reported as the span's 0.2 s.
+
     Parameters are those of :func:`shift_costs`, with the sampling rate in Hz.
     """
-    max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), max(0, gyr1.shape[0] // 4))
+    quarter = max(0, gyr1.shape[0] // 4)
+    max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), quarter)
     if max_shift < 1:
         return None
-    costs = shift_costs(gyr1, gyr2, j1, j2, gyr_noise_rad_s, max_shift)
-    best = int(np.argmin(costs))
+    widest = max(max_shift, min(int(math.ceil(MAX_LARGE_TIME_OFFSET_S * sampling_rate_hz)), quarter))
+    while True:
+        costs = shift_costs(gyr1, gyr2, j1, j2, gyr_noise_rad_s, max_shift)
+        best = int(np.argmin(costs))
+        if 0 < best < costs.size - 1 or not costs[best] <= OFFSET_COST_RATIO * costs[max_shift]:
+            break  # inside the span, or at its end without an offset worth removing (then not kept)
+        if max_shift >= widest:
+            return None
+        max_shift = min(2 * max_shift, widest)
     offset = _offset(costs, best, max_shift, sampling_rate_hz)
     if best == max_shift or not offset.cost_ratio <= SUSPECT_COST_RATIO:
         return None

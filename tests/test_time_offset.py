@@ -353,7 +353,9 @@ def test_a_pairing_that_pulls_the_common_rest_apart_is_not_made():
     """A designed sequential protocol on foam mounts: segment 1 swings, then segment 2 the same way
     2.25 s later. Pairing IMU 1's swing with IMU 2's fits the gyroscope constraint 5-6 times better and
     gave axes 87-89 deg off (`unique`) in 4 of 100 simulated recordings; it also leaves no rest with
-    both segments still, which a clock offset cannot do."""
+    both segments still, which a clock offset cannot do. (Draw 21 served here until the axis-free
+    search stopped taking a lowest cost at the end of its span for an offset; draw 43 still proposes
+    the +225 samples.)"""
     protocol = Protocol(
         (
             Rest(1.5),
@@ -364,7 +366,7 @@ def test_a_pairing_that_pulls_the_common_rest_apart_is_not_made():
         ),
         name="designed",
     )
-    draw = draw_trial(np.random.SeedSequence(1).spawn(100)[21], 0.15, vary_lever_arm=True)
+    draw = draw_trial(np.random.SeedSequence(1).spawn(100)[43], 0.15, vary_lever_arm=True)
     sim = simulate(
         protocol.to_motion(seed=draw.seed), mounting1=draw.mounting1, mounting2=draw.mounting2,
         sensor=SensorModel.typical_mems(), seed=draw.seed, mount="foam",
@@ -376,3 +378,23 @@ def test_a_pairing_that_pulls_the_common_rest_apart_is_not_made():
     [reason] = [reason for reason in estimate.reasons if "still together only" in reason]
     assert reason.startswith("IMU 2 shifted by +225 samples")
     assert _error_deg(estimate, sim.truth) < 3.0
+
+
+def test_a_lowest_cost_at_the_end_of_the_search_span_is_no_offset():
+    """One segment moving at a time: the axis-free cost falls towards the ends of its span (fewer
+    samples overlap), which gave -5 s for an offset of 0.3 s, and the search at the axes, limited to
+    0.2 s, then stopped at 0.2 s. The ends are no minimum: the axis-free search finds none, and the
+    search at the axes widens its span until its lowest cost lies inside."""
+    sim = simulate_named("sequential_tilted", seed=5, sensor=SensorModel.typical_mems())
+    trial, s = sim.trial, 30
+    lagged = trial.replace(
+        acc1=trial.acc1[s:], gyr1=trial.gyr1[s:], acc2=trial.acc2[:-s], gyr2=trial.gyr2[:-s], time_s=None
+    )
+    unshifted = identify(lagged, EstimationOptions(time_offset_s=None))
+    gyr1, gyr2 = lagged.gyr1 - unshifted.gyr1_bias_rad_s, lagged.gyr2 - unshifted.gyr2_bias_rad_s
+    assert time_offset.find_large_time_offset(gyr1, gyr2, 100.0) is None
+    found = time_offset.find_time_offset(gyr1, gyr2, unshifted.j1, unshifted.j2, 0.005, 100.0)
+    assert found.shift_samples == s
+    with pytest.warns(DataWarning, match="IMU 2's samples lag IMU 1's by about 29[0-9] ms"):
+        estimate = identify(lagged)
+    assert estimate.time_offset_s == pytest.approx(0.3, abs=0.01)
