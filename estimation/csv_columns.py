@@ -54,9 +54,6 @@ def _signal_columns(columns: tuple[str, ...]) -> dict[str, tuple[str, ...]]:
     return signals
 
 
-_SIGNAL_COLUMNS = _signal_columns(CSV_COLUMNS)
-
-
 #: A ``column_map`` value starting with this sign reads the named file column negated.
 NEGATION_PREFIX = "-"
 

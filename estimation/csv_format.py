@@ -316,7 +316,8 @@ def _read_columns(
     )
     if values.shape[0] < MIN_SAMPLES:
         raise TrialError(
-            f"{path}: a trial needs at least {MIN_SAMPLES} samples; got {values.shape[0]} data row(s)"
+            f"{path}: a {'trial' if columns == CSV_COLUMNS else 'recording'} needs at least {MIN_SAMPLES} "
+            f"samples; got {values.shape[0]} data row(s)"
         )
     _check_finite(path, header, header_line, wanted, delimiter, values)
 

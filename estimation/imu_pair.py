@@ -25,7 +25,6 @@ import numpy as np
 from estimation.csv_columns import IMU_CSV_COLUMNS
 from estimation.csv_format import _read_columns
 from estimation.exceptions import TrialError
-from estimation.format_io import _checked_fill_gaps_s
 from estimation.plausibility import check_constant_signals
 from estimation.trial import MIN_SAMPLES, SAMPLING_RATE_TOLERANCE, Trial, _as_signal
 
@@ -146,7 +145,7 @@ def read_imu_csv(
         time_unit=time_unit,
         sampling_rate_hz=sampling_rate_hz,
         delimiter=delimiter,
-        fill_gaps_s=_checked_fill_gaps_s(fill_gaps_s),
+        fill_gaps_s=fill_gaps_s,
     )
     if check_units:
         try:
@@ -170,8 +169,9 @@ def pair_imus(
     IMU 1's sample at time ``t`` is paired with IMU 2's signals at ``t + time_offset_s`` on IMU 2's
     clock, interpolated by a not-a-knot cubic spline through IMU 2's samples; only IMU 1's samples
     whose partner lies within IMU 2's recording are kept. The interpolation passes the motion
-    (below ~10 Hz at 100 Hz) unchanged and averages IMU 2's white noise a little (to 0.64 of its
-    variance half-way between two samples), so the estimator's noise model stays on the safe side.
+    (below ~10 Hz at 100 Hz) unchanged and averages IMU 2's white noise a little (to 0.76 of its
+    variance half-way between two samples, 0.87 a quarter of the way), so the estimator's noise
+    model stays on the safe side.
 
     Parameters
     ----------
@@ -201,8 +201,11 @@ def pair_imus(
     for name, imu in (("imu1", imu1), ("imu2", imu2)):
         if not isinstance(imu, ImuRecording):
             raise TrialError(f"{name} must be an ImuRecording (read_imu_csv); got {type(imu).__name__}")
-    offset = float(time_offset_s)
-    if not np.isfinite(offset):
+    try:
+        offset = float(time_offset_s)
+    except (TypeError, ValueError):
+        offset = float("nan")
+    if isinstance(time_offset_s, bool) or not np.isfinite(offset):
         raise TrialError(f"time_offset_s must be a finite number of seconds; got {time_offset_s!r}")
     names = {1: imu1.source or "IMU 1", 2: imu2.source or "IMU 2"}
     rate1, rate2 = imu1.sampling_rate_hz, imu2.sampling_rate_hz

@@ -129,6 +129,9 @@ def test_recordings_at_two_rates_or_without_overlap_are_refused(fine):
     assert "Give the clock offset as time_offset_s" in str(info.value)
     with pytest.raises(TrialError, match="imu2 must be an ImuRecording"):
         pair_imus(imu1, fine.trial)
+    for bad in ("soon", float("nan"), True):
+        with pytest.raises(TrialError, match="time_offset_s must be a finite number of seconds"):
+            pair_imus(imu1, imu2, time_offset_s=bad)
 
 
 def test_a_recording_checks_its_own_samples():
