@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import contextvars
 import importlib.metadata
 import io
 import logging
@@ -226,6 +227,10 @@ def _library_logging(verbosity: int, quiet: bool = False, command: str | None = 
             logger.setLevel(previous)
 
 
+#: The file a batch of ``solve`` is at: its warnings name it (None for one file).
+_WARNING_SOURCE: contextvars.ContextVar[str | None] = contextvars.ContextVar("warning_source", default=None)
+
+
 @contextlib.contextmanager
 def _library_warnings(command: str | None = None) -> Iterator[None]:
     """Show each hingeaxis warning once per place as ``hingeaxis: warning: ... (Category)`` on stderr."""
@@ -235,7 +240,9 @@ def _library_warnings(command: str | None = None) -> Iterator[None]:
 
         def show(message, category, filename, lineno, file=None, line=None):  # type: ignore[no-untyped-def]
             if issubclass(category, HingeAxisWarning):
-                _warn(f"{one_line(message, command)} ({category.__name__})")
+                source = _WARNING_SOURCE.get()
+                prefix = "" if source is None else f"{source}: "
+                _warn(f"{prefix}{one_line(message, command)} ({category.__name__})")
             else:
                 default_show(message, category, filename, lineno, file, line)
 
@@ -843,8 +850,13 @@ def _solve_many(
         logger.info("solve: file %d of %d: %s", k + 1, len(files), path, extra=PROGRESS)
         if k:
             print()
+        token = _WARNING_SOURCE.set(str(path))
         try:
-            code, row = _solve_one(args, options, path, json_path, table, problem)
+            # Each file's warnings are shown once per place, as for one file (a new filter context
+            # forgets the places the file before warned from).
+            with warnings.catch_warnings():
+                warnings.simplefilter("default", HingeAxisWarning)
+                code, row = _solve_one(args, options, path, json_path, table, problem)
         except (HingeAxisError, OSError) as exc:
             message = one_line(exc, "solve")
             code, row = (
@@ -855,6 +867,8 @@ def _solve_many(
                 table.add(row)
             prefix = "" if str(path) in message else f"{path}: "
             _error(f"{prefix}{'solver failed: ' if isinstance(exc, SolverError) else ''}{message}")
+        finally:
+            _WARNING_SOURCE.reset(token)
         codes.append(code)
         rows.append(row)
     counts = {outcome: sum(row["outcome"] == outcome for row in rows) for outcome in OUTCOMES}

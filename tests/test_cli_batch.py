@@ -12,7 +12,7 @@ import pytest
 from design.cli import EXIT_OK, EXIT_USAGE, main
 from design.cli_batch import TABLE_FIELDS, ResultTable, SolveUsageError, error_row, json_outputs
 from design.cli_support import compare_with_truth
-from estimation import identify, read_trial, read_truth, truth_path
+from estimation import identify, read_trial, read_truth, truth_path, write_trial
 from estimation.result import ROW_FIELDS
 
 SHORT = ["--duration-s", "15", "--rest-s", "2"]
@@ -139,3 +139,15 @@ def test_each_row_is_on_disk_as_soon_as_it_is_added(tmp_path):
         assert row["file"] == "a.csv" and row["error"] == "a.csv: no data rows" and row["j1_x"] == ""
     with pytest.raises(FileExistsError, match="pass --overwrite"):
         ResultTable(path, overwrite=False)
+
+
+def test_each_file_gets_its_own_warnings_and_they_name_it(capsys, trials, tmp_path):
+    """Two copies of one file give the same warning twice (shown once per place for each file, not
+    once for the whole batch), and each names its file."""
+    trial = read_trial(trials[1])
+    flipped = trial.replace(gyr2=trial.gyr2 * [1.0, -1.0, 1.0])
+    copies = [write_trial(flipped, tmp_path / name) for name in ("a.csv", "b.csv")]
+    code, _, err = run(capsys, "solve", *map(str, copies), "-q")
+    assert code == EXIT_OK
+    warned = [line for line in err.splitlines() if "IMU 2 disagree" in line]
+    assert [line.split(": ")[2] for line in warned] == [str(path) for path in copies]
