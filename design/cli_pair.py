@@ -59,6 +59,10 @@ def add_command(
         column_map_help=f"the files' names of the columns {', '.join(IMU_CSV_COLUMNS)}, inline JSON or a "
         "JSON file",
     )
+    p.add_argument(
+        "--imu2-column-map", metavar="JSON_OR_FILE",
+        help="IMU 2's column names where they differ from IMU 1's (default: --column-map for both)",
+    )  # fmt: skip
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.set_defaults(run=run_pair)
 
@@ -71,9 +75,10 @@ def run_pair(args: argparse.Namespace) -> int:
         if path.suffix.lower() != ".csv":
             raise PairUsageError(f"{flag} {path}: pair reads one IMU's CSV file (NAME.csv)")
     ensure_writable([args.out], args.overwrite)
-    column_map = None if args.column_map is None else parse_column_map(args.column_map)
+    maps = [
+        None if text is None else parse_column_map(text) for text in (args.column_map, args.imu2_column_map)
+    ]
     options = {
-        "column_map": column_map,
         "gyr_unit": args.gyr_unit,
         "acc_unit": args.acc_unit,
         "time_unit": args.time_unit,
@@ -81,7 +86,8 @@ def run_pair(args: argparse.Namespace) -> int:
         "check_units": not args.no_unit_check,
         "fill_gaps_s": args.fill_gaps_s,
     }
-    imu1, imu2 = (read_imu_csv(path, **options) for path in (args.imu1, args.imu2))
+    imu1 = read_imu_csv(args.imu1, column_map=maps[0], **options)
+    imu2 = read_imu_csv(args.imu2, column_map=maps[0] if maps[1] is None else maps[1], **options)
     trial = pair_imus(imu1, imu2, time_offset_s=args.time_offset_s, check_units=not args.no_unit_check)
     written = write_trial(trial, args.out, overwrite=args.overwrite)
     first, last = trial.metadata["paired_imus"]["imu1_rows"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -235,3 +236,28 @@ def test_a_clock_offset_left_in_the_stamps_is_found_by_the_estimator():
     assert estimate.time_offset_s == pytest.approx(0.5034, abs=0.001)
     assert axis_angle_deg(estimate.j1, sim.truth.j1) < 3.0 * estimate.j1_std_deg
     assert axis_angle_deg(estimate.j2, sim.truth.j2) < 3.0 * estimate.j2_std_deg
+
+
+def test_the_pair_command_takes_imu_2s_own_column_names(capsys, fine, tmp_path):
+    """Files that name their columns after the sensor: one map each (IMU 2's defaults to IMU 1's)."""
+    trial = fine.trial.segment(2100, 2600)
+    for k, (acc, gyr) in enumerate(((trial.acc1, trial.gyr1), (trial.acc2, trial.gyr2)), start=1):
+        names = ["time"] + [f"{c}_S{k}" for c in IMU_CSV_COLUMNS[1:]]
+        write_imu(tmp_path / f"s{k}.csv", trial.time_s, acc, gyr, ",".join(names))
+    maps = [json.dumps({"t": "time", **{c: f"{c}_S{k}" for c in IMU_CSV_COLUMNS[1:]}}) for k in (1, 2)]
+    out = tmp_path / "pair.csv"
+    argv = [
+        "pair",
+        str(tmp_path / "s1.csv"),
+        str(tmp_path / "s2.csv"),
+        "--out",
+        str(out),
+        "--column-map",
+        maps[0],
+    ]
+    assert main(argv) == EXIT_USAGE  # IMU 2's file has other names
+    assert "missing column(s)" in capsys.readouterr().err
+    assert main([*argv, "--imu2-column-map", maps[1]]) == EXIT_OK
+    paired = read_trial(out)
+    np.testing.assert_allclose(paired.gyr2, trial.gyr2, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(paired.acc1, trial.acc1, rtol=0, atol=1e-12)
