@@ -309,10 +309,10 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     _add_simulate_parser(commands, verbosity)
+    cli_pair.add_command(commands, parents=[verbosity])
     _add_solve_parser(commands, verbosity)
     _add_report_parser(commands, verbosity)
     _add_demo_parser(commands, verbosity)
-    cli_pair.add_command(commands, parents=[verbosity])
     cli_design.add_commands(commands, parents=[verbosity])
     return parser
 
@@ -357,7 +357,7 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
     p = commands.add_parser(
         "solve",
         parents=[verbosity],
-        help="estimate the hinge axes of a trial file",
+        help="estimate the hinge axes of a trial file (or of several, into one table)",
         description=(
             "Read a trial (.csv or .npz), estimate the hinge axes with the global CasADi/IPOPT solver and "
             "print the estimate, the verdict (unique / up to the sign pairing / not identifiable) with its "
