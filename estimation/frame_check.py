@@ -31,7 +31,7 @@ import logging
 import numpy as np
 
 from estimation.geometry import cross
-from estimation.trial import Trial
+from estimation.trial import GRAVITY_M_S2, Trial
 
 logger = logging.getLogger(__name__)
 
@@ -54,6 +54,25 @@ SMOOTHING_S = 0.25
 BLOCK_S = 0.05
 
 
+#: Below this agreement, and above :data:`LEFT_HANDED_AGREEMENT`, a slowly moving IMU's specific force
+#: turns with neither its rates nor their mirror image: its gyroscope and accelerometer axes do not
+#: belong together (:attr:`FrameAgreement.turns_apart`). In one frame, slow motion gives +0.90 to
+#: +1.08 (development recordings, simulated tilting motions on all mounts); one flipped or exchanged
+#: gyroscope axis gave -0.1 to +0.6 on the simulated sequential motions, where the frame map is not
+#: determined.
+APART_AGREEMENT = 0.7
+
+#: ... counted only where the specific force turns at least this fast, rad/s RMS: below it lever-arm
+#: accelerations turn it as much (a knee-like joint in the horizontal plane, frames right: +0.58 at
+#: 0.09-0.13 rad/s) ...
+MIN_APART_TILT_RATE_RAD_S = 0.15
+
+#: ... and where the motion is slow: the norm of the smoothed specific force varies by less than this
+#: fraction of g (std). Fast motion's linear accelerations turn it too (simulated ``fast``: 0.11-0.13
+#: of g, agreements down to +0.13 in one frame); the sequential paper motions stay below 0.012.
+MAX_APART_FORCE_SPREAD = 0.05
+
+
 @dataclasses.dataclass(frozen=True)
 class FrameAgreement:
     """How one IMU's specific force turns with its rates.
@@ -65,15 +84,34 @@ class FrameAgreement:
         -1 left-handed.
     tilt_rate_rad_s : float
         RMS of ``|f x w| / |f|``, the rate at which the specific force turns in the sensor frame, rad/s.
+    force_spread : float
+        Standard deviation of the smoothed specific force's norm over g (dimensionless): small for
+        slow motion, whose specific force is gravity.
     """
 
     agreement: float
     tilt_rate_rad_s: float
+    force_spread: float = 0.0
 
     @property
     def left_handed(self) -> bool:
         """Whether the frame counts as left-handed (enough tilt, agreement below the threshold)."""
         return self.tilt_rate_rad_s >= MIN_TILT_RATE_RAD_S and self.agreement < LEFT_HANDED_AGREEMENT
+
+    @property
+    def turns_apart(self) -> bool:
+        """Whether slow motion turns the specific force with neither the rates nor their mirror image.
+
+        The gyroscope's and the accelerometer's axes then do not belong together (one axis flipped
+        or exchanged on one of them). Needs the turning of :data:`MIN_APART_TILT_RATE_RAD_S`, a
+        force spread below :data:`MAX_APART_FORCE_SPREAD` and an agreement between
+        :data:`LEFT_HANDED_AGREEMENT` and :data:`APART_AGREEMENT`.
+        """
+        return (
+            self.tilt_rate_rad_s >= MIN_APART_TILT_RATE_RAD_S
+            and self.force_spread < MAX_APART_FORCE_SPREAD
+            and LEFT_HANDED_AGREEMENT <= self.agreement < APART_AGREEMENT
+        )
 
 
 def _smoothed(x: np.ndarray, width: int) -> np.ndarray:
@@ -161,7 +199,8 @@ def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
     norms = np.maximum(np.einsum("ij,ij->i", f, f), np.finfo(float).tiny)
     tilt = float(np.sqrt(np.mean(np.einsum("ij,ij->i", turning, turning) / norms)))
     agreement = float(np.sum(change * turning) / power) if power > 0.0 else float("nan")
-    return FrameAgreement(agreement=agreement, tilt_rate_rad_s=tilt)
+    spread = float(np.std(np.sqrt(norms)) / GRAVITY_M_S2)
+    return FrameAgreement(agreement=agreement, tilt_rate_rad_s=tilt, force_spread=spread)
 
 
 #: Least ratio of the smallest to the largest singular value of the frame-map regression for the
@@ -360,15 +399,36 @@ def mismatch_reasons(trial: Trial) -> tuple[str, ...]:
 
     Gyroscope columns exchanged between the IMUs (:func:`swapped_gyroscopes`; then each IMU's frame
     map would describe the other's rates), else each IMU whose frame map is a signed permutation
-    other than the identity (:func:`trial_frame_maps`). A left-handed frame is not a mismatch.
+    other than the identity (:func:`trial_frame_maps`), or whose map the motion does not determine
+    while its specific force turns apart from its rates (:attr:`FrameAgreement.turns_apart`). A
+    left-handed frame is not a mismatch.
     """
     (g1, a1), (g2, a2), rate = _trial_block_means(trial)
     exchanged = _swapped((g1, a1), (g2, a2), rate)
     if exchanged is not None and exchanged.swapped:
         return (swapped_reason(exchanged),)
-    maps = (_frame_map(g1, a1, rate), _frame_map(g2, a2, rate))
-    return tuple(
-        mismatch_reason(imu, mapped) for imu, mapped in enumerate(maps, start=1) if mapped.mismatched
+    reasons = []
+    for imu, (gyr, acc) in enumerate(((g1, a1), (g2, a2)), start=1):
+        mapped = _frame_map(gyr, acc, rate)
+        if mapped.mismatched:
+            reasons.append(mismatch_reason(imu, mapped))
+        elif mapped.permutation is None:
+            agreement = _agreement(gyr, acc, rate)
+            if agreement.turns_apart:
+                reasons.append(apart_reason(imu, agreement))
+    return tuple(reasons)
+
+
+def apart_reason(imu: int, found: FrameAgreement) -> str:
+    """What the estimate says when IMU ``imu``'s specific force turns apart from its rates."""
+    return (
+        f"the gyroscope and accelerometer axes of IMU {imu} do not seem to belong together: while the "
+        f"sensor turns (gravity turning at {found.tilt_rate_rad_s:.2f} rad/s RMS in its frame), its "
+        f"specific force turns with its rates by only {found.agreement:+.2f} of what one frame gives "
+        "(+1; +0.9 to +1.1 measured on slow motion), so the hinge constraints, which assume one frame, "
+        "do not hold and the axes are not to be trusted. The motion turns the sensor about too few "
+        f"axes to tell which gyroscope axes are flipped or exchanged: check the order and the signs of "
+        f"IMU {imu}'s axes in the file, or record a motion about several axes, which names them"
     )
 
 

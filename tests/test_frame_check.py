@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from design import SensorModel, simulate_named
+from design.joints import ApproximateHinge
 from estimation import EstimationOptions, identify
 from estimation.crosscheck import orientation_crosscheck
 from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning
@@ -266,3 +267,35 @@ def test_a_flip_that_fits_the_gyroscope_residuals_is_found_by_the_hinge_quality(
     assert not any("disagree:" in reason for reason in without.reasons)
     assert estimate.hinge_quality.verdict == "not_hinge"
     assert any("column_map={'gyr2_y': '-gyr2_y'}" in reason for reason in estimate.reasons)
+
+
+def test_a_gyroscope_axis_that_disagrees_on_one_axis_motion_is_named_without_its_map():
+    """One segment turning at a time does not determine the frame map, but its specific force turns
+    with the exchanged rates by only +0.41 (one frame: +0.9 to +1.1). The estimate was 88 deg off,
+    `unique`, 14 stds, with nothing said; now a reason says the axes do not belong together."""
+    sim = simulate_named("sequential_tilted", seed=2, sensor=SensorModel.typical_mems())
+    exchanged = sim.trial.replace(gyr2=sim.trial.gyr2 @ np.eye(3)[[1, 0, 2]])
+    mapped = trial_frame_maps(exchanged)[1]
+    agreement = trial_frame_agreements(exchanged)[1]
+    assert mapped.permutation is None and agreement.turns_apart
+    assert agreement.agreement == pytest.approx(0.41, abs=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(exchanged)
+    assert any("axes of IMU 2 do not seem to belong together" in reason for reason in estimate.reasons)
+
+
+@pytest.mark.parametrize(
+    ("name", "joint", "why"),
+    [
+        ("sequential_tilted", None, "one frame: agreement about +1"),
+        ("horizontal_plane_sequential", None, "one frame"),
+        ("horizontal_plane_sequential", "knee", "gravity turns below 0.15 rad/s, by lever arms"),
+        ("fast", None, "fast: the specific force's norm varies by 0.1 g"),
+    ],
+)
+def test_one_frame_does_not_turn_apart(name, joint, why):
+    knee = ApproximateHinge(axial_deg_per_rad=10.0, abduction_deg_per_rad=1.0) if joint else None
+    for seed in range(3):
+        trial = simulate_named(name, seed=seed, sensor=SensorModel.typical_mems(), joint=knee).trial
+        assert not any(found.turns_apart for found in trial_frame_agreements(trial)), why
