@@ -13,8 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from design.cli_support import compare_with_truth
-from estimation.exceptions import HingeAxisError
+from design.cli_support import CommandUsageError, compare_with_truth
 from estimation.result import ROW_FIELDS, AxisEstimate
 
 __all__ = ["OUTCOMES", "TABLE_FIELDS", "ResultTable", "error_row", "estimate_row", "json_outputs"]
@@ -30,16 +29,12 @@ TABLE_FIELDS = ("file", "outcome", *ROW_FIELDS, "j1_error_deg", "j2_error_deg", 
 JSON_SUFFIX = ".estimate.json"
 
 
-class SolveUsageError(HingeAxisError):
-    """Output flags that do not fit the files given (exit code 2)."""
-
-
 def json_outputs(files: Sequence[Path], json_out: Path | None) -> list[Path | None]:
     """Where ``--json`` writes each estimate: OUT for one file, ``OUT/<stem>.estimate.json`` for several.
 
     Raises
     ------
-    SolveUsageError
+    CommandUsageError
         With several files, if OUT is an existing file or two files share a stem (they would write
         one estimate file).
     """
@@ -48,7 +43,7 @@ def json_outputs(files: Sequence[Path], json_out: Path | None) -> list[Path | No
     if len(files) == 1:
         return [json_out]
     if json_out.exists() and not json_out.is_dir():
-        raise SolveUsageError(
+        raise CommandUsageError(
             f"--json {json_out} is a file; with {len(files)} files --json names a directory, which gets "
             f"one NAME{JSON_SUFFIX} per file"
         )
@@ -58,7 +53,7 @@ def json_outputs(files: Sequence[Path], json_out: Path | None) -> list[Path | No
     shared = [paths for paths in by_stem.values() if len(paths) > 1]
     if shared:
         listed = "; ".join(" and ".join(map(str, paths)) for paths in shared)
-        raise SolveUsageError(
+        raise CommandUsageError(
             f"--json {json_out}: files with the same name would write the same estimate file ({listed}); "
             "solve them in separate runs with different --json directories"
         )

@@ -41,9 +41,11 @@ import numpy as np
 
 from design.checking import check_trial
 from design.cli_support import (
+    CommandUsageError,
     add_bias_arguments,
     add_unit_arguments,
     check_recording_size,
+    check_trial_suffix,
     ensure_writable,
     flag_wording,
     format_vector,
@@ -74,7 +76,6 @@ from estimation import (
     SolverError,
     truth_path,
 )
-from estimation.formats import SUPPORTED_SUFFIXES
 
 __all__ = [
     "CHECK_INSUFFICIENT",
@@ -96,10 +97,6 @@ DESIGN_NOT_MET = CHECK_INSUFFICIENT = 3
 
 #: Files ``design`` writes into its output directory (``evaluation.json`` only with trials > 0).
 DESIGN_FILES = ("protocol.json", "instructions.md", "protocol.html", "design.json", "evaluation.json")
-
-
-class DesignUsageError(HingeAxisError):
-    """A bad combination of command-line arguments (exit code 2)."""
 
 
 def _say(text: str = "") -> None:
@@ -475,7 +472,7 @@ def run_design(args: argparse.Namespace) -> int:
     """Handle ``hingeaxis design`` (arguments from :func:`add_commands`); returns the exit code."""
     out: Path = args.out
     if out.exists() and not out.is_dir():
-        raise DesignUsageError(f"--out {out} is a file; name a directory for the protocol")
+        raise CommandUsageError(f"--out {out} is a file; name a directory for the protocol")
     names = DESIGN_FILES if args.evaluate_trials > 0 else DESIGN_FILES[:-1]
     paths = {name: out / name for name in names}
     ensure_writable(paths.values(), args.overwrite)
@@ -554,11 +551,10 @@ def simulate_protocol(args: argparse.Namespace) -> int:
     for name, flag in (("motion", "MOTION"), ("list", "--list"), ("duration_s", "--duration-s"),
                        ("rest_s", "--rest-s")):  # fmt: skip
         if getattr(args, name, None):
-            raise DesignUsageError(f"simulate --protocol takes no {flag} (the protocol fixes the motion)")
+            raise CommandUsageError(f"simulate --protocol takes no {flag} (the protocol fixes the motion)")
     if args.out is None:
-        raise DesignUsageError("simulate --protocol needs --out FILE (NAME.csv or NAME.npz)")
-    if args.out.suffix.lower() not in SUPPORTED_SUFFIXES:
-        raise DesignUsageError(f"--out {args.out}: the suffix must be one of {', '.join(SUPPORTED_SUFFIXES)}")
+        raise CommandUsageError("simulate --protocol needs --out FILE (NAME.csv or NAME.npz)")
+    check_trial_suffix("--out", args.out)
     sidecar = truth_path(args.out)
     ensure_writable([args.out, sidecar], args.overwrite)
     protocol = _read_protocol(args.protocol)

@@ -13,21 +13,17 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from design.cli_support import (
+    CommandUsageError,
     add_reading_arguments,
+    check_trial_suffix,
     ensure_writable,
     finite_float,
     parse_column_map,
     trial_line,
 )
 from estimation import IMU_CSV_COLUMNS, pair_imus, read_imu_csv, write_trial
-from estimation.exceptions import HingeAxisError
-from estimation.formats import SUPPORTED_SUFFIXES
 
 __all__ = ["add_command"]
-
-
-class PairUsageError(HingeAxisError):
-    """A bad combination of ``pair`` arguments (exit code 2)."""
 
 
 def add_command(
@@ -69,11 +65,10 @@ def add_command(
 
 def run_pair(args: argparse.Namespace) -> int:
     """Run ``hingeaxis pair``; returns the exit code (errors propagate to :func:`design.cli.main`)."""
-    if args.out.suffix.lower() not in SUPPORTED_SUFFIXES:
-        raise PairUsageError(f"--out {args.out}: the suffix must be one of {', '.join(SUPPORTED_SUFFIXES)}")
+    check_trial_suffix("--out", args.out)
     for flag, path in (("IMU1", args.imu1), ("IMU2", args.imu2)):
         if path.suffix.lower() != ".csv":
-            raise PairUsageError(f"{flag} {path}: pair reads one IMU's CSV file (NAME.csv)")
+            raise CommandUsageError(f"{flag} {path}: pair reads one IMU's CSV file (NAME.csv)")
     ensure_writable([args.out], args.overwrite)
     maps = [
         None if text is None else parse_column_map(text) for text in (args.column_map, args.imu2_column_map)
@@ -88,7 +83,7 @@ def run_pair(args: argparse.Namespace) -> int:
     }
     imu1 = read_imu_csv(args.imu1, column_map=maps[0], **options)
     imu2 = read_imu_csv(args.imu2, column_map=maps[0] if maps[1] is None else maps[1], **options)
-    trial = pair_imus(imu1, imu2, time_offset_s=args.time_offset_s, check_units=not args.no_unit_check)
+    trial = pair_imus(imu1, imu2, time_offset_s=args.time_offset_s, check_units=options["check_units"])
     written = write_trial(trial, args.out, overwrite=args.overwrite)
     first, last = trial.metadata["paired_imus"]["imu1_rows"]
     print(

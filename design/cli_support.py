@@ -23,17 +23,20 @@ import numpy as np
 from design.simulator import MAX_SIMULATION_SAMPLES, SimulationSizeError, simulation_samples
 from estimation.exceptions import HingeAxisError
 from estimation.format_units import UNIT_CHOICES
+from estimation.formats import SUPPORTED_SUFFIXES
 from estimation.geometry import axis_angle_deg
 from estimation.verdict import UP_TO_SIGN
 
 __all__ = [
     "BYTES_PER_SAMPLE",
     "COMMAND_FLAGS",
+    "CommandUsageError",
     "TruthComparison",
     "add_bias_arguments",
     "add_reading_arguments",
     "add_unit_arguments",
     "check_recording_size",
+    "check_trial_suffix",
     "compare_with_truth",
     "duration_words",
     "ensure_writable",
@@ -53,6 +56,11 @@ __all__ = [
     "to_strict_json",
     "write_json",
 ]
+
+
+class CommandUsageError(HingeAxisError):
+    """A bad combination of a command's arguments (exit code 2, shown as one line)."""
+
 
 #: Library wording of an option -> the command-line flag that does the same (applied to error messages,
 #: so that a message suggesting ``gyr_unit='deg/s'`` tells a command-line user to pass ``--gyr-unit deg/s``).
@@ -437,6 +445,12 @@ def check_recording_size(
 # --------------------------------------------------------------------------------------------------
 # Output files
 # --------------------------------------------------------------------------------------------------
+
+
+def check_trial_suffix(flag: str, path: Path) -> None:
+    """Refuse a trial file to write whose suffix is not one of ``SUPPORTED_SUFFIXES`` (``--out``)."""
+    if path.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise CommandUsageError(f"{flag} {path}: the suffix must be one of {', '.join(SUPPORTED_SUFFIXES)}")
 
 
 def ensure_writable(paths: Iterable[Path], overwrite: bool) -> None:

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from design.cli import EXIT_OK, EXIT_USAGE, main
-from design.cli_batch import TABLE_FIELDS, ResultTable, SolveUsageError, error_row, json_outputs
-from design.cli_support import compare_with_truth
+from design.cli_batch import TABLE_FIELDS, ResultTable, error_row, json_outputs
+from design.cli_support import CommandUsageError, compare_with_truth
 from estimation import identify, read_trial, read_truth, truth_path, write_trial
 from estimation.result import ROW_FIELDS
 
@@ -114,7 +114,9 @@ def test_output_flags_that_do_not_fit_are_refused_before_any_work(capsys, trials
 
 def test_files_of_one_name_cannot_share_the_json_directory(trials, tmp_path):
     twin = tmp_path / "elsewhere" / trials[0].name
-    with pytest.raises(SolveUsageError, match="files with the same name would write the same estimate file"):
+    with pytest.raises(
+        CommandUsageError, match="files with the same name would write the same estimate file"
+    ):
         json_outputs([trials[0], twin], tmp_path / "out")
     assert json_outputs([trials[0]], tmp_path / "x.json") == [tmp_path / "x.json"]
     assert json_outputs(list(trials), None) == [None, None]
