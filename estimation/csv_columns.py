@@ -178,6 +178,11 @@ def _split_header(line: str, delimiter: str) -> list[str]:
     return [name.strip() for name in next(csv.reader([line], delimiter=delimiter))]
 
 
+def _candidate_delimiters(line: str) -> list[str]:
+    """The delimiters of :data:`_DELIMITERS` that occur in a header line (a comma when none does)."""
+    return [d for d in _DELIMITERS if d in line] or [","]
+
+
 def _choose_delimiter(
     path: Path,
     line: str,
@@ -195,7 +200,7 @@ def _choose_delimiter(
     """
     if delimiter is not None:
         return delimiter, _split_header(line, delimiter)
-    candidates = [d for d in _DELIMITERS if d in line] or [","]
+    candidates = _candidate_delimiters(line)
     if len(candidates) == 1:
         return candidates[0], _split_header(line, candidates[0])
     splits = {d: _split_header(line, d) for d in candidates}
@@ -223,7 +228,7 @@ def _holds_columns(
     line: str,
 ) -> bool:
     """Whether ``line``, split at ``delimiter`` (or at a delimiter it holds), names every required column."""
-    candidates = [delimiter] if delimiter is not None else [d for d in _DELIMITERS if d in line] or [","]
+    candidates = [delimiter] if delimiter is not None else _candidate_delimiters(line)
     try:
         splits = [_split_header(line, d) for d in candidates]
     except csv.Error:

@@ -26,7 +26,7 @@ from estimation.csv_columns import IMU_CSV_COLUMNS
 from estimation.csv_format import _read_columns
 from estimation.exceptions import TrialError
 from estimation.plausibility import check_constant_signals
-from estimation.trial import MIN_SAMPLES, SAMPLING_RATE_TOLERANCE, Trial, _as_signal
+from estimation.trial import MIN_SAMPLES, SAMPLING_RATE_TOLERANCE, Trial, _as_signal, _bad_rows, _format_rows
 
 logger = logging.getLogger("estimation.formats")
 
@@ -78,8 +78,12 @@ class ImuRecording:
             if acc.shape[0] < MIN_SAMPLES:
                 raise TrialError(f"a recording needs at least {MIN_SAMPLES} samples; got {acc.shape[0]}")
             for name, signal in (("acc", acc), ("gyr", gyr)):
-                if not np.all(np.isfinite(signal)):
-                    raise TrialError(f"{name} holds NaN or inf; remove or interpolate those samples")
+                rows = _bad_rows(signal)
+                if rows.size:
+                    raise TrialError(
+                        f"{name} holds NaN or inf in {rows.size} row(s) (0-based): {_format_rows(rows)}; "
+                        "remove or interpolate those samples"
+                    )
             rate = Trial._check_rate(self.sampling_rate_hz)
             time = Trial._check_time(self.time_s, acc.shape[0], rate)
         except TrialError as exc:
