@@ -21,7 +21,7 @@ from design.cli_support import (
     parse_column_map,
     trial_line,
 )
-from estimation import IMU_CSV_COLUMNS, pair_imus, read_imu_csv, write_trial
+from estimation import IMU_CSV_COLUMNS, TrialError, find_clock_offset, pair_imus, read_imu_csv, write_trial
 
 __all__ = ["add_command"]
 
@@ -47,8 +47,13 @@ def add_command(
         "--out", type=Path, required=True, metavar="FILE", help="the trial to write: NAME.csv or NAME.npz"
     )
     p.add_argument(
-        "--time-offset-s", type=finite_float, default=0.0, metavar="T",
-        help="IMU 2's time stamps lag IMU 1's by T s for the same instant (default 0: one clock)",
+        "--time-offset-s", type=_offset, default=0.0, metavar="T|auto",
+        help="IMU 2's time stamps lag IMU 1's by T s for the same instant (default 0: one clock); 'auto' "
+        "searches every offset that leaves half of the shorter recording overlapping (separate clocks)",
+    )  # fmt: skip
+    p.add_argument(
+        "--offset-range-s", type=finite_float, nargs=2, default=None, metavar=("LOW", "HIGH"),
+        help="with --time-offset-s auto: search only offsets from LOW to HIGH s",
     )  # fmt: skip
     add_reading_arguments(
         p.add_argument_group("reading the files (the same for both)"),
@@ -63,12 +68,19 @@ def add_command(
     p.set_defaults(run=run_pair)
 
 
+def _offset(text: str) -> float | str:
+    """Argparse type of ``--time-offset-s``: ``auto`` or a finite offset in s."""
+    return "auto" if text.strip().lower() == "auto" else finite_float(text)
+
+
 def run_pair(args: argparse.Namespace) -> int:
     """Run ``hingeaxis pair``; returns the exit code (errors propagate to :func:`design.cli.main`)."""
     check_trial_suffix("--out", args.out)
     for flag, path in (("IMU1", args.imu1), ("IMU2", args.imu2)):
         if path.suffix.lower() != ".csv":
             raise CommandUsageError(f"{flag} {path}: pair reads one IMU's CSV file (NAME.csv)")
+    if args.offset_range_s is not None and args.time_offset_s != "auto":
+        raise CommandUsageError("--offset-range-s bounds the search of --time-offset-s auto")
     ensure_writable([args.out], args.overwrite)
     maps = [
         None if text is None else parse_column_map(text) for text in (args.column_map, args.imu2_column_map)
@@ -83,12 +95,19 @@ def run_pair(args: argparse.Namespace) -> int:
     }
     imu1 = read_imu_csv(args.imu1, column_map=maps[0], **options)
     imu2 = read_imu_csv(args.imu2, column_map=maps[0] if maps[1] is None else maps[1], **options)
-    trial = pair_imus(imu1, imu2, time_offset_s=args.time_offset_s, check_units=options["check_units"])
+    offset = args.time_offset_s
+    if offset == "auto":
+        search = find_clock_offset(imu1, imu2, offset_range_s=args.offset_range_s)
+        if not search.found:
+            raise TrialError(f"{args.imu1}, {args.imu2}: {search.reason}")
+        print(search.summary())
+        offset = search.offset_s
+    trial = pair_imus(imu1, imu2, time_offset_s=offset, check_units=options["check_units"])
     written = write_trial(trial, args.out, overwrite=args.overwrite)
     first, last = trial.metadata["paired_imus"]["imu1_rows"]
     print(
         f"Paired {args.imu1} (IMU 1, {imu1.n_samples} samples) and {args.imu2} (IMU 2, {imu2.n_samples} "
-        f"samples, time stamps + {args.time_offset_s:g} s): IMU 1's rows {first}..{last} kept"
+        f"samples, time stamps + {offset:g} s): IMU 1's rows {first}..{last} kept"
     )
     print(trial_line(written, trial))
     print(f"wrote {written}")

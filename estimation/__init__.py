@@ -28,7 +28,14 @@ from estimation.formats import (
 )
 from estimation.fusion import AxisFusion
 from estimation.hinge_quality_check import HingeQuality, HingeQualityOptions, hinge_quality
-from estimation.imu_pair import IMU_CSV_COLUMNS, ImuRecording, pair_imus, read_imu_csv
+from estimation.imu_pair import (
+    IMU_CSV_COLUMNS,
+    ClockOffset,
+    ImuRecording,
+    find_clock_offset,
+    pair_imus,
+    read_imu_csv,
+)
 from estimation.joint_information import JointInformation
 from estimation.joint_position import JointPosition
 from estimation.noise import NoiseModel
@@ -47,6 +54,7 @@ __all__ = [
     "UP_TO_SIGN",
     "AxisEstimate",
     "AxisFusion",
+    "ClockOffset",
     "CrossCheck",
     "CrossCheckOptions",
     "HingeQuality",
@@ -73,6 +81,7 @@ __all__ = [
     "TrialError",
     "TrialFormatError",
     "UnitError",
+    "find_clock_offset",
     "hinge_quality",
     "identify",
     "orientation_crosscheck",

@@ -25,12 +25,13 @@ import numpy as np
 from estimation.csv_columns import IMU_CSV_COLUMNS
 from estimation.csv_format import _read_columns
 from estimation.exceptions import TrialError
+from estimation.imu_clock_offset import ClockOffset, search_clock_offset
 from estimation.plausibility import check_constant_signals
 from estimation.trial import MIN_SAMPLES, SAMPLING_RATE_TOLERANCE, Trial, _as_signal, _bad_rows, _format_rows
 
 logger = logging.getLogger("estimation.formats")
 
-__all__ = ["IMU_CSV_COLUMNS", "ImuRecording", "pair_imus", "read_imu_csv"]
+__all__ = ["IMU_CSV_COLUMNS", "ClockOffset", "ImuRecording", "find_clock_offset", "pair_imus", "read_imu_csv"]
 
 #: Metadata key of a paired trial: the sources, the clock offset and the rows of each IMU used.
 PAIRED_KEY = "paired_imus"
@@ -165,8 +166,85 @@ def read_imu_csv(
     )
 
 
+def find_clock_offset(
+    imu1: ImuRecording,
+    imu2: ImuRecording,
+    *,
+    offset_range_s: tuple[float, float] | None = None,
+    min_overlap_s: float | None = None,
+) -> ClockOffset:
+    """Search every clock offset between two recordings for the one that pairs them as a hinge.
+
+    For IMUs on separate clocks (the search, its statistics and when an offset counts as found:
+    :mod:`estimation.imu_clock_offset`). The result's ``offset_s`` is the ``time_offset_s`` of
+    :func:`pair_imus`; ``pair_imus(imu1, imu2, time_offset_s="auto")`` runs this search and pairs at
+    its offset.
+
+    Parameters
+    ----------
+    imu1, imu2 : ImuRecording
+        At one sampling rate (within 1 %).
+    offset_range_s : (float, float), optional
+        Search only offsets from the first to the second, s (default: every offset that leaves
+        ``min_overlap_s``).
+    min_overlap_s : float, optional
+        Least overlap of the two recordings at an offset searched, s (default: half of the shorter).
+
+    Returns
+    -------
+    ClockOffset
+        ``found`` says whether the offset is clear, ``reason`` why not.
+
+    Raises
+    ------
+    TrialError
+        Recordings at different rates, bad ``offset_range_s`` or ``min_overlap_s``.
+    """
+    names = _names(imu1, imu2)
+    rate = _common_rate(imu1, imu2, names)
+    try:
+        return search_clock_offset(
+            imu1.gyr, imu1.time_s, imu2.gyr, imu2.time_s, rate,
+            offset_range_s=offset_range_s, min_overlap_s=min_overlap_s,
+        )  # fmt: skip
+    except TrialError as exc:
+        raise TrialError(f"{_sources(imu1, imu2)}{exc}") from None
+
+
+def _sources(imu1: ImuRecording, imu2: ImuRecording) -> str:
+    """``"IMU 1 = a.csv, IMU 2 = b.csv: "`` for the messages; "" for recordings without sources."""
+    if imu1.source is None and imu2.source is None:
+        return ""
+    return f"IMU 1 = {imu1.source or 'unnamed'}, IMU 2 = {imu2.source or 'unnamed'}: "
+
+
+def _names(imu1: ImuRecording, imu2: ImuRecording) -> dict[int, str]:
+    """Each recording's name for the messages, after checking both are recordings."""
+    for name, imu in (("imu1", imu1), ("imu2", imu2)):
+        if not isinstance(imu, ImuRecording):
+            raise TrialError(f"{name} must be an ImuRecording (read_imu_csv); got {type(imu).__name__}")
+    return {1: imu1.source or "IMU 1", 2: imu2.source or "IMU 2"}
+
+
+def _common_rate(imu1: ImuRecording, imu2: ImuRecording, names: Mapping[int, str]) -> float:
+    """IMU 1's sampling rate, Hz, where IMU 2's agrees with it within 1 %."""
+    rate1, rate2 = imu1.sampling_rate_hz, imu2.sampling_rate_hz
+    if abs(rate2 - rate1) > SAMPLING_RATE_TOLERANCE * rate1:
+        raise TrialError(
+            f"IMU 1 ({names[1]}) samples at {rate1:g} Hz and IMU 2 ({names[2]}) at {rate2:g} Hz: pairing "
+            "puts IMU 2 on IMU 1's time stamps and needs one rate (within 1 %); resample the faster one "
+            "to the slower one's rate first (e.g. scipy.signal.resample_poly)"
+        )
+    return rate1
+
+
 def pair_imus(
-    imu1: ImuRecording, imu2: ImuRecording, *, time_offset_s: float = 0.0, check_units: bool = True
+    imu1: ImuRecording,
+    imu2: ImuRecording,
+    *,
+    time_offset_s: float | str = 0.0,
+    offset_range_s: tuple[float, float] | None = None,
+    check_units: bool = True,
 ) -> Trial:
     """The trial of two IMUs recorded separately: IMU 1's time stamps, IMU 2 interpolated there.
 
@@ -181,10 +259,15 @@ def pair_imus(
     ----------
     imu1, imu2 : ImuRecording
         The IMU on segment 1 and the one on segment 2, at one sampling rate (within 1 %).
-    time_offset_s : float, default 0
+    time_offset_s : float or "auto", default 0
         How far IMU 2's time stamps lag IMU 1's for the same instant, s (the sign of
         ``EstimationOptions.time_offset_s``): 0 when both share one clock. An offset left in the data
-        (up to 5 s) is found by the estimator's ``time_offset_s="auto"``.
+        (up to 5 s) is found by the estimator's ``time_offset_s="auto"``. ``"auto"``: search every
+        offset that leaves half of the shorter recording overlapping (:func:`find_clock_offset`), for
+        IMUs on separate clocks; an offset that is not clear raises :class:`TrialError` with the
+        reason.
+    offset_range_s : (float, float), optional
+        With ``time_offset_s="auto"``: search only offsets from the first to the second, s.
     check_units : bool, default True
         Run the unit checks of :class:`~estimation.trial.Trial` (deg/s, g) on the pair.
 
@@ -192,33 +275,38 @@ def pair_imus(
     -------
     Trial
         IMU 1's time stamps and sampling rate; ``metadata["paired_imus"]`` holds both sources, the
-        offset and the first and last row (0-based) of IMU 1 used.
+        offset, the first and last row (0-based) of IMU 1 used and, with ``"auto"``, the search's
+        :meth:`ClockOffset.to_dict`.
 
     Raises
     ------
     TrialError
-        Recordings at different rates, or that overlap by fewer than ``MIN_SAMPLES`` samples (the
-        message gives both time spans and the offset).
+        Recordings at different rates, that overlap by fewer than ``MIN_SAMPLES`` samples (the
+        message gives both time spans and the offset), or whose offset the search does not find.
     UnitError
         Data that look like deg/s or g (the message names acc1 .. gyr2: 1 is ``imu1``'s file).
     """
-    for name, imu in (("imu1", imu1), ("imu2", imu2)):
-        if not isinstance(imu, ImuRecording):
-            raise TrialError(f"{name} must be an ImuRecording (read_imu_csv); got {type(imu).__name__}")
-    try:
-        offset = float(time_offset_s)
-    except (TypeError, ValueError):
-        offset = float("nan")
-    if isinstance(time_offset_s, bool) or not np.isfinite(offset):
-        raise TrialError(f"time_offset_s must be a finite number of seconds; got {time_offset_s!r}")
-    names = {1: imu1.source or "IMU 1", 2: imu2.source or "IMU 2"}
-    rate1, rate2 = imu1.sampling_rate_hz, imu2.sampling_rate_hz
-    if abs(rate2 - rate1) > SAMPLING_RATE_TOLERANCE * rate1:
-        raise TrialError(
-            f"IMU 1 ({names[1]}) samples at {rate1:g} Hz and IMU 2 ({names[2]}) at {rate2:g} Hz: pairing "
-            "puts IMU 2 on IMU 1's time stamps and needs one rate (within 1 %); resample the faster one "
-            "to the slower one's rate first (e.g. scipy.signal.resample_poly)"
-        )
+    names = _names(imu1, imu2)
+    rate1 = _common_rate(imu1, imu2, names)
+    search = None
+    if isinstance(time_offset_s, str) and time_offset_s == "auto":
+        search = find_clock_offset(imu1, imu2, offset_range_s=offset_range_s)
+        if not search.found:
+            raise TrialError(f"{_sources(imu1, imu2)}{search.reason}")
+        offset = search.offset_s
+    else:
+        if offset_range_s is not None:
+            raise TrialError(
+                "offset_range_s bounds the search of time_offset_s='auto'; give one or the other"
+            )
+        try:
+            offset = float(time_offset_s)
+        except (TypeError, ValueError):
+            offset = float("nan")
+        if isinstance(time_offset_s, bool) or not np.isfinite(offset):
+            raise TrialError(
+                f"time_offset_s must be a finite number of seconds or 'auto'; got {time_offset_s!r}"
+            )
     partner = imu1.time_s + offset
     first, last = imu2.time_s[0], imu2.time_s[-1]
     kept = np.flatnonzero((partner >= first) & (partner <= last))
@@ -227,7 +315,7 @@ def pair_imus(
             f"IMU 1 ({names[1]}) spans {imu1.time_s[0]:.6g} .. {imu1.time_s[-1]:.6g} s and IMU 2 "
             f"({names[2]}) {first:.6g} .. {last:.6g} s on its clock; with time_offset_s={offset:g} they "
             f"overlap in {kept.size} sample(s), fewer than {MIN_SAMPLES}: are they of one session, with "
-            "time stamps on one clock? Give the clock offset as time_offset_s"
+            "time stamps on one clock? Give the clock offset as time_offset_s, or 'auto' to search for it"
         )
     rows = slice(int(kept[0]), int(kept[-1]) + 1)
     from scipy.interpolate import CubicSpline  # deferred: it loads scipy.spatial (see fill_gaps)
@@ -250,6 +338,8 @@ def pair_imus(
             "imu1_rows": [rows.start, rows.stop - 1],
         }
     }
+    if search is not None:
+        metadata[PAIRED_KEY]["clock_offset_search"] = search.to_dict()
     try:
         return Trial(
             acc1=imu1.acc[rows],
