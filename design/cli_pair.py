@@ -15,6 +15,7 @@ from pathlib import Path
 from design.cli_support import (
     CommandUsageError,
     add_reading_arguments,
+    add_unit_arguments,
     check_trial_suffix,
     ensure_writable,
     finite_float,
@@ -56,14 +57,16 @@ def add_command(
         help="with --time-offset-s auto: search only offsets from LOW to HIGH s",
     )  # fmt: skip
     add_reading_arguments(
-        p.add_argument_group("reading the files (the same for both)"),
+        p.add_argument_group("reading the files (both, but for what is given for IMU 2 below)"),
         column_map_help=f"the files' names of the columns {', '.join(IMU_CSV_COLUMNS)}, inline JSON or a "
         "JSON file",
     )
-    p.add_argument(
+    imu2 = p.add_argument_group("IMU 2's file, where it differs from IMU 1's (default: the flags above)")
+    imu2.add_argument(
         "--imu2-column-map", metavar="JSON_OR_FILE",
         help="IMU 2's column names where they differ from IMU 1's (default: --column-map for both)",
     )  # fmt: skip
+    add_unit_arguments(imu2, prefix="imu2-", whose="IMU 2's ")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.set_defaults(run=run_pair)
 
@@ -94,6 +97,9 @@ def run_pair(args: argparse.Namespace) -> int:
         "fill_gaps_s": args.fill_gaps_s,
     }
     imu1 = read_imu_csv(args.imu1, column_map=maps[0], **options)
+    for unit in ("gyr_unit", "acc_unit", "time_unit"):
+        own = getattr(args, f"imu2_{unit}")
+        options[unit] = options[unit] if own is None else own
     imu2 = read_imu_csv(args.imu2, column_map=maps[0] if maps[1] is None else maps[1], **options)
     offset = args.time_offset_s
     if offset == "auto":

@@ -206,18 +206,24 @@ def finite_float(text: str) -> float:
     return value
 
 
-def add_unit_arguments(group: argparse._ArgumentGroup) -> None:
-    """``--gyr-unit``, ``--acc-unit`` and ``--time-unit`` (default None: the header's unit, else SI)."""
+def add_unit_arguments(group: argparse._ArgumentGroup, *, prefix: str = "", whose: str = "") -> None:
+    """``--gyr-unit``, ``--acc-unit`` and ``--time-unit`` (default None: the header's unit, else SI).
+
+    ``prefix`` goes before the flags' names (``--imu2-gyr-unit`` for ``"imu2-"``), ``whose`` before
+    their help (``"IMU 2's "``).
+    """
     group.add_argument(
-        "--gyr-unit", choices=UNIT_CHOICES["gyr_unit"],
-        help="gyroscope unit (the header's, e.g. gyr1_x [deg/s], else rad/s)",
+        f"--{prefix}gyr-unit", choices=UNIT_CHOICES["gyr_unit"],
+        help=f"{whose}gyroscope unit (the header's, e.g. gyr1_x [deg/s], else rad/s)",
     )  # fmt: skip
     group.add_argument(
-        "--acc-unit", choices=UNIT_CHOICES["acc_unit"], help="accelerometer unit (the header's, else m/s^2)"
-    )
+        f"--{prefix}acc-unit", choices=UNIT_CHOICES["acc_unit"],
+        help=f"{whose}accelerometer unit (the header's, else m/s^2)",
+    )  # fmt: skip
     group.add_argument(
-        "--time-unit", choices=UNIT_CHOICES["time_unit"], help="unit of the t column (the header's, else s)"
-    )
+        f"--{prefix}time-unit", choices=UNIT_CHOICES["time_unit"],
+        help=f"{whose}unit of the t column (the header's, else s)",
+    )  # fmt: skip
 
 
 def add_reading_arguments(group: argparse._ArgumentGroup, *, column_map_help: str) -> None:

@@ -261,3 +261,18 @@ def test_the_pair_command_takes_imu_2s_own_column_names(capsys, fine, tmp_path):
     paired = read_trial(out)
     np.testing.assert_allclose(paired.gyr2, trial.gyr2, rtol=0, atol=1e-12)
     np.testing.assert_allclose(paired.acc1, trial.acc1, rtol=0, atol=1e-12)
+
+
+def test_the_pair_command_reads_imu_2_in_its_own_units(capsys, fine, tmp_path):
+    """IMU 2 logs deg/s and ms with no units in the header: its own unit flags read it, IMU 1's stay SI."""
+    trial = fine.trial.segment(2100, 2600)
+    write_imu(tmp_path / "s1.csv", trial.time_s, trial.acc1, trial.gyr1)
+    write_imu(tmp_path / "s2.csv", 1e3 * np.asarray(trial.time_s), trial.acc2, np.degrees(trial.gyr2))
+    out = tmp_path / "pair.npz"
+    argv = ["pair", str(tmp_path / "s1.csv"), str(tmp_path / "s2.csv"), "--out", str(out)]
+    assert main(argv) == EXIT_USAGE  # IMU 2's values read as rad/s and s
+    capsys.readouterr()
+    assert main([*argv, "--imu2-gyr-unit", "deg/s", "--imu2-time-unit", "ms"]) == EXIT_OK
+    paired = read_trial(out)
+    np.testing.assert_allclose(paired.gyr2, trial.gyr2, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(paired.gyr1, trial.gyr1, rtol=0, atol=0)
