@@ -64,6 +64,7 @@ from design.cli_support import (
     write_json,
     write_trial_and_truth,
 )
+from design.cli_workers import FileSolve, solved_in_processes
 from design.joints import ApproximateHinge
 from design.motions import list_motions, make_motion, motion_timing
 from design.simulator import MAX_SIMULATION_SAMPLES, SensorModel, simulate, simulate_named
@@ -387,7 +388,10 @@ def _add_solve_parser(commands: argparse._SubParsersAction, verbosity: argparse.
         help=f"also write the analysis report ({HTML_NAME}, {JSON_NAME}) into DIR (see 'hingeaxis report')",
     )  # fmt: skip
     out.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    _add_report_arguments(p.add_argument_group("report contents (only with --report)"))
+    _add_report_arguments(
+        p.add_argument_group("report contents (only with --report)"),
+        jobs_help="processes: for the bootstrap of --report, or to solve several FILEs at once",
+    )
     p.set_defaults(run=_run_solve)
 
 
@@ -483,7 +487,9 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
     add_bias_arguments(est)
 
 
-def _add_report_arguments(group: argparse._ArgumentGroup) -> None:
+def _add_report_arguments(
+    group: argparse._ArgumentGroup, jobs_help: str = "processes for the bootstrap"
+) -> None:
     """The report-contents flags; the valued ones default to None (see :data:`_REPORT_DEFAULTS`)."""
     d = _REPORT_DEFAULTS
     group.add_argument("--no-landscape", action="store_true", help="leave out the error landscape")
@@ -498,9 +504,7 @@ def _add_report_arguments(group: argparse._ArgumentGroup) -> None:
         "--bootstrap", type=positive_int, metavar="N",
         help=f"bootstrap replicates of the sensitivity analysis ({d['bootstrap']})",
     )  # fmt: skip
-    group.add_argument(
-        "--jobs", type=positive_int, metavar="N", help=f"processes for the bootstrap ({d['jobs']})"
-    )
+    group.add_argument("--jobs", type=positive_int, metavar="N", help=f"{jobs_help} ({d['jobs']})")
     group.add_argument(
         "--seed", type=non_negative_int, metavar="S",
         help=f"seed of the bootstrap ({d['seed']}); the estimate itself uses no random numbers",
@@ -523,10 +527,17 @@ def _given(args: argparse.Namespace, attribute: str) -> bool:
     return value is not None and value is not False
 
 
-def _check_report_flags(args: argparse.Namespace, with_report: bool) -> None:
-    """Reject report-contents flags that would be ignored: without a report, or with their part left out."""
+def _check_report_flags(args: argparse.Namespace, with_report: bool, several_files: bool = False) -> None:
+    """Reject report-contents flags that would be ignored: without a report, or with their part left out.
+
+    ``several_files``: ``solve`` of several files, where ``--jobs`` solves them in that many processes.
+    """
     if not with_report:
-        given = [flag for flag, attribute in _REPORT_FLAGS if _given(args, attribute)]
+        given = [
+            flag
+            for flag, attribute in _REPORT_FLAGS
+            if _given(args, attribute) and not (several_files and attribute == "jobs")
+        ]
         if given:
             raise UsageError(
                 f"{', '.join(given)} only {'applies' if len(given) == 1 else 'apply'} to the report: add "
@@ -776,7 +787,7 @@ def _run_solve(args: argparse.Namespace) -> int:
             "or run 'hingeaxis report FILE --out DIR' for each"
         )
     args.file = files[0]  # the report's title and the single-file messages name it
-    _check_report_flags(args, with_report=args.report is not None)
+    _check_report_flags(args, with_report=args.report is not None, several_files=len(files) > 1)
     json_paths = json_outputs(files, args.json)
     ensure_writable(_solve_outputs(args, json_paths), args.overwrite)
     options = _estimation_options(args)
@@ -798,17 +809,23 @@ def _solve_one(
     json_path: Path | None,
     table: ResultTable | None,
     problem: HingeAxisProblem | None = None,
+    solved: FileSolve | None = None,
 ) -> tuple[int, dict]:
     """Solve one file, write its outputs and its row of ``table``, print it as ``solve`` does.
 
     Returns the exit code and the row. Without ``problem`` (a single file) the estimate is
-    :func:`identify`'s, with the report's progress.
+    :func:`identify`'s, with the report's progress; ``solved``: the file was solved in a worker
+    process (``--jobs``, no report).
     """
-    if problem is None:
-        trial, estimate = _estimate(args, options, report=args.report is not None)
+    if solved is not None:
+        trial, line, estimate = None, solved.trial_line, solved.estimate
     else:
-        trial = read_trial_from_args(args, path)
-        estimate = problem.solve(trial)
+        if problem is None:
+            trial, estimate = _estimate(args, options, report=args.report is not None)
+        else:
+            trial = read_trial_from_args(args, path)
+            estimate = problem.solve(trial)
+        line = trial_line(path, trial)
     truth = _read_truth_sidecar(path)
     # The outputs of the "output" group (each listed in _solve_outputs), written before any printing so
     # that a closed stdout (| head) cannot lose them.
@@ -820,7 +837,7 @@ def _solve_one(
     row = estimate_row(path, estimate, truth)
     if table is not None:
         table.add(row)
-    print(trial_line(path, trial))
+    print(line)
     print(flag_wording(estimate.summary(), "solve"))
     _print_truth_comparison(path, estimate, truth)
     for written_path in written:
@@ -837,40 +854,24 @@ def _solve_many(
     json_paths: list[Path | None],
     table: ResultTable | None,
 ) -> int:
-    """Solve the files in turn with one problem; a file that fails is reported and the rest go on.
+    """Solve the files with one problem, or in ``--jobs`` processes; a file that fails does not stop the rest.
 
-    Each file's row goes to ``table`` as soon as it is solved. The exit code is the worst of the
-    files': 2 if one could not be read or solved (input error), else 1 if IPOPT did not converge on
-    one, else 0.
+    The files are printed in their order, and each file's row goes to ``table`` as soon as it is
+    solved. The exit code is the worst of the files': 2 if one could not be read or solved (input
+    error), else 1 if IPOPT did not converge on one, else 0.
     """
-    problem = HingeAxisProblem(options)
     files = args.files
+    jobs = 1 if args.jobs is None else args.jobs
+    problem = HingeAxisProblem(options) if jobs == 1 else None
+    solves = solved_in_processes(args, options, files, jobs) if jobs > 1 else None
     codes, rows = [], []
-    for k, (path, json_path) in enumerate(zip(files, json_paths, strict=True)):
-        logger.info("solve: file %d of %d: %s", k + 1, len(files), path, extra=PROGRESS)
-        if k:
-            print()
-        token = _WARNING_SOURCE.set(str(path))
-        try:
-            # Each file's warnings are shown once per place, as for one file (a new filter context
-            # forgets the places the file before warned from).
-            with warnings.catch_warnings():
-                warnings.simplefilter("default", HingeAxisWarning)
-                code, row = _solve_one(args, options, path, json_path, table, problem)
-        except (HingeAxisError, OSError) as exc:
-            message = one_line(exc, "solve")
-            code, row = (
-                (EXIT_FAILURE if isinstance(exc, SolverError) else EXIT_USAGE),
-                error_row(path, message),
-            )
-            if table is not None:
-                table.add(row)
-            prefix = "" if str(path) in message else f"{path}: "
-            _error(f"{prefix}{'solver failed: ' if isinstance(exc, SolverError) else ''}{message}")
-        finally:
-            _WARNING_SOURCE.reset(token)
-        codes.append(code)
-        rows.append(row)
+    with contextlib.ExitStack() as stack:
+        if solves is not None:
+            stack.callback(solves.close)  # an interrupt shuts the pool down
+        for k, (path, json_path) in enumerate(zip(files, json_paths, strict=True)):
+            code, row = _solve_listed(args, options, k, path, json_path, table, problem, solves)
+            codes.append(code)
+            rows.append(row)
     counts = {outcome: sum(row["outcome"] == outcome for row in rows) for outcome in OUTCOMES}
     verdicts = [row["identifiability"] for row in rows if row["outcome"] != "error"]
     print()
@@ -881,6 +882,45 @@ def _solve_many(
         f"{counts['error']} could not be read or solved"
     )
     return max(codes)
+
+
+def _solve_listed(
+    args: argparse.Namespace,
+    options: EstimationOptions,
+    k: int,
+    path: Path,
+    json_path: Path | None,
+    table: ResultTable | None,
+    problem: HingeAxisProblem | None,
+    solves: Iterator[FileSolve] | None,
+) -> tuple[int, dict]:
+    """File ``k`` of a batch: solved with ``problem`` or taken from ``solves``; an error is its row."""
+    logger.info("solve: file %d of %d: %s", k + 1, len(args.files), path, extra=PROGRESS)
+    if k:
+        print()
+    token = _WARNING_SOURCE.set(str(path))
+    try:
+        # Each file's warnings are shown once per place, as for one file (a new filter context
+        # forgets the places the file before warned from).
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", HingeAxisWarning)
+            solved = None if solves is None else next(solves)
+            if solved is not None:
+                for message, category in solved.warnings:
+                    warnings.warn(message, category, stacklevel=1)
+                if solved.error is not None:
+                    raise solved.error
+            return _solve_one(args, options, path, json_path, table, problem, solved)
+    except (HingeAxisError, OSError, SolverError) as exc:
+        message = one_line(exc, "solve")
+        row = error_row(path, message)
+        if table is not None:
+            table.add(row)
+        prefix = "" if str(path) in message else f"{path}: "
+        _error(f"{prefix}{'solver failed: ' if isinstance(exc, SolverError) else ''}{message}")
+        return (EXIT_FAILURE if isinstance(exc, SolverError) else EXIT_USAGE), row
+    finally:
+        _WARNING_SOURCE.reset(token)
 
 
 def _run_report(args: argparse.Namespace) -> int:

@@ -9,10 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from design.cli import EXIT_OK, EXIT_USAGE, main
+from design.cli import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, main
 from design.cli_batch import TABLE_FIELDS, ResultTable, error_row, json_outputs
 from design.cli_support import CommandUsageError, compare_with_truth
-from estimation import identify, read_trial, read_truth, truth_path, write_trial
+from estimation import (
+    HingeAxisProblem,
+    SolverError,
+    identify,
+    read_trial,
+    read_truth,
+    truth_path,
+    write_trial,
+)
 from estimation.result import ROW_FIELDS
 
 SHORT = ["--duration-s", "15", "--rest-s", "2"]
@@ -153,3 +161,44 @@ def test_each_file_gets_its_own_warnings_and_they_name_it(capsys, trials, tmp_pa
     assert code == EXIT_OK
     warned = [line for line in err.splitlines() if "IMU 2 disagree" in line]
     assert [line.split(": ")[2] for line in warned] == [str(path) for path in copies]
+
+
+def test_several_files_in_processes_give_what_one_process_gives(capsys, trials, tmp_path):
+    """--jobs 2: the same estimates, rows, warnings and errors in the same order; only the times differ."""
+    trial = read_trial(trials[1])
+    flipped = write_trial(trial.replace(gyr2=trial.gyr2 * [1.0, -1.0, 1.0]), tmp_path / "flipped.csv")
+    broken = tmp_path / "broken.csv"
+    broken.write_text("t,acc1_x\n", encoding="utf-8")
+    files = list(map(str, [*trials, flipped, broken]))
+    outputs = {}
+    for jobs in ("1", "2"):
+        table, estimates = tmp_path / f"t{jobs}.csv", tmp_path / f"e{jobs}"
+        code, out, err = run(capsys, "solve", *files, "--jobs", jobs, "--table", str(table),
+                             "--json", str(estimates), "-q")  # fmt: skip
+        assert code == EXIT_USAGE  # the broken file
+        untimed = [{k: v for k, v in row.items() if "time" not in k} for row in read_table(table)]
+        saved = {p.name: json.loads(p.read_text(encoding="utf-8"))["j1"] for p in sorted(estimates.iterdir())}
+        lines = [line for line in out.splitlines() if line.startswith(("Trial ", "Solved ", "Identifiab"))]
+        outputs[jobs] = (untimed, saved, lines, err.splitlines())
+    assert outputs["2"] == outputs["1"]
+    untimed, saved, lines, err = outputs["2"]
+    assert [row["outcome"] for row in untimed] == ["solved", "solved", "solved", "error"]
+    assert len(saved) == 3 and lines[-1].startswith("Solved 3 of 4 files")
+    assert any(str(flipped) in line and "IMU 2 disagree" in line for line in err)
+    assert any(f"error: {broken}: no data rows" in line for line in err)
+
+
+def test_a_solver_failure_on_one_file_is_reported_and_the_others_go_on(capsys, trials, monkeypatch):
+    solve, calls = HingeAxisProblem.solve, []
+
+    def fails_first(problem, trial):
+        calls.append(trial)
+        if len(calls) == 1:
+            raise SolverError("no start gave a finite solution")
+        return solve(problem, trial)
+
+    monkeypatch.setattr(HingeAxisProblem, "solve", fails_first)
+    code, out, err = run(capsys, "solve", *map(str, trials), "-q")
+    assert code == EXIT_FAILURE
+    assert f"hingeaxis: error: {trials[0]}: solver failed: no start gave a finite solution" in err
+    assert "Solved 1 of 2 files" in out and len(calls) == 2
