@@ -5,7 +5,7 @@ the geometry: segment 1 points from the joint along its -x axis, segment 2 along
 (straight at ``alpha = 0``). Each takes ``duration_s`` (the moving part), ``rest_s`` (exact rest
 before and after; 0 is allowed) and ``seed`` (its only source of randomness), and keeps both
 segments' angular rates below ``max_rate_rad_s`` (default 1.8 rad/s, below the paper's 2 rad/s;
-``fast`` peaks at 9 rad/s).
+``fast`` peaks at 9 rad/s, ``gait`` (:mod:`design.gait`) at 4.0-4.7 (thigh) and 6.2-7.3 rad/s (shank)).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from design.gait import GAIT_DESCRIPTION, gait
 from design.seeding import check_seed
 from design.trajectory import (
     E_X,
@@ -46,6 +47,7 @@ __all__ = [
     "MotionState",
     "fast",
     "fixed",
+    "gait",
     "horizontal_plane_sequential",
     "list_motions",
     "make_motion",
@@ -173,6 +175,7 @@ _DESCRIPTIONS = {
     "translation (unique)",
     "fast": "fast random 3D motion, rates up to 9 rad/s: the accelerometer constraint h2 breaks "
     "at large lever arms",
+    "gait": GAIT_DESCRIPTION,
 }
 
 
@@ -667,6 +670,7 @@ MOTIONS: Mapping[str, Callable[..., Motion]] = MappingProxyType(
         "static_poses": static_poses,
         "random_3d": random_3d,
         "fast": fast,
+        "gait": gait,
     }
 )
 

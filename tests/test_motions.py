@@ -20,7 +20,7 @@ from estimation.geometry import axis_angle_matrix
 
 H_S = 1e-4
 FD_TOL = 1e-5
-PAPER_MOTIONS = [name for name in MOTIONS if name != "fast"]
+PAPER_MOTIONS = [name for name in MOTIONS if name not in ("fast", "gait")]
 
 
 def _first_difference(values_plus: np.ndarray, values_minus: np.ndarray, h: float) -> np.ndarray:

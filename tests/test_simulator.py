@@ -45,7 +45,7 @@ from estimation.geometry import matrix_to_quat, quat_multiply, quat_to_matrix, r
 from estimation.residuals import acc_residual, gyro_residual, gyro_residual_norm
 from estimation.trial import GRAVITY_M_S2, Trial
 
-PAPER_MOTIONS = [name for name in MOTIONS if name != "fast"]
+PAPER_MOTIONS = [name for name in MOTIONS if name not in ("fast", "gait")]
 
 
 @cache
