@@ -53,6 +53,11 @@ def add_command(
         "searches every offset that leaves half of the shorter recording overlapping (separate clocks)",
     )  # fmt: skip
     p.add_argument(
+        "--clock-drift-ppm", type=finite_float, default=None, metavar="D",
+        help="IMU 2's clock runs D ppm faster than IMU 1's (its offset grows by D * 1e-6 s per s); with "
+        "--time-offset-s auto it is measured",
+    )  # fmt: skip
+    p.add_argument(
         "--offset-range-s", type=finite_float, nargs=2, default=None, metavar=("LOW", "HIGH"),
         help="with --time-offset-s auto: search only offsets from LOW to HIGH s",
     )  # fmt: skip
@@ -84,6 +89,10 @@ def run_pair(args: argparse.Namespace) -> int:
             raise CommandUsageError(f"{flag} {path}: pair reads one IMU's CSV file (NAME.csv)")
     if args.offset_range_s is not None and args.time_offset_s != "auto":
         raise CommandUsageError("--offset-range-s bounds the search of --time-offset-s auto")
+    if args.clock_drift_ppm is not None and args.time_offset_s == "auto":
+        raise CommandUsageError(
+            "--time-offset-s auto measures the clocks' drift; leave --clock-drift-ppm out"
+        )
     ensure_writable([args.out], args.overwrite)
     maps = [
         None if text is None else parse_column_map(text) for text in (args.column_map, args.imu2_column_map)
@@ -101,19 +110,22 @@ def run_pair(args: argparse.Namespace) -> int:
         own = getattr(args, f"imu2_{unit}")
         options[unit] = options[unit] if own is None else own
     imu2 = read_imu_csv(args.imu2, column_map=maps[0] if maps[1] is None else maps[1], **options)
-    offset = args.time_offset_s
+    offset, drift = args.time_offset_s, args.clock_drift_ppm
     if offset == "auto":
         search = find_clock_offset(imu1, imu2, offset_range_s=args.offset_range_s)
         if not search.found:
             raise TrialError(f"{args.imu1}, {args.imu2}: {search.reason}")
         print(search.summary())
-        offset = search.offset_s
-    trial = pair_imus(imu1, imu2, time_offset_s=offset, check_units=options["check_units"])
+        offset, drift = search.offset_s, search.drift_ppm
+    trial = pair_imus(
+        imu1, imu2, time_offset_s=offset, clock_drift_ppm=drift, check_units=options["check_units"]
+    )
     written = write_trial(trial, args.out, overwrite=args.overwrite)
     first, last = trial.metadata["paired_imus"]["imu1_rows"]
     print(
         f"Paired {args.imu1} (IMU 1, {imu1.n_samples} samples) and {args.imu2} (IMU 2, {imu2.n_samples} "
-        f"samples, time stamps + {offset:g} s): IMU 1's rows {first}..{last} kept"
+        f"samples, time stamps + {offset:g} s{'' if not drift else f', drifting {drift:+g} ppm'}): IMU 1's "
+        f"rows {first}..{last} kept"
     )
     print(trial_line(written, trial))
     print(f"wrote {written}")

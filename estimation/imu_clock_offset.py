@@ -26,7 +26,10 @@ by a factor 2 over a minute on the development recordings). It counts as found w
 clear (:attr:`ClockOffset.found`): a hinge that fits badly at a typical lag, a deep dip, well above
 the depth's spread over the other lags, and no other dip of half its depth; a motion that repeats
 itself (gait, held poses) pairs almost as well one period later, and that is said rather than
-guessed. See docs/data_model.md, "Separate clocks".
+guessed. Over long overlaps the first and last quarter are searched again for the clocks' drift
+(:func:`_drift`). The rates given should have their biases removed
+(:func:`estimation.imu_pair.find_clock_offset` does, from each recording's rest). See
+docs/data_model.md, "Separate clocks".
 """
 
 from __future__ import annotations
@@ -63,6 +66,28 @@ LAG_CHUNK = 16_384
 
 #: Relative costs below this are rounding error (the lifted cost is a difference of terms of order 1).
 ROUNDING_COST = 1e-10
+
+#: The clocks' drift is measured where the recordings overlap by at least this long, s (100 ppm
+#: moves the pairing by 1.2 samples at 100 Hz over it) ...
+MIN_DRIFT_OVERLAP_S = 120.0
+
+#: ... from the lags of the overlap's first and last this much (a quarter each) ...
+DRIFT_WINDOW_FRACTION = 0.25
+
+#: ... each searched within what a drift of up to this allows, ppm (crystal clocks drift by 10-100
+#: ppm; a 1 % difference of rates is refused before, as two sampling rates); two lags farther apart
+#: than it allows are taken for a window that misled, and no drift is applied.
+MAX_DRIFT_PPM = 2000.0
+
+#: ... where each window's cost is this many times higher :data:`DRIFT_SHARPNESS_S` either side of
+#: its lag (rigid mounts: 15-500 times; foam and skin: 1.02-1.6, the lag a few samples uncertain) ...
+DRIFT_SHARPNESS = 2.0
+DRIFT_SHARPNESS_S = 0.05
+
+#: ... and applied where the two windows' lags differ by this many samples or more: each is found
+#: to 0.3 samples or so, and a smaller drift moves the pairing by less than a sample over the whole
+#: overlap (10 ppm over 10 min: 0.6 samples at 100 Hz).
+MIN_DRIFT_SAMPLES = 1.0
 
 #: Half-width of the running median the depth of a dip is measured from, s.
 BASELINE_S = 5.0
@@ -101,8 +126,12 @@ class ClockOffset:
     Attributes
     ----------
     offset_s : float
-        How far IMU 2's time stamps lag IMU 1's for the same instant at the best lag, s: the
-        ``time_offset_s`` of :func:`~estimation.imu_pair.pair_imus`.
+        How far IMU 2's time stamps lag IMU 1's for the same instant at IMU 1's first time stamp,
+        s: the ``time_offset_s`` of :func:`~estimation.imu_pair.pair_imus`.
+    drift_ppm : float
+        How much faster IMU 2's clock runs than IMU 1's, parts per million: the offset grows by
+        ``drift_ppm * 1e-6`` s per s of IMU 1's time (the ``clock_drift_ppm`` of ``pair_imus``).
+        0 where the overlap is shorter than :data:`MIN_DRIFT_OVERLAP_S` or does not show it.
     relative_cost : float
         The lifted gyroscope cost at that lag over the rates' power (module docstring), 0 .. 1.
     typical_relative_cost : float
@@ -127,9 +156,13 @@ class ClockOffset:
         :data:`AMBIGUITY` times that depth.
     reason : str
         Why it is not found ("" when found), with what to do.
+    gyr1_bias_rad_s, gyr2_bias_rad_s : tuple of float or None
+        The gyroscope biases removed before the search (from each recording's rest phases), rad/s;
+        None where a recording has no rest (:func:`~estimation.imu_pair.find_clock_offset`).
     """
 
     offset_s: float
+    drift_ppm: float
     relative_cost: float
     typical_relative_cost: float
     depth: float
@@ -141,15 +174,18 @@ class ClockOffset:
     searched_s: tuple[float, float]
     found: bool
     reason: str
+    gyr1_bias_rad_s: tuple[float, float, float] | None = None
+    gyr2_bias_rad_s: tuple[float, float, float] | None = None
 
     def summary(self) -> str:
         """A few lines for a person: the offset, how clearly it pairs the gyroscopes, the runner-up."""
         state = "found" if self.found else "not found"
+        drift = "" if self.drift_ppm == 0.0 else f", IMU 2's clock {self.drift_ppm:+.1f} ppm faster"
         lines = [
-            f"clock offset {state}: IMU 2's time stamps lag IMU 1's by {self.offset_s:.4f} s "
-            f"(relative gyroscope cost {self.relative_cost:.3g}, {np.exp(self.depth):.3g} times below the "
-            f"lags around it; {self.overlap_s:.1f} s overlapping; searched {self.searched_s[0]:.1f} .. "
-            f"{self.searched_s[1]:.1f} s)"
+            f"clock offset {state}: IMU 2's time stamps lag IMU 1's by {self.offset_s:.4f} s at IMU 1's "
+            f"first sample{drift} (relative gyroscope cost {self.relative_cost:.3g}, "
+            f"{np.exp(self.depth):.3g} times below the lags around it; {self.overlap_s:.1f} s "
+            f"overlapping; searched {self.searched_s[0]:.1f} .. {self.searched_s[1]:.1f} s)"
         ]
         if self.runner_up_offset_s is not None:
             lines.append(
@@ -163,7 +199,8 @@ class ClockOffset:
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values."""
         out = dataclasses.asdict(self)
-        out["searched_s"] = list(self.searched_s)
+        for key in ("searched_s", "gyr1_bias_rad_s", "gyr2_bias_rad_s"):
+            out[key] = None if out[key] is None else list(out[key])
         return out
 
 
@@ -252,18 +289,20 @@ def search_clock_offset(
         runner_lag, runner_cost, _ = _refined(smooth1, smooth2, (first + runner) * step, step, lags)
         runner_offset = base_s + runner_lag / rate
         runner_depth = float(np.log(baseline[runner] / runner_cost))
-    offset = base_s + (lag + vertex) / rate
+    at_first, drift = _drift(smooth1, smooth2, lag + vertex, step, lags, rate)
+    offset = base_s + at_first / rate
     overlap_s = (min(n1, n2 - lag) - max(0, -lag)) / rate
     searched = (base_s + lags[0] / rate, base_s + lags[1] / rate)
     reason = _reason(offset, cost, typical, best_depth, noise, runner_offset, runner_depth)
     logger.info(
         "clock offset search: %d lags %d samples apart; best %.4f s (relative cost %.3g, depth "
-        "%.2f, noise %.2f)%s",
-        coarse.size, step, offset, cost, best_depth, noise,
+        "%.2f, noise %.2f, drift %.1f ppm)%s",
+        coarse.size, step, offset, cost, best_depth, noise, 1e6 * drift,
         "" if runner is None else f", next {runner_offset:.4f} s (depth {runner_depth:.2f})",
     )  # fmt: skip
     return ClockOffset(
         offset_s=float(offset),
+        drift_ppm=float(1e6 * drift),
         relative_cost=cost,
         typical_relative_cost=typical,
         depth=best_depth,
@@ -276,6 +315,53 @@ def search_clock_offset(
         found=not reason,
         reason=reason,
     )
+
+
+def _drift(
+    smooth1: np.ndarray, smooth2: np.ndarray, lag: float, step: int, lags: tuple[int, int], rate: float
+) -> tuple[float, float]:
+    """The lag at IMU 1's first sample (samples, fractional) and the clocks' drift (samples per sample).
+
+    The best lag of the whole overlap (``lag``) is the lag at its middle where the clocks drift
+    apart. The overlap's first and last :data:`DRIFT_WINDOW_FRACTION` are searched again, each for
+    its own lag within what :data:`MAX_DRIFT_PPM` allows; the drift is the change of lag between
+    their middles over their distance. Where the overlap is shorter than
+    :data:`MIN_DRIFT_OVERLAP_S`, where a window's dip is not a factor e below the costs 1-5 s away or
+    not :data:`DRIFT_SHARPNESS` times deeper than :data:`DRIFT_SHARPNESS_S` either side, where the
+    two lags differ by less than :data:`MIN_DRIFT_SAMPLES` or by more than
+    :data:`MAX_DRIFT_PPM` allows, the drift is 0 and the lag the overall one at every sample.
+    """
+    whole = int(round(lag))
+    first, stop = max(0, -whole), min(smooth1.shape[0], smooth2.shape[0] - whole)
+    length = stop - first
+    if length < MIN_DRIFT_OVERLAP_S * rate:
+        return float(lag), 0.0
+    width = int(DRIFT_WINDOW_FRACTION * length)
+    reach = int(math.ceil(MAX_DRIFT_PPM * 1e-6 * length)) + 2 * step
+    far = np.round(rate * np.arange(1.0, BASELINE_S + 0.25, 0.5)).astype(int)
+    sharp = max(2, int(round(DRIFT_SHARPNESS_S * rate)))
+    found = []
+    for rows in ((first, first + width), (stop - width, stop)):
+        candidates = np.arange(whole - reach, whole + reach + 1, step)
+        costs = [_relative_cost_at(smooth1, smooth2, int(c), rows) for c in candidates]
+        best = int(candidates[int(np.argmin(costs))])
+        at, cost, vertex = _refined(smooth1, smooth2, best, step, lags, rows)
+        # the window's dip against the costs 1-5 s away, as the whole overlap's against its baseline,
+        # and sharp: a soft mount's wobble or slow motion leave a valley whose floor is samples wide
+        around = [_relative_cost_at(smooth1, smooth2, int(whole + d), rows) for d in (*far, *-far)]
+        sides = [_relative_cost_at(smooth1, smooth2, at + d, rows) for d in (-sharp, sharp)]
+        if not (np.log(np.median(around) / cost) >= MIN_DEPTH and min(sides) >= DRIFT_SHARPNESS * cost):
+            return float(lag), 0.0
+        # The lag belongs where the window's information is: its centre weighted as the cost weights
+        # the pairs (rest at the ends of a recording would pull a plain centre outwards).
+        k = np.arange(*rows)
+        power = (np.sum(smooth1[k] ** 2, axis=1) + np.sum(smooth2[k + whole] ** 2, axis=1)) ** 2
+        found.append((float(np.sum(k * power) / np.sum(power)), at + vertex))
+    (early, early_lag), (late, late_lag) = found
+    drift = (late_lag - early_lag) / (late - early)
+    if abs(late_lag - early_lag) < MIN_DRIFT_SAMPLES or abs(drift) > 1e-6 * MAX_DRIFT_PPM:
+        return float(lag), 0.0
+    return float(early_lag - drift * early), float(drift)
 
 
 def _positive(name: str, value: float) -> float:
@@ -378,9 +464,18 @@ def _prefix_outer(x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _relative_cost_at(rates1: np.ndarray, rates2: np.ndarray, lag: int) -> float:
-    """Relative lifted cost at one lag, on at most :data:`FINE_PAIRS` pairs of the overlap."""
+def _relative_cost_at(
+    rates1: np.ndarray, rates2: np.ndarray, lag: int, rows: tuple[int, int] | None = None
+) -> float:
+    """Relative lifted cost at one lag, on at most :data:`FINE_PAIRS` pairs of the overlap.
+
+    ``rows``: only IMU 1's rows ``rows[0] .. rows[1] - 1`` of it.
+    """
     start, stop = max(0, -lag), min(rates1.shape[0], rates2.shape[0] - lag)
+    if rows is not None:
+        start, stop = max(start, rows[0]), min(stop, rows[1])
+    if stop - start < 2:
+        return 1.0
     step = max(1, -(-(stop - start) // FINE_PAIRS))
     k = np.arange(start, stop, step)
     q1, q2 = quadratic_monomials(rates1[k]), quadratic_monomials(rates2[k + lag])
@@ -391,7 +486,12 @@ def _relative_cost_at(rates1: np.ndarray, rates2: np.ndarray, lag: int) -> float
 
 
 def _refined(
-    rates1: np.ndarray, rates2: np.ndarray, centre: int, step: int, lags: tuple[int, int]
+    rates1: np.ndarray,
+    rates2: np.ndarray,
+    centre: int,
+    step: int,
+    lags: tuple[int, int],
+    rows: tuple[int, int] | None = None,
 ) -> tuple[int, float, float]:
     """The best whole lag near ``centre`` (within a step and one, inside ``lags``) and its cost.
 
@@ -400,7 +500,7 @@ def _refined(
     """
     around = np.arange(centre - step - 1, centre + step + 2)
     around = around[(around >= lags[0]) & (around <= lags[1])]
-    costs = np.array([_relative_cost_at(rates1, rates2, int(lag)) for lag in around])
+    costs = np.array([_relative_cost_at(rates1, rates2, int(lag), rows) for lag in around])
     at = int(np.argmin(costs))
     vertex = 0.0
     if 0 < at < costs.size - 1:

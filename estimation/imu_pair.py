@@ -202,13 +202,53 @@ def find_clock_offset(
     """
     names = _names(imu1, imu2)
     rate = _common_rate(imu1, imu2, names)
+    biases = [_rest_bias(imu) for imu in (imu1, imu2)]
+    rates = [
+        imu.gyr if bias is None else imu.gyr - bias for imu, bias in zip((imu1, imu2), biases, strict=True)
+    ]
     try:
-        return search_clock_offset(
-            imu1.gyr, imu1.time_s, imu2.gyr, imu2.time_s, rate,
+        found = search_clock_offset(
+            rates[0], imu1.time_s, rates[1], imu2.time_s, rate,
             offset_range_s=offset_range_s, min_overlap_s=min_overlap_s,
         )  # fmt: skip
     except TrialError as exc:
         raise TrialError(f"{_sources(imu1, imu2)}{exc}") from None
+    return dataclasses.replace(
+        found,
+        gyr1_bias_rad_s=None if biases[0] is None else tuple(float(b) for b in biases[0]),
+        gyr2_bias_rad_s=None if biases[1] is None else tuple(float(b) for b in biases[1]),
+    )
+
+
+def _rest_bias(imu: ImuRecording) -> np.ndarray | None:
+    """The gyroscope bias of one recording from its rest phases, rad/s; None where it has none.
+
+    A gyroscope bias violates the gyroscope constraint by a term that moves with the motion, and
+    a lag can trade against it: with biases of 0.02 rad/s the lag of a minute of slow motion came
+    out 3 samples off, without them exact. The rest phases are those of
+    :func:`estimation.preprocessing.estimate_gyro_bias`, on a trial of the recording with itself.
+    """
+    from estimation.preprocessing import estimate_gyro_bias  # deferred: preprocessing loads scipy.signal
+
+    alone = Trial(
+        acc1=imu.acc, gyr1=imu.gyr, acc2=imu.acc, gyr2=imu.gyr,
+        sampling_rate_hz=imu.sampling_rate_hz, time_s=imu.time_s, check_units=False,
+    )  # fmt: skip
+    bias, _, _ = estimate_gyro_bias(alone)
+    return bias
+
+
+def _drift_ppm(value: float | None) -> float:
+    """A given ``clock_drift_ppm``: finite and below the 1 % two rates may differ by."""
+    if value is None:
+        return 0.0
+    try:
+        drift = float(value)
+    except (TypeError, ValueError):
+        drift = float("nan")
+    if isinstance(value, (bool, str)) or not (np.isfinite(drift) and abs(drift) < 1e4):
+        raise TrialError(f"clock_drift_ppm must be a finite number of ppm below 10000 (1 %); got {value!r}")
+    return drift
 
 
 def _sources(imu1: ImuRecording, imu2: ImuRecording) -> str:
@@ -244,12 +284,14 @@ def pair_imus(
     *,
     time_offset_s: float | str = 0.0,
     offset_range_s: tuple[float, float] | None = None,
+    clock_drift_ppm: float | None = None,
     check_units: bool = True,
 ) -> Trial:
     """The trial of two IMUs recorded separately: IMU 1's time stamps, IMU 2 interpolated there.
 
-    IMU 1's sample at time ``t`` is paired with IMU 2's signals at ``t + time_offset_s`` on IMU 2's
-    clock, interpolated by a not-a-knot cubic spline through IMU 2's samples; only IMU 1's samples
+    IMU 1's sample at time ``t`` is paired with IMU 2's signals at
+    ``t + time_offset_s + clock_drift_ppm * 1e-6 * (t - t0)`` on IMU 2's clock (``t0``: IMU 1's first
+    time stamp), interpolated by a not-a-knot cubic spline through IMU 2's samples; only IMU 1's samples
     whose partner lies within IMU 2's recording are kept. The interpolation passes the motion
     (below ~10 Hz at 100 Hz) unchanged and averages IMU 2's white noise a little (to 0.76 of its
     variance half-way between two samples, 0.87 a quarter of the way), so the estimator's noise
@@ -268,6 +310,10 @@ def pair_imus(
         reason.
     offset_range_s : (float, float), optional
         With ``time_offset_s="auto"``: search only offsets from the first to the second, s.
+    clock_drift_ppm : float, optional
+        How much faster IMU 2's clock runs than IMU 1's, ppm (its offset grows by this times 1e-6 s per
+        s); 0 by default. With ``"auto"`` it is measured (over overlaps of 60 s or more) and must not
+        be given.
     check_units : bool, default True
         Run the unit checks of :class:`~estimation.trial.Trial` (deg/s, g) on the pair.
 
@@ -290,11 +336,14 @@ def pair_imus(
     rate1 = _common_rate(imu1, imu2, names)
     search = None
     if isinstance(time_offset_s, str) and time_offset_s == "auto":
+        if clock_drift_ppm is not None:
+            raise TrialError("time_offset_s='auto' measures the clocks' drift; leave clock_drift_ppm out")
         search = find_clock_offset(imu1, imu2, offset_range_s=offset_range_s)
         if not search.found:
             raise TrialError(f"{_sources(imu1, imu2)}{search.reason}")
-        offset = search.offset_s
+        offset, drift_ppm = search.offset_s, search.drift_ppm
     else:
+        drift_ppm = _drift_ppm(clock_drift_ppm)
         if offset_range_s is not None:
             raise TrialError(
                 "offset_range_s bounds the search of time_offset_s='auto'; give one or the other"
@@ -307,7 +356,7 @@ def pair_imus(
             raise TrialError(
                 f"time_offset_s must be a finite number of seconds or 'auto'; got {time_offset_s!r}"
             )
-    partner = imu1.time_s + offset
+    partner = imu1.time_s + offset + 1e-6 * drift_ppm * (imu1.time_s - imu1.time_s[0])
     first, last = imu2.time_s[0], imu2.time_s[-1]
     kept = np.flatnonzero((partner >= first) & (partner <= last))
     if kept.size < MIN_SAMPLES:
@@ -327,14 +376,16 @@ def pair_imus(
     dropped = (rows.start, imu1.n_samples - rows.stop)
     logger.info(
         "paired %s (IMU 1) and %s (IMU 2): %d samples at %g Hz, IMU 2 interpolated at IMU 1's time "
-        "stamps + %g s; %d samples of IMU 1 before and %d after IMU 2's recording left out",
-        names[1], names[2], kept.size, rate1, offset, *dropped,
+        "stamps + %g s (drifting by %g ppm); %d samples of IMU 1 before and %d after IMU 2's recording "
+        "left out",
+        names[1], names[2], kept.size, rate1, offset, drift_ppm, *dropped,
     )  # fmt: skip
     metadata: dict[str, Any] = {
         PAIRED_KEY: {
             "imu1_source": imu1.source,
             "imu2_source": imu2.source,
             "time_offset_s": offset,
+            "clock_drift_ppm": drift_ppm,
             "imu1_rows": [rows.start, rows.stop - 1],
         }
     }

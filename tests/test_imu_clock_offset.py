@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import warnings
 
 import numpy as np
@@ -50,9 +51,9 @@ def rich():
 
 def test_an_offset_of_minutes_is_found_and_the_paired_trial_solves_as_the_original(rich):
     """IMU 2 started 3 s earlier and stopped 2 s earlier, on a clock 187.25 s behind: the search finds
-    the offset to half a sample (the lifted cost's minimum moves by up to 0.8 samples with the noise
-    on rigid mounts), the estimator places the rest to 0.1 sample at the axes, and the axes come out
-    within 3 stds of the truth (the stds are 0.05-0.06 deg)."""
+    the offset to half a sample (0.07 samples at most on rigid `random_3d` once the biases are
+    removed), the estimator places the rest to 0.1 sample at the axes, and the axes come out within
+    3 stds of the truth (the stds are 0.05-0.06 deg)."""
     imu1, imu2 = recordings(rich.trial, slice(300, None), slice(0, -200), CLOCK_S)
     found = find_clock_offset(imu1, imu2)
     assert isinstance(found, ClockOffset)
@@ -183,10 +184,15 @@ def test_the_pair_command_searches_the_offset(capsys, rich, tmp_path):
     assert "--offset-range-s bounds the search of --time-offset-s auto" in capsys.readouterr().err
     assert main(["pair", *paths, "--out", str(out), "--time-offset-s", "auto"]) == EXIT_OK
     printed = capsys.readouterr().out
-    assert "clock offset found: IMU 2's time stamps lag IMU 1's by -187.25" in printed
+    assert re.search(
+        r"clock offset found: IMU 2's time stamps lag IMU 1's by -187\.2[45]\d* s at IMU 1's first", printed
+    )
     paired, expected = read_trial(out), pair_imus(imu1, imu2, time_offset_s="auto")
-    assert paired.n_samples == expected.n_samples == rich.trial.n_samples - 500
-    np.testing.assert_allclose(paired.gyr1, rich.trial.gyr1[300:-200], rtol=0, atol=1e-12)
+    # IMU 1's rows whose partner lies inside IMU 2's recording (the last may fall a fraction beyond)
+    assert (
+        paired.n_samples == expected.n_samples and abs(paired.n_samples - (rich.trial.n_samples - 500)) <= 1
+    )
+    np.testing.assert_allclose(paired.gyr1, rich.trial.gyr1[300 : 300 + paired.n_samples], rtol=0, atol=1e-12)
     np.testing.assert_allclose(paired.gyr2, expected.gyr2, rtol=0, atol=1e-12)
 
 
@@ -196,3 +202,61 @@ def test_the_pair_command_names_why_no_offset_is_found(capsys, tmp_path):
     assert main(["pair", *paths, "--out", str(tmp_path / "t.csv"), "--time-offset-s", "auto"]) == EXIT_USAGE
     err = capsys.readouterr().err
     assert "imu1.csv" in err and "hold no clock offset" in err and "--time-offset-s" in err
+
+
+@pytest.fixture(scope="module")
+def long_walk():
+    """200 s of walking: long enough for the clocks' drift to show (100 ppm: 2 samples)."""
+    return simulate_named("gait", seed=1, sensor=SensorModel.typical_mems(), duration_s=200.0)
+
+
+def drifting(trial: Trial, ppm: float, clock_s: float) -> tuple[ImuRecording, ImuRecording]:
+    """IMU 2 on a clock ``ppm`` faster than IMU 1's: its sample at true time t is stamped
+    ``t (1 + ppm 1e-6) + clock_s``, at a nominal rate that much higher."""
+    time, scale = np.asarray(trial.time_s), 1.0 + 1e-6 * ppm
+    imu1 = ImuRecording(acc=trial.acc1, gyr=trial.gyr1, sampling_rate_hz=100.0, time_s=time)
+    imu2 = ImuRecording(
+        acc=trial.acc2, gyr=trial.gyr2, sampling_rate_hz=100.0 * scale, time_s=time * scale + clock_s
+    )
+    return imu1, imu2
+
+
+def test_a_drifting_clock_is_measured_and_paired_out(long_walk):
+    """IMU 2's clock 250 ppm fast drifts 60 ms over the walk, beyond what one offset pairs: measured to
+    3 % (the lags of the first and last quarter, each to a fraction of a sample), paired out, and the
+    axes come out as on the trial with one clock (0.05 deg, up to sign: the knee axis stays level)."""
+    imu1, imu2 = drifting(long_walk.trial, 250.0, -12.0)
+    found = find_clock_offset(imu1, imu2)
+    assert found.found, found.reason
+    assert found.drift_ppm == pytest.approx(250.0, rel=0.03)
+    assert found.offset_s == pytest.approx(-12.0, abs=0.002)
+    trial = pair_imus(imu1, imu2, time_offset_s="auto")
+    assert trial.metadata["paired_imus"]["clock_drift_ppm"] == found.drift_ppm
+    given = pair_imus(imu1, imu2, time_offset_s=found.offset_s, clock_drift_ppm=found.drift_ppm)
+    np.testing.assert_array_equal(given.gyr2, trial.gyr2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)  # what is left of the offset, found at the axes
+        estimate = identify(trial)
+    assert axis_angle_deg(estimate.j1, long_walk.truth.j1) < 0.05
+    assert axis_angle_deg(estimate.j2, long_walk.truth.j2) < 0.05
+
+
+def test_one_clock_gets_no_drift_and_the_biases_come_from_the_rest(long_walk):
+    """No drift where there is none (the two quarters' lags agree to a sample); the biases removed are
+    the simulator's to 1 mrad/s (each from 20 s of rest; a bias left in moved the lags of slow motion
+    by 3 samples)."""
+    imu1, imu2 = drifting(long_walk.trial, 0.0, 5.0)
+    found = find_clock_offset(imu1, imu2)
+    assert found.found and found.drift_ppm == 0.0
+    np.testing.assert_allclose(found.gyr1_bias_rad_s, long_walk.truth.gyr1_bias_rad_s, atol=1e-3)
+    np.testing.assert_allclose(found.gyr2_bias_rad_s, long_walk.truth.gyr2_bias_rad_s, atol=1e-3)
+    assert json.loads(json.dumps(found.to_dict()))["gyr1_bias_rad_s"] == list(found.gyr1_bias_rad_s)
+
+
+def test_a_given_drift_is_checked(rich):
+    imu1, imu2 = recordings(rich.trial, slice(0, None), slice(0, None), 0.0)
+    with pytest.raises(TrialError, match="measures the clocks' drift; leave clock_drift_ppm out"):
+        pair_imus(imu1, imu2, time_offset_s="auto", clock_drift_ppm=10.0)
+    for bad in (float("inf"), 2e4, "10", True):
+        with pytest.raises(TrialError, match="clock_drift_ppm must be a finite number of ppm below 10000"):
+            pair_imus(imu1, imu2, clock_drift_ppm=bad)
