@@ -92,8 +92,9 @@ MIN_DRIFT_SAMPLES = 1.0
 #: Half-width of the running median the depth of a dip is measured from, s.
 BASELINE_S = 5.0
 
-#: An offset is found only where its dip is at least this deep: log(baseline / cost) (a factor e).
-MIN_DEPTH = 1.0
+#: An offset is found only where its dip is at least this deep: log(baseline / cost), a factor 2
+#: (skin-mounted knees walking: 2.5-3.1, at 10 times the depth's noise).
+MIN_DEPTH = math.log(2.0)
 
 #: ... and at least this many times the spread of the depth over the other lags (1.4826 MAD).
 MIN_DEPTH_OVER_NOISE = 6.0
@@ -105,8 +106,9 @@ RUNNER_UP_DEPTH = math.log(3.0)
 
 #: An offset is searched for only where a hinge fits the gyroscopes worse than this at a typical
 #: lag: where each IMU turns about one axis of its own (a hinge moved one segment at a time), a
-#: hinge fits them at any lag.
-MIN_TYPICAL_COST = 1e-3
+#: hinge fits them at any lag (the paper's sequential and planar motions: 2.3e-4 at most on soft
+#: mounts, 1e-6 on rigid ones; walking: 1e-3 to 1e-2; the development recordings 2.6e-3 or more).
+MIN_TYPICAL_COST = 5e-4
 
 #: Dips closer than this to the best lag belong to its valley, s.
 VALLEY_S = 0.25
@@ -126,8 +128,10 @@ class ClockOffset:
     Attributes
     ----------
     offset_s : float
-        How far IMU 2's time stamps lag IMU 1's for the same instant at IMU 1's first time stamp,
-        s: the ``time_offset_s`` of :func:`~estimation.imu_pair.pair_imus`.
+        How far IMU 2's time stamps lag IMU 1's for the same instant, s: the ``time_offset_s`` of
+        :func:`~estimation.imu_pair.pair_imus`. With a drift measured, the offset at IMU 1's first
+        time stamp; without, the best single offset of the overlap (of its middle, where the clocks
+        drift apart by less than the search measures).
     drift_ppm : float
         How much faster IMU 2's clock runs than IMU 1's, parts per million: the offset grows by
         ``drift_ppm * 1e-6`` s per s of IMU 1's time (the ``clock_drift_ppm`` of ``pair_imus``).
@@ -180,10 +184,14 @@ class ClockOffset:
     def summary(self) -> str:
         """A few lines for a person: the offset, how clearly it pairs the gyroscopes, the runner-up."""
         state = "found" if self.found else "not found"
-        drift = "" if self.drift_ppm == 0.0 else f", IMU 2's clock {self.drift_ppm:+.1f} ppm faster"
+        drift = (
+            ""
+            if self.drift_ppm == 0.0
+            else f" at IMU 1's first sample, IMU 2's clock {self.drift_ppm:+.1f} ppm faster"
+        )
         lines = [
-            f"clock offset {state}: IMU 2's time stamps lag IMU 1's by {self.offset_s:.4f} s at IMU 1's "
-            f"first sample{drift} (relative gyroscope cost {self.relative_cost:.3g}, "
+            f"clock offset {state}: IMU 2's time stamps lag IMU 1's by {self.offset_s:.4f} s"
+            f"{drift} (relative gyroscope cost {self.relative_cost:.3g}, "
             f"{np.exp(self.depth):.3g} times below the lags around it; {self.overlap_s:.1f} s "
             f"overlapping; searched {self.searched_s[0]:.1f} .. {self.searched_s[1]:.1f} s)"
         ]
@@ -326,7 +334,7 @@ def _drift(
     apart. The overlap's first and last :data:`DRIFT_WINDOW_FRACTION` are searched again, each for
     its own lag within what :data:`MAX_DRIFT_PPM` allows; the drift is the change of lag between
     their middles over their distance. Where the overlap is shorter than
-    :data:`MIN_DRIFT_OVERLAP_S`, where a window's dip is not a factor e below the costs 1-5 s away or
+    :data:`MIN_DRIFT_OVERLAP_S`, where a window's dip is not a factor 2 below the costs 1-5 s away or
     not :data:`DRIFT_SHARPNESS` times deeper than :data:`DRIFT_SHARPNESS_S` either side, where the
     two lags differ by less than :data:`MIN_DRIFT_SAMPLES` or by more than
     :data:`MAX_DRIFT_PPM` allows, the drift is 0 and the lag the overall one at every sample.
@@ -553,8 +561,9 @@ def _reason(
         return (
             f"the clock offset is ambiguous: {offset_s:.4f} s and {runner_s:.4f} s pair the gyroscopes "
             f"almost alike ({np.exp(depth):.2g} and {np.exp(runner_depth):.2g} times below the costs around "
-            f"them), as a motion that repeats itself does; {give}, bound the search with offset_range_s "
-            "(--offset-range-s), or record a motion that does not repeat (a few irregular swings first)"
+            f"them), as a motion that repeats itself does (or two recordings not of one session); {give}, "
+            "bound the search with offset_range_s (--offset-range-s), or record a motion that does not "
+            "repeat (a few irregular swings first)"
         )
     if depth < MIN_DEPTH_OVER_NOISE * noise:
         return (

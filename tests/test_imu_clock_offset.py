@@ -127,7 +127,7 @@ def test_recordings_of_two_sessions_get_no_offset(rich):
     _, imu2 = recordings(other.trial, slice(0, None), slice(0, None), 0.0)
     found = find_clock_offset(imu1, imu2)
     assert not found.found
-    assert "one session" in found.reason
+    assert "one session" in found.reason  # "no offset shows", or "ambiguous" between chance dips
     assert found.relative_cost > 0.01
 
 
@@ -185,7 +185,7 @@ def test_the_pair_command_searches_the_offset(capsys, rich, tmp_path):
     assert main(["pair", *paths, "--out", str(out), "--time-offset-s", "auto"]) == EXIT_OK
     printed = capsys.readouterr().out
     assert re.search(
-        r"clock offset found: IMU 2's time stamps lag IMU 1's by -187\.2[45]\d* s at IMU 1's first", printed
+        r"clock offset found: IMU 2's time stamps lag IMU 1's by -187\.2[45]\d* s \(", printed
     )
     paired, expected = read_trial(out), pair_imus(imu1, imu2, time_offset_s="auto")
     # IMU 1's rows whose partner lies inside IMU 2's recording (the last may fall a fraction beyond)
