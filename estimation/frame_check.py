@@ -30,7 +30,6 @@ import logging
 
 import numpy as np
 
-from estimation.geometry import cross
 from estimation.trial import GRAVITY_M_S2, Trial
 
 logger = logging.getLogger(__name__)
@@ -115,11 +114,21 @@ class FrameAgreement:
 
 
 def _smoothed(x: np.ndarray, width: int) -> np.ndarray:
-    """Centred moving average of ``width`` samples along the rows (the ends shortened)."""
+    """Two centred moving averages of ``width`` samples along the last axis (the ends shortened).
+
+    One convolution of each row with their triangular kernel (``2 width - 1`` taps), which is several
+    times faster than two running sums.
+    """
+    x = np.asarray(x, dtype=np.float64)
     if width <= 1:
-        return np.asarray(x, dtype=np.float64)
-    sums = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
-    return (sums[width:] - sums[:-width]) / width
+        return x
+    kernel = np.convolve(np.ones(width), np.ones(width)) / width**2
+    rows = x.reshape(-1, x.shape[-1])
+    out = np.empty((rows.shape[0], max(rows.shape[1] - kernel.size + 1, 0)))
+    if out.shape[1] > 0:
+        for row, smooth in zip(rows, out, strict=True):
+            smooth[:] = np.convolve(row, kernel, mode="valid")
+    return out.reshape(*x.shape[:-1], out.shape[1])
 
 
 def _block_means(x: np.ndarray, block: int) -> np.ndarray:
@@ -150,57 +159,67 @@ def frame_agreement(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -
     -------
     FrameAgreement
     """
-    block = _block_length(sampling_rate_hz)
-    return _agreement(_block_means(gyr, block), _block_means(acc, block), sampling_rate_hz / block)
+    return _checks(*_imu_means(gyr, acc, sampling_rate_hz)).agreements[0]
 
 
 def trial_frame_agreements(trial: Trial) -> tuple[FrameAgreement, FrameAgreement]:
     """:func:`frame_agreement` of both IMUs of a trial, with one pass over its samples."""
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
-    return _agreement(g1, a1, rate), _agreement(g2, a2, rate)
+    return _checks(*_trial_means(trial)).agreements
 
 
-def _trial_block_means(trial: Trial):
-    """Block means of both IMUs' rates and specific force, ``((gyr1, acc1), (gyr2, acc2), rate_hz)``."""
+def _imu_means(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> tuple[np.ndarray, float]:
+    """Block means of one IMU's ``[gyr, acc]`` as rows, shape (6, K), and their rate, Hz."""
+    block = _block_length(sampling_rate_hz)
+    means = np.vstack([_block_means(gyr, block).T, _block_means(acc, block).T])
+    return means, sampling_rate_hz / block
+
+
+def _trial_means(trial: Trial) -> tuple[np.ndarray, float]:
+    """Block means of ``[gyr1, gyr2, acc1, acc2]`` as rows, shape (12, K), and their rate, Hz."""
     block = _block_length(trial.sampling_rate_hz)
     stacked = trial.stacked_signals  # [gyr1, gyr2, acc1, acc2], C-contiguous (N, 12)
     n = (stacked.shape[0] // block) * block
     # Block sums of all 12 columns as one matrix product over contiguous rows of `block` samples.
     summing = np.tile(np.eye(12), (block, 1)) / block
     means = stacked[:n].reshape(-1, block * 12) @ summing
-    rate = trial.sampling_rate_hz / block
-    return (means[:, 0:3], means[:, 6:9]), (means[:, 3:6], means[:, 9:12]), rate
+    return np.ascontiguousarray(means.T), trial.sampling_rate_hz / block
 
 
 def _block_length(sampling_rate_hz: float) -> int:
     return max(1, int(round(BLOCK_S * sampling_rate_hz)))
 
 
-def _kinematics(gyr: np.ndarray, acc: np.ndarray, rate: float, least: int):
-    """Smoothed rates ``w``, specific force ``f`` and ``df/dt`` from block means at ``rate`` Hz.
+def _kinematics(means: np.ndarray, rate: float):
+    """Smoothed rates ``w``, specific force ``f`` and ``df/dt`` of each IMU from block means.
 
-    None when fewer than ``least`` smoothed samples are left.
+    ``means`` (6 m, K) holds the block means at ``rate`` Hz of ``m`` IMUs as rows,
+    ``[gyr_1, ..., gyr_m, acc_1, ..., acc_m]`` (three rows each). Returns ``(w, f, df/dt)``, each of
+    shape (m, 3, K'): all rows smoothed together (each on its own, as one call per signal would),
+    only the specific force differentiated. None when fewer than 3 smoothed samples are left.
     """
     width = max(1, int(round(SMOOTHING_S * rate)))
-    w, f = _smoothed(_smoothed(gyr, width), width), _smoothed(_smoothed(acc, width), width)
-    if f.shape[0] < least:
+    smooth = _smoothed(means, width)
+    if smooth.shape[-1] < 3:
         return None
-    return w, f, np.gradient(f, 1.0 / rate, axis=0)
+    imus = means.shape[0] // 6
+    change = np.gradient(smooth[3 * imus :], 1.0 / rate, axis=-1)
+    shape = (imus, 3, smooth.shape[-1])
+    return smooth[: 3 * imus].reshape(shape), smooth[3 * imus :].reshape(shape), change.reshape(shape)
 
 
-def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
-    """:func:`frame_agreement` of block means at ``rate`` Hz."""
-    smoothed = _kinematics(gyr, acc, rate, least=3)
-    if smoothed is None:
-        return FrameAgreement(agreement=float("nan"), tilt_rate_rad_s=0.0)
-    w, f, change = smoothed
-    turning = cross(f, w)
-    power = float(np.sum(turning * turning))
-    norms = np.maximum(np.einsum("ij,ij->i", f, f), np.finfo(float).tiny)
-    tilt = float(np.sqrt(np.mean(np.einsum("ij,ij->i", turning, turning) / norms)))
-    agreement = float(np.sum(change * turning) / power) if power > 0.0 else float("nan")
-    spread = float(np.std(np.sqrt(norms)) / GRAVITY_M_S2)
-    return FrameAgreement(agreement=agreement, tilt_rate_rad_s=tilt, force_spread=spread)
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of the columns of two (..., 3, K) arrays, shape (..., 3, K)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0, :])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1, :])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2, :])
+    return out
+
+
+def _no_agreement() -> FrameAgreement:
+    return FrameAgreement(agreement=float("nan"), tilt_rate_rad_s=0.0)
 
 
 #: Least ratio of the smallest to the largest singular value of the frame-map regression for the
@@ -286,44 +305,103 @@ def frame_map(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> Fram
     -------
     FrameMap
     """
-    block = _block_length(sampling_rate_hz)
-    return _frame_map(_block_means(gyr, block), _block_means(acc, block), sampling_rate_hz / block)
+    return _checks(*_imu_means(gyr, acc, sampling_rate_hz)).maps[0]
 
 
 def trial_frame_maps(trial: Trial) -> tuple[FrameMap, FrameMap]:
     """:func:`frame_map` of both IMUs of a trial, with one pass over its samples."""
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
-    return _frame_map(g1, a1, rate), _frame_map(g2, a2, rate)
+    return _checks(*_trial_means(trial)).maps
 
 
-def _frame_map(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameMap:
-    """:func:`frame_map` of block means at ``rate`` Hz."""
-    smoothed = _kinematics(gyr, acc, rate, least=9)
-    if smoothed is None:
-        return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
-    w, f, change = smoothed
-    # (f x (M w))_i = sum_jk S(f)_ij M_jk w_k with S(f) the cross-product matrix of f: linear in M.
-    skew = np.zeros((f.shape[0], 3, 3))
-    skew[:, 0, 1], skew[:, 0, 2] = -f[:, 2], f[:, 1]
-    skew[:, 1, 0], skew[:, 1, 2] = f[:, 2], -f[:, 0]
-    skew[:, 2, 0], skew[:, 2, 1] = -f[:, 1], f[:, 0]
-    design = np.einsum("nij,nk->nijk", skew, w).reshape(-1, 9)
-    solution, _, _, singular = np.linalg.lstsq(design, change.reshape(-1), rcond=None)
+def _undetermined_map() -> FrameMap:
+    return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
+
+
+def _pair_index(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct products ``v_i v_j`` (i <= j) of an n-vector.
+
+    Returns their ``i``, their ``j``, and an (n, n) array of which of them each ``(i, j)`` is.
+    """
+    rows, columns = np.triu_indices(n)
+    index = np.empty((n, n), dtype=np.intp)
+    index[rows, columns] = index[columns, rows] = np.arange(rows.size)
+    return rows, columns, index
+
+
+#: :func:`_pair_index` of one IMU's vectors and of the rates of one and of two IMUs.
+_PAIRS = {n: _pair_index(n) for n in (3, 6)}
+
+
+def _force_sums(w: np.ndarray, f: np.ndarray, change: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sums over the samples behind every agreement and frame map of ``m`` IMUs.
+
+    ``w``, ``f`` and ``change`` (m, 3, K) are the smoothed rates, specific forces and their
+    derivatives. Returns ``fourth`` (m, m, 3, 3, 3, 3), ``[i, a, j, J, k, l]`` the sum of
+    ``f_j f_J w_k w_l`` with ``f`` IMU ``i``'s specific force and ``w`` IMU ``a``'s rates (from the
+    distinct products of each), and ``rhs`` (m, m, 3, 3), the sums of ``(df/dt x f)_j w_k``.
+    """
+    imus, _, samples = f.shape
+    rates = w.reshape(3 * imus, samples)
+    force_rows, force_columns, force_index = _PAIRS[3]
+    rate_rows, rate_columns, rate_index = _PAIRS[3 * imus]
+    sums = (f[:, force_rows] * f[:, force_columns]) @ (rates[rate_rows] * rates[rate_columns]).T
+    # [i, j, J, a, k, b, l] -> the blocks of one IMU's rates, a == b.
+    full = sums[:, force_index][..., rate_index].reshape(imus, 3, 3, imus, 3, imus, 3)
+    fourth = np.einsum("ijJakal->iajJkl", full)
+    rhs = (_cross_rows(change, f) @ rates.T).reshape(imus, 3, imus, 3).transpose(0, 2, 1, 3)
+    return fourth, rhs
+
+
+def _agreements_from_sums(fourth: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``sum df/dt . (f x w) / sum |f x w|^2`` for every IMU's ``f`` and every IMU's ``w``, (m, m).
+
+    From :func:`_force_sums`: ``|f x w|^2 = |f|^2 |w|^2 - (f'w)^2`` and
+    ``df/dt . (f x w) = (df/dt x f) . w``.
+    """
+    power = np.einsum("iajjkk->ia", fourth) - np.einsum("iajkjk->ia", fourth)
+    turned = np.einsum("iajj->ia", rhs)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(power > 0.0, turned / np.where(power > 0.0, power, 1.0), np.nan)
+
+
+def _map_from_sums(block: np.ndarray, rhs: np.ndarray) -> FrameMap:
+    """:func:`frame_map` from the sums of :func:`_force_sums` with the IMU's own rates.
+
+    ``(f x (M w))_i = sum_jk S(f)_ij M_jk w_k`` with ``S(f)`` the cross-product matrix of ``f`` is
+    linear in ``M``. The fit is solved by its normal equations: ``S' S = |f|^2 I - f f'`` makes the
+    normal matrix ``sum (|f|^2 I - f f') kron (w w')`` and ``S' df = df x f`` the right-hand side
+    ``sum (df x f) w'``. Its eigenvalues are the squared singular values of the regression.
+    """
+    weighted = np.einsum("jjkl->kl", block)  # sum of |f|^2 w_k w_l
+    normal = np.einsum("jJ,kl->jkJl", np.eye(3), weighted) - block.transpose(0, 2, 1, 3)
+    eigenvalues, vectors = np.linalg.eigh(normal.reshape(9, 9))
+    largest = eigenvalues[-1]
+    if not (np.all(np.isfinite(eigenvalues)) and largest > 0.0):
+        return _undetermined_map()
+    # The pseudo-inverse (as a least-squares solver's): directions the data leave out get no weight.
+    kept = eigenvalues > 9.0 * np.finfo(float).eps * largest
+    solution = vectors[:, kept] @ ((vectors[:, kept].T @ rhs.reshape(9)) / eigenvalues[kept])
     matrix = solution.reshape(3, 3)
-    condition = float(singular[-1] / singular[0]) if singular.size == 9 and singular[0] > 0 else 0.0
+    condition = float(np.sqrt(max(eigenvalues[0], 0.0) / largest))
     return FrameMap(matrix=matrix, condition=condition, permutation=_nearest_permutation(matrix, condition))
 
 
-def _nearest_permutation(matrix: np.ndarray, condition: float) -> np.ndarray | None:
+def _nearest_permutation(
+    matrix: np.ndarray,
+    condition: float,
+    *,
+    min_condition: float = MIN_MAP_CONDITION,
+    max_deviation: float = MAX_MAP_DEVIATION,
+) -> np.ndarray | None:
     """The signed permutation within ``MAX_MAP_DEVIATION`` of ``matrix`` (None if none, or ill-posed)."""
-    if not (condition >= MIN_MAP_CONDITION and np.all(np.isfinite(matrix))):
+    if not (condition >= min_condition and np.all(np.isfinite(matrix))):
         return None
     columns = np.argmax(np.abs(matrix), axis=1)
     if len(set(columns.tolist())) != 3:
         return None
     permutation = np.zeros((3, 3))
     permutation[np.arange(3), columns] = np.sign(matrix[np.arange(3), columns])
-    return permutation if np.max(np.abs(matrix - permutation)) <= MAX_MAP_DEVIATION else None
+    return permutation if np.max(np.abs(matrix - permutation)) <= max_deviation else None
 
 
 def mismatch_reason(imu: int, mapped: FrameMap) -> str:
@@ -379,19 +457,59 @@ def swapped_gyroscopes(trial: Trial) -> SwappedGyroscopes | None:
     rates the agreement falls, because the segments turn differently at the joint and the frames
     differ. Returns None where the specific force hardly turns (the agreement does not count).
     """
-    return _swapped(*_trial_block_means(trial))
+    return _checks(*_trial_means(trial)).swapped
 
 
-def _swapped(imu1, imu2, rate: float) -> SwappedGyroscopes | None:
-    """:func:`swapped_gyroscopes` of block means ``(gyr, acc)`` of each IMU at ``rate`` Hz."""
-    (g1, a1), (g2, a2) = imu1, imu2
-    own = (_agreement(g1, a1, rate), _agreement(g2, a2, rate))
-    crossed = (_agreement(g2, a1, rate), _agreement(g1, a2, rate))
-    if min(a.tilt_rate_rad_s for a in own) < MIN_TILT_RATE_RAD_S:
-        return None
-    return SwappedGyroscopes(
-        own=(own[0].agreement, own[1].agreement), crossed=(crossed[0].agreement, crossed[1].agreement)
+@dataclasses.dataclass(frozen=True)
+class _Checks:
+    """The frame checks of both IMUs of a trial, from one smoothing of its block means."""
+
+    agreements: tuple[FrameAgreement, FrameAgreement]
+    maps: tuple[FrameMap, FrameMap]
+    swapped: SwappedGyroscopes | None
+
+
+def _checks(
+    means: np.ndarray, rate: float, *, every: int = 1, min_tilt_rad_s: float = MIN_TILT_RATE_RAD_S
+) -> _Checks:
+    """:class:`_Checks` of block means ``[gyr1, gyr2, acc1, acc2]`` as rows (12, K) at ``rate`` Hz.
+
+    Also for one IMU, ``[gyr, acc]`` (6, K): then ``swapped`` is None and the tuples have one entry.
+    With ``every`` > 1 the sums run over every ``every``-th smoothed sample only; the agreements with
+    the other IMU's rates are left out (``swapped`` None) where either IMU's gravity turns at less
+    than ``min_tilt_rad_s``. Every agreement and frame map comes from sums of products of the
+    smoothed signals (:func:`_force_sums`), the tilt rates and the force spreads from the samples.
+    """
+    imus = means.shape[0] // 6
+    found = _kinematics(means, rate)
+    if found is None or found[0][..., ::every].shape[-1] < 3:
+        return _Checks((_no_agreement(),) * imus, (_undetermined_map(),) * imus, None)
+    w, f, change = (np.ascontiguousarray(x[..., ::every]) for x in found)
+    fourth, rhs = _force_sums(w, f, change)
+    agreements = _agreements_from_sums(fourth, rhs)
+    # Per sample: |f x w|^2 / |f|^2 = |w|^2 - (f'w)^2 / |f|^2.
+    norms = np.maximum(np.einsum("ijk,ijk->ik", f, f), np.finfo(float).tiny)
+    along = np.einsum("ijk,ijk->ik", f, w)
+    turning = np.einsum("ijk,ijk->ik", w, w) - along * along / norms
+    tilts = np.sqrt(np.maximum(np.mean(turning, axis=-1), 0.0))
+    spreads = np.std(np.sqrt(norms), axis=-1) / GRAVITY_M_S2
+    own = tuple(
+        FrameAgreement(
+            agreement=float(agreements[k, k]), tilt_rate_rad_s=float(tilts[k]), force_spread=float(spreads[k])
+        )
+        for k in range(imus)
     )
+    if f.shape[-1] >= 9:
+        maps = tuple(_map_from_sums(fourth[k, k], rhs[k, k]) for k in range(imus))
+    else:
+        maps = (_undetermined_map(),) * imus
+    if imus != 2 or min(a.tilt_rate_rad_s for a in own) < min_tilt_rad_s:
+        return _Checks(own, maps, None)
+    swapped = SwappedGyroscopes(
+        own=(float(agreements[0, 0]), float(agreements[1, 1])),
+        crossed=(float(agreements[0, 1]), float(agreements[1, 0])),
+    )
+    return _Checks(own, maps, swapped)
 
 
 def mismatch_reasons(trial: Trial) -> tuple[str, ...]:
@@ -403,19 +521,15 @@ def mismatch_reasons(trial: Trial) -> tuple[str, ...]:
     while its specific force turns apart from its rates (:attr:`FrameAgreement.turns_apart`). A
     left-handed frame is not a mismatch.
     """
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
-    exchanged = _swapped((g1, a1), (g2, a2), rate)
-    if exchanged is not None and exchanged.swapped:
-        return (swapped_reason(exchanged),)
+    checks = _checks(*_trial_means(trial))
+    if checks.swapped is not None and checks.swapped.swapped:
+        return (swapped_reason(checks.swapped),)
     reasons = []
-    for imu, (gyr, acc) in enumerate(((g1, a1), (g2, a2)), start=1):
-        mapped = _frame_map(gyr, acc, rate)
+    for imu, (agreement, mapped) in enumerate(zip(checks.agreements, checks.maps, strict=True), start=1):
         if mapped.mismatched:
             reasons.append(mismatch_reason(imu, mapped))
-        elif mapped.permutation is None:
-            agreement = _agreement(gyr, acc, rate)
-            if agreement.turns_apart:
-                reasons.append(apart_reason(imu, agreement))
+        elif mapped.permutation is None and agreement.turns_apart:
+            reasons.append(apart_reason(imu, agreement))
     return tuple(reasons)
 
 
@@ -545,3 +659,68 @@ def mirrored(vector: np.ndarray | None, mirror: np.ndarray | None) -> np.ndarray
     if vector is None or mirror is None:
         return vector
     return np.asarray(vector, dtype=np.float64) @ mirror
+
+
+#: The screen (:func:`mismatch_suspected`) runs the checks of :func:`mismatch_reasons` on the solver's
+#: prepared samples and calls for the full check where any of them comes within these margins of
+#: its threshold: agreements within SCREEN_AGREEMENT_MARGIN, rates above SCREEN_RATE_FACTOR of theirs,
+#: force spreads below SCREEN_SPREAD_FACTOR times theirs, ...
+SCREEN_AGREEMENT_MARGIN = 0.1
+SCREEN_RATE_FACTOR = 0.75
+SCREEN_SPREAD_FACTOR = 1.5
+
+#: ... and frame maps of at least half the condition within MAX_MAP_DEVIATION + 0.2 of a signed
+#: permutation other than +-I.
+SCREEN_MAP_CONDITION = 0.5 * MIN_MAP_CONDITION
+SCREEN_MAP_DEVIATION = MAX_MAP_DEVIATION + 0.2
+
+#: The screen's sums run over the smoothed samples at about this rate, Hz, or more.
+SCREEN_RATE_HZ = 6.0
+
+
+def mismatch_suspected(signals: np.ndarray, sampling_rate_hz: float) -> bool:
+    """Whether :func:`mismatch_reasons` may find gyroscope and accelerometer axes that disagree.
+
+    Parameters
+    ----------
+    signals : ndarray, shape (12, N)
+        Rows ``[gyr1, gyr2, acc1, acc2]`` (rad/s, m/s^2) at ``sampling_rate_hz``: the solver's prepared
+        samples (band-limited and decimated, biases removed) serve.
+    sampling_rate_hz : float
+
+    Returns
+    -------
+    bool
+        True where any check of :func:`mismatch_reasons` on these samples comes within the screen's
+        margins (:data:`SCREEN_AGREEMENT_MARGIN` and the constants after it) of its threshold.
+    """
+    block = _block_length(sampling_rate_hz)
+    if block > 1:
+        n = (signals.shape[1] // block) * block
+        signals = signals[:, :n].reshape(signals.shape[0], -1, block).mean(axis=-1)
+    rate = sampling_rate_hz / block
+    every = max(1, int(rate // SCREEN_RATE_HZ))
+    checks = _checks(signals, rate, every=every, min_tilt_rad_s=SCREEN_RATE_FACTOR * MIN_TILT_RATE_RAD_S)
+    margin = SCREEN_AGREEMENT_MARGIN
+    found = checks.swapped
+    if found is not None and all(
+        c >= SWAPPED_AGREEMENT - margin and c >= o + SWAPPED_MARGIN - margin
+        for o, c in zip(found.own, found.crossed, strict=True)
+    ):
+        return True
+    for agreement, mapped in zip(checks.agreements, checks.maps, strict=True):
+        near = _nearest_permutation(
+            mapped.matrix,
+            mapped.condition,
+            min_condition=SCREEN_MAP_CONDITION,
+            max_deviation=SCREEN_MAP_DEVIATION,
+        )
+        if near is not None and not (np.array_equal(near, np.eye(3)) or np.array_equal(near, -np.eye(3))):
+            return True
+        if (
+            agreement.tilt_rate_rad_s >= SCREEN_RATE_FACTOR * MIN_APART_TILT_RATE_RAD_S
+            and agreement.force_spread < SCREEN_SPREAD_FACTOR * MAX_APART_FORCE_SPREAD
+            and LEFT_HANDED_AGREEMENT - margin <= agreement.agreement < APART_AGREEMENT + margin
+        ):
+            return True
+    return False
