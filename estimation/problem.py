@@ -46,7 +46,7 @@ from estimation.exceptions import (
     warn_all,
 )
 from estimation.excitation import RelativeMotion, relative_motion
-from estimation.frame_check import mismatch_reasons
+from estimation.frame_check import mismatch_reasons, mismatch_suspected
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.held_samples import find_held_samples
@@ -133,6 +133,25 @@ def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray
     """Gyroscope and accelerometer weights before any axis is known (for the start values)."""
     weights = sample_weights(data, None, opts)
     return weights.gyro, weights.acc
+
+
+def _frame_suspected(data: PreparedTrial) -> bool:
+    """Whether the prepared samples call for the frame check (:func:`mismatch_suspected`).
+
+    The band-limited, decimated samples the solver fitted, with the removed gyroscope biases added
+    back: the full check (:func:`mismatch_reasons`) reads the trial as recorded, and a bias turns
+    the rates it compares with the specific force. False where samples next to saturated values
+    were left out (the kept samples are not evenly spaced in time).
+    """
+    if data.saturation is not None:
+        return False
+    features = data.features
+    signals = np.vstack([features.gyr1, features.gyr2, features.acc])
+    signals[9:12] *= -1.0  # Features store -acc2
+    if data.bias1 is not None:
+        signals[0:3] += data.bias1[:, None]
+        signals[3:6] += data.bias2[:, None]
+    return mismatch_suspected(signals, data.sampling_rate_hz)
 
 
 def _sign_convention(j1: np.ndarray, hint: tuple[float, float, float] | None) -> float:
@@ -332,13 +351,15 @@ class HingeAxisProblem:
                     filled, held_samples=found.counts(), reasons=(*filled.reasons, reason)
                 )
         # A gyroscope axis flipped or exchanged against the accelerometer's may still fit the gyroscope
-        # residuals (a reflected axis fits them alike): the relative rotation then is not hinge-like.
+        # residuals (a reflected axis fits them alike): the relative rotation then is not hinge-like,
+        # and, with or without the hinge-quality check, the prepared samples are screened for it.
         quality = estimate.hinge_quality
         not_hinge = quality is not None and quality.verdict == NOT_HINGE
-        if not (violated or not_hinge):
+        if not (violated or not_hinge or _frame_suspected(data)):
             warn_all(held)
             return estimate
-        # The data do not fit an exact hinge: look for errors in the data that explain it.
+        # The data do not fit an exact hinge, or their frames look wrong: look for errors in the data
+        # that explain it.
         mismatches = mismatch_reasons(trial)
         if not (mismatches or violated):
             warn_all(held)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -17,6 +18,8 @@ from estimation.frame_check import (
     EXCHANGED_GYROSCOPES,
     MIN_MAP_CONDITION,
     MIN_TILT_RATE_RAD_S,
+    _imu_means,
+    _kinematics,
     frame_agreement,
     frame_map,
     fusion_inputs,
@@ -27,6 +30,8 @@ from estimation.frame_check import (
 )
 from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality_check import hinge_quality
+from estimation.prepared import prepare_trial
+from estimation.problem import _frame_suspected
 
 FLIP_Y = np.diag([1.0, -1.0, 1.0])
 
@@ -253,18 +258,21 @@ def test_the_estimate_names_gyroscope_columns_exchanged_between_the_imus(rich):
         assert not any("exchanged" in reason for reason in identify(rich.trial).reasons)
 
 
-def test_a_flip_that_fits_the_gyroscope_residuals_is_found_by_the_hinge_quality():
+def test_a_flip_that_fits_the_gyroscope_residuals_is_named_with_and_without_the_hinge_quality():
     """A reflected axis fits the gyroscope residuals as well as the right one: the fit looks fine
-    (reduced chi-square about 0.9), but the relative rotation is not hinge-like, and that is where the
-    frames are checked."""
+    (reduced chi-square about 0.9, verdict ``unique``). The hinge-quality check finds the relative
+    rotation not hinge-like; without it (the library's default) the screen of the prepared samples
+    calls for the frame check. Before the screen the default path said nothing."""
     trial = simulate_named("random_3d", seed=3, duration_s=20.0, sensor=SensorModel.typical_mems()).trial
     flipped = trial.replace(gyr2=trial.gyr2 @ FLIP_Y)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", HingeAxisWarning)
-        without = identify(flipped)
-        estimate = identify(flipped, EstimationOptions(crosscheck=True))
-    assert without.evidence.reduced_chi_square < 1.1
-    assert not any("disagree:" in reason for reason in without.reasons)
+        warnings.simplefilter("ignore", ExcitationWarning)
+        with pytest.warns(DataWarning, match=r"accelerometer's \[x, -y, z\]"):
+            without = identify(flipped)
+        with pytest.warns(DataWarning, match=r"accelerometer's \[x, -y, z\]"):
+            estimate = identify(flipped, EstimationOptions(crosscheck=True))
+    assert without.evidence.reduced_chi_square < 1.1 and without.identifiability == "unique"
+    assert any("column_map={'gyr2_y': '-gyr2_y'}" in reason for reason in without.reasons)
     assert estimate.hinge_quality.verdict == "not_hinge"
     assert any("column_map={'gyr2_y': '-gyr2_y'}" in reason for reason in estimate.reasons)
 
@@ -299,3 +307,128 @@ def test_one_frame_does_not_turn_apart(name, joint, why):
     for seed in range(3):
         trial = simulate_named(name, seed=seed, sensor=SensorModel.typical_mems(), joint=knee).trial
         assert not any(found.turns_apart for found in trial_frame_agreements(trial)), why
+
+
+def _screened(trial):
+    """:func:`mismatch_suspected` of a trial's prepared samples, as the solve screens them."""
+    data = prepare_trial(trial, EstimationOptions())
+    return _frame_suspected(data)
+
+
+@pytest.mark.parametrize(
+    ("seed", "remap", "words"),
+    [
+        (3, FLIP_Y, "[x, -y, z]"),
+        (9, np.diag([-1.0, 1.0, 1.0]), "[-x, y, z]"),
+        (7, np.eye(3)[[2, 1, 0]], "[z, y, x]"),
+    ],
+)
+def test_the_default_path_names_gyroscope_axes_that_fit_the_residuals(seed, remap, words):
+    """20 s of ``random_3d`` on rigid mounts: with a flipped or exchanged gyroscope axis the fit looks
+    fine (reduced chi-square 0.81-0.88, verdict ``unique``), and the default path used to return the
+    axes with no word said. The screen of the prepared samples now calls for the frame check, which
+    names the axes; the column map it gives reads the simulated rates back."""
+    trial = simulate_named("random_3d", seed=seed, duration_s=20.0, sensor=SensorModel.typical_mems()).trial
+    stored = trial.replace(gyr2=trial.gyr2 @ remap.T)
+    assert _screened(stored)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExcitationWarning)
+        with pytest.warns(DataWarning, match=re.escape(f"accelerometer's {words}")):
+            estimate = identify(stored)
+    assert estimate.evidence.reduced_chi_square < 1.1 and estimate.identifiability == "unique"
+    (reason,) = (r for r in estimate.reasons if "disagree:" in r)
+    fix = trial_frame_maps(stored)[1].corrective_column_map(2)
+    assert f"column_map={fix!r}" in reason
+    for target, source in fix.items():  # the file's column `source` read as `target` gives the truth
+        column = stored.gyr2[:, "xyz".index(source[-1])]
+        read = -column if source.startswith("-") else column
+        np.testing.assert_array_equal(read, trial.gyr2[:, "xyz".index(target[-1])])
+
+
+def test_the_default_path_names_gyroscope_columns_exchanged_between_the_imus():
+    """Motion in the horizontal plane on rigid mounts: the exchanged columns fit the residuals
+    (reduced chi-square 0.52, verdict ``unique``), unnamed before the screen. Gravity does not turn
+    in either frame, but each IMU's rates say it should (0.48 rad/s): neither IMU's axes belong
+    together."""
+    trial = simulate_named("horizontal_plane_sequential", seed=0, sensor=SensorModel.typical_mems()).trial
+    exchanged = _exchanged(trial)
+    assert _screened(exchanged)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ExcitationWarning)
+        with pytest.warns(DataWarning, match="do not seem to belong together"):
+            estimate = identify(exchanged)
+    assert estimate.evidence.reduced_chi_square < 1.1 and estimate.identifiability == "unique"
+    for imu in (1, 2):
+        assert any(f"axes of IMU {imu} do not seem to belong together" in r for r in estimate.reasons)
+
+
+@pytest.mark.parametrize("mount", ["rigid", "foam", "skin"])
+def test_the_screen_opens_wherever_the_frame_check_names_a_gyroscope_error(mount):
+    """One gyroscope error in IMU 2 (a flip, an exchange, a cycle, the IMUs' columns exchanged) on
+    the paper's tilting motions and ``random_3d``: wherever the full check names it, the screen of
+    the prepared samples calls for it (with margin: on the 400 of 567 simulated errors the full
+    check names, the screen's statistics lie at least 0.04 inside its thresholds)."""
+    errors = (FLIP_Y, np.eye(3)[[1, 0, 2]], np.eye(3)[[2, 0, 1]])
+    named = 0
+    for name in ("sequential_tilted", "static_poses", "random_3d"):
+        trial = simulate_named(name, seed=1, sensor=SensorModel.typical_mems(), mount=mount).trial
+        for stored in (*(trial.replace(gyr2=trial.gyr2 @ e.T) for e in errors), _exchanged(trial)):
+            if mismatch_reasons(stored):
+                named += 1
+                assert _screened(stored), name
+    assert named >= 10
+
+
+@pytest.mark.parametrize(
+    ("name", "mount", "joint"),
+    [
+        ("sequential_tilted", "rigid", None),
+        ("random_3d", "foam", None),
+        ("static_poses", "skin", None),
+        ("vertical_plane", "rigid", None),
+        ("horizontal_plane_sequential", "foam", None),
+        ("fast", "rigid", None),
+        ("random_3d", "rigid", "knee"),
+    ],
+)
+def test_a_trial_as_recorded_gets_no_mismatch(name, mount, joint):
+    """The screen stays shut on trials as recorded (rigid, foam, skin, knee-like) and the default
+    solve names no mismatch (the DataWarning would fail the test: warnings are errors here)."""
+    knee = ApproximateHinge(axial_deg_per_rad=10.0, abduction_deg_per_rad=1.0) if joint else None
+    for seed in range(2):
+        trial = simulate_named(
+            name, seed=seed, sensor=SensorModel.typical_mems(), mount=mount, joint=knee
+        ).trial
+        assert not _screened(trial) and mismatch_reasons(trial) == ()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HingeAxisWarning)
+            warnings.simplefilter("error", DataWarning)
+            estimate = identify(trial)
+        words = ("axes of IMU", "columns look exchanged")
+        assert not any(word in reason for word in words for reason in estimate.reasons)
+
+
+def test_the_frame_map_is_the_least_squares_fit_of_its_regression(rich):
+    """The normal equations of the fit against a NumPy least-squares solve of the regression itself,
+    on the smoothed signals (a right frame, a flipped axis, a rank-deficient motion)."""
+    sequential = simulate_named("sequential_tilted", seed=0, sensor=SensorModel.typical_mems()).trial
+    for trial in (rich.trial, rich.trial.replace(gyr2=rich.trial.gyr2 @ FLIP_Y), sequential):
+        means, rate = _imu_means(trial.gyr2, trial.acc2, trial.sampling_rate_hz)
+        (w,), (f,), (change,) = _kinematics(means, rate)
+        skew = np.zeros((f.shape[1], 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2] = -f[2], f[1]
+        skew[:, 1, 0], skew[:, 1, 2] = f[2], -f[0]
+        skew[:, 2, 0], skew[:, 2, 1] = -f[1], f[0]
+        design = np.einsum("nij,nk->nijk", skew, w.T).reshape(-1, 9)
+        solution, _, _, singular = np.linalg.lstsq(design, change.T.reshape(-1), rcond=None)
+        mapped = frame_map(trial.gyr2, trial.acc2, trial.sampling_rate_hz)
+        assert mapped.condition == pytest.approx(singular[-1] / singular[0], rel=1e-6, abs=1e-9)
+        if mapped.condition > MIN_MAP_CONDITION:
+            np.testing.assert_allclose(mapped.matrix, solution.reshape(3, 3), rtol=0, atol=1e-9)
+        # The agreement is the fit of the one regressor f x w.
+        turning = np.cross(f.T, w.T)
+        reference = np.sum(change.T * turning) / np.sum(turning * turning)
+        found = frame_agreement(trial.gyr2, trial.acc2, trial.sampling_rate_hz)
+        assert found.agreement == pytest.approx(reference, rel=1e-9)
+        tilt = np.sqrt(np.mean(np.sum(turning * turning, axis=1) / np.sum(f * f, axis=0)))
+        assert found.tilt_rate_rad_s == pytest.approx(tilt, rel=1e-9)
