@@ -116,19 +116,20 @@ class FrameAgreement:
 def _smoothed(x: np.ndarray, width: int) -> np.ndarray:
     """Two centred moving averages of ``width`` samples along the last axis (the ends shortened).
 
-    One convolution of each row with their triangular kernel (``2 width - 1`` taps), which is several
-    times faster than two running sums.
+    One convolution with their triangular kernel (``2 width - 1`` taps), several times faster than
+    two running sums: of all rows end to end at once, the outputs that straddle two rows left out.
     """
     x = np.asarray(x, dtype=np.float64)
     if width <= 1:
         return x
     kernel = np.convolve(np.ones(width), np.ones(width)) / width**2
-    rows = x.reshape(-1, x.shape[-1])
-    out = np.empty((rows.shape[0], max(rows.shape[1] - kernel.size + 1, 0)))
-    if out.shape[1] > 0:
-        for row, smooth in zip(rows, out, strict=True):
-            smooth[:] = np.convolve(row, kernel, mode="valid")
-    return out.reshape(*x.shape[:-1], out.shape[1])
+    length = x.shape[-1]
+    kept = max(length - kernel.size + 1, 0)
+    if kept == 0:
+        return np.empty((*x.shape[:-1], 0))
+    joined = np.empty(x.size)
+    joined[: x.size - kernel.size + 1] = np.convolve(x.reshape(-1), kernel, mode="valid")
+    return joined.reshape(*x.shape[:-1], length)[..., :kept]
 
 
 def _block_means(x: np.ndarray, block: int) -> np.ndarray:
@@ -189,22 +190,37 @@ def _block_length(sampling_rate_hz: float) -> int:
     return max(1, int(round(BLOCK_S * sampling_rate_hz)))
 
 
-def _kinematics(means: np.ndarray, rate: float):
+def _kinematics(means: np.ndarray, rate: float, every: int = 1):
     """Smoothed rates ``w``, specific force ``f`` and ``df/dt`` of each IMU from block means.
 
     ``means`` (6 m, K) holds the block means at ``rate`` Hz of ``m`` IMUs as rows,
-    ``[gyr_1, ..., gyr_m, acc_1, ..., acc_m]`` (three rows each). Returns ``(w, f, df/dt)``, each of
-    shape (m, 3, K'): all rows smoothed together (each on its own, as one call per signal would),
-    only the specific force differentiated. None when fewer than 3 smoothed samples are left.
+    ``[gyr_1, ..., gyr_m, acc_1, ..., acc_m]`` (three rows each). All rows are smoothed together
+    (each on its own, as one call per signal would) and the specific force is differentiated
+    (central differences, one-sided at the ends, as ``np.gradient``). Returns ``(w, f, df/dt)`` at
+    every ``every``-th smoothed sample, each of shape (m, 3, K'); None when fewer than 3 smoothed
+    samples are left.
     """
     width = max(1, int(round(SMOOTHING_S * rate)))
     smooth = _smoothed(means, width)
-    if smooth.shape[-1] < 3:
+    count = smooth.shape[-1]
+    if count < 3:
         return None
     imus = means.shape[0] // 6
-    change = np.gradient(smooth[3 * imus :], 1.0 / rate, axis=-1)
-    shape = (imus, 3, smooth.shape[-1])
-    return smooth[: 3 * imus].reshape(shape), smooth[3 * imus :].reshape(shape), change.reshape(shape)
+    forces = smooth[3 * imus :]
+    kept = (count - 1) // every + 1
+    change = np.empty((forces.shape[0], kept))
+    # Central differences at the kept samples 1 .. (strided slices, not an index array: much faster).
+    inner = kept - 1 - ((count - 1) % every == 0)
+    stop = every * inner + 1
+    np.subtract(forces[:, every + 1 : stop + every : every], forces[:, every - 1 : stop - 2 + every : every],
+                out=change[:, 1 : 1 + inner])  # fmt: skip
+    change[:, 1 : 1 + inner] *= 0.5 * rate
+    change[:, 0] = (forces[:, 1] - forces[:, 0]) * rate
+    if inner < kept - 1:  # the last sample is kept: one-sided
+        change[:, -1] = (forces[:, -1] - forces[:, -2]) * rate
+    shape = (imus, 3, kept)
+    w, f = (np.ascontiguousarray(x[:, ::every]).reshape(shape) for x in (smooth[: 3 * imus], forces))
+    return w, f, change.reshape(shape)
 
 
 def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -328,62 +344,92 @@ def _pair_index(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rows, columns, index
 
 
-#: :func:`_pair_index` of one IMU's vectors and of the rates of one and of two IMUs.
-_PAIRS = {n: _pair_index(n) for n in (3, 6)}
+#: :func:`_pair_index` of a 3-vector.
+_PAIRS = _pair_index(3)
 
 
-def _force_sums(w: np.ndarray, f: np.ndarray, change: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+@dataclasses.dataclass(frozen=True)
+class _Sums:
     """The sums over the samples behind every agreement and frame map of ``m`` IMUs.
 
-    ``w``, ``f`` and ``change`` (m, 3, K) are the smoothed rates, specific forces and their
-    derivatives. Returns ``fourth`` (m, m, 3, 3, 3, 3), ``[i, a, j, J, k, l]`` the sum of
-    ``f_j f_J w_k w_l`` with ``f`` IMU ``i``'s specific force and ``w`` IMU ``a``'s rates (from the
-    distinct products of each), and ``rhs`` (m, m, 3, 3), the sums of ``(df/dt x f)_j w_k``.
+    Attributes
+    ----------
+    fourth : ndarray, shape (m, 3, 3, 3, 3)
+        ``[i, j, J, k, l]``: the sum of ``f_j f_J w_k w_l`` with ``f`` IMU ``i``'s specific force and
+        ``w`` its rates (from the six distinct products of each).
+    rhs : ndarray, shape (m, m, 3, 3)
+        ``[i, a, j, k]``: the sum of ``(df/dt x f)_j w_k`` with ``f`` IMU ``i``'s, ``w`` IMU ``a``'s.
+    power : ndarray, shape (m, m)
+        The sum of ``|f x w|^2 = |f|^2 |w|^2 - (f'w)^2``, ``f`` IMU ``i``'s, ``w`` IMU ``a``'s.
+    tilt_rad_s, spread : ndarray, shape (m,)
+        :attr:`FrameAgreement.tilt_rate_rad_s` and :attr:`FrameAgreement.force_spread` of each IMU.
     """
+
+    fourth: np.ndarray
+    rhs: np.ndarray
+    power: np.ndarray
+    tilt_rad_s: np.ndarray
+    spread: np.ndarray
+
+    @property
+    def agreements(self) -> np.ndarray:
+        """``sum df/dt . (f x w) / sum |f x w|^2`` for each IMU's ``f`` and each IMU's ``w``, (m, m).
+
+        ``df/dt . (f x w) = (df/dt x f) . w``: the trace of each block of :attr:`rhs`.
+        """
+        turned = np.einsum("iajj->ia", self.rhs)
+        positive = self.power > 0.0
+        return np.where(positive, turned / np.where(positive, self.power, 1.0), np.nan)
+
+
+def _sums(w: np.ndarray, f: np.ndarray, change: np.ndarray) -> _Sums:
+    """:class:`_Sums` of the smoothed rates, specific forces and derivatives ``(m, 3, K)`` of m IMUs."""
     imus, _, samples = f.shape
-    rates = w.reshape(3 * imus, samples)
-    force_rows, force_columns, force_index = _PAIRS[3]
-    rate_rows, rate_columns, rate_index = _PAIRS[3 * imus]
-    sums = (f[:, force_rows] * f[:, force_columns]) @ (rates[rate_rows] * rates[rate_columns]).T
-    # [i, j, J, a, k, b, l] -> the blocks of one IMU's rates, a == b.
-    full = sums[:, force_index][..., rate_index].reshape(imus, 3, 3, imus, 3, imus, 3)
-    fourth = np.einsum("ijJakal->iajJkl", full)
-    rhs = (_cross_rows(change, f) @ rates.T).reshape(imus, 3, imus, 3).transpose(0, 2, 1, 3)
-    return fourth, rhs
+    rows, columns, index = _PAIRS
+    products = [np.take(x, rows, axis=1) * np.take(x, columns, axis=1) for x in (f, w)]
+    sums = products[0] @ products[1].transpose(0, 2, 1)
+    fourth = sums[:, index][..., index]
+    rhs = (_cross_rows(change, f) @ w.reshape(3 * imus, samples).T).reshape(imus, 3, imus, 3)
+    norms = np.maximum(np.einsum("ijk,ijk->ik", f, f), np.finfo(float).tiny)
+    speeds = np.einsum("ijk,ijk->ik", w, w)
+    along = np.einsum("ijk,ajk->iak", f, w)  # f'w, f IMU i's, w IMU a's
+    power = norms @ speeds.T - np.einsum("iak,iak->ia", along, along)
+    own = along[np.arange(imus), np.arange(imus)]
+    # Per sample: |f x w|^2 / |f|^2 = |w|^2 - (f'w)^2 / |f|^2.
+    tilt = np.sqrt(np.maximum(np.mean(speeds - own * own / norms, axis=-1), 0.0))
+    mean_norm = np.mean(np.sqrt(norms), axis=-1)
+    spread = np.sqrt(np.maximum(np.mean(norms, axis=-1) - mean_norm * mean_norm, 0.0)) / GRAVITY_M_S2
+    return _Sums(fourth, rhs.transpose(0, 2, 1, 3), power, tilt, spread)
 
 
-def _agreements_from_sums(fourth: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """``sum df/dt . (f x w) / sum |f x w|^2`` for every IMU's ``f`` and every IMU's ``w``, (m, m).
-
-    From :func:`_force_sums`: ``|f x w|^2 = |f|^2 |w|^2 - (f'w)^2`` and
-    ``df/dt . (f x w) = (df/dt x f) . w``.
-    """
-    power = np.einsum("iajjkk->ia", fourth) - np.einsum("iajkjk->ia", fourth)
-    turned = np.einsum("iajj->ia", rhs)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(power > 0.0, turned / np.where(power > 0.0, power, 1.0), np.nan)
-
-
-def _map_from_sums(block: np.ndarray, rhs: np.ndarray) -> FrameMap:
-    """:func:`frame_map` from the sums of :func:`_force_sums` with the IMU's own rates.
+def _maps_from_sums(sums: _Sums) -> tuple[FrameMap, ...]:
+    """:func:`frame_map` of each IMU from :class:`_Sums` (its specific force with its own rates).
 
     ``(f x (M w))_i = sum_jk S(f)_ij M_jk w_k`` with ``S(f)`` the cross-product matrix of ``f`` is
     linear in ``M``. The fit is solved by its normal equations: ``S' S = |f|^2 I - f f'`` makes the
     normal matrix ``sum (|f|^2 I - f f') kron (w w')`` and ``S' df = df x f`` the right-hand side
     ``sum (df x f) w'``. Its eigenvalues are the squared singular values of the regression.
     """
-    weighted = np.einsum("jjkl->kl", block)  # sum of |f|^2 w_k w_l
-    normal = np.einsum("jJ,kl->jkJl", np.eye(3), weighted) - block.transpose(0, 2, 1, 3)
-    eigenvalues, vectors = np.linalg.eigh(normal.reshape(9, 9))
-    largest = eigenvalues[-1]
-    if not (np.all(np.isfinite(eigenvalues)) and largest > 0.0):
-        return _undetermined_map()
+    fourth = sums.fourth
+    weighted = np.einsum("ijjkl->ikl", fourth)  # sum of |f|^2 w_k w_l
+    normal = np.einsum("jJ,ikl->ijkJl", np.eye(3), weighted) - fourth.transpose(0, 1, 3, 2, 4)
+    normal = normal.reshape(-1, 9, 9)
+    finite = np.all(np.isfinite(normal), axis=(1, 2)) & np.all(np.isfinite(sums.rhs), axis=(1, 2, 3))
+    eigenvalues, vectors = np.linalg.eigh(np.where(finite[:, None, None], normal, 0.0))
+    largest = eigenvalues[:, -1:]
     # The pseudo-inverse (as a least-squares solver's): directions the data leave out get no weight.
-    kept = eigenvalues > 9.0 * np.finfo(float).eps * largest
-    solution = vectors[:, kept] @ ((vectors[:, kept].T @ rhs.reshape(9)) / eigenvalues[kept])
-    matrix = solution.reshape(3, 3)
-    condition = float(np.sqrt(max(eigenvalues[0], 0.0) / largest))
-    return FrameMap(matrix=matrix, condition=condition, permutation=_nearest_permutation(matrix, condition))
+    kept = (eigenvalues > 9.0 * np.finfo(float).eps * largest) & (largest > 0.0)
+    inverse = np.where(kept, 1.0 / np.where(kept, eigenvalues, 1.0), 0.0)
+    rhs = np.einsum("iijk->ijk", sums.rhs).reshape(-1, 9, 1)
+    matrices = (vectors @ (inverse[..., None] * (vectors.transpose(0, 2, 1) @ rhs))).reshape(-1, 3, 3)
+    maps = []
+    for values, matrix, usable in zip(eigenvalues, matrices, finite, strict=True):
+        if not (usable and values[-1] > 0.0):
+            maps.append(_undetermined_map())
+            continue
+        condition = float(np.sqrt(max(values[0], 0.0) / values[-1]))
+        maps.append(FrameMap(matrix, condition, _nearest_permutation(matrix, condition)))
+    return tuple(maps)
 
 
 def _nearest_permutation(
@@ -478,31 +524,19 @@ def _checks(
     With ``every`` > 1 the sums run over every ``every``-th smoothed sample only; the agreements with
     the other IMU's rates are left out (``swapped`` None) where either IMU's gravity turns at less
     than ``min_tilt_rad_s``. Every agreement and frame map comes from sums of products of the
-    smoothed signals (:func:`_force_sums`), the tilt rates and the force spreads from the samples.
+    smoothed signals (:class:`_Sums`).
     """
     imus = means.shape[0] // 6
-    found = _kinematics(means, rate)
-    if found is None or found[0][..., ::every].shape[-1] < 3:
+    found = _kinematics(means, rate, every)
+    if found is None or found[0].shape[-1] < 3:
         return _Checks((_no_agreement(),) * imus, (_undetermined_map(),) * imus, None)
-    w, f, change = (np.ascontiguousarray(x[..., ::every]) for x in found)
-    fourth, rhs = _force_sums(w, f, change)
-    agreements = _agreements_from_sums(fourth, rhs)
-    # Per sample: |f x w|^2 / |f|^2 = |w|^2 - (f'w)^2 / |f|^2.
-    norms = np.maximum(np.einsum("ijk,ijk->ik", f, f), np.finfo(float).tiny)
-    along = np.einsum("ijk,ijk->ik", f, w)
-    turning = np.einsum("ijk,ijk->ik", w, w) - along * along / norms
-    tilts = np.sqrt(np.maximum(np.mean(turning, axis=-1), 0.0))
-    spreads = np.std(np.sqrt(norms), axis=-1) / GRAVITY_M_S2
+    sums = _sums(*found)
+    agreements = sums.agreements
     own = tuple(
-        FrameAgreement(
-            agreement=float(agreements[k, k]), tilt_rate_rad_s=float(tilts[k]), force_spread=float(spreads[k])
-        )
+        FrameAgreement(float(agreements[k, k]), float(sums.tilt_rad_s[k]), float(sums.spread[k]))
         for k in range(imus)
     )
-    if f.shape[-1] >= 9:
-        maps = tuple(_map_from_sums(fourth[k, k], rhs[k, k]) for k in range(imus))
-    else:
-        maps = (_undetermined_map(),) * imus
+    maps = _maps_from_sums(sums) if found[0].shape[-1] >= 9 else (_undetermined_map(),) * imus
     if imus != 2 or min(a.tilt_rate_rad_s for a in own) < min_tilt_rad_s:
         return _Checks(own, maps, None)
     swapped = SwappedGyroscopes(
