@@ -21,12 +21,18 @@ flipped, the axes mapped back; angles, residuals and rates do not change under t
 the rates negated, and keep the one whose relative orientation fits a hinge better. The mirror image
 of a gyroscope with the opposite sign is not a sensor of the same world as the other IMU: on the
 development recordings it left 14-27 deg of hinge residual, the negated rates their usual 0.1-3 deg.
+
+:func:`mismatch_reasons` reads the whole trial. Every solve first screens the samples the solver
+prepared (:func:`mismatch_suspected`: the same checks with wider thresholds, about 0.8 ms at 64,000
+samples) and calls the full check only where the screen comes near a threshold (docs/estimation.md,
+"Gyroscope and accelerometer axes that disagree").
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 
 import numpy as np
 
@@ -333,19 +339,8 @@ def _undetermined_map() -> FrameMap:
     return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
 
 
-def _pair_index(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The distinct products ``v_i v_j`` (i <= j) of an n-vector.
-
-    Returns their ``i``, their ``j``, and an (n, n) array of which of them each ``(i, j)`` is.
-    """
-    rows, columns = np.triu_indices(n)
-    index = np.empty((n, n), dtype=np.intp)
-    index[rows, columns] = index[columns, rows] = np.arange(rows.size)
-    return rows, columns, index
-
-
-#: :func:`_pair_index` of a 3-vector.
-_PAIRS = _pair_index(3)
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -356,7 +351,7 @@ class _Sums:
     ----------
     fourth : ndarray, shape (m, 3, 3, 3, 3)
         ``[i, j, J, k, l]``: the sum of ``f_j f_J w_k w_l`` with ``f`` IMU ``i``'s specific force and
-        ``w`` its rates (from the six distinct products of each).
+        ``w`` its rates.
     rhs : ndarray, shape (m, m, 3, 3)
         ``[i, a, j, k]``: the sum of ``(df/dt x f)_j w_k`` with ``f`` IMU ``i``'s, ``w`` IMU ``a``'s.
     power : ndarray, shape (m, m)
@@ -382,16 +377,29 @@ class _Sums:
         return np.where(positive, turned / np.where(positive, self.power, 1.0), np.nan)
 
 
+#: The six distinct products ``v_j v_J`` (j <= J) of a 3-vector: their ``j`` and ``J``, and for each
+#: ``(j, J)`` which of them it is; the squares are products 0, 3 and 5.
+_PAIR_ROWS, _PAIR_COLUMNS = np.triu_indices(3)
+_PAIRS = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+
+
+def _products(x: np.ndarray) -> np.ndarray:
+    """The six distinct products of the entries of each IMU's vectors, (m, 6, K) from (m, 3, K)."""
+    out = np.empty((x.shape[0], 6, x.shape[2]))
+    for k, (j, jj) in enumerate(zip(_PAIR_ROWS.tolist(), _PAIR_COLUMNS.tolist(), strict=True)):
+        np.multiply(x[:, j], x[:, jj], out=out[:, k])
+    return out
+
+
 def _sums(w: np.ndarray, f: np.ndarray, change: np.ndarray) -> _Sums:
     """:class:`_Sums` of the smoothed rates, specific forces and derivatives ``(m, 3, K)`` of m IMUs."""
     imus, _, samples = f.shape
-    rows, columns, index = _PAIRS
-    products = [np.take(x, rows, axis=1) * np.take(x, columns, axis=1) for x in (f, w)]
-    sums = products[0] @ products[1].transpose(0, 2, 1)
-    fourth = sums[:, index][..., index]
+    force_products, rate_products = _products(f), _products(w)
+    # [i, j, J, k, l]: one matrix product over the samples of the distinct products of each vector.
+    fourth = (force_products @ rate_products.transpose(0, 2, 1))[:, _PAIRS][..., _PAIRS]
     rhs = (_cross_rows(change, f) @ w.reshape(3 * imus, samples).T).reshape(imus, 3, imus, 3)
-    norms = np.maximum(np.einsum("ijk,ijk->ik", f, f), np.finfo(float).tiny)
-    speeds = np.einsum("ijk,ijk->ik", w, w)
+    norms, speeds = (x[:, 0] + x[:, 3] + x[:, 5] for x in (force_products, rate_products))  # |f|^2, |w|^2
+    norms = np.maximum(norms, np.finfo(float).tiny)
     along = np.einsum("ijk,ajk->iak", f, w)  # f'w, f IMU i's, w IMU a's
     power = norms @ speeds.T - np.einsum("iak,iak->ia", along, along)
     own = along[np.arange(imus), np.arange(imus)]
@@ -412,7 +420,7 @@ def _maps_from_sums(sums: _Sums) -> tuple[FrameMap, ...]:
     """
     fourth = sums.fourth
     weighted = np.einsum("ijjkl->ikl", fourth)  # sum of |f|^2 w_k w_l
-    normal = np.einsum("jJ,ikl->ijkJl", np.eye(3), weighted) - fourth.transpose(0, 1, 3, 2, 4)
+    normal = np.einsum("jJ,ikl->ijkJl", _IDENTITY, weighted) - fourth.transpose(0, 1, 3, 2, 4)
     normal = normal.reshape(-1, 9, 9)
     finite = np.all(np.isfinite(normal), axis=(1, 2)) & np.all(np.isfinite(sums.rhs), axis=(1, 2, 3))
     eigenvalues, vectors = np.linalg.eigh(np.where(finite[:, None, None], normal, 0.0))
@@ -439,15 +447,27 @@ def _nearest_permutation(
     min_condition: float = MIN_MAP_CONDITION,
     max_deviation: float = MAX_MAP_DEVIATION,
 ) -> np.ndarray | None:
-    """The signed permutation within ``MAX_MAP_DEVIATION`` of ``matrix`` (None if none, or ill-posed)."""
-    if not (condition >= min_condition and np.all(np.isfinite(matrix))):
+    """The signed permutation within ``MAX_MAP_DEVIATION`` of ``matrix`` (None if none, or ill-posed).
+
+    In plain Python on the nine entries: for a 3 x 3 matrix several times faster than array calls.
+    """
+    if not condition >= min_condition:
         return None
-    columns = np.argmax(np.abs(matrix), axis=1)
-    if len(set(columns.tolist())) != 3:
+    rows = matrix.tolist()
+    if not all(math.isfinite(value) for row in rows for value in row):
+        return None
+    columns = [max(range(3), key=lambda j, row=row: abs(row[j])) for row in rows]  # the first largest
+    if len(set(columns)) != 3:
         return None
     permutation = np.zeros((3, 3))
-    permutation[np.arange(3), columns] = np.sign(matrix[np.arange(3), columns])
-    return permutation if np.max(np.abs(matrix - permutation)) <= max_deviation else None
+    deviation = 0.0
+    for i, (row, column) in enumerate(zip(rows, columns, strict=True)):
+        sign = math.copysign(1.0, row[column]) if row[column] != 0.0 else 0.0
+        permutation[i, column] = sign
+        deviation = max(
+            deviation, *(abs(value - (sign if j == column else 0.0)) for j, value in enumerate(row))
+        )
+    return permutation if deviation <= max_deviation else None
 
 
 def mismatch_reason(imu: int, mapped: FrameMap) -> str:
@@ -749,7 +769,7 @@ def mismatch_suspected(signals: np.ndarray, sampling_rate_hz: float) -> bool:
             min_condition=SCREEN_MAP_CONDITION,
             max_deviation=SCREEN_MAP_DEVIATION,
         )
-        if near is not None and not (np.array_equal(near, np.eye(3)) or np.array_equal(near, -np.eye(3))):
+        if near is not None and abs(np.trace(near)) != 3.0:  # a signed permutation other than +-I
             return True
         if (
             agreement.tilt_rate_rad_s >= SCREEN_RATE_FACTOR * MIN_APART_TILT_RATE_RAD_S
