@@ -215,11 +215,12 @@ def _kinematics(means: np.ndarray, rate: float, every: int = 1):
     forces = smooth[3 * imus :]
     kept = (count - 1) // every + 1
     change = np.empty((forces.shape[0], kept))
-    # Central differences at the kept samples 1 .. (strided slices, not an index array: much faster).
+    # Central differences at the kept samples 1 .. inner, which have neighbours on both sides
+    # (strided slices, not an index array: much faster); the last of them is sample `last`.
     inner = kept - 1 - ((count - 1) % every == 0)
-    stop = every * inner + 1
-    np.subtract(forces[:, every + 1 : stop + every : every], forces[:, every - 1 : stop - 2 + every : every],
-                out=change[:, 1 : 1 + inner])  # fmt: skip
+    last = every * inner
+    ahead, behind = forces[:, every + 1 : last + 2 : every], forces[:, every - 1 : last : every]
+    np.subtract(ahead, behind, out=change[:, 1 : 1 + inner])
     change[:, 1 : 1 + inner] *= 0.5 * rate
     change[:, 0] = (forces[:, 1] - forces[:, 0]) * rate
     if inner < kept - 1:  # the last sample is kept: one-sided
