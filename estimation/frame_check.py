@@ -21,16 +21,21 @@ flipped, the axes mapped back; angles, residuals and rates do not change under t
 the rates negated, and keep the one whose relative orientation fits a hinge better. The mirror image
 of a gyroscope with the opposite sign is not a sensor of the same world as the other IMU: on the
 development recordings it left 14-27 deg of hinge residual, the negated rates their usual 0.1-3 deg.
+
+:func:`mismatch_reasons` reads the whole trial. Every solve first screens the samples the solver
+prepared (:func:`mismatch_suspected`: the same checks with wider thresholds, about 0.8 ms at 64,000
+samples) and calls the full check only where the screen comes near a threshold (docs/estimation.md,
+"Gyroscope and accelerometer axes that disagree").
 """
 
 from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 
 import numpy as np
 
-from estimation.geometry import cross
 from estimation.trial import GRAVITY_M_S2, Trial
 
 logger = logging.getLogger(__name__)
@@ -115,11 +120,22 @@ class FrameAgreement:
 
 
 def _smoothed(x: np.ndarray, width: int) -> np.ndarray:
-    """Centred moving average of ``width`` samples along the rows (the ends shortened)."""
+    """Two centred moving averages of ``width`` samples along the last axis (the ends shortened).
+
+    One convolution with their triangular kernel (``2 width - 1`` taps), several times faster than
+    two running sums: of all rows end to end at once, the outputs that straddle two rows left out.
+    """
+    x = np.asarray(x, dtype=np.float64)
     if width <= 1:
-        return np.asarray(x, dtype=np.float64)
-    sums = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
-    return (sums[width:] - sums[:-width]) / width
+        return x
+    kernel = np.convolve(np.ones(width), np.ones(width)) / width**2
+    length = x.shape[-1]
+    kept = max(length - kernel.size + 1, 0)
+    if kept == 0:
+        return np.empty((*x.shape[:-1], 0))
+    joined = np.empty(x.size)
+    joined[: x.size - kernel.size + 1] = np.convolve(x.reshape(-1), kernel, mode="valid")
+    return joined.reshape(*x.shape[:-1], length)[..., :kept]
 
 
 def _block_means(x: np.ndarray, block: int) -> np.ndarray:
@@ -150,57 +166,83 @@ def frame_agreement(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -
     -------
     FrameAgreement
     """
-    block = _block_length(sampling_rate_hz)
-    return _agreement(_block_means(gyr, block), _block_means(acc, block), sampling_rate_hz / block)
+    return _checks(*_imu_means(gyr, acc, sampling_rate_hz)).agreements[0]
 
 
 def trial_frame_agreements(trial: Trial) -> tuple[FrameAgreement, FrameAgreement]:
     """:func:`frame_agreement` of both IMUs of a trial, with one pass over its samples."""
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
-    return _agreement(g1, a1, rate), _agreement(g2, a2, rate)
+    return _checks(*_trial_means(trial)).agreements
 
 
-def _trial_block_means(trial: Trial):
-    """Block means of both IMUs' rates and specific force, ``((gyr1, acc1), (gyr2, acc2), rate_hz)``."""
+def _imu_means(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> tuple[np.ndarray, float]:
+    """Block means of one IMU's ``[gyr, acc]`` as rows, shape (6, K), and their rate, Hz."""
+    block = _block_length(sampling_rate_hz)
+    means = np.vstack([_block_means(gyr, block).T, _block_means(acc, block).T])
+    return means, sampling_rate_hz / block
+
+
+def _trial_means(trial: Trial) -> tuple[np.ndarray, float]:
+    """Block means of ``[gyr1, gyr2, acc1, acc2]`` as rows, shape (12, K), and their rate, Hz."""
     block = _block_length(trial.sampling_rate_hz)
     stacked = trial.stacked_signals  # [gyr1, gyr2, acc1, acc2], C-contiguous (N, 12)
     n = (stacked.shape[0] // block) * block
     # Block sums of all 12 columns as one matrix product over contiguous rows of `block` samples.
     summing = np.tile(np.eye(12), (block, 1)) / block
     means = stacked[:n].reshape(-1, block * 12) @ summing
-    rate = trial.sampling_rate_hz / block
-    return (means[:, 0:3], means[:, 6:9]), (means[:, 3:6], means[:, 9:12]), rate
+    return np.ascontiguousarray(means.T), trial.sampling_rate_hz / block
 
 
 def _block_length(sampling_rate_hz: float) -> int:
     return max(1, int(round(BLOCK_S * sampling_rate_hz)))
 
 
-def _kinematics(gyr: np.ndarray, acc: np.ndarray, rate: float, least: int):
-    """Smoothed rates ``w``, specific force ``f`` and ``df/dt`` from block means at ``rate`` Hz.
+def _kinematics(means: np.ndarray, rate: float, every: int = 1):
+    """Smoothed rates ``w``, specific force ``f`` and ``df/dt`` of each IMU from block means.
 
-    None when fewer than ``least`` smoothed samples are left.
+    ``means`` (6 m, K) holds the block means at ``rate`` Hz of ``m`` IMUs as rows,
+    ``[gyr_1, ..., gyr_m, acc_1, ..., acc_m]`` (three rows each). All rows are smoothed together
+    (each on its own, as one call per signal would) and the specific force is differentiated
+    (central differences, one-sided at the ends, as ``np.gradient``). Returns ``(w, f, df/dt)`` at
+    every ``every``-th smoothed sample, each of shape (m, 3, K'); None when fewer than 3 smoothed
+    samples are left.
     """
     width = max(1, int(round(SMOOTHING_S * rate)))
-    w, f = _smoothed(_smoothed(gyr, width), width), _smoothed(_smoothed(acc, width), width)
-    if f.shape[0] < least:
+    smooth = _smoothed(means, width)
+    count = smooth.shape[-1]
+    if count < 3:
         return None
-    return w, f, np.gradient(f, 1.0 / rate, axis=0)
+    imus = means.shape[0] // 6
+    forces = smooth[3 * imus :]
+    kept = (count - 1) // every + 1
+    change = np.empty((forces.shape[0], kept))
+    # Central differences at the kept samples 1 .. inner, which have neighbours on both sides
+    # (strided slices, not an index array: much faster); the last of them is sample `last`.
+    inner = kept - 1 - ((count - 1) % every == 0)
+    last = every * inner
+    ahead, behind = forces[:, every + 1 : last + 2 : every], forces[:, every - 1 : last : every]
+    np.subtract(ahead, behind, out=change[:, 1 : 1 + inner])
+    change[:, 1 : 1 + inner] *= 0.5 * rate
+    change[:, 0] = (forces[:, 1] - forces[:, 0]) * rate
+    if inner < kept - 1:  # the last sample is kept: one-sided
+        change[:, -1] = (forces[:, -1] - forces[:, -2]) * rate
+    shape = (imus, 3, kept)
+    w, f = (np.ascontiguousarray(x[:, ::every]).reshape(shape) for x in (smooth[: 3 * imus], forces))
+    return w, f, change.reshape(shape)
 
 
-def _agreement(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameAgreement:
-    """:func:`frame_agreement` of block means at ``rate`` Hz."""
-    smoothed = _kinematics(gyr, acc, rate, least=3)
-    if smoothed is None:
-        return FrameAgreement(agreement=float("nan"), tilt_rate_rad_s=0.0)
-    w, f, change = smoothed
-    turning = cross(f, w)
-    power = float(np.sum(turning * turning))
-    norms = np.maximum(np.einsum("ij,ij->i", f, f), np.finfo(float).tiny)
-    tilt = float(np.sqrt(np.mean(np.einsum("ij,ij->i", turning, turning) / norms)))
-    agreement = float(np.sum(change * turning) / power) if power > 0.0 else float("nan")
-    spread = float(np.std(np.sqrt(norms)) / GRAVITY_M_S2)
-    return FrameAgreement(agreement=agreement, tilt_rate_rad_s=tilt, force_spread=spread)
+def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of the columns of two (..., 3, K) arrays, shape (..., 3, K)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2 = a[..., 0, :], a[..., 1, :], a[..., 2, :]
+    b0, b1, b2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0, :])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1, :])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2, :])
+    return out
+
+
+def _no_agreement() -> FrameAgreement:
+    return FrameAgreement(agreement=float("nan"), tilt_rate_rad_s=0.0)
 
 
 #: Least ratio of the smallest to the largest singular value of the frame-map regression for the
@@ -286,44 +328,147 @@ def frame_map(gyr: np.ndarray, acc: np.ndarray, sampling_rate_hz: float) -> Fram
     -------
     FrameMap
     """
-    block = _block_length(sampling_rate_hz)
-    return _frame_map(_block_means(gyr, block), _block_means(acc, block), sampling_rate_hz / block)
+    return _checks(*_imu_means(gyr, acc, sampling_rate_hz)).maps[0]
 
 
 def trial_frame_maps(trial: Trial) -> tuple[FrameMap, FrameMap]:
     """:func:`frame_map` of both IMUs of a trial, with one pass over its samples."""
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
-    return _frame_map(g1, a1, rate), _frame_map(g2, a2, rate)
+    return _checks(*_trial_means(trial)).maps
 
 
-def _frame_map(gyr: np.ndarray, acc: np.ndarray, rate: float) -> FrameMap:
-    """:func:`frame_map` of block means at ``rate`` Hz."""
-    smoothed = _kinematics(gyr, acc, rate, least=9)
-    if smoothed is None:
-        return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
-    w, f, change = smoothed
-    # (f x (M w))_i = sum_jk S(f)_ij M_jk w_k with S(f) the cross-product matrix of f: linear in M.
-    skew = np.zeros((f.shape[0], 3, 3))
-    skew[:, 0, 1], skew[:, 0, 2] = -f[:, 2], f[:, 1]
-    skew[:, 1, 0], skew[:, 1, 2] = f[:, 2], -f[:, 0]
-    skew[:, 2, 0], skew[:, 2, 1] = -f[:, 1], f[:, 0]
-    design = np.einsum("nij,nk->nijk", skew, w).reshape(-1, 9)
-    solution, _, _, singular = np.linalg.lstsq(design, change.reshape(-1), rcond=None)
-    matrix = solution.reshape(3, 3)
-    condition = float(singular[-1] / singular[0]) if singular.size == 9 and singular[0] > 0 else 0.0
-    return FrameMap(matrix=matrix, condition=condition, permutation=_nearest_permutation(matrix, condition))
+def _undetermined_map() -> FrameMap:
+    return FrameMap(matrix=np.full((3, 3), np.nan), condition=0.0, permutation=None)
 
 
-def _nearest_permutation(matrix: np.ndarray, condition: float) -> np.ndarray | None:
-    """The signed permutation within ``MAX_MAP_DEVIATION`` of ``matrix`` (None if none, or ill-posed)."""
-    if not (condition >= MIN_MAP_CONDITION and np.all(np.isfinite(matrix))):
+_IDENTITY = np.eye(3)
+_IDENTITY.flags.writeable = False
+
+
+@dataclasses.dataclass(frozen=True)
+class _Sums:
+    """The sums over the samples behind every agreement and frame map of ``m`` IMUs.
+
+    Attributes
+    ----------
+    fourth : ndarray, shape (m, 3, 3, 3, 3)
+        ``[i, j, J, k, l]``: the sum of ``f_j f_J w_k w_l`` with ``f`` IMU ``i``'s specific force and
+        ``w`` its rates.
+    rhs : ndarray, shape (m, m, 3, 3)
+        ``[i, a, j, k]``: the sum of ``(df/dt x f)_j w_k`` with ``f`` IMU ``i``'s, ``w`` IMU ``a``'s.
+    power : ndarray, shape (m, m)
+        The sum of ``|f x w|^2 = |f|^2 |w|^2 - (f'w)^2``, ``f`` IMU ``i``'s, ``w`` IMU ``a``'s.
+    tilt_rad_s, spread : ndarray, shape (m,)
+        :attr:`FrameAgreement.tilt_rate_rad_s` and :attr:`FrameAgreement.force_spread` of each IMU.
+    """
+
+    fourth: np.ndarray
+    rhs: np.ndarray
+    power: np.ndarray
+    tilt_rad_s: np.ndarray
+    spread: np.ndarray
+
+    @property
+    def agreements(self) -> np.ndarray:
+        """``sum df/dt . (f x w) / sum |f x w|^2`` for each IMU's ``f`` and each IMU's ``w``, (m, m).
+
+        ``df/dt . (f x w) = (df/dt x f) . w``: the trace of each block of :attr:`rhs`.
+        """
+        turned = np.einsum("iajj->ia", self.rhs)
+        positive = self.power > 0.0
+        return np.where(positive, turned / np.where(positive, self.power, 1.0), np.nan)
+
+
+#: The six distinct products ``v_j v_J`` (j <= J) of a 3-vector: their ``j`` and ``J``, and for each
+#: ``(j, J)`` which of them it is; the squares are products 0, 3 and 5.
+_PAIR_ROWS, _PAIR_COLUMNS = np.triu_indices(3)
+_PAIRS = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+
+
+def _products(x: np.ndarray) -> np.ndarray:
+    """The six distinct products of the entries of each IMU's vectors, (m, 6, K) from (m, 3, K)."""
+    out = np.empty((x.shape[0], 6, x.shape[2]))
+    for k, (j, jj) in enumerate(zip(_PAIR_ROWS.tolist(), _PAIR_COLUMNS.tolist(), strict=True)):
+        np.multiply(x[:, j], x[:, jj], out=out[:, k])
+    return out
+
+
+def _sums(w: np.ndarray, f: np.ndarray, change: np.ndarray) -> _Sums:
+    """:class:`_Sums` of the smoothed rates, specific forces and derivatives ``(m, 3, K)`` of m IMUs."""
+    imus, _, samples = f.shape
+    force_products, rate_products = _products(f), _products(w)
+    # [i, j, J, k, l]: one matrix product over the samples of the distinct products of each vector.
+    fourth = (force_products @ rate_products.transpose(0, 2, 1))[:, _PAIRS][..., _PAIRS]
+    rhs = (_cross_rows(change, f) @ w.reshape(3 * imus, samples).T).reshape(imus, 3, imus, 3)
+    norms, speeds = (x[:, 0] + x[:, 3] + x[:, 5] for x in (force_products, rate_products))  # |f|^2, |w|^2
+    norms = np.maximum(norms, np.finfo(float).tiny)
+    along = np.einsum("ijk,ajk->iak", f, w)  # f'w, f IMU i's, w IMU a's
+    power = norms @ speeds.T - np.einsum("iak,iak->ia", along, along)
+    own = along[np.arange(imus), np.arange(imus)]
+    # Per sample: |f x w|^2 / |f|^2 = |w|^2 - (f'w)^2 / |f|^2.
+    tilt = np.sqrt(np.maximum(np.mean(speeds - own * own / norms, axis=-1), 0.0))
+    mean_norm = np.mean(np.sqrt(norms), axis=-1)
+    spread = np.sqrt(np.maximum(np.mean(norms, axis=-1) - mean_norm * mean_norm, 0.0)) / GRAVITY_M_S2
+    return _Sums(fourth, rhs.transpose(0, 2, 1, 3), power, tilt, spread)
+
+
+def _maps_from_sums(sums: _Sums) -> tuple[FrameMap, ...]:
+    """:func:`frame_map` of each IMU from :class:`_Sums` (its specific force with its own rates).
+
+    ``(f x (M w))_i = sum_jk S(f)_ij M_jk w_k`` with ``S(f)`` the cross-product matrix of ``f`` is
+    linear in ``M``. The fit is solved by its normal equations: ``S' S = |f|^2 I - f f'`` makes the
+    normal matrix ``sum (|f|^2 I - f f') kron (w w')`` and ``S' df = df x f`` the right-hand side
+    ``sum (df x f) w'``. Its eigenvalues are the squared singular values of the regression.
+    """
+    fourth = sums.fourth
+    weighted = np.einsum("ijjkl->ikl", fourth)  # sum of |f|^2 w_k w_l
+    normal = np.einsum("jJ,ikl->ijkJl", _IDENTITY, weighted) - fourth.transpose(0, 1, 3, 2, 4)
+    normal = normal.reshape(-1, 9, 9)
+    finite = np.all(np.isfinite(normal), axis=(1, 2)) & np.all(np.isfinite(sums.rhs), axis=(1, 2, 3))
+    eigenvalues, vectors = np.linalg.eigh(np.where(finite[:, None, None], normal, 0.0))
+    largest = eigenvalues[:, -1:]
+    # The pseudo-inverse (as a least-squares solver's): directions the data leave out get no weight.
+    kept = (eigenvalues > 9.0 * np.finfo(float).eps * largest) & (largest > 0.0)
+    inverse = np.where(kept, 1.0 / np.where(kept, eigenvalues, 1.0), 0.0)
+    rhs = np.einsum("iijk->ijk", sums.rhs).reshape(-1, 9, 1)
+    matrices = (vectors @ (inverse[..., None] * (vectors.transpose(0, 2, 1) @ rhs))).reshape(-1, 3, 3)
+    maps = []
+    for values, matrix, usable in zip(eigenvalues, matrices, finite, strict=True):
+        if not (usable and values[-1] > 0.0):
+            maps.append(_undetermined_map())
+            continue
+        condition = float(np.sqrt(max(values[0], 0.0) / values[-1]))
+        maps.append(FrameMap(matrix, condition, _nearest_permutation(matrix, condition)))
+    return tuple(maps)
+
+
+def _nearest_permutation(
+    matrix: np.ndarray,
+    condition: float,
+    *,
+    min_condition: float = MIN_MAP_CONDITION,
+    max_deviation: float = MAX_MAP_DEVIATION,
+) -> np.ndarray | None:
+    """The signed permutation within ``MAX_MAP_DEVIATION`` of ``matrix`` (None if none, or ill-posed).
+
+    In plain Python on the nine entries: for a 3 x 3 matrix several times faster than array calls.
+    """
+    if not condition >= min_condition:
         return None
-    columns = np.argmax(np.abs(matrix), axis=1)
-    if len(set(columns.tolist())) != 3:
+    rows = matrix.tolist()
+    if not all(math.isfinite(value) for row in rows for value in row):
+        return None
+    columns = [max(range(3), key=lambda j, row=row: abs(row[j])) for row in rows]  # the first largest
+    if len(set(columns)) != 3:
         return None
     permutation = np.zeros((3, 3))
-    permutation[np.arange(3), columns] = np.sign(matrix[np.arange(3), columns])
-    return permutation if np.max(np.abs(matrix - permutation)) <= MAX_MAP_DEVIATION else None
+    deviation = 0.0
+    for i, (row, column) in enumerate(zip(rows, columns, strict=True)):
+        sign = math.copysign(1.0, row[column]) if row[column] != 0.0 else 0.0
+        permutation[i, column] = sign
+        deviation = max(
+            deviation, *(abs(value - (sign if j == column else 0.0)) for j, value in enumerate(row))
+        )
+    return permutation if deviation <= max_deviation else None
 
 
 def mismatch_reason(imu: int, mapped: FrameMap) -> str:
@@ -379,19 +524,47 @@ def swapped_gyroscopes(trial: Trial) -> SwappedGyroscopes | None:
     rates the agreement falls, because the segments turn differently at the joint and the frames
     differ. Returns None where the specific force hardly turns (the agreement does not count).
     """
-    return _swapped(*_trial_block_means(trial))
+    return _checks(*_trial_means(trial)).swapped
 
 
-def _swapped(imu1, imu2, rate: float) -> SwappedGyroscopes | None:
-    """:func:`swapped_gyroscopes` of block means ``(gyr, acc)`` of each IMU at ``rate`` Hz."""
-    (g1, a1), (g2, a2) = imu1, imu2
-    own = (_agreement(g1, a1, rate), _agreement(g2, a2, rate))
-    crossed = (_agreement(g2, a1, rate), _agreement(g1, a2, rate))
-    if min(a.tilt_rate_rad_s for a in own) < MIN_TILT_RATE_RAD_S:
-        return None
-    return SwappedGyroscopes(
-        own=(own[0].agreement, own[1].agreement), crossed=(crossed[0].agreement, crossed[1].agreement)
+@dataclasses.dataclass(frozen=True)
+class _Checks:
+    """The frame checks of both IMUs of a trial, from one smoothing of its block means."""
+
+    agreements: tuple[FrameAgreement, FrameAgreement]
+    maps: tuple[FrameMap, FrameMap]
+    swapped: SwappedGyroscopes | None
+
+
+def _checks(
+    means: np.ndarray, rate: float, *, every: int = 1, min_tilt_rad_s: float = MIN_TILT_RATE_RAD_S
+) -> _Checks:
+    """:class:`_Checks` of block means ``[gyr1, gyr2, acc1, acc2]`` as rows (12, K) at ``rate`` Hz.
+
+    Also for one IMU, ``[gyr, acc]`` (6, K): then ``swapped`` is None and the tuples have one entry.
+    With ``every`` > 1 the sums run over every ``every``-th smoothed sample only; the agreements with
+    the other IMU's rates are left out (``swapped`` None) where either IMU's gravity turns at less
+    than ``min_tilt_rad_s``. Every agreement and frame map comes from sums of products of the
+    smoothed signals (:class:`_Sums`).
+    """
+    imus = means.shape[0] // 6
+    found = _kinematics(means, rate, every)
+    if found is None or found[0].shape[-1] < 3:
+        return _Checks((_no_agreement(),) * imus, (_undetermined_map(),) * imus, None)
+    sums = _sums(*found)
+    agreements = sums.agreements
+    own = tuple(
+        FrameAgreement(float(agreements[k, k]), float(sums.tilt_rad_s[k]), float(sums.spread[k]))
+        for k in range(imus)
     )
+    maps = _maps_from_sums(sums) if found[0].shape[-1] >= 9 else (_undetermined_map(),) * imus
+    if imus != 2 or min(a.tilt_rate_rad_s for a in own) < min_tilt_rad_s:
+        return _Checks(own, maps, None)
+    swapped = SwappedGyroscopes(
+        own=(float(agreements[0, 0]), float(agreements[1, 1])),
+        crossed=(float(agreements[0, 1]), float(agreements[1, 0])),
+    )
+    return _Checks(own, maps, swapped)
 
 
 def mismatch_reasons(trial: Trial) -> tuple[str, ...]:
@@ -403,19 +576,15 @@ def mismatch_reasons(trial: Trial) -> tuple[str, ...]:
     while its specific force turns apart from its rates (:attr:`FrameAgreement.turns_apart`). A
     left-handed frame is not a mismatch.
     """
-    (g1, a1), (g2, a2), rate = _trial_block_means(trial)
-    exchanged = _swapped((g1, a1), (g2, a2), rate)
-    if exchanged is not None and exchanged.swapped:
-        return (swapped_reason(exchanged),)
+    checks = _checks(*_trial_means(trial))
+    if checks.swapped is not None and checks.swapped.swapped:
+        return (swapped_reason(checks.swapped),)
     reasons = []
-    for imu, (gyr, acc) in enumerate(((g1, a1), (g2, a2)), start=1):
-        mapped = _frame_map(gyr, acc, rate)
+    for imu, (agreement, mapped) in enumerate(zip(checks.agreements, checks.maps, strict=True), start=1):
         if mapped.mismatched:
             reasons.append(mismatch_reason(imu, mapped))
-        elif mapped.permutation is None:
-            agreement = _agreement(gyr, acc, rate)
-            if agreement.turns_apart:
-                reasons.append(apart_reason(imu, agreement))
+        elif mapped.permutation is None and agreement.turns_apart:
+            reasons.append(apart_reason(imu, agreement))
     return tuple(reasons)
 
 
@@ -545,3 +714,68 @@ def mirrored(vector: np.ndarray | None, mirror: np.ndarray | None) -> np.ndarray
     if vector is None or mirror is None:
         return vector
     return np.asarray(vector, dtype=np.float64) @ mirror
+
+
+#: The screen (:func:`mismatch_suspected`) runs the checks of :func:`mismatch_reasons` on the solver's
+#: prepared samples and calls for the full check where any of them comes within these margins of
+#: its threshold: agreements within SCREEN_AGREEMENT_MARGIN, rates above SCREEN_RATE_FACTOR of theirs,
+#: force spreads below SCREEN_SPREAD_FACTOR times theirs, ...
+SCREEN_AGREEMENT_MARGIN = 0.1
+SCREEN_RATE_FACTOR = 0.75
+SCREEN_SPREAD_FACTOR = 1.5
+
+#: ... and frame maps of at least half the condition within MAX_MAP_DEVIATION + 0.2 of a signed
+#: permutation other than +-I.
+SCREEN_MAP_CONDITION = 0.5 * MIN_MAP_CONDITION
+SCREEN_MAP_DEVIATION = MAX_MAP_DEVIATION + 0.2
+
+#: The screen's sums run over the smoothed samples at about this rate, Hz, or more.
+SCREEN_RATE_HZ = 6.0
+
+
+def mismatch_suspected(signals: np.ndarray, sampling_rate_hz: float) -> bool:
+    """Whether :func:`mismatch_reasons` may find gyroscope and accelerometer axes that disagree.
+
+    Parameters
+    ----------
+    signals : ndarray, shape (12, N)
+        Rows ``[gyr1, gyr2, acc1, acc2]`` (rad/s, m/s^2) at ``sampling_rate_hz``: the solver's prepared
+        samples (band-limited and decimated, biases removed) serve.
+    sampling_rate_hz : float
+
+    Returns
+    -------
+    bool
+        True where any check of :func:`mismatch_reasons` on these samples comes within the screen's
+        margins (:data:`SCREEN_AGREEMENT_MARGIN` and the constants after it) of its threshold.
+    """
+    block = _block_length(sampling_rate_hz)
+    if block > 1:
+        n = (signals.shape[1] // block) * block
+        signals = signals[:, :n].reshape(signals.shape[0], -1, block).mean(axis=-1)
+    rate = sampling_rate_hz / block
+    every = max(1, int(rate // SCREEN_RATE_HZ))
+    checks = _checks(signals, rate, every=every, min_tilt_rad_s=SCREEN_RATE_FACTOR * MIN_TILT_RATE_RAD_S)
+    margin = SCREEN_AGREEMENT_MARGIN
+    found = checks.swapped
+    if found is not None and all(
+        c >= SWAPPED_AGREEMENT - margin and c >= o + SWAPPED_MARGIN - margin
+        for o, c in zip(found.own, found.crossed, strict=True)
+    ):
+        return True
+    for agreement, mapped in zip(checks.agreements, checks.maps, strict=True):
+        near = _nearest_permutation(
+            mapped.matrix,
+            mapped.condition,
+            min_condition=SCREEN_MAP_CONDITION,
+            max_deviation=SCREEN_MAP_DEVIATION,
+        )
+        if near is not None and abs(np.trace(near)) != 3.0:  # a signed permutation other than +-I
+            return True
+        if (
+            agreement.tilt_rate_rad_s >= SCREEN_RATE_FACTOR * MIN_APART_TILT_RATE_RAD_S
+            and agreement.force_spread < SCREEN_SPREAD_FACTOR * MAX_APART_FORCE_SPREAD
+            and LEFT_HANDED_AGREEMENT - margin <= agreement.agreement < APART_AGREEMENT + margin
+        ):
+            return True
+    return False
