@@ -53,6 +53,7 @@ from estimation.orientation_hinge import (
     _thin_indices,
     fit_orientation_hinge,
 )
+from estimation.preprocessing import detect_rest
 from estimation.sensor_orientations import (
     SensorOrientations,
     _check_trial,
@@ -228,12 +229,15 @@ def _relative_fit(
     fit, basis, penalty = hinge._lsq, hinge._basis, orient.heading_penalty
     rot1, rot2 = orientations.rotations(hinge._thin)
     residual_deg = hinge.residual_rms_deg
+    moving = ~detect_rest(trial)
+    motion_deg = hinge.alignment_rms_deg(orientations, fit.j1, fit.j2, moving) if moving.any() else None
     angle_range = hinge.joint_angle_range_deg
     drift_deg = math.degrees(float(hinge.heading_rad.max() - hinge.heading_rad.min()))
     edges, medians, means1, means2 = hinge.window_misalignment(orientations, MISALIGNMENT_WINDOW_S)
     known = {
         "bias_source": bias_source,
         "residual_rms_deg": residual_deg,
+        "motion_residual_rms_deg": motion_deg,
         "joint_angle_range_deg": angle_range,
         "heading_drift_deg": drift_deg,
         "window_edges_s": edges,

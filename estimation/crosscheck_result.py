@@ -93,6 +93,13 @@ class CrossCheck:
         Per window, the mean misalignment vector ``R1 j1 - Rz(delta) R2 j2`` (a chord, about
         radians) in IMU 1's and in IMU 2's frame: an IMU that turned on its segment shows as a step
         in its own frame (:func:`estimation.mount_shift.orientation_step`).
+    motion_residual_rms_deg : float or None
+        RMS of ``|R1 j1 - Rz(delta) R2 j2|`` at the fitted hinge as ``residual_rms_deg``, but over
+        the samples where the sensors move (all but those :func:`estimation.preprocessing.detect_rest`
+        calls rest, default options), degrees: the axis wander an estimate averages. Its information
+        comes from the motion, and a mount does not move on its segment at rest, so rest phases
+        dilute the RMS over the trial by about ``sqrt(T_motion / T)`` (0.65 for 15 s of motion
+        between rests of 10 s). None where every sample is at rest or no hinge was fitted.
     """
 
     available: bool
@@ -126,6 +133,7 @@ class CrossCheck:
     window_misalignment_deg: np.ndarray | None = None
     window_misalignment_imu1: np.ndarray | None = None
     window_misalignment_imu2: np.ndarray | None = None
+    motion_residual_rms_deg: float | None = None
 
     def summary(self) -> str:
         """A short human-readable report."""

@@ -35,9 +35,20 @@ estimate (DerSimonian and Laird, Controlled Clinical Trials 7, 1986, for two "st
    gate: a 7.4 deg disagreement just inside it got a combined std of 1.0 deg
    (``docs/estimation.md``, "Robustness: joints that are not exact hinges").
 3. The inverse-variance weighted mean with those covariances (the gain ignores the cross-covariance,
-   whose 10-block estimate is too noisy to extrapolate beyond either estimate with); the reported
-   standard deviation is the root of the trace of the combined 2 x 2 covariance of that mean, the
-   cross-covariance included, so it grows with the unexplained disagreement.
+   whose estimate from 4-10 blocks is too noisy to extrapolate beyond either estimate with). Where
+   the gain's step would land far outside the disc whose diameter joins the two estimates (more
+   than ``MAX_STEP_RADII`` of its radii from its centre: nearly singular covariances of different
+   orientation), the combined axis is the point of the arc between them as far along the
+   disagreement. The
+   reported standard deviation bounds that mean's error for any correlation of the two statistical
+   errors (Minkowski's inequality, :func:`combined_variance`): the two see the same samples and the
+   same drift of the mounts, a correlation the block jackknife cannot measure. In it the
+   cross-check's covariance counts with its trace only, spread evenly over the two directions: from
+   a few blocks its smaller eigenvalue comes out far too small. The std grows with the unexplained
+   disagreement. Until the fifteenth session it was the trace of the mean's covariance with the
+   jackknife's cross-covariance; on 15 s of soft-mount ``random_3d`` it came out at a quarter of the
+   cross-check's own std where both estimates erred alike (``docs/estimation.md``, "The combined
+   std").
 
 When the estimates agree within their statistical errors ``tau = 0`` and the combination is the
 ordinary one, dominated by the (more precise) constraint estimate.
@@ -67,6 +78,16 @@ FUSION_MODES = ("auto", "always", "never")
 #: Significance level of the test "jackknife variance above the Cramer-Rao variance" (``"auto"`` mode).
 EVIDENCE_LEVEL = 0.01
 
+#: Farthest the combined axis may lie from the midpoint of the two estimates, in half-disagreements
+#: (1: the disc whose diameter joins them). Matrix gains from short trials' nearly singular jackknife
+#: covariances leave that disc often, mostly harmlessly: of 20 such axes in 112 soft-mount trials
+#: (foam and skin, 15 and 40 s, 16 seeds each of seven groups) the 17 within 2 radii erred by at most
+#: 0.25 deg more than the worse of the two estimates (mean 3.0 deg against 3.5 and 3.1); the three
+#: beyond (2.2, 2.3 and 5.4 radii) by 0.4-2.6 deg more (foam ``random_3d`` with 3 s rests, seed 7: j1
+#: 3.6 deg off where both estimates were within 1 deg). Those get a scalar gain. Rigid mounts without
+#: a rest phase (``benchmarks/run.py``, section 5) stay within 1.3 radii.
+MAX_STEP_RADII = 2.0
+
 
 @dataclasses.dataclass(frozen=True)
 class AxisFusion:
@@ -82,7 +103,8 @@ class AxisFusion:
         Combined axes in the frames of IMU 1 and IMU 2 (the estimate's signs).
     j1_std_deg, j2_std_deg : float or None
         Standard deviation of each combined axis (root of the 2 x 2 trace, unexplained
-        disagreement included), degrees.
+        disagreement included; a bound for any correlation of the two estimates' errors, see
+        :func:`combined_variance`), degrees.
     constraint_j1, constraint_j2 : ndarray, shape (3,)
         The constraint estimate before the combination.
     constraint_std_deg : tuple of float or None
@@ -256,6 +278,53 @@ def _heterogeneity(
     return max(0.0, *((d2 - trace) / 4.0 for trace in candidates))
 
 
+def combined_variance(
+    keep: np.ndarray, gain: np.ndarray, constraint_cov: np.ndarray, crosscheck_var: float, tau2: float
+) -> float:
+    """Trace variance (rad^2) of ``keep e_c + gain e_x`` whatever the correlation of ``e_c`` and ``e_x``.
+
+    ``e_c`` is the statistical error of the constraint estimate (covariance ``constraint_cov``, 2 x 2,
+    rad^2, in the tangent plane), ``e_x`` that of the cross-check, taken isotropic with its trace
+    variance ``crosscheck_var`` (rad^2; ``C_x = crosscheck_var / 2 I``). Minkowski's inequality gives
+
+        E|K e_c + G e_x|^2 <= (sqrt(tr K C_c K') + sqrt(tr G C_x G'))^2,
+
+    with equality for fully correlated errors. The heterogeneity ``tau2`` (rad^2 per tangent
+    direction) is each estimate's own model error, independent of the other's (the disagreement
+    measures only that part), and adds ``tau2 tr(K K' + G G')``.
+
+    Parameters
+    ----------
+    keep, gain : ndarray, shape (2, 2)
+        ``K = I - G`` and ``G``: the combined deviation is ``K e_c + G e_x``.
+    constraint_cov : ndarray, shape (2, 2)
+        Statistical covariance of the constraint estimate, rad^2.
+    crosscheck_var : float
+        Trace of the cross-check's statistical covariance, rad^2.
+    tau2 : float
+        Heterogeneity variance per tangent direction, rad^2.
+
+    Returns
+    -------
+    float
+        The bound, rad^2 (the square of the std of the axis angle error).
+
+    Notes
+    -----
+    Why a bound: the two estimators share the samples and the motion of the mounts, and a slow drift
+    of a mount is common to every block of a trial, so the block jackknife cannot see the correlation
+    it causes; its cross-covariance from 4-10 blocks is mostly noise. Why the cross-check's taken
+    isotropic: from the few blocks that hold motion in a short trial its 2 x 2 covariance comes out
+    nearly singular. With both, the combination came out far more certain than either input: on 15 s
+    of foam-mounted ``random_3d`` (seed 1) a combined std of 1.1 deg for j1 (1.6 with the wander)
+    against the cross-check's own 4.5 deg, where both estimates erred by 5.5 deg
+    (``docs/estimation.md``, "The combined std").
+    """
+    stat = math.sqrt(max(float(np.trace(keep @ constraint_cov @ keep.T)), 0.0))
+    stat += math.sqrt(max(0.5 * crosscheck_var * float(np.sum(gain * gain)), 0.0))
+    return stat**2 + tau2 * float(np.sum(keep * keep) + np.sum(gain * gain))
+
+
 def combine(
     constraint_replicates: np.ndarray,
     crosscheck_offset: np.ndarray,
@@ -300,17 +369,31 @@ def combine(
         spread = c_cc + c_oo - c_co - c_co.T
         reported = (constraint_std_deg[axis], crosscheck_std_deg[axis])
         tau2 = _heterogeneity(float(d @ d), float(np.trace(spread)), *reported)
-        c_cc = c_cc + tau2 * np.eye(2)
-        c_oo = c_oo + tau2 * np.eye(2)
-        # Inverse-variance gain (a weighted mean of the two): the cross-covariance from 10 blocks is
-        # too noisy to extrapolate beyond either estimate with; the variance below includes it.
-        gain = c_cc @ np.linalg.pinv(c_cc + c_oo, rcond=1e-12)
-        step[a] = gain @ d
+        # Inverse-variance gain (a weighted mean of the two): the cross-covariance from 4-10 blocks is
+        # too noisy to extrapolate beyond either estimate with.
+        with_tau_c = c_cc + tau2 * np.eye(2)
+        with_tau_o = c_oo + tau2 * np.eye(2)
+        gain = with_tau_c @ np.linalg.pinv(with_tau_c + with_tau_o, rcond=1e-12)
+        move = gain @ d
+        if float(np.linalg.norm(move - 0.5 * d)) > MAX_STEP_RADII * 0.5 * float(np.linalg.norm(d)):
+            # Two nearly singular covariances of different orientation made a gain that extrapolates
+            # far beyond both estimates: the combined axis goes to the point of the arc between them
+            # as far along the disagreement (a scalar gain).
+            share = min(max(float(move @ d) / float(d @ d), 0.0), 1.0)
+            gain = share * np.eye(2)
+            move = share * d
+        step[a] = move
         keep = np.eye(2) - gain
-        fused = keep @ c_cc @ keep.T + gain @ c_oo @ gain.T + keep @ c_co @ gain.T + gain @ c_co.T @ keep.T
-        std.append(math.degrees(math.sqrt(max(float(np.trace(fused)), 0.0))))
-        used_c.append(math.degrees(math.sqrt(float(np.trace(c_cc - tau2 * np.eye(2))))))
-        used_o.append(math.degrees(math.sqrt(float(np.trace(c_oo - tau2 * np.eye(2))))))
+        # In the std the cross-check's covariance counts with its trace only: from 4-10 blocks (of
+        # which only those with motion count) its small eigenvalue comes out far too small, and with a
+        # constraint covariance of another orientation it made the combination more certain than both
+        # (module docstring, step 3). The constraint's keeps its shape: it is floored at the reported
+        # Cramer-Rao std, and where leaving out a block loses a direction (sequential motions) the gain
+        # keeps the constraint estimate only in the direction it determines.
+        var_c, var_o = float(np.trace(c_cc)), float(np.trace(c_oo))
+        std.append(math.degrees(math.sqrt(combined_variance(keep, gain, c_cc, var_o, tau2))))
+        used_c.append(math.degrees(math.sqrt(var_c)))
+        used_o.append(math.degrees(math.sqrt(var_o)))
         taus.append(math.degrees(math.sqrt(tau2)))
     return step, (std[0], std[1]), tuple(used_c), tuple(used_o), tuple(taus)
 

@@ -323,12 +323,23 @@ class OrientationHinge:
         means2 = np.stack([np.bincount(index, in2[:, c], count) for c in range(3)], axis=1) / sizes
         return edges, medians, means1, means2
 
-    def alignment_rms_deg(self, orientations: SensorOrientations, j1: np.ndarray, j2: np.ndarray) -> float:
-        """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg."""
+    def alignment_rms_deg(
+        self,
+        orientations: SensorOrientations,
+        j1: np.ndarray,
+        j2: np.ndarray,
+        samples: np.ndarray | None = None,
+    ) -> float:
+        """RMS angle between ``R1 j1`` and ``Rz(delta) R2 j2`` for any axes (this fit's heading), deg.
+
+        ``samples``: boolean mask (N,) of the samples the RMS is taken over (default all; at least one).
+        """
         squared = np.empty(self.heading_rad.size)  # squared chord per sample, one block at a time
         for block, rot1, rot2 in orientations.rotation_chunks():
             chord = rot1 @ j1 - _rotate_z(rot2 @ j2, self.heading_rad[block])
             squared[block] = np.einsum("ij,ij->i", chord, chord)
+        if samples is not None:
+            squared = squared[samples]
         return _angle_of_misalignment(math.sqrt(float(np.mean(squared))))
 
 

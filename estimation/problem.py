@@ -90,7 +90,7 @@ from estimation.starts import (
 )
 from estimation.time_offset import delayed_trial
 from estimation.trial import Trial
-from estimation.uncertainty import hinge_model_violated, with_axis_wander, with_bias_part
+from estimation.uncertainty import hinge_model_violated, mount_tilt_deg, with_axis_wander, with_bias_part
 from estimation.unfit_ends import find_unfit_ends, find_unfit_ends_in_orientation
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
@@ -506,7 +506,7 @@ class HingeAxisProblem:
                 # (the starts' thinned samples serve unless the model error changed the data)
                 thinned = thin if data is prepared else data.thinned(START_SAMPLES)
                 estimate, chosen = self._estimate(trial, data, thinned, fit, solves, lifted_rank, started)
-            tilted = self._with_tilt(prepared, estimate)
+            tilted = self._with_tilt(prepared, data, estimate)
             if tilted is None:
                 warn_all(held)
             else:
@@ -567,21 +567,33 @@ class HingeAxisProblem:
                 fit = self._reweight(data, fit[0], solves)
         return fit, data
 
-    def _with_tilt(self, data: PreparedTrial, estimate: AxisEstimate) -> PreparedTrial | None:
-        """``data`` with the accelerometer variances of the estimate's axis wander as a mount tilt.
+    def _with_tilt(
+        self, prepared: PreparedTrial, data: PreparedTrial, estimate: AxisEstimate
+    ) -> PreparedTrial | None:
+        """``prepared`` with the accelerometer variances of the mount tilt the estimate's cross-check shows.
 
-        None where the options leave the weights alone or give the tilt, no wander was added or the
-        tilt would not change the weights (:func:`estimation.prepared.with_mount_tilt`).
+        The tilt is the wander over the whole trial (:func:`estimation.uncertainty.mount_tilt_deg`),
+        allowed for wherever the residuals of the fit (on ``data``, with its model error) show the hinge
+        model violated and the axis wander counts, also where the first fit's stds were too large for an
+        identified axis: the refit is what may bring them down. None where the options leave the
+        weights alone or give the tilt, there is no such tilt, or it would not change the weights
+        (:func:`estimation.prepared.with_mount_tilt`).
         """
         opts = self.options
-        if not (opts.wander_acc_weights and opts.use_accelerometer and opts.use_gyroscope):
+        if not (opts.wander_acc_weights and opts.axis_wander):
+            return None
+        if not (opts.use_accelerometer and opts.use_gyroscope):
             return None
         if opts.acc_tilt_deg is not None:
             return None  # a given tilt is in the data from the start
-        if estimate.axis_wander_deg is None:
+        check = estimate.crosscheck
+        if check is None or not hinge_model_violated(data, opts, estimate.evidence.reduced_chi_square):
             return None
-        tilted = with_mount_tilt(data, estimate.axis_wander_deg)
-        return None if tilted is data else tilted
+        tilt = mount_tilt_deg(check.residual_rms_deg)
+        if tilt is None:
+            return None
+        tilted = with_mount_tilt(prepared, tilt)
+        return None if tilted is prepared else tilted
 
     def _estimate(
         self,
@@ -972,10 +984,12 @@ class HingeAxisProblem:
         if violated and opts.axis_wander and stds is not None:
             # The hinge fit's residual measures the wander even where its jackknife is too wide for a
             # cross-check of the axes (estimation.uncertainty); shared by both estimators and by every
-            # block of the trial, it is added after the fusion.
+            # block of the trial, it is added after the fusion. It is taken while the sensors move:
+            # rest phases do not inform the axes and would dilute it (CrossCheck.motion_residual_rms_deg).
+            moving = crosscheck.motion_residual_rms_deg
             stds, wander, reason = with_axis_wander(
                 stds,
-                crosscheck.residual_rms_deg,
+                crosscheck.residual_rms_deg if moving is None else moving,
                 data.noise.gyr_relative_error,
                 crosscheck.reason,
                 biases_removed=data.bias_source != "none",

@@ -264,9 +264,16 @@ def clock_segments_reason(found: ClockSegments, sampling_rate_hz: float) -> str:
 
 
 #: The orientation cross-check's hinge residual on exact hinges with rigid mounts, deg: what the 6D
-#: orientation filters' errors leave (0.04-0.24 deg on the simulated paper motions with typical MEMS
-#: errors, 8 seeds each). Only the residual beyond it counts as axis wander.
+#: orientation filters' errors leave (0.04-0.24 deg RMS over the whole trial on the simulated paper
+#: motions with typical MEMS errors, 8 seeds each). Only the residual beyond it counts as mount tilt
+#: (the accelerometer weights, ``CrossCheck.residual_rms_deg``).
 EXACT_HINGE_RESIDUAL_DEG = 0.3
+
+#: The same over the samples where the sensors move (``CrossCheck.motion_residual_rms_deg``, what the
+#: axis wander is measured on), deg: at most 0.08-0.20 deg on the simulated paper motions with typical
+#: MEMS errors (16 seeds each), 0.33 on ``fast`` (where the low-pass bias opens the gate) and 0.46 on
+#: ``static_poses`` (whose gate stays closed). Only the residual beyond it counts as axis wander.
+EXACT_HINGE_MOTION_RESIDUAL_DEG = 0.4
 
 
 #: With the hinge model violated, a joint that bent by less than this (the orientation cross-check's
@@ -300,7 +307,7 @@ def wander_reason(wander_deg: float, residual_deg: float, *, biases_removed: boo
             "biases left in the data turned the orientations"
         )
     return (
-        f"the hinge axis as the two sensors see it differs by {residual_deg:.2f} deg RMS over the trial "
+        f"the hinge axis as the two sensors see it differs by {residual_deg:.2f} deg RMS while they move "
         f"(orientation cross-check residual): {causes}, and no block of the trial averages such a slow "
         f"change out; the standard deviations include {wander_deg:.2f} deg for it (axis_wander_deg)"
     )

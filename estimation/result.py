@@ -140,11 +140,13 @@ class AxisEstimate:
     axis_wander_deg : float or None
         The systematic part of ``j1_std_deg`` and ``j2_std_deg`` for an axis that wanders in the sensor
         frames (soft mounts, a joint that is not an exact hinge), degrees: the orientation cross-check's
-        hinge residual beyond what an exact rigid hinge leaves
-        (:data:`estimation.reasons.EXACT_HINGE_RESIDUAL_DEG`), added in quadrature when the residuals
-        showed the hinge model violated (``EstimationOptions.axis_wander``); None when not added.
+        hinge residual while the sensors move (``CrossCheck.motion_residual_rms_deg``) beyond what an
+        exact rigid hinge leaves (:data:`estimation.reasons.EXACT_HINGE_MOTION_RESIDUAL_DEG`), added
+        in quadrature when the residuals showed the hinge model violated
+        (``EstimationOptions.axis_wander``); None when not added.
     acc_tilt_deg : float or None
-        The mount tilt the accelerometer weights allowed for, degrees: the axis wander of a first fit,
+        The mount tilt the accelerometer weights allowed for, degrees: the wander a first fit's
+        cross-check showed over the whole trial (:func:`estimation.uncertainty.mount_tilt_deg`),
         after which the trial was fitted again (``EstimationOptions.wander_acc_weights``,
         :func:`estimation.prepared.with_mount_tilt`); None where the weights allowed for none.
     saturated_columns : tuple of (str, float, int), or None

@@ -7,11 +7,13 @@
 - the gyroscope bias left in the data (:mod:`estimation.bias_sensitivity`), less the cross-check's
   share of a fused estimate, which does not move with the constraint's bias;
 - the axis wander, when the residuals show the hinge model violated: the orientation cross-check's
-  hinge residual beyond what the orientation filters leave on an exact rigid hinge
-  (``EXACT_HINGE_RESIDUAL_DEG``). It is shared by both estimators and by every block of a trial, so
-  neither the Cramer-Rao bound nor a jackknife sees it (``docs/estimation.md``).
+  hinge residual while the sensors move (rest phases inform nothing and would dilute it) beyond what
+  the orientation filters leave on an exact rigid hinge (``EXACT_HINGE_MOTION_RESIDUAL_DEG``). It is
+  shared by both estimators and by every block of a trial, so neither the Cramer-Rao bound nor a
+  jackknife sees it (``docs/estimation.md``).
 
-The test for a violated hinge model is here too: it decides whether the wander counts.
+The test for a violated hinge model is here too: it decides whether the wander counts; and the mount
+tilt the accelerometer weights allow for, from the same residual over the whole trial.
 """
 
 from __future__ import annotations
@@ -22,12 +24,18 @@ import numpy as np
 
 from estimation.options import EstimationOptions
 from estimation.prepared import PreparedTrial
-from estimation.reasons import EXACT_HINGE_RESIDUAL_DEG, unmeasured_wander_reason, wander_reason
+from estimation.reasons import (
+    EXACT_HINGE_MOTION_RESIDUAL_DEG,
+    EXACT_HINGE_RESIDUAL_DEG,
+    unmeasured_wander_reason,
+    wander_reason,
+)
 
 __all__ = [
     "CHI_SQUARE_EXCESS_FLOOR",
     "CHI_SQUARE_EXCESS_SIGMAS",
     "hinge_model_violated",
+    "mount_tilt_deg",
     "with_axis_wander",
     "with_bias_part",
 ]
@@ -104,18 +112,19 @@ def with_axis_wander(
 ) -> tuple[tuple[float, float], float | None, str | None]:
     """Add the axis wander a violated hinge model shows to both stds.
 
-    The wander is ``sqrt(residual^2 - EXACT_HINGE_RESIDUAL_DEG^2)`` where the cross-check's hinge
-    residual exceeds ``EXACT_HINGE_RESIDUAL_DEG``, and nothing below it. Without a hinge fit at all
-    (``residual_rms_deg`` None) the stds stay as they are and the reason says that they leave the
-    wander out.
+    The wander is ``sqrt(residual^2 - EXACT_HINGE_MOTION_RESIDUAL_DEG^2)`` where the cross-check's
+    hinge residual while the sensors move exceeds ``EXACT_HINGE_MOTION_RESIDUAL_DEG``, and nothing
+    below it. Without a hinge fit at all (``residual_rms_deg`` None) the stds stay as they are and
+    the reason says that they leave the wander out.
 
     Parameters
     ----------
     stds_deg : tuple of 2 floats
         Standard deviation of each axis so far, degrees.
     residual_rms_deg : float or None
-        RMS angle of the orientation cross-check's hinge residual, degrees; None when the cross-check
-        could not fit a hinge.
+        RMS angle of the orientation cross-check's hinge residual while the sensors move
+        (``CrossCheck.motion_residual_rms_deg``), degrees; None when the cross-check could not fit a
+        hinge.
     model_error : float
         Relative gyroscope model error of the estimate (dimensionless), quoted in the reason.
     unavailable_reason : str, optional
@@ -134,8 +143,33 @@ def with_axis_wander(
     """
     if residual_rms_deg is None:
         return stds_deg, None, unmeasured_wander_reason(model_error, unavailable_reason)
-    if not residual_rms_deg > EXACT_HINGE_RESIDUAL_DEG:
+    if not residual_rms_deg > EXACT_HINGE_MOTION_RESIDUAL_DEG:
         return stds_deg, None, None
-    wander = math.sqrt(residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)
+    wander = math.sqrt(residual_rms_deg**2 - EXACT_HINGE_MOTION_RESIDUAL_DEG**2)
     stds = (float(np.hypot(stds_deg[0], wander)), float(np.hypot(stds_deg[1], wander)))
     return stds, wander, wander_reason(wander, residual_rms_deg, biases_removed=biases_removed)
+
+
+def mount_tilt_deg(residual_rms_deg: float | None) -> float | None:
+    """The mount tilt the accelerometer weights allow for, from the cross-check's residual, degrees.
+
+    ``sqrt(residual^2 - EXACT_HINGE_RESIDUAL_DEG^2)`` with the hinge residual over the whole trial
+    (``CrossCheck.residual_rms_deg``), rest phases included: the tilt's variance is added to every
+    accelerometer sample (:func:`estimation.prepared.with_mount_tilt`), the still ones too, where
+    the accelerometer counts most. This keeps the weights calibrated in ``docs/estimation.md``
+    ("Accelerometer weights on soft mounts"); the axis wander of the stds is measured while the
+    sensors move (:func:`with_axis_wander`).
+
+    Parameters
+    ----------
+    residual_rms_deg : float or None
+        RMS angle of the orientation cross-check's hinge residual over the trial, degrees.
+
+    Returns
+    -------
+    float or None
+        The tilt, degrees; None without a hinge fit or at most the exact-hinge level.
+    """
+    if residual_rms_deg is None or not residual_rms_deg > EXACT_HINGE_RESIDUAL_DEG:
+        return None
+    return math.sqrt(residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)

@@ -18,7 +18,7 @@ from design.simulator import SensorModel, simulate, simulate_named
 from estimation import DataWarning, EstimationOptions, HingeAxisProblem
 from estimation.exceptions import OptionsError
 from estimation.geometry import axis_angle_deg
-from estimation.reasons import EXACT_HINGE_RESIDUAL_DEG
+from estimation.reasons import EXACT_HINGE_MOTION_RESIDUAL_DEG
 
 
 def _errors_over_std(estimate, truth) -> list[float]:
@@ -57,7 +57,8 @@ def test_the_wander_is_added_in_quadrature_after_everything_else():
     np.testing.assert_array_equal(on.j1, off.j1)
     np.testing.assert_array_equal(on.j2, off.j2)
     wander = on.axis_wander_deg
-    assert wander == pytest.approx(math.sqrt(on.crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2))
+    moving = on.crosscheck.motion_residual_rms_deg
+    assert wander == pytest.approx(math.sqrt(moving**2 - EXACT_HINGE_MOTION_RESIDUAL_DEG**2))
     assert on.j1_std_deg == pytest.approx(math.hypot(off.j1_std_deg, wander), rel=1e-12)
     assert on.j2_std_deg == pytest.approx(math.hypot(off.j2_std_deg, wander), rel=1e-12)
     assert json.loads(json.dumps(on.to_dict()))["axis_wander_deg"] == wander
@@ -70,7 +71,7 @@ def test_the_wander_needs_no_fusion():
     never = HingeAxisProblem(EstimationOptions(fusion="never")).solve(sim.trial)
     assert never.fusion is None and never.crosscheck is not None
     assert never.axis_wander_deg == pytest.approx(
-        math.sqrt(never.crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)
+        math.sqrt(never.crosscheck.motion_residual_rms_deg**2 - EXACT_HINGE_MOTION_RESIDUAL_DEG**2)
     )
     assert never.j1_std_deg >= never.axis_wander_deg
 
@@ -85,22 +86,38 @@ def test_the_hinge_residual_counts_where_the_cross_check_is_too_uncertain():
         estimate = HingeAxisProblem().solve(sim.trial)
     assert not estimate.crosscheck.available and estimate.axis_wander_deg is not None
     assert estimate.axis_wander_deg == pytest.approx(
-        math.sqrt(estimate.crosscheck.residual_rms_deg**2 - EXACT_HINGE_RESIDUAL_DEG**2)
+        math.sqrt(estimate.crosscheck.motion_residual_rms_deg**2 - EXACT_HINGE_MOTION_RESIDUAL_DEG**2)
     )
     assert max(_errors_over_std(estimate, sim.truth)) < 3.0
 
 
 def test_rigid_mounts_on_an_exact_hinge_are_untouched():
     """No violation, no cross-check; and where the low-pass bias on ``fast`` opens the gate (seed 1),
-    the cross-check's residual (0.24 deg) is what the orientation filters leave on an exact hinge."""
+    the cross-check's residual while the sensors move (0.31 deg; 0.24 over the whole trial) is what
+    the orientation filters leave on an exact hinge."""
     for name, seed, gate in (("sequential_tilted", 0, False), ("random_3d", 0, False), ("fast", 1, True)):
         sim = simulate_named(name, seed=seed, sensor=SensorModel.typical_mems())
         on = HingeAxisProblem().solve(sim.trial)
         off = HingeAxisProblem(EstimationOptions(axis_wander=False)).solve(sim.trial)
         assert on.axis_wander_deg is None and (on.crosscheck is not None) == gate, name
         if gate:
-            assert 0.0 < on.crosscheck.residual_rms_deg < EXACT_HINGE_RESIDUAL_DEG
+            assert 0.0 < on.crosscheck.motion_residual_rms_deg < EXACT_HINGE_MOTION_RESIDUAL_DEG
         assert on.j1_std_deg == off.j1_std_deg and on.j2_std_deg == off.j2_std_deg
+
+
+def test_the_wander_is_measured_while_the_sensors_move():
+    """15 s of motion between rests of 10 s: the rest samples (where the simulated mounts do not move,
+    and which inform the gyroscope constraint of nothing) would dilute the residual by about
+    sqrt(15 / 35) = 0.65; without rests the two agree."""
+    mems = SensorModel.typical_mems()
+    sim = simulate_named("random_3d", seed=2, duration_s=15.0, sensor=mems, mount="foam")
+    check = HingeAxisProblem().solve(sim.trial).crosscheck
+    ratio = check.motion_residual_rms_deg / check.residual_rms_deg
+    assert 1.3 < ratio < math.sqrt(35.0 / 15.0) + 0.1
+    sim = simulate_named("random_3d", seed=2, rest_s=0.0, sensor=mems, mount="foam")
+    with pytest.warns(DataWarning, match="biases were not removed"):
+        check = HingeAxisProblem().solve(sim.trial).crosscheck
+    assert check.motion_residual_rms_deg == pytest.approx(check.residual_rms_deg, rel=0.05)
 
 
 def test_adopted_joint_position_axes_keep_the_wander():

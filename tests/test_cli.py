@@ -14,6 +14,7 @@ import html.parser
 import importlib.metadata
 import json
 import logging
+import math
 import subprocess
 import sys
 import warnings
@@ -41,6 +42,7 @@ from estimation import (
     truth_path,
     write_trial,
 )
+from estimation.reasons import EXACT_HINGE_RESIDUAL_DEG
 from estimation.trial import GRAVITY_M_S2
 
 SHORT = ["--duration-s", "10", "--rest-s", "2"]
@@ -324,8 +326,11 @@ def test_solve_reports_the_axis_wander_of_soft_mounts_and_can_leave_it_out(capsy
     assert with_wander["j1_std_deg"] == pytest.approx(
         float(np.hypot(without["j1_std_deg"], with_wander["axis_wander_deg"]))
     )
-    # by default the accelerometer weights allow for the wander the first fit measured
-    assert tilted["acc_tilt_deg"] == pytest.approx(with_wander["axis_wander_deg"])
+    # by default the accelerometer weights allow for the tilt the first fit measured: the wander over
+    # the whole trial (the std's wander is measured while the sensors move, and is larger)
+    residual = with_wander["crosscheck"]["residual_rms_deg"]
+    assert tilted["acc_tilt_deg"] == pytest.approx(math.sqrt(residual**2 - EXACT_HINGE_RESIDUAL_DEG**2))
+    assert tilted["acc_tilt_deg"] < with_wander["axis_wander_deg"]
     assert with_wander["acc_tilt_deg"] is None and tilted["j1"] != with_wander["j1"]
     # a known tilt from the start reaches the same axes
     out_json = tmp_path / "given.json"

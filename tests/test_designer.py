@@ -110,9 +110,11 @@ def test_soft_mounts_raise_the_prediction_to_the_axis_wander(proposal: Proposal)
     axis wander (a degree or so) replace a Cramer-Rao std of about 0.1 deg; the Monte Carlo errors
     against the nominal mount grow alike."""
     skin = predict(proposal.protocol, 1.0, mount="skin")
-    assert skin.unique
-    rigid_worst, skin_worst = max(proposal.predicted_std_deg), max(skin.predicted_std_deg)
-    assert skin_worst > 0.5 > 3.0 * rigid_worst  # rigid: 0.09-0.13 deg
+    # One of the eight draws is "too uncertain": 5.0 / 7.5 deg off with stds of 4.9 / 15 deg (before
+    # the combined std bounded any correlation of the two estimates, 5.0 / 19 deg off at 1.4 / 3.3).
+    assert sum(v == "unique" for v in skin.verdicts) >= len(skin.verdicts) - 1
+    identified = skin.std_deg[np.all(np.isfinite(skin.std_deg), axis=1)]
+    assert identified.min() > 0.5 > 3.0 * max(proposal.predicted_std_deg)  # rigid: 0.09-0.13 deg
     soft = evaluate(proposal.protocol, n_trials=6, seed=3, n_jobs=1, mount="skin")
     assert soft.mounts == ("skin", "skin") and "skin mounts" in soft.summary()
     assert soft.to_dict()["mounts"] == ["skin", "skin"]

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 
 import numpy as np
 import pytest
 
 from design.simulator import SensorModel, simulate_named
-from estimation import EstimationOptions, HingeAxisProblem, identify
+from estimation import EstimationOptions, ExcitationWarning, HingeAxisProblem, identify
 from estimation.exceptions import OptionsError
-from estimation.fusion import combine
+from estimation.fusion import MAX_STEP_RADII, combine
 from estimation.geometry import axis_angle_deg
 
 N_BLOCKS = 10
@@ -55,9 +56,11 @@ def test_agreeing_estimates_are_weighted_by_inverse_variance_without_heterogenei
     assert tau == (0.0, 0.0)
     share = sc**2 / (sc**2 + so**2)
     np.testing.assert_allclose(step, share * d, rtol=1e-12)
-    # independent inputs: per-direction variance sc^2 so^2 / (sc^2 + so^2), two directions per axis
-    expected = math.sqrt(2.0 * sc**2 * so**2 / (sc**2 + so**2))
+    # the std holds for any correlation of the two errors (Minkowski): the weighted sum of the trace
+    # stds sqrt(2) sc and sqrt(2) so, not the independent inputs' sqrt(2 sc^2 so^2 / (sc^2 + so^2))
+    expected = math.sqrt(2.0) * ((1.0 - share) * sc + share * so)
     np.testing.assert_allclose(std, (expected, expected), rtol=1e-12)
+    assert expected > math.sqrt(2.0 * sc**2 * so**2 / (sc**2 + so**2))
     np.testing.assert_allclose(used_c, (sc * math.sqrt(2),) * 2, rtol=1e-12)
     np.testing.assert_allclose(used_o, (so * math.sqrt(2),) * 2, rtol=1e-12)
 
@@ -72,8 +75,11 @@ def test_disagreement_beyond_its_spread_adds_heterogeneity_to_both_estimates():
     assert tau[0] == pytest.approx(math.sqrt(tau2), rel=1e-12)
     assert tau[1] == 0.0
     vc, vo = sc**2 + tau2, so**2 + tau2
-    assert math.degrees(step[0]) == pytest.approx(4.0 * vc / (vc + vo), rel=1e-12)
-    assert std[0] == pytest.approx(math.sqrt(2.0 * vc * vo / (vc + vo)), rel=1e-12)
+    share = vc / (vc + vo)
+    assert math.degrees(step[0]) == pytest.approx(4.0 * share, rel=1e-12)
+    stat = math.sqrt(2.0) * ((1.0 - share) * sc + share * so)
+    expected = math.sqrt(stat**2 + 2.0 * tau2 * ((1.0 - share) ** 2 + share**2))
+    assert std[0] == pytest.approx(expected, rel=1e-12)
     # the uncertainty now covers the unexplained disagreement: the midpoint is ~1.6 deg from both ends
     assert std[0] > 0.4 * 4.0
 
@@ -116,7 +122,22 @@ def test_floors_raise_a_too_small_jackknife_to_the_reported_std():
     _, std, used_c, used_o, _ = combine(rc, d, ro, (0.5, 0.5), (1.0, 1.0))
     np.testing.assert_allclose(used_c, (0.5, 0.5), rtol=1e-12)
     np.testing.assert_allclose(used_o, (1.0, 1.0), rtol=1e-12)
-    assert std[0] == pytest.approx(math.sqrt(0.25 * 1.0 / 1.25), rel=1e-12)
+    share = 0.25 / (0.25 + 1.0)
+    assert std[0] == pytest.approx((1.0 - share) * 0.5 + share * 1.0, rel=1e-12)
+
+
+def test_crossed_nearly_singular_jackknives_do_not_make_the_combination_more_certain():
+    """Covariances from few blocks are nearly singular: the constraint's well determined about one
+    tangent direction, the cross-check's about the other. Taken at face value they combine into a
+    std of 0.1 deg although each estimate is uncertain by 4 deg about one direction; the cross-check
+    counts with its trace only, and the combined std stays above half the smaller input."""
+    big, small = 4.0, 0.1  # deg per direction
+    z = _replicates(np.radians([big, small, big, small, small, big, small, big]))
+    step, std, used_c, used_o, tau = combine(z[:, :4], np.zeros(4), z[:, 4:], (None, None), (None, None))
+    assert tau == (0.0, 0.0)
+    for axis in range(2):
+        assert std[axis] > 0.5 * min(used_c[axis], used_o[axis])
+        assert used_c[axis] == pytest.approx(math.hypot(big, small), rel=1e-12)
 
 
 def test_correlated_replicates_never_move_beyond_either_estimate():
@@ -131,6 +152,26 @@ def test_correlated_replicates_never_move_beyond_either_estimate():
             share = float(step[a] @ d[a] / (d[a] @ d[a]))
             assert -1e-9 <= share <= 1.0 + 1e-9
         assert all(np.isfinite(std))
+
+
+def test_a_gain_from_few_blocks_never_lands_far_beyond_both_estimates():
+    """Four blocks give nearly singular 2 x 2 covariances; their matrix gain can throw the combined
+    axis far off the arc between the two estimates. It never lands more than MAX_STEP_RADII radii of
+    the disc joining them from its centre, and where it would, it lies on the arc."""
+    rng = np.random.default_rng(7)
+    guarded = 0
+    for _ in range(200):
+        rc = rng.normal(size=(4, 4)) * rng.uniform(0.001, 0.05, size=4)
+        ro = rng.normal(size=(4, 4)) * rng.uniform(0.001, 0.05, size=4)
+        d = rng.normal(size=4) * 0.03
+        step, std, *_ = combine(rc, d, ro, (None, None), (None, None))
+        for a in (slice(0, 2), slice(2, 4)):
+            radius = 0.5 * float(np.linalg.norm(d[a]))
+            assert np.linalg.norm(step[a] - 0.5 * d[a]) <= MAX_STEP_RADII * radius * (1.0 + 1e-9)
+            across = step[a] - float(step[a] @ d[a]) / float(d[a] @ d[a]) * d[a]
+            guarded += bool(np.linalg.norm(across) <= 1e-12 * radius)  # on the arc: the guard's step
+        assert all(np.isfinite(std))
+    assert guarded > 0  # the guard was exercised
 
 
 def test_fusion_option_is_checked():
@@ -233,3 +274,34 @@ def test_exact_hinges_with_the_default_noise_do_not_trigger_the_combination():
     for name in ("sequential_tilted", "random_3d", "static_poses"):
         estimate = identify(simulate_named(name, seed=0, sensor=SensorModel.typical_mems()).trial)
         assert estimate.fusion is None, name
+
+
+@pytest.mark.slow
+def test_short_soft_mount_trials_get_a_std_that_covers_the_error():
+    """15 s of motion (10 s rests) on foam and skin mounts, seeds 0-5 of ``random_3d`` and
+    ``sequential_tilted``: 48 axis errors over their reported stds against the simulator's truth.
+
+    Before the combined std bounded any correlation of the two estimates and the wander was measured
+    while the sensors move, their RMS was 1.68 with 5 axes beyond 3 std (up to 4.4); now 1.16 with 2
+    (up to 3.7: ``random_3d`` seed 3, where both estimates agree on an error of 5-9 deg that no
+    statistic of the trial shows), and one foam ``random_3d`` trial (errors 4.2 / 2.2 deg, both
+    estimates uncertain by 9-11 deg) is too uncertain. For honest stds the RMS is one, within about
+    0.1 for 46 values; 1.4 admits that heavy tail, and the old stds fail all three bounds."""
+    problem = HingeAxisProblem()
+    z = []
+    for mount in ("foam", "skin"):
+        for motion in ("random_3d", "sequential_tilted"):
+            for seed in range(6):
+                sim = simulate_named(
+                    motion, seed=seed, duration_s=15.0, sensor=SensorModel.typical_mems(), mount=mount
+                )
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", ExcitationWarning)  # "too uncertain": no std
+                    est = problem.solve(sim.trial)
+                if est.j1_std_deg is None:
+                    continue
+                z.append(axis_angle_deg(est.j1, sim.truth.j1) / est.j1_std_deg)
+                z.append(axis_angle_deg(est.j2, sim.truth.j2) / est.j2_std_deg)
+    assert len(z) >= 44
+    assert math.sqrt(float(np.mean(np.square(z)))) < 1.4
+    assert sum(v > 3.0 for v in z) <= 3 and max(z) < 4.0

@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from analysis import aligned_problem, aligned_trial
 from design.simulator import SensorModel, simulate_named
-from estimation import DataWarning, EstimationOptions, HingeAxisProblem, OptionsError
+from estimation import DataWarning, EstimationOptions, ExcitationWarning, HingeAxisProblem, OptionsError
 from estimation.geometry import axis_angle_deg
 from estimation.noise import mount_tilt_variance
 from estimation.prepared import MIN_TILT_VARIANCE_GAIN, prepare_trial, with_mount_tilt
@@ -79,7 +79,9 @@ def _errors_over_std(estimate, truth) -> tuple[list[float], list[float]]:
 
 def test_foam_sequential_calibrations_are_fitted_again_with_the_tilt():
     """Six 15 s foam-mounted sequential_tilted trials (white-noise sensors): as rigid mounts the RMS
-    error was 11.5 deg, up to 27 deg at 11 stds; allowing for the tilt, 1.9 deg and within 1.3 stds."""
+    error is 11.5 deg, up to 27 deg at 9 stds (one trial too uncertain); allowing for the tilt,
+    1.6 deg and within 0.9 stds (1.9 deg within 1.3 stds before the combined std bounded any
+    correlation and the wander was measured while the sensors move)."""
     problem = HingeAxisProblem()
     rigid_weights = HingeAxisProblem(EstimationOptions(wander_acc_weights=False))
     errors, z, errors_before, z_before = [], [], [], []
@@ -92,11 +94,14 @@ def test_foam_sequential_calibrations_are_fitted_again_with_the_tilt():
         e, r = _errors_over_std(estimate, sim.truth)
         errors += e
         z += r
-        before = rigid_weights.solve(sim.trial)
+        with warnings.catch_warnings():
+            # without the tilt seed 5 is 8.6 deg off and "too uncertain" (std 11 deg)
+            warnings.simplefilter("ignore", ExcitationWarning)
+            before = rigid_weights.solve(sim.trial)
         assert before.acc_tilt_deg is None
-        e, r = _errors_over_std(before, sim.truth)
-        errors_before += e
-        z_before += r
+        errors_before += [axis_angle_deg(before.j1, sim.truth.j1), axis_angle_deg(before.j2, sim.truth.j2)]
+        if before.j1_std_deg is not None:
+            z_before += _errors_over_std(before, sim.truth)[1]
     assert math.sqrt(np.mean(np.square(errors))) < 3.0 and max(z) < 3.0
     # what the tilt corrects
     assert math.sqrt(np.mean(np.square(errors_before))) > 6.0 and max(z_before) > 5.0

@@ -16,11 +16,12 @@ import pytest
 from design.simulator import SensorModel, simulate_named
 from estimation import EstimationOptions
 from estimation.prepared import prepare_trial
-from estimation.reasons import EXACT_HINGE_RESIDUAL_DEG
+from estimation.reasons import EXACT_HINGE_MOTION_RESIDUAL_DEG, EXACT_HINGE_RESIDUAL_DEG
 from estimation.uncertainty import (
     CHI_SQUARE_EXCESS_FLOOR,
     CHI_SQUARE_EXCESS_SIGMAS,
     hinge_model_violated,
+    mount_tilt_deg,
     with_axis_wander,
     with_bias_part,
 )
@@ -36,17 +37,24 @@ def test_no_hinge_fit_leaves_the_stds_and_says_the_wander_is_left_out():
     assert "may be too small" in reason
 
 
-@pytest.mark.parametrize("residual", [0.0, 0.1, EXACT_HINGE_RESIDUAL_DEG])
+@pytest.mark.parametrize("residual", [0.0, 0.1, EXACT_HINGE_MOTION_RESIDUAL_DEG])
 def test_a_residual_within_the_exact_hinge_level_adds_nothing(residual):
     assert with_axis_wander((0.4, 0.7), residual, 0.1) == ((0.4, 0.7), None, None)
 
 
 def test_the_wander_is_the_residual_beyond_the_exact_hinge_level_in_quadrature():
-    residual = math.hypot(EXACT_HINGE_RESIDUAL_DEG, 0.4)  # a wander of exactly 0.4 deg
+    residual = math.hypot(EXACT_HINGE_MOTION_RESIDUAL_DEG, 0.4)  # a wander of exactly 0.4 deg
     stds, wander, reason = with_axis_wander((0.3, 1.0), residual, 0.1)
     assert wander == pytest.approx(0.4, rel=1e-12)
     assert stds == pytest.approx((0.5, math.hypot(1.0, 0.4)), rel=1e-12)
     assert "axis_wander_deg" in reason
+
+
+def test_the_mount_tilt_is_the_whole_trial_residual_beyond_its_exact_hinge_level():
+    """The tilt uses the residual over the whole trial and its own exact-hinge level, not the wander's."""
+    assert mount_tilt_deg(None) is None and mount_tilt_deg(EXACT_HINGE_RESIDUAL_DEG) is None
+    assert mount_tilt_deg(math.hypot(EXACT_HINGE_RESIDUAL_DEG, 1.2)) == pytest.approx(1.2, rel=1e-12)
+    assert EXACT_HINGE_RESIDUAL_DEG < EXACT_HINGE_MOTION_RESIDUAL_DEG
 
 
 def test_the_bias_part_leaves_out_the_crosscheck_share():
