@@ -91,7 +91,7 @@ def test_on_rigid_mounts_walking_leaves_the_sign_pairing_open():
 @pytest.mark.parametrize(("mount", "joint"), [("rigid", ApproximateHinge()), ("skin", None)])
 def test_a_knee_or_skin_mounts_give_the_right_pairing_within_the_reported_std(mount, joint):
     """A knee's screw-home rotation tilts the axis enough to fix the pairing (6 of 6 seeds `unique`,
-    0.1-0.4 deg off); on skin the axes come out 1-3 deg off at stds of 2-3 deg, the pairing right in
+    0.1-0.4 deg off); on skin the axes come out 1-3.3 deg off at stds of 2-3.5 deg, the pairing right in
     all 12 seeds tried (`unique` or `up_to_sign`)."""
     sim = simulate_named("gait", seed=2, sensor=SensorModel.typical_mems(), mount=mount, joint=joint)
     estimate = identify(sim.trial)
