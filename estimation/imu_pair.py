@@ -36,6 +36,13 @@ __all__ = ["IMU_CSV_COLUMNS", "ClockOffset", "ImuRecording", "find_clock_offset"
 #: Metadata key of a paired trial: the sources, the clock offset and the rows of each IMU used.
 PAIRED_KEY = "paired_imus"
 
+#: The clock-offset search of recordings this long or longer says it started (it takes seconds:
+#: 3.6 s at 256,000 samples, benchmarks/pairing_timing.py).
+PROGRESS_SAMPLES = 100_000
+
+#: Marker of a progress record (shown by the command line unless -q).
+_PROGRESS = {"progress": True}
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class ImuRecording:
@@ -202,6 +209,11 @@ def find_clock_offset(
     """
     names = _names(imu1, imu2)
     rate = _common_rate(imu1, imu2, names)
+    if max(imu1.n_samples, imu2.n_samples) >= PROGRESS_SAMPLES:
+        logger.info(
+            "searching the clock offset of %s (%d samples) and %s (%d samples) ...",
+            names[1], imu1.n_samples, names[2], imu2.n_samples, extra=_PROGRESS,
+        )  # fmt: skip
     biases = [_rest_bias(imu) for imu in (imu1, imu2)]
     rates = [
         imu.gyr if bias is None else imu.gyr - bias for imu, bias in zip((imu1, imu2), biases, strict=True)

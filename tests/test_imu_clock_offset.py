@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import re
 import warnings
 
@@ -184,9 +185,7 @@ def test_the_pair_command_searches_the_offset(capsys, rich, tmp_path):
     assert "--offset-range-s bounds the search of --time-offset-s auto" in capsys.readouterr().err
     assert main(["pair", *paths, "--out", str(out), "--time-offset-s", "auto"]) == EXIT_OK
     printed = capsys.readouterr().out
-    assert re.search(
-        r"clock offset found: IMU 2's time stamps lag IMU 1's by -187\.2[45]\d* s \(", printed
-    )
+    assert re.search(r"clock offset found: IMU 2's time stamps lag IMU 1's by -187\.2[45]\d* s \(", printed)
     paired, expected = read_trial(out), pair_imus(imu1, imu2, time_offset_s="auto")
     # IMU 1's rows whose partner lies inside IMU 2's recording (the last may fall a fraction beyond)
     assert (
@@ -260,3 +259,18 @@ def test_a_given_drift_is_checked(rich):
     for bad in (float("inf"), 2e4, "10", True):
         with pytest.raises(TrialError, match="clock_drift_ppm must be a finite number of ppm below 10000"):
             pair_imus(imu1, imu2, clock_drift_ppm=bad)
+
+
+def test_a_long_search_says_it_started(rich, caplog, monkeypatch):
+    """Searches of recordings of PROGRESS_SAMPLES or more (seconds of work) log a progress record."""
+    import estimation.imu_pair as imu_pair
+
+    imu1, imu2 = recordings(rich.trial, slice(0, None), slice(0, None), CLOCK_S)
+    with caplog.at_level(logging.INFO, logger="estimation"):
+        find_clock_offset(imu1, imu2)
+    assert not [r for r in caplog.records if getattr(r, "progress", False)]
+    monkeypatch.setattr(imu_pair, "PROGRESS_SAMPLES", imu1.n_samples)
+    with caplog.at_level(logging.INFO, logger="estimation"):
+        find_clock_offset(imu1, imu2)
+    (record,) = [r for r in caplog.records if getattr(r, "progress", False)]
+    assert "searching the clock offset" in record.getMessage() and "6001 samples" in record.getMessage()
