@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -483,6 +484,51 @@ def mismatch_reason(imu: int, mapped: FrameMap) -> str:
     )
 
 
+#: A left-handed-looking IMU's gyroscope axis counts as flipped when the fit with that axis negated
+#: leaves at most this fraction of the accelerometer residual (RMS) of the fit as recorded ...
+FLIPPED_ACC_RATIO = 0.25
+
+#: ... and of the next best flip. Simulated rigid ``sequential_tilted`` with ``gyr2_y`` negated (an
+#: agreement of -0.94, as for a mirror image): 0.018 m/s^2 with it negated back, 0.73 as recorded,
+#: 0.46-0.60 with x or z negated. A mirror image or negated rates fit as they are (the hinge
+#: constraints hold in either), so their flips only raise the residual.
+FLIPPED_NEXT_RATIO = 0.5
+
+
+def flipped_axis(acc_rms: float, flipped_acc_rms: Sequence[float]) -> int | None:
+    """Which gyroscope axis (0, 1, 2) of a left-handed-looking IMU reads flipped; None if none.
+
+    ``acc_rms`` is the accelerometer residual RMS of the fit as recorded, ``flipped_acc_rms`` those of
+    the fits with each of the IMU's gyroscope axes negated in turn, m/s^2.
+    """
+    order = np.argsort(flipped_acc_rms)
+    best, next_best = float(flipped_acc_rms[order[0]]), float(flipped_acc_rms[order[1]])
+    if best <= FLIPPED_ACC_RATIO * acc_rms and best <= FLIPPED_NEXT_RATIO * next_best:
+        return int(order[0])
+    return None
+
+
+def flipped_axis_reason(
+    imu: int, axis: int, agreement: FrameAgreement, fits: tuple[tuple[float, float], tuple[float, float]]
+) -> str:
+    """What the estimate says when one gyroscope axis of a left-handed-looking IMU reads flipped.
+
+    ``fits``: (accelerometer residual RMS in m/s^2, reduced chi-square) as recorded and with the axis
+    negated.
+    """
+    column = f"gyr{imu}_{'xyz'[axis]}"
+    (acc, chi), (acc_flipped, chi_flipped) = fits
+    return (
+        f"gyroscope axis {'xyz'[axis]} of IMU {imu} reads flipped: its specific force turns against its "
+        f"rates (agreement {agreement.agreement:+.2f}), as it would in a left-handed frame, but where a "
+        "mirror image or rates counted the other way round fit a hinge as they are, these data fit it "
+        f"far better with {column} negated (accelerometer residual {acc:.3g} -> {acc_flipped:.3g} m/s^2 "
+        f"RMS, reduced chi-square {chi:.3g} -> {chi_flipped:.3g}), so the axes are not to be trusted; "
+        f"check the sign of that axis in the file: column_map={ {column: '-' + column}!r} (with the "
+        "file's own name of the column)"
+    )
+
+
 #: The gyroscope columns count as exchanged between the IMUs when each IMU's specific force turns with
 #: the other column's rates with at least this agreement...
 SWAPPED_AGREEMENT = 0.75
@@ -736,6 +782,14 @@ SCREEN_RATE_HZ = 6.0
 def mismatch_suspected(signals: np.ndarray, sampling_rate_hz: float) -> bool:
     """Whether :func:`mismatch_reasons` may find gyroscope and accelerometer axes that disagree.
 
+    :func:`frame_screen`'s first answer (see there).
+    """
+    return frame_screen(signals, sampling_rate_hz)[0]
+
+
+def frame_screen(signals: np.ndarray, sampling_rate_hz: float) -> tuple[bool, tuple[bool, bool]]:
+    """Whether :func:`mismatch_reasons` may find axes that disagree, and which IMUs look left-handed.
+
     Parameters
     ----------
     signals : ndarray, shape (12, N)
@@ -745,9 +799,13 @@ def mismatch_suspected(signals: np.ndarray, sampling_rate_hz: float) -> bool:
 
     Returns
     -------
-    bool
+    suspected : bool
         True where any check of :func:`mismatch_reasons` on these samples comes within the screen's
         margins (:data:`SCREEN_AGREEMENT_MARGIN` and the constants after it) of its threshold.
+    left_handed : (bool, bool)
+        For each IMU, whether its agreement comes within the margin of
+        :attr:`FrameAgreement.left_handed` (a mirror image, negated rates, or one flipped axis on
+        motion about one axis at a time: the solver tells them apart, ``HingeAxisProblem``).
     """
     block = _block_length(sampling_rate_hz)
     if block > 1:
@@ -757,6 +815,16 @@ def mismatch_suspected(signals: np.ndarray, sampling_rate_hz: float) -> bool:
     every = max(1, int(rate // SCREEN_RATE_HZ))
     checks = _checks(signals, rate, every=every, min_tilt_rad_s=SCREEN_RATE_FACTOR * MIN_TILT_RATE_RAD_S)
     margin = SCREEN_AGREEMENT_MARGIN
+    left_handed = tuple(
+        a.tilt_rate_rad_s >= SCREEN_RATE_FACTOR * MIN_TILT_RATE_RAD_S
+        and a.agreement < LEFT_HANDED_AGREEMENT + margin
+        for a in checks.agreements
+    )
+    return _suspected(checks, margin), left_handed  # type: ignore[return-value]
+
+
+def _suspected(checks, margin: float) -> bool:  # type: ignore[no-untyped-def]
+    """:func:`frame_screen`'s first answer from its checks."""
     found = checks.swapped
     if found is not None and all(
         c >= SWAPPED_AGREEMENT - margin and c >= o + SWAPPED_MARGIN - margin

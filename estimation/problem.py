@@ -46,7 +46,13 @@ from estimation.exceptions import (
     warn_all,
 )
 from estimation.excitation import RelativeMotion, relative_motion
-from estimation.frame_check import mismatch_reasons, mismatch_suspected
+from estimation.frame_check import (
+    flipped_axis,
+    flipped_axis_reason,
+    frame_screen,
+    mismatch_reasons,
+    trial_frame_agreements,
+)
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.held_samples import find_held_samples
@@ -135,23 +141,24 @@ def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray
     return weights.gyro, weights.acc
 
 
-def _frame_suspected(data: PreparedTrial) -> bool:
-    """Whether the prepared samples call for the frame check (:func:`mismatch_suspected`).
+def _frame_suspected(data: PreparedTrial) -> tuple[bool, tuple[bool, bool]]:
+    """Whether the prepared samples call for the frame check, and which IMUs look left-handed.
 
-    The band-limited, decimated samples the solver fitted, with the removed gyroscope biases added
-    back: the full check (:func:`mismatch_reasons`) reads the trial as recorded, and a bias turns
-    the rates it compares with the specific force. False where samples next to saturated values
-    were left out (the kept samples are not evenly spaced in time).
+    :func:`~estimation.frame_check.frame_screen` of the band-limited, decimated samples the solver
+    fitted, with the removed gyroscope biases added back: the full check (:func:`mismatch_reasons`)
+    reads the trial as recorded, and a bias turns the rates it compares with the specific force.
+    False (for both) where samples next to saturated values were left out (the kept samples are not
+    evenly spaced in time).
     """
     if data.saturation is not None:
-        return False
+        return False, (False, False)
     features = data.features
     signals = np.vstack([features.gyr1, features.gyr2, features.acc])
     signals[9:12] *= -1.0  # Features store -acc2
     if data.bias1 is not None:
         signals[0:3] += data.bias1[:, None]
         signals[3:6] += data.bias2[:, None]
-    return mismatch_suspected(signals, data.sampling_rate_hz)
+    return frame_screen(signals, data.sampling_rate_hz)
 
 
 def _sign_convention(j1: np.ndarray, hint: tuple[float, float, float] | None) -> float:
@@ -355,12 +362,15 @@ class HingeAxisProblem:
         # and, with or without the hinge-quality check, the prepared samples are screened for it.
         quality = estimate.hinge_quality
         not_hinge = quality is not None and quality.verdict == NOT_HINGE
-        if not (violated or not_hinge or _frame_suspected(data)):
+        suspected, left_handed = _frame_suspected(data)
+        if not (violated or not_hinge or suspected or any(left_handed)):
             warn_all(held)
             return estimate
         # The data do not fit an exact hinge, or their frames look wrong: look for errors in the data
         # that explain it.
         mismatches = mismatch_reasons(trial)
+        if any(left_handed) and not mismatches:
+            mismatches = self._flipped_axes(trial, estimate, started)
         if not (mismatches or violated):
             warn_all(held)
             return estimate
@@ -483,6 +493,44 @@ class HingeAxisProblem:
         return dataclasses.replace(
             kept, fitted_rows=rows, n_samples=trial.n_samples, reasons=(*kept.reasons, reason), **fields
         )
+
+    def _flipped_axes(self, trial: Trial, estimate: AxisEstimate, started: float) -> tuple[str, ...]:
+        """Reasons for a gyroscope axis that reads flipped in an IMU that looks left-handed.
+
+        Where an IMU's specific force turns against its rates (:attr:`FrameAgreement.left_handed`),
+        the trial is solved with each of that IMU's gyroscope axes negated in turn
+        (:func:`~estimation.frame_check.flipped_axis` decides from their accelerometer residuals): a
+        flipped axis on motion about one axis at a time looks like a mirror image to the agreement,
+        which a mirror image or negated rates would fit as recorded. Only where the screen of the
+        prepared samples finds an IMU that may look left-handed.
+        """
+        if estimate.acc_rms_m_s2 is None:
+            return ()
+        reasons = []
+        for imu, agreement in enumerate(trial_frame_agreements(trial), start=1):
+            if not agreement.left_handed:
+                continue
+            rates, fits = getattr(trial, f"gyr{imu}"), []
+            for axis in range(3):
+                flipped = np.array(rates, copy=True)
+                flipped[:, axis] *= -1.0
+                (fit, _), _ = self._solve_holding_warnings(trial.replace(**{f"gyr{imu}": flipped}), started)
+                fits.append(fit)
+            axis = flipped_axis(estimate.acc_rms_m_s2, [fit.acc_rms_m_s2 for fit in fits])
+            if axis is not None:
+                found = fits[axis]
+                reasons.append(
+                    flipped_axis_reason(
+                        imu,
+                        axis,
+                        agreement,
+                        (
+                            (estimate.acc_rms_m_s2, estimate.evidence.reduced_chi_square),
+                            (found.acc_rms_m_s2, found.evidence.reduced_chi_square),
+                        ),
+                    )
+                )
+        return tuple(reasons)
 
     def _solve_holding_warnings(self, trial: Trial, started: float):
         """``(_solve(trial, keep_data=True), warnings)``: the warnings held back (given if it raises)."""

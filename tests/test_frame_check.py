@@ -312,7 +312,7 @@ def test_one_frame_does_not_turn_apart(name, joint, why):
 def _screened(trial):
     """:func:`mismatch_suspected` of a trial's prepared samples, as the solve screens them."""
     data = prepare_trial(trial, EstimationOptions())
-    return _frame_suspected(data)
+    return _frame_suspected(data)[0]
 
 
 @pytest.mark.parametrize(
@@ -432,3 +432,32 @@ def test_the_frame_map_is_the_least_squares_fit_of_its_regression(rich):
         assert found.agreement == pytest.approx(reference, rel=1e-9)
         tilt = np.sqrt(np.mean(np.sum(turning * turning, axis=1) / np.sum(f * f, axis=0)))
         assert found.tilt_rate_rad_s == pytest.approx(tilt, rel=1e-9)
+
+
+def test_one_flipped_axis_that_looks_like_a_mirror_image_is_named():
+    """Motion about one axis at a time with IMU 2's y gyroscope axis flipped: its specific force turns
+    against its rates (-0.94) as for a mirror image, which the estimator accepts, and the fit came out
+    `unique`, 67 deg off at a std of 0.03 deg, with no word. Negating each axis back in turn, one fit
+    leaves 0.025 of the accelerometer residual (the others 0.6-0.8): it is named with the map that
+    reads it back, which restores the axes."""
+    sim = simulate_named("sequential_tilted", seed=0, sensor=SensorModel.typical_mems())
+    flipped = sim.trial.replace(gyr2=sim.trial.gyr2 @ FLIP_Y)
+    with pytest.warns(DataWarning, match="gyroscope axis y of IMU 2 reads flipped"):
+        estimate = identify(flipped)
+    (reason,) = [r for r in estimate.reasons if "reads flipped" in r]
+    assert "column_map={'gyr2_y': '-gyr2_y'}" in reason
+    assert axis_angle_deg(estimate.j2, sim.truth.j2) > 30.0  # the estimate itself is of the data as given
+    fixed = identify(flipped.replace(gyr2=flipped.gyr2 @ FLIP_Y))
+    assert not any("reads flipped" in r for r in fixed.reasons)
+    assert axis_angle_deg(fixed.j2, sim.truth.j2) < 3.0 * fixed.j2_std_deg
+
+
+@pytest.mark.parametrize("name", ["sequential_tilted", "random_3d"])
+def test_a_mirror_image_or_rates_counted_the_other_way_round_are_not_named_flipped(name):
+    """Both fit a hinge as recorded, so no single axis negated fits better."""
+    sim = simulate_named(name, seed=0, sensor=SensorModel.typical_mems())
+    for variant in (_left_handed(sim.trial), sim.trial.replace(gyr2=-sim.trial.gyr2)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", HingeAxisWarning)
+            estimate = identify(variant)
+        assert not any("reads flipped" in r for r in estimate.reasons)
