@@ -43,8 +43,8 @@ import numpy as np
 from scipy import fft as sp_fft
 
 from estimation.exceptions import TrialError
-from estimation.lifted import reduced_constraint_basis
 from estimation.moments import quadratic_monomials
+from estimation.time_offset import PAIR_MAPS, lifted_minimum
 
 logger = logging.getLogger("estimation.formats")
 
@@ -412,25 +412,6 @@ def _smoothed(x: np.ndarray, width: int) -> np.ndarray:
     return uniform_filter1d(uniform_filter1d(x, width, axis=0, mode="nearest"), width, axis=0, mode="nearest")
 
 
-def _lifted(g: np.ndarray) -> np.ndarray:
-    """``min z'G z`` under the lifted constraints for moment matrices ``g`` (..., 13, 13)."""
-    particular, null = reduced_constraint_basis()
-    h = null.T @ g @ null
-    b = null.T @ g @ particular
-    c0 = particular @ g @ particular
-    reduced = np.linalg.pinv(h, rcond=1e-9, hermitian=True)
-    return np.maximum(c0 - np.einsum("...i,...ij,...j->...", b, reduced, b), 0.0)
-
-
-def _maps() -> tuple[np.ndarray, np.ndarray]:
-    """``T1``, ``T2`` (13, 6): ``g_k = T1 q(w1_k) + T2 q(w2_k)`` (:func:`lifted_shift_costs`)."""
-    t1 = np.zeros((13, 6))
-    t1[0, :3], t1[1:7] = 1.0, -np.eye(6)
-    t2 = np.zeros((13, 6))
-    t2[0, :3], t2[7:13] = -1.0, np.eye(6)
-    return t1, t2
-
-
 #: ``|w|^2`` as a combination of ``q(w)``.
 _SQUARED_NORM = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
 
@@ -451,7 +432,7 @@ def _relative_costs(rates1: np.ndarray, rates2: np.ndarray, first: int, last: in
     prefix_y = _prefix_outer(y)
     start = np.maximum(0, -lags)  # IMU 1's first and last + 1 sample in the overlap
     stop = np.minimum(n1, n2 - lags)
-    t1, t2 = _maps()
+    t1, t2 = PAIR_MAPS
     out = np.empty(lags.size)
     for chunk in range(0, lags.size, LAG_CHUNK):
         part = slice(chunk, chunk + LAG_CHUNK)
@@ -461,7 +442,7 @@ def _relative_costs(rates1: np.ndarray, rates2: np.ndarray, first: int, last: in
         g = t1 @ own_x @ t1.T + t2 @ own_y @ t2.T + mixed + np.swapaxes(mixed, 1, 2)
         e = _SQUARED_NORM
         power = e @ own_x @ e + e @ own_y @ e + 2.0 * (e @ cross[part] @ e)
-        out[part] = _lifted(g) / np.maximum(power, np.finfo(float).tiny)
+        out[part] = lifted_minimum(g) / np.maximum(power, np.finfo(float).tiny)
     return out
 
 
@@ -487,10 +468,10 @@ def _relative_cost_at(
     step = max(1, -(-(stop - start) // FINE_PAIRS))
     k = np.arange(start, stop, step)
     q1, q2 = quadratic_monomials(rates1[k]), quadratic_monomials(rates2[k + lag])
-    t1, t2 = _maps()
+    t1, t2 = PAIR_MAPS
     g = q1 @ t1.T + q2 @ t2.T  # (pairs, 13)
     power = np.sum((q1 @ _SQUARED_NORM + q2 @ _SQUARED_NORM) ** 2)
-    return float(_lifted(g.T @ g) / power) if power > 0.0 else 1.0
+    return float(lifted_minimum(g.T @ g) / power) if power > 0.0 else 1.0
 
 
 def _refined(

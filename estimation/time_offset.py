@@ -241,21 +241,40 @@ def lifted_shift_costs(gyr1: np.ndarray, gyr2: np.ndarray, max_shift: int) -> np
     later = shifts[:, None, None] > 0  # IMU 1 loses its last s samples, IMU 2 its first s
     own_x = total_x - np.where(later, tail_x[m], head_x[m])
     own_y = total_y - np.where(later, head_y[m], tail_y[m])
+    t1, t2 = PAIR_MAPS
+    mixed = t1 @ cross_sums @ t2.T
+    g = t1 @ own_x @ t1.T + t2 @ own_y @ t2.T + mixed + np.swapaxes(mixed, 1, 2)
+    g /= (n - m)[:, None, None]
+    return lifted_minimum(g)
+
+
+def _pair_maps() -> tuple[np.ndarray, np.ndarray]:
     # g = T1 q(w1) + T2 q(w2): [|w1|^2 - |w2|^2, -q(w1), q(w2)], and |w|^2 is the sum of q's first three.
     t1 = np.zeros((13, 6))
     t1[0, :3], t1[1:7] = 1.0, -np.eye(6)
     t2 = np.zeros((13, 6))
     t2[0, :3], t2[7:13] = -1.0, np.eye(6)
-    mixed = t1 @ cross_sums @ t2.T
-    g = t1 @ own_x @ t1.T + t2 @ own_y @ t2.T + mixed + np.swapaxes(mixed, 1, 2)
-    g /= (n - m)[:, None, None]
+    t1.flags.writeable = t2.flags.writeable = False
+    return t1, t2
+
+
+#: ``T1``, ``T2`` (13, 6): a pair's lifted gyroscope residual is ``g_k'z`` with
+#: ``g_k = T1 q(w1_k) + T2 q(w2_k)`` (:func:`lifted_shift_costs`, :mod:`estimation.imu_clock_offset`).
+PAIR_MAPS = _pair_maps()
+
+
+def lifted_minimum(g: np.ndarray) -> np.ndarray:
+    """``min z'G z`` over the lifted vectors with ``trace X1 = trace X2 = 1``, for ``g`` (..., 13, 13).
+
+    The minimum of THEORY.md section 6's lifted gyroscope cost without the rank-one constraint,
+    clipped at 0 (rounding), one per leading index.
+    """
     particular, null = reduced_constraint_basis()
     h = null.T @ g @ null
     b = null.T @ g @ particular
     c0 = particular @ g @ particular
     reduced = np.linalg.pinv(h, rcond=1e-9, hermitian=True)
-    cost = c0 - np.einsum("si,sij,sj->s", b, reduced, b)
-    return np.maximum(cost, 0.0)
+    return np.maximum(c0 - np.einsum("...i,...ij,...j->...", b, reduced, b), 0.0)
 
 
 def find_large_time_offset(
