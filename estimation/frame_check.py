@@ -815,15 +815,15 @@ def frame_screen(signals: np.ndarray, sampling_rate_hz: float) -> tuple[bool, tu
     every = max(1, int(rate // SCREEN_RATE_HZ))
     checks = _checks(signals, rate, every=every, min_tilt_rad_s=SCREEN_RATE_FACTOR * MIN_TILT_RATE_RAD_S)
     margin = SCREEN_AGREEMENT_MARGIN
-    left_handed = tuple(
+    first, second = (
         a.tilt_rate_rad_s >= SCREEN_RATE_FACTOR * MIN_TILT_RATE_RAD_S
         and a.agreement < LEFT_HANDED_AGREEMENT + margin
         for a in checks.agreements
     )
-    return _suspected(checks, margin), left_handed  # type: ignore[return-value]
+    return _suspected(checks, margin), (first, second)
 
 
-def _suspected(checks, margin: float) -> bool:  # type: ignore[no-untyped-def]
+def _suspected(checks: _Checks, margin: float) -> bool:
     """:func:`frame_screen`'s first answer from its checks."""
     found = checks.swapped
     if found is not None and all(
