@@ -11,7 +11,7 @@ Run: ``python docs/examples/gait_lab.py [--out estimate.json]``. It
 3. reads both files, searches the clock offset and drift between them
    (``estimation.find_clock_offset``): over every offset (walking repeats itself, and the search may
    say the offset is ambiguous), then over what the lab knows (the shank's logger went on within
-   30 s after the thigh's); pairs them there (``pair_imus(time_offset_s="auto", offset_range_s=...)``)
+   30 s after the thigh's); pairs them there (``pair_imus`` with the offset and drift found)
    and solves the trial (``estimation.identify``);
 4. prints the search, the estimate, the verdict and the errors against the simulator's truth and,
    with ``--out``, writes the estimate as JSON. It ends with a sanity check.
@@ -81,7 +81,9 @@ def main() -> None:
     print("every offset:", find_clock_offset(thigh, shank).summary(), sep="\n")
     search = find_clock_offset(thigh, shank, offset_range_s=KNOWN_RANGE_S)
     print(f"\noffsets from {KNOWN_RANGE_S[0]:g} to {KNOWN_RANGE_S[1]:g} s:", search.summary(), sep="\n")
-    estimate = identify(pair_imus(thigh, shank, time_offset_s="auto", offset_range_s=KNOWN_RANGE_S))
+    # Paired at what the search found (pair_imus(..., time_offset_s="auto") would search again).
+    trial = pair_imus(thigh, shank, time_offset_s=search.offset_s, clock_drift_ppm=search.drift_ppm)
+    estimate = identify(trial)
     print()
     print(estimate.summary())
     errors = (axis_angle_deg(estimate.j1, truth.j1), axis_angle_deg(estimate.j2, truth.j2))
