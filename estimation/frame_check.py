@@ -33,7 +33,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -481,51 +480,6 @@ def mismatch_reason(imu: int, mapped: FrameMap) -> str:
         f"are not to be trusted; check the order and the signs of IMU {imu}'s axes in the file. If "
         "the accelerometer's axes are the sensor's, reading the gyroscope in them fixes it: "
         f"column_map={mapped.corrective_column_map(imu)!r} (with the file's own names of these columns)"
-    )
-
-
-#: A left-handed-looking IMU's gyroscope axis counts as flipped when the fit with that axis negated
-#: leaves at most this fraction of the accelerometer residual (RMS) of the fit as recorded ...
-FLIPPED_ACC_RATIO = 0.25
-
-#: ... and of the next best flip. Simulated rigid ``sequential_tilted`` with ``gyr2_y`` negated (an
-#: agreement of -0.94, as for a mirror image): 0.018 m/s^2 with it negated back, 0.73 as recorded,
-#: 0.46-0.60 with x or z negated. A mirror image or negated rates fit as they are (the hinge
-#: constraints hold in either), so their flips only raise the residual.
-FLIPPED_NEXT_RATIO = 0.5
-
-
-def flipped_axis(acc_rms: float, flipped_acc_rms: Sequence[float]) -> int | None:
-    """Which gyroscope axis (0, 1, 2) of a left-handed-looking IMU reads flipped; None if none.
-
-    ``acc_rms`` is the accelerometer residual RMS of the fit as recorded, ``flipped_acc_rms`` those of
-    the fits with each of the IMU's gyroscope axes negated in turn, m/s^2.
-    """
-    order = np.argsort(flipped_acc_rms)
-    best, next_best = float(flipped_acc_rms[order[0]]), float(flipped_acc_rms[order[1]])
-    if best <= FLIPPED_ACC_RATIO * acc_rms and best <= FLIPPED_NEXT_RATIO * next_best:
-        return int(order[0])
-    return None
-
-
-def flipped_axis_reason(
-    imu: int, axis: int, agreement: FrameAgreement, fits: tuple[tuple[float, float], tuple[float, float]]
-) -> str:
-    """What the estimate says when one gyroscope axis of a left-handed-looking IMU reads flipped.
-
-    ``fits``: (accelerometer residual RMS in m/s^2, reduced chi-square) as recorded and with the axis
-    negated.
-    """
-    column = f"gyr{imu}_{'xyz'[axis]}"
-    (acc, chi), (acc_flipped, chi_flipped) = fits
-    return (
-        f"gyroscope axis {'xyz'[axis]} of IMU {imu} reads flipped: its specific force turns against its "
-        f"rates (agreement {agreement.agreement:+.2f}), as it would in a left-handed frame, but where a "
-        "mirror image or rates counted the other way round fit a hinge as they are, these data fit it "
-        f"far better with {column} negated (accelerometer residual {acc:.3g} -> {acc_flipped:.3g} m/s^2 "
-        f"RMS, reduced chi-square {chi:.3g} -> {chi_flipped:.3g}), so the axes are not to be trusted; "
-        f"check the sign of that axis in the file: column_map={ {column: '-' + column}!r} (with the "
-        "file's own name of the column)"
     )
 
 

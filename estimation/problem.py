@@ -46,15 +46,20 @@ from estimation.exceptions import (
     warn_all,
 )
 from estimation.excitation import RelativeMotion, relative_motion
-from estimation.frame_check import (
-    flipped_axis,
-    flipped_axis_reason,
-    frame_screen,
-    mismatch_reasons,
-    trial_frame_agreements,
-)
+from estimation.frame_check import frame_screen, mismatch_reasons
 from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
+from estimation.gyro_remap import (
+    MAX_REFITS,
+    NOT_IDENTIFIED,
+    Remap,
+    RemapFit,
+    acc_moments,
+    decide_remap,
+    misread_reason,
+    remap_reason,
+    remap_screen,
+)
 from estimation.held_samples import find_held_samples
 from estimation.hinge_quality_check import APPROXIMATE, NOT_HINGE, hinge_quality
 from estimation.information import profile_relaxation, tangent_information
@@ -357,20 +362,25 @@ class HingeAxisProblem:
                 return dataclasses.replace(
                     filled, held_samples=found.counts(), reasons=(*filled.reasons, reason)
                 )
-        # A gyroscope axis flipped or exchanged against the accelerometer's may still fit the gyroscope
-        # residuals (a reflected axis fits them alike): the relative rotation then is not hinge-like,
-        # and, with or without the hinge-quality check, the prepared samples are screened for it.
+        # A gyroscope axis flipped or exchanged against the accelerometer's fits the gyroscope
+        # residuals alike (a reflected axis fits them exactly): the relative rotation then is not
+        # hinge-like, the specific force turns apart from the rates, and the accelerometer residual at
+        # the axes the gyroscope prefers falls where they are read back. All three are screened for.
         quality = estimate.hinge_quality
         not_hinge = quality is not None and quality.verdict == NOT_HINGE
         suspected, left_handed = _frame_suspected(data)
-        if not (violated or not_hinge or suspected or any(left_handed)):
+        moments = acc_moments(data, opts, (estimate.j1, estimate.j2))
+        acc_rms, remaps = remap_screen(moments, estimate.j1, estimate.j2, self._max_offset)
+        if not (violated or not_hinge or suspected or any(left_handed) or remaps):
             warn_all(held)
             return estimate
         # The data do not fit an exact hinge, or their frames look wrong: look for errors in the data
         # that explain it.
         mismatches = mismatch_reasons(trial)
-        if any(left_handed) and not mismatches:
-            mismatches = self._flipped_axes(trial, estimate, started)
+        if remaps and not mismatches:
+            mismatches = self._misread_axes(
+                delayed_trial(trial, shift), estimate, remaps, acc_rms, left_handed, started
+            )
         if not (mismatches or violated):
             warn_all(held)
             return estimate
@@ -494,43 +504,54 @@ class HingeAxisProblem:
             kept, fitted_rows=rows, n_samples=trial.n_samples, reasons=(*kept.reasons, reason), **fields
         )
 
-    def _flipped_axes(self, trial: Trial, estimate: AxisEstimate, started: float) -> tuple[str, ...]:
-        """Reasons for a gyroscope axis that reads flipped in an IMU that looks left-handed.
+    def _misread_axes(
+        self,
+        trial: Trial,
+        estimate: AxisEstimate,
+        remaps: tuple[Remap, ...],
+        acc_rms: float,
+        left_handed: tuple[bool, bool],
+        started: float,
+    ) -> tuple[str, ...]:
+        """Reasons for gyroscope axes read with a wrong sign or order (:mod:`estimation.gyro_remap`).
 
-        Where an IMU's specific force turns against its rates (:attr:`FrameAgreement.left_handed`),
-        the trial is solved with each of that IMU's gyroscope axes negated in turn
-        (:func:`~estimation.frame_check.flipped_axis` decides from their accelerometer residuals): a
-        flipped axis on motion about one axis at a time looks like a mirror image to the agreement,
-        which a mirror image or negated rates would fit as recorded. Only where the screen of the
-        prepared samples finds an IMU that may look left-handed.
+        ``remaps`` passed the screen at the estimate (``acc_rms``: its weighted accelerometer RMS,
+        m/s^2); each is solved with its axes read back, and :func:`~estimation.gyro_remap.decide_remap`
+        names one, says that the axes are misread, or finds nothing. ``trial`` is the trial as solved
+        (after a given clock offset).
         """
-        if estimate.acc_rms_m_s2 is None:
-            return ()
-        reasons = []
-        for imu, agreement in enumerate(trial_frame_agreements(trial), start=1):
-            if not agreement.left_handed:
+        fits = []
+        queue, tried = list(remaps), 0
+        while queue and tried < 2 * MAX_REFITS:
+            remap = queue.pop(0)
+            if any(f.remap.imu == remap.imu and np.array_equal(f.remap.matrix, remap.matrix) for f in fits):
                 continue
-            rates, fits = getattr(trial, f"gyr{imu}"), []
-            for axis in range(3):
-                flipped = np.array(rates, copy=True)
-                flipped[:, axis] *= -1.0
-                (fit, _), _ = self._solve_holding_warnings(trial.replace(**{f"gyr{imu}": flipped}), started)
-                fits.append(fit)
-            axis = flipped_axis(estimate.acc_rms_m_s2, [fit.acc_rms_m_s2 for fit in fits])
-            if axis is not None:
-                found = fits[axis]
-                reasons.append(
-                    flipped_axis_reason(
-                        imu,
-                        axis,
-                        agreement,
-                        (
-                            (estimate.acc_rms_m_s2, estimate.evidence.reduced_chi_square),
-                            (found.acc_rms_m_s2, found.evidence.reduced_chi_square),
-                        ),
-                    )
+            tried += 1
+            (fit, data), _ = self._solve_holding_warnings(remap.corrected(trial), started)
+            moments = acc_moments(data, self.options, (fit.j1, fit.j2))
+            rms, further = remap_screen(moments, fit.j1, fit.j2, self._max_offset)
+            fits.append(RemapFit(remap, rms, rms / acc_rms, fit.evidence.reduced_chi_square, not further))
+            # Read back the right way, the data look as recorded data do: no remap passes their screen.
+            # One that still does is followed, composed with this one, where it is of the same IMU.
+            queue.extend(
+                composed
+                for composed in (remap.then(next_remap) for next_remap in further[:1])
+                if composed is not None
+            )
+        named, confirmed = decide_remap(fits)
+        if named is not None and estimate.identifiability == NOT_IDENTIFIABLE:
+            return (misread_reason(confirmed, acc_rms, NOT_IDENTIFIED),)
+        if named is not None:
+            note = ""
+            if left_handed[named.remap.imu - 1]:
+                note = (
+                    " (its specific force turns against its rates, as it would in a left-handed frame, "
+                    "which a mirror image or rates counted the other way round would fit as they are)"
                 )
-        return tuple(reasons)
+            return (remap_reason(named, acc_rms, estimate.evidence.reduced_chi_square, note),)
+        if confirmed:
+            return (misread_reason(confirmed, acc_rms),)
+        return ()
 
     def _solve_holding_warnings(self, trial: Trial, started: float):
         """``(_solve(trial, keep_data=True), warnings)``: the warnings held back (given if it raises)."""
