@@ -440,6 +440,22 @@ def test_solve_column_map_and_units(capsys, trial_csv, tmp_path):
         np.testing.assert_allclose(content["j2"], reference.j2, atol=1e-6)
 
 
+def test_solve_prints_the_column_map_that_reads_a_flipped_gyroscope_axis_back(capsys, tmp_path):
+    """The remap found from the accelerometer (estimation.gyro_remap) reaches the command line as the
+    flag to pass back; passed back, the trial fits as recorded and the warning goes."""
+    import re
+
+    sim = simulate_named("sequential_tilted", seed=0, sensor=SensorModel.typical_mems())
+    path = write_trial(sim.trial.replace(gyr2=sim.trial.gyr2 @ np.diag([-1.0, 1.0, 1.0])), tmp_path / "f.csv")
+    code, out, err = run(capsys, "solve", str(path))
+    assert code == 0
+    assert "gyroscope axis x of IMU 2 reads flipped" in err and "(DataWarning)" in err
+    (flag,) = set(re.findall(r"--column-map '(\{[^']*\})'", out))
+    assert json.loads(flag) == {"gyr2_x": "-gyr2_x"}
+    code, out, err = run(capsys, "solve", str(path), "--column-map", flag)
+    assert code == 0 and "reads flipped" not in out + err
+
+
 def test_solve_deg_per_s_data_without_gyr_unit(capsys, trial_csv, tmp_path):
     foreign = tmp_path / "export.csv"
     names = write_foreign_csv(trial_csv, foreign)
