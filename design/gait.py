@@ -18,10 +18,32 @@ deviation of a few degrees (0.1-0.4 Hz, drawn from the seed), and the walker tur
 ``turn_s`` at the end of each walkway, every ``walkway_s``. The walk starts and stops over a second
 and a half (the angles' envelope), from and to standing with the knee 3 deg flexed.
 
-The hip's translation is the body's bob (2 cm up and down twice per stride), sway (2.5 cm once per
-stride) and surge (1 cm twice per stride) about a point that does not progress: a constant walking
-velocity is not sensed, and the turns' centripetal acceleration (about 1 m/s^2 at 1.2 m/s on a
-1.5 m radius) is left out. Heel-strike impacts are not modelled (a soft mount adds its own, see
+The joint centre (the knee, on the thigh's side: the motion's position) moves with the body. It
+progresses at ``speed_m_s`` along the heading, at the velocity ``v(t) = speed w(t) (cos h(t), sin
+h(t), 0)`` with ``w`` the walk's envelope and ``h`` the heading, so the turns' centripetal
+acceleration ``speed w h'`` is sensed (4.1 m/s^2 at the middle of a 2 s turn at 1.2 m/s, 1.9 m/s^2
+on average). The velocity and the acceleration ``speed (w' (cos h, sin h) + w h' (-sin h, cos h))``
+are exact; the position, ``v``'s integral, has no closed form through a turn and is tabulated by
+:class:`~design.trajectory.Antiderivative` (knots 0.02 s apart and at the ends of every ramp and
+turn), within :data:`POSITION_ERROR_BOUND_M` = 1e-11 m of the exact integral at the defaults. On it
+ride the body's bob (2 cm up and down twice per stride), sway (2.5 cm to the walker's left and right
+once per stride) and surge (1 cm forward and back twice per stride), the last two in the walker's
+frame (they turn with the heading). The walker turns the same way at the end of every walkway (the
+first turn's side from the seed), so the path is a closed loop of two parallel walkways (0.86 m
+apart at the defaults), as on a gait lab's walkway; ``alternate_turns=True`` turns left and right in
+turn, and the path then steps that far aside at every turn.
+
+Each heel strike of the simulated leg (stride phase 0, where the curves start) adds an impact
+transient: a compact pulse of the position, ``(1 - x^2)^5`` for ``|x| < 1`` with ``x`` the time from
+the strike over 45 ms (:class:`~design.trajectory.PulseTrain`), whose acceleration peaks at the
+strike at ``heel_strike_m_s2`` times the envelope, upward and backward in the ratio 1 : 0.3 (the
+deceleration of the leg's fall and of its forward swing), above zero for 30 ms (the strike's
++-15 ms) and 59 % as large the other way 26 ms either side; a pulse leaves no net displacement or
+velocity. Its default, 5 m/s^2 (0.5 g), is moderate on purpose: tibial accelerometers record
+heel-strike transients of 1-5 g in level walking, rising within 10-20 ms (Light, McLellan and
+Klenerman 1980, J Biomech 13:477; Lafortune 1991, J Biomech 24:877), and the knee and the thigh's
+soft tissue attenuate them on the way up (a fraction of a g reaches the pelvis and the head;
+Kavanagh and Menz 2008, Gait Posture 28:1). A soft mount adds its own response (see
 :mod:`design.mount_dynamics`). The knee is an exact hinge here; ``simulate(...,
 joint=ApproximateHinge())`` adds its screw-home rotation.
 """
@@ -36,10 +58,15 @@ from design.trajectory import (
     E_X,
     E_Y,
     E_Z,
+    PULSE_PEAK_CURVATURE,
+    Antiderivative,
     Constant,
+    Cosine,
     Motion,
+    PulseTrain,
     RotationProduct,
     ScalarSignal,
+    Sine,
     SinusoidSum,
     VectorSignal,
     Window,
@@ -48,12 +75,19 @@ from design.trajectory import (
 )
 from estimation.exceptions import OptionsError
 
-__all__ = ["GAIT_DESCRIPTION", "gait"]
+__all__ = ["GAIT_DESCRIPTION", "POSITION_ERROR_BOUND_M", "gait"]
 
 GAIT_DESCRIPTION = (
     "level walking with a 180 deg turn at the end of each walkway: the thigh swings, the knee flexes "
     "5-60 deg each stride; axis near horizontal (docs/theory.md, R4: close to up to sign pairing)"
 )
+
+#: Bound on the error of the progression's tabulated integral at the defaults, m: the quintic Hermite
+#: interpolation between knots :data:`_KNOT_S` apart errs by at most ``h^6 max|f^(5)| / 46080`` with
+#: ``f`` the velocity, whose ``max|f^(5)|`` is 3.8e3 m/s^6 in a 2 s turn at 1.2 m/s (it scales with
+#: ``speed_m_s / turn_s^5``), so 5e-12 m; the knots' Gauss-Legendre values add less than 1e-14 m.
+#: tests/test_gait.py checks it against a fine quadrature of the velocity (errors of 1e-13 m).
+POSITION_ERROR_BOUND_M = 1e-11
 
 #: Knee flexion over a stride (heel strike at 0), deg: (phase, angle) points of the mean curve.
 _KNEE_CURVE = ((0.0, 5.0), (0.15, 18.0), (0.40, 5.0), (0.60, 38.0), (0.72, 60.0), (0.85, 30.0), (1.0, 5.0))
@@ -81,8 +115,20 @@ _SWING_RAD = math.radians(5.0)
 #: Amplitudes of the slow random deviation of each angle, rad (two sinusoids of up to this much).
 _DEVIATION_RAD = math.radians(2.0)
 
-#: The hip's bob, sway and surge, m.
+#: The body's bob, sway and surge at the knee, m.
 _BOB_M, _SWAY_M, _SURGE_M = 0.02, 0.025, 0.01
+
+#: Largest distance between the knots of the progression's tabulated integral, s.
+_KNOT_S = 0.02
+
+#: Half the length of a heel strike's pulse, s: its acceleration is upward for the middle 30 ms.
+_HEEL_STRIKE_HALF_WIDTH_S = 0.045
+
+#: Backward over upward part of a heel strike's peak acceleration.
+_HEEL_STRIKE_BACKWARD = 0.3
+
+#: Upper limits of the walking speed, m/s, and of the heel strike's peak, m/s^2 (beyond: running).
+_MAX_SPEED_M_S, _MAX_HEEL_STRIKE_M_S2 = 2.5, 50.0
 
 
 def _fourier(curve: tuple[tuple[float, float], ...], stride_hz: float, reference_s: float) -> SinusoidSum:
@@ -110,11 +156,41 @@ def _deviation(rng: np.random.Generator, reference_s: float) -> SinusoidSum:
     )
 
 
-def _positive(name: str, value: float) -> float:
+def _positive(name: str, value: float, *, zero: bool = False) -> float:
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if not (number and math.isfinite(value) and value > 0):
-        raise OptionsError(f"{name} must be a positive number; got {value!r}")
+    if not (number and math.isfinite(value) and (value > 0 or (zero and value == 0))):
+        kind = "non-negative" if zero else "positive"
+        raise OptionsError(f"{name} must be a {kind} number; got {value!r}")
     return float(value)
+
+
+def _walker_frame(
+    heading: ScalarSignal, forward: ScalarSignal, left: ScalarSignal
+) -> tuple[ScalarSignal, ...]:
+    """World x and y of ``forward`` along the heading plus ``left`` to the walker's left, m."""
+    cos, sin = Cosine(heading), Sine(heading)
+    return forward * cos - left * sin, forward * sin + left * cos
+
+
+def _heel_strikes(
+    heading: ScalarSignal, window: Window, strike_times_s: np.ndarray, peak_m_s2: float
+) -> tuple[PulseTrain, PulseTrain, PulseTrain]:
+    """World x, y and z of the heel strikes' pulses, m (module docstring)."""
+    width = _HEEL_STRIKE_HALF_WIDTH_S
+    inside = (strike_times_s - width > window.start_s) & (strike_times_s + width < window.stop_s)
+    inside &= peak_m_s2 > 0.0
+    times = strike_times_s[inside]
+    # the pulse's centre acceleration is -PULSE_PEAK_CURVATURE a / width^2 for an amplitude a
+    size = (
+        peak_m_s2 * window(times) * width**2 / (PULSE_PEAK_CURVATURE * math.hypot(1.0, _HEEL_STRIKE_BACKWARD))
+    )
+    forward = _HEEL_STRIKE_BACKWARD * size
+    h = heading(times)
+    return (
+        PulseTrain(tuple(times), tuple(forward * np.cos(h)), width),
+        PulseTrain(tuple(times), tuple(forward * np.sin(h)), width),
+        PulseTrain(tuple(times), tuple(-size), width),
+    )
 
 
 def gait(
@@ -125,6 +201,9 @@ def gait(
     stride_hz: float = 0.9,
     walkway_s: float = 8.0,
     turn_s: float = 2.0,
+    speed_m_s: float = 1.2,
+    heel_strike_m_s2: float = 5.0,
+    alternate_turns: bool = False,
 ) -> Motion:
     """Level walking, turning by 180 deg at the end of each walkway (module docstring).
 
@@ -139,45 +218,80 @@ def gait(
         Time from the start of the walk, or of a turn, to the next turn, s.
     turn_s : float, default 2
         Length of each turn, s (less than ``walkway_s``).
+    speed_m_s : float, default 1.2
+        Walking speed along the heading, m/s in (0, 2.5], reached once the walk's envelope is up.
+    heel_strike_m_s2 : float, default 5
+        Peak acceleration of each heel strike's impact at the knee, m/s^2 in [0, 50]; 0 leaves the
+        impacts out.
+    alternate_turns : bool, default False
+        Turn left and right in turn instead of always to the same side.
+
+    Returns
+    -------
+    Motion
+        Named ``gait``; its ``parameters`` hold the seed, the stride frequency drawn (Hz) and period
+        (s), ``walkway_s``, ``turn_s``, the number of turns, ``speed_m_s``, ``heel_strike_m_s2``, the
+        number of heel strikes modelled and ``alternate_turns``.
+
+    Raises
+    ------
+    OptionsError
+        For a parameter out of its range (the message names it and shows what arrived).
     """
     check_timing(duration_s, rest_s)
     stride_hz = _positive("stride_hz", stride_hz)
     walkway_s, turn_s = _positive("walkway_s", walkway_s), _positive("turn_s", turn_s)
+    speed_m_s = _positive("speed_m_s", speed_m_s)
+    heel_strike_m_s2 = _positive("heel_strike_m_s2", heel_strike_m_s2, zero=True)
     if stride_hz > 2.0:
         raise OptionsError(f"stride_hz must be at most 2 (running is not walking); got {stride_hz!r}")
+    if speed_m_s > _MAX_SPEED_M_S:
+        raise OptionsError(
+            f"speed_m_s must be at most {_MAX_SPEED_M_S:g} m/s (running is not walking); got {speed_m_s!r}"
+        )
+    if heel_strike_m_s2 > _MAX_HEEL_STRIKE_M_S2:
+        raise OptionsError(
+            f"heel_strike_m_s2 must be at most {_MAX_HEEL_STRIKE_M_S2:g} m/s^2 (a walker's knee); "
+            f"got {heel_strike_m_s2!r}"
+        )
+    if not isinstance(alternate_turns, (bool, np.bool_)):
+        raise OptionsError(f"alternate_turns must be True or False; got {alternate_turns!r}")
     if turn_s >= walkway_s:
         raise OptionsError(f"turn_s={turn_s:g} must be shorter than walkway_s={walkway_s:g}")
     if duration_s < 4.0 * _RAMP_S:
         raise OptionsError(f"duration_s must be at least {4.0 * _RAMP_S:g} s for a walk; got {duration_s!r}")
     rng = np.random.default_rng(seed)
     stride = stride_hz * rng.uniform(0.95, 1.05)
-    start = float(rest_s)
-    window = Window(start, start + duration_s, _RAMP_S)
+    start, stop = float(rest_s), float(rest_s) + float(duration_s)
+    window = Window(start, stop, _RAMP_S)
     flexion = window * (_fourier(_HIP_CURVE, stride, start) + _deviation(rng, start))
     knee = window * (_fourier(_KNEE_CURVE, stride, start) - _STANDING_KNEE_RAD + _deviation(rng, start))
     abduction = window * (SinusoidSum((_SWING_RAD,), (stride,), (0.0,), start) + _deviation(rng, start))
     rotation = window * (
         SinusoidSum((_SWING_RAD,), (stride,), (math.pi / 2,), start) + _deviation(rng, start)
     )
-    turns = np.arange(start + walkway_s, start + duration_s - _RAMP_S - turn_s, walkway_s)
+    turns = np.arange(start + walkway_s, stop - _RAMP_S - turn_s, walkway_s)
     side = float(rng.choice([-1.0, 1.0]))
-    heading: ScalarSignal = (
-        hold_sequence(side * math.pi * np.arange(turns.size + 1), turns, turn_s)
-        if turns.size
-        else Constant(0.0)
-    )
+    walkways = np.arange(turns.size + 1)
+    levels = side * math.pi * (walkways % 2 if alternate_turns else walkways)
+    heading: ScalarSignal = hold_sequence(levels, turns, turn_s) if turns.size else Constant(0.0)
     thigh = RotationProduct(
         axes=(E_Z, E_Y, E_X, E_Z, _STANDING_AXIS),
         angles=(heading, -1.0 * flexion, abduction, rotation, Constant(_STANDING_ANGLE_RAD)),
     )
     period = 1.0 / stride
-    position = VectorSignal(
-        (
-            window * SinusoidSum((_SURGE_M,), (2.0 * stride,), (0.0,), start),
-            window * SinusoidSum((_SWAY_M,), (stride,), (0.0,), start),
-            window * SinusoidSum((_BOB_M,), (2.0 * stride,), (math.pi / 2,), start),
-        )
+    breaks = (start + _RAMP_S, stop - _RAMP_S, *turns, *(turns + turn_s))
+    progress_x, progress_y = (
+        speed_m_s * Antiderivative(window * direction, start, stop, _KNOT_S, breaks)
+        for direction in (Cosine(heading), Sine(heading))
     )
+    surge = window * SinusoidSum((_SURGE_M,), (2.0 * stride,), (0.0,), start)
+    sway = window * SinusoidSum((_SWAY_M,), (stride,), (0.0,), start)
+    bob = window * SinusoidSum((_BOB_M,), (2.0 * stride,), (math.pi / 2,), start)
+    body_x, body_y = _walker_frame(heading, surge, sway)
+    strikes = start + period * np.arange(1, math.ceil(duration_s * stride) + 1)
+    impact_x, impact_y, impact_z = _heel_strikes(heading, window, strikes, heel_strike_m_s2)
+    position = VectorSignal((progress_x + body_x + impact_x, progress_y + body_y + impact_y, bob + impact_z))
     return Motion(
         name="gait",
         description=GAIT_DESCRIPTION,
@@ -193,5 +307,9 @@ def gait(
             "walkway_s": walkway_s,
             "turn_s": turn_s,
             "turns": int(turns.size),
+            "speed_m_s": speed_m_s,
+            "heel_strike_m_s2": heel_strike_m_s2,
+            "heel_strikes": len(impact_z.centres_s),
+            "alternate_turns": bool(alternate_turns),
         },
     )

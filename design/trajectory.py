@@ -35,14 +35,19 @@ __all__ = [
     "E_Y",
     "E_Z",
     "JOINT_AXIS_SEGMENT",
+    "PULSE_PEAK_CURVATURE",
     "SMOOTHSTEP_MAX_SLOPE",
+    "Antiderivative",
     "Constant",
+    "Cosine",
     "Motion",
     "MotionState",
     "Product",
+    "PulseTrain",
     "RotationProduct",
     "ScalarSignal",
     "Scaled",
+    "Sine",
     "SinusoidSum",
     "SmoothStep",
     "Sum",
@@ -64,6 +69,10 @@ JOINT_AXIS_SEGMENT = (0.0, 0.0, 1.0)
 
 #: Largest slope of the septic smoothstep on [0, 1] (at x = 1/2): 140 / 64.
 SMOOTHSTEP_MAX_SLOPE = 140.0 / 64.0
+
+#: ``-b''(0)`` of the pulse ``b(x) = (1 - x^2)^5`` of :class:`PulseTrain`: a pulse of amplitude ``a``
+#: and half-width ``w`` has the second derivative ``-10 a / w^2`` at its centre.
+PULSE_PEAK_CURVATURE = 10.0
 
 Derivatives = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -336,6 +345,225 @@ class Product(ScalarSignal):
         f, df, ddf = self.left.evaluate(t)
         g, dg, ddg = self.right.evaluate(t)
         return f * g, df * g + f * dg, ddf * g + 2.0 * df * dg + f * ddg
+
+
+@dataclasses.dataclass(frozen=True)
+class Cosine(ScalarSignal):
+    """``cos(angle(t))`` of an angle signal (rad); the derivatives follow by the chain rule.
+
+    ``(cos a)' = -a' sin a`` and ``(cos a)'' = -a'' sin a - a'^2 cos a``.
+    """
+
+    angle: ScalarSignal
+
+    def evaluate(self, t: np.ndarray | float) -> Derivatives:
+        """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`."""
+        a, da, dda = self.angle.evaluate(t)
+        cos, sin = np.cos(a), np.sin(a)
+        return cos, -sin * da, -cos * da * da - sin * dda
+
+
+@dataclasses.dataclass(frozen=True)
+class Sine(ScalarSignal):
+    """``sin(angle(t))`` of an angle signal (rad); the derivatives follow by the chain rule.
+
+    ``(sin a)' = a' cos a`` and ``(sin a)'' = a'' cos a - a'^2 sin a``.
+    """
+
+    angle: ScalarSignal
+
+    def evaluate(self, t: np.ndarray | float) -> Derivatives:
+        """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`."""
+        a, da, dda = self.angle.evaluate(t)
+        cos, sin = np.cos(a), np.sin(a)
+        return sin, cos * da, -sin * da * da + cos * dda
+
+
+def _gauss_legendre_unit(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes on [0, 1] and their weights (summing to 1)."""
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    return 0.5 * (nodes + 1.0), 0.5 * weights
+
+
+#: The quadrature of :class:`Antiderivative`: eight points, exact for polynomials of degree 15.
+_GAUSS_NODES, _GAUSS_WEIGHTS = _gauss_legendre_unit(8)
+
+#: Most panels an :class:`Antiderivative` tabulates (its tables hold four floats per knot).
+_MAX_PANELS = 10_000_000
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Antiderivative(ScalarSignal):
+    """``F(t) = int_{start_s}^{t} f(u) du`` of a signal ``f`` that vanishes outside [start_s, stop_s].
+
+    The first and second derivatives are the integrand's own value and first derivative, exact. The
+    value is tabulated at knots (every ``step_s`` from ``start_s`` to ``stop_s``, and at each of
+    ``breakpoints_s``) by eight-point Gauss-Legendre quadrature on each panel, and interpolated
+    between two knots by the quintic Hermite polynomial through ``F``, ``F' = f`` and ``F'' = f'`` at
+    both. On a panel of length ``h`` on which ``f`` is five times continuously differentiable, the
+    interpolation error is at most ``h^6 max|f^(5)| / 46080`` (the Hermite remainder ``F^(6)(xi)
+    (t - a)^3 (t - b)^3 / 6!``), and the quadrature's ``h^17 max|f^(16)| / 5.9e22``; so pass the
+    points where ``f`` or one of its first five derivatives jumps (the ends of septic ramps, say) as
+    ``breakpoints_s``. The panel integrals are summed in order, each value in float64.
+
+    Before ``start_s`` the value is 0 and after ``stop_s`` it is held at ``F(stop_s)``; the integrand
+    must vanish (with its derivative) outside [start_s, stop_s] for the returned derivatives to be
+    those of the value there, as a signal multiplied by a :class:`Window` does.
+
+    Parameters
+    ----------
+    integrand : ScalarSignal
+        ``f``, in the signal's unit per s (m/s for a position, say).
+    start_s, stop_s : float
+        Limits of the integration in s (``start_s < stop_s``).
+    step_s : float, default 0.02
+        Largest distance between two knots, s.
+    breakpoints_s : sequence of float, optional
+        Further knots in s; those outside (start_s, stop_s) are ignored.
+    """
+
+    integrand: ScalarSignal
+    start_s: float
+    stop_s: float
+    step_s: float = 0.02
+    breakpoints_s: tuple[float, ...] = ()
+    _knots: np.ndarray = dataclasses.field(init=False, repr=False)
+    _table: np.ndarray = dataclasses.field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.integrand, ScalarSignal):
+            raise OptionsError(f"Antiderivative integrand must be a ScalarSignal; got {self.integrand!r}")
+        start, stop, step = (float(v) for v in (self.start_s, self.stop_s, self.step_s))
+        if not (math.isfinite(start) and math.isfinite(stop) and start < stop):
+            raise OptionsError(
+                f"Antiderivative needs finite start_s < stop_s; got start_s={self.start_s!r}, "
+                f"stop_s={self.stop_s!r}"
+            )
+        if not (math.isfinite(step) and step > 0.0):
+            raise OptionsError(f"Antiderivative step_s must be a positive number of s; got {self.step_s!r}")
+        panels = math.ceil((stop - start) / step)
+        if panels > _MAX_PANELS:
+            raise OptionsError(
+                f"Antiderivative over {stop - start:g} s at step_s={step:g} needs {panels} panels, more "
+                f"than {_MAX_PANELS}; take a longer step_s"
+            )
+        breaks = np.array(self.breakpoints_s, dtype=np.float64).reshape(-1)
+        if not np.all(np.isfinite(breaks)):
+            raise OptionsError(f"Antiderivative breakpoints_s must be finite; got {breaks.tolist()}")
+        grid = np.linspace(start, stop, panels + 1)
+        breaks = breaks[(breaks > start) & (breaks < stop)]
+        # a breakpoint closer to a grid knot than 1e-6 step_s would make a panel of next to no length
+        nearest = np.abs(grid[np.clip(np.rint((breaks - start) / step).astype(int), 0, panels)] - breaks)
+        knots = np.unique(np.concatenate([grid, breaks[nearest > 1e-6 * step]]))
+        lengths = np.diff(knots)
+        nodes = knots[:-1, None] + lengths[:, None] * _GAUSS_NODES[None, :]
+        values = self.integrand.evaluate(nodes.reshape(-1))[0].reshape(nodes.shape)
+        value = np.concatenate([[0.0], np.cumsum(lengths * (values @ _GAUSS_WEIGHTS))])
+        rate, slope, _ = self.integrand.evaluate(knots)
+        table = np.stack([value, rate, slope], axis=1)
+        knots.flags.writeable = False
+        table.flags.writeable = False
+        object.__setattr__(self, "start_s", start)
+        object.__setattr__(self, "stop_s", stop)
+        object.__setattr__(self, "step_s", step)
+        object.__setattr__(self, "breakpoints_s", tuple(float(b) for b in self.breakpoints_s))
+        object.__setattr__(self, "_knots", knots)
+        object.__setattr__(self, "_table", table)
+
+    def evaluate(self, t: np.ndarray | float) -> Derivatives:
+        """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`."""
+        t = _times(t)
+        rate, slope, _ = self.integrand.evaluate(t)
+        knots, table = self._knots, self._table
+        inside = np.clip(t, knots[0], knots[-1])
+        k = np.clip(np.searchsorted(knots, inside, side="right") - 1, 0, knots.size - 2)
+        h = knots[k + 1] - knots[k]
+        s = (inside - knots[k]) / h
+        s2 = s * s
+        s3 = s2 * s
+        rise = s3 * (10.0 - 15.0 * s + 6.0 * s2)
+        left, right = table[k], table[k + 1]
+        value = (
+            left[:, 0] * (1.0 - rise)
+            + right[:, 0] * rise
+            + h * left[:, 1] * (s - s3 * (6.0 - 8.0 * s + 3.0 * s2))
+            + h * right[:, 1] * (s3 * (-4.0 + 7.0 * s - 3.0 * s2))
+            + h * h * left[:, 2] * (0.5 * (s2 - s3 * (3.0 - 3.0 * s + s2)))
+            + h * h * right[:, 2] * (0.5 * s3 * (1.0 - 2.0 * s + s2))
+        )
+        return value, rate, slope
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class PulseTrain(ScalarSignal):
+    """``sum_k amplitudes[k] b((t - centres_s[k]) / half_width_s)``, compact pulses ``b(x) = (1 - x^2)^5``.
+
+    ``b`` is zero for ``|x| >= 1`` and its first four derivatives vanish at ``|x| = 1``, so the train is
+    C^4 and exactly zero (with exactly zero derivatives) between the pulses. ``b'(x) = -10 x (1 -
+    x^2)^4`` and ``b''(x) = (1 - x^2)^3 (90 x^2 - 10)``: the second derivative is ``-10`` at the
+    centre (:data:`PULSE_PEAK_CURVATURE`), changes sign at ``|x| = 1/3`` and has side lobes of
+    ``+160/27`` at ``|x| = 1/sqrt(3)``; a pulse leaves no net change in value or first derivative.
+
+    Parameters
+    ----------
+    centres_s : sequence of float
+        Pulse centres in s, increasing and at least ``2 half_width_s`` apart (no two overlap).
+    amplitudes : sequence of float
+        Peak value of each pulse, in the signal's unit.
+    half_width_s : float
+        Half the length of each pulse's support, s.
+    """
+
+    centres_s: tuple[float, ...]
+    amplitudes: tuple[float, ...]
+    half_width_s: float
+
+    def __post_init__(self) -> None:
+        centres = tuple(float(c) for c in np.atleast_1d(np.asarray(self.centres_s, dtype=np.float64)))
+        amplitudes = tuple(float(a) for a in np.atleast_1d(np.asarray(self.amplitudes, dtype=np.float64)))
+        width = self.half_width_s
+        if not (isinstance(width, (int, float)) and math.isfinite(width) and width > 0.0):
+            raise OptionsError(f"PulseTrain half_width_s must be a positive number of s; got {width!r}")
+        if len(centres) != len(amplitudes):
+            raise OptionsError(
+                f"PulseTrain needs one amplitude per centre; got {len(centres)} centres and "
+                f"{len(amplitudes)} amplitudes"
+            )
+        if not all(math.isfinite(v) for v in centres + amplitudes):
+            raise OptionsError(
+                f"PulseTrain centres_s and amplitudes must be finite; got {centres}, {amplitudes}"
+            )
+        gaps = np.diff(centres)
+        if np.any(gaps < 2.0 * width):
+            k = int(np.argmax(gaps < 2.0 * width))
+            raise OptionsError(
+                f"PulseTrain pulses must not overlap: centres {centres[k]:g} and {centres[k + 1]:g} s are "
+                f"less than 2 half_width_s = {2.0 * width:g} s apart"
+            )
+        object.__setattr__(self, "centres_s", centres)
+        object.__setattr__(self, "amplitudes", amplitudes)
+        object.__setattr__(self, "half_width_s", float(width))
+
+    def evaluate(self, t: np.ndarray | float) -> Derivatives:
+        """Return value and first two derivatives at ``t`` (s), as :meth:`ScalarSignal.evaluate`."""
+        t = _times(t)
+        if not self.centres_s:
+            return np.zeros(t.shape), np.zeros(t.shape), np.zeros(t.shape)
+        centres, amplitudes = np.asarray(self.centres_s), np.asarray(self.amplitudes)
+        after = np.searchsorted(centres, t)
+        left = np.clip(after - 1, 0, centres.size - 1)
+        right = np.clip(after, 0, centres.size - 1)
+        nearest = np.where(np.abs(t - centres[left]) <= np.abs(t - centres[right]), left, right)
+        width = self.half_width_s
+        x = (t - centres[nearest]) / width
+        y = np.where(np.abs(x) < 1.0, 1.0 - x * x, 0.0)
+        a = amplitudes[nearest]
+        y3 = y * y * y
+        return (
+            a * y3 * y * y,
+            a * (-10.0 * x * y3 * y) / width,
+            a * (y3 * (90.0 * x * x - 10.0)) / (width * width),
+        )
 
 
 def hold_sequence(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from design.gait import gait
+from design.gait import POSITION_ERROR_BOUND_M, gait
 from design.joints import ApproximateHinge
 from design.motions import make_motion
 from design.simulator import SensorModel, simulate_named
@@ -70,6 +70,18 @@ def test_the_walker_turns_at_the_end_of_each_walkway(walk):
 def test_gait_options_are_checked():
     with pytest.raises(OptionsError, match="stride_hz must be at most 2"):
         gait(stride_hz=2.5)
+    for speed in (0.0, -1.2, float("nan"), True, "1.2"):
+        with pytest.raises(OptionsError, match="speed_m_s must be a positive number; got"):
+            gait(speed_m_s=speed)
+    with pytest.raises(OptionsError, match=r"speed_m_s must be at most 2.5 m/s .*got 3.0"):
+        gait(speed_m_s=3.0)
+    for peak in (-1.0, float("inf"), None):
+        with pytest.raises(OptionsError, match="heel_strike_m_s2 must be a non-negative number; got"):
+            gait(heel_strike_m_s2=peak)
+    with pytest.raises(OptionsError, match=r"heel_strike_m_s2 must be at most 50 m/s\^2 .*got 60"):
+        gait(heel_strike_m_s2=60)
+    with pytest.raises(OptionsError, match="alternate_turns must be True or False; got 'yes'"):
+        gait(alternate_turns="yes")
     with pytest.raises(OptionsError, match="turn_s=8 must be shorter than walkway_s=8"):
         gait(walkway_s=8.0, turn_s=8.0)
     with pytest.raises(OptionsError, match="duration_s must be at least 6 s"):
@@ -115,3 +127,200 @@ def test_the_clock_offset_of_two_walking_imus_is_found():
     found = find_clock_offset(thigh, shank)
     assert found.found, found.reason
     assert found.offset_s == pytest.approx(77.7, abs=0.01)
+
+
+# ----------------------------------------------------------------------------------------------------
+# the walker's path: progression along the heading, bob/sway/surge in the walker's frame, heel strikes
+
+#: Central-difference step, s. Truncation is at most H^2/6 max|p^(3)| = 3e-8 m/s for the velocity and
+#: H^2/6 max|p^(4)| = 4e-6 m/s^2 for the acceleration (the heel strikes' pulses dominate: about 500
+#: m/s^3 and 6e4 m/s^4 at 5 m/s^2 over 45 ms); rounding adds eps |p| / H < 1e-9 m/s (|p| < 10 m).
+#: The tolerances, 1e-7 m/s and 1e-5 m/s^2, leave a factor 2.5-3 (measured: 3.1e-8 and 3.8e-6).
+H_S = 2e-5
+
+
+def _heading(motion, t):
+    """The walker's heading (rad) and its rate (rad/s): the first angle of the thigh's rotation."""
+    h, rate, _ = motion.rotation.angles[0].evaluate(t)
+    return h, rate
+
+
+def _strike_times(motion):
+    period = motion.parameters["stride_period_s"]
+    return motion.rest_s + period * np.arange(1, int(motion.duration_s / period) + 1)
+
+
+def test_the_position_derivatives_are_those_of_its_value(walk):
+    """At random times and densely through a heel strike, a turn and the walk's start and stop."""
+    motion, _, _ = walk
+    start, stop = motion.rest_s, motion.rest_s + motion.duration_s
+    strike = _strike_times(motion)[3]
+    t = np.concatenate(
+        [
+            np.random.default_rng(7).uniform(start - 1.0, stop + 1.0, 200),
+            np.linspace(strike - 0.05, strike + 0.05, 41),
+            np.linspace(start + 7.9, start + 10.1, 41),
+            np.linspace(start - 0.1, start + 1.6, 41),
+            np.linspace(stop - 1.6, stop + 0.1, 41),
+        ]
+    )
+    now, plus, minus = (motion.evaluate(t + d) for d in (0.0, H_S, -H_S))
+    np.testing.assert_allclose((plus.p - minus.p) / (2.0 * H_S), now.p_dot, rtol=0, atol=1e-7)
+    np.testing.assert_allclose((plus.p_dot - minus.p_dot) / (2.0 * H_S), now.p_ddot, rtol=0, atol=1e-5)
+
+
+def test_the_position_is_the_integral_of_the_velocity_to_its_stated_bound(walk):
+    """Against a composite 5-point Gauss-Legendre quadrature of the exact velocity on 5 ms panels that
+    break at the ramps, the turns and the heel strikes' pulses (a pulse's velocity is a polynomial of
+    degree 9, integrated exactly; elsewhere the rule errs by less than 1e-20 m per panel)."""
+    motion, _, _ = walk
+    start, stop = motion.rest_s, motion.rest_s + motion.duration_s
+    turns = start + motion.parameters["walkway_s"] * np.arange(1, motion.parameters["turns"] + 1)
+    strikes = _strike_times(motion)
+    edges = np.unique(
+        np.concatenate(
+            [
+                np.arange(start, stop, 0.005),
+                [start + 1.5, stop - 1.5, stop],
+                turns,
+                turns + motion.parameters["turn_s"],
+                strikes - 0.045,
+                strikes + 0.045,
+            ]
+        )
+    )
+    edges = edges[(edges >= start) & (edges <= stop)]
+    x, w = np.polynomial.legendre.leggauss(5)
+    mid, half = 0.5 * (edges[1:] + edges[:-1]), 0.5 * np.diff(edges)
+    nodes = (mid[:, None] + half[:, None] * x[None, :]).reshape(-1)
+    velocity = motion.evaluate(nodes).p_dot.reshape(mid.size, 5, 3)
+    panels = np.einsum("k,nkc->nc", w, velocity) * half[:, None]
+    reference = np.vstack([np.zeros(3), np.cumsum(panels, axis=0)])
+    value = motion.evaluate(edges).p
+    assert np.max(np.abs(value - reference)) < POSITION_ERROR_BOUND_M
+    assert np.max(np.abs(value)) > 5.0  # it did travel
+
+
+def test_the_walker_progresses_at_its_speed_along_the_heading(walk):
+    """Over two whole strides of a straight walkway the bob, sway and surge come back and the heel
+    strikes leave no net displacement: the knee moves speed * time along the heading, nothing else."""
+    motion, _, _ = walk
+    period = motion.parameters["stride_period_s"]
+    a = _strike_times(motion)[10] + 0.5 * period  # mid-stride on the second walkway
+    assert motion.rest_s + 10.0 < a < a + 2.0 * period < motion.rest_s + 16.0
+    ends = motion.evaluate(np.array([a, a + 2.0 * period]))
+    h, _ = _heading(motion, np.array([a]))
+    travelled = ends.p[1] - ends.p[0]
+    expected = motion.parameters["speed_m_s"] * 2.0 * period * np.array([np.cos(h[0]), np.sin(h[0]), 0.0])
+    np.testing.assert_allclose(travelled, expected, rtol=0, atol=1e-10)
+
+
+def test_a_walkway_is_covered_at_the_walking_speed(walk):
+    """The first walkway (from the start, whose ramp covers half its length, to the first turn) and
+    the second (between two turns), to the sway and surge at the ends (2.5 and 1 cm)."""
+    motion, _, _ = walk
+    speed, walkway, turn = (motion.parameters[k] for k in ("speed_m_s", "walkway_s", "turn_s"))
+    start = motion.rest_s
+    p = motion.evaluate(np.array([start, start + walkway, start + walkway + turn, start + 2 * walkway])).p
+    h, _ = _heading(motion, np.array([start, start + walkway + turn]))
+    forward = np.stack([np.cos(h), np.sin(h)], axis=1)
+    assert (p[1] - p[0])[:2] @ forward[0] == pytest.approx(speed * (walkway - 0.75), abs=0.04)
+    assert (p[3] - p[2])[:2] @ forward[1] == pytest.approx(speed * (walkway - turn), abs=0.04)
+    # the turn takes the walker to the parallel walkway, 0.86 m to the side
+    assert abs((p[2] - p[1])[1]) == pytest.approx(0.86, abs=0.05)
+
+
+def test_a_turn_pulls_the_knee_towards_its_centre_at_speed_times_turn_rate(walk):
+    """Averaged over a stride (the sway and surge average out), the acceleration to the walker's left
+    is speed * h', the centripetal acceleration of the turn (3.1 m/s^2 at its largest, so averaged)."""
+    motion, _, _ = walk
+    step = 0.002
+    t = np.arange(motion.rest_s + 7.0, motion.rest_s + 11.0, step)
+    state = motion.evaluate(t)
+    h, rate = _heading(motion, t)
+    lateral = np.sum(state.p_ddot[:, :2] * np.stack([-np.sin(h), np.cos(h)], axis=1), axis=1)
+    samples = int(round(motion.parameters["stride_period_s"] / step))
+    stride = np.full(samples, 1.0 / samples)
+    centripetal = np.convolve(motion.parameters["speed_m_s"] * rate, stride, "valid")
+    assert 2.5 < np.max(np.abs(centripetal)) < 3.5
+    np.testing.assert_allclose(np.convolve(lateral, stride, "valid"), centripetal, rtol=0, atol=0.2)
+
+
+def test_sway_and_surge_turn_with_the_walker():
+    """Walking back (heading pi) the knee sways along -y where it swayed along +y and surges along -x:
+    seven strides apart, on the two walkways, the positions mirror each other about the progression."""
+    motion = gait(seed=0, heel_strike_m_s2=0.0)
+    period, speed = motion.parameters["stride_period_s"], motion.parameters["speed_m_s"]
+    t = motion.rest_s + period * np.arange(3.0, 6.0, 0.01)
+    later = t + 7 * period
+    assert motion.rest_s + 1.5 < t.min() and t.max() < motion.rest_s + 8.0
+    assert motion.rest_s + 10.0 < later.min() and later.max() < motion.rest_s + 16.0
+    h_out, _ = _heading(motion, t)
+    h_back, _ = _heading(motion, later)
+    np.testing.assert_allclose(np.cos(h_out), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.cos(h_back), -1.0, atol=1e-12)
+    out, back = motion.evaluate(t), motion.evaluate(later)
+    np.testing.assert_allclose(back.p[:, 1] - back.p[0, 1], -(out.p[:, 1] - out.p[0, 1]), atol=1e-9)
+    surge_out = out.p[:, 0] - out.p[0, 0] - speed * (t - t[0])
+    surge_back = back.p[:, 0] - back.p[0, 0] + speed * (t - t[0])
+    np.testing.assert_allclose(surge_back, -surge_out, atol=1e-9)
+    np.testing.assert_allclose(back.p[:, 2], out.p[:, 2], atol=1e-12)
+    assert np.ptp(out.p[:, 1]) > 0.04  # it does sway
+
+
+def test_heel_strikes_decelerate_the_knee_once_per_stride_at_its_start(walk):
+    """The impacts are what a walk without them lacks: exactly zero but within 45 ms of each heel
+    strike (stride phase 0), peaking there at 5 m/s^2 upward and backward (1 : 0.3), upward for 30 ms."""
+    motion, _, _ = walk
+    quiet = gait(seed=0, heel_strike_m_s2=0.0)
+    assert quiet.parameters["heel_strikes"] == 0
+    t = np.arange(0.0, motion.total_duration_s, 0.001)
+    impact = motion.evaluate(t).p_ddot - quiet.evaluate(t).p_ddot
+    start, stop = motion.rest_s, motion.rest_s + motion.duration_s
+    strikes = _strike_times(motion)
+    strikes = strikes[(strikes > start + 0.045) & (strikes < stop - 0.045)]
+    assert motion.parameters["heel_strikes"] == strikes.size == 36
+    near = np.min(np.abs(t[:, None] - strikes[None, :]), axis=1) < 0.045
+    np.testing.assert_array_equal(impact[~near], 0.0)
+    # at each strike while the envelope is up: the stated peak and direction
+    walking = strikes[(strikes > start + 1.5) & (strikes < stop - 1.5)]
+    peak = motion.evaluate(walking).p_ddot - quiet.evaluate(walking).p_ddot
+    np.testing.assert_allclose(np.linalg.norm(peak, axis=1), 5.0, rtol=1e-12)
+    h, _ = _heading(motion, walking)
+    backward = -(peak[:, 0] * np.cos(h) + peak[:, 1] * np.sin(h))
+    np.testing.assert_allclose(backward / peak[:, 2], 0.3, rtol=1e-9)
+    assert np.max(np.linalg.norm(impact, axis=1)) <= 5.0 + 1e-9
+    # the upward lobe lasts 30 ms around the strike
+    k = np.argmin(np.abs(t - walking[5]))
+    assert np.sum(impact[k - 60 : k + 61, 2] > 0.0) in (29, 30, 31)
+    # and a pulse leaves the walk where it was: no net displacement or velocity after it
+    after = walking + 0.05
+    np.testing.assert_array_equal(motion.evaluate(after).p_dot, quiet.evaluate(after).p_dot)
+    np.testing.assert_allclose(motion.evaluate(after).p, quiet.evaluate(after).p, rtol=0, atol=1e-15)
+
+
+def test_alternating_turns_walk_back_and_forth_stepping_aside():
+    same, alternating = gait(seed=0), gait(seed=0, alternate_turns=True)
+    middles = same.rest_s + np.arange(4.0, 40.0, 8.0)  # the middle of each walkway
+    h_same, _ = _heading(same, middles)
+    h_alt, _ = _heading(alternating, middles)
+    np.testing.assert_allclose(np.cos(h_same), np.cos(h_alt), atol=1e-12)  # along the same walkway
+    turned = np.diff(h_alt)
+    np.testing.assert_allclose(np.abs(turned), np.pi)
+    np.testing.assert_allclose(turned[1::2], -turned[::2])
+    assert np.all(np.diff(h_same) == np.diff(h_same)[0])
+    # the same-side loop comes back to its walkway, the alternating walk steps 0.86 m aside each turn
+    y_same, y_alt = same.evaluate(middles).p[:, 1], alternating.evaluate(middles).p[:, 1]
+    assert np.ptp(y_same[::2]) < 0.06 and np.ptp(y_same) == pytest.approx(0.86, abs=0.06)
+    np.testing.assert_allclose(np.abs(np.diff(y_alt)), 0.86, atol=0.06)
+    assert abs(y_alt[-1] - y_alt[0]) == pytest.approx(4 * 0.86, abs=0.12)
+    assert alternating.parameters["alternate_turns"] is True
+
+
+def test_the_walk_is_reproducible_from_its_seed():
+    t = np.linspace(9.0, 52.0, 500)
+    a, b, c = (gait(seed=s).evaluate(t) for s in (3, 3, 4))
+    for field in ("p", "p_dot", "p_ddot", "R1", "alpha"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
+    assert not np.array_equal(a.p, c.p)
+    assert gait(seed=3).parameters == gait(seed=3).parameters

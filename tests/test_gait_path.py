@@ -1,0 +1,144 @@
+"""The signals the walker's path is built from: Cosine, Sine, Antiderivative and PulseTrain."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from design.trajectory import (
+    PULSE_PEAK_CURVATURE,
+    Antiderivative,
+    Cosine,
+    PulseTrain,
+    Sine,
+    SinusoidSum,
+    Window,
+    hold_sequence,
+)
+from estimation import OptionsError
+
+#: Central differences at this step (s) err by h^2/6 times the next derivative plus eps/h rounding.
+H_S = 1e-5
+
+
+def _check_derivatives(signal, t, atol):
+    v, d, dd = signal.evaluate(t)
+    vp, dp, _ = signal.evaluate(t + H_S)
+    vm, dm, _ = signal.evaluate(t - H_S)
+    np.testing.assert_allclose((vp - vm) / (2.0 * H_S), d, rtol=0, atol=atol)
+    np.testing.assert_allclose((dp - dm) / (2.0 * H_S), dd, rtol=0, atol=atol)
+    return v
+
+
+def test_cosine_and_sine_of_a_signal_follow_the_chain_rule():
+    """A heading turning by pi over 2 s (h' up to 3.4 rad/s): truncation below 1e-8 at h = 1e-5 s."""
+    angle = hold_sequence([0.0, math.pi], [1.0], 2.0) + SinusoidSum((0.3,), (0.7,), (0.1,))
+    t = np.linspace(0.0, 4.0, 301)
+    a = angle(t)
+    np.testing.assert_allclose(_check_derivatives(Cosine(angle), t, 1e-7), np.cos(a), atol=1e-15)
+    np.testing.assert_allclose(_check_derivatives(Sine(angle), t, 1e-7), np.sin(a), atol=1e-15)
+
+
+def _turning_walk():
+    window = Window(1.0, 9.0, 1.5)
+    heading = hold_sequence([0.0, math.pi], [4.0], 2.0)
+    return window * Cosine(heading), (2.5, 4.0, 6.0, 7.5)
+
+
+def test_an_antiderivative_is_the_integral_of_its_integrand():
+    """Against adaptive quadrature (to 1e-13), inside, before and after the limits, within the bound
+    h^6 max|f^(5)| / 46080 = 1.8e-12 (the ramps' f^(5) reaches 10080 / 1.5^5 = 1.3e3 per s^5); the
+    derivatives are the integrand's own."""
+    integrand, breaks = _turning_walk()
+    signal = Antiderivative(integrand, 1.0, 9.0, breakpoints_s=breaks)
+    t = np.array([0.0, 1.0, 1.7, 2.5, 3.3, 4.9, 5.0, 6.6, 8.0, 8.99, 9.0, 12.0])
+
+    def exact(upper):
+        points = [b for b in breaks if 1.0 < b < upper]
+        return quad(
+            lambda u: integrand(u)[0], 1.0, upper, points=points or None, epsabs=1e-13, epsrel=0.0, limit=200
+        )[0]
+
+    reference = np.array([exact(min(max(x, 1.0), 9.0)) if x > 1.0 else 0.0 for x in t])
+    value, rate, slope = signal.evaluate(t)
+    np.testing.assert_allclose(value, reference, rtol=0, atol=2e-12)
+    f, df, _ = integrand.evaluate(t)
+    np.testing.assert_array_equal(rate, f)
+    np.testing.assert_array_equal(slope, df)
+    assert value[0] == 0.0 and value[-1] == value[-2]
+
+
+def test_an_antiderivative_meets_its_interpolation_bound():
+    """Knots 0.5 s apart, no breakpoints across a smooth integrand: the error is below h^6 max|f^(5)|
+    / 46080 and falls by 2^6 when the step halves."""
+    integrand = SinusoidSum((1.0,), (0.6,), (0.2,))
+    bound = 0.5**6 * (2.0 * math.pi * 0.6) ** 5 / 46080.0
+    t = np.linspace(0.0, 6.0, 241)
+    exact = (math.cos(0.2) - np.cos(2.0 * math.pi * 0.6 * t + 0.2)) / (2.0 * math.pi * 0.6)
+    coarse = np.max(np.abs(Antiderivative(integrand, 0.0, 6.0, step_s=0.5)(t) - exact))
+    fine = np.max(np.abs(Antiderivative(integrand, 0.0, 6.0, step_s=0.25)(t) - exact))
+    assert 1e-3 * bound < coarse < bound
+    assert coarse / fine == pytest.approx(64.0, rel=0.15)
+
+
+def test_an_antiderivative_is_evaluated_point_by_point():
+    integrand, breaks = _turning_walk()
+    signal = Antiderivative(integrand, 1.0, 9.0, breakpoints_s=breaks)
+    t = np.random.default_rng(1).uniform(0.0, 10.0, 500)
+    whole = signal.evaluate(t)
+    parts = [signal.evaluate(chunk) for chunk in np.array_split(t, 7)]
+    for k in range(3):
+        np.testing.assert_array_equal(np.concatenate([p[k] for p in parts]), whole[k])
+
+
+def test_antiderivative_arguments_are_checked():
+    integrand, _ = _turning_walk()
+    with pytest.raises(OptionsError, match="needs finite start_s < stop_s; got start_s=2.0, stop_s=1.0"):
+        Antiderivative(integrand, 2.0, 1.0)
+    with pytest.raises(OptionsError, match="step_s must be a positive number of s; got 0.0"):
+        Antiderivative(integrand, 0.0, 1.0, step_s=0.0)
+    with pytest.raises(OptionsError, match="more than 10000000; take a longer step_s"):
+        Antiderivative(integrand, 0.0, 1e6, step_s=1e-3)
+    with pytest.raises(OptionsError, match="integrand must be a ScalarSignal; got 1.0"):
+        Antiderivative(1.0, 0.0, 1.0)
+    with pytest.raises(OptionsError, match="breakpoints_s must be finite"):
+        Antiderivative(integrand, 0.0, 1.0, breakpoints_s=(float("nan"),))
+
+
+def test_a_pulse_train_peaks_at_its_centres_and_vanishes_between_them():
+    train = PulseTrain((1.0, 2.0, 3.5), (2e-3, -1e-3, 4e-3), 0.045)
+    centres = np.array(train.centres_s)
+    value, rate, curvature = train.evaluate(centres)
+    np.testing.assert_allclose(value, train.amplitudes, rtol=1e-15)
+    np.testing.assert_array_equal(rate, 0.0)
+    np.testing.assert_allclose(curvature, -PULSE_PEAK_CURVATURE * value / 0.045**2, rtol=1e-13)
+    # side lobes of 160/27 at |x| = 1/sqrt(3), the sign change at |x| = 1/3
+    lobe = train.evaluate(1.0 + 0.045 / math.sqrt(3.0))[2][0]
+    assert lobe * 0.045**2 / 2e-3 == pytest.approx(160.0 / 27.0, rel=1e-12)
+    assert abs(train.evaluate(1.0 + 0.015)[2][0]) < 1e-9
+    t = np.linspace(0.0, 4.0, 40_001)
+    v, d, dd = train.evaluate(t)
+    outside = np.min(np.abs(t[:, None] - centres[None, :]), axis=1) >= 0.045
+    for part in (v, d, dd):
+        np.testing.assert_array_equal(part[outside], 0.0)
+    # no net change: the pulse's integral of the rate and of the curvature vanish
+    assert abs(np.sum(d) * 1e-4) < 1e-12 and abs(np.sum(dd) * 1e-4) < 1e-9
+    # derivatives: the curvature's next derivatives reach 240 a / w^4 = 1e5 per s^2, truncation < 2e-6
+    inside = np.linspace(0.95, 1.05, 201)
+    _check_derivatives(train, inside, 5e-6)
+
+
+def test_pulse_train_arguments_are_checked():
+    with pytest.raises(OptionsError, match="must not overlap: centres 1 and 1.05 s"):
+        PulseTrain((1.0, 1.05), (1.0, 1.0), 0.045)
+    with pytest.raises(OptionsError, match="one amplitude per centre; got 2 centres and 1 amplitudes"):
+        PulseTrain((1.0, 2.0), (1.0,), 0.045)
+    with pytest.raises(OptionsError, match="half_width_s must be a positive number of s; got 0"):
+        PulseTrain((1.0,), (1.0,), 0)
+    with pytest.raises(OptionsError, match="must be finite"):
+        PulseTrain((float("nan"),), (1.0,), 0.1)
+    empty = PulseTrain((), (), 0.1)
+    np.testing.assert_array_equal(np.stack(empty.evaluate(np.linspace(0.0, 1.0, 5))), 0.0)
