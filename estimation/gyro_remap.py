@@ -37,7 +37,7 @@ from estimation.weighting import robust_weights
 
 #: A candidate is refitted where its axes leave at most this fraction of the estimate's weighted
 #: accelerometer residual (RMS). Unmodified simulated trials (8 motions incl. ``fast`` and ``gait``;
-#: rigid, foam and skin mounts; 9 seeds; 210 trials) gave 0.91 at the lowest, most above 1 (the
+#: rigid, foam and skin mounts; 8 seeds; 186 trials) gave 0.91 at the lowest, most above 1 (the
 #: estimate fits the accelerometer as well as any axes the gyroscope allows); one flipped or exchanged
 #: gyroscope axis gave 0.001-0.5 where the accelerometer sees it.
 SCREEN_RATIO = 0.5
