@@ -18,9 +18,22 @@ deviation of a few degrees (0.1-0.4 Hz, drawn from the seed), and the walker tur
 ``turn_s`` at the end of each walkway, every ``walkway_s``. The walk starts and stops over a second
 and a half (the angles' envelope), from and to standing with the knee 3 deg flexed.
 
-The joint centre (the knee, on the thigh's side: the motion's position) moves with the body. It
-progresses at ``speed_m_s`` along the heading, at the velocity ``v(t) = speed w(t) (cos h(t), sin
-h(t), 0)`` with ``w`` the walk's envelope and ``h`` the heading, so the turns' centripetal
+The hip moves with the body and the knee, the joint centre (on the thigh's side: the motion's
+position), swings about it at the end of the thigh: ``knee(t) = hip(t) + R1(t) (L, 0, 0)`` with ``L``
+the thigh's length ``thigh_length_m`` (the thigh points from the knee along its -x axis), a
+:class:`~design.trajectory.BodyFixedPoint` with exact derivatives. The hip starts at the origin and
+the knee stands ``L`` below it. At 0.45 m (an adult's thigh) the swing adds 7-9 m/s^2 at its peak
+to the knee's acceleration on a straight walkway (4.2-4.9 m/s^2 RMS, seeds 0-5: the sagittal
+pendulum's ``L sqrt(f''^2 + f'^4)`` of the hip flexion ``f`` to within 1 m/s^2, the rest from
+ab/adduction and the deviations), 10-12 m/s^2 in a turn (the heading's rate adds its own), and up to
+1.35 m/s to its velocity.
+``thigh_length_m=0``, the default for now, puts the knee on the hip's path (the motion of earlier
+versions): with the swing, the estimator's orientation cross-check and its check of the sensor
+frames' handedness are misled by the knee's accelerations on half the seeds, and ``identify``
+then reports non-rigid or non-hinge trials as not identifiable (docs/simulator.md).
+
+The hip progresses at ``speed_m_s`` along the heading, at the velocity ``v(t) = speed w(t) (cos h(t),
+sin h(t), 0)`` with ``w`` the walk's envelope and ``h`` the heading, so the turns' centripetal
 acceleration ``speed w h'`` is sensed (4.1 m/s^2 at the middle of a 2 s turn at 1.2 m/s, 1.9 m/s^2
 on average). The velocity and the acceleration ``speed (w' (cos h, sin h) + w h' (-sin h, cos h))``
 are exact; the position, ``v``'s integral, has no closed form through a turn and is tabulated by
@@ -29,23 +42,23 @@ turn), within :data:`POSITION_ERROR_BOUND_M` = 1e-11 m of the exact integral at 
 ride the body's bob (2 cm up and down twice per stride), sway (2.5 cm to the walker's left and right
 once per stride) and surge (1 cm forward and back twice per stride), the last two in the walker's
 frame (they turn with the heading). The walker turns the same way at the end of every walkway (the
-first turn's side from the seed), so the path is a closed loop of two parallel walkways (0.86 m
+first turn's side from the seed), so the hip's path is a closed loop of two parallel walkways (0.86 m
 apart at the defaults), as on a gait lab's walkway; ``alternate_turns=True`` turns left and right in
 turn, and the path then steps that far aside at every turn.
 
 Each heel strike of the simulated leg (stride phase 0, where the curves start) adds an impact
-transient: a compact pulse of the position, ``(1 - x^2)^5`` for ``|x| < 1`` with ``x`` the time from
-the strike over 45 ms (:class:`~design.trajectory.PulseTrain`), whose acceleration peaks at the
-strike at ``heel_strike_m_s2`` times the envelope, upward and backward in the ratio 1 : 0.3 (the
-deceleration of the leg's fall and of its forward swing), above zero for 30 ms (the strike's
-+-15 ms) and 59 % as large the other way 26 ms either side; a pulse leaves no net displacement or
-velocity. Its default, 5 m/s^2 (0.5 g), is moderate on purpose: tibial accelerometers record
-heel-strike transients of 1-5 g in level walking, rising within 10-20 ms (Light, McLellan and
-Klenerman 1980, J Biomech 13:477; Lafortune 1991, J Biomech 24:877), and the knee and the thigh's
-soft tissue attenuate them on the way up (a fraction of a g reaches the pelvis and the head;
-Kavanagh and Menz 2008, Gait Posture 28:1). A soft mount adds its own response (see
-:mod:`design.mount_dynamics`). The knee is an exact hinge here; ``simulate(...,
-joint=ApproximateHinge())`` adds its screw-home rotation.
+transient: a compact pulse of the hip's position (the thigh, and so the knee, moves with it),
+``(1 - x^2)^5`` for ``|x| < 1`` with ``x`` the time from the strike over 45 ms
+(:class:`~design.trajectory.PulseTrain`), whose acceleration peaks at the strike at
+``heel_strike_m_s2`` times the envelope, upward and backward in the ratio 1 : 0.3 (the deceleration
+of the leg's fall and of its forward swing), above zero for 30 ms (the strike's +-15 ms) and 59 % as
+large the other way 26 ms either side; a pulse leaves no net displacement or velocity. Its default,
+5 m/s^2 (0.5 g), is moderate on purpose: tibial accelerometers record heel-strike transients of
+1-5 g in level walking, rising within 10-20 ms (Light, McLellan and Klenerman 1980, J Biomech 13:477;
+Lafortune 1991, J Biomech 24:877), and the knee and the thigh's soft tissue attenuate them on the
+way up (a fraction of a g reaches the pelvis and the head; Kavanagh and Menz 2008, Gait Posture
+28:1). A soft mount adds its own response (see :mod:`design.mount_dynamics`). The knee is an exact
+hinge here; ``simulate(..., joint=ApproximateHinge())`` adds its screw-home rotation.
 """
 
 from __future__ import annotations
@@ -60,6 +73,7 @@ from design.trajectory import (
     E_Z,
     PULSE_PEAK_CURVATURE,
     Antiderivative,
+    BodyFixedPoint,
     Constant,
     Cosine,
     Motion,
@@ -115,7 +129,7 @@ _SWING_RAD = math.radians(5.0)
 #: Amplitudes of the slow random deviation of each angle, rad (two sinusoids of up to this much).
 _DEVIATION_RAD = math.radians(2.0)
 
-#: The body's bob, sway and surge at the knee, m.
+#: The body's bob, sway and surge at the hip, m.
 _BOB_M, _SWAY_M, _SURGE_M = 0.02, 0.025, 0.01
 
 #: Largest distance between the knots of the progression's tabulated integral, s.
@@ -129,6 +143,9 @@ _HEEL_STRIKE_BACKWARD = 0.3
 
 #: Upper limits of the walking speed, m/s, and of the heel strike's peak, m/s^2 (beyond: running).
 _MAX_SPEED_M_S, _MAX_HEEL_STRIKE_M_S2 = 2.5, 50.0
+
+#: Upper limit of the thigh's length (hip to knee centre), m: a tall adult's is about 0.55 m.
+_MAX_THIGH_LENGTH_M = 1.0
 
 
 def _fourier(curve: tuple[tuple[float, float], ...], stride_hz: float, reference_s: float) -> SinusoidSum:
@@ -204,6 +221,7 @@ def gait(
     speed_m_s: float = 1.2,
     heel_strike_m_s2: float = 5.0,
     alternate_turns: bool = False,
+    thigh_length_m: float = 0.0,
 ) -> Motion:
     """Level walking, turning by 180 deg at the end of each walkway (module docstring).
 
@@ -225,13 +243,17 @@ def gait(
         impacts out.
     alternate_turns : bool, default False
         Turn left and right in turn instead of always to the same side.
+    thigh_length_m : float, default 0
+        Distance from the hip to the knee centre, m in [0, 1] (an adult's is about 0.45 m); the knee
+        swings about the hip on this lever. 0 puts the knee on the hip's path, the motion of earlier
+        versions (module docstring: why that is the default for now).
 
     Returns
     -------
     Motion
         Named ``gait``; its ``parameters`` hold the seed, the stride frequency drawn (Hz) and period
         (s), ``walkway_s``, ``turn_s``, the number of turns, ``speed_m_s``, ``heel_strike_m_s2``, the
-        number of heel strikes modelled and ``alternate_turns``.
+        number of heel strikes modelled, ``alternate_turns`` and ``thigh_length_m``.
 
     Raises
     ------
@@ -243,6 +265,7 @@ def gait(
     walkway_s, turn_s = _positive("walkway_s", walkway_s), _positive("turn_s", turn_s)
     speed_m_s = _positive("speed_m_s", speed_m_s)
     heel_strike_m_s2 = _positive("heel_strike_m_s2", heel_strike_m_s2, zero=True)
+    thigh_length_m = _positive("thigh_length_m", thigh_length_m, zero=True)
     if stride_hz > 2.0:
         raise OptionsError(f"stride_hz must be at most 2 (running is not walking); got {stride_hz!r}")
     if speed_m_s > _MAX_SPEED_M_S:
@@ -253,6 +276,11 @@ def gait(
         raise OptionsError(
             f"heel_strike_m_s2 must be at most {_MAX_HEEL_STRIKE_M_S2:g} m/s^2 (a walker's knee); "
             f"got {heel_strike_m_s2!r}"
+        )
+    if thigh_length_m > _MAX_THIGH_LENGTH_M:
+        raise OptionsError(
+            f"thigh_length_m must be at most {_MAX_THIGH_LENGTH_M:g} m (a human thigh); "
+            f"got {thigh_length_m!r}"
         )
     if not isinstance(alternate_turns, (bool, np.bool_)):
         raise OptionsError(f"alternate_turns must be True or False; got {alternate_turns!r}")
@@ -265,7 +293,7 @@ def gait(
     start, stop = float(rest_s), float(rest_s) + float(duration_s)
     window = Window(start, stop, _RAMP_S)
     flexion = window * (_fourier(_HIP_CURVE, stride, start) + _deviation(rng, start))
-    knee = window * (_fourier(_KNEE_CURVE, stride, start) - _STANDING_KNEE_RAD + _deviation(rng, start))
+    knee_angle = window * (_fourier(_KNEE_CURVE, stride, start) - _STANDING_KNEE_RAD + _deviation(rng, start))
     abduction = window * (SinusoidSum((_SWING_RAD,), (stride,), (0.0,), start) + _deviation(rng, start))
     rotation = window * (
         SinusoidSum((_SWING_RAD,), (stride,), (math.pi / 2,), start) + _deviation(rng, start)
@@ -291,15 +319,17 @@ def gait(
     body_x, body_y = _walker_frame(heading, surge, sway)
     strikes = start + period * np.arange(1, math.ceil(duration_s * stride) + 1)
     impact_x, impact_y, impact_z = _heel_strikes(heading, window, strikes, heel_strike_m_s2)
-    position = VectorSignal((progress_x + body_x + impact_x, progress_y + body_y + impact_y, bob + impact_z))
+    hip = VectorSignal((progress_x + body_x + impact_x, progress_y + body_y + impact_y, bob + impact_z))
+    # the thigh points from the knee along its -x axis, so the knee is at +thigh_length_m x from the hip
+    knee = BodyFixedPoint(hip, thigh, (thigh_length_m, 0.0, 0.0))
     return Motion(
         name="gait",
         description=GAIT_DESCRIPTION,
         rotation=thigh,
-        joint_angle=knee + _STANDING_KNEE_RAD,
+        joint_angle=knee_angle + _STANDING_KNEE_RAD,
         duration_s=float(duration_s),
         rest_s=float(rest_s),
-        position=position,
+        position=knee,
         parameters={
             "seed": seed,
             "stride_hz": float(stride),
@@ -311,5 +341,6 @@ def gait(
             "heel_strike_m_s2": heel_strike_m_s2,
             "heel_strikes": len(impact_z.centres_s),
             "alternate_turns": bool(alternate_turns),
+            "thigh_length_m": thigh_length_m,
         },
     )

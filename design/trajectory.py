@@ -38,6 +38,7 @@ __all__ = [
     "PULSE_PEAK_CURVATURE",
     "SMOOTHSTEP_MAX_SLOPE",
     "Antiderivative",
+    "BodyFixedPoint",
     "Constant",
     "Cosine",
     "Motion",
@@ -705,6 +706,76 @@ class VectorSignal:
         """Return value, first and second derivative, each of shape (N, 3)."""
         parts = [c.evaluate(t) for c in self.components]
         return tuple(np.stack([p[k] for p in parts], axis=1) for k in range(3))  # type: ignore[return-value]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BodyFixedPoint:
+    """A point fixed in a rotating body whose reference point translates: ``p(t) = o(t) + R(t) r``.
+
+    ``o`` is the body's reference point in the world (m), ``R`` the body's orientation (body to world)
+    and ``r`` the point's fixed offset from ``o`` in body coordinates (m). With the body rate ``w``
+    and its derivative ``dw`` in body coordinates (as :meth:`RotationProduct.evaluate` returns
+    them), the derivatives are exact:
+
+    ``p' = o' + R (w x r)`` and ``p'' = o'' + R (dw x r + w x (w x r))``,
+
+    the world-frame ``W x (R r)`` and ``A x (R r) + W x (W x (R r))`` with ``W = R w`` and ``A = R dw``
+    (``d(R w)/dt = R dw``, as ``w x w = 0``). ``|p - o| = |r|`` at all times. It evaluates like a
+    :class:`VectorSignal`, so it can be a :class:`Motion`'s position.
+
+    Parameters
+    ----------
+    origin : VectorSignal or BodyFixedPoint
+        ``o(t)``, m in the world frame.
+    rotation : RotationProduct
+        ``R(t)``, body to world.
+    offset_m : array_like, shape (3,)
+        ``r``, m in body coordinates.
+    """
+
+    origin: VectorSignal | BodyFixedPoint
+    rotation: RotationProduct
+    offset_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.origin, (VectorSignal, BodyFixedPoint)):
+            raise OptionsError(
+                f"BodyFixedPoint origin must be a VectorSignal or a BodyFixedPoint; got {self.origin!r}"
+            )
+        if not isinstance(self.rotation, RotationProduct):
+            raise OptionsError(f"BodyFixedPoint rotation must be a RotationProduct; got {self.rotation!r}")
+        offset = np.array(self.offset_m, dtype=np.float64)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise OptionsError(
+                f"BodyFixedPoint offset_m must be a finite vector of shape (3,); got {self.offset_m!r}"
+            )
+        offset.flags.writeable = False
+        object.__setattr__(self, "offset_m", offset)
+
+    def evaluate(self, t: np.ndarray | float) -> Derivatives:
+        """Return the position (m), velocity (m/s) and acceleration (m/s^2), each of shape (N, 3).
+
+        Parameters
+        ----------
+        t : float or ndarray, shape (N,)
+            Times in s.
+
+        Returns
+        -------
+        value, first, second : ndarray, shape (N, 3)
+            ``p``, ``p'`` and ``p''`` in the world frame.
+        """
+        t = _times(t)
+        origin, origin_rate, origin_acceleration = self.origin.evaluate(t)
+        rot, rate, acceleration = self.rotation.evaluate(t)
+        r = np.broadcast_to(self.offset_m, rate.shape)
+        turning = cross(rate, r)
+        body_acceleration = cross(acceleration, r) + cross(rate, turning)
+        return (
+            origin + np.einsum("nij,j->ni", rot, self.offset_m),
+            origin_rate + np.einsum("nij,nj->ni", rot, turning),
+            origin_acceleration + np.einsum("nij,nj->ni", rot, body_acceleration),
+        )
 
 
 def check_timing(duration_s: float, rest_s: float) -> None:

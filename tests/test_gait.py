@@ -12,10 +12,21 @@ from design.simulator import SensorModel, simulate_named
 from estimation import UNIQUE, UP_TO_SIGN, ImuRecording, OptionsError, find_clock_offset, identify
 from estimation.geometry import axis_angle_deg
 
+#: An adult's thigh, hip to knee centre, m.
+THIGH_M = 0.45
+
 
 @pytest.fixture(scope="module")
 def walk():
     motion = make_motion("gait", seed=0)
+    t = np.arange(0.0, motion.total_duration_s, 0.005)
+    return motion, t, motion.evaluate(t)
+
+
+@pytest.fixture(scope="module")
+def swinging():
+    """The same walk with the knee swinging about the hip at the end of a 0.45 m thigh."""
+    motion = gait(seed=0, thigh_length_m=THIGH_M)
     t = np.arange(0.0, motion.total_duration_s, 0.005)
     return motion, t, motion.evaluate(t)
 
@@ -88,6 +99,11 @@ def test_gait_options_are_checked():
         gait(duration_s=5.0)
     with pytest.raises(OptionsError, match="stride_hz must be a positive number"):
         gait(stride_hz=True)
+    for length in (-0.45, float("nan"), True, "0.45"):
+        with pytest.raises(OptionsError, match="thigh_length_m must be a non-negative number; got"):
+            gait(thigh_length_m=length)
+    with pytest.raises(OptionsError, match=r"thigh_length_m must be at most 1 m \(a human thigh\); got 1.5"):
+        gait(thigh_length_m=1.5)
 
 
 def test_on_rigid_mounts_walking_leaves_the_sign_pairing_open():
@@ -131,6 +147,7 @@ def test_the_clock_offset_of_two_walking_imus_is_found():
 
 # ----------------------------------------------------------------------------------------------------
 # the walker's path: progression along the heading, bob/sway/surge in the walker's frame, heel strikes
+# (of the hip: the knee's path at the default thigh_length_m=0, the ``walk`` fixture)
 
 #: Central-difference step, s. Truncation is at most H^2/6 max|p^(3)| = 3e-8 m/s for the velocity and
 #: H^2/6 max|p^(4)| = 4e-6 m/s^2 for the acceleration (the heel strikes' pulses dominate: about 500
@@ -150,9 +167,11 @@ def _strike_times(motion):
     return motion.rest_s + period * np.arange(1, int(motion.duration_s / period) + 1)
 
 
-def test_the_position_derivatives_are_those_of_its_value(walk):
-    """At random times and densely through a heel strike, a turn and the walk's start and stop."""
-    motion, _, _ = walk
+def test_the_position_derivatives_are_those_of_its_value(swinging):
+    """At random times and densely through a heel strike, a turn and the walk's start and stop, with
+    the knee swinging about the hip (the swing's third and fourth derivatives, up to 150 m/s^3 and
+    1.9e3 m/s^4, stay below the heel strikes')."""
+    motion, _, _ = swinging
     start, stop = motion.rest_s, motion.rest_s + motion.duration_s
     strike = _strike_times(motion)[3]
     t = np.concatenate(
@@ -169,11 +188,12 @@ def test_the_position_derivatives_are_those_of_its_value(walk):
     np.testing.assert_allclose((plus.p_dot - minus.p_dot) / (2.0 * H_S), now.p_ddot, rtol=0, atol=1e-5)
 
 
-def test_the_position_is_the_integral_of_the_velocity_to_its_stated_bound(walk):
+def test_the_position_is_the_integral_of_the_velocity_to_its_stated_bound(swinging):
     """Against a composite 5-point Gauss-Legendre quadrature of the exact velocity on 5 ms panels that
     break at the ramps, the turns and the heel strikes' pulses (a pulse's velocity is a polynomial of
-    degree 9, integrated exactly; elsewhere the rule errs by less than 1e-20 m per panel)."""
-    motion, _, _ = walk
+    degree 9, integrated exactly; elsewhere the rule errs by less than 1e-20 m per panel), with the
+    knee swinging about the hip (its part of the position is closed-form)."""
+    motion, _, _ = swinging
     start, stop = motion.rest_s, motion.rest_s + motion.duration_s
     turns = start + motion.parameters["walkway_s"] * np.arange(1, motion.parameters["turns"] + 1)
     strikes = _strike_times(motion)
@@ -195,8 +215,8 @@ def test_the_position_is_the_integral_of_the_velocity_to_its_stated_bound(walk):
     nodes = (mid[:, None] + half[:, None] * x[None, :]).reshape(-1)
     velocity = motion.evaluate(nodes).p_dot.reshape(mid.size, 5, 3)
     panels = np.einsum("k,nkc->nc", w, velocity) * half[:, None]
-    reference = np.vstack([np.zeros(3), np.cumsum(panels, axis=0)])
     value = motion.evaluate(edges).p
+    reference = value[0] + np.vstack([np.zeros(3), np.cumsum(panels, axis=0)])  # standing: L below the hip
     assert np.max(np.abs(value - reference)) < POSITION_ERROR_BOUND_M
     assert np.max(np.abs(value)) > 5.0  # it did travel
 
@@ -324,3 +344,75 @@ def test_the_walk_is_reproducible_from_its_seed():
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
     assert not np.array_equal(a.p, c.p)
     assert gait(seed=3).parameters == gait(seed=3).parameters
+
+
+# ----------------------------------------------------------------------------------------------------
+# the knee swinging about the hip at the end of the thigh (thigh_length_m)
+
+#: gait(seed=0) at three times (standing on the first walkway, in the second turn, on the fourth
+#: walkway): position (m), velocity (m/s) and acceleration (m/s^2) as commit d459f2e (before the hip)
+#: computed them; the tolerance allows for nothing but another libm's last bits.
+_OLD_TIMES_S = (13.3, 27.1, 45.55)
+_OLD_PATH = {
+    "p": [
+        [3.061542748009391, 0.0016759788824381003, 0.01913695939167512],
+        [0.5283084651372585, 0.29764501445834113, 0.005992637327227516],
+        [3.3525580993641664, 0.010186266408039362, 0.013359358506520425],
+    ],
+    "p_dot": [
+        [1.3009091894434297, 0.14298552632271078, 0.011681481064726152],
+        [0.3494110443165473, -1.2380404472677438, -0.21875779581338461],
+        [1.2765800750169838, -0.13087269363960205, 0.1706373277377445],
+    ],
+    "p_ddot": [
+        [-0.6313842715417753, -0.05507175390017065, -1.086624173985579],
+        [4.375882007636257, 2.206165330535142, -0.787659203958351],
+        [0.9781472181075196, -0.33471517013939284, -1.755924997968862],
+    ],
+}
+
+
+def test_without_a_thigh_the_knee_walks_the_path_it_walked_before():
+    t = np.array(_OLD_TIMES_S)
+    state = gait(seed=0, thigh_length_m=0.0).evaluate(t)
+    for name, values in _OLD_PATH.items():
+        np.testing.assert_allclose(getattr(state, name), values, rtol=0, atol=1e-12)
+    default = gait(seed=0).evaluate(t)
+    for name in ("p", "p_dot", "p_ddot"):
+        np.testing.assert_array_equal(getattr(default, name), getattr(state, name))
+
+
+def test_the_knee_swings_about_the_hip_at_the_thigh_length(walk, swinging):
+    """The hip is the path without a thigh (the same seed draws the same walk); the knee is
+    ``R1 (L, 0, 0)`` from it, exactly ``L`` away, ``L`` below it while standing, and its velocity
+    differs from the hip's by ``R1 (w x (L, 0, 0))``."""
+    _, _, hip = walk
+    motion, t, knee = swinging
+    assert motion.parameters["thigh_length_m"] == THIGH_M
+    thigh = np.array([THIGH_M, 0.0, 0.0])
+    np.testing.assert_allclose(knee.p - hip.p, knee.R1 @ thigh, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(np.linalg.norm(knee.p - hip.p, axis=1), THIGH_M, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(knee.p[0] - hip.p[0], [0.0, 0.0, -THIGH_M], atol=1e-15)
+    turning = np.cross(knee.omega1_b, thigh)
+    np.testing.assert_allclose(knee.p_dot - hip.p_dot, np.einsum("nij,nj->ni", knee.R1, turning), atol=1e-14)
+    np.testing.assert_array_equal(knee.R1, hip.R1)
+    np.testing.assert_array_equal(knee.alpha, hip.alpha)
+
+
+def test_the_swing_is_the_thigh_pendulum_about_the_hip(walk, swinging):
+    """On a straight walkway the knee's extra acceleration is the sagittal pendulum's
+    ``L sqrt(f''^2 + f'^4)`` of the hip flexion ``f`` to within 1 m/s^2 (ab/adduction, 5 deg at the
+    stride frequency, adds up to ``L 0.087 (2 pi 0.9)^2`` = 1.3 m/s^2; measured 0.84): about 8 m/s^2 at
+    its peak in late swing and 4.6 m/s^2 RMS. In a turn the heading's rate adds up to 12 m/s^2."""
+    _, _, hip = walk
+    motion, t, knee = swinging
+    swing = np.linalg.norm(knee.p_ddot - hip.p_ddot, axis=1)
+    walking = (t > motion.rest_s + 2.0) & (t < motion.rest_s + motion.duration_s - 2.0)
+    _, heading_rate = _heading(motion, t)
+    straight = walking & (heading_rate == 0.0)
+    _, rate, acceleration = motion.rotation.angles[1].evaluate(t)  # -flexion
+    pendulum = THIGH_M * np.hypot(acceleration, rate**2)
+    assert np.max(np.abs(swing - pendulum)[straight]) < 1.0
+    assert 7.0 < np.max(swing[straight]) < 9.0
+    assert 4.0 < np.sqrt(np.mean(swing[straight] ** 2)) < 5.0
+    assert 10.0 < np.max(swing[walking]) < 13.0

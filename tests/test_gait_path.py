@@ -1,4 +1,4 @@
-"""The signals the walker's path is built from: Cosine, Sine, Antiderivative and PulseTrain."""
+"""The signals the walker's path is built from: Cosine, Sine, Antiderivative, PulseTrain, BodyFixedPoint."""
 
 from __future__ import annotations
 
@@ -9,16 +9,24 @@ import pytest
 from scipy.integrate import quad
 
 from design.trajectory import (
+    E_X,
+    E_Y,
+    E_Z,
     PULSE_PEAK_CURVATURE,
     Antiderivative,
+    BodyFixedPoint,
+    Constant,
     Cosine,
     PulseTrain,
+    RotationProduct,
     Sine,
     SinusoidSum,
+    VectorSignal,
     Window,
     hold_sequence,
 )
 from estimation import OptionsError
+from estimation.geometry import axis_angle_matrix, cross
 
 #: Central differences at this step (s) err by h^2/6 times the next derivative plus eps/h rounding.
 H_S = 1e-5
@@ -142,3 +150,88 @@ def test_pulse_train_arguments_are_checked():
         PulseTrain((float("nan"),), (1.0,), 0.1)
     empty = PulseTrain((), (), 0.1)
     np.testing.assert_array_equal(np.stack(empty.evaluate(np.linspace(0.0, 1.0, 5))), 0.0)
+
+
+def _swinging_thigh():
+    """A thigh turning through pi about the vertical while it swings and rolls (rates up to 3 rad/s),
+    its hip bobbing and swaying, and the knee 0.45 m along it (a few cm off its axis)."""
+    rotation = RotationProduct(
+        axes=(E_Z, E_Y, E_X),
+        angles=(
+            hold_sequence([0.0, math.pi], [1.0], 2.0) + SinusoidSum((0.3,), (0.7,), (0.1,)),
+            SinusoidSum((0.6, 0.1), (0.9, 2.7), (0.0, 1.0)),
+            SinusoidSum((0.2,), (1.3,), (0.5,)),
+        ),
+        base=axis_angle_matrix(np.array([1.0, 2.0, 2.0]) / 3.0, 0.7),
+    )
+    bob, sway = SinusoidSum((0.05,), (1.8,), (0.0,)), SinusoidSum((0.02,), (0.9,), (1.0,))
+    hip = VectorSignal((bob, sway, Constant(0.9)))
+    return hip, rotation, BodyFixedPoint(hip, rotation, (0.45, -0.05, 0.1))
+
+
+def _check_point_derivatives(point, t, atol_rate, atol_acceleration):
+    _, v, a = point.evaluate(t)
+    pp, vp, _ = point.evaluate(t + H_S)
+    pm, vm, _ = point.evaluate(t - H_S)
+    np.testing.assert_allclose((pp - pm) / (2.0 * H_S), v, rtol=0, atol=atol_rate)
+    np.testing.assert_allclose((vp - vm) / (2.0 * H_S), a, rtol=0, atol=atol_acceleration)
+    return a
+
+
+def test_a_body_fixed_point_has_the_derivatives_of_its_value():
+    """Central differences at H_S = 1e-5 s err by H_S^2/6 max|p'''| = 5.9e-9 m/s and H_S^2/6 max|p''''|
+    = 1.05e-7 m/s^2 (max|p'''| = 354 m/s^3 and max|p''''| = 6.3e3 m/s^4, from differencing the exact
+    acceleration on a 0.1 ms grid); rounding adds eps |p| / H_S < 1e-10. Tolerances: twice the bound."""
+    _, _, knee = _swinging_thigh()
+    a = _check_point_derivatives(knee, np.linspace(0.0, 4.0, 401), 1.2e-8, 2.1e-7)
+    assert np.max(np.linalg.norm(a, axis=1)) > 10.0  # a swing worth checking
+
+
+def test_a_body_fixed_point_keeps_its_distance_and_moves_as_the_world_frame_formulas_say():
+    """``p - o = R r`` at ``|r|``, ``p' - o' = W x (R r)`` and ``p'' - o'' = A x (R r) + W x (W x (R r))``
+    with the world-frame rate ``W = R w`` and acceleration ``A = R dw``: to rounding."""
+    hip, rotation, knee = _swinging_thigh()
+    t = np.linspace(0.0, 4.0, 801)
+    p, v, a = knee.evaluate(t)
+    o, do, ddo = hip.evaluate(t)
+    rot, w, dw = rotation.evaluate(t)
+    lever = np.einsum("nij,j->ni", rot, knee.offset_m)
+    world_rate, world_acceleration = np.einsum("nij,nj->ni", rot, w), np.einsum("nij,nj->ni", rot, dw)
+    np.testing.assert_allclose(np.linalg.norm(p - o, axis=1), np.linalg.norm(knee.offset_m), rtol=1e-14)
+    np.testing.assert_allclose(p - o, lever, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(v - do, cross(world_rate, lever), rtol=0, atol=1e-14)
+    swing = cross(world_acceleration, lever) + cross(world_rate, cross(world_rate, lever))
+    np.testing.assert_allclose(a - ddo, swing, rtol=0, atol=1e-13)
+
+
+def test_a_point_of_a_point_chains_the_rotations():
+    """An ankle 0.4 m down a shank hinged at the knee: ``p = o + R1 r1 + R2 r2``, with the derivatives
+    of its value (max|p'''| = 635 m/s^3 and max|p''''| = 1.15e4 m/s^4, measured as for the knee: the
+    truncation is 1.06e-8 m/s and 1.9e-7 m/s^2; the tolerances twice that)."""
+    hip, thigh, knee = _swinging_thigh()
+    flexion = SinusoidSum((0.5, 0.5), (0.0, 0.9), (math.pi / 2.0, 0.3))
+    shank = RotationProduct(axes=(*thigh.axes, E_Z), angles=(*thigh.angles, flexion), base=thigh.base)
+    ankle = BodyFixedPoint(knee, shank, (0.4, 0.0, 0.0))
+    t = np.linspace(0.0, 4.0, 401)
+    leg = thigh.evaluate(t)[0] @ knee.offset_m + shank.evaluate(t)[0] @ ankle.offset_m
+    np.testing.assert_allclose(ankle.evaluate(t)[0] - hip.evaluate(t)[0], leg, rtol=0, atol=1e-15)
+    _check_point_derivatives(ankle, t, 2.1e-8, 3.8e-7)
+
+
+def test_a_point_at_the_origin_of_the_body_is_the_origin_exactly():
+    hip, rotation, _ = _swinging_thigh()
+    t = np.linspace(0.0, 4.0, 101)
+    at_origin = BodyFixedPoint(hip, rotation, (0.0, 0.0, 0.0))
+    for here, there in zip(at_origin.evaluate(t), hip.evaluate(t), strict=True):
+        np.testing.assert_array_equal(here, there)
+
+
+def test_body_fixed_point_arguments_are_checked():
+    hip, rotation, _ = _swinging_thigh()
+    with pytest.raises(OptionsError, match="origin must be a VectorSignal or a BodyFixedPoint; got 1.0"):
+        BodyFixedPoint(1.0, rotation, (0.45, 0.0, 0.0))
+    with pytest.raises(OptionsError, match="rotation must be a RotationProduct; got"):
+        BodyFixedPoint(hip, np.eye(3), (0.45, 0.0, 0.0))
+    for offset in ((0.45, 0.0), (float("nan"), 0.0, 0.0)):
+        with pytest.raises(OptionsError, match="offset_m must be a finite vector of shape"):
+            BodyFixedPoint(hip, rotation, offset)
