@@ -27,10 +27,11 @@ to the knee's acceleration on a straight walkway (4.2-4.9 m/s^2 RMS, seeds 0-5: 
 pendulum's ``L sqrt(f''^2 + f'^4)`` of the hip flexion ``f`` to within 1 m/s^2, the rest from
 ab/adduction and the deviations), 10-12 m/s^2 in a turn (the heading's rate adds its own), and up to
 1.35 m/s to its velocity.
-``thigh_length_m=0``, the default for now, puts the knee on the hip's path (the motion of earlier
-versions): with the swing, the estimator's orientation cross-check and its check of the sensor
-frames' handedness are misled by the knee's accelerations on half the seeds, and ``identify``
-then reports non-rigid or non-hinge trials as not identifiable (docs/simulator.md).
+``thigh_length_m=0`` puts the knee on the hip's path (the motion of earlier versions). The swing's
+accelerations turn the specific force the IMUs measure, which the frame check's agreement assumes
+gravity alone does (:func:`estimation.frame_check.fusion_inputs`: -0.3 on the thigh, -0.5 on the
+shank, in right-handed frames); the orientation cross-check therefore also fuses the data as
+recorded and keeps whichever reading fits a hinge best.
 
 The hip progresses at ``speed_m_s`` along the heading, at the velocity ``v(t) = speed w(t) (cos h(t),
 sin h(t), 0)`` with ``w`` the walk's envelope and ``h`` the heading, so the turns' centripetal
@@ -221,7 +222,7 @@ def gait(
     speed_m_s: float = 1.2,
     heel_strike_m_s2: float = 5.0,
     alternate_turns: bool = False,
-    thigh_length_m: float = 0.0,
+    thigh_length_m: float = 0.45,
 ) -> Motion:
     """Level walking, turning by 180 deg at the end of each walkway (module docstring).
 
@@ -243,10 +244,9 @@ def gait(
         impacts out.
     alternate_turns : bool, default False
         Turn left and right in turn instead of always to the same side.
-    thigh_length_m : float, default 0
-        Distance from the hip to the knee centre, m in [0, 1] (an adult's is about 0.45 m); the knee
-        swings about the hip on this lever. 0 puts the knee on the hip's path, the motion of earlier
-        versions (module docstring: why that is the default for now).
+    thigh_length_m : float, default 0.45
+        Distance from the hip to the knee centre, m in [0, 1] (an adult's thigh); the knee swings
+        about the hip on this lever. 0 puts the knee on the hip's path, the motion of earlier versions.
 
     Returns
     -------

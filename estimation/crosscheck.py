@@ -112,15 +112,17 @@ def _check_std(name: str, value: Any) -> float | None:
 def _mapped_crosscheck(variant, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options) -> CrossCheck:
     """:func:`orientation_crosscheck` of a :class:`estimation.frame_check.FusionInput`, mapped back."""
     (a1, a2), (r1, r2) = variant.axis_maps, variant.rate_maps
-    check = orientation_crosscheck(
+    check = _recorded_crosscheck(
         variant.trial,
         mirrored(je1, a1),
         mirrored(je2, a2),
-        j1_std_deg=std_e1,
-        j2_std_deg=std_e2,
-        gyr1_bias_rad_s=mirrored(bias1, r1),
-        gyr2_bias_rad_s=mirrored(bias2, r2),
-        options=options,
+        std_e1,
+        std_e2,
+        mirrored(bias1, r1),
+        mirrored(bias2, r2),
+        bias_source,
+        options,
+        time.perf_counter(),
     )
     return dataclasses.replace(
         check,
@@ -352,20 +354,36 @@ def orientation_crosscheck(
     bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
     variants = fusion_inputs(trial)
     if len(variants) > 1:
-        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the two
-        # readings of the data, the one whose relative orientation fits a hinge better.
+        # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the
+        # readings of the data, the one whose relative orientation fits a hinge best.
         checks = [
             _mapped_crosscheck(variant, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options)
             for variant in variants
         ]
         best, other = sorted(
             checks, key=lambda c: math.inf if c.residual_rms_deg is None else c.residual_rms_deg
-        )
+        )[:2]
         if best.residual_rms_deg is not None and other.residual_rms_deg is not None:
             alike = ALIKE_RESIDUAL_RATIO * best.residual_rms_deg + ALIKE_RESIDUAL_DEG
             if other.residual_rms_deg <= alike:
                 best = dataclasses.replace(best, frame_note=variants[0].undecided_note)
         return best
+    return _recorded_crosscheck(trial, je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options, start)
+
+
+def _recorded_crosscheck(
+    trial: Trial,
+    je1: np.ndarray,
+    je2: np.ndarray,
+    std_e1: float | None,
+    std_e2: float | None,
+    bias1: np.ndarray | None,
+    bias2: np.ndarray | None,
+    bias_source: str,
+    options: CrossCheckOptions,
+    start: float,
+) -> CrossCheck:
+    """:func:`orientation_crosscheck` of the data as they are, their frames taken as right-handed."""
     key = (
         "orientation_crosscheck",
         id(trial),

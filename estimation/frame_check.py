@@ -16,9 +16,11 @@ scalar products, which a reflection keeps), but a sensor-fusion orientation does
 left-handed frame, the rates turn gravity the wrong way. On the development recordings with one axis
 of IMU 2 flipped, the orientation cross-check reported 27 deg of axis wander and the verdict became
 "not identifiable" while the axes were those of the unflipped recording. The cross-check and the
-hinge quality therefore fuse two copies (:func:`fusion_inputs`): the mirror image (its z axis
-flipped, the axes mapped back; angles, residuals and rates do not change under the reflection) and
-the rates negated, and keep the one whose relative orientation fits a hinge better. The mirror image
+hinge quality therefore fuse three readings (:func:`fusion_inputs`): the mirror image (its z axis
+flipped, the axes mapped back; angles, residuals and rates do not change under the reflection), the
+rates negated, and the data as recorded (linear accelerations, such as a walking knee's swing about
+the hip, turn the specific force too), and keep the one whose relative orientation fits a hinge
+best. The mirror image
 of a gyroscope with the opposite sign is not a sensor of the same world as the other IMU: on the
 development recordings it left 14-27 deg of hinge residual, the negated rates their usual 0.1-3 deg.
 
@@ -654,22 +656,26 @@ class FusionInput:
 
 
 def fusion_inputs(trial: Trial) -> tuple[FusionInput, ...]:
-    """The trial as a sensor fusion can integrate it: itself, or two candidate copies.
+    """The trial as a sensor fusion can integrate it: itself, or three candidate copies.
 
     Both frames right-handed (or undetermined): the trial itself. Otherwise the IMUs whose specific
     force turns against their rates (:func:`frame_agreement`) explain it one of two ways, which their
     own data cannot tell apart: a left-handed frame, fused as its mirror image (:data:`MIRROR` on
     rates and specific force, the axes mapped back), or a gyroscope that counts rotation the other
-    way round, fused with its rates negated (the axes unchanged). The caller fuses both and keeps the
-    one whose relative orientation fits a hinge better; motions that fit a hinge either way (one
-    segment rotating at a time, planar motion: 0.05-0.09 deg of hinge residual for both on simulated
-    ``sequential_tilted`` and ``vertical_plane``, against 0.1 and 13-17 deg on ``random_3d`` and
-    ``static_poses``) get the ``undecided_note``.
+    way round, fused with its rates negated (the axes unchanged). Or the motion's linear
+    accelerations turned the specific force (the agreement assumes gravity dominates it): a walking
+    knee that swings about the hip gave -0.3 and -0.5 in right-handed frames, and the mirror image and
+    the negated rates then fitted a hinge 15-89 deg off, so the trial as recorded is the third
+    candidate (it says nothing where it fits best: the frames are as they should be). The caller
+    fuses all three and keeps the one whose relative orientation fits a hinge best; motions that fit
+    a hinge either way (one segment rotating at a time, planar motion: 0.05-0.09 deg of hinge
+    residual for both on simulated ``sequential_tilted`` and ``vertical_plane``, against 0.1 and
+    13-17 deg on ``random_3d`` and ``static_poses``) get the ``undecided_note``.
 
     Returns
     -------
     tuple of FusionInput
-        One entry, or two (the mirror image first).
+        One entry, or three (the mirror image, the negated rates, the trial as recorded).
     """
     checks = trial_frame_agreements(trial)
     flipped = [imu for imu, check in enumerate(checks, start=1) if check.left_handed]
@@ -706,6 +712,7 @@ def fusion_inputs(trial: Trial) -> tuple[FusionInput, ...]:
             f"the rates negated; {fix}",
             undecided,
         ),
+        FusionInput(trial, (None, None), (None, None), "", undecided),
     )  # fmt: skip
 
 

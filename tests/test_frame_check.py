@@ -73,10 +73,13 @@ def test_motion_about_the_vertical_alone_does_not_decide():
 def test_right_handed_trials_are_fused_as_they_are(sim):
     (only,) = fusion_inputs(sim.trial)
     assert only.trial is sim.trial and only.axis_maps == (None, None) and only.note == ""
-    mirror, negated = fusion_inputs(_left_handed(sim.trial))
+    left = _left_handed(sim.trial)
+    mirror, negated, recorded = fusion_inputs(left)
     assert mirror.axis_maps[0] is None and mirror.axis_maps[1] is not None and "IMU 2" in mirror.note
-    np.testing.assert_array_equal(negated.trial.gyr2, -_left_handed(sim.trial).gyr2)
+    np.testing.assert_array_equal(negated.trial.gyr2, -left.gyr2)
     assert negated.axis_maps == (None, None) and "other way round" in negated.note
+    # the third reading: the agreement misled by the motion's linear accelerations
+    assert recorded.trial is left and recorded.rate_maps == (None, None) and recorded.note == ""
     for variant in (mirror, negated):
         right = variant.trial
         assert frame_agreement(right.gyr2, right.acc2, right.sampling_rate_hz).agreement > 0.5

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
 from design.gait import POSITION_ERROR_BOUND_M, gait
 from design.joints import ApproximateHinge
-from design.motions import make_motion
 from design.simulator import SensorModel, simulate_named
 from estimation import UNIQUE, UP_TO_SIGN, ImuRecording, OptionsError, find_clock_offset, identify
+from estimation.exceptions import HingeAxisWarning
 from estimation.geometry import axis_angle_deg
 
 #: An adult's thigh, hip to knee centre, m.
@@ -18,7 +20,8 @@ THIGH_M = 0.45
 
 @pytest.fixture(scope="module")
 def walk():
-    motion = make_motion("gait", seed=0)
+    """The walk of the hip (the knee on the hip's path: no thigh)."""
+    motion = gait(seed=0, thigh_length_m=0.0)
     t = np.arange(0.0, motion.total_duration_s, 0.005)
     return motion, t, motion.evaluate(t)
 
@@ -130,6 +133,26 @@ def test_a_knee_or_skin_mounts_give_the_right_pairing_within_the_reported_std(mo
     assert axis_angle_deg(estimate.j2, sim.truth.j2) < 3.0 * estimate.j2_std_deg
 
 
+@pytest.mark.parametrize(
+    ("mount", "joint"),
+    [("foam", None), ("rigid", ApproximateHinge(axial_deg_per_rad=10.0, abduction_deg_per_rad=1.0))],
+)
+def test_the_knee_swinging_about_the_hip_does_not_mislead_the_cross_check(mount, joint):
+    """Seed 0 with the swing: its accelerations turn the specific force against the rates as in a
+    left-handed frame (agreement -0.3 to -0.5), and the cross-check's mirror-image and negated-rate
+    readings fitted a hinge 15-89 deg off, which made the estimate `not_identifiable` (6-33 deg off).
+    The data as recorded, the third reading, fit best."""
+    sim = simulate_named("gait", seed=0, sensor=SensorModel.typical_mems(), mount=mount, joint=joint)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(sim.trial)
+    assert estimate.identifiability == UNIQUE
+    assert np.sign(estimate.j1 @ sim.truth.j1) == np.sign(estimate.j2 @ sim.truth.j2)
+    assert axis_angle_deg(estimate.j1, sim.truth.j1) < 3.0 * estimate.j1_std_deg
+    assert axis_angle_deg(estimate.j2, sim.truth.j2) < 3.0 * estimate.j2_std_deg
+    assert estimate.crosscheck is not None and estimate.crosscheck.frame_note == ""
+
+
 def test_the_clock_offset_of_two_walking_imus_is_found():
     """Turns and the strides' deviations tell the strides apart: the offset is found to 0.01 s."""
     trial = simulate_named("gait", seed=0, sensor=SensorModel.typical_mems()).trial
@@ -147,7 +170,7 @@ def test_the_clock_offset_of_two_walking_imus_is_found():
 
 # ----------------------------------------------------------------------------------------------------
 # the walker's path: progression along the heading, bob/sway/surge in the walker's frame, heel strikes
-# (of the hip: the knee's path at the default thigh_length_m=0, the ``walk`` fixture)
+# (of the hip: the knee's path with thigh_length_m=0, the ``walk`` fixture)
 
 #: Central-difference step, s. Truncation is at most H^2/6 max|p^(3)| = 3e-8 m/s for the velocity and
 #: H^2/6 max|p^(4)| = 4e-6 m/s^2 for the acceleration (the heel strikes' pulses dominate: about 500
@@ -269,7 +292,7 @@ def test_a_turn_pulls_the_knee_towards_its_centre_at_speed_times_turn_rate(walk)
 def test_sway_and_surge_turn_with_the_walker():
     """Walking back (heading pi) the knee sways along -y where it swayed along +y and surges along -x:
     seven strides apart, on the two walkways, the positions mirror each other about the progression."""
-    motion = gait(seed=0, heel_strike_m_s2=0.0)
+    motion = gait(seed=0, heel_strike_m_s2=0.0, thigh_length_m=0.0)
     period, speed = motion.parameters["stride_period_s"], motion.parameters["speed_m_s"]
     t = motion.rest_s + period * np.arange(3.0, 6.0, 0.01)
     later = t + 7 * period
@@ -292,7 +315,7 @@ def test_heel_strikes_decelerate_the_knee_once_per_stride_at_its_start(walk):
     """The impacts are what a walk without them lacks: exactly zero but within 45 ms of each heel
     strike (stride phase 0), peaking there at 5 m/s^2 upward and backward (1 : 0.3), upward for 30 ms."""
     motion, _, _ = walk
-    quiet = gait(seed=0, heel_strike_m_s2=0.0)
+    quiet = gait(seed=0, heel_strike_m_s2=0.0, thigh_length_m=0.0)
     assert quiet.parameters["heel_strikes"] == 0
     t = np.arange(0.0, motion.total_duration_s, 0.001)
     impact = motion.evaluate(t).p_ddot - quiet.evaluate(t).p_ddot
@@ -320,7 +343,10 @@ def test_heel_strikes_decelerate_the_knee_once_per_stride_at_its_start(walk):
 
 
 def test_alternating_turns_walk_back_and_forth_stepping_aside():
-    same, alternating = gait(seed=0), gait(seed=0, alternate_turns=True)
+    same, alternating = (
+        gait(seed=0, thigh_length_m=0.0),
+        gait(seed=0, alternate_turns=True, thigh_length_m=0.0),
+    )
     middles = same.rest_s + np.arange(4.0, 40.0, 8.0)  # the middle of each walkway
     h_same, _ = _heading(same, middles)
     h_alt, _ = _heading(alternating, middles)
@@ -377,9 +403,8 @@ def test_without_a_thigh_the_knee_walks_the_path_it_walked_before():
     state = gait(seed=0, thigh_length_m=0.0).evaluate(t)
     for name, values in _OLD_PATH.items():
         np.testing.assert_allclose(getattr(state, name), values, rtol=0, atol=1e-12)
-    default = gait(seed=0).evaluate(t)
-    for name in ("p", "p_dot", "p_ddot"):
-        np.testing.assert_array_equal(getattr(default, name), getattr(state, name))
+    default = gait(seed=0).evaluate(t)  # the knee swings about the hip by default
+    np.testing.assert_allclose(default.p - state.p, default.R1 @ [THIGH_M, 0.0, 0.0], rtol=0, atol=1e-14)
 
 
 def test_the_knee_swings_about_the_hip_at_the_thigh_length(walk, swinging):
