@@ -865,7 +865,7 @@ class Motion:
         Length of the moving part in s.
     rest_s : float, default 0
         Exact rest before and after the moving part, in s; the trial spans ``total_duration_s``.
-    position : VectorSignal, optional
+    position : VectorSignal or BodyFixedPoint, optional
         Joint-centre position in the world frame, m; fixed at the origin by default.
     joint_axis : array_like, shape (3,), optional
         Hinge axis in segment coordinates (normalised); ``JOINT_AXIS_SEGMENT`` by default.
@@ -879,12 +879,16 @@ class Motion:
     joint_angle: ScalarSignal
     duration_s: float
     rest_s: float = 0.0
-    position: VectorSignal = VectorSignal()
+    position: VectorSignal | BodyFixedPoint = VectorSignal()
     joint_axis: np.ndarray = JOINT_AXIS_SEGMENT  # type: ignore[assignment]
     parameters: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_timing(self.duration_s, self.rest_s)
+        if not isinstance(self.position, (VectorSignal, BodyFixedPoint)):
+            raise OptionsError(
+                f"Motion position must be a VectorSignal or a BodyFixedPoint (m); got {self.position!r}"
+            )
         axis = np.array(self.joint_axis, dtype=np.float64).reshape(-1)
         if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) == 0.0:
             raise OptionsError(f"joint_axis must be a finite non-zero vector of shape (3,); got {axis!r}")

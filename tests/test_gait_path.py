@@ -17,6 +17,7 @@ from design.trajectory import (
     BodyFixedPoint,
     Constant,
     Cosine,
+    Motion,
     PulseTrain,
     RotationProduct,
     Sine,
@@ -235,3 +236,13 @@ def test_body_fixed_point_arguments_are_checked():
     for offset in ((0.45, 0.0), (float("nan"), 0.0, 0.0)):
         with pytest.raises(OptionsError, match="offset_m must be a finite vector of shape"):
             BodyFixedPoint(hip, rotation, offset)
+
+
+def test_a_motion_takes_a_body_fixed_point_as_its_position_and_nothing_that_is_not_one():
+    hip, rotation, _ = _swinging_thigh()
+    knee = BodyFixedPoint(hip, rotation, (0.45, 0.0, 0.0))
+    motion = Motion("knee", "", rotation, Constant(0.3), duration_s=2.0, position=knee)
+    t = np.array([0.5, 1.0])
+    np.testing.assert_array_equal(motion.evaluate(t).p, knee.evaluate(t)[0])
+    with pytest.raises(OptionsError, match=r"position must be a VectorSignal or a BodyFixedPoint \(m\); got"):
+        Motion("knee", "", rotation, Constant(0.3), duration_s=2.0, position=(0.0, 0.0, 0.0))
