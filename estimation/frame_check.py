@@ -645,7 +645,7 @@ class FusionInput:
     note : str
         What was changed, in words (empty for the trial itself).
     undecided_note : str
-        What to say when both copies fit a hinge alike (:func:`fusion_inputs`; empty for the trial).
+        What to say when the best two readings fit a hinge alike (:func:`fusion_inputs`; empty for the trial).
     """
 
     trial: Trial

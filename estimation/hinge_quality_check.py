@@ -375,7 +375,7 @@ def hinge_quality(
     variants = fusion_inputs(trial)
     if len(variants) > 1:
         # A sensor-fusion orientation needs right-handed frames; every figure is a length, an angle or
-        # a ratio, which both copies keep (estimation.frame_check). The better hinge fit is kept.
+        # a ratio, which every reading keeps (estimation.frame_check). The best hinge fit is kept.
         judged = []
         for variant in variants:
             (a1, a2), (r1, r2) = variant.axis_maps, variant.rate_maps
