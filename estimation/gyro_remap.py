@@ -73,6 +73,9 @@ def _signed_permutations() -> tuple[np.ndarray, ...]:
 #: Matrices ``M`` with the file's rates ``M w`` of the true ones: the candidate axes are ``M' j``.
 REMAPS = _signed_permutations()
 
+#: ``M'`` of every :data:`REMAPS` matrix, stacked (23, 3, 3): the screen reads all axes back at once.
+_TRANSPOSED = np.transpose(np.stack(REMAPS), (0, 2, 1))
+
 
 @dataclasses.dataclass(frozen=True)
 class Remap:
@@ -141,12 +144,6 @@ class Remap:
             matrix = -matrix  # the kept one of the pair +-M (:data:`REMAPS`)
         return Remap(self.imu, matrix, other.screen_ratio)
 
-    def axes_axis_pair(self, j1: np.ndarray, j2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The candidate axes ``(M' j1, j2)`` or ``(j1, M' j2)`` of an estimate on the file's data."""
-        if self.imu == 1:
-            return self.matrix.T @ j1, j2
-        return j1, self.matrix.T @ j2
-
 
 @dataclasses.dataclass(frozen=True)
 class AccMoments:
@@ -214,13 +211,19 @@ def remap_screen(
     base = weighted_acc_rms(moments, j1, j2, max_offset_m_s2)
     if moments.weight_sum <= 0.0 or base <= 0.0:
         return base, ()
-    candidates = [Remap(imu, matrix, 0.0) for imu in (1, 2) for matrix in REMAPS]
-    rows = np.concatenate([_pairings(*c.axes_axis_pair(j1, j2)) for c in candidates])
-    rms = np.sqrt(np.min(moments.mean_square(rows, max_offset_m_s2).reshape(-1, 2), axis=1))
-    ratios = rms / base
+    n = len(REMAPS)
+    # Rows [M' j1, +-j2] for IMU 1's remaps, then [j1, +-M' j2] for IMU 2's, each pairing in turn.
+    read_back = (_TRANSPOSED @ j1, _TRANSPOSED @ j2)
+    rows = np.empty((2 * n, 2, 6))
+    rows[:n, :, :3] = read_back[0][:, None, :]
+    rows[:n, :, 3:] = np.array([j2, -j2])
+    rows[n:, :, :3] = j1
+    rows[n:, 0, 3:], rows[n:, 1, 3:] = read_back[1], -read_back[1]
+    mean_square = moments.mean_square(rows.reshape(-1, 6), max_offset_m_s2).reshape(-1, 2)
+    ratios = np.sqrt(np.min(mean_square, axis=1)) / base
     order = np.argsort(ratios, kind="stable")
     passed = [
-        dataclasses.replace(candidates[k], screen_ratio=float(ratios[k]))
+        Remap(1 + int(k) // n, REMAPS[int(k) % n], float(ratios[k]))
         for k in order[:MAX_REFITS]
         if ratios[k] <= SCREEN_RATIO
     ]
