@@ -33,13 +33,17 @@ from estimation.geometry import axis_angle_matrix, cross
 H_S = 1e-5
 
 
-def _check_derivatives(signal, t, atol):
+def _check_derivatives(signal, t, atol, atol_second=None):
+    """Central differences of the value and the first derivative against the first and second
+    derivative (tolerances ``atol`` and ``atol_second``, which defaults to ``atol``); returns
+    ``signal.evaluate(t)``."""
     v, d, dd = signal.evaluate(t)
     vp, dp, _ = signal.evaluate(t + H_S)
     vm, dm, _ = signal.evaluate(t - H_S)
     np.testing.assert_allclose((vp - vm) / (2.0 * H_S), d, rtol=0, atol=atol)
-    np.testing.assert_allclose((dp - dm) / (2.0 * H_S), dd, rtol=0, atol=atol)
-    return v
+    second = atol if atol_second is None else atol_second
+    np.testing.assert_allclose((dp - dm) / (2.0 * H_S), dd, rtol=0, atol=second)
+    return v, d, dd
 
 
 def test_cosine_and_sine_of_a_signal_follow_the_chain_rule():
@@ -47,8 +51,8 @@ def test_cosine_and_sine_of_a_signal_follow_the_chain_rule():
     angle = hold_sequence([0.0, math.pi], [1.0], 2.0) + SinusoidSum((0.3,), (0.7,), (0.1,))
     t = np.linspace(0.0, 4.0, 301)
     a = angle(t)
-    np.testing.assert_allclose(_check_derivatives(Cosine(angle), t, 1e-7), np.cos(a), atol=1e-15)
-    np.testing.assert_allclose(_check_derivatives(Sine(angle), t, 1e-7), np.sin(a), atol=1e-15)
+    np.testing.assert_allclose(_check_derivatives(Cosine(angle), t, 1e-7)[0], np.cos(a), atol=1e-15)
+    np.testing.assert_allclose(_check_derivatives(Sine(angle), t, 1e-7)[0], np.sin(a), atol=1e-15)
 
 
 def _turning_walk():
@@ -170,21 +174,12 @@ def _swinging_thigh():
     return hip, rotation, BodyFixedPoint(hip, rotation, (0.45, -0.05, 0.1))
 
 
-def _check_point_derivatives(point, t, atol_rate, atol_acceleration):
-    _, v, a = point.evaluate(t)
-    pp, vp, _ = point.evaluate(t + H_S)
-    pm, vm, _ = point.evaluate(t - H_S)
-    np.testing.assert_allclose((pp - pm) / (2.0 * H_S), v, rtol=0, atol=atol_rate)
-    np.testing.assert_allclose((vp - vm) / (2.0 * H_S), a, rtol=0, atol=atol_acceleration)
-    return a
-
-
 def test_a_body_fixed_point_has_the_derivatives_of_its_value():
     """Central differences at H_S = 1e-5 s err by H_S^2/6 max|p'''| = 5.9e-9 m/s and H_S^2/6 max|p''''|
     = 1.05e-7 m/s^2 (max|p'''| = 354 m/s^3 and max|p''''| = 6.3e3 m/s^4, from differencing the exact
     acceleration on a 0.1 ms grid); rounding adds eps |p| / H_S < 1e-10. Tolerances: twice the bound."""
     _, _, knee = _swinging_thigh()
-    a = _check_point_derivatives(knee, np.linspace(0.0, 4.0, 401), 1.2e-8, 2.1e-7)
+    _, _, a = _check_derivatives(knee, np.linspace(0.0, 4.0, 401), 1.2e-8, 2.1e-7)
     assert np.max(np.linalg.norm(a, axis=1)) > 10.0  # a swing worth checking
 
 
@@ -216,7 +211,7 @@ def test_a_point_of_a_point_chains_the_rotations():
     t = np.linspace(0.0, 4.0, 401)
     leg = thigh.evaluate(t)[0] @ knee.offset_m + shank.evaluate(t)[0] @ ankle.offset_m
     np.testing.assert_allclose(ankle.evaluate(t)[0] - hip.evaluate(t)[0], leg, rtol=0, atol=1e-15)
-    _check_point_derivatives(ankle, t, 2.1e-8, 3.8e-7)
+    _check_derivatives(ankle, t, 2.1e-8, 3.8e-7)
 
 
 def test_a_point_at_the_origin_of_the_body_is_the_origin_exactly():
