@@ -427,6 +427,11 @@ def _add_estimation_arguments(p: argparse.ArgumentParser) -> None:
         "mounts from one to the joint (run where the axis wander counts)",
     )  # fmt: skip
     est.add_argument(
+        "--no-pairing-check", action="store_true",
+        help="skip the fits with IMU 2 shifted in steps of 20 ms that tell whether a clock offset the "
+        "search could not place decides the axes (run where the cross-check cannot check them)",
+    )  # fmt: skip
+    est.add_argument(
         "--no-wander-acc-weights", action="store_true",
         help="keep the accelerometer weights where the axis wander is measured (by default they allow "
         "for the tilt of sensors moving on their mounts, and the trial is fitted again)",
@@ -698,6 +703,7 @@ def _estimation_options(args: argparse.Namespace) -> EstimationOptions:
         crosscheck=not getattr(args, "no_crosscheck", False),
         axis_wander=not getattr(args, "no_axis_wander", False),
         band_check=not getattr(args, "no_band_check", False),
+        pairing_check=not getattr(args, "no_pairing_check", False),
         wander_acc_weights=not getattr(args, "no_wander_acc_weights", False),
         acc_tilt_deg=getattr(args, "acc_tilt_deg", None),
         crosscheck_pairing=not getattr(args, "no_crosscheck_pairing", False),

@@ -28,12 +28,10 @@ becomes ``"not_identifiable"`` where that exceeds ``max_std_deg``. Measured in d
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
-from estimation.geometry import axis_angle_deg
+from estimation.refit_comparison import compare_fits
 from estimation.result import AxisEstimate
-from estimation.verdict import NOT_IDENTIFIABLE, UP_TO_SIGN
 
 #: Cutoffs below which no band check runs: half of it would be below this, Hz.
 MIN_LOW_CUTOFF_HZ = 1.5
@@ -98,29 +96,16 @@ def low_cutoff_hz(cutoff_hz: float | None) -> float | None:
 def compare_bands(estimate: AxisEstimate, low: AxisEstimate, low_cutoff: float) -> BandCheck:
     """:class:`BandCheck` of ``estimate`` against ``low``, the same trial fitted at ``low_cutoff`` Hz.
 
-    Where either is ``"up_to_sign"``, ``low``'s other pairing counts too (a knee's two pairings are
-    distinct minima up to 20 deg apart, and the two fits may report different ones): the nearer.
+    :func:`estimation.refit_comparison.compare_fits` with :data:`BAND_K_SIGMA` and
+    :data:`BAND_MIN_DEG` (the nearer pairing counts where either fit is ``"up_to_sign"``).
     """
-    candidates = [(low.j1, low.j2)]
-    if UP_TO_SIGN in (estimate.identifiability, low.identifiability) and low.alternative is not None:
-        candidates.append((low.alternative.j1, low.alternative.j2))
-    pairs = [(axis_angle_deg(estimate.j1, j1), axis_angle_deg(estimate.j2, j2)) for j1, j2 in candidates]
-    angles = min(pairs, key=max)
-    own = (estimate.j1_std_deg or 0.0, estimate.j2_std_deg or 0.0)
-    if low.identifiability == NOT_IDENTIFIABLE or low.j1_std_deg is None or low.j2_std_deg is None:
-        limits = None
-        bounds = [max(BAND_K_SIGMA * s, BAND_MIN_DEG) for s in own]
-    else:
-        other = (low.j1_std_deg, low.j2_std_deg)
-        limits = tuple(BAND_K_SIGMA * math.hypot(s, t) for s, t in zip(own, other, strict=True))
-        bounds = [max(limit, BAND_MIN_DEG) for limit in limits]
-    depends = any(a > bound for a, bound in zip(angles, bounds, strict=True))
+    move = compare_fits(estimate, low, BAND_K_SIGMA, BAND_MIN_DEG)
     return BandCheck(
         cutoff_hz=float(estimate.lowpass_hz),
         low_cutoff_hz=float(low_cutoff),
-        angle_deg=(float(angles[0]), float(angles[1])),
-        limit_deg=None if limits is None else (float(limits[0]), float(limits[1])),
-        depends=bool(depends),
+        angle_deg=move.angle_deg,
+        limit_deg=move.limit_deg,
+        depends=move.exceeds,
         low_identifiability=low.identifiability,
     )
 

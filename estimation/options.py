@@ -168,6 +168,16 @@ class EstimationOptions:
         deviations include the difference, and it becomes
         ``"not_identifiable"`` where they exceed ``max_std_deg`` (``AxisEstimate.band_check``). Needs
         a cutoff of at least 3 Hz; data that fit the hinge model are untouched.
+    pairing_check : bool, default True
+        Where the clock offset was searched for (``time_offset_s="auto"``) but no re-pairing was
+        kept, the axes are identified and the orientation cross-check could not check them, fit the
+        trial again with IMU 2's samples shifted by 20 ms either way, and further in steps of 20 ms
+        (up to 0.2 s) while the fit improves (:mod:`estimation.pairing_check`); where a shifted fit
+        explains the gyroscopes better than the estimate and an axis moves by more than three
+        combined standard deviations and more than 1 deg, the estimate depends on the pairing (a clock
+        offset the search could not place): its standard deviations include the difference, and it
+        becomes ``"not_identifiable"`` where they exceed ``max_std_deg``
+        (``AxisEstimate.pairing_check``). Data that fit the hinge model are untouched.
     wander_acc_weights : bool, default True
         Where the axis wander was added, let the accelerometer weights allow for it and fit again: a
         sensor tilting on its mount by the wander turns the specific force it measures, and the
@@ -227,6 +237,7 @@ class EstimationOptions:
     crosscheck_pairing: bool = True
     axis_wander: bool = True
     band_check: bool = True
+    pairing_check: bool = True
     wander_acc_weights: bool = True
     acc_tilt_deg: float | None = None
     joint_position: bool = False
@@ -274,6 +285,7 @@ class EstimationOptions:
             "crosscheck_pairing",
             "axis_wander",
             "band_check",
+            "pairing_check",
             "wander_acc_weights",
             "joint_position",
         ):

@@ -47,13 +47,14 @@ from estimation.reasons import (
 from estimation.spectral import band_limit
 from estimation.time_offset import (
     LARGE_OFFSET_COST_RATIO,
+    MAX_TIME_OFFSET_S,
     OFFSET_COST_RATIO,
     SUSPECT_COST_RATIO,
     TimeOffset,
     continuous_offset,
     delayed_trial,
-    find_large_time_offset,
     find_time_offset,
+    find_time_offset_without_axes,
     repaired_trial,
     shifted_trial,
     time_offset_at,
@@ -355,44 +356,92 @@ def _with_fraction(
     return Pairing(current, current_held, (reason,), (reason,), shift_samples=total, prepared=current_data)
 
 
+def shows_clock_offset(prepared: PreparedTrial, trial: Trial, gyr_noise_rad_s: float) -> bool:
+    """Whether the search without axes finds a clock offset (a candidate) in ``trial``.
+
+    :func:`estimation.time_offset.find_time_offset_without_axes` on the rates the offset searches
+    compare. Misread gyroscope axes leave the lifted cost's minimum where it is (it is the same for
+    any orthogonal map of one IMU's rates), so a minimum at another pairing speaks for a clock
+    offset; the screen for misread axes, which fits at the axes an offset has turned, is then left
+    to the pairing (:class:`estimation.HingeAxisProblem`).
+    """
+    gyr1, gyr2, _ = _search_rates(prepared, trial, gyr_noise_rad_s)
+    return find_time_offset_without_axes(gyr1, gyr2, trial.sampling_rate_hz) is not None
+
+
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):
     """``(offset, estimate, prepared, held, note)`` with one clock offset removed.
 
-    First the axis-free search for offsets beyond the search at the axes
-    (:func:`estimation.time_offset.find_large_time_offset`): a shift it finds is applied and the search
-    at the axes of that solve places the offset to the sample. Otherwise the search at the axes of
-    ``estimate`` (:func:`estimation.time_offset.find_time_offset`). Without an offset, or with one
-    only mentioned (``corrected`` False), ``estimate`` comes back itself; so it does where the
-    relative orientation does not confirm the offset, with ``note`` saying so (None otherwise) and
-    the offset None.
+    First the search without axes (:func:`estimation.time_offset.find_time_offset_without_axes`):
+    a shift it finds is applied and the search at the axes of that solve places the offset to the
+    sample (:func:`_offset_without_axes`). Where it finds none, or one within the axis search's range
+    that the fit does not keep, the search at the axes of ``estimate``
+    (:func:`estimation.time_offset.find_time_offset`). Without an offset, or with one only mentioned
+    (``corrected`` False), ``estimate`` comes back itself; so it does where the relative orientation
+    does not confirm the offset, with ``note`` saying so (None otherwise) and the offset None.
     """
     rate = trial.sampling_rate_hz
     gyr1, gyr2, search_noise = _search_rates(data, trial, noise)
-    coarse = find_large_time_offset(gyr1, gyr2, rate)
-    if coarse is None:
-        offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, search_noise, rate)
-        if offset is None or not offset.corrected:
-            return offset, estimate, data, [], None
-        (final, final_data), held = solve(shifted_trial(trial, offset.shift_samples))
-    else:
-        moved = shifted_trial(trial, coarse)
-        (final, final_data), held = solve(moved)
-        *moved_rates, moved_noise = _search_rates(final_data, moved, noise)
-        fine = find_time_offset(*moved_rates, final.j1, final.j2, moved_noise, rate)
-        total = coarse
-        if fine is not None and fine.corrected:
-            total += fine.shift_samples
-            (final, final_data), held = solve(shifted_trial(trial, total))
-        # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
-        # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
-        located = time_offset_at(gyr1, gyr2, final.j1, final.j2, search_noise, rate, total)
-        offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
-        if not offset.corrected:
-            # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
-            return (offset if offset.cost_ratio <= SUSPECT_COST_RATIO else None), estimate, data, [], None
-        if offset.cost_ratio > LARGE_OFFSET_COST_RATIO:
-            words, ratio = _shift_words(total, rate), offset.cost_ratio
-            return None, estimate, data, [], weak_large_offset_reason(words, ratio, LARGE_OFFSET_COST_RATIO)
+    coarse = find_time_offset_without_axes(gyr1, gyr2, rate)
+    if coarse is not None:
+        searched = (gyr1, gyr2, search_noise)
+        found = _offset_without_axes(trial, estimate, data, solve, noise, searched, coarse)
+        if found[0] is not None or abs(coarse) > math.ceil(MAX_TIME_OFFSET_S * rate):
+            return found
+    offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, search_noise, rate)
+    if offset is None or not offset.corrected:
+        return offset, estimate, data, [], None
+    (final, final_data), held = solve(shifted_trial(trial, offset.shift_samples))
+    return _confirmed(offset, estimate, data, final, final_data, held, rate)
+
+
+def _offset_without_axes(
+    trial: Trial,
+    estimate: Any,
+    data: PreparedTrial,
+    solve: SolveFunction,
+    noise: float,
+    searched: tuple,
+    coarse: int,
+):
+    """:func:`_one_offset` from the shift ``coarse`` the search without axes found.
+
+    ``data``: the prepared trial of ``estimate``; ``searched``: the rates that search compared and
+    their noise (:func:`_search_rates`). The shift is kept where the fit with it, placed to the
+    sample at its axes, leaves :data:`~estimation.time_offset.LARGE_OFFSET_COST_RATIO` of the mean
+    squared gyroscope residual of ``estimate`` or less (and the relative orientation confirms it);
+    the offset comes back None otherwise, with a note where the shift lies beyond the axis search's
+    range and fitted better.
+    """
+    rate = trial.sampling_rate_hz
+    gyr1, gyr2, search_noise = searched
+    moved = shifted_trial(trial, coarse)
+    (final, final_data), held = solve(moved)
+    *moved_rates, moved_noise = _search_rates(final_data, moved, noise)
+    fine = find_time_offset(*moved_rates, final.j1, final.j2, moved_noise, rate)
+    total = coarse
+    if fine is not None and fine.corrected:
+        total += fine.shift_samples
+        (final, final_data), held = solve(shifted_trial(trial, total))
+    # The fits compared at their own axes: at the shifted fit's axes a soft mount's residual keeps
+    # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
+    located = time_offset_at(gyr1, gyr2, final.j1, final.j2, search_noise, rate, total)
+    offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
+    far = abs(coarse) > math.ceil(MAX_TIME_OFFSET_S * rate)
+    if not offset.corrected:
+        # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
+        mentioned = far and offset.cost_ratio <= SUSPECT_COST_RATIO
+        return (offset if mentioned else None), estimate, data, [], None
+    if offset.cost_ratio > LARGE_OFFSET_COST_RATIO:
+        if not far:
+            return None, estimate, data, [], None
+        words, ratio = _shift_words(total, rate), offset.cost_ratio
+        return None, estimate, data, [], weak_large_offset_reason(words, ratio, LARGE_OFFSET_COST_RATIO)
+    return _confirmed(offset, estimate, data, final, final_data, held, rate)
+
+
+def _confirmed(offset, estimate, data, final, final_data, held, rate: float):
+    """:func:`_one_offset`'s result for a shift whose fit ``final`` the relative orientation must confirm."""
     note = _unconfirmed(final, estimate, _shift_words(offset.shift_samples, rate))
     if note is not None:
         return None, estimate, data, [], note

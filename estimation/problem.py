@@ -72,7 +72,8 @@ from estimation.mount_shift import find_mount_shift, orientation_step
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
-from estimation.pairing import remove_timing_errors, unbiased_rates
+from estimation.pairing import remove_timing_errors, shows_clock_offset, unbiased_rates
+from estimation.pairing_check import check_pairing, pairing_reason
 from estimation.prepared import (
     PreparedTrial,
     prepare_trial,
@@ -107,7 +108,7 @@ from estimation.starts import (
     start_solution,
     start_values,
 )
-from estimation.time_offset import delayed_trial
+from estimation.time_offset import delayed_trial, repaired_trial, shifted_trial
 from estimation.trial import Trial
 from estimation.uncertainty import hinge_model_violated, mount_tilt_deg, with_axis_wander, with_bias_part
 from estimation.unfit_ends import find_unfit_ends, find_unfit_ends_in_orientation
@@ -396,6 +397,17 @@ class HingeAxisProblem:
                 moments = acc_moments(rigid, opts, (estimate.j1, estimate.j2))
                 acc_rms, remaps = remap_screen(moments, estimate.j1, estimate.j2, self._max_offset)
                 tilt_free = bool(remaps)
+        noise = opts.noise.gyr_noise_rad_s
+        repaired = None
+        if remaps and opts.time_offset_s == "auto" and shows_clock_offset(data, solved, noise):
+            # A clock offset turns the axes the screen fits at (100 ms on 5-8 s of rigid random_3d
+            # named or listed misread axes in 4 of 12 trials): the offset is looked for first, and
+            # where a re-pairing is kept, it explains the data instead.
+            repaired = remove_timing_errors(trial, estimate, data, held, self._pairing_solve(started), noise)
+            if repaired.shift_samples is None and repaired.segments is None:
+                repaired = None
+            else:
+                remaps = ()
         if not (violated or not_hinge or suspected or any(left_handed) or remaps):
             warn_all(held)
             return estimate
@@ -439,14 +451,9 @@ class HingeAxisProblem:
                 return moved
             warn_all(held)
             return estimate
-        pairing = remove_timing_errors(
-            trial,
-            estimate,
-            data,
-            held,
-            lambda repaired: self._solve_holding_warnings(repaired, started),
-            opts.noise.gyr_noise_rad_s,
-        )
+        pairing = repaired
+        if pairing is None:
+            pairing = remove_timing_errors(trial, estimate, data, held, self._pairing_solve(started), noise)
         if pairing.segments is None:
             # IMU 1's row k of a trial re-paired by a whole shift s is its row k + max(0, -s) here.
             first = max(0, -int(round(pairing.shift_samples or 0)))
@@ -461,14 +468,32 @@ class HingeAxisProblem:
         for reason in pairing.warnings:
             _warn(reason, DataWarning)
         warn_all(pairing.held)
-        changes: dict = {"reasons": (*pairing.estimate.reasons, *pairing.reasons)}
+        paired = pairing.estimate
+        changes: dict = {}
         if pairing.shift_samples is not None or pairing.segments is not None:
             changes.update(
                 n_samples=trial.n_samples, time_offset_segments=pairing.segments, time_offset_s=None
             )
+            if opts.band_check and paired.axis_wander_deg is not None:
+                # The check above was of the trial as it came; this estimate is the re-paired trial's.
+                if pairing.segments is not None:
+                    repaired_samples = repaired_trial(trial, pairing.segments)
+                else:
+                    repaired_samples = delayed_trial(trial, pairing.shift_samples)
+                with shared_fusion():
+                    paired = self._band_checked(repaired_samples, paired, started)
+        elif opts.pairing_check and paired.identifiability != NOT_IDENTIFIABLE:
+            check = paired.crosscheck
+            if check is None or not check.available:
+                # Nothing else checks the axes against a clock offset the search could not place.
+                paired = self._pairing_checked(trial, paired, started)
         if pairing.shift_samples is not None:
             changes["time_offset_s"] = pairing.shift_samples / trial.sampling_rate_hz
-        return dataclasses.replace(pairing.estimate, **changes)
+        return dataclasses.replace(paired, reasons=(*paired.reasons, *pairing.reasons), **changes)
+
+    def _pairing_solve(self, started: float):
+        """The solve :func:`estimation.pairing.remove_timing_errors` calls for each re-paired trial."""
+        return lambda trial: self._solve_holding_warnings(trial, started)
 
     def _fit_mount_shift(
         self,
@@ -547,26 +572,64 @@ class HingeAxisProblem:
         logger.info("band check at %.3g Hz: axes moved by %.3g / %.3g deg", low, *check.angle_deg)
         if not check.depends:
             return dataclasses.replace(estimate, band_check=check)
-        reason = band_reason(check)
+        counted = "the dependence on the frequency band and the other parts of the std are"
+        return self._widened(estimate, check.angle_deg, band_reason(check), counted, band_check=check)
+
+    def _pairing_checked(self, trial: Trial, estimate: AxisEstimate, started: float) -> AxisEstimate:
+        """``estimate`` against ``trial`` refitted with IMU 2 shifted (:mod:`estimation.pairing_check`).
+
+        The shifted fits share this problem's solvers (the pairing fixed, no band check, their
+        warnings not given). Where the estimate depends on the pairing, its standard deviations
+        include each axis' angle to the decisive fit, and above ``max_std_deg`` it is not identifiable.
+        """
+        opts = self.options
+        fixed = HingeAxisProblem(dataclasses.replace(opts, time_offset_s=None, band_check=False))
+
+        def fit_shifted(shift: int) -> AxisEstimate:
+            return fixed._solve_holding_warnings(shifted_trial(trial, shift), started)[0][0]
+
+        check = check_pairing(estimate, fit_shifted, trial.sampling_rate_hz)
+        for probe in check.probes:
+            logger.info(
+                "pairing check at %+.3g s: gyroscope RMS x%.3g, axes moved by %.3g / %.3g deg",
+                probe.shift_s,
+                probe.gyr_rms_ratio,
+                *probe.angle_deg,
+            )
+        if not check.depends:
+            return dataclasses.replace(estimate, pairing_check=check)
+        counted = "the dependence on the pairing of the samples and the other parts of the std are"
+        return self._widened(
+            estimate, check.decisive.angle_deg, pairing_reason(check), counted, pairing_check=check
+        )
+
+    def _widened(
+        self, estimate: AxisEstimate, angles: tuple[float, float], reason: str, counted: str, **fields: Any
+    ) -> AxisEstimate:
+        """``estimate`` with each std including the axis' angle to a second fit it depends on.
+
+        Above ``max_std_deg`` the estimate is not identifiable (``counted`` words what the reason
+        counts); otherwise ``reason`` is warned about (``ModelWarning``) and added. ``fields`` are the
+        check's fields of the estimate.
+        """
+        opts = self.options
         stds = tuple(
             float(math.hypot(s or 0.0, a))
-            for s, a in zip((estimate.j1_std_deg, estimate.j2_std_deg), check.angle_deg, strict=True)
+            for s, a in zip((estimate.j1_std_deg, estimate.j2_std_deg), angles, strict=True)
         )
         if max(stds) <= opts.max_std_deg:
             _warn(reason, ModelWarning)
             return dataclasses.replace(
                 estimate,
-                band_check=check,
                 j1_std_deg=stds[0],
                 j2_std_deg=stds[1],
                 reasons=(*estimate.reasons, reason),
+                **fields,
             )
-        counted = "the dependence on the frequency band and the other parts of the std are"
         first = too_uncertain_reason(stds, opts.max_std_deg, counted)
         _warn(f"hinge axes not identifiable: {first}", ExcitationWarning)
         return dataclasses.replace(
             estimate,
-            band_check=check,
             identifiability=NOT_IDENTIFIABLE,
             j1_std_deg=None,
             j2_std_deg=None,
@@ -574,6 +637,7 @@ class HingeAxisProblem:
             axis_wander_deg=None,
             alternative=None,
             reasons=(first, reason, *estimate.reasons[1:]),
+            **fields,
         )
 
     def _misread_axes(

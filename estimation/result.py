@@ -160,6 +160,12 @@ class AxisEstimate:
         counted in the stds (``EstimationOptions.band_check``); where it ``depends`` on the
         band, the standard deviations include each axis' angle between the two fits. None where no such
         fit ran.
+    pairing_check : estimation.pairing_check.PairingCheck or None
+        The estimate against the trial fitted again with IMU 2's samples shifted either way, where the
+        clock offset was searched for, none was removed and the orientation cross-check could not
+        check the axes (``EstimationOptions.pairing_check``); where it ``depends`` on the pairing,
+        the standard deviations include each axis' angle to the decisive fit. None where no such fit
+        ran.
     saturated_columns : tuple of (str, float, int), or None
         The columns found at a sensor's range limit (:mod:`estimation.saturation`): name (``"gyr1_z"``),
         the signed limit reached (rad/s or m/s^2) and how many samples reached it; None where no value
@@ -266,6 +272,7 @@ class AxisEstimate:
     saturated_columns: tuple[tuple[str, float, int], ...] | None = None
     saturation_excluded_s: float | None = None
     band_check: Any = None
+    pairing_check: Any = None
 
     def gyr_bias_at(self, time_s: np.ndarray) -> np.ndarray:
         """The gyroscope bias the estimate removed at the given times, ``[gyr1, gyr2]`` (K, 6), rad/s.
@@ -387,6 +394,16 @@ class AxisEstimate:
                 f"{b.angle_deg[0]:.2g} / {b.angle_deg[1]:.2g} deg"
                 + (" (the estimate depends on the band)" if b.depends else "")
             )
+        if self.pairing_check is not None:
+            shown = self.pairing_check.decisive or max(
+                self.pairing_check.probes, key=lambda p: max(p.angle_deg)
+            )
+            lines.append(
+                f"  Pairing check: fitted again with IMU 2 shifted by "
+                f"{' / '.join(f'{1e3 * p.shift_s:+.3g}' for p in self.pairing_check.probes)} ms, the axes "
+                f"move by up to {shown.angle_deg[0]:.2g} / {shown.angle_deg[1]:.2g} deg"
+                + (" (the estimate depends on the pairing)" if self.pairing_check.depends else "")
+            )
         if self.joint_position is not None:
             lines.append(f"  {self.joint_position.summary()}")
         filtered = "off" if self.lowpass_hz is None else f"{self.lowpass_hz:.3g} Hz"
@@ -494,6 +511,7 @@ class AxisEstimate:
             ),
             "saturation_excluded_s": self.saturation_excluded_s,
             "band_check": None if self.band_check is None else self.band_check.to_dict(),
+            "pairing_check": None if self.pairing_check is None else self.pairing_check.to_dict(),
             "time_offset_segments": (
                 None
                 if self.time_offset_segments is None

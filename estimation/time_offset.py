@@ -76,6 +76,13 @@ SUSPECT_COST_RATIO = 0.8
 LARGE_OFFSET_COST_RATIO = 0.25
 
 
+#: A shift within :data:`MAX_TIME_OFFSET_S` is a candidate of the search without axes
+#: (:func:`find_time_offset_without_axes`) when it lowers the lifted cost to this fraction or less:
+#: 0.00-0.05 with 100 ms of offset on short rigid trials, while without an offset the lowest lifted
+#: cost of simulated soft-mount trials of 5-8 s fell to 0.47 at most, at shifts of 9-15 samples.
+DECISIVE_LIFTED_COST_RATIO = 0.25
+
+
 #: ``Trial.metadata`` key of the fraction of a sample by which IMU 2 is re-paired beyond its whole
 #: samples (:func:`delayed_trial`), applied when the trial is prepared.
 FRACTIONAL_SHIFT_KEY = "imu2_fractional_shift_samples"
@@ -282,12 +289,32 @@ def find_large_time_offset(
 ) -> int | None:
     """A clock offset beyond the axis search's range, from :func:`lifted_shift_costs`; None if none.
 
-    Returns IMU 2's shift in whole samples (positive: its samples lag) when the best shift lies
-    beyond :data:`MAX_TIME_OFFSET_S` and lowers the lifted cost to :data:`SUSPECT_COST_RATIO` of the
-    unshifted one or less: a candidate, which the caller checks at the axes solved with it
-    (:func:`time_offset_at`). A soft mount's lag lowers the cost at small shifts only, but it also
-    keeps the lifted cost from falling far: 0.66-0.70 with 0.3-1.5 s of offset on the foam ``ry``
-    development recording. Shifts within that range are left to :func:`find_time_offset`.
+    :func:`find_time_offset_without_axes` where the shift it finds lies beyond
+    :data:`MAX_TIME_OFFSET_S`; parameters as there.
+    """
+    shift = find_time_offset_without_axes(gyr1, gyr2, sampling_rate_hz, max_samples=max_samples)
+    near = int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
+    return shift if shift is not None and abs(shift) > near else None
+
+
+def find_time_offset_without_axes(
+    gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float, *, max_samples: int | None = None
+) -> int | None:
+    """A clock offset from :func:`lifted_shift_costs`, the least cost over all axes; None if none.
+
+    Returns IMU 2's shift in whole samples (positive: its samples lag): a candidate, which the
+    caller checks at the axes solved with it (:func:`time_offset_at`).
+
+    - Beyond :data:`MAX_TIME_OFFSET_S`, where the best shift lowers the lifted cost to
+      :data:`SUSPECT_COST_RATIO` of the unshifted one or less. A soft mount's lag lowers the cost at
+      small shifts only, but it also keeps the lifted cost from falling far: 0.66-0.70 with 0.3-1.5 s
+      of offset on the foam ``ry`` development recording.
+    - Within it, only where the best shift lowers the lifted cost to
+      :data:`DECISIVE_LIFTED_COST_RATIO` or less. Elsewhere the search at the estimated axes
+      (:func:`find_time_offset`) is left to find such shifts; but it fails where an offset has
+      turned the first fit's axes far from the truth, as it does on short trials: 100 ms of offset
+      on 5-8 s of simulated rigid ``random_3d`` gave fits 8-55 deg off, at whose axes the cost fell
+      to 0.16-0.89 at shifts of 4-9 samples, while the lifted cost fell to 0.00-0.05 at the offset.
 
     A trial of more than ``max_samples`` samples (:data:`LARGE_SEARCH_SAMPLES` by default) is
     searched on every ``k``-th sample, the smallest ``k`` that leaves at most that many: the hinge
@@ -315,7 +342,8 @@ def find_large_time_offset(
     # the end only because fewer samples overlap there (a motion moving one segment at a time gave
     # -5 s for a 0.3 s offset).
     at_end = best in (0, costs.size - 1)
-    if at_end or abs(shift) <= near or not costs[best] <= SUSPECT_COST_RATIO * costs[reach]:
+    limit = DECISIVE_LIFTED_COST_RATIO if abs(shift) <= near else SUSPECT_COST_RATIO
+    if at_end or shift == 0 or not costs[best] <= limit * costs[reach]:
         return None
     return shift
 

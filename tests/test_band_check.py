@@ -115,3 +115,19 @@ def test_the_command_line_runs_the_check_and_turns_it_off(tmp_path):
     assert results[()]["band_check"]["depends"] is True
     assert results[("--no-band-check",)]["band_check"] is None
     assert results[("--no-band-check",)]["identifiability"] != "not_identifiable"
+
+
+def test_a_fit_re_paired_by_the_clock_offset_search_is_checked_as_with_the_offset_given(problems):
+    """Skin-mounted `random_3d` with IMU 2 100 ms late: the search re-pairs it (to a fraction of a
+    sample) and the re-paired fit, not the one of the samples as they came, is the one checked."""
+    sim = simulate_named("random_3d", seed=0, mount="skin", sensor=SensorModel.typical_mems())
+    late = sim.trial.replace(
+        gyr2=np.roll(sim.trial.gyr2, 10, axis=0), acc2=np.roll(sim.trial.acc2, 10, axis=0)
+    )
+    found = _solve(problems[0], dataclasses.replace(sim, trial=late))
+    assert found.time_offset_s == pytest.approx(0.1, abs=0.015)
+    given = HingeAxisProblem(EstimationOptions(time_offset_s=found.time_offset_s))
+    expected = _solve(given, dataclasses.replace(sim, trial=late))
+    assert found.band_check is not None and not found.band_check.depends
+    assert found.band_check == expected.band_check
+    assert found.j1_std_deg == pytest.approx(expected.j1_std_deg, rel=1e-12)

@@ -87,9 +87,12 @@ def test_foam_sequential_calibrations_are_fitted_again_with_the_tilt():
     """Six 15 s foam-mounted sequential_tilted trials (white-noise sensors): as rigid mounts the RMS
     error is 11.5 deg, up to 27 deg at 9 stds (one trial too uncertain); allowing for the tilt,
     1.6 deg and within 0.9 stds (1.9 deg within 1.3 stds before the combined std bounded any
-    correlation and the wander was measured while the sensors move)."""
+    correlation and the wander was measured while the sensors move). The pairing check is off in the
+    comparison: it finds the 27 deg trial, whose cross-check is not available, to depend on the
+    pairing (a fit with IMU 2 20 ms early explains the gyroscopes better 16 deg away), and makes it
+    `not_identifiable`."""
     problem = HingeAxisProblem()
-    rigid_weights = HingeAxisProblem(EstimationOptions(wander_acc_weights=False))
+    rigid_weights = HingeAxisProblem(EstimationOptions(wander_acc_weights=False, pairing_check=False))
     errors, z, errors_before, z_before = [], [], [], []
     for seed in range(6):
         sim = simulate_named("sequential_tilted", seed=seed, duration_s=15.0, mount="foam")
@@ -118,7 +121,9 @@ def test_the_tilt_is_reported():
     estimate = HingeAxisProblem().solve(sim.trial)
     assert "accelerometer weights allow for a mount tilt" in estimate.summary()
     assert json.loads(json.dumps(estimate.to_dict()))["acc_tilt_deg"] == estimate.acc_tilt_deg
-    off = HingeAxisProblem(EstimationOptions(wander_acc_weights=False)).solve(sim.trial)
+    # Under rigid weights the fit depends on the pairing of the samples (the pairing check makes it
+    # not identifiable): the check is off here, where the summary's tilt line is the subject.
+    off = HingeAxisProblem(EstimationOptions(wander_acc_weights=False, pairing_check=False)).solve(sim.trial)
     assert "mount tilt" not in off.summary() and off.to_dict()["acc_tilt_deg"] is None
 
 
@@ -199,8 +204,11 @@ def test_the_sensitivity_holds_the_tilt_fixed():
 
 def test_a_given_zero_tilt_keeps_the_rigid_weights():
     sim = simulate_named("sequential_tilted", seed=3, duration_s=15.0, mount="foam")
-    zero = HingeAxisProblem(EstimationOptions(acc_tilt_deg=0.0)).solve(sim.trial)
-    rigid = HingeAxisProblem(EstimationOptions(wander_acc_weights=False)).solve(sim.trial)
+    # The pairing check, which makes this rigid-weight fit not identifiable, is off in both.
+    zero = HingeAxisProblem(EstimationOptions(acc_tilt_deg=0.0, pairing_check=False)).solve(sim.trial)
+    rigid = HingeAxisProblem(EstimationOptions(wander_acc_weights=False, pairing_check=False)).solve(
+        sim.trial
+    )
     assert zero.acc_tilt_deg is None and zero.axis_wander_deg is not None
     np.testing.assert_array_equal(zero.j1, rigid.j1)
     np.testing.assert_array_equal(zero.j2, rigid.j2)

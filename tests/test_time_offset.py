@@ -19,12 +19,14 @@ from estimation.lifted import reduced_constraint_basis
 from estimation.moments import Features
 from estimation.pairing import ORIENTATION_RESIDUAL_RATIO
 from estimation.time_offset import (
+    DECISIVE_LIFTED_COST_RATIO,
     FRACTIONAL_SHIFT_KEY,
     LARGE_OFFSET_COST_RATIO,
     continuous_offset,
     delayed_trial,
     find_large_time_offset,
     find_time_offset,
+    find_time_offset_without_axes,
     lifted_shift_costs,
     shift_costs,
     shifted_trial,
@@ -221,6 +223,36 @@ def test_the_large_search_leaves_offsets_within_the_axis_search_alone(rich_sim):
     assert find_large_time_offset(gyr1, gyr2, RATE_HZ) is None
     assert find_large_time_offset(gyr1, np.roll(gyr2, 15, axis=0), RATE_HZ) is None  # 0.15 s: the axes'
     assert find_large_time_offset(gyr1, np.roll(gyr2, 40, axis=0), RATE_HZ) == 40
+
+
+def test_the_search_without_axes_takes_a_near_shift_only_where_it_is_decisive(rich_sim):
+    """Within the axis search's 0.2 s, only a lifted cost that falls to a quarter or less counts."""
+    gyr1, gyr2 = rich_sim.trial.gyr1, rich_sim.trial.gyr2
+    late = np.roll(gyr2, 15, axis=0)
+    assert find_time_offset_without_axes(gyr1, gyr2, RATE_HZ) is None
+    assert find_time_offset_without_axes(gyr1, late, RATE_HZ) == 15
+    costs = lifted_shift_costs(gyr1, late, 20)
+    assert costs[20 + 15] <= DECISIVE_LIFTED_COST_RATIO * costs[20]
+    assert find_time_offset_without_axes(gyr1, np.roll(gyr2, 40, axis=0), RATE_HZ) == 40
+
+
+@pytest.mark.parametrize(("seed", "duration_s"), [(1, 8.0), (4, 8.0), (5, 5.0)])
+def test_an_offset_that_turned_a_short_trials_axes_is_found_without_axes(seed, duration_s):
+    """100 ms of offset on 5-8 s of rigid random_3d: the first fit came out 8-55 deg off (seed 1:
+    `up_to_sign` 54 deg off at a std of 3.5 deg), and at its axes the gyroscope cost showed no
+    offset; two of the fits named misread gyroscope axes that were never misread. The lifted cost
+    falls to 0.01 at the offset, which is found and removed."""
+    sim = simulate_named("random_3d", seed=seed, duration_s=duration_s, sensor=SensorModel.typical_mems())
+    late = _delayed(sim.trial, 10)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        ignored = identify(late, EstimationOptions(time_offset_s=None))
+        estimate = identify(late)
+    assert _error_deg(ignored, sim.truth) > 5.0
+    assert estimate.time_offset_s == pytest.approx(0.1, abs=0.01)
+    assert estimate.identifiability == "unique"
+    assert _error_deg(estimate, sim.truth) < max(0.5, 3.0 * max(estimate.j1_std_deg, estimate.j2_std_deg))
+    assert not any("read" in reason and "gyroscope" in reason for reason in estimate.reasons)
 
 
 def test_the_shifted_trial_lists_the_rows_either_imu_had_filled(rich_sim):

@@ -1,0 +1,140 @@
+"""The pairing check: a short-trial fit that a clock offset the search missed decides is not trusted."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+from design import SensorModel, simulate_named
+from estimation import EstimationOptions, HingeAxisProblem, HingeAxisWarning
+from estimation.exceptions import OptionsError
+from estimation.geometry import axis_angle_deg
+from estimation.pairing_check import PAIRING_K_SIGMA, PAIRING_STEP_S, check_pairing
+
+RATE_HZ = 100.0
+
+
+def _late(trial, samples: int):
+    """IMU 2's samples delayed by ``samples`` (its sample k is the true one of k - samples)."""
+    return trial.replace(gyr2=np.roll(trial.gyr2, samples, axis=0), acc2=np.roll(trial.acc2, samples, axis=0))
+
+
+def _solve(problem: HingeAxisProblem, trial):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        return problem.solve(trial)
+
+
+def _error_deg(estimate, truth) -> float:
+    """The larger sign-agnostic axis error, degrees."""
+    return max(axis_angle_deg(estimate.j1, truth.j1), axis_angle_deg(estimate.j2, truth.j2))
+
+
+@pytest.fixture(scope="module")
+def short_skin():
+    return simulate_named(
+        "random_3d", seed=3, duration_s=5.0, mount="skin", sensor=SensorModel.typical_mems()
+    )
+
+
+def test_a_short_trial_turned_by_a_clock_offset_is_not_identifiable(short_skin):
+    """5 s of skin-mounted `random_3d` with IMU 2 100 ms late: the search found no offset and the fit
+    came out `unique`, 21 deg off at a std of 2.3 deg; the cross-check could not check it. Shifted by
+    20, 40, ... ms, the fits explain the gyroscopes better, down to 0.54 of the RMS residual, with axes
+    up to 26 deg away: the estimate depends on the pairing."""
+    late = _late(short_skin.trial, 10)
+    unchecked = _solve(HingeAxisProblem(EstimationOptions(pairing_check=False)), late)
+    assert unchecked.identifiability == "unique" and unchecked.time_offset_s is None
+    assert _error_deg(unchecked, short_skin.truth) > 5.0 * max(unchecked.j1_std_deg, unchecked.j2_std_deg)
+    checked = _solve(HingeAxisProblem(), late)
+    check = checked.pairing_check
+    assert checked.identifiability == "not_identifiable" and check.depends
+    decisive = check.decisive
+    assert decisive.shift_s > 0.0 and decisive.gyr_rms_ratio < 1.0
+    assert max(decisive.angle_deg) > max(decisive.limit_deg or (0.0,))
+    assert "depends on how the two IMUs' samples are paired" in checked.reasons[1]
+    assert "time_offset_s=0" in checked.reasons[1]
+    assert "dependence on the pairing of the samples" in checked.reasons[0]
+    assert checked.j1_std_deg is None and checked.alternative is None
+    # The shifts tried: 20 ms either way, then on in 20 ms steps towards the better fits.
+    shifts = [round(p.shift_s / PAIRING_STEP_S) for p in check.probes]
+    assert shifts[0] == -1 and shifts[1:] == list(range(1, len(shifts)))
+    data = json.loads(json.dumps(checked.to_dict()))
+    assert data["pairing_check"]["depends"] is True
+    assert len(data["pairing_check"]["probes"]) == len(check.probes)
+    assert "Pairing check: fitted again with IMU 2 shifted by" in checked.summary()
+
+
+def test_synchronous_clocks_given_skip_the_check(short_skin):
+    late = _late(short_skin.trial, 10)
+    given = _solve(HingeAxisProblem(EstimationOptions(time_offset_s=0.0)), late)
+    assert given.pairing_check is None and given.identifiability == "unique"
+
+
+def test_a_good_short_trial_is_checked_and_left_as_it_is():
+    """8 s of skin-mounted `random_3d` with synchronous clocks: 1.4 deg off at a std of 1.9 deg. The
+    fits shifted by 20 ms explain the gyroscopes worse; nothing changes."""
+    sim = simulate_named("random_3d", seed=4, duration_s=8.0, mount="skin", sensor=SensorModel.typical_mems())
+    checked = _solve(HingeAxisProblem(), sim.trial)
+    unchecked = _solve(HingeAxisProblem(EstimationOptions(pairing_check=False)), sim.trial)
+    check = checked.pairing_check
+    assert check is not None and not check.depends
+    assert [p.shift_s for p in check.probes] == pytest.approx([-PAIRING_STEP_S, PAIRING_STEP_S])
+    assert all(p.gyr_rms_ratio > 1.0 for p in check.probes)
+    np.testing.assert_array_equal(checked.j1, unchecked.j1)
+    assert checked.j1_std_deg == unchecked.j1_std_deg and checked.reasons == unchecked.reasons
+    assert _error_deg(checked, sim.truth) < 3.0 * max(checked.j1_std_deg, checked.j2_std_deg)
+
+
+def test_the_steps_follow_the_better_fits_and_stop_at_the_reach():
+    """Constructed fits: the residual falls towards +60 ms and rises beyond; the other way it rises."""
+    sim = simulate_named("sequential_tilted", seed=1, duration_s=20.0, rest_s=3.0)
+    base = _solve(HingeAxisProblem(), sim.trial)
+    base = dataclasses.replace(base, j1_std_deg=1.0, j2_std_deg=1.0)
+    rms = {-2: 1.2, 2: 0.9, 4: 0.8, 6: 0.7, 8: 0.75}
+    turned = np.cross(base.j1, [0.0, 0.0, 1.0])
+    turned /= np.linalg.norm(turned)
+    calls = []
+
+    def fit_shifted(k: int):
+        calls.append(k)
+        # At +60 ms the axis has turned by 90 deg; elsewhere it stays.
+        j1 = turned if k == 6 else base.j1
+        return dataclasses.replace(base, j1=j1, gyr_rms_rad_s=rms[k] * base.gyr_rms_rad_s)
+
+    check = check_pairing(base, fit_shifted, RATE_HZ)
+    assert calls == [-2, 2, 4, 6, 8]
+    assert check.depends and check.decisive.shift_s == pytest.approx(0.06)
+    assert check.decisive.limit_deg == pytest.approx((PAIRING_K_SIGMA * np.sqrt(2.0),) * 2)
+    assert [p.counts for p in check.probes] == [False, False, False, True, False]
+    # Ever better fits stop at the reach (0.2 s: ten steps of 20 ms).
+    calls.clear()
+    rms.update({k: 1.0 - 0.01 * k for k in range(2, 22, 2)})
+    check_pairing(base, fit_shifted, RATE_HZ)
+    assert calls == [-2, *range(2, 22, 2)]
+
+
+def test_the_option_is_checked():
+    with pytest.raises(OptionsError, match="pairing_check must be True or False"):
+        EstimationOptions(pairing_check="yes")
+
+
+def test_the_command_line_turns_the_check_off(tmp_path, short_skin):
+    from design.cli import main
+    from estimation import write_trial
+
+    path = tmp_path / "late.csv"
+    write_trial(_late(short_skin.trial, 10), path)
+    results = {}
+    for flags in ((), ("--no-pairing-check",)):
+        out = tmp_path / f"estimate{len(flags)}.json"
+        assert main(["-q", "solve", str(path), "--json", str(out), *flags]) == 0
+        results[flags] = json.loads(out.read_text(encoding="utf-8"))
+    assert results[()]["pairing_check"]["depends"] is True
+    assert results[()]["identifiability"] == "not_identifiable"
+    assert results[("--no-pairing-check",)]["pairing_check"] is None
+    assert results[("--no-pairing-check",)]["identifiability"] == "unique"
