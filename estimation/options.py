@@ -177,7 +177,10 @@ class EstimationOptions:
         combined standard deviations and more than 1 deg, the estimate depends on the pairing (a clock
         offset the search could not place): its standard deviations include the difference, and it
         becomes ``"not_identifiable"`` where they exceed ``max_std_deg``
-        (``AxisEstimate.pairing_check``). Data that fit the hinge model are untouched.
+        (``AxisEstimate.pairing_check``). Where the best shifted fit leaves half the mean squared
+        gyroscope residual or less, IMU 2 is re-paired near its shift instead, where the fit with
+        that offset is kept (``AxisEstimate.time_offset_s``). Data that fit the hinge model are
+        untouched.
     wander_acc_weights : bool, default True
         Where the axis wander was added, let the accelerometer weights allow for it and fit again: a
         sensor tilting on its mount by the wander turns the specific force it measures, and the

@@ -241,6 +241,36 @@ def remove_timing_errors(
     return _with_fraction(trial, pairing, fitted, estimate, solve, gyr_noise_rad_s)
 
 
+def repair_at_shift(
+    trial: Trial,
+    estimate: Any,
+    data: PreparedTrial,
+    held: list,
+    solve: SolveFunction,
+    gyr_noise_rad_s: float,
+    shift_samples: int,
+) -> Pairing:
+    """Re-pair IMU 2 near a shift another fit found, where the fit with it is clearly better.
+
+    For the pairing check's best fit (:attr:`estimation.pairing_check.PairingCheck.candidate`): the
+    trial is solved with IMU 2 shifted by ``shift_samples``, the search at those axes places the
+    offset to the sample, and the shift is kept where that fit leaves
+    :data:`~estimation.time_offset.OFFSET_COST_RATIO` of the mean squared gyroscope residual of
+    ``estimate`` or less and the relative orientation does not speak against it; then it is placed
+    to a fraction of a sample (:func:`remove_timing_errors`' last step). Parameters as there, with
+    ``data`` the prepared trial of ``estimate``; the pairing as it came where nothing is kept.
+    """
+    searched = _search_rates(data, trial, gyr_noise_rad_s)
+    offset, shifted, shifted_data, shifted_held, _ = _offset_without_axes(
+        trial, estimate, data, solve, gyr_noise_rad_s, searched, int(shift_samples), OFFSET_COST_RATIO
+    )
+    if offset is None or not offset.corrected:
+        return Pairing(estimate=estimate, held=held, prepared=data)
+    reason = time_offset_reason(offset)
+    pairing = Pairing(shifted, shifted_held, (reason,), (reason,), shift_samples=offset.shift_samples)
+    return _with_fraction(trial, pairing, shifted_data, estimate, solve, gyr_noise_rad_s)
+
+
 def _whole_samples(
     trial: Trial, estimate: Any, data: PreparedTrial, held: list, solve: SolveFunction, gyr_noise_rad_s: float
 ) -> tuple[Pairing, PreparedTrial]:
@@ -403,13 +433,15 @@ def _offset_without_axes(
     noise: float,
     searched: tuple,
     coarse: int,
+    keep_ratio: float = LARGE_OFFSET_COST_RATIO,
 ):
     """:func:`_one_offset` from the shift ``coarse`` the search without axes found.
 
     ``data``: the prepared trial of ``estimate``; ``searched``: the rates that search compared and
     their noise (:func:`_search_rates`). The shift is kept where the fit with it, placed to the
-    sample at its axes, leaves :data:`~estimation.time_offset.LARGE_OFFSET_COST_RATIO` of the mean
-    squared gyroscope residual of ``estimate`` or less (and the relative orientation confirms it);
+    sample at its axes, leaves ``keep_ratio`` (by default
+    :data:`~estimation.time_offset.LARGE_OFFSET_COST_RATIO`) of the mean squared gyroscope residual
+    of ``estimate`` or less (and the relative orientation confirms it);
     the offset comes back None otherwise, with a note where the shift lies beyond the axis search's
     range and fitted better.
     """
@@ -432,7 +464,7 @@ def _offset_without_axes(
         # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
         mentioned = far and offset.cost_ratio <= SUSPECT_COST_RATIO
         return (offset if mentioned else None), estimate, data, [], None
-    if offset.cost_ratio > LARGE_OFFSET_COST_RATIO:
+    if offset.cost_ratio > keep_ratio:
         if not far:
             return None, estimate, data, [], None
         words, ratio = _shift_words(total, rate), offset.cost_ratio

@@ -20,8 +20,11 @@ the fit improves (:func:`check_pairing`). A shifted fit that explains the gyrosc
 estimate (a lower RMS residual) with axes that move by more than :data:`PAIRING_K_SIGMA`
 combined standard deviations and :data:`PAIRING_MIN_DEG` (:func:`estimation.refit_comparison.compare_fits`)
 makes the estimate depend on the pairing: each std then includes that axis' angle (in quadrature),
-and the verdict becomes ``"not_identifiable"`` where that exceeds ``max_std_deg``. Measured in
-docs/estimation.md ("A fit that depends on how the samples are paired").
+and the verdict becomes ``"not_identifiable"`` where that exceeds ``max_std_deg``. Where the best
+shifted fit leaves half the estimate's mean squared gyroscope residual or less
+(:attr:`PairingCheck.candidate`), IMU 2 is re-paired near its shift instead, where that is kept
+(:func:`estimation.pairing.repair_at_shift`). Measured in docs/estimation.md ("A fit that depends
+on how the samples are paired").
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from typing import Any
 
 from estimation.refit_comparison import compare_fits
 from estimation.result import AxisEstimate
-from estimation.time_offset import MAX_TIME_OFFSET_S
+from estimation.time_offset import MAX_TIME_OFFSET_S, OFFSET_COST_RATIO
 
 #: Step of IMU 2's shift between the second fits, s (rounded to whole samples, at least one).
 PAIRING_STEP_S = 0.02
@@ -108,6 +111,18 @@ class PairingCheck:
         """The counting probe whose axes moved furthest; None where none counts."""
         counting = [probe for probe in self.probes if probe.counts]
         return max(counting, key=lambda probe: max(probe.angle_deg)) if counting else None
+
+    @property
+    def candidate(self) -> PairingProbe | None:
+        """A clock offset to try: the best-fitting probe, where it fits clearly better.
+
+        Clearly: it leaves :data:`estimation.time_offset.OFFSET_COST_RATIO` of the estimate's mean
+        squared gyroscope residual or less. None otherwise.
+        """
+        if not self.probes:
+            return None
+        best = min(self.probes, key=lambda probe: probe.gyr_rms_ratio)
+        return best if best.gyr_rms_ratio**2 <= OFFSET_COST_RATIO else None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-serialisable values."""

@@ -72,7 +72,13 @@ from estimation.mount_shift import find_mount_shift, orientation_step
 from estimation.newton import NewtonStep, flat_minimum, newton_refine, newton_step
 from estimation.nlp import AxisNLP, NLPSolution, shared_nlp
 from estimation.options import EstimationOptions
-from estimation.pairing import remove_timing_errors, shows_clock_offset, unbiased_rates
+from estimation.pairing import (
+    Pairing,
+    remove_timing_errors,
+    repair_at_shift,
+    shows_clock_offset,
+    unbiased_rates,
+)
 from estimation.pairing_check import check_pairing, pairing_reason
 from estimation.prepared import (
     PreparedTrial,
@@ -153,6 +159,17 @@ def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray
     """Gyroscope and accelerometer weights before any axis is known (for the start values)."""
     weights = sample_weights(data, None, opts)
     return weights.gyro, weights.acc
+
+
+def _repaired(pairing: Pairing) -> bool:
+    """Whether IMU 2 was re-paired (by one shift or in segments)."""
+    return pairing.shift_samples is not None or pairing.segments is not None
+
+
+def _unchecked_axes(estimate: AxisEstimate) -> bool:
+    """Whether the estimate identifies the axes while the orientation cross-check does not check them."""
+    check = estimate.crosscheck
+    return estimate.identifiability != NOT_IDENTIFIABLE and (check is None or not check.available)
 
 
 def _frame_suspected(data: PreparedTrial) -> tuple[bool, tuple[bool, bool]]:
@@ -463,14 +480,20 @@ class HingeAxisProblem:
             )
             if moved is not None:
                 return moved
+        checked: list[tuple[str, type[Warning]]] = []
+        if not _repaired(pairing) and opts.pairing_check and _unchecked_axes(pairing.estimate):
+            # Nothing else checks the axes against a clock offset the search could not place.
+            prepared = data if pairing.prepared is None else pairing.prepared
+            pairing, checked = self._pairing_checked(trial, pairing, prepared, started)
         # After a re-pairing, the first solve's warnings described samples paired wrongly: only the
         # last solve's count.
         for reason in pairing.warnings:
             _warn(reason, DataWarning)
         warn_all(pairing.held)
+        warn_all(checked)
         paired = pairing.estimate
         changes: dict = {}
-        if pairing.shift_samples is not None or pairing.segments is not None:
+        if _repaired(pairing):
             changes.update(
                 n_samples=trial.n_samples, time_offset_segments=pairing.segments, time_offset_s=None
             )
@@ -482,11 +505,6 @@ class HingeAxisProblem:
                     repaired_samples = delayed_trial(trial, pairing.shift_samples)
                 with shared_fusion():
                     paired = self._band_checked(repaired_samples, paired, started)
-        elif opts.pairing_check and paired.identifiability != NOT_IDENTIFIABLE:
-            check = paired.crosscheck
-            if check is None or not check.available:
-                # Nothing else checks the axes against a clock offset the search could not place.
-                paired = self._pairing_checked(trial, paired, started)
         if pairing.shift_samples is not None:
             changes["time_offset_s"] = pairing.shift_samples / trial.sampling_rate_hz
         return dataclasses.replace(paired, reasons=(*paired.reasons, *pairing.reasons), **changes)
@@ -575,14 +593,22 @@ class HingeAxisProblem:
         counted = "the dependence on the frequency band and the other parts of the std are"
         return self._widened(estimate, check.angle_deg, band_reason(check), counted, band_check=check)
 
-    def _pairing_checked(self, trial: Trial, estimate: AxisEstimate, started: float) -> AxisEstimate:
-        """``estimate`` against ``trial`` refitted with IMU 2 shifted (:mod:`estimation.pairing_check`).
+    def _pairing_checked(
+        self, trial: Trial, pairing: Pairing, data: PreparedTrial, started: float
+    ) -> tuple[Pairing, list[tuple[str, type[Warning]]]]:
+        """``pairing``'s estimate against fits with IMU 2 shifted (:mod:`estimation.pairing_check`).
 
         The shifted fits share this problem's solvers (the pairing fixed, no band check, their
-        warnings not given). Where the estimate depends on the pairing, its standard deviations
-        include each axis' angle to the decisive fit, and above ``max_std_deg`` it is not identifiable.
+        warnings not given). Where the best of them fits clearly better
+        (:attr:`~estimation.pairing_check.PairingCheck.candidate`), IMU 2 is re-paired near its
+        shift where that is kept (:func:`estimation.pairing.repair_at_shift`): that pairing comes
+        back, with no warnings of its own. Otherwise the estimate comes back checked, with the
+        check's warnings held: where it depends on the pairing, its standard deviations include each
+        axis' angle to the decisive fit, and above ``max_std_deg`` it is not identifiable.
+        ``data`` is the prepared trial of ``pairing.estimate``.
         """
         opts = self.options
+        estimate = pairing.estimate
         fixed = HingeAxisProblem(dataclasses.replace(opts, time_offset_s=None, band_check=False))
 
         def fit_shifted(shift: int) -> AxisEstimate:
@@ -596,12 +622,24 @@ class HingeAxisProblem:
                 probe.gyr_rms_ratio,
                 *probe.angle_deg,
             )
-        if not check.depends:
-            return dataclasses.replace(estimate, pairing_check=check)
-        counted = "the dependence on the pairing of the samples and the other parts of the std are"
-        return self._widened(
-            estimate, check.decisive.angle_deg, pairing_reason(check), counted, pairing_check=check
-        )
+        candidate = check.candidate
+        if candidate is not None:
+            shift = int(round(candidate.shift_s * trial.sampling_rate_hz))
+            solve = self._pairing_solve(started)
+            noise = opts.noise.gyr_noise_rad_s
+            repaired = repair_at_shift(trial, estimate, data, pairing.held, solve, noise, shift)
+            if _repaired(repaired):
+                return repaired, []
+        held: list[tuple[str, type[Warning]]] = []
+        with collected_warnings(held):
+            if check.depends:
+                counted = "the dependence on the pairing of the samples and the other parts of the std are"
+                estimate = self._widened(
+                    estimate, check.decisive.angle_deg, pairing_reason(check), counted, pairing_check=check
+                )
+            else:
+                estimate = dataclasses.replace(estimate, pairing_check=check)
+        return dataclasses.replace(pairing, estimate=estimate), held
 
     def _widened(
         self, estimate: AxisEstimate, angles: tuple[float, float], reason: str, counted: str, **fields: Any

@@ -165,7 +165,7 @@ class AxisEstimate:
         clock offset was searched for, none was removed and the orientation cross-check could not
         check the axes (``EstimationOptions.pairing_check``); where it ``depends`` on the pairing,
         the standard deviations include each axis' angle to the decisive fit. None where no such fit
-        ran.
+        ran, or where one of them re-paired IMU 2 (``time_offset_s`` then says by how much).
     saturated_columns : tuple of (str, float, int), or None
         The columns found at a sensor's range limit (:mod:`estimation.saturation`): name (``"gyr1_z"``),
         the signed limit reached (rad/s or m/s^2) and how many samples reached it; None where no value

@@ -35,32 +35,34 @@ def _error_deg(estimate, truth) -> float:
 
 
 @pytest.fixture(scope="module")
-def short_skin():
+def short_foam():
     return simulate_named(
-        "random_3d", seed=3, duration_s=5.0, mount="skin", sensor=SensorModel.typical_mems()
+        "random_3d", seed=3, duration_s=5.0, mount="foam", sensor=SensorModel.typical_mems()
     )
 
 
-def test_a_short_trial_turned_by_a_clock_offset_is_not_identifiable(short_skin):
-    """5 s of skin-mounted `random_3d` with IMU 2 100 ms late: the search found no offset and the fit
-    came out `unique`, 21 deg off at a std of 2.3 deg; the cross-check could not check it. Shifted by
-    20, 40, ... ms, the fits explain the gyroscopes better, down to 0.54 of the RMS residual, with axes
-    up to 26 deg away: the estimate depends on the pairing."""
-    late = _late(short_skin.trial, 10)
+def test_a_short_trial_turned_by_a_clock_offset_is_not_identifiable(short_foam):
+    """5 s of foam-mounted `random_3d` with IMU 2 100 ms late: the search found no offset and the fit
+    came out `unique`, 68 deg off at a std of 2.5 deg; the cross-check could not check it. With IMU 2
+    20 ms later the fit explains the gyroscopes better (0.83 of the RMS residual) with axes 78 deg
+    away: the estimate depends on the pairing. No shifted fit is clearly better (half the mean
+    square), so nothing is re-paired."""
+    late = _late(short_foam.trial, 10)
     unchecked = _solve(HingeAxisProblem(EstimationOptions(pairing_check=False)), late)
     assert unchecked.identifiability == "unique" and unchecked.time_offset_s is None
-    assert _error_deg(unchecked, short_skin.truth) > 5.0 * max(unchecked.j1_std_deg, unchecked.j2_std_deg)
+    assert _error_deg(unchecked, short_foam.truth) > 10.0 * max(unchecked.j1_std_deg, unchecked.j2_std_deg)
     checked = _solve(HingeAxisProblem(), late)
     check = checked.pairing_check
     assert checked.identifiability == "not_identifiable" and check.depends
+    assert checked.time_offset_s is None and check.candidate is None
     decisive = check.decisive
     assert decisive.shift_s > 0.0 and decisive.gyr_rms_ratio < 1.0
-    assert max(decisive.angle_deg) > max(decisive.limit_deg or (0.0,))
+    assert max(decisive.angle_deg) > PAIRING_K_SIGMA * max(unchecked.j1_std_deg, unchecked.j2_std_deg)
     assert "depends on how the two IMUs' samples are paired" in checked.reasons[1]
     assert "time_offset_s=0" in checked.reasons[1]
     assert "dependence on the pairing of the samples" in checked.reasons[0]
     assert checked.j1_std_deg is None and checked.alternative is None
-    # The shifts tried: 20 ms either way, then on in 20 ms steps towards the better fits.
+    # The shifts tried: 20 ms either way, then on in 20 ms steps while the fits improve.
     shifts = [round(p.shift_s / PAIRING_STEP_S) for p in check.probes]
     assert shifts[0] == -1 and shifts[1:] == list(range(1, len(shifts)))
     data = json.loads(json.dumps(checked.to_dict()))
@@ -69,8 +71,28 @@ def test_a_short_trial_turned_by_a_clock_offset_is_not_identifiable(short_skin):
     assert "Pairing check: fitted again with IMU 2 shifted by" in checked.summary()
 
 
-def test_synchronous_clocks_given_skip_the_check(short_skin):
-    late = _late(short_skin.trial, 10)
+def test_a_shifted_fit_that_is_clearly_better_re_pairs_the_trial():
+    """5 s of skin-mounted `random_3d` with IMU 2 100 ms late: `unique` 21 deg off at a std of 2.3
+    deg unchecked. The fits with IMU 2 later explain the gyroscopes ever better, to 0.54 of the RMS
+    residual at +120 ms (0.29 of the mean square): the offset is placed at those axes, kept, and the
+    axes come out within their std of the truth."""
+    sim = simulate_named("random_3d", seed=3, duration_s=5.0, mount="skin", sensor=SensorModel.typical_mems())
+    late = _late(sim.trial, 10)
+    unchecked = _solve(HingeAxisProblem(EstimationOptions(pairing_check=False)), late)
+    assert _error_deg(unchecked, sim.truth) > 5.0 * max(unchecked.j1_std_deg, unchecked.j2_std_deg)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        repaired = HingeAxisProblem().solve(late)
+    assert repaired.identifiability == "unique" and repaired.pairing_check is None
+    assert repaired.time_offset_s == pytest.approx(0.1, abs=0.03)
+    assert _error_deg(repaired, sim.truth) < max(repaired.j1_std_deg, repaired.j2_std_deg)
+    messages = [str(w.message) for w in caught if issubclass(w.category, HingeAxisWarning)]
+    assert sum("clocks are offset" in m for m in messages) == 1
+    assert not any("depends on how" in m for m in messages)  # the check's own reason is not given
+
+
+def test_synchronous_clocks_given_skip_the_check(short_foam):
+    late = _late(short_foam.trial, 10)
     given = _solve(HingeAxisProblem(EstimationOptions(time_offset_s=0.0)), late)
     assert given.pairing_check is None and given.identifiability == "unique"
 
@@ -123,12 +145,12 @@ def test_the_option_is_checked():
         EstimationOptions(pairing_check="yes")
 
 
-def test_the_command_line_turns_the_check_off(tmp_path, short_skin):
+def test_the_command_line_turns_the_check_off(tmp_path, short_foam):
     from design.cli import main
     from estimation import write_trial
 
     path = tmp_path / "late.csv"
-    write_trial(_late(short_skin.trial, 10), path)
+    write_trial(_late(short_foam.trial, 10), path)
     results = {}
     for flags in ((), ("--no-pairing-check",)):
         out = tmp_path / f"estimate{len(flags)}.json"
