@@ -170,17 +170,17 @@ class EstimationOptions:
         a cutoff of at least 3 Hz; data that fit the hinge model are untouched.
     pairing_check : bool, default True
         Where the clock offset was searched for (``time_offset_s="auto"``) but no re-pairing was
-        kept, the axes are identified and the orientation cross-check could not check them, fit the
-        trial again with IMU 2's samples shifted by 20 ms either way, and further in steps of 20 ms
-        (up to 0.2 s) while the fit improves (:mod:`estimation.pairing_check`); where a shifted fit
+        kept and the orientation cross-check could not check the axes, fit the trial again with
+        IMU 2's samples shifted by 20 ms either way, and further in steps of 20 ms (up to 0.2 s)
+        while the fit improves (:mod:`estimation.pairing_check`); where a shifted fit
         explains the gyroscopes better than the estimate and an axis moves by more than three
         combined standard deviations and more than 1 deg, the estimate depends on the pairing (a clock
         offset the search could not place): its standard deviations include the difference, and it
         becomes ``"not_identifiable"`` where they exceed ``max_std_deg``
         (``AxisEstimate.pairing_check``). Where the best shifted fit leaves half the mean squared
         gyroscope residual or less, IMU 2 is re-paired near its shift instead, where the fit with
-        that offset is kept (``AxisEstimate.time_offset_s``). Data that fit the hinge model are
-        untouched.
+        that offset is kept (``AxisEstimate.time_offset_s``); for a ``"not_identifiable"`` estimate
+        only that re-pairing counts. Data that fit the hinge model are untouched.
     wander_acc_weights : bool, default True
         Where the axis wander was added, let the accelerometer weights allow for it and fit again: a
         sensor tilting on its mount by the wander turns the specific force it measures, and the

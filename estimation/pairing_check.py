@@ -13,8 +13,8 @@ not determine the axes either, so nothing checked them.
 What
 ----
 Where the hinge model is violated and the offset was searched for (``time_offset_s="auto"``) but no
-re-pairing was kept, the axes are identified, and the orientation cross-check does not check them
-(not available), :class:`estimation.HingeAxisProblem` fits the trial again with IMU 2's samples
+re-pairing was kept, and the orientation cross-check does not check the axes (not available),
+:class:`estimation.HingeAxisProblem` fits the trial again with IMU 2's samples
 shifted, the pairing fixed: by :data:`PAIRING_STEP_S` either way, and further step by step while
 the fit improves (:func:`check_pairing`). A shifted fit that explains the gyroscopes better than the
 estimate (a lower RMS residual) with axes that move by more than :data:`PAIRING_K_SIGMA`
@@ -23,8 +23,9 @@ makes the estimate depend on the pairing: each std then includes that axis' angl
 and the verdict becomes ``"not_identifiable"`` where that exceeds ``max_std_deg``. Where the best
 shifted fit leaves half the estimate's mean squared gyroscope residual or less
 (:attr:`PairingCheck.candidate`), IMU 2 is re-paired near its shift instead, where that is kept
-(:func:`estimation.pairing.repair_at_shift`). Measured in docs/estimation.md ("A fit that depends
-on how the samples are paired").
+(:func:`estimation.pairing.repair_at_shift`); for an estimate that does not identify the axes,
+which has no std to widen, only that re-pairing counts. Measured in docs/estimation.md ("A fit that
+depends on how the samples are paired").
 """
 
 from __future__ import annotations

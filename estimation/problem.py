@@ -167,9 +167,9 @@ def _repaired(pairing: Pairing) -> bool:
 
 
 def _unchecked_axes(estimate: AxisEstimate) -> bool:
-    """Whether the estimate identifies the axes while the orientation cross-check does not check them."""
+    """Whether the orientation cross-check does not check the estimate's axes."""
     check = estimate.crosscheck
-    return estimate.identifiability != NOT_IDENTIFIABLE and (check is None or not check.available)
+    return check is None or not check.available
 
 
 def _frame_suspected(data: PreparedTrial) -> tuple[bool, tuple[bool, bool]]:
@@ -630,6 +630,9 @@ class HingeAxisProblem:
             repaired = repair_at_shift(trial, estimate, data, pairing.held, solve, noise, shift)
             if _repaired(repaired):
                 return repaired, []
+        if estimate.identifiability == NOT_IDENTIFIABLE:
+            # Axes that are not identified have no std to widen: only a clearly better pairing counts.
+            return pairing, []
         held: list[tuple[str, type[Warning]]] = []
         with collected_warnings(held):
             if check.depends:

@@ -91,6 +91,20 @@ def test_a_shifted_fit_that_is_clearly_better_re_pairs_the_trial():
     assert not any("depends on how" in m for m in messages)  # the check's own reason is not given
 
 
+def test_an_estimate_that_is_not_identifiable_is_re_paired_by_a_clearly_better_fit():
+    """5 s of skin-mounted `fast` with IMU 2 100 ms late: `not_identifiable` without the check (no
+    offset found). A fit with IMU 2 shifted explains the gyroscopes clearly better, the offset is
+    placed at its axes and kept, and the axes come out within their std of the truth."""
+    sim = simulate_named("fast", seed=1, duration_s=5.0, mount="skin", sensor=SensorModel.typical_mems())
+    late = _late(sim.trial, 10)
+    unchecked = _solve(HingeAxisProblem(EstimationOptions(pairing_check=False)), late)
+    assert unchecked.identifiability == "not_identifiable" and unchecked.time_offset_s is None
+    repaired = _solve(HingeAxisProblem(), late)
+    assert repaired.identifiability != "not_identifiable"
+    assert repaired.time_offset_s == pytest.approx(0.1, abs=0.01)
+    assert _error_deg(repaired, sim.truth) < max(repaired.j1_std_deg, repaired.j2_std_deg)
+
+
 def test_synchronous_clocks_given_skip_the_check(short_foam):
     late = _late(short_foam.trial, 10)
     given = _solve(HingeAxisProblem(EstimationOptions(time_offset_s=0.0)), late)
