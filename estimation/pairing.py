@@ -387,16 +387,18 @@ def _with_fraction(
 
 
 def shows_clock_offset(prepared: PreparedTrial, trial: Trial, gyr_noise_rad_s: float) -> bool:
-    """Whether the search without axes finds a clock offset (a candidate) in ``trial``.
+    """Whether the search without axes finds a candidate clock offset within the axis search's range.
 
     :func:`estimation.time_offset.find_time_offset_without_axes` on the rates the offset searches
-    compare. Misread gyroscope axes leave the lifted cost's minimum where it is (it is the same for
-    any orthogonal map of one IMU's rates), so a minimum at another pairing speaks for a clock
-    offset; the screen for misread axes, which fits at the axes an offset has turned, is then left
-    to the pairing (:class:`estimation.HingeAxisProblem`).
+    compare. Misread gyroscope axes leave the lifted cost where it is (it is the same for any
+    orthogonal map of one IMU's rates), so a decisive minimum at another pairing speaks for a clock
+    offset, which :class:`estimation.HingeAxisProblem` then looks for before it screens for misread
+    axes at the axes the offset has turned. Candidates beyond that range are left out: on motions
+    that move one segment at a time the lifted cost falls to about zero at many shifts.
     """
     gyr1, gyr2, _ = _search_rates(prepared, trial, gyr_noise_rad_s)
-    return find_time_offset_without_axes(gyr1, gyr2, trial.sampling_rate_hz) is not None
+    shift = find_time_offset_without_axes(gyr1, gyr2, trial.sampling_rate_hz)
+    return shift is not None and abs(shift) <= math.ceil(MAX_TIME_OFFSET_S * trial.sampling_rate_hz)
 
 
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):
