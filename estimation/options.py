@@ -180,7 +180,8 @@ class EstimationOptions:
         (``AxisEstimate.pairing_check``). Where the best shifted fit leaves half the mean squared
         gyroscope residual or less, IMU 2 is re-paired near its shift instead, where the fit with
         that offset is kept (``AxisEstimate.time_offset_s``); for a ``"not_identifiable"`` estimate
-        only that re-pairing counts. Data that fit the hinge model are untouched.
+        only that re-pairing counts, where the re-paired fit identifies the axes. Data that fit the
+        hinge model are untouched.
     wander_acc_weights : bool, default True
         Where the axis wander was added, let the accelerometer weights allow for it and fit again: a
         sensor tilting on its mount by the wander turns the specific force it measures, and the

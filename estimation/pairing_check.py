@@ -24,8 +24,8 @@ and the verdict becomes ``"not_identifiable"`` where that exceeds ``max_std_deg`
 shifted fit leaves half the estimate's mean squared gyroscope residual or less
 (:attr:`PairingCheck.candidate`), IMU 2 is re-paired near its shift instead, where that is kept
 (:func:`estimation.pairing.repair_at_shift`); for an estimate that does not identify the axes,
-which has no std to widen, only that re-pairing counts. Measured in docs/estimation.md ("A fit that
-depends on how the samples are paired").
+which has no std to widen, only that re-pairing counts, where it identifies them. Measured in
+docs/estimation.md ("A fit that depends on how the samples are paired").
 """
 
 from __future__ import annotations
@@ -131,15 +131,19 @@ class PairingCheck:
 
 
 def check_pairing(
-    estimate: AxisEstimate, fit_shifted: Callable[[int], AxisEstimate], sampling_rate_hz: float
+    estimate: AxisEstimate,
+    fit_shifted: Callable[[int], AxisEstimate],
+    sampling_rate_hz: float,
+    n_samples: int,
 ) -> PairingCheck:
     """:class:`PairingCheck` of ``estimate`` against fits of its trial with IMU 2 shifted.
 
     Each way, IMU 2 is shifted by :data:`PAIRING_STEP_S`, then further step by step while the fit
     explains the gyroscopes better than the one before (a lower RMS residual), up to
-    :data:`PAIRING_REACH_S`. A fit that explains them better than ``estimate`` and whose axes move
-    beyond their limits (:func:`estimation.refit_comparison.compare_fits` with
-    :data:`PAIRING_K_SIGMA` and :data:`PAIRING_MIN_DEG`) counts.
+    :data:`PAIRING_REACH_S` and a quarter of the trial (as the search at the axes). A fit that
+    explains them better than ``estimate`` and whose axes move beyond their limits
+    (:func:`estimation.refit_comparison.compare_fits` with :data:`PAIRING_K_SIGMA` and
+    :data:`PAIRING_MIN_DEG`) counts. A trial too short for one step gets no probes.
 
     Parameters
     ----------
@@ -147,9 +151,11 @@ def check_pairing(
     fit_shifted : callable
         ``fit_shifted(k)``: the trial fitted with IMU 1's sample ``i`` paired with IMU 2's ``i + k``.
     sampling_rate_hz : float
+    n_samples : int
+        Samples of the trial.
     """
     step = max(1, int(round(PAIRING_STEP_S * sampling_rate_hz)))
-    reach = max(step, int(round(PAIRING_REACH_S * sampling_rate_hz)))
+    reach = min(int(round(PAIRING_REACH_S * sampling_rate_hz)), n_samples // 4)
     probes = []
     for way in (-1, 1):
         previous, shift = estimate.gyr_rms_rad_s, way * step

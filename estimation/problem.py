@@ -614,7 +614,7 @@ class HingeAxisProblem:
         def fit_shifted(shift: int) -> AxisEstimate:
             return fixed._solve_holding_warnings(shifted_trial(trial, shift), started)[0][0]
 
-        check = check_pairing(estimate, fit_shifted, trial.sampling_rate_hz)
+        check = check_pairing(estimate, fit_shifted, trial.sampling_rate_hz, trial.n_samples)
         for probe in check.probes:
             logger.info(
                 "pairing check at %+.3g s: gyroscope RMS x%.3g, axes moved by %.3g / %.3g deg",
@@ -628,10 +628,12 @@ class HingeAxisProblem:
             solve = self._pairing_solve(started)
             noise = opts.noise.gyr_noise_rad_s
             repaired = repair_at_shift(trial, estimate, data, pairing.held, solve, noise, shift)
-            if _repaired(repaired):
+            lost = estimate.identifiability == NOT_IDENTIFIABLE
+            if _repaired(repaired) and not (lost and repaired.estimate.identifiability == NOT_IDENTIFIABLE):
                 return repaired, []
         if estimate.identifiability == NOT_IDENTIFIABLE:
-            # Axes that are not identified have no std to widen: only a clearly better pairing counts.
+            # Axes that are not identified have no std to widen: only a clearly better pairing that
+            # identifies them counts (one that does not would only add an offset nothing confirms).
             return pairing, []
         held: list[tuple[str, type[Warning]]] = []
         with collected_warnings(held):

@@ -105,6 +105,18 @@ def test_an_estimate_that_is_not_identifiable_is_re_paired_by_a_clearly_better_f
     assert _error_deg(repaired, sim.truth) < max(repaired.j1_std_deg, repaired.j2_std_deg)
 
 
+def test_a_re_pairing_that_leaves_the_axes_unidentified_is_not_kept():
+    """Rigid `gait` with gyroscope axes x and y of IMU 2 exchanged: `not_identifiable`. A fit with IMU
+    2 shifted by 100 ms explains the gyroscopes clearly better but does not identify the axes either;
+    re-pairing by it would only add an offset nothing confirms."""
+    sim = simulate_named("gait", seed=0, sensor=SensorModel.typical_mems())
+    exchanged = sim.trial.replace(gyr2=sim.trial.gyr2 @ np.eye(3)[[1, 0, 2]])
+    estimate = _solve(HingeAxisProblem(), exchanged)
+    assert estimate.identifiability == "not_identifiable"
+    assert estimate.time_offset_s is None
+    assert not any("clocks are offset" in reason for reason in estimate.reasons)
+
+
 def test_synchronous_clocks_given_skip_the_check(short_foam):
     late = _late(short_foam.trial, 10)
     given = _solve(HingeAxisProblem(EstimationOptions(time_offset_s=0.0)), late)
@@ -142,7 +154,7 @@ def test_the_steps_follow_the_better_fits_and_stop_at_the_reach():
         j1 = turned if k == 6 else base.j1
         return dataclasses.replace(base, j1=j1, gyr_rms_rad_s=rms[k] * base.gyr_rms_rad_s)
 
-    check = check_pairing(base, fit_shifted, RATE_HZ)
+    check = check_pairing(base, fit_shifted, RATE_HZ, base.n_samples)
     assert calls == [-2, 2, 4, 6, 8]
     assert check.depends and check.decisive.shift_s == pytest.approx(0.06)
     assert check.decisive.limit_deg == pytest.approx((PAIRING_K_SIGMA * np.sqrt(2.0),) * 2)
@@ -150,8 +162,13 @@ def test_the_steps_follow_the_better_fits_and_stop_at_the_reach():
     # Ever better fits stop at the reach (0.2 s: ten steps of 20 ms).
     calls.clear()
     rms.update({k: 1.0 - 0.01 * k for k in range(2, 22, 2)})
-    check_pairing(base, fit_shifted, RATE_HZ)
+    check_pairing(base, fit_shifted, RATE_HZ, base.n_samples)
     assert calls == [-2, *range(2, 22, 2)]
+    # ... and at a quarter of a short trial; one too short for a step gets no probes.
+    calls.clear()
+    check_pairing(base, fit_shifted, RATE_HZ, 40)
+    assert calls == [-2, 2, 4, 6, 8, 10]
+    assert check_pairing(base, fit_shifted, RATE_HZ, 7).probes == ()
 
 
 def test_the_option_is_checked():
