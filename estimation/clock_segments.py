@@ -29,11 +29,10 @@ skin mounts: 72 trials) gives segments at the true axes.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
-from estimation.time_offset import MAX_TIME_OFFSET_S, perpendicular_rates
+from estimation.time_offset import axis_search_samples, perpendicular_rates
 
 #: Length of the windows that each get a shift, s.
 WINDOW_S = 5.0
@@ -107,7 +106,7 @@ def find_clock_segments(
         shift of the window before or after it that shows one, whichever fits it better.
     """
     n = gyr1.shape[0]
-    max_shift = int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
+    max_shift = axis_search_samples(sampling_rate_hz)
     window = max(1, int(round(WINDOW_S * sampling_rate_hz)))
     n_windows = (n - 2 * max_shift) // window
     if n_windows < MIN_WINDOWS:

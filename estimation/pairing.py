@@ -47,10 +47,10 @@ from estimation.reasons import (
 from estimation.spectral import band_limit
 from estimation.time_offset import (
     LARGE_OFFSET_COST_RATIO,
-    MAX_TIME_OFFSET_S,
     OFFSET_COST_RATIO,
     SUSPECT_COST_RATIO,
     TimeOffset,
+    axis_search_samples,
     continuous_offset,
     delayed_trial,
     find_time_offset,
@@ -398,7 +398,7 @@ def shows_clock_offset(prepared: PreparedTrial, trial: Trial, gyr_noise_rad_s: f
     """
     gyr1, gyr2, _ = _search_rates(prepared, trial, gyr_noise_rad_s)
     shift = find_time_offset_without_axes(gyr1, gyr2, trial.sampling_rate_hz)
-    return shift is not None and abs(shift) <= math.ceil(MAX_TIME_OFFSET_S * trial.sampling_rate_hz)
+    return shift is not None and abs(shift) <= axis_search_samples(trial.sampling_rate_hz)
 
 
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):
@@ -418,7 +418,7 @@ def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFu
     if coarse is not None:
         searched = (gyr1, gyr2, search_noise)
         found = _offset_without_axes(trial, estimate, data, solve, noise, searched, coarse)
-        if found[0] is not None or abs(coarse) > math.ceil(MAX_TIME_OFFSET_S * rate):
+        if found[0] is not None or abs(coarse) > axis_search_samples(rate):
             return found
     offset = find_time_offset(gyr1, gyr2, estimate.j1, estimate.j2, search_noise, rate)
     if offset is None or not offset.corrected:
@@ -461,7 +461,7 @@ def _offset_without_axes(
     # the unshifted cost within 0.6-0.8 of it (foam development recordings, 0.3 s offset).
     located = time_offset_at(gyr1, gyr2, final.j1, final.j2, search_noise, rate, total)
     offset = dataclasses.replace(located, cost_ratio=_residual_ratio(final, estimate))
-    far = abs(coarse) > math.ceil(MAX_TIME_OFFSET_S * rate)
+    far = abs(coarse) > axis_search_samples(rate)
     if not offset.corrected:
         # Not kept; mentioned only where the fit with it was clearly better (as at the axes).
         mentioned = far and offset.cost_ratio <= SUSPECT_COST_RATIO

@@ -421,10 +421,10 @@ class HingeAxisProblem:
             # named or listed misread axes in 4 of 12 trials): the offset is looked for first, and
             # where a re-pairing is kept, it explains the data instead.
             repaired = remove_timing_errors(trial, estimate, data, held, self._pairing_solve(started), noise)
-            if repaired.shift_samples is None and repaired.segments is None:
-                repaired = None
-            else:
+            if _repaired(repaired):
                 remaps = ()
+            else:
+                repaired = None
         if not (violated or not_hinge or suspected or any(left_handed) or remaps):
             warn_all(held)
             return estimate
@@ -622,16 +622,16 @@ class HingeAxisProblem:
                 probe.gyr_rms_ratio,
                 *probe.angle_deg,
             )
+        lost = estimate.identifiability == NOT_IDENTIFIABLE
         candidate = check.candidate
         if candidate is not None:
             shift = int(round(candidate.shift_s * trial.sampling_rate_hz))
             solve = self._pairing_solve(started)
             noise = opts.noise.gyr_noise_rad_s
             repaired = repair_at_shift(trial, estimate, data, pairing.held, solve, noise, shift)
-            lost = estimate.identifiability == NOT_IDENTIFIABLE
             if _repaired(repaired) and not (lost and repaired.estimate.identifiability == NOT_IDENTIFIABLE):
                 return repaired, []
-        if estimate.identifiability == NOT_IDENTIFIABLE:
+        if lost:
             # Axes that are not identified have no std to widen: only a clearly better pairing that
             # identifies them counts (one that does not would only add an offset nothing confirms).
             return pairing, []

@@ -284,6 +284,15 @@ def lifted_minimum(g: np.ndarray) -> np.ndarray:
     return np.maximum(c0 - np.einsum("...i,...ij,...j->...", b, reduced, b), 0.0)
 
 
+def axis_search_samples(sampling_rate_hz: float) -> int:
+    """:data:`MAX_TIME_OFFSET_S` in whole samples at this rate, rounded up.
+
+    The reach of the search at the axes, and the shifts the search without axes leaves to it unless
+    they are decisive.
+    """
+    return int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
+
+
 def find_large_time_offset(
     gyr1: np.ndarray, gyr2: np.ndarray, sampling_rate_hz: float, *, max_samples: int | None = None
 ) -> int | None:
@@ -293,7 +302,7 @@ def find_large_time_offset(
     :data:`MAX_TIME_OFFSET_S`; parameters as there.
     """
     shift = find_time_offset_without_axes(gyr1, gyr2, sampling_rate_hz, max_samples=max_samples)
-    near = int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
+    near = axis_search_samples(sampling_rate_hz)
     return shift if shift is not None and abs(shift) > near else None
 
 
@@ -329,7 +338,7 @@ def find_time_offset_without_axes(
     sampling_rate_hz : float
     max_samples : int, optional
     """
-    near = int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz))
+    near = axis_search_samples(sampling_rate_hz)
     max_shift = min(int(math.ceil(MAX_LARGE_TIME_OFFSET_S * sampling_rate_hz)), gyr1.shape[0] // 4)
     if max_shift <= near:
         return None
@@ -373,7 +382,7 @@ def find_time_offset(
     Parameters are those of :func:`shift_costs`, with the sampling rate in Hz.
     """
     quarter = max(0, gyr1.shape[0] // 4)
-    max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), quarter)
+    max_shift = min(axis_search_samples(sampling_rate_hz), quarter)
     if max_shift < 1:
         return None
     widest = max(max_shift, min(int(math.ceil(MAX_LARGE_TIME_OFFSET_S * sampling_rate_hz)), quarter))
@@ -451,7 +460,7 @@ def continuous_offset(
     """
     from scipy import optimize  # deferred: it loads scipy.spatial, which starting the CLI does not need
 
-    max_shift = min(int(math.ceil(MAX_TIME_OFFSET_S * sampling_rate_hz)), max(0, gyr1.shape[0] // 4))
+    max_shift = min(axis_search_samples(sampling_rate_hz), max(0, gyr1.shape[0] // 4))
     if max_shift < 2:
         return None
     gyr1, gyr2 = _busiest_block(gyr1, gyr2, CONTINUOUS_SAMPLES)
