@@ -55,6 +55,7 @@ from estimation.time_offset import (
     delayed_trial,
     find_time_offset,
     find_time_offset_without_axes,
+    lifted_shift_costs,
     repaired_trial,
     shifted_trial,
     time_offset_at,
@@ -399,6 +400,18 @@ def shows_clock_offset(prepared: PreparedTrial, trial: Trial, gyr_noise_rad_s: f
     gyr1, gyr2, _ = _search_rates(prepared, trial, gyr_noise_rad_s)
     shift = find_time_offset_without_axes(gyr1, gyr2, trial.sampling_rate_hz)
     return shift is not None and abs(shift) <= axis_search_samples(trial.sampling_rate_hz)
+
+
+def search_lifted_costs(
+    prepared: PreparedTrial, trial: Trial, gyr_noise_rad_s: float, max_shift: int
+) -> np.ndarray:
+    """The least gyroscope cost over all axes at IMU 2's shifts ``-max_shift .. max_shift`` samples.
+
+    :func:`estimation.time_offset.lifted_shift_costs` on the rates the offset searches compare
+    (:func:`_search_rates`), shape ``(2 max_shift + 1,)``; entry ``max_shift`` is the unshifted cost.
+    """
+    gyr1, gyr2, _ = _search_rates(prepared, trial, gyr_noise_rad_s)
+    return lifted_shift_costs(gyr1, gyr2, max_shift)
 
 
 def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFunction, noise: float):

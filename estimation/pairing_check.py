@@ -34,9 +34,11 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from estimation.refit_comparison import compare_fits
 from estimation.result import AxisEstimate
-from estimation.time_offset import MAX_TIME_OFFSET_S, OFFSET_COST_RATIO
+from estimation.time_offset import MAX_TIME_OFFSET_S, OFFSET_COST_RATIO, SUSPECT_COST_RATIO
 
 #: Step of IMU 2's shift between the second fits, s (rounded to whole samples, at least one).
 PAIRING_STEP_S = 0.02
@@ -135,13 +137,18 @@ def check_pairing(
     fit_shifted: Callable[[int], AxisEstimate],
     sampling_rate_hz: float,
     n_samples: int,
+    lifted_shift: int | None = None,
 ) -> PairingCheck:
     """:class:`PairingCheck` of ``estimate`` against fits of its trial with IMU 2 shifted.
 
     Each way, IMU 2 is shifted by :data:`PAIRING_STEP_S`, then further step by step while the fit
     explains the gyroscopes better than the one before (a lower RMS residual), up to
-    :data:`PAIRING_REACH_S` and a quarter of the trial (as the search at the axes). A fit that
-    explains them better than ``estimate`` and whose axes move beyond their limits
+    :data:`PAIRING_REACH_S` and a quarter of the trial (as the search at the axes). ``lifted_shift``,
+    the shift where the least gyroscope cost over all axes is lowest (:func:`lifted_probe_shift`), is
+    fitted too where it lies within that reach and the steps did not reach it: the residual at the
+    estimate's pairing can first rise with the shift and fall only beyond (a 5 s skin-mount trial
+    with IMU 2 100 ms late fitted worse at 20 ms either way, and better at the lifted cost's 80 ms).
+    A fit that explains them better than ``estimate`` and whose axes move beyond their limits
     (:func:`estimation.refit_comparison.compare_fits` with :data:`PAIRING_K_SIGMA` and
     :data:`PAIRING_MIN_DEG`) counts. A trial too short for one step gets no probes.
 
@@ -153,20 +160,46 @@ def check_pairing(
     sampling_rate_hz : float
     n_samples : int
         Samples of the trial.
+    lifted_shift : int, optional
+        IMU 2's shift in samples (positive: its samples lag) to fit as well.
     """
     step = max(1, int(round(PAIRING_STEP_S * sampling_rate_hz)))
-    reach = min(int(round(PAIRING_REACH_S * sampling_rate_hz)), n_samples // 4)
+    reach = pairing_reach_samples(sampling_rate_hz, n_samples)
     probes = []
+    fitted = set()
     for way in (-1, 1):
         previous, shift = estimate.gyr_rms_rad_s, way * step
         while abs(shift) <= reach:
             fit = fit_shifted(shift)
+            fitted.add(shift)
             probes.append(_probe(estimate, fit, shift / sampling_rate_hz))
             if not fit.gyr_rms_rad_s < previous:
                 break
             previous, shift = fit.gyr_rms_rad_s, shift + way * step
+    if lifted_shift is not None and 0 < abs(lifted_shift) <= reach and lifted_shift not in fitted:
+        probes.append(_probe(estimate, fit_shifted(lifted_shift), lifted_shift / sampling_rate_hz))
     probes.sort(key=lambda probe: probe.shift_s)
     return PairingCheck(probes=tuple(probes), depends=any(probe.counts for probe in probes))
+
+
+def pairing_reach_samples(sampling_rate_hz: float, n_samples: int) -> int:
+    """Farthest shift of IMU 2 the check fits, samples: :data:`PAIRING_REACH_S`, a quarter of the trial."""
+    return min(int(round(PAIRING_REACH_S * sampling_rate_hz)), n_samples // 4)
+
+
+def lifted_probe_shift(lifted_costs: np.ndarray) -> int | None:
+    """The shift to fit besides the steps, from the least cost over all axes at each shift.
+
+    ``lifted_costs`` (2 S + 1,): :func:`estimation.time_offset.lifted_shift_costs` at shifts
+    ``-S .. S``. Its lowest entry, where that lies inside the span and lowers the cost to
+    :data:`estimation.time_offset.SUSPECT_COST_RATIO` of the unshifted one or less; None otherwise.
+    """
+    reach = (lifted_costs.size - 1) // 2
+    best = int(np.argmin(lifted_costs))
+    inside = 0 < best < lifted_costs.size - 1 and best != reach
+    if not inside or not lifted_costs[best] <= SUSPECT_COST_RATIO * lifted_costs[reach]:
+        return None
+    return best - reach
 
 
 def _probe(estimate: AxisEstimate, fit: AxisEstimate, shift_s: float) -> PairingProbe:

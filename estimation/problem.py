@@ -76,10 +76,11 @@ from estimation.pairing import (
     Pairing,
     remove_timing_errors,
     repair_at_shift,
+    search_lifted_costs,
     shows_clock_offset,
     unbiased_rates,
 )
-from estimation.pairing_check import check_pairing, pairing_reason
+from estimation.pairing_check import check_pairing, lifted_probe_shift, pairing_reach_samples, pairing_reason
 from estimation.prepared import (
     PreparedTrial,
     prepare_trial,
@@ -614,7 +615,10 @@ class HingeAxisProblem:
         def fit_shifted(shift: int) -> AxisEstimate:
             return fixed._solve_holding_warnings(shifted_trial(trial, shift), started)[0][0]
 
-        check = check_pairing(estimate, fit_shifted, trial.sampling_rate_hz, trial.n_samples)
+        rate, noise = trial.sampling_rate_hz, opts.noise.gyr_noise_rad_s
+        reach = pairing_reach_samples(rate, trial.n_samples)
+        lifted = lifted_probe_shift(search_lifted_costs(data, trial, noise, reach)) if reach >= 2 else None
+        check = check_pairing(estimate, fit_shifted, rate, trial.n_samples, lifted_shift=lifted)
         for probe in check.probes:
             logger.info(
                 "pairing check at %+.3g s: gyroscope RMS x%.3g, axes moved by %.3g / %.3g deg",
@@ -625,9 +629,8 @@ class HingeAxisProblem:
         lost = estimate.identifiability == NOT_IDENTIFIABLE
         candidate = check.candidate
         if candidate is not None:
-            shift = int(round(candidate.shift_s * trial.sampling_rate_hz))
+            shift = int(round(candidate.shift_s * rate))
             solve = self._pairing_solve(started)
-            noise = opts.noise.gyr_noise_rad_s
             repaired = repair_at_shift(trial, estimate, data, pairing.held, solve, noise, shift)
             if _repaired(repaired) and not (lost and repaired.estimate.identifiability == NOT_IDENTIFIABLE):
                 return repaired, []

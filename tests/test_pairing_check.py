@@ -13,7 +13,8 @@ from design import SensorModel, simulate_named
 from estimation import EstimationOptions, HingeAxisProblem, HingeAxisWarning
 from estimation.exceptions import OptionsError
 from estimation.geometry import axis_angle_deg
-from estimation.pairing_check import PAIRING_K_SIGMA, PAIRING_STEP_S, check_pairing
+from estimation.pairing_check import PAIRING_K_SIGMA, PAIRING_STEP_S, check_pairing, lifted_probe_shift
+from estimation.time_offset import SUSPECT_COST_RATIO
 
 RATE_HZ = 100.0
 
@@ -62,9 +63,10 @@ def test_a_short_trial_turned_by_a_clock_offset_is_not_identifiable(short_foam):
     assert "time_offset_s=0" in checked.reasons[1]
     assert "dependence on the pairing of the samples" in checked.reasons[0]
     assert checked.j1_std_deg is None and checked.alternative is None
-    # The shifts tried: 20 ms either way, then on in 20 ms steps while the fits improve.
-    shifts = [round(p.shift_s / PAIRING_STEP_S) for p in check.probes]
-    assert shifts[0] == -1 and shifts[1:] == list(range(1, len(shifts)))
+    # The shifts tried: 20 ms either way, then on in 20 ms steps while the fits improve (to +40 ms),
+    # and the shift where the least cost over all axes is lowest (+180 ms).
+    shifts = [round(p.shift_s * RATE_HZ) for p in check.probes]
+    assert shifts == [-2, 2, 4, 18]
     data = json.loads(json.dumps(checked.to_dict()))
     assert data["pairing_check"]["depends"] is True
     assert len(data["pairing_check"]["probes"]) == len(check.probes)
@@ -169,6 +171,63 @@ def test_the_steps_follow_the_better_fits_and_stop_at_the_reach():
     check_pairing(base, fit_shifted, RATE_HZ, 40)
     assert calls == [-2, 2, 4, 6, 8, 10]
     assert check_pairing(base, fit_shifted, RATE_HZ, 7).probes == ()
+
+
+def test_the_lifted_minimum_is_fitted_where_the_steps_do_not_reach_it():
+    """Constructed fits: worse at 20 ms either way, so the steps stop; the shift of the lifted cost's
+    minimum is fitted as well (once, and only within the reach)."""
+    sim = simulate_named("sequential_tilted", seed=1, duration_s=20.0, rest_s=3.0)
+    base = _solve(HingeAxisProblem(), sim.trial)
+    base = dataclasses.replace(base, j1_std_deg=1.0, j2_std_deg=1.0)
+    turned = np.cross(base.j1, [0.0, 0.0, 1.0])
+    turned /= np.linalg.norm(turned)
+    calls = []
+
+    def fit_shifted(k: int):
+        calls.append(k)
+        better = k == 8
+        return dataclasses.replace(
+            base, j1=turned if better else base.j1, gyr_rms_rad_s=(0.6 if better else 1.2) * base.gyr_rms_rad_s
+        )
+
+    check = check_pairing(base, fit_shifted, RATE_HZ, base.n_samples, lifted_shift=8)
+    assert calls == [-2, 2, 8]
+    assert [p.shift_s for p in check.probes] == pytest.approx([-0.02, 0.02, 0.08])
+    assert check.depends and check.decisive.shift_s == pytest.approx(0.08)
+    calls.clear()
+    check_pairing(base, fit_shifted, RATE_HZ, base.n_samples, lifted_shift=2)  # already fitted
+    assert calls == [-2, 2]
+    calls.clear()
+    check_pairing(base, fit_shifted, RATE_HZ, 40, lifted_shift=12)  # beyond a quarter of the trial
+    assert calls == [-2, 2]
+
+
+def test_the_lifted_probe_is_a_clear_minimum_inside_the_span():
+    costs = np.array([1.2, 1.1, 1.0, 0.9, 0.7, 0.75, 1.0, 1.3, 1.4])  # unshifted: entry 4 of -4 .. 4
+    assert lifted_probe_shift(costs) is None  # the lowest is the unshifted cost
+    costs[6] = 0.5
+    assert lifted_probe_shift(costs) == 2
+    costs[6] = SUSPECT_COST_RATIO * costs[4] + 1e-9
+    assert lifted_probe_shift(costs) is None  # not low enough
+    costs[6], costs[0] = 1.0, 0.1
+    assert lifted_probe_shift(costs) is None  # at the end of the span: no minimum
+
+
+def test_a_fit_that_first_worsens_with_the_shift_is_re_paired_at_the_lifted_minimum():
+    """5 s of skin-mounted `random_3d` with IMU 2 100 ms late: `unique` 34 deg off at a std of 2.0
+    deg without the check, and the fits 20 ms either way explain the gyroscopes worse (1.22 and 1.02
+    times the RMS residual), so the steps stop. The least cost over all axes is lowest at +80 ms;
+    the fit there is clearly better, the offset is placed at its axes and kept, and the axes come out
+    within 1.5 stds of the truth."""
+    sim = simulate_named("random_3d", seed=4, duration_s=5.0, mount="skin", sensor=SensorModel.typical_mems())
+    late = _late(sim.trial, 10)
+    unchecked = _solve(HingeAxisProblem(EstimationOptions(pairing_check=False)), late)
+    assert unchecked.time_offset_s is None
+    assert _error_deg(unchecked, sim.truth) > 10.0 * max(unchecked.j1_std_deg, unchecked.j2_std_deg)
+    repaired = _solve(HingeAxisProblem(), late)
+    assert repaired.identifiability != "not_identifiable"
+    assert repaired.time_offset_s == pytest.approx(0.1, abs=0.01)
+    assert _error_deg(repaired, sim.truth) < 1.5 * max(repaired.j1_std_deg, repaired.j2_std_deg)
 
 
 def test_the_option_is_checked():
