@@ -172,7 +172,8 @@ class EstimationOptions:
         Where the clock offset was searched for (``time_offset_s="auto"``) but no re-pairing was
         kept and the orientation cross-check could not check the axes, fit the trial again with
         IMU 2's samples shifted by 20 ms either way, and further in steps of 20 ms (up to 0.2 s)
-        while the fit improves (:mod:`estimation.pairing_check`); where a shifted fit
+        while the fit improves, and at the shift where the least gyroscope cost over all axes is
+        lowest (:mod:`estimation.pairing_check`); where a shifted fit
         explains the gyroscopes better than the estimate and an axis moves by more than three
         combined standard deviations and more than 1 deg, the estimate depends on the pairing (a clock
         offset the search could not place): its standard deviations include the difference, and it

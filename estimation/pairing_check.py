@@ -15,8 +15,9 @@ What
 Where the hinge model is violated and the offset was searched for (``time_offset_s="auto"``) but no
 re-pairing was kept, and the orientation cross-check does not check the axes (not available),
 :class:`estimation.HingeAxisProblem` fits the trial again with IMU 2's samples
-shifted, the pairing fixed: by :data:`PAIRING_STEP_S` either way, and further step by step while
-the fit improves (:func:`check_pairing`). A shifted fit that explains the gyroscopes better than the
+shifted, the pairing fixed: by :data:`PAIRING_STEP_S` either way, further step by step while
+the fit improves, and at the shift where the least gyroscope cost over all axes is lowest
+(:func:`check_pairing`). A shifted fit that explains the gyroscopes better than the
 estimate (a lower RMS residual) with axes that move by more than :data:`PAIRING_K_SIGMA`
 combined standard deviations and :data:`PAIRING_MIN_DEG` (:func:`estimation.refit_comparison.compare_fits`)
 makes the estimate depend on the pairing: each std then includes that axis' angle (in quadrature),
