@@ -17,7 +17,7 @@ Algorithm (docs/theory.md sections 3 and 6; docs/estimation.md):
 4. Polish the other sign pairing ``(j1, -j2)``; keep whichever costs less.
 5. Decide the verdict from the tangent-space information, the flatness probes and the sign-pairing
    cost gap (:func:`estimation.verdict.decide`); optionally the cross-check, its fusion and the joint
-   position.
+   position (:func:`estimation.estimate_assembly.assemble_estimate` builds the estimate).
 """
 
 from __future__ import annotations
@@ -27,29 +27,25 @@ import logging
 import math
 import time
 import weakref
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from estimation.band_check import band_reason, compare_bands, low_cutoff_hz
-from estimation.bias_sensitivity import bias_axis_std_deg, bias_sensitivity
-from estimation.crosscheck import MISALIGNMENT_WINDOW_S, orientation_crosscheck, prefers_other_pairing
+from estimation.crosscheck import MISALIGNMENT_WINDOW_S, prefers_other_pairing
+from estimation.estimate_assembly import FitContext, assemble_estimate, warn_logged
 from estimation.evaluation import AxisEvaluation
 from estimation.exceptions import (
-    ConvergenceWarning,
     DataWarning,
     ExcitationWarning,
     HingeAxisError,
     ModelWarning,
     SolverError,
     collected_warnings,
-    warn,
     warn_all,
 )
-from estimation.excitation import RelativeMotion, relative_motion
+from estimation.excitation import relative_motion
 from estimation.frame_check import frame_screen, mismatch_reasons
-from estimation.fusion import AxisFusion, fuse_with_crosscheck, not_fused
 from estimation.geometry import axis_angle_deg
 from estimation.gyro_remap import (
     MAX_REFITS,
@@ -63,8 +59,8 @@ from estimation.gyro_remap import (
     remap_screen,
 )
 from estimation.held_samples import find_held_samples
-from estimation.hinge_quality_check import APPROXIMATE, NOT_HINGE, hinge_quality
-from estimation.information import profile_relaxation, tangent_information
+from estimation.hinge_quality_check import NOT_HINGE
+from estimation.information import tangent_information
 from estimation.joint_position import JointPosition, JointPositionNLP
 from estimation.joint_refinement import fit_joint_position
 from estimation.moments import Moments, accumulate_moments, fibonacci_sphere
@@ -89,23 +85,13 @@ from estimation.prepared import (
     without_mount_tilt,
 )
 from estimation.reasons import (
-    LARGE_MODEL_ERROR,
-    MIN_JOINT_ANGLE_RANGE_DEG,
     crosscheck_pairing_reason,
-    drift_reason,
     held_samples_reason,
-    hinge_quality_reason,
-    large_model_error_reason,
     mount_shift_reason,
-    mount_tilt_reason,
-    no_rest_reason,
-    saturation_reason,
-    small_bend_reason,
     too_uncertain_reason,
     unfit_ends_reason,
-    unit_hint_reason,
 )
-from estimation.result import AxisEstimate, SignCandidate
+from estimation.result import AxisEstimate
 from estimation.sensor_orientations import shared_fusion
 from estimation.starts import (
     DISTINCT_DEG,
@@ -117,18 +103,10 @@ from estimation.starts import (
 )
 from estimation.time_offset import delayed_trial, repaired_trial, shifted_trial
 from estimation.trial import Trial
-from estimation.uncertainty import hinge_model_violated, mount_tilt_deg, with_axis_wander, with_bias_part
+from estimation.uncertainty import hinge_model_violated, mount_tilt_deg
 from estimation.unfit_ends import find_unfit_ends, find_unfit_ends_in_orientation
 from estimation.verdict import (
     NOT_IDENTIFIABLE,
-    QUARTIC_RATIO,
-    UNIQUE,
-    UP_TO_SIGN,
-    axis_std_deg,
-    decide,
-    effective_inverse,
-    probe_flatness,
-    unit_rise_curvature,
 )
 from estimation.weighting import SampleWeights, exact_cost, sample_weights, weighted_moments
 
@@ -148,12 +126,6 @@ NEWTON_PASS_MAX_DEG = 1.0
 
 #: ... provided the Newton steps end where one more would move the axes by less than this, rad.
 NEWTON_PASS_TOL_RAD = 1e-8
-
-
-def _warn(message: str, category: type[Warning]) -> None:
-    """Log the message at INFO and warn (:func:`estimation.exceptions.warn`: at the caller's line)."""
-    logger.info("%s: %s", category.__name__, message)
-    warn(message, category)
 
 
 def _axis_free(data: PreparedTrial, opts: EstimationOptions) -> tuple[np.ndarray, np.ndarray]:
@@ -191,13 +163,6 @@ def _frame_suspected(data: PreparedTrial) -> tuple[bool, tuple[bool, bool]]:
         signals[0:3] += data.bias1[:, None]
         signals[3:6] += data.bias2[:, None]
     return frame_screen(signals, data.sampling_rate_hz)
-
-
-def _sign_convention(j1: np.ndarray, hint: tuple[float, float, float] | None) -> float:
-    """+1 or -1 so that ``sign * j1`` follows the hint, else has its largest-magnitude component positive."""
-    if hint is not None:
-        return 1.0 if float(j1 @ np.asarray(hint)) >= 0.0 else -1.0
-    return 1.0 if j1[int(np.argmax(np.abs(j1)))] >= 0.0 else -1.0
 
 
 class HingeAxisProblem:
@@ -385,7 +350,7 @@ class HingeAxisProblem:
                 # Held rows pass for saturation, a clock error and a bad fit: the first solve's
                 # warnings go, and the filled trial is solved and checked as any other.
                 reason = held_samples_reason(found.counts(), trial.n_samples)
-                _warn(reason, DataWarning)
+                warn_logged(reason, DataWarning)
                 filled = self._solve_checked(
                     found.filled(trial),
                     started,
@@ -442,7 +407,7 @@ class HingeAxisProblem:
         if mismatches:
             warn_all(held)
             for reason in mismatches:
-                _warn(reason, DataWarning)
+                warn_logged(reason, DataWarning)
             # Next to the verdict's own reason: the data error explains the rest.
             reasons = (*estimate.reasons[:1], *mismatches, *estimate.reasons[1:])
             return dataclasses.replace(estimate, reasons=reasons)
@@ -489,7 +454,7 @@ class HingeAxisProblem:
         # After a re-pairing, the first solve's warnings described samples paired wrongly: only the
         # last solve's count.
         for reason in pairing.warnings:
-            _warn(reason, DataWarning)
+            warn_logged(reason, DataWarning)
         warn_all(pairing.held)
         warn_all(checked)
         paired = pairing.estimate
@@ -561,7 +526,7 @@ class HingeAxisProblem:
         The reason is warned about (``DataWarning``) and added to the estimate's; the rows are not
         searched for unfit ends or a mount shift again. ``fields`` are further fields of the estimate.
         """
-        _warn(reason, DataWarning)
+        warn_logged(reason, DataWarning)
         kept = self._solve_checked(
             trial.segment(*rows),
             started,
@@ -664,7 +629,7 @@ class HingeAxisProblem:
             for s, a in zip((estimate.j1_std_deg, estimate.j2_std_deg), angles, strict=True)
         )
         if max(stds) <= opts.max_std_deg:
-            _warn(reason, ModelWarning)
+            warn_logged(reason, ModelWarning)
             return dataclasses.replace(
                 estimate,
                 j1_std_deg=stds[0],
@@ -673,7 +638,7 @@ class HingeAxisProblem:
                 **fields,
             )
         first = too_uncertain_reason(stds, opts.max_std_deg, counted)
-        _warn(f"hinge axes not identifiable: {first}", ExcitationWarning)
+        warn_logged(f"hinge axes not identifiable: {first}", ExcitationWarning)
         return dataclasses.replace(
             estimate,
             identifiability=NOT_IDENTIFIABLE,
@@ -899,11 +864,14 @@ class HingeAxisProblem:
             thin.features.gyr1.T, thin.features.gyr2.T, data.sampling_rate_hz / thin.step
         )
         chosen = best
+        context = FitContext(trial, data, moments, weights, lifted_rank, motion, started)
+        checks = {
+            "options": opts,
+            "max_offset_m_s2": self._max_offset,
+            "stationary": lambda sol: self._stationary_point(moments, sol),
+        }
         with shared_fusion():  # the cross-check and the hinge quality share one sensor fusion
-            estimate = self._result(
-                trial, data, moments, weights, best, alternative, solves, lifted_rank, cost_at, motion,
-                started,
-            )  # fmt: skip
+            estimate = assemble_estimate(context, best, alternative, solves, cost_at, **checks)
             other, compared = estimate.alternative, (estimate.j1, estimate.j2)
             if estimate.fusion is not None and estimate.fusion.applied:
                 compared = (estimate.fusion.constraint_j1, estimate.fusion.constraint_j2)
@@ -917,10 +885,9 @@ class HingeAxisProblem:
                 chosen = self._polish(moments, (alternative.j1, alternative.j2), solves)
                 note = crosscheck_pairing_reason(estimate.crosscheck, (other.j1, other.j2), compared)
                 cost_at = exact_cost(thin, weights, opts, self._max_offset, at=(chosen.j1, chosen.j2))
-                estimate = self._result(
-                    trial, data, moments, weights, chosen, best, solves, lifted_rank, cost_at, motion,
-                    started, pairing_note=note,
-                )  # fmt: skip
+                estimate = assemble_estimate(
+                    context, chosen, best, solves, cost_at, pairing_note=note, **checks
+                )
         return estimate, chosen
 
     def _reweight(
@@ -1152,241 +1119,6 @@ class HingeAxisProblem:
             cost=moments.cost(*flip, offset),
             corrected_cost=moments.corrected_cost(*flip, offset),
         )
-
-    def _result(
-        self,
-        trial: Trial,
-        data: PreparedTrial,
-        moments: Moments,
-        weights: SampleWeights,
-        best: NLPSolution,
-        alternative: NLPSolution,
-        solves: list[NLPSolution],
-        lifted_rank: int,
-        exact_cost: Callable[[np.ndarray, np.ndarray], float],
-        motion: RelativeMotion,
-        started: float,
-        *,
-        pairing_note: str | None = None,
-    ) -> AxisEstimate:
-        opts = self.options
-        sign = _sign_convention(best.j1, opts.j1_hint)
-        alt_sign = _sign_convention(alternative.j1, opts.j1_hint)
-        j1, j2 = sign * best.j1, sign * best.j2
-        alt1, alt2 = alt_sign * alternative.j1, alt_sign * alternative.j2
-        n = data.features.n_samples
-        reduced = best.cost / max(1.0, data.n_effective - 4.0)
-        offset_free = abs(best.offset_m_s2) < 0.999 * self._max_offset
-        info = tangent_information(
-            moments, j1, j2, offset_m_s2=sign * best.offset_m_s2, offset_free=offset_free
-        )
-        offset = sign * best.offset_m_s2
-        relax = profile_relaxation(moments, offset)
-        rises, ratios = probe_flatness(exact_cost, j1, j2, info, relax=relax)
-        steep = np.asarray(ratios) > QUARTIC_RATIO
-        unit_rise = unit_rise_curvature(exact_cost, j1, j2, info, steep, relax=relax) if steep.any() else None
-        sign_gap = alternative.cost - best.cost if opts.use_accelerometer else None
-        verdict, evidence, reasons = decide(
-            info,
-            probe_rises=rises,
-            flatness_ratios=ratios,
-            n_samples=int(round(data.n_effective)),
-            lifted_rank=lifted_rank,
-            sign_cost_gap=sign_gap,
-            sign_z_threshold=opts.sign_z_threshold,
-            relative_rate_rad_s=motion.peak_relative_rate_rad_s,
-            min_relative_rate_rad_s=opts.min_relative_rate_rad_s,
-            reduced_chi_square=reduced,
-            max_std_deg=opts.max_std_deg,
-            sign_threshold=opts.sign_threshold,
-            rank_rtol=opts.rank_rtol,
-            unit_rise_eigenvalues=unit_rise,
-        )
-        if pairing_note is not None and verdict == UP_TO_SIGN:
-            reasons = (*reasons, pairing_note)
-        stds = axis_std_deg(info, evidence) if verdict != NOT_IDENTIFIABLE else None
-        crosscheck, quality, fusion = None, None, None
-        violated = verdict != NOT_IDENTIFIABLE and hinge_model_violated(data, opts, reduced)
-        fuse = verdict != NOT_IDENTIFIABLE and (
-            opts.fusion == "always" or (opts.fusion == "auto" and violated)
-        )
-        # Accelerometer weights that allow for a mount tilt the axis wander showed (not a given one)
-        # assume the sensors tilt against each other by it: the wander counts in the stds as well,
-        # also where the fit with those weights no longer looks violated.
-        wander_counts = verdict != NOT_IDENTIFIABLE and (
-            violated or (bool(data.acc_tilt_deg) and opts.acc_tilt_deg is None)
-        )
-        biases = {"gyr1_bias_rad_s": data.bias1, "gyr2_bias_rad_s": data.bias2}
-        if opts.crosscheck or fuse or (wander_counts and opts.axis_wander):
-            std1, std2 = (None, None) if stds is None else stds
-            crosscheck = orientation_crosscheck(trial, j1, j2, j1_std_deg=std1, j2_std_deg=std2, **biases)
-        if crosscheck is not None and crosscheck.frame_note:
-            reasons = (*reasons, crosscheck.frame_note)
-        bend = None if crosscheck is None else crosscheck.joint_angle_range_deg
-        if violated and bend is not None and bend < MIN_JOINT_ANGLE_RANGE_DEG:
-            # What looked like a hinge is the sensors moving on their mounts (docs/theory.md, R1).
-            verdict, stds, fuse = NOT_IDENTIFIABLE, None, False
-            reasons = (small_bend_reason(bend),)
-        r_gyro, r_acc = data.features.residuals(j1, j2)
-        bias_std, bias_axis = data.bias_std_rad_s, None
-        if stds is not None and np.any(bias_std > 0.0) and opts.use_gyroscope:
-            # What is left of the gyroscope biases moves the axes too (estimation.bias_sensitivity).
-            sensitivity = bias_sensitivity(data.features, weights.gyro, j1, j2, info.basis, r_gyro)
-            bias_axis = bias_axis_std_deg(sensitivity, effective_inverse(info, evidence), bias_std)
-        if data.bias_source == "none" and opts.remove_gyro_bias:
-            reasons = (*reasons, no_rest_reason(data, opts, bias_axis))
-            _warn(reasons[-1], DataWarning)
-        if data.bias_source == "sensor_rest":
-            reasons = (
-                *reasons,
-                "the two segments were never still together: each gyroscope's bias was estimated from "
-                f"the time its own sensor was still (at least {data.rest_s:.1f} s)",
-            )
-        drift = drift_reason(data)
-        if drift is not None:
-            reasons = (*reasons, drift)
-        saturated = saturation_reason(data)
-        if saturated is not None:
-            reasons = (*reasons, saturated)
-            _warn(saturated, DataWarning)
-        p1, p2 = data.features.rate_components(j1, j2)
-        gyr_rms = float(np.sqrt(np.mean((np.sqrt(p1) - np.sqrt(p2)) ** 2)))
-        acc_rms = float(np.sqrt(np.mean(r_acc**2)))
-        # The cross-check and the fusion compare statistical spreads (Cramer-Rao and jackknife); the
-        # bias part is systematic, shared by every block, and enters the reported std afterwards.
-        share = (0.0, 0.0)
-        if fuse:
-            fusion = self._fuse(trial, data, j1, j2, offset, stds, crosscheck)
-            if fusion.applied:
-                j1, j2, stds = fusion.j1, fusion.j2, (fusion.j1_std_deg, fusion.j2_std_deg)
-                share = fusion.crosscheck_share
-                if max(fusion.heterogeneity_deg) > 0.0:
-                    reasons = (*reasons, fusion.message)
-        if bias_axis is not None:
-            stds, bias_axis = with_bias_part(stds, bias_axis, share)
-        wander = None
-        if wander_counts and opts.axis_wander and stds is not None:
-            # The hinge fit's residual measures the wander even where its jackknife is too wide for a
-            # cross-check of the axes (estimation.uncertainty); shared by both estimators and by every
-            # block of the trial, it is added after the fusion. It is taken while the sensors move:
-            # rest phases do not inform the axes and would dilute it (CrossCheck.motion_residual_rms_deg).
-            moving = crosscheck.motion_residual_rms_deg
-            stds, wander, reason = with_axis_wander(
-                stds,
-                crosscheck.residual_rms_deg if moving is None else moving,
-                data.noise.gyr_relative_error,
-                crosscheck.reason,
-                biases_removed=data.bias_source != "none",
-            )
-            if reason is not None:
-                reasons = (*reasons, reason)
-        if data.acc_tilt_deg:
-            reasons = (*reasons, mount_tilt_reason(data.acc_tilt_deg, given=opts.acc_tilt_deg is not None))
-        if stds is not None and max(stds) > opts.max_std_deg:
-            # The verdict's own test covers the Cramer-Rao part; the bias and the wander count too.
-            reasons = (too_uncertain_reason(stds, opts.max_std_deg), *reasons[1:])
-            verdict, stds, bias_axis, wander = NOT_IDENTIFIABLE, None, None, None
-        success, accepted = True, []
-        for sol in (best, alternative):
-            if not sol.success:
-                why = self._stationary_point(moments, sol)
-                success = success and why is not None
-                if why is not None:
-                    accepted.append(f"{sol.status} {why}")
-        message = {
-            UNIQUE: "hinge axes identified uniquely",
-            UP_TO_SIGN: "hinge axes identified up to the sign pairing; the other pairing is in `alternative`",
-            NOT_IDENTIFIABLE: "the motion does not identify the hinge axes; see `reasons`",
-        }[verdict]
-        if not success:
-            message = f"IPOPT did not converge ({best.status}); the estimate may be inaccurate. " + message
-            _warn(f"IPOPT did not converge ({best.status} / {alternative.status})", ConvergenceWarning)
-        elif accepted:
-            logger.info("IPOPT stopped with %s: accepted", "; ".join(accepted))
-            message = f"{message}; IPOPT stopped with {'; '.join(accepted)}, accepted"
-        if verdict == NOT_IDENTIFIABLE:
-            _warn(f"hinge axes not identifiable: {reasons[0]}", ExcitationWarning)
-            error = data.noise.gyr_relative_error
-            if error > max(opts.noise.gyr_relative_error, LARGE_MODEL_ERROR):
-                reasons = (*reasons, large_model_error_reason(error))
-            f = data.features
-            peak = max(float(np.percentile(np.linalg.norm(g, axis=0), 99.0)) for g in (f.gyr1, f.gyr2))
-            hint = unit_hint_reason(peak)
-            if hint is not None:
-                reasons = (*reasons, hint)
-        if opts.crosscheck:
-            quality = hinge_quality(trial, j1, j2, noise=opts.noise, **biases)
-            fused = fusion is not None and fusion.applied
-            if crosscheck.available and crosscheck.agrees is False and not fused:
-                _warn(crosscheck.message, ModelWarning)
-                reasons = (*reasons, crosscheck.message)
-            if quality.verdict in (APPROXIMATE, NOT_HINGE) and data.saturation is None:
-                # (With saturated rates the orientations miss rotation: the hinge quality says so.)
-                reasons = (*reasons, hinge_quality_reason(quality.message, wander))
-        return AxisEstimate(
-            j1=j1,
-            j2=j2,
-            identifiability=verdict,
-            evidence=evidence,
-            reasons=reasons,
-            alternative=SignCandidate(alt1, alt2, alternative.cost) if verdict == UP_TO_SIGN else None,
-            success=success,
-            status=best.status,
-            message=message,
-            cost=best.cost,
-            gyr_rms_rad_s=gyr_rms,
-            acc_rms_m_s2=acc_rms,
-            j1_std_deg=None if stds is None else float(stds[0]),
-            j2_std_deg=None if stds is None else float(stds[1]),
-            fisher=info.fisher,
-            iterations=sum(s.iterations for s in solves),
-            n_solves=len(solves),
-            wall_time_s=time.perf_counter() - started,
-            gyr1_bias_rad_s=data.bias1,
-            gyr2_bias_rad_s=data.bias2,
-            bias_source=data.bias_source,
-            rest_s=data.rest_s,
-            acc_offset_m_s2=sign * best.offset_m_s2,
-            lowpass_hz=data.lowpass_hz,
-            gyr_model_error=data.noise.gyr_relative_error,
-            gyr_bias_std_rad_s=float(np.sqrt(np.mean(bias_std**2))),
-            gyr_bias_change_rad_s=data.bias_change_rad_s.copy() if np.any(data.bias_change_rad_s) else None,
-            gyr_bias_knot_time_s=None if data.bias_knot_time_s is None else data.bias_knot_time_s.copy(),
-            gyr_bias_knot_rad_s=None if data.bias_knot_rad_s is None else data.bias_knot_rad_s.copy(),
-            bias_axis_std_deg=None if bias_axis is None else (float(bias_axis[0]), float(bias_axis[1])),
-            axis_wander_deg=wander,
-            n_samples=trial.n_samples,
-            n_samples_used=n,
-            crosscheck=crosscheck,
-            hinge_quality=quality,
-            fusion=fusion,
-            solver_stats=best.stats,
-            acc_tilt_deg=data.acc_tilt_deg or None,
-            saturated_columns=None if data.saturation is None else data.saturation.columns,
-            saturation_excluded_s=None if data.saturation is None else data.saturation_excluded_s,
-        )
-
-    def _fuse(
-        self,
-        trial: Trial,
-        data: PreparedTrial,
-        j1: np.ndarray,
-        j2: np.ndarray,
-        offset: float,
-        stds: tuple[float, float] | None,
-        crosscheck,
-    ) -> AxisFusion:
-        """Combine the estimate with the orientation cross-check (:mod:`estimation.fusion`)."""
-        if crosscheck is None:
-            return not_fused(j1, j2, "no cross-check")
-        weights = sample_weights(data, (j1, j2), self.options)
-        n = data.features.n_samples
-        time_s = np.asarray(trial.time_s)[:: data.decimation][:n]
-        noise_var = data.noise.gyr_noise_rad_s**2
-        return fuse_with_crosscheck(
-            data.features, (weights.gyro, weights.acc, weights.correction), noise_var, time_s, j1, j2,
-            offset, stds, crosscheck, require_evidence=self.options.fusion == "auto",
-        )  # fmt: skip
 
 
 def identify(trial: Trial, options: EstimationOptions | None = None) -> AxisEstimate:

@@ -186,9 +186,8 @@ def test_the_lifted_minimum_is_fitted_where_the_steps_do_not_reach_it():
     def fit_shifted(k: int):
         calls.append(k)
         better = k == 8
-        return dataclasses.replace(
-            base, j1=turned if better else base.j1, gyr_rms_rad_s=(0.6 if better else 1.2) * base.gyr_rms_rad_s
-        )
+        rms = (0.6 if better else 1.2) * base.gyr_rms_rad_s
+        return dataclasses.replace(base, j1=turned if better else base.j1, gyr_rms_rad_s=rms)
 
     check = check_pairing(base, fit_shifted, RATE_HZ, base.n_samples, lifted_shift=8)
     assert calls == [-2, 2, 8]
