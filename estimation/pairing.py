@@ -437,6 +437,10 @@ def _one_offset(trial: Trial, estimate: Any, data: PreparedTrial, solve: SolveFu
     if offset is None or not offset.corrected:
         return offset, estimate, data, [], None
     (final, final_data), held = solve(shifted_trial(trial, offset.shift_samples))
+    if estimate.identifiability == NOT_IDENTIFIABLE and final.identifiability == NOT_IDENTIFIABLE:
+        # Axes that are not identified place no offset, and a fit with it that identifies none either
+        # does not confirm it: 0.6 s of skin-mounted `random_3d` got a 131 ms "offset".
+        return None, estimate, data, [], None
     return _confirmed(offset, estimate, data, final, final_data, held, rate)
 
 

@@ -322,6 +322,24 @@ def test_glitches_alone_give_no_offset_and_no_mention():
     assert not any("lag" in reason or "lead" in reason for reason in estimate.reasons)
 
 
+def test_a_trial_whose_axes_are_not_identified_with_or_without_the_shift_gets_no_offset():
+    """0.6 s (60 samples) of skin-mounted `random_3d`: `not_identifiable`, and the cost at its
+    arbitrary axes fell to half at -13 samples, which was applied as a 131 ms "offset" although the
+    fit with it identified nothing either and fitted the gyroscopes no better (the clocks are
+    synchronous). The pairing check is off, so that only the search at the axes can find an offset."""
+    sim = simulate_named("random_3d", seed=0, mount="skin", duration_s=5.0, sensor=SensorModel.typical_mems())
+    short = sim.trial.segment(1000, 1060)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = identify(short, EstimationOptions(pairing_check=False))
+        unshifted = identify(short, EstimationOptions(time_offset_s=0.0))
+        shifted = identify(shifted_trial(short, -13), EstimationOptions(time_offset_s=0.0))
+    assert unshifted.identifiability == shifted.identifiability == "not_identifiable"
+    assert shifted.gyr_rms_rad_s > unshifted.gyr_rms_rad_s
+    assert estimate.identifiability == "not_identifiable" and estimate.time_offset_s is None
+    assert not any("clocks are offset" in reason for reason in estimate.reasons)
+
+
 def test_an_offset_a_foam_mount_hid_is_found_on_the_low_passed_rates():
     """IMU 2 late by 120 ms on 15 s of foam-mounted random motion. On the raw rates the mount's
     10.5 Hz wobble dominated the cost of every shift and the offset was not found (12.5 deg off); the
