@@ -379,29 +379,34 @@ def hinge_quality(
         judged = []
         for variant in variants:
             (a1, a2), (r1, r2) = variant.axis_maps, variant.rate_maps
+            read = (mirrored(bias1, r1), mirrored(bias2, r2), source if bias1 is not None else None)
             judged.append(
                 _recorded_quality(
-                    variant.trial, mirrored(j1, a1), mirrored(j2, a2),
-                    mirrored(bias1, r1), mirrored(bias2, r2), source if bias1 is not None else None,
-                    noise, options, time.perf_counter(),
+                    variant.trial, mirrored(j1, a1), mirrored(j2, a2), read,
+                    noise=noise, options=options, start=time.perf_counter(),
                 )
             )  # fmt: skip
         return min(judged, key=lambda q: q.alignment_rms_deg)
-    return _recorded_quality(trial, j1, j2, bias1, bias2, source, noise, options, start)
+    return _recorded_quality(trial, j1, j2, (bias1, bias2, source), noise=noise, options=options, start=start)
 
 
 def _recorded_quality(
     trial: Trial,
     j1: np.ndarray,
     j2: np.ndarray,
-    bias1: np.ndarray | None,
-    bias2: np.ndarray | None,
-    source: str | None,
+    biases: tuple[np.ndarray | None, np.ndarray | None, str | None],
+    *,
     noise: NoiseModel,
     options: HingeQualityOptions,
     start: float,
 ) -> HingeQuality:
-    """:func:`hinge_quality` of the data as they are, their frames taken as right-handed."""
+    """:func:`hinge_quality` of the data as they are, their frames taken as right-handed.
+
+    ``biases``: each gyroscope's bias to subtract (rad/s) and where they came from
+    (:func:`estimation.crosscheck.resolve_gyro_biases`); ``start``: ``time.perf_counter()`` when the
+    judgement began.
+    """
+    bias1, bias2, source = biases
     orient = sensor_orientations(
         trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=options.orientation
     )
