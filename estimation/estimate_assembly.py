@@ -108,7 +108,7 @@ def assemble_estimate(
     best: NLPSolution,
     alternative: NLPSolution,
     solves: list[NLPSolution],
-    exact_cost: Callable[[np.ndarray, np.ndarray], float],
+    exact_cost: Callable[[np.ndarray, np.ndarray], np.ndarray],
     *,
     options: EstimationOptions,
     max_offset_m_s2: float,
@@ -132,8 +132,8 @@ def assemble_estimate(
     solves : list of NLPSolution
         Every IPOPT solve of the trial so far (counted in ``n_solves`` and ``iterations``).
     exact_cost : callable
-        ``exact_cost(j1, j2)``: the objective with its weights re-evaluated at the axes (the
-        flatness probes).
+        ``exact_cost(j1, j2)`` for K axis pairs of shape (K, 3): the K costs with the weights
+        re-evaluated at the axes (:func:`estimation.weighting.exact_cost`; the flatness probes).
     options : EstimationOptions
     max_offset_m_s2 : float
         Bound of the accelerometer offset, m/s^2 (0 without the accelerometer term).
