@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.metadata
 import pathlib
 import subprocess
 import sys
@@ -82,3 +83,14 @@ def test_the_command_line_starts_without_the_deferred_imports():
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert done.stdout.split() == []
+
+
+@pytest.mark.parametrize("package", sorted(LAYERS))
+def test_each_package_carries_the_type_marker(package):
+    """PEP 561: ``py.typed`` in each package, and in an installed (not editable) distribution too."""
+    assert (ROOT / package / "py.typed").is_file()
+    files = importlib.metadata.files("hingeaxis") or []
+    installed = {str(path) for path in files}
+    if not any(name.startswith(f"{package}/") for name in installed):
+        pytest.skip("hingeaxis is installed in editable mode: its files are the source tree's")
+    assert f"{package}/py.typed" in installed
