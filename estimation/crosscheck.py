@@ -40,7 +40,7 @@ from estimation.crosscheck_options import (
 )
 from estimation.crosscheck_result import CrossCheck, _message, _unavailable, prefers_other_pairing
 from estimation.exceptions import HingeAxisError
-from estimation.frame_check import ALIKE_RESIDUAL_DEG, ALIKE_RESIDUAL_RATIO, fusion_inputs, mirrored
+from estimation.frame_check import ALIKE_RESIDUAL_DEG, ALIKE_RESIDUAL_RATIO, mirrored, shared_fusion_inputs
 from estimation.geometry import axis_angle_deg, normalize, tangent_basis
 from estimation.orientation_hinge import (
     MAX_FIT_SAMPLES,
@@ -366,7 +366,7 @@ def orientation_crosscheck(
     std_e1, std_e2 = _check_std("j1_std_deg", j1_std_deg), _check_std("j2_std_deg", j2_std_deg)
     bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
     checked = _Checked(je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options)
-    variants = fusion_inputs(trial)
+    variants = shared_fusion_inputs(trial)
     if len(variants) > 1:
         # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the
         # readings of the data, the one whose relative orientation fits a hinge best.

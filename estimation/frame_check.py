@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from estimation.sensor_orientations import shared_result
 from estimation.trial import GRAVITY_M_S2, Trial
 
 logger = logging.getLogger(__name__)
@@ -653,6 +654,18 @@ class FusionInput:
     rate_maps: tuple[np.ndarray | None, np.ndarray | None]
     note: str = ""
     undecided_note: str = ""
+
+
+def shared_fusion_inputs(trial: Trial) -> tuple[FusionInput, ...]:
+    """:func:`fusion_inputs`, made once per trial in each block of shared sensor fusion.
+
+    Inside :func:`estimation.sensor_orientations.shared_fusion`, the cross-check and the hinge
+    quality of an estimate, and a second fit of the same trial (the band check), then fuse and fit
+    the same candidate copies: their results are shared by the copies' identity. Made anew for each
+    call, the copies had the mirror image and the negated rates fused and fitted again each time
+    (120 s of simulated skin-mounted walking: 26 of the 66 hinge fits of one solve).
+    """
+    return shared_result(("fusion_inputs", id(trial)), lambda: fusion_inputs(trial))
 
 
 def fusion_inputs(trial: Trial) -> tuple[FusionInput, ...]:

@@ -38,7 +38,7 @@ from scipy.special import i0e, i1e
 from estimation.crosscheck import _check_axis
 from estimation.crosscheck_options import OrientationOptions, _check_number
 from estimation.exceptions import HingeAxisError, OptionsError
-from estimation.frame_check import fusion_inputs, mirrored
+from estimation.frame_check import mirrored, shared_fusion_inputs
 from estimation.noise import NoiseModel
 from estimation.orientation_hinge import fit_orientation_hinge
 from estimation.preprocessing import detect_rest
@@ -372,7 +372,7 @@ def hinge_quality(
         raise HingeAxisError(f"noise must be an estimation.NoiseModel; got {type(noise).__name__}")
     j1, j2 = _check_axis("j1", j1), _check_axis("j2", j2)
     bias1, bias2, source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
-    variants = fusion_inputs(trial)
+    variants = shared_fusion_inputs(trial)
     if len(variants) > 1:
         # A sensor-fusion orientation needs right-handed frames; every figure is a length, an angle or
         # a ratio, which every reading keeps (estimation.frame_check). The best hinge fit is kept.

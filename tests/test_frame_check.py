@@ -8,9 +8,10 @@ import warnings
 import numpy as np
 import pytest
 
+import estimation.crosscheck as crosscheck_module
 from design import SensorModel, simulate_named
 from design.joints import ApproximateHinge
-from estimation import EstimationOptions, identify
+from estimation import EstimationOptions, HingeAxisProblem, identify
 from estimation.crosscheck import orientation_crosscheck
 from estimation.exceptions import DataWarning, ExcitationWarning, HingeAxisWarning
 from estimation.formats import read_trial, write_trial
@@ -24,6 +25,7 @@ from estimation.frame_check import (
     frame_map,
     fusion_inputs,
     mismatch_reasons,
+    shared_fusion_inputs,
     swapped_gyroscopes,
     trial_frame_agreements,
     trial_frame_maps,
@@ -32,6 +34,7 @@ from estimation.geometry import axis_angle_deg
 from estimation.hinge_quality_check import hinge_quality
 from estimation.prepared import prepare_trial
 from estimation.problem import _frame_suspected
+from estimation.sensor_orientations import shared_fusion
 
 FLIP_Y = np.diag([1.0, -1.0, 1.0])
 
@@ -83,6 +86,33 @@ def test_right_handed_trials_are_fused_as_they_are(sim):
     for variant in (mirror, negated):
         right = variant.trial
         assert frame_agreement(right.gyr2, right.acc2, right.sampling_rate_hz).agreement > 0.5
+
+
+def test_the_candidate_copies_are_made_once_per_trial_in_a_block_of_shared_fusion(sim, monkeypatch):
+    """Inside ``shared_fusion`` the cross-check, the hinge quality and the band check's second fit
+    get the same copies, so the fusions and hinge fits keyed by the copies' identity are shared: a
+    solve of a left-handed skin-mounted trial whose band check runs fits each copy's relative
+    orientation once (before, nine times in all: each call made new copies)."""
+    left = _left_handed(sim.trial)
+    with shared_fusion():
+        first = shared_fusion_inputs(left)
+        assert shared_fusion_inputs(left) is first and len(first) == 3
+    assert shared_fusion_inputs(left) is not first  # outside a block: made anew
+    fitted = []
+    relative_fit = crosscheck_module._relative_fit
+    monkeypatch.setattr(
+        crosscheck_module,
+        "_relative_fit",
+        lambda trial, *args: fitted.append(id(trial)) or relative_fit(trial, *args),
+    )
+    skin = simulate_named(
+        "random_3d", seed=0, mount="skin", duration_s=20.0, sensor=SensorModel.typical_mems()
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", HingeAxisWarning)
+        estimate = HingeAxisProblem().solve(_left_handed(skin.trial))
+    assert estimate.band_check is not None  # the trial was fitted twice
+    assert len(fitted) == 3 and len(set(fitted)) == 3
 
 
 def test_the_crosscheck_of_a_left_handed_imu_is_that_of_its_right_handed_original(rich):
