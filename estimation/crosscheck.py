@@ -59,6 +59,7 @@ from estimation.sensor_orientations import (
     _check_trial,
     resolve_gyro_biases,
     sensor_orientations,
+    shared_fusion,
     shared_result,
 )
 from estimation.trial import Trial
@@ -130,6 +131,14 @@ class _Checked(NamedTuple):
             bias1=mirrored(self.bias1, r1),
             bias2=mirrored(self.bias2, r2),
         )
+
+
+def _variant_stage(variant, checked: _Checked) -> CrossCheck | _HingeStage:
+    """:func:`_hinge_stage` of a :class:`estimation.frame_check.FusionInput` (in its own frames)."""
+    mapped = checked.mapped(variant.axis_maps, variant.rate_maps)
+    return _hinge_stage(
+        variant.trial, mapped.bias1, mapped.bias2, mapped.bias_source, mapped.options, time.perf_counter()
+    )
 
 
 def _mapped_crosscheck(variant, checked: _Checked) -> CrossCheck:
@@ -213,20 +222,62 @@ class _RelativeFit(NamedTuple):
     n_used: int  # orientation samples after thinning
 
 
-def _relative_fit(
+class _HingeStage(NamedTuple):
+    """The hinge fitted to the relative orientation, before the other pairing and the jackknife."""
+
+    fit: _HingeFit
+    basis: np.ndarray  # the heading spline's hat basis at the thinned samples (n, K)
+    rot1: np.ndarray  # the thinned orientations, (n, 3, 3) each
+    rot2: np.ndarray
+    block_times_s: np.ndarray  # time of each thinned sample, s
+    end_time_s: float  # the trial's last orientation time, s
+    n_blocks: int
+    known: dict[str, Any]  # the cross-check's fields known so far
+    n_used: int  # orientation samples after thinning
+
+
+def _stage_key(trial: Trial, bias1: np.ndarray | None, bias2: np.ndarray | None, options) -> tuple:
+    """What the relative orientation's fits of ``trial`` depend on (for ``shared_result``)."""
+    return (id(trial), *(None if b is None else b.tobytes() for b in (bias1, bias2)), repr(options))
+
+
+def _hinge_stage(
     trial: Trial,
     bias1: np.ndarray | None,
     bias2: np.ndarray | None,
     bias_source: str,
     options: CrossCheckOptions,
     start: float,
-) -> CrossCheck | _RelativeFit:
-    """The part of :func:`orientation_crosscheck` that does not depend on the estimate.
+) -> CrossCheck | _HingeStage:
+    """The hinge fitted to the relative orientation and what follows from it alone.
 
-    The hinge fitted to the relative orientation, the other pairing's fit and the block jackknife
-    (:class:`_RelativeFit`), or the unavailable :class:`CrossCheck`. Kept inside
-    :func:`estimation.sensor_orientations.shared_fusion` for a second estimate of the same trial.
+    Shared inside :func:`estimation.sensor_orientations.shared_fusion`. Enough to rank the readings
+    of a trial (:func:`estimation.frame_check.fusion_inputs`) by their residual, before the costlier
+    other pairing and jackknife of :func:`_relative_fit` are made for the one kept. Or the unavailable
+    :class:`CrossCheck`.
     """
+
+    def compute() -> CrossCheck | _HingeStage:
+        return _fitted_hinge(trial, bias1, bias2, bias_source, options, start)
+
+    return shared_result(("orientation_hinge_stage", *_stage_key(trial, bias1, bias2, options)), compute)
+
+
+def _stage_residual_deg(stage: CrossCheck | _HingeStage) -> float:
+    """The residual a reading is ranked by (infinite where the fit was not made)."""
+    residual = stage.residual_rms_deg if isinstance(stage, CrossCheck) else stage.known["residual_rms_deg"]
+    return math.inf if residual is None else residual
+
+
+def _fitted_hinge(
+    trial: Trial,
+    bias1: np.ndarray | None,
+    bias2: np.ndarray | None,
+    bias_source: str,
+    options: CrossCheckOptions,
+    start: float,
+) -> CrossCheck | _HingeStage:
+    """:func:`_hinge_stage`, computed."""
     orient = options.orientation
     orientations = sensor_orientations(trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=orient)
     n_used = int(_thin_indices(orientations.time_s, orient.fit_rate_hz).size)
@@ -241,7 +292,7 @@ def _relative_fit(
             bias_source=bias_source,
         )
     hinge = fit_orientation_hinge(orientations, orient)
-    fit, basis, penalty = hinge._lsq, hinge._basis, orient.heading_penalty
+    fit, basis = hinge._lsq, hinge._basis
     rot1, rot2 = orientations.rotations(hinge._thin)
     residual_deg = hinge.residual_rms_deg
     moving = ~detect_rest(trial)
@@ -270,6 +321,33 @@ def _relative_fit(
             start,
             **known,
         )
+    thin_time = orientations.time_s[hinge._thin]
+    return _HingeStage(
+        fit, basis, rot1, rot2, thin_time, float(orientations.time_s[-1]), n_blocks, known, n_used
+    )
+
+
+def _relative_fit(
+    trial: Trial,
+    bias1: np.ndarray | None,
+    bias2: np.ndarray | None,
+    bias_source: str,
+    options: CrossCheckOptions,
+    start: float,
+) -> CrossCheck | _RelativeFit:
+    """The part of :func:`orientation_crosscheck` that does not depend on the estimate.
+
+    The hinge fitted to the relative orientation (:func:`_hinge_stage`), the other pairing's fit and
+    the block jackknife (:class:`_RelativeFit`), or the unavailable :class:`CrossCheck`. Kept inside
+    :func:`estimation.sensor_orientations.shared_fusion` for a second estimate of the same trial.
+    """
+    stage = _hinge_stage(trial, bias1, bias2, bias_source, options, start)
+    if isinstance(stage, CrossCheck):
+        return stage
+    fit, basis, rot1, rot2 = stage.fit, stage.basis, stage.rot1, stage.rot2
+    penalty, n_blocks, n_used = options.orientation.heading_penalty, stage.n_blocks, stage.n_used
+    known = dict(stage.known)
+    residual_deg = known["residual_rms_deg"]
 
     # The other sign pairing (j1, -j2): heading first (exact for a horizontal axis), then all.
     # Its residual only decides whether the pairing is resolved (a ratio test), so its fit stops once a
@@ -289,8 +367,7 @@ def _relative_fit(
     known["n_blocks"] = n_blocks
 
     jk1, jk2, edges, sub1, sub2 = _jackknife(rot1, rot2, basis, fit, penalty, n_blocks)
-    thin_time = orientations.time_s[hinge._thin]
-    known["block_edges_s"] = np.append(thin_time[edges[:-1]], orientations.time_s[-1])
+    known["block_edges_s"] = np.append(stage.block_times_s[edges[:-1]], stage.end_time_s)
     std1 = math.hypot(jk1, options.systematic_std_deg)
     std2 = math.hypot(jk2, options.systematic_std_deg)
     if not (math.isfinite(std1) and math.isfinite(std2)) or max(std1, std2) > options.max_std_deg:
@@ -366,20 +443,20 @@ def orientation_crosscheck(
     std_e1, std_e2 = _check_std("j1_std_deg", j1_std_deg), _check_std("j2_std_deg", j2_std_deg)
     bias1, bias2, bias_source = resolve_gyro_biases(trial, gyr1_bias_rad_s, gyr2_bias_rad_s)
     checked = _Checked(je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options)
-    variants = shared_fusion_inputs(trial)
-    if len(variants) > 1:
+    with shared_fusion():
+        variants = shared_fusion_inputs(trial)
+        if len(variants) == 1:
+            return _recorded_crosscheck(trial, checked, start)
         # A sensor-fusion orientation needs right-handed frames (estimation.frame_check): of the
-        # readings of the data, the one whose relative orientation fits a hinge best.
-        checks = [_mapped_crosscheck(variant, checked) for variant in variants]
-        best, other = sorted(
-            checks, key=lambda c: math.inf if c.residual_rms_deg is None else c.residual_rms_deg
-        )[:2]
-        if best.residual_rms_deg is not None and other.residual_rms_deg is not None:
-            alike = ALIKE_RESIDUAL_RATIO * best.residual_rms_deg + ALIKE_RESIDUAL_DEG
-            if other.residual_rms_deg <= alike:
+        # readings of the data, the one whose relative orientation fits a hinge best. They are ranked
+        # by the hinge fit alone; the other pairing and the jackknife are made for the best only.
+        residuals = [_stage_residual_deg(_variant_stage(variant, checked)) for variant in variants]
+        first, second = sorted(range(len(variants)), key=residuals.__getitem__)[:2]
+        best = _mapped_crosscheck(variants[first], checked)
+        if math.isfinite(residuals[first]) and math.isfinite(residuals[second]):
+            if residuals[second] <= ALIKE_RESIDUAL_RATIO * residuals[first] + ALIKE_RESIDUAL_DEG:
                 best = dataclasses.replace(best, frame_note=variants[0].undecided_note)
         return best
-    return _recorded_crosscheck(trial, checked, start)
 
 
 def _recorded_crosscheck(trial: Trial, checked: _Checked, start: float) -> CrossCheck:

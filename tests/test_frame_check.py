@@ -90,21 +90,25 @@ def test_right_handed_trials_are_fused_as_they_are(sim):
 
 def test_the_candidate_copies_are_made_once_per_trial_in_a_block_of_shared_fusion(sim, monkeypatch):
     """Inside ``shared_fusion`` the cross-check, the hinge quality and the band check's second fit
-    get the same copies, so the fusions and hinge fits keyed by the copies' identity are shared: a
+    get the same copies, so the fusions and hinge fits keyed by the copies' identity are shared. A
     solve of a left-handed skin-mounted trial whose band check runs fits each copy's relative
-    orientation once (before, nine times in all: each call made new copies)."""
+    orientation once and makes the other pairing's fit and the jackknife for the best copy only
+    (before: all three, nine times in all, as each call made new copies)."""
     left = _left_handed(sim.trial)
     with shared_fusion():
         first = shared_fusion_inputs(left)
         assert shared_fusion_inputs(left) is first and len(first) == 3
     assert shared_fusion_inputs(left) is not first  # outside a block: made anew
-    fitted = []
-    relative_fit = crosscheck_module._relative_fit
-    monkeypatch.setattr(
-        crosscheck_module,
-        "_relative_fit",
-        lambda trial, *args: fitted.append(id(trial)) or relative_fit(trial, *args),
-    )
+    calls = {"_fitted_hinge": [], "_relative_fit": []}
+    for name, seen in calls.items():
+        original = getattr(crosscheck_module, name)
+        monkeypatch.setattr(
+            crosscheck_module,
+            name,
+            lambda trial, *args, _seen=seen, _original=original: (
+                _seen.append(id(trial)) or _original(trial, *args)
+            ),
+        )
     skin = simulate_named(
         "random_3d", seed=0, mount="skin", duration_s=20.0, sensor=SensorModel.typical_mems()
     )
@@ -112,7 +116,9 @@ def test_the_candidate_copies_are_made_once_per_trial_in_a_block_of_shared_fusio
         warnings.simplefilter("ignore", HingeAxisWarning)
         estimate = HingeAxisProblem().solve(_left_handed(skin.trial))
     assert estimate.band_check is not None  # the trial was fitted twice
-    assert len(fitted) == 3 and len(set(fitted)) == 3
+    assert len(calls["_fitted_hinge"]) == len(set(calls["_fitted_hinge"])) == 3
+    assert len(calls["_relative_fit"]) == 1 and calls["_relative_fit"][0] in calls["_fitted_hinge"]
+    assert estimate.crosscheck.available and "mirror image" in estimate.crosscheck.frame_note
 
 
 def test_the_crosscheck_of_a_left_handed_imu_is_that_of_its_right_handed_original(rich):
