@@ -136,9 +136,7 @@ class _Checked(NamedTuple):
 def _variant_stage(variant, checked: _Checked) -> CrossCheck | _HingeStage:
     """:func:`_hinge_stage` of a :class:`estimation.frame_check.FusionInput` (in its own frames)."""
     mapped = checked.mapped(variant.axis_maps, variant.rate_maps)
-    return _hinge_stage(
-        variant.trial, mapped.bias1, mapped.bias2, mapped.bias_source, mapped.options, time.perf_counter()
-    )
+    return _hinge_stage(variant.trial, mapped, time.perf_counter())
 
 
 def _mapped_crosscheck(variant, checked: _Checked) -> CrossCheck:
@@ -236,31 +234,22 @@ class _HingeStage(NamedTuple):
     n_used: int  # orientation samples after thinning
 
 
-def _stage_key(trial: Trial, bias1: np.ndarray | None, bias2: np.ndarray | None, options) -> tuple:
+def _fit_key(trial: Trial, checked: _Checked) -> tuple:
     """What the relative orientation's fits of ``trial`` depend on (for ``shared_result``)."""
-    return (id(trial), *(None if b is None else b.tobytes() for b in (bias1, bias2)), repr(options))
+    biases = (None if b is None else b.tobytes() for b in (checked.bias1, checked.bias2))
+    return (id(trial), *biases, repr(checked.options))
 
 
-def _hinge_stage(
-    trial: Trial,
-    bias1: np.ndarray | None,
-    bias2: np.ndarray | None,
-    bias_source: str,
-    options: CrossCheckOptions,
-    start: float,
-) -> CrossCheck | _HingeStage:
+def _hinge_stage(trial: Trial, checked: _Checked, start: float) -> CrossCheck | _HingeStage:
     """The hinge fitted to the relative orientation and what follows from it alone.
 
     Shared inside :func:`estimation.sensor_orientations.shared_fusion`. Enough to rank the readings
     of a trial (:func:`estimation.frame_check.fusion_inputs`) by their residual, before the costlier
     other pairing and jackknife of :func:`_relative_fit` are made for the one kept. Or the unavailable
-    :class:`CrossCheck`.
+    :class:`CrossCheck`. Only the biases, their source and the options of ``checked`` count.
     """
-
-    def compute() -> CrossCheck | _HingeStage:
-        return _fitted_hinge(trial, bias1, bias2, bias_source, options, start)
-
-    return shared_result(("orientation_hinge_stage", *_stage_key(trial, bias1, bias2, options)), compute)
+    key = ("orientation_hinge_stage", *_fit_key(trial, checked))
+    return shared_result(key, lambda: _fitted_hinge(trial, checked, start))
 
 
 def _stage_residual_deg(stage: CrossCheck | _HingeStage) -> float:
@@ -269,15 +258,9 @@ def _stage_residual_deg(stage: CrossCheck | _HingeStage) -> float:
     return math.inf if residual is None else residual
 
 
-def _fitted_hinge(
-    trial: Trial,
-    bias1: np.ndarray | None,
-    bias2: np.ndarray | None,
-    bias_source: str,
-    options: CrossCheckOptions,
-    start: float,
-) -> CrossCheck | _HingeStage:
+def _fitted_hinge(trial: Trial, checked: _Checked, start: float) -> CrossCheck | _HingeStage:
     """:func:`_hinge_stage`, computed."""
+    bias1, bias2, bias_source, options = checked.bias1, checked.bias2, checked.bias_source, checked.options
     orient = options.orientation
     orientations = sensor_orientations(trial, gyr1_bias_rad_s=bias1, gyr2_bias_rad_s=bias2, options=orient)
     n_used = int(_thin_indices(orientations.time_s, orient.fit_rate_hz).size)
@@ -327,21 +310,16 @@ def _fitted_hinge(
     )
 
 
-def _relative_fit(
-    trial: Trial,
-    bias1: np.ndarray | None,
-    bias2: np.ndarray | None,
-    bias_source: str,
-    options: CrossCheckOptions,
-    start: float,
-) -> CrossCheck | _RelativeFit:
+def _relative_fit(trial: Trial, checked: _Checked, start: float) -> CrossCheck | _RelativeFit:
     """The part of :func:`orientation_crosscheck` that does not depend on the estimate.
 
     The hinge fitted to the relative orientation (:func:`_hinge_stage`), the other pairing's fit and
     the block jackknife (:class:`_RelativeFit`), or the unavailable :class:`CrossCheck`. Kept inside
     :func:`estimation.sensor_orientations.shared_fusion` for a second estimate of the same trial.
+    Only the biases, their source and the options of ``checked`` count.
     """
-    stage = _hinge_stage(trial, bias1, bias2, bias_source, options, start)
+    options = checked.options
+    stage = _hinge_stage(trial, checked, start)
     if isinstance(stage, CrossCheck):
         return stage
     fit, basis, rot1, rot2 = stage.fit, stage.basis, stage.rot1, stage.rot2
@@ -464,14 +442,9 @@ def _recorded_crosscheck(trial: Trial, checked: _Checked, start: float) -> Cross
 
     ``start``: the :func:`time.perf_counter` reading the reported wall time counts from.
     """
-    je1, je2, std_e1, std_e2, bias1, bias2, bias_source, options = checked
-    key = (
-        "orientation_crosscheck",
-        id(trial),
-        *(None if b is None else b.tobytes() for b in (bias1, bias2)),
-        repr(options),
-    )
-    fitted = shared_result(key, lambda: _relative_fit(trial, bias1, bias2, bias_source, options, start))
+    je1, je2, std_e1, std_e2, _, _, _, options = checked
+    key = ("orientation_crosscheck", *_fit_key(trial, checked))
+    fitted = shared_result(key, lambda: _relative_fit(trial, checked, start))
     if isinstance(fitted, CrossCheck):
         return dataclasses.replace(fitted, wall_time_s=time.perf_counter() - start)
     fit, std1, std2 = fitted.fit, fitted.std1_deg, fitted.std2_deg
