@@ -87,7 +87,8 @@ except ImportError:
 
 #: Simulator part: presets with their tolerance (deg), motions and default seeds.
 PRESETS = (("rigid", 3.0), ("foam", 6.0), ("skin", 6.0))
-PRESET_MOTIONS = ("sequential_tilted", "random_3d", "static_poses", "fast")
+#: The motions of part 2: calibration motions, and a walk (`gait`, 60 s), the motion a gait lab records.
+PRESET_MOTIONS = ("sequential_tilted", "random_3d", "static_poses", "fast", "gait")
 
 #: The knee row of part 2: rigid mounts on a knee-like joint (axial rotation and ab/adduction coupled
 #: to flexion, deg per rad), truth = the best-fit hinge, on the planar motions a knee is calibrated
